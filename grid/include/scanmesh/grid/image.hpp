@@ -1,0 +1,37 @@
+#pragma once
+// RGB images for the pictures the product writes (previews, region maps, quality overlays), and PNG output.
+#include <cstdint>
+#include <filesystem>
+#include <vector>
+
+#include "scanmesh/grid/scan_grid.hpp"
+
+namespace scanmesh {
+
+/// Row-major 8-bit RGB image; row 0 is the top.
+struct Image {
+  int width = 0, height = 0;
+  std::vector<Rgb8> pixels;
+  Image() = default;
+  Image(int w, int h, Rgb8 fill = {});
+  Rgb8& at(int x, int y) { return pixels[std::size_t(y) * width + x]; }
+  const Rgb8& at(int x, int y) const { return pixels[std::size_t(y) * width + x]; }
+};
+
+/// Writes a PNG atomically. Throws FileError on failure.
+void write_png(const Image& image, const std::filesystem::path& path);
+/// Reads an 8-bit RGB or RGBA PNG (alpha dropped). Throws FileError naming the file and the problem.
+Image read_png(const std::filesystem::path& path);
+
+/// A perceptually ordered colour map (viridis-like), t in [0, 1] (clamped).
+Rgb8 colormap(double t);
+
+/// The texture as an image, highest row of the grid at the top.
+Image texture_image(const ScanGrid& grid);
+/// Radius as colour (near = dark, far = bright over the grid's radius range), void in grey, highest row at
+/// the top, shaded by the surface slope so relief is readable.
+Image depth_image(const ScanGrid& grid);
+/// Images side by side with a gap.
+Image side_by_side(const Image& left, const Image& right, int gap = 8, Rgb8 background = {32, 32, 32});
+
+}  // namespace scanmesh

@@ -1,0 +1,106 @@
+#pragma once
+// Continuous surfaces parameterized over grid index space (u, v), as the mesher sees them.
+//
+// A Surface answers, for any (u, v): the turntable-frame position in mm, the tangents dP/du and dP/dv,
+// the unit outward normal, the first fundamental form (E, F, G) and the principal curvatures. The mesher
+// takes a Surface, so it can run on an interpolated scan (GridSurface) or on an exact analytic shape.
+#include <array>
+#include <functional>
+#include <optional>
+
+#include "scanmesh/grid/scan_grid.hpp"
+
+namespace scanmesh {
+
+/// Differential geometry at one parameter point. Units: position in mm, tangents in mm per index unit,
+/// E, F, G in mm^2 per index unit^2, curvatures in 1/mm (positive where the surface bends away from the
+/// normal, i.e. convex seen from outside).
+struct SurfacePoint {
+  Vec3 position;
+  Vec3 du;      ///< dP/du
+  Vec3 dv;      ///< dP/dv
+  Vec3 normal;  ///< unit, outward (away from the axis for a star-shaped surface)
+  double E = 0, F = 0, G = 0;  ///< first fundamental form: ds^2 = E du^2 + 2F du dv + G dv^2
+  double L = 0, M = 0, N = 0;  ///< second fundamental form, against -normal (convex positive)
+  double k1 = 0, k2 = 0;       ///< principal curvatures, k1 >= k2
+  double mean_curvature() const noexcept { return 0.5 * (k1 + k2); }
+  double gaussian_curvature() const noexcept { return k1 * k2; }
+};
+
+/// A periodic-in-u surface over index space. u is wrapped by the implementation; v outside the domain or
+/// in a void area gives std::nullopt.
+class Surface {
+ public:
+  virtual ~Surface() = default;
+  virtual std::optional<SurfacePoint> evaluate(double u, double v) const = 0;
+  /// Position only; cheaper where an implementation can skip derivatives.
+  virtual std::optional<Vec3> position(double u, double v) const;
+  /// The parameter domain: u in [0, period_u()), v in [v_min(), v_max()].
+  virtual double period_u() const = 0;
+  virtual double v_min() const = 0;
+  virtual double v_max() const = 0;
+};
+
+/// Builds the full SurfacePoint of the cylindrical map P(u, v) = (r cos t, r sin t, z) with
+/// t = t0 + u * dt and z = z0 + v * dz, from r and its first and second partial derivatives in u and v.
+SurfacePoint cylindrical_surface_point(double theta, double dtheta_du, double z, double dz_dv, double r,
+                                       double r_u, double r_v, double r_uu, double r_uv, double r_vv);
+
+/// The interpolated scan: bicubic Catmull-Rom interpolation of the radius grid, periodic in u.
+/// It passes through every valid sample and is C1 across cells (C2 inside a cell).
+/// A query is answered where the four samples around (u, v) are valid; missing neighbours of the 4x4
+/// stencil (void or beyond the top and bottom rows) are extrapolated linearly from the valid ones, so the
+/// surface reaches up to the edge of every valid area.
+/// Accuracy on smooth shapes (tests/grid/surface_test.cpp asserts these): position error O(h^3),
+/// normal error O(h^2), curvature error O(h), with h the sample spacing.
+/// The grid is borrowed: it must outlive the surface and not change while the surface is used.
+class GridSurface final : public Surface {
+ public:
+  explicit GridSurface(const ScanGrid& grid);
+  std::optional<SurfacePoint> evaluate(double u, double v) const override;
+  std::optional<Vec3> position(double u, double v) const override;
+  /// Interpolated radius in mm, or nullopt in void.
+  std::optional<double> radius(double u, double v) const;
+  double period_u() const override { return grid_.n_angle(); }
+  double v_min() const override { return 0.0; }
+  double v_max() const override { return grid_.n_height() - 1; }
+  const ScanGrid& grid() const noexcept { return grid_; }
+
+ private:
+  struct Patch;  // the 4x4 radii around a cell, with extrapolated gaps
+  bool gather(double u, double v, Patch& patch) const;
+  const ScanGrid& grid_;
+};
+
+/// An exact star-shaped surface r = f(theta, z), given with its partial derivatives, laid over the same
+/// index space as a grid's metadata. For tests and analytic benchmarks.
+struct RadialFunction {
+  /// Returns {r, r_theta, r_z, r_thetatheta, r_thetaz, r_zz} at (theta, z), or nullopt where undefined.
+  std::function<std::optional<std::array<double, 6>>(double theta, double z)> eval;
+};
+
+class AnalyticSurface final : public Surface {
+ public:
+  AnalyticSurface(RadialFunction f, int n_angle, int n_height, GridMetadata meta);
+  std::optional<SurfacePoint> evaluate(double u, double v) const override;
+  double period_u() const override { return n_angle_; }
+  double v_min() const override { return 0.0; }
+  double v_max() const override { return n_height_ - 1; }
+
+  /// Samples the function at every cell centre into a grid with the same metadata (void where undefined).
+  ScanGrid sample() const;
+
+  static AnalyticSurface cylinder(double radius_mm, int n_angle, int n_height, GridMetadata meta);
+  static AnalyticSurface sphere(double radius_mm, int n_angle, int n_height, GridMetadata meta);
+  /// Surface of revolution r(z) = base + amplitude * sin(2 pi z / wavelength), with an angular ripple
+  /// ripple * cos(lobes * theta) added (0 keeps it a surface of revolution).
+  static AnalyticSurface bumpy(double base_mm, double amplitude_mm, double wavelength_mm, double ripple_mm,
+                               int lobes, int n_angle, int n_height, GridMetadata meta);
+
+ private:
+  RadialFunction f_;
+  int n_angle_, n_height_;
+  GridMetadata meta_;
+};
+
+}  // namespace scanmesh
