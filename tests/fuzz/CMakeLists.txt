@@ -1,0 +1,21 @@
+# libFuzzer targets, one per loader. Built with clang (preset "fuzz"); scripts/test runs each for a bounded
+# time from its seed corpus in tests/fuzz/corpus/<name>/.
+function(scanmesh_fuzzer name)
+  cmake_parse_arguments(ARG "" "" "SOURCES;DEPS" ${ARGN})
+  add_executable(${name} ${ARG_SOURCES})
+  target_link_libraries(${name} PRIVATE ${ARG_DEPS})
+  target_compile_options(${name} PRIVATE -fsanitize=fuzzer,address,undefined)
+  target_link_options(${name} PRIVATE -fsanitize=fuzzer,address,undefined)
+endfunction()
+
+# The libraries under test get coverage instrumentation too.
+foreach(lib scanmesh_grid scanmesh_sim)
+  target_compile_options(${lib} PRIVATE -fsanitize=fuzzer-no-link,address,undefined)
+endforeach()
+
+scanmesh_fuzzer(fuzz_scan_file SOURCES fuzz_scan_file.cpp DEPS scanmesh_grid)
+scanmesh_fuzzer(fuzz_echo_file SOURCES fuzz_echo_file.cpp DEPS scanmesh_grid)
+scanmesh_fuzzer(fuzz_line_set SOURCES fuzz_line_set.cpp DEPS scanmesh_grid)
+scanmesh_fuzzer(fuzz_png SOURCES fuzz_png.cpp DEPS scanmesh_grid)
+scanmesh_fuzzer(fuzz_obj SOURCES fuzz_obj.cpp DEPS scanmesh_sim)
+scanmesh_fuzzer(fuzz_ply SOURCES fuzz_ply.cpp DEPS scanmesh_sim)
