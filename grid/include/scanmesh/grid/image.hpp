@@ -2,6 +2,7 @@
 // RGB images for the pictures the product writes (previews, region maps, quality overlays), and PNG output.
 #include <cstdint>
 #include <filesystem>
+#include <span>
 #include <vector>
 
 #include "scanmesh/grid/scan_grid.hpp"
@@ -22,6 +23,8 @@ struct Image {
 void write_png(const Image& image, const std::filesystem::path& path);
 /// Reads an 8-bit RGB or RGBA PNG (alpha dropped). Throws FileError naming the file and the problem.
 Image read_png(const std::filesystem::path& path);
+/// Decodes PNG bytes; `source` names the input in errors.
+Image decode_png_bytes(std::span<const std::uint8_t> bytes, const std::filesystem::path& source);
 
 /// A perceptually ordered colour map (viridis-like), t in [0, 1] (clamped).
 Rgb8 colormap(double t);

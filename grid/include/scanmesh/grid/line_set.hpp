@@ -28,7 +28,7 @@ struct LineSet {
   static constexpr std::size_t kMaxPointsPerLine = 100000;
   static constexpr std::size_t kMaxFileBytes = 64u << 20;
 
-  int n_angle = ScanGrid::kDefaultSize;   ///< size of the grid the coordinates refer to
+  int n_angle = ScanGrid::kDefaultSize;  ///< size of the grid the coordinates refer to
   int n_height = ScanGrid::kDefaultSize;
   std::vector<AnimationLine> lines;
 

@@ -26,15 +26,15 @@ struct Rgb8 {
 
 /// Where the grid sits in space and where it came from.
 struct GridMetadata {
-  double angle_origin_rad = 0.0;    ///< theta of column u = 0
-  double angle_step_rad = 0.0;      ///< theta increment per column; 0 means 2*pi / n_angle
-  double height_origin_mm = 0.0;    ///< z of row v = 0
-  double height_step_mm = 0.5;      ///< z increment per row, > 0
-  std::string units = "mm";         ///< unit of radius and height; only "mm" is produced
-  std::string device_id;            ///< scanner or simulator identity that captured the grid
-  std::string calibration_id;       ///< identity of the calibration used, empty if none
-  std::string capture_time;         ///< ISO 8601 UTC, e.g. "2026-12-14T04:37:00Z"
-  std::string notes;                ///< free text for the operator
+  double angle_origin_rad = 0.0;  ///< theta of column u = 0
+  double angle_step_rad = 0.0;    ///< theta increment per column; 0 means 2*pi / n_angle
+  double height_origin_mm = 0.0;  ///< z of row v = 0
+  double height_step_mm = 0.5;    ///< z increment per row, > 0
+  std::string units = "mm";       ///< unit of radius and height; only "mm" is produced
+  std::string device_id;          ///< scanner or simulator identity that captured the grid
+  std::string calibration_id;     ///< identity of the calibration used, empty if none
+  std::string capture_time;       ///< ISO 8601 UTC, e.g. "2026-12-14T04:37:00Z"
+  std::string notes;              ///< free text for the operator
   friend bool operator==(const GridMetadata&, const GridMetadata&) = default;
 };
 

@@ -17,9 +17,9 @@ namespace scanmesh {
 /// normal, i.e. convex seen from outside).
 struct SurfacePoint {
   Vec3 position;
-  Vec3 du;      ///< dP/du
-  Vec3 dv;      ///< dP/dv
-  Vec3 normal;  ///< unit, outward (away from the axis for a star-shaped surface)
+  Vec3 du;                     ///< dP/du
+  Vec3 dv;                     ///< dP/dv
+  Vec3 normal;                 ///< unit, outward (away from the axis for a star-shaped surface)
   double E = 0, F = 0, G = 0;  ///< first fundamental form: ds^2 = E du^2 + 2F du dv + G dv^2
   double L = 0, M = 0, N = 0;  ///< second fundamental form, against -normal (convex positive)
   double k1 = 0, k2 = 0;       ///< principal curvatures, k1 >= k2

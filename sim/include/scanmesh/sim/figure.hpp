@@ -15,11 +15,11 @@ namespace scanmesh::sim {
 /// A triangle mesh with colour: per-vertex colours, or a texture image with a UV per triangle corner,
 /// or neither (then it is light grey clay).
 struct FigureMesh {
-  std::vector<Eigen::Vector3f> vertices;               ///< mm
+  std::vector<Eigen::Vector3f> vertices;                ///< mm
   std::vector<std::array<std::uint32_t, 3>> triangles;  ///< counter-clockwise seen from outside
-  std::vector<Rgb8> vertex_colors;                     ///< empty, or one per vertex
-  std::vector<Eigen::Vector2f> corner_uvs;             ///< empty, or 3 per triangle; (0,0) = image bottom-left
-  Image texture;                                       ///< used with corner_uvs
+  std::vector<Rgb8> vertex_colors;                      ///< empty, or one per vertex
+  std::vector<Eigen::Vector2f> corner_uvs;  ///< empty, or 3 per triangle; (0,0) = image bottom-left
+  Image texture;                            ///< used with corner_uvs
 
   /// Colour at barycentric (b1, b2) of triangle t (weight of corner 0 is 1 - b1 - b2).
   Rgb8 color_at(std::size_t t, float b1, float b2) const;

@@ -1,0 +1,267 @@
+#include "scanmesh/grid/scan_file.hpp"
+
+#include <zlib.h>
+
+#include <fmt/format.h>
+#include <array>
+#include <cmath>
+#include <limits>
+#include <nlohmann/json.hpp>
+
+#include "byte_io.hpp"
+#include "scanmesh/grid/atomic_file.hpp"
+#include "scanmesh/grid/error.hpp"
+
+namespace scanmesh {
+namespace {
+
+using detail::get_u32le;
+using detail::get_u64le;
+using detail::put_u32le;
+using detail::put_u64le;
+
+constexpr std::array<std::uint8_t, 8> kMagic = {0x89, 'S', 'C', 'A', 'N', 0x0D, 0x0A, 0x1A};
+constexpr std::uint32_t kMaxHeaderBytes = 1u << 20;
+// The largest file a valid header can describe: 16384^2 cells * 8 bytes plus headroom.
+constexpr std::uint64_t kMaxFileBytes =
+    std::uint64_t(ScanGrid::kMaxSize) * ScanGrid::kMaxSize * 8 + (2u << 20);
+
+std::uint32_t crc_of(const std::uint8_t* data, std::size_t n) {
+  uLong crc = crc32(0L, Z_NULL, 0);
+  while (n > 0) {  // zlib takes uInt lengths
+    const uInt chunk = uInt(std::min<std::size_t>(n, 1u << 30));
+    crc = crc32(crc, data, chunk);
+    data += chunk;
+    n -= chunk;
+  }
+  return std::uint32_t(crc);
+}
+
+void put_section(std::vector<std::uint8_t>& out, const char (&tag)[5], const std::uint8_t* data,
+                 std::size_t n) {
+  out.insert(out.end(), tag, tag + 4);
+  put_u64le(out, n);
+  if (n > 0) out.insert(out.end(), data, data + n);
+  put_u32le(out, crc_of(data, n));
+}
+
+nlohmann::json header_json(const ScanGrid& g) {
+  const auto& m = g.metadata();
+  return {{"n_angle", g.n_angle()},
+          {"n_height", g.n_height()},
+          {"angle_origin_rad", m.angle_origin_rad},
+          {"angle_step_rad", m.angle_step_rad},
+          {"height_origin_mm", m.height_origin_mm},
+          {"height_step_mm", m.height_step_mm},
+          {"units", m.units},
+          {"device_id", m.device_id},
+          {"calibration_id", m.calibration_id},
+          {"capture_time", m.capture_time},
+          {"notes", m.notes}};
+}
+
+// Reads bytes with a cursor; every read names what it wanted when the input ends.
+class Reader {
+ public:
+  Reader(std::span<const std::uint8_t> b, const std::filesystem::path& src) : b_(b), src_(src) {}
+  const std::uint8_t* take(std::uint64_t n, const char* what) {
+    if (n > b_.size() - pos_) {
+      throw FileError(src_, fmt::format("truncated: {} needs {} bytes at offset {} but only {} remain", what,
+                                        n, pos_, b_.size() - pos_));
+    }
+    const std::uint8_t* p = b_.data() + pos_;
+    pos_ += std::size_t(n);
+    return p;
+  }
+  std::size_t pos() const { return pos_; }
+  std::size_t remaining() const { return b_.size() - pos_; }
+
+ private:
+  std::span<const std::uint8_t> b_;
+  const std::filesystem::path& src_;
+  std::size_t pos_ = 0;
+};
+
+ScanGrid grid_from_header(const nlohmann::json& h, const std::filesystem::path& src) {
+  static const std::array<const char*, 11> known = {
+      "n_angle",        "n_height", "angle_origin_rad", "angle_step_rad", "height_origin_mm",
+      "height_step_mm", "units",    "device_id",        "calibration_id", "capture_time",
+      "notes"};
+  if (!h.is_object()) throw FileError(src, "header is not a JSON object");
+  for (const auto& [key, value] : h.items()) {
+    if (std::find_if(known.begin(), known.end(), [&](const char* k) { return key == k; }) == known.end()) {
+      throw FileError(src, fmt::format("header has unknown key \"{}\"", key));
+    }
+  }
+  auto integer = [&](const char* key) {
+    if (!h.contains(key) || !h[key].is_number_integer())
+      throw FileError(src, fmt::format("header key \"{}\" must be an integer", key));
+    const auto v = h[key].get<std::int64_t>();
+    if (v < 2 || v > ScanGrid::kMaxSize)
+      throw FileError(src, fmt::format("header {} = {} is outside 2..{}", key, v, ScanGrid::kMaxSize));
+    return int(v);
+  };
+  auto number = [&](const char* key) {
+    if (!h.contains(key) || !h[key].is_number())
+      throw FileError(src, fmt::format("header key \"{}\" must be a number", key));
+    return h[key].get<double>();
+  };
+  auto text = [&](const char* key) {
+    if (!h.contains(key) || !h[key].is_string())
+      throw FileError(src, fmt::format("header key \"{}\" must be a string", key));
+    return h[key].get<std::string>();
+  };
+  GridMetadata m;
+  m.angle_origin_rad = number("angle_origin_rad");
+  m.angle_step_rad = number("angle_step_rad");
+  m.height_origin_mm = number("height_origin_mm");
+  m.height_step_mm = number("height_step_mm");
+  m.units = text("units");
+  m.device_id = text("device_id");
+  m.calibration_id = text("calibration_id");
+  m.capture_time = text("capture_time");
+  m.notes = text("notes");
+  if (m.units != "mm")
+    throw FileError(src, fmt::format("header units \"{}\" are not supported (only \"mm\")", m.units));
+  if (!(m.angle_step_rad > 0.0)) throw FileError(src, "header angle_step_rad must be positive");
+  const int na = integer("n_angle"), nh = integer("n_height");
+  try {
+    return ScanGrid(na, nh, m);
+  } catch (const ArgumentError& e) {
+    throw FileError(src, std::string("inconsistent header: ") + e.what());
+  }
+}
+
+}  // namespace
+
+std::vector<std::uint8_t> encode_scan(const ScanGrid& g) {
+  const std::string header = header_json(g).dump();
+  const std::size_t n = g.cell_count();
+  std::vector<std::uint8_t> out(kMagic.begin(), kMagic.end());
+  out.reserve(16 + header.size() + 4 + n * 8 + 64);
+  put_u32le(out, kScanFormatVersion);
+  put_u32le(out, std::uint32_t(header.size()));
+  out.insert(out.end(), header.begin(), header.end());
+  put_u32le(out, crc_of(reinterpret_cast<const std::uint8_t*>(header.data()), header.size()));
+
+  std::vector<std::uint8_t> buf(n * 4);
+  const auto radii = g.radii();
+  const auto mask = g.mask();
+  for (std::size_t i = 0; i < n; ++i) {
+    detail::put_f32le(&buf[i * 4], mask[i] ? radii[i] : std::numeric_limits<float>::quiet_NaN());
+  }
+  put_section(out, "RADI", buf.data(), buf.size());
+  put_section(out, "MASK", mask.data(), mask.size());
+  const auto tex = g.texels();
+  buf.resize(n * 3);
+  for (std::size_t i = 0; i < n; ++i) {
+    buf[3 * i] = tex[i].r;
+    buf[3 * i + 1] = tex[i].g;
+    buf[3 * i + 2] = tex[i].b;
+  }
+  put_section(out, "TEXR", buf.data(), buf.size());
+  put_section(out, "END ", nullptr, 0);
+  return out;
+}
+
+ScanGrid decode_scan(std::span<const std::uint8_t> bytes, const std::filesystem::path& src) {
+  Reader in(bytes, src);
+  const std::uint8_t* magic = in.take(8, "the signature");
+  if (!std::equal(kMagic.begin(), kMagic.end(), magic))
+    throw FileError(src, "not a .scan file (signature missing)");
+  const std::uint32_t version = get_u32le(in.take(4, "the format version"));
+  if (version != kScanFormatVersion) {
+    throw FileError(src, fmt::format("format version {} is not supported (this build reads version {})",
+                                     version, kScanFormatVersion));
+  }
+  const std::uint32_t hlen = get_u32le(in.take(4, "the header length"));
+  if (hlen > kMaxHeaderBytes)
+    throw FileError(src, fmt::format("header length {} exceeds the {} byte limit", hlen, kMaxHeaderBytes));
+  const std::uint8_t* hbytes = in.take(hlen, "the header");
+  if (get_u32le(in.take(4, "the header checksum")) != crc_of(hbytes, hlen))
+    throw FileError(src, "header checksum mismatch (file corrupt)");
+  nlohmann::json h = nlohmann::json::parse(hbytes, hbytes + hlen, nullptr, false);
+  if (h.is_discarded()) throw FileError(src, "header is not valid JSON");
+  ScanGrid g = grid_from_header(h, src);
+  const std::size_t n = g.cell_count();
+
+  bool seen_radi = false, seen_mask = false, seen_texr = false;
+  const std::uint8_t* radi = nullptr;
+  for (;;) {
+    const std::size_t at = in.pos();
+    const std::uint8_t* tagp = in.take(4, "a section tag");
+    const std::string tag(reinterpret_cast<const char*>(tagp), 4);
+    const std::uint64_t len = get_u64le(in.take(8, "a section length"));
+    if (len > in.remaining()) {
+      throw FileError(
+          src, fmt::format("truncated: section \"{}\" at offset {} declares {} bytes but only {} remain", tag,
+                           at, len, in.remaining()));
+    }
+    const std::uint8_t* data = in.take(len, "a section");
+    const std::uint32_t crc = get_u32le(in.take(4, "a section checksum"));
+    if (crc != crc_of(data, std::size_t(len))) {
+      throw FileError(src,
+                      fmt::format("section \"{}\" at offset {}: checksum mismatch (file corrupt)", tag, at));
+    }
+    auto expect = [&](bool& seen, std::uint64_t size) {
+      if (seen) throw FileError(src, fmt::format("section \"{}\" appears twice", tag));
+      if (len != size)
+        throw FileError(src, fmt::format("section \"{}\" holds {} bytes; the header's {} x {} grid needs {}",
+                                         tag, len, g.n_angle(), g.n_height(), size));
+      seen = true;
+    };
+    if (tag == "END ") break;
+    if (tag == "RADI") {
+      expect(seen_radi, std::uint64_t(n) * 4);
+      radi = data;
+    } else if (tag == "MASK") {
+      expect(seen_mask, n);
+      for (std::size_t i = 0; i < n; ++i) {
+        if (data[i] > 1)
+          throw FileError(src, fmt::format("mask value {} at cell {} is neither 0 nor 1", data[i], i));
+      }
+      // Applied with the radii below, once both are known.
+      if (radi == nullptr) {
+        // MASK before RADI is not the order this format writes.
+        throw FileError(src, "section \"MASK\" comes before \"RADI\"");
+      }
+      for (std::size_t i = 0; i < n; ++i) {
+        const int iu = int(i % std::size_t(g.n_angle())), iv = int(i / std::size_t(g.n_angle()));
+        if (data[i] == 0) continue;
+        const float r = detail::get_f32le(radi + 4 * i);
+        if (!std::isfinite(r) || r < 0.0f) {
+          throw FileError(
+              src, fmt::format(
+                       "cell ({}, {}) is marked valid but its radius {} is not a finite, non-negative number",
+                       iu, iv, r));
+        }
+        g.set_radius(iu, iv, r);
+      }
+    } else if (tag == "TEXR") {
+      expect(seen_texr, std::uint64_t(n) * 3);
+      auto tex = g.texels();
+      for (std::size_t i = 0; i < n; ++i) tex[i] = Rgb8{data[3 * i], data[3 * i + 1], data[3 * i + 2]};
+    } else if (tag[0] >= 'a' && tag[0] <= 'z') {
+      continue;  // optional section from a later writer: skipped
+    } else {
+      throw FileError(src, fmt::format("unknown required section \"{}\" at offset {}", tag, at));
+    }
+  }
+  if (!seen_radi || !seen_mask || !seen_texr) {
+    throw FileError(src, fmt::format("incomplete: missing section{}{}{}", seen_radi ? "" : " RADI",
+                                     seen_mask ? "" : " MASK", seen_texr ? "" : " TEXR"));
+  }
+  if (in.remaining() != 0)
+    throw FileError(src, fmt::format("{} unexpected bytes after the END section", in.remaining()));
+  return g;
+}
+
+void save_scan(const ScanGrid& grid, const std::filesystem::path& path) {
+  atomic_write_file(path, encode_scan(grid));
+}
+
+ScanGrid load_scan(const std::filesystem::path& path) {
+  return decode_scan(read_file_bytes(path, kMaxFileBytes), path);
+}
+
+}  // namespace scanmesh

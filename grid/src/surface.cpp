@@ -1,0 +1,226 @@
+#include "scanmesh/grid/surface.hpp"
+
+#include <cmath>
+#include <numbers>
+
+#include "scanmesh/grid/error.hpp"
+
+namespace scanmesh {
+
+std::optional<Vec3> Surface::position(double u, double v) const {
+  auto p = evaluate(u, v);
+  if (!p) return std::nullopt;
+  return p->position;
+}
+
+SurfacePoint cylindrical_surface_point(double theta, double a, double z, double b, double r, double r_u,
+                                       double r_v, double r_uu, double r_uv, double r_vv) {
+  const Vec3 er(std::cos(theta), std::sin(theta), 0.0);
+  const Vec3 et(-std::sin(theta), std::cos(theta), 0.0);
+  const Vec3 ez(0.0, 0.0, 1.0);
+  SurfacePoint s;
+  s.position = r * er + z * ez;
+  s.du = r_u * er + r * a * et;
+  s.dv = r_v * er + b * ez;
+  const Vec3 uu = (r_uu - r * a * a) * er + 2.0 * r_u * a * et;
+  const Vec3 uv = r_uv * er + r_v * a * et;
+  const Vec3 vv = r_vv * er;
+  const Vec3 cross = s.du.cross(s.dv);
+  const double len = cross.norm();
+  s.normal = len > 0.0 ? Vec3(cross / len) : er;
+  s.E = s.du.dot(s.du);
+  s.F = s.du.dot(s.dv);
+  s.G = s.dv.dot(s.dv);
+  s.L = -uu.dot(s.normal);
+  s.M = -uv.dot(s.normal);
+  s.N = -vv.dot(s.normal);
+  const double det = s.E * s.G - s.F * s.F;
+  if (det > 0.0) {
+    const double H = (s.E * s.N - 2.0 * s.F * s.M + s.G * s.L) / (2.0 * det);
+    const double K = (s.L * s.N - s.M * s.M) / det;
+    const double d = std::sqrt(std::max(0.0, H * H - K));
+    s.k1 = H + d;
+    s.k2 = H - d;
+  }
+  return s;
+}
+
+// ---------------------------------------------------------------------------------------------------
+// GridSurface
+
+namespace {
+
+// Catmull-Rom weights and their first and second derivatives at t in [0, 1].
+struct CubicWeights {
+  double w[4], d1[4], d2[4];
+  explicit CubicWeights(double t) {
+    const double t2 = t * t, t3 = t2 * t;
+    w[0] = 0.5 * (-t + 2 * t2 - t3);
+    w[1] = 0.5 * (2 - 5 * t2 + 3 * t3);
+    w[2] = 0.5 * (t + 4 * t2 - 3 * t3);
+    w[3] = 0.5 * (-t2 + t3);
+    d1[0] = 0.5 * (-1 + 4 * t - 3 * t2);
+    d1[1] = 0.5 * (-10 * t + 9 * t2);
+    d1[2] = 0.5 * (1 + 8 * t - 9 * t2);
+    d1[3] = 0.5 * (-2 * t + 3 * t2);
+    d2[0] = 0.5 * (4 - 6 * t);
+    d2[1] = 0.5 * (-10 + 18 * t);
+    d2[2] = 0.5 * (8 - 18 * t);
+    d2[3] = 0.5 * (-2 + 6 * t);
+  }
+};
+
+}  // namespace
+
+struct GridSurface::Patch {
+  double r[4][4];  // r[j][i]: row v0 - 1 + j, column u0 - 1 + i
+  int u0 = 0, v0 = 0;
+  double tu = 0, tv = 0;
+};
+
+GridSurface::GridSurface(const ScanGrid& grid) : grid_(grid) {}
+
+bool GridSurface::gather(double u, double v, Patch& p) const {
+  const int nh = grid_.n_height();
+  if (!std::isfinite(u) || !std::isfinite(v) || v < 0.0 || v > nh - 1) return false;
+  const double fu = std::floor(u);
+  p.u0 = grid_.wrap_u(int(std::fmod(fu, double(grid_.n_angle()))));
+  p.tu = u - fu;
+  p.v0 = std::min(int(std::floor(v)), nh - 2);
+  p.tv = v - p.v0;
+  bool have[4][4];
+  for (int j = 0; j < 4; ++j) {
+    const int iv = p.v0 - 1 + j;
+    for (int i = 0; i < 4; ++i) {
+      const int iu = p.u0 - 1 + i;
+      have[j][i] = iv >= 0 && iv < nh && grid_.valid(iu, iv);
+      if (have[j][i]) p.r[j][i] = grid_.radius(iu, iv);
+    }
+  }
+  if (!have[1][1] || !have[1][2] || !have[2][1] || !have[2][2]) return false;
+  // Gaps in the stencil: linear extrapolation, first along u in the two core rows, then along v.
+  for (int j = 1; j <= 2; ++j) {
+    if (!have[j][0]) p.r[j][0] = 2 * p.r[j][1] - p.r[j][2];
+    if (!have[j][3]) p.r[j][3] = 2 * p.r[j][2] - p.r[j][1];
+  }
+  for (int i = 0; i < 4; ++i) {
+    if (!have[0][i]) p.r[0][i] = 2 * p.r[1][i] - p.r[2][i];
+    if (!have[3][i]) p.r[3][i] = 2 * p.r[2][i] - p.r[1][i];
+  }
+  return true;
+}
+
+std::optional<double> GridSurface::radius(double u, double v) const {
+  Patch p;
+  if (!gather(u, v, p)) return std::nullopt;
+  const CubicWeights wu(p.tu), wv(p.tv);
+  double r = 0;
+  for (int j = 0; j < 4; ++j) {
+    double row = 0;
+    for (int i = 0; i < 4; ++i) row += wu.w[i] * p.r[j][i];
+    r += wv.w[j] * row;
+  }
+  return r;
+}
+
+std::optional<Vec3> GridSurface::position(double u, double v) const {
+  const auto r = radius(u, v);
+  if (!r) return std::nullopt;
+  return grid_.point(u, v, *r);
+}
+
+std::optional<SurfacePoint> GridSurface::evaluate(double u, double v) const {
+  Patch p;
+  if (!gather(u, v, p)) return std::nullopt;
+  const CubicWeights wu(p.tu), wv(p.tv);
+  double r = 0, r_u = 0, r_v = 0, r_uu = 0, r_uv = 0, r_vv = 0;
+  for (int j = 0; j < 4; ++j) {
+    double row = 0, row_u = 0, row_uu = 0;
+    for (int i = 0; i < 4; ++i) {
+      row += wu.w[i] * p.r[j][i];
+      row_u += wu.d1[i] * p.r[j][i];
+      row_uu += wu.d2[i] * p.r[j][i];
+    }
+    r += wv.w[j] * row;
+    r_v += wv.d1[j] * row;
+    r_vv += wv.d2[j] * row;
+    r_u += wv.w[j] * row_u;
+    r_uv += wv.d1[j] * row_u;
+    r_uu += wv.w[j] * row_uu;
+  }
+  const auto& m = grid_.metadata();
+  return cylindrical_surface_point(grid_.angle_at(u), m.angle_step_rad, grid_.height_at(v), m.height_step_mm,
+                                   r, r_u, r_v, r_uu, r_uv, r_vv);
+}
+
+// ---------------------------------------------------------------------------------------------------
+// AnalyticSurface
+
+AnalyticSurface::AnalyticSurface(RadialFunction f, int n_angle, int n_height, GridMetadata meta)
+    : f_(std::move(f)), n_angle_(n_angle), n_height_(n_height), meta_(std::move(meta)) {
+  // Validates the layout and fills a default angle step exactly as a grid would.
+  meta_ = ScanGrid(n_angle, 2, meta_).metadata();
+  if (n_height < 2 || n_height > ScanGrid::kMaxSize)
+    throw ArgumentError("analytic surface height count out of range");
+}
+
+std::optional<SurfacePoint> AnalyticSurface::evaluate(double u, double v) const {
+  if (!std::isfinite(u) || !std::isfinite(v) || v < 0.0 || v > n_height_ - 1) return std::nullopt;
+  const double a = meta_.angle_step_rad, b = meta_.height_step_mm;
+  const double theta = meta_.angle_origin_rad + u * a;
+  const double z = meta_.height_origin_mm + v * b;
+  const auto d = f_.eval(theta, z);
+  if (!d) return std::nullopt;
+  const auto& [r, rt, rz, rtt, rtz, rzz] = *d;
+  return cylindrical_surface_point(theta, a, z, b, r, rt * a, rz * b, rtt * a * a, rtz * a * b, rzz * b * b);
+}
+
+ScanGrid AnalyticSurface::sample() const {
+  ScanGrid g(n_angle_, n_height_, meta_);
+  for (int iv = 0; iv < n_height_; ++iv) {
+    for (int iu = 0; iu < n_angle_; ++iu) {
+      const auto d = f_.eval(g.angle_at(iu), g.height_at(iv));
+      if (d && (*d)[0] >= 0.0) g.set_radius(iu, iv, float((*d)[0]));
+    }
+  }
+  return g;
+}
+
+AnalyticSurface AnalyticSurface::cylinder(double radius_mm, int n_angle, int n_height, GridMetadata meta) {
+  RadialFunction f{[radius_mm](double, double) -> std::optional<std::array<double, 6>> {
+    return std::array<double, 6>{radius_mm, 0, 0, 0, 0, 0};
+  }};
+  return AnalyticSurface(std::move(f), n_angle, n_height, std::move(meta));
+}
+
+AnalyticSurface AnalyticSurface::sphere(double radius_mm, int n_angle, int n_height, GridMetadata meta) {
+  const double zc = meta.height_origin_mm + 0.5 * (n_height - 1) * meta.height_step_mm;
+  RadialFunction f{[radius_mm, zc](double, double z) -> std::optional<std::array<double, 6>> {
+    const double dz = z - zc;
+    const double r2 = radius_mm * radius_mm - dz * dz;
+    if (r2 <= 0.0) return std::nullopt;
+    const double r = std::sqrt(r2);
+    return std::array<double, 6>{r, 0, -dz / r, 0, 0, -radius_mm * radius_mm / (r2 * r)};
+  }};
+  return AnalyticSurface(std::move(f), n_angle, n_height, std::move(meta));
+}
+
+AnalyticSurface AnalyticSurface::bumpy(double base_mm, double amplitude_mm, double wavelength_mm,
+                                       double ripple_mm, int lobes, int n_angle, int n_height,
+                                       GridMetadata meta) {
+  const double w = 2.0 * std::numbers::pi / wavelength_mm;
+  const double k = lobes;
+  RadialFunction f{[=](double theta, double z) -> std::optional<std::array<double, 6>> {
+    const double s = std::sin(w * z), c = std::cos(w * z);
+    const double sk = std::sin(k * theta), ck = std::cos(k * theta);
+    return std::array<double, 6>{base_mm + amplitude_mm * s + ripple_mm * ck,
+                                 -ripple_mm * k * sk,
+                                 amplitude_mm * w * c,
+                                 -ripple_mm * k * k * ck,
+                                 0.0,
+                                 -amplitude_mm * w * w * s};
+  }};
+  return AnalyticSurface(std::move(f), n_angle, n_height, std::move(meta));
+}
+
+}  // namespace scanmesh
