@@ -20,7 +20,7 @@ scanmesh_test(grid_tests
     grid/echo_file_test.cpp
     grid/line_set_test.cpp
     grid/image_test.cpp
-  DEPS scanmesh_grid)
+  DEPS scanmesh_grid ZLIB::ZLIB)
 
 scanmesh_test(sim_tests
   SOURCES

@@ -173,8 +173,10 @@ EchoExport encode_echo(const ScanGrid& g) {
   header += fmt::format("LGMIN=0\nLGMAX={}\nLTMIN=0\nLTMAX={}\n", g.n_angle() - 1, g.n_height() - 1);
   header += fmt::format("LGINCR={}\nLTINCR={}\n", std::llround(m.angle_step_rad * 1e6), ltincr);
   header += fmt::format("RSHIFT={}\n", shift);
-  if (!std::isnan(rmin))
-    header += fmt::format("RMIN={}\nRMAX={}\n", std::llround(rmin * 1000.0), std::llround(rmax * 1000.0));
+  if (!std::isnan(rmin)) {  // in um, as stored (quantized)
+    auto stored = [&](float r) { return std::llround(double(r) * 1000.0 / q_um) << shift; };
+    header += fmt::format("RMIN={}\nRMAX={}\n", stored(rmin), stored(rmax));
+  }
   header += "DATA=\n";
   out.bytes.assign(header.begin(), header.end());
   out.bytes.reserve(header.size() + g.cell_count() * 2);

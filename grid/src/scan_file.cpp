@@ -82,7 +82,9 @@ class Reader {
   std::size_t pos_ = 0;
 };
 
-ScanGrid grid_from_header(const nlohmann::json& h, const std::filesystem::path& src) {
+// `available` is what the file holds after the header: a grid is only allocated once the file is known to be
+// large enough to fill it.
+ScanGrid grid_from_header(const nlohmann::json& h, std::size_t available, const std::filesystem::path& src) {
   static const std::array<const char*, 11> known = {
       "n_angle",        "n_height", "angle_origin_rad", "angle_step_rad", "height_origin_mm",
       "height_step_mm", "units",    "device_id",        "calibration_id", "capture_time",
@@ -125,6 +127,13 @@ ScanGrid grid_from_header(const nlohmann::json& h, const std::filesystem::path& 
     throw FileError(src, fmt::format("header units \"{}\" are not supported (only \"mm\")", m.units));
   if (!(m.angle_step_rad > 0.0)) throw FileError(src, "header angle_step_rad must be positive");
   const int na = integer("n_angle"), nh = integer("n_height");
+  // RADI (4 bytes a cell), MASK (1), TEXR (3), each section with 16 bytes of framing, and END.
+  const std::uint64_t need = std::uint64_t(na) * std::uint64_t(nh) * 8 + 4 * 16;
+  if (need > available) {
+    throw FileError(
+        src, fmt::format("truncated: a {} x {} grid needs {} bytes after the header, the file has {}", na, nh,
+                         need, available));
+  }
   try {
     return ScanGrid(na, nh, m);
   } catch (const ArgumentError& e) {
@@ -182,7 +191,7 @@ ScanGrid decode_scan(std::span<const std::uint8_t> bytes, const std::filesystem:
     throw FileError(src, "header checksum mismatch (file corrupt)");
   nlohmann::json h = nlohmann::json::parse(hbytes, hbytes + hlen, nullptr, false);
   if (h.is_discarded()) throw FileError(src, "header is not valid JSON");
-  ScanGrid g = grid_from_header(h, src);
+  ScanGrid g = grid_from_header(h, in.remaining(), src);
   const std::size_t n = g.cell_count();
 
   bool seen_radi = false, seen_mask = false, seen_texr = false;

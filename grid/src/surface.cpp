@@ -1,5 +1,6 @@
 #include "scanmesh/grid/surface.hpp"
 
+#include <Eigen/Geometry>
 #include <cmath>
 #include <numbers>
 
