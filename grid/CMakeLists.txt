@@ -9,5 +9,6 @@ scanmesh_library(scanmesh_grid
     src/echo_file.cpp
     src/line_set.cpp
     src/image.cpp
+    src/grid_file.cpp
   PUBLIC_DEPS Eigen3::Eigen
   PRIVATE_DEPS nlohmann_json::nlohmann_json ZLIB::ZLIB PNG::PNG fmt::fmt)

@@ -211,6 +211,37 @@ Image depth_image(const ScanGrid& g) {
   return img;
 }
 
+void draw_line_set(Image& img, const LineSet& set, Rgb8 colour, int thickness) {
+  if (img.width == 0 || img.height == 0) return;
+  const double sx = double(img.width) / set.n_angle;
+  const double sy = double(img.height) / set.n_height;
+  auto plot = [&](double u, double v) {
+    const double x = u * sx, y = (set.n_height - 1 - v) * sy;
+    const int r = thickness / 2;
+    for (int dy = -r; dy <= r; ++dy) {
+      for (int dx = -r; dx <= r; ++dx) {
+        const int py = int(std::lround(y)) + dy;
+        if (py < 0 || py >= img.height) continue;
+        const int px = ((int(std::lround(x)) + dx) % img.width + img.width) % img.width;
+        img.at(px, py) = colour;
+      }
+    }
+  };
+  for (const auto& line : set.lines) {
+    const std::size_t n = line.points.size();
+    const std::size_t pieces = line.closed ? n : n - 1;
+    for (std::size_t i = 0; i < pieces; ++i) {
+      const Vec2 a = line.points[i], b = line.points[(i + 1) % n];
+      const double len = std::max(std::abs(b.x() - a.x()) * sx, std::abs(b.y() - a.y()) * sy);
+      const int steps = std::max(1, int(std::ceil(len * 2.0)));
+      for (int k = 0; k <= steps; ++k) {
+        const Vec2 p = a + (b - a) * (double(k) / steps);
+        plot(p.x(), p.y());
+      }
+    }
+  }
+}
+
 Image side_by_side(const Image& a, const Image& b, int gap, Rgb8 background) {
   Image out(a.width + gap + b.width, std::max(a.height, b.height), background);
   for (int y = 0; y < a.height; ++y) {

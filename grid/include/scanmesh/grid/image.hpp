@@ -5,6 +5,7 @@
 #include <span>
 #include <vector>
 
+#include "scanmesh/grid/line_set.hpp"
 #include "scanmesh/grid/scan_grid.hpp"
 
 namespace scanmesh {
@@ -34,6 +35,9 @@ Image texture_image(const ScanGrid& grid);
 /// Radius as colour (near = dark, far = bright over the grid's radius range), void in grey, highest row at
 /// the top, shaded by the surface slope so relief is readable.
 Image depth_image(const ScanGrid& grid);
+/// Draws the lines over a picture of the grid they refer to (any picture size; coordinates are scaled),
+/// wrapping around the angle seam, `thickness` pixels wide.
+void draw_line_set(Image& image, const LineSet& lines, Rgb8 colour, int thickness = 1);
 /// Images side by side with a gap.
 Image side_by_side(const Image& left, const Image& right, int gap = 8, Rgb8 background = {32, 32, 32});
 

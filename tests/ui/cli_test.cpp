@@ -1,0 +1,167 @@
+#include "scanmesh/ui/cli.hpp"
+
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+#include "grid/test_grids.hpp"
+#include "scanmesh/grid/echo_file.hpp"
+#include "scanmesh/grid/image.hpp"
+#include "scanmesh/grid/line_set.hpp"
+#include "scanmesh/grid/scan_file.hpp"
+
+namespace scanmesh::ui {
+namespace {
+
+struct Result {
+  int code;
+  std::string out, err;
+};
+
+Result run(std::vector<std::string> args) {
+  std::ostringstream out, err;
+  const int code = run_cli(args, out, err);
+  return {code, out.str(), err.str()};
+}
+
+// Exactly one line on stderr, naming what is wrong.
+void expect_one_line_error(const Result& r, int code, const std::string& words) {
+  EXPECT_EQ(r.code, code) << r.err;
+  EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+  EXPECT_EQ(r.err.rfind("scanmesh: error: ", 0), 0u) << r.err;
+  EXPECT_NE(r.err.find(words), std::string::npos) << r.err;
+}
+
+TEST(Cli, EveryVerbHasHelp) {
+  for (const auto& verb : std::vector<std::vector<std::string>>{{"figure", "list"},
+                                                                {"sim", "ideal-scan"},
+                                                                {"scan-info"},
+                                                                {"convert"},
+                                                                {"preview"},
+                                                                {"demo"}}) {
+    auto args = verb;
+    args.push_back("--help");
+    const Result r = run(args);
+    EXPECT_EQ(r.code, kExitOk) << verb.back();
+    EXPECT_NE(r.out.find(verb.back()), std::string::npos) << r.out;
+    EXPECT_NE(r.out.find("Usage"), std::string::npos) << r.out;
+  }
+  const Result top = run({"--help"});
+  for (const char* verb : {"figure", "sim", "scan-info", "convert", "preview", "demo"}) {
+    EXPECT_NE(top.out.find(verb), std::string::npos) << verb;
+  }
+}
+
+TEST(Cli, UsageErrorsExitTwo) {
+  expect_one_line_error(run({}), kExitUsage, "subcommand");
+  expect_one_line_error(run({"mesh-it"}), kExitUsage, "mesh-it");
+  expect_one_line_error(run({"scan-info"}), kExitUsage, "FILE");
+  expect_one_line_error(run({"sim", "ideal-scan", "-o", "x.scan", "--n-angle", "2"}), kExitUsage, "--n-angle");
+  expect_one_line_error(run({"sim", "ideal-scan", "-o", "x.scan", "--figure", "teapot"}), kExitUsage, "teapot");
+}
+
+TEST(Cli, ScanInfoTableAndJson) {
+  const auto dir = testing::temp_dir("cli-info");
+  save_scan(testing::varied_grid(), dir / "g.scan");
+  const Result table = run({"scan-info", (dir / "g.scan").string()});
+  ASSERT_EQ(table.code, kExitOk) << table.err;
+  EXPECT_NE(table.out.find("64 angles x 48 heights"), std::string::npos) << table.out;
+  EXPECT_NE(table.out.find("cal-2026-12-01"), std::string::npos);
+  const Result json = run({"scan-info", (dir / "g.scan").string(), "--json"});
+  ASSERT_EQ(json.code, kExitOk);
+  const auto j = nlohmann::json::parse(json.out);
+  EXPECT_EQ(j["n_angle"], 64);
+  EXPECT_EQ(j["format"], "scan");
+  EXPECT_NEAR(j["valid_share"].get<double>(), 1.0 - 9.0 * 6.0 / (64 * 48), 1e-12);
+  EXPECT_GE(j["radius_min_mm"].get<double>(), 40.0);
+  EXPECT_LE(j["radius_max_mm"].get<double>(), 140.0);
+}
+
+TEST(Cli, BadFilesExitThreeNamingTheFile) {
+  const auto dir = testing::temp_dir("cli-bad");
+  expect_one_line_error(run({"scan-info", (dir / "none.scan").string()}), kExitInput, "none.scan");
+  std::ofstream(dir / "junk.scan") << "junk";
+  expect_one_line_error(run({"scan-info", (dir / "junk.scan").string()}), kExitInput,
+                        "is neither a .scan file nor a Cyberware Echo file");
+  save_scan(testing::varied_grid(), dir / "g.scan");
+  expect_one_line_error(run({"convert", (dir / "g.scan").string(), (dir / "g.obj").string()}), kExitInput,
+                        "unknown extension \".obj\"");
+}
+
+TEST(Cli, ConvertBothWaysWarnsAboutLosses) {
+  const auto dir = testing::temp_dir("cli-convert");
+  const ScanGrid g = testing::varied_grid();
+  save_scan(g, dir / "g.scan");
+  const Result to_echo = run({"convert", (dir / "g.scan").string(), (dir / "g.echo").string()});
+  ASSERT_EQ(to_echo.code, kExitOk) << to_echo.err;
+  EXPECT_NE(to_echo.err.find("scanmesh: warning: not kept: texture"), std::string::npos) << to_echo.err;
+  const Result back = run({"convert", (dir / "g.echo").string(), (dir / "back.scan").string()});
+  ASSERT_EQ(back.code, kExitOk) << back.err;
+  EXPECT_TRUE(back.err.empty());
+  const ScanGrid b = load_scan(dir / "back.scan");
+  EXPECT_EQ(b.n_angle(), g.n_angle());
+  EXPECT_EQ(b.mask().size(), g.mask().size());
+  EXPECT_TRUE(std::equal(b.mask().begin(), b.mask().end(), g.mask().begin()));
+}
+
+TEST(Cli, PreviewIsDepthBesideTexture) {
+  const auto dir = testing::temp_dir("cli-preview");
+  save_scan(testing::varied_grid(), dir / "g.scan");
+  const Result r = run({"preview", (dir / "g.scan").string(), "-o", (dir / "p.png").string()});
+  ASSERT_EQ(r.code, kExitOk) << r.err;
+  const Image img = read_png(dir / "p.png");
+  EXPECT_EQ(img.width, 64 + 8 + 64);
+  EXPECT_EQ(img.height, 48);
+  // The texture half holds the grid's texture, top row = highest grid row.
+  EXPECT_EQ(img.at(72 + 5, 0), (Rgb8{20, 47 * 5, 5 ^ 47}));
+}
+
+TEST(Cli, FigureListAndIdealScan) {
+  const Result list = run({"figure", "list", "--json"});
+  ASSERT_EQ(list.code, kExitOk);
+  const auto j = nlohmann::json::parse(list.out);
+  bool has_head = false;
+  for (const auto& f : j) has_head = has_head || f["name"] == "head";
+  EXPECT_TRUE(has_head);
+
+  const auto dir = testing::temp_dir("cli-sim");
+  const Result scan = run({"sim", "ideal-scan", "--figure", "calibration-cylinder", "--n-angle", "64", "--n-height",
+                           "64", "--height-step", "4", "-o", (dir / "c.scan").string()});
+  ASSERT_EQ(scan.code, kExitOk) << scan.err;
+  const ScanGrid g = load_scan(dir / "c.scan");
+  EXPECT_EQ(g.n_angle(), 64);
+  EXPECT_NE(g.metadata().notes.find("calibration-cylinder"), std::string::npos);
+  const auto [lo, hi] = g.radius_range();
+  EXPECT_NEAR(lo, 60.0, 0.05);
+  EXPECT_NEAR(hi, 60.0, 0.05);
+}
+
+TEST(Cli, IdealScanOfTheHeadWritesItsLines) {
+  const auto dir = testing::temp_dir("cli-head");
+  const Result r = run({"sim", "ideal-scan", "-o", (dir / "h.scan").string(), "--lines", (dir / "h.json").string()});
+  ASSERT_EQ(r.code, kExitOk) << r.err;
+  const LineSet lines = load_line_set(dir / "h.json");
+  EXPECT_NE(lines.find("mouth"), nullptr);
+  EXPECT_EQ(lines.n_angle, 512);
+  expect_one_line_error(run({"sim", "ideal-scan", "--figure", "calibration-sphere", "-o", (dir / "s.scan").string(),
+                             "--lines", (dir / "s.json").string()}),
+                        kExitUsage, "only the built-in head has default animation lines");
+}
+
+TEST(Cli, DemoWritesEveryResult) {
+  const auto dir = testing::temp_dir("cli-demo");
+  const Result r = run({"demo", "-o", dir.string()});
+  ASSERT_EQ(r.code, kExitOk) << r.err;
+  for (const char* f : {"head.scan", "head.echo", "head.lines.json", "head-preview.png", "head-lines.png"}) {
+    EXPECT_TRUE(std::filesystem::exists(dir / f)) << f;
+    EXPECT_NE(r.out.find(f), std::string::npos) << f;
+  }
+  const ScanGrid g = load_scan(dir / "head.scan");
+  EXPECT_GT(g.valid_share(), 0.3);
+}
+
+}  // namespace
+}  // namespace scanmesh::ui

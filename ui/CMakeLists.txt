@@ -1,0 +1,13 @@
+# scanmesh_ui: the `scanmesh` command line (and, later, the web server). No algorithms live here.
+scanmesh_library(scanmesh_ui
+  SOURCES
+    src/cli.cpp
+    src/grid_commands.cpp
+    src/sim_commands.cpp
+    src/demo_command.cpp
+  PUBLIC_DEPS scanmesh_sim scanmesh_grid
+  PRIVATE_DEPS CLI11::CLI11 nlohmann_json::nlohmann_json fmt::fmt)
+
+add_executable(scanmesh src/main.cpp)
+target_link_libraries(scanmesh PRIVATE scanmesh_ui)
+scanmesh_target_defaults(scanmesh)

@@ -1,0 +1,53 @@
+#include "scanmesh/ui/cli.hpp"
+
+#include <fmt/format.h>
+
+#include <iostream>
+
+#include "commands.hpp"
+#include "scanmesh/grid/error.hpp"
+
+namespace scanmesh::ui {
+
+int run_cli(const std::vector<std::string>& args, std::ostream& out, std::ostream& err) {
+  CLI::App app{"scanmesh: cylindrical laser scanner and animation mesher", "scanmesh"};
+  app.require_subcommand(1);
+  app.set_version_flag("--version", "scanmesh 0.1.0");
+  Action action;
+  add_sim_commands(app, action);
+  add_grid_commands(app, action);
+  add_demo_command(app, action);
+
+  std::vector<std::string> reversed(args.rbegin(), args.rend());  // CLI11 consumes from the back
+  try {
+    app.parse(reversed);
+  } catch (const CLI::CallForHelp&) {
+    out << app.help();  // the selected verb's help when a verb was given
+    return kExitOk;
+  } catch (const CLI::CallForAllHelp&) {
+    out << app.help("", CLI::AppFormatMode::All);
+    return kExitOk;
+  } catch (const CLI::CallForVersion&) {
+    out << "scanmesh 0.1.0\n";
+    return kExitOk;
+  } catch (const CLI::ParseError& e) {
+    err << "scanmesh: error: " << e.what() << " (see scanmesh --help)\n";
+    return kExitUsage;
+  }
+  CommandContext ctx{out, err};
+  try {
+    if (action) action(ctx);
+    return kExitOk;
+  } catch (const FileError& e) {
+    err << "scanmesh: error: " << e.what() << "\n";
+    return kExitInput;
+  } catch (const Error& e) {
+    err << "scanmesh: error: " << e.what() << "\n";
+    return kExitUsage;
+  } catch (const std::exception& e) {
+    err << "scanmesh: internal error: " << e.what() << "\n";
+    return kExitInternal;
+  }
+}
+
+}  // namespace scanmesh::ui

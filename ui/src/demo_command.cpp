@@ -1,0 +1,69 @@
+// `scanmesh demo`: the main job end to end on the simulated scanner, as far as the product goes today.
+#include <fmt/format.h>
+
+#include <chrono>
+#include <filesystem>
+#include <ostream>
+
+#include "commands.hpp"
+#include "scanmesh/grid/echo_file.hpp"
+#include "scanmesh/grid/image.hpp"
+#include "scanmesh/grid/line_set.hpp"
+#include "scanmesh/grid/scan_file.hpp"
+#include "scanmesh/sim/figure.hpp"
+#include "scanmesh/sim/head_lines.hpp"
+#include "scanmesh/sim/ideal_sampler.hpp"
+
+namespace scanmesh::ui {
+
+void add_demo_command(CLI::App& app, Action& action) {
+  auto* cmd = app.add_subcommand("demo", "Scan the simulated head and write the scan, its pictures and its lines");
+  auto dir = std::make_shared<std::string>("scanmesh-demo");
+  cmd->add_option("-o,--output", *dir, "Folder for the results")->capture_default_str();
+  cmd->callback([&action, dir] {
+    action = [dir](CommandContext& ctx) {
+      namespace fs = std::filesystem;
+      using Clock = std::chrono::steady_clock;
+      const fs::path out = *dir;
+      fs::create_directories(out);
+      auto ms = [](Clock::time_point a) { return std::chrono::duration<double, std::milli>(Clock::now() - a).count(); };
+
+      auto t = Clock::now();
+      const sim::HeadParams params;
+      const sim::FigureMesh head = sim::make_head_figure(params);
+      ctx.out << fmt::format("[1/4] built the procedural head: {} triangles ({:.0f} ms)\n", head.triangles.size(), ms(t));
+
+      t = Clock::now();
+      ScanGrid grid = sim::ideal_scan(head);
+      grid.metadata().notes = "ideal scan of head";
+      ctx.out << fmt::format("[2/4] ideal scan {} x {}: {:.1f} % valid ({:.0f} ms)\n", grid.n_angle(), grid.n_height(),
+                             100.0 * grid.valid_share(), ms(t));
+
+      t = Clock::now();
+      const fs::path scan = out / "head.scan", echo = out / "head.echo", lines_path = out / "head.lines.json";
+      save_scan(grid, scan);
+      const auto losses = save_echo(grid, echo);
+      const LineSet lines = sim::head_default_lines(params, grid.metadata(), grid.n_angle(), grid.n_height());
+      save_line_set(lines, lines_path);
+      ctx.out << fmt::format("[3/4] saved the scan, its Echo export ({} things Echo cannot hold) and {} default lines ({:.0f} ms)\n",
+                             losses.size(), lines.lines.size(), ms(t));
+
+      t = Clock::now();
+      const fs::path preview = out / "head-preview.png", lined = out / "head-lines.png";
+      write_png(side_by_side(depth_image(grid), texture_image(grid)), preview);
+      Image over = texture_image(grid);
+      draw_line_set(over, lines, Rgb8{255, 60, 40});
+      write_png(over, lined);
+      ctx.out << fmt::format("[4/4] wrote the pictures ({:.0f} ms)\n\n", ms(t));
+
+      ctx.out << "Results:\n";
+      for (const auto& [what, path] : {std::pair{"scan (native)", scan}, {"scan (Cyberware Echo)", echo},
+                                       {"animation lines", lines_path}, {"depth | texture preview", preview},
+                                       {"lines over texture", lined}}) {
+        ctx.out << fmt::format("  {:<24} {}\n", what, fs::absolute(path).lexically_normal().string());
+      }
+    };
+  });
+}
+
+}  // namespace scanmesh::ui
