@@ -55,7 +55,8 @@ int main(int argc, char** argv) {
   benchmark::RunSpecifiedBenchmarks(&reporter);
   benchmark::Shutdown();
   if (comparisons().empty()) return 0;
-  fmt::print("\n{:<44} {:>11}   {:<40} {:>11} {:>9}   {}\n", "subject", "time", "reference", "time", "ratio", "target");
+  fmt::print("\n{:<44} {:>11}   {:<40} {:>11} {:>9}   {}\n", "subject", "time", "reference", "time", "ratio",
+             "target");
   for (const auto& c : comparisons()) {
     auto s = reporter.seconds.find(c.subject), r = reporter.seconds.find(c.reference);
     if (s == reporter.seconds.end() || r == reporter.seconds.end()) continue;  // filtered out

@@ -14,6 +14,6 @@ int declare_comparison(const std::string& subject, const std::string& reference,
 
 #define SCANMESH_COMPARE_CAT2(a, b) a##b
 #define SCANMESH_COMPARE_CAT(a, b) SCANMESH_COMPARE_CAT2(a, b)
-#define SCANMESH_COMPARE(subject, reference, target)                               \
-  static const int SCANMESH_COMPARE_CAT(scanmesh_comparison_, __LINE__) =          \
+#define SCANMESH_COMPARE(subject, reference, target)                      \
+  static const int SCANMESH_COMPARE_CAT(scanmesh_comparison_, __LINE__) = \
       ::scanmesh::bench::declare_comparison(subject, reference, target)

@@ -1,8 +1,8 @@
 // The ideal cylindrical sampler on the procedural head, against a plain Embree loop casting the same
 // 512 x 512 radial rays one at a time (scene built once, no colour): what the sampler adds on top of
 // Embree itself.
-#include <embree3/rtcore.h>
 #include <benchmark/benchmark.h>
+#include <embree3/rtcore.h>
 
 #include <cmath>
 #include <numbers>

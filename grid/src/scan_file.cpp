@@ -90,7 +90,8 @@ ScanGrid grid_from_header(const nlohmann::json& h, std::size_t available, const 
       "height_step_mm", "units",    "device_id",        "calibration_id", "capture_time",
       "notes"};
   if (!h.is_object()) throw FileError(src, "header is not a JSON object");
-  for (const auto& [key, value] : h.items()) {
+  for (auto it = h.begin(); it != h.end(); ++it) {
+    const std::string& key = it.key();
     if (std::find_if(known.begin(), known.end(), [&](const char* k) { return key == k; }) == known.end()) {
       throw FileError(src, fmt::format("header has unknown key \"{}\"", key));
     }

@@ -8,7 +8,8 @@
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   try {
-    const auto set = scanmesh::parse_line_set(std::string_view(reinterpret_cast<const char*>(data), size), "fuzz-input");
+    const auto set =
+        scanmesh::parse_line_set(std::string_view(reinterpret_cast<const char*>(data), size), "fuzz-input");
     // Whatever parses must format and parse back to the same set.
     if (!(scanmesh::parse_line_set(scanmesh::format_line_set(set), "round-trip") == set)) __builtin_trap();
   } catch (const scanmesh::Error&) {

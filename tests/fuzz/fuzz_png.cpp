@@ -1,4 +1,5 @@
-// libFuzzer target: decode_png_bytes must reject any input with scanmesh::Error, never crash or over-allocate.
+// libFuzzer target: decode_png_bytes must reject any input with scanmesh::Error, never crash or
+// over-allocate.
 #include <cstddef>
 #include <cstdint>
 #include <span>

@@ -36,12 +36,8 @@ void expect_one_line_error(const Result& r, int code, const std::string& words) 
 }
 
 TEST(Cli, EveryVerbHasHelp) {
-  for (const auto& verb : std::vector<std::vector<std::string>>{{"figure", "list"},
-                                                                {"sim", "ideal-scan"},
-                                                                {"scan-info"},
-                                                                {"convert"},
-                                                                {"preview"},
-                                                                {"demo"}}) {
+  for (const auto& verb : std::vector<std::vector<std::string>>{
+           {"figure", "list"}, {"sim", "ideal-scan"}, {"scan-info"}, {"convert"}, {"preview"}, {"demo"}}) {
     auto args = verb;
     args.push_back("--help");
     const Result r = run(args);
@@ -59,8 +55,10 @@ TEST(Cli, UsageErrorsExitTwo) {
   expect_one_line_error(run({}), kExitUsage, "subcommand");
   expect_one_line_error(run({"mesh-it"}), kExitUsage, "mesh-it");
   expect_one_line_error(run({"scan-info"}), kExitUsage, "FILE");
-  expect_one_line_error(run({"sim", "ideal-scan", "-o", "x.scan", "--n-angle", "2"}), kExitUsage, "--n-angle");
-  expect_one_line_error(run({"sim", "ideal-scan", "-o", "x.scan", "--figure", "teapot"}), kExitUsage, "teapot");
+  expect_one_line_error(run({"sim", "ideal-scan", "-o", "x.scan", "--n-angle", "2"}), kExitUsage,
+                        "--n-angle");
+  expect_one_line_error(run({"sim", "ideal-scan", "-o", "x.scan", "--figure", "teapot"}), kExitUsage,
+                        "teapot");
 }
 
 TEST(Cli, ScanInfoTableAndJson) {
@@ -128,8 +126,8 @@ TEST(Cli, FigureListAndIdealScan) {
   EXPECT_TRUE(has_head);
 
   const auto dir = testing::temp_dir("cli-sim");
-  const Result scan = run({"sim", "ideal-scan", "--figure", "calibration-cylinder", "--n-angle", "64", "--n-height",
-                           "64", "--height-step", "4", "-o", (dir / "c.scan").string()});
+  const Result scan = run({"sim", "ideal-scan", "--figure", "calibration-cylinder", "--n-angle", "64",
+                           "--n-height", "64", "--height-step", "4", "-o", (dir / "c.scan").string()});
   ASSERT_EQ(scan.code, kExitOk) << scan.err;
   const ScanGrid g = load_scan(dir / "c.scan");
   EXPECT_EQ(g.n_angle(), 64);
@@ -141,13 +139,14 @@ TEST(Cli, FigureListAndIdealScan) {
 
 TEST(Cli, IdealScanOfTheHeadWritesItsLines) {
   const auto dir = testing::temp_dir("cli-head");
-  const Result r = run({"sim", "ideal-scan", "-o", (dir / "h.scan").string(), "--lines", (dir / "h.json").string()});
+  const Result r =
+      run({"sim", "ideal-scan", "-o", (dir / "h.scan").string(), "--lines", (dir / "h.json").string()});
   ASSERT_EQ(r.code, kExitOk) << r.err;
   const LineSet lines = load_line_set(dir / "h.json");
   EXPECT_NE(lines.find("mouth"), nullptr);
   EXPECT_EQ(lines.n_angle, 512);
-  expect_one_line_error(run({"sim", "ideal-scan", "--figure", "calibration-sphere", "-o", (dir / "s.scan").string(),
-                             "--lines", (dir / "s.json").string()}),
+  expect_one_line_error(run({"sim", "ideal-scan", "--figure", "calibration-sphere", "-o",
+                             (dir / "s.scan").string(), "--lines", (dir / "s.json").string()}),
                         kExitUsage, "only the built-in head has default animation lines");
 }
 

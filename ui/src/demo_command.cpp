@@ -17,7 +17,8 @@
 namespace scanmesh::ui {
 
 void add_demo_command(CLI::App& app, Action& action) {
-  auto* cmd = app.add_subcommand("demo", "Scan the simulated head and write the scan, its pictures and its lines");
+  auto* cmd =
+      app.add_subcommand("demo", "Scan the simulated head and write the scan, its pictures and its lines");
   auto dir = std::make_shared<std::string>("scanmesh-demo");
   cmd->add_option("-o,--output", *dir, "Folder for the results")->capture_default_str();
   cmd->callback([&action, dir] {
@@ -26,18 +27,21 @@ void add_demo_command(CLI::App& app, Action& action) {
       using Clock = std::chrono::steady_clock;
       const fs::path out = *dir;
       fs::create_directories(out);
-      auto ms = [](Clock::time_point a) { return std::chrono::duration<double, std::milli>(Clock::now() - a).count(); };
+      auto ms = [](Clock::time_point a) {
+        return std::chrono::duration<double, std::milli>(Clock::now() - a).count();
+      };
 
       auto t = Clock::now();
       const sim::HeadParams params;
       const sim::FigureMesh head = sim::make_head_figure(params);
-      ctx.out << fmt::format("[1/4] built the procedural head: {} triangles ({:.0f} ms)\n", head.triangles.size(), ms(t));
+      ctx.out << fmt::format("[1/4] built the procedural head: {} triangles ({:.0f} ms)\n",
+                             head.triangles.size(), ms(t));
 
       t = Clock::now();
       ScanGrid grid = sim::ideal_scan(head);
       grid.metadata().notes = "ideal scan of head";
-      ctx.out << fmt::format("[2/4] ideal scan {} x {}: {:.1f} % valid ({:.0f} ms)\n", grid.n_angle(), grid.n_height(),
-                             100.0 * grid.valid_share(), ms(t));
+      ctx.out << fmt::format("[2/4] ideal scan {} x {}: {:.1f} % valid ({:.0f} ms)\n", grid.n_angle(),
+                             grid.n_height(), 100.0 * grid.valid_share(), ms(t));
 
       t = Clock::now();
       const fs::path scan = out / "head.scan", echo = out / "head.echo", lines_path = out / "head.lines.json";
@@ -45,8 +49,10 @@ void add_demo_command(CLI::App& app, Action& action) {
       const auto losses = save_echo(grid, echo);
       const LineSet lines = sim::head_default_lines(params, grid.metadata(), grid.n_angle(), grid.n_height());
       save_line_set(lines, lines_path);
-      ctx.out << fmt::format("[3/4] saved the scan, its Echo export ({} things Echo cannot hold) and {} default lines ({:.0f} ms)\n",
-                             losses.size(), lines.lines.size(), ms(t));
+      ctx.out << fmt::format(
+          "[3/4] saved the scan, its Echo export ({} things Echo cannot hold) and {} default lines ({:.0f} "
+          "ms)\n",
+          losses.size(), lines.lines.size(), ms(t));
 
       t = Clock::now();
       const fs::path preview = out / "head-preview.png", lined = out / "head-lines.png";
@@ -57,8 +63,10 @@ void add_demo_command(CLI::App& app, Action& action) {
       ctx.out << fmt::format("[4/4] wrote the pictures ({:.0f} ms)\n\n", ms(t));
 
       ctx.out << "Results:\n";
-      for (const auto& [what, path] : {std::pair{"scan (native)", scan}, {"scan (Cyberware Echo)", echo},
-                                       {"animation lines", lines_path}, {"depth | texture preview", preview},
+      for (const auto& [what, path] : {std::pair{"scan (native)", scan},
+                                       {"scan (Cyberware Echo)", echo},
+                                       {"animation lines", lines_path},
+                                       {"depth | texture preview", preview},
                                        {"lines over texture", lined}}) {
         ctx.out << fmt::format("  {:<24} {}\n", what, fs::absolute(path).lexically_normal().string());
       }

@@ -37,18 +37,24 @@ nlohmann::json scan_info_json(const std::string& file, const ScanGrid& g) {
 }
 
 void print_scan_info(std::ostream& out, const nlohmann::json& j) {
-  auto text = [](const nlohmann::json& v) { return v.get<std::string>().empty() ? std::string("-") : v.get<std::string>(); };
-  out << fmt::format("file           {} ({})\n", j["file"].get<std::string>(), j["format"].get<std::string>());
-  out << fmt::format("grid           {} angles x {} heights\n", j["n_angle"].get<int>(), j["n_height"].get<int>());
-  out << fmt::format("angle          from {:.4f} rad in steps of {:.6f} rad\n", j["angle_origin_rad"].get<double>(),
-                     j["angle_step_rad"].get<double>());
-  out << fmt::format("height         {:.3f} .. {:.3f} mm in steps of {:.4f} mm\n", j["height_origin_mm"].get<double>(),
-                     j["height_top_mm"].get<double>(), j["height_step_mm"].get<double>());
+  auto text = [](const nlohmann::json& v) {
+    return v.get<std::string>().empty() ? std::string("-") : v.get<std::string>();
+  };
+  out << fmt::format("file           {} ({})\n", j["file"].get<std::string>(),
+                     j["format"].get<std::string>());
+  out << fmt::format("grid           {} angles x {} heights\n", j["n_angle"].get<int>(),
+                     j["n_height"].get<int>());
+  out << fmt::format("angle          from {:.4f} rad in steps of {:.6f} rad\n",
+                     j["angle_origin_rad"].get<double>(), j["angle_step_rad"].get<double>());
+  out << fmt::format("height         {:.3f} .. {:.3f} mm in steps of {:.4f} mm\n",
+                     j["height_origin_mm"].get<double>(), j["height_top_mm"].get<double>(),
+                     j["height_step_mm"].get<double>());
   out << fmt::format("valid          {:.1f} % of cells\n", 100.0 * j["valid_share"].get<double>());
   if (j["radius_min_mm"].is_null()) {
     out << "radius         - (no valid cell)\n";
   } else {
-    out << fmt::format("radius         {:.3f} .. {:.3f} mm\n", j["radius_min_mm"].get<double>(), j["radius_max_mm"].get<double>());
+    out << fmt::format("radius         {:.3f} .. {:.3f} mm\n", j["radius_min_mm"].get<double>(),
+                       j["radius_max_mm"].get<double>());
   }
   out << fmt::format("device         {}\n", text(j["device_id"]));
   out << fmt::format("calibration    {}\n", text(j["calibration_id"]));
@@ -78,7 +84,8 @@ void add_grid_commands(CLI::App& app, Action& action) {
     });
   }
   {
-    auto* cmd = app.add_subcommand("convert", "Convert between .scan and Cyberware Echo (.echo) by file extension");
+    auto* cmd =
+        app.add_subcommand("convert", "Convert between .scan and Cyberware Echo (.echo) by file extension");
     auto in = std::make_shared<std::string>();
     auto out_path = std::make_shared<std::string>();
     cmd->add_option("IN", *in, "Input scan (.scan or Echo, recognised by content)")->required();
@@ -87,7 +94,8 @@ void add_grid_commands(CLI::App& app, Action& action) {
       action = [in, out_path](CommandContext& ctx) {
         grid_format_for_name(*out_path);  // refuse a bad extension before reading anything
         const ScanGrid g = load_grid(*in);
-        for (const auto& loss : save_grid(g, *out_path)) ctx.err << "scanmesh: warning: not kept: " << loss << "\n";
+        for (const auto& loss : save_grid(g, *out_path))
+          ctx.err << "scanmesh: warning: not kept: " << loss << "\n";
         ctx.out << "wrote " << *out_path << "\n";
       };
     });

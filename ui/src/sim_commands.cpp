@@ -55,12 +55,15 @@ void add_sim_commands(CLI::App& app, Action& action) {
     auto a = std::make_shared<IdealScanArgs>();
     auto* by_name = cmd->add_option("--figure", a->figure, "Built-in figure (see: scanmesh figure list)")
                         ->capture_default_str();
-    auto* by_file = cmd->add_option("--figure-file", a->figure_file, "OBJ or PLY mesh to scan instead (mm, z up)");
+    auto* by_file =
+        cmd->add_option("--figure-file", a->figure_file, "OBJ or PLY mesh to scan instead (mm, z up)");
     by_name->excludes(by_file);
     cmd->add_option("--scale", a->scale, "Scale of the --figure-file mesh about its origin")
         ->check(CLI::PositiveNumber)
         ->capture_default_str();
-    cmd->add_option("--offset", a->offset, "Offset X Y Z in mm after scaling")->expected(3)->capture_default_str();
+    cmd->add_option("--offset", a->offset, "Offset X Y Z in mm after scaling")
+        ->expected(3)
+        ->capture_default_str();
     cmd->add_option("--n-angle", a->options.n_angle, "Angle samples per revolution")
         ->check(CLI::Range(3, ScanGrid::kMaxSize))
         ->capture_default_str();
@@ -70,7 +73,8 @@ void add_sim_commands(CLI::App& app, Action& action) {
     cmd->add_option("--height-step", a->options.height_step_mm, "Row spacing in mm")
         ->check(CLI::PositiveNumber)
         ->capture_default_str();
-    cmd->add_option("--height-origin", a->options.height_origin_mm, "Height of row 0 in mm")->capture_default_str();
+    cmd->add_option("--height-origin", a->options.height_origin_mm, "Height of row 0 in mm")
+        ->capture_default_str();
     cmd->add_option("-o,--output", a->output, "The scan to write (.scan or .echo)")->required();
     cmd->add_option("--lines", a->lines, "Also write the figure's default animation lines (JSON) here");
     cmd->callback([&action, a] {
@@ -91,11 +95,13 @@ void add_sim_commands(CLI::App& app, Action& action) {
         }
         ScanGrid grid = sim::ideal_scan(mesh, a->options);
         grid.metadata().notes = "ideal scan of " + what;
-        for (const auto& loss : save_grid(grid, a->output)) ctx.err << "scanmesh: warning: not kept: " << loss << "\n";
-        ctx.out << fmt::format("wrote {} ({} x {}, {:.1f} % valid)\n", a->output, grid.n_angle(), grid.n_height(),
-                               100.0 * grid.valid_share());
+        for (const auto& loss : save_grid(grid, a->output))
+          ctx.err << "scanmesh: warning: not kept: " << loss << "\n";
+        ctx.out << fmt::format("wrote {} ({} x {}, {:.1f} % valid)\n", a->output, grid.n_angle(),
+                               grid.n_height(), 100.0 * grid.valid_share());
         if (!a->lines.empty()) {
-          save_line_set(sim::head_default_lines({}, grid.metadata(), grid.n_angle(), grid.n_height()), a->lines);
+          save_line_set(sim::head_default_lines({}, grid.metadata(), grid.n_angle(), grid.n_height()),
+                        a->lines);
           ctx.out << "wrote " << a->lines << "\n";
         }
       };
