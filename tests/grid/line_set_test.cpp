@@ -92,3 +92,105 @@ TEST(LineSet, ErrorsNameTheLocation) {
 
 }  // namespace
 }  // namespace scanmesh
+
+namespace scanmesh {
+namespace {
+
+const std::string kVersion2 = R"({
+  "format": "scanmesh-lines", "version": 2, "grid": {"n_angle": 512, "n_height": 512},
+  "defaults": {"target_edge_mm": 8, "max_error_mm": 0.4, "role": "mesh", "seed": 3},
+  "lines": [
+    {"id": "brow", "bspline": {"degree": 3, "control_points": [[200, 300], [220, 320], [240, 320], [260, 300]]}},
+    {"id": "eye", "closed": true, "bspline": {"control_points": [[300, 300], [310, 300], [305, 310]]}}
+  ],
+  "regions": [
+    {"label": [305, 304], "name": "eye", "role": "hole"},
+    {"label": [250, 100], "name": "mouth area", "target_edge_mm": 3.5, "max_error_mm": 0.1, "seed": 12}
+  ]})";
+
+TEST(LineSetV2, ReadsSplinesRegionsAndDefaults) {
+  const LineSet s = parse_line_set(kVersion2, "v2.json");
+  ASSERT_EQ(s.lines.size(), 2u);
+  const AnimationLine& brow = s.lines[0];
+  EXPECT_TRUE(brow.is_bspline());
+  EXPECT_EQ(brow.control_points.size(), 4u);
+  // A clamped open spline passes through its end control points.
+  EXPECT_NEAR((brow.points.front() - Vec2(200, 300)).norm(), 0.0, 1e-12);
+  EXPECT_NEAR((brow.points.back() - Vec2(260, 300)).norm(), 0.0, 1e-12);
+  for (std::size_t i = 1; i < brow.points.size(); ++i)
+    EXPECT_LE((brow.points[i] - brow.points[i - 1]).norm(), 0.5 + 1e-9);
+  ASSERT_EQ(s.regions.size(), 2u);
+  EXPECT_EQ(s.regions[0].role, RegionRole::hole);
+  EXPECT_FALSE(s.regions[0].target_edge_mm.has_value());
+  EXPECT_EQ(s.regions[1].target_edge_mm, 3.5);
+  EXPECT_EQ(s.regions[1].seed, 12u);
+  EXPECT_EQ(s.defaults.target_edge_mm, 8.0);
+  EXPECT_EQ(s.defaults.seed, 3u);
+  EXPECT_EQ(parse_line_set(format_line_set(s), "again"), s);
+}
+
+TEST(LineSetV2, SplineShapes) {
+  // Uniform cubic B-spline of collinear, evenly spaced control points is the straight line through them.
+  const auto open = sample_bspline({{0, 0}, {1, 0}, {2, 0}, {3, 0}, {4, 0}}, false, 0.1);
+  for (const auto& p : open) EXPECT_NEAR(p.y(), 0.0, 1e-12);
+  EXPECT_NEAR(open.back().x(), 4.0, 1e-12);
+  // Closed on a square: symmetric, strictly inside the control polygon, never repeating its first sample.
+  const auto closed = sample_bspline({{0, 0}, {10, 0}, {10, 10}, {0, 10}}, true, 0.25);
+  for (const auto& p : closed) {
+    EXPECT_GT(p.x(), 0.0);
+    EXPECT_LT(p.x(), 10.0);
+    EXPECT_NEAR((p - Vec2(5, 5)).norm(), (closed.front() - Vec2(5, 5)).norm(), 2.0);
+  }
+  EXPECT_GT((closed.back() - closed.front()).norm(), 0.0);
+  // At a knot a uniform cubic B-spline sits at (P[i-1] + 4 P[i] + P[i+1]) / 6.
+  EXPECT_NEAR((closed.front() - Vec2(10.0 / 6.0, 10.0 / 6.0)).norm(), 0.0, 1e-12);
+  EXPECT_THROW(sample_bspline({{0, 0}, {1, 1}, {2, 2}}, false), ArgumentError);
+  EXPECT_THROW(sample_bspline({{0, 0}, {1, 1}}, true), ArgumentError);
+}
+
+TEST(LineSetV2, VersionOneStillReadsAndRefusesNewKeys) {
+  const std::string v1 = R"({"format":"scanmesh-lines","version":1,"grid":{"n_angle":8,"n_height":8},)"
+                         R"("lines":[{"id":"a","points":[[1,1],[2,2]]}]})";
+  const LineSet s = parse_line_set(v1, "v1.json");
+  EXPECT_EQ(s.lines.size(), 1u);
+  EXPECT_TRUE(s.regions.empty());
+  EXPECT_EQ(s.defaults, RegionDefaults{});
+  const std::string v1_regions =
+      R"({"format":"scanmesh-lines","version":1,"grid":{"n_angle":8,"n_height":8},)"
+      R"("lines":[],"regions":[]})";
+  EXPECT_NE(error_of(v1_regions).find("unknown key \"regions\""), std::string::npos);
+}
+
+TEST(LineSetV2, ErrorsNameTheLocation) {
+  auto doc = [](const std::string& lines, const std::string& regions) {
+    return R"({"format":"scanmesh-lines","version":2,"grid":{"n_angle":512,"n_height":512},"lines":[)" +
+           lines + R"(],"regions":[)" + regions + "]}";
+  };
+  EXPECT_NE(error_of(doc(R"({"id":"a","bspline":{"control_points":[[1,2],[3,4],[5,6]]}})", ""))
+                .find("lines[0].bspline.control_points: an open B-spline needs at least 4 points, has 3"),
+            std::string::npos);
+  EXPECT_NE(
+      error_of(doc(R"({"id":"a","bspline":{"degree":2,"control_points":[[1,2],[3,4],[5,6],[7,8]]}})", ""))
+          .find("only cubic"),
+      std::string::npos);
+  EXPECT_NE(
+      error_of(doc(R"({"id":"a","points":[[1,2],[3,4]],"bspline":{}})", "")).find("needs exactly one of"),
+      std::string::npos);
+  EXPECT_NE(error_of(doc(R"({"id":"a"})", "")).find("needs exactly one of"), std::string::npos);
+  EXPECT_NE(
+      error_of(doc("", R"({"label":[1,2],"role":"mouth"})")).find("regions[0].role: \"mouth\" is not a role"),
+      std::string::npos);
+  EXPECT_NE(error_of(doc("", R"({"label":[1,2],"target_edge_mm":-3})"))
+                .find("regions[0].target_edge_mm: must be a positive"),
+            std::string::npos);
+  EXPECT_NE(error_of(doc("", R"({"label":[1,900]})")).find("regions[0].label: v = 900 is outside"),
+            std::string::npos);
+  EXPECT_NE(error_of(doc("", R"({"name":"x"})")).find("regions[0]: missing key \"label\""),
+            std::string::npos);
+  EXPECT_NE(error_of(doc("", R"({"label":[1,2],"seed":-1})"))
+                .find("regions[0].seed: must be a non-negative integer"),
+            std::string::npos);
+}
+
+}  // namespace
+}  // namespace scanmesh
