@@ -196,13 +196,13 @@ std::vector<Vec2> sample_bspline(const std::vector<Vec2>& cp, bool closed, doubl
   // Knots: periodic uniform for closed curves; clamped uniform (end knots repeated 4 times) for open ones.
   const std::size_t spans = closed ? n : n - 3;
   auto knot = [&](long i) -> double {
-    if (closed) return double(i);
+    if (closed) return double(i - 2);  // so that span s starts at the sample nearest control point s
     return double(std::clamp<long>(i - 3, 0, long(spans)));
   };
   auto control = [&](long i) -> const Vec2& { return cp[std::size_t(((i % long(n)) + long(n)) % long(n))]; };
   // de Boor evaluation at t in span s (knots [s, s+1] in the curve's own parameter).
   auto eval = [&](std::size_t s, double t) {
-    const long k = closed ? long(s) : long(s) + 3;  // index of the knot interval's left knot
+    const long k = closed ? long(s) + 2 : long(s) + 3;
     Vec2 d[4];
     for (int j = 0; j < 4; ++j) d[j] = control(k - 3 + j);
     for (int r = 1; r <= 3; ++r) {
@@ -217,7 +217,7 @@ std::vector<Vec2> sample_bspline(const std::vector<Vec2>& cp, bool closed, doubl
   };
   std::vector<Vec2> out;
   for (std::size_t s = 0; s < spans; ++s) {
-    const long k = closed ? long(s) : long(s) + 3;
+    const long k = closed ? long(s) + 2 : long(s) + 3;
     // The curve's speed in a span is at most 3 x its longest control leg divided by the smallest knot gap
     // (1 here), so this many equal parameter steps keep consecutive samples within max_step.
     double leg = 0.0;
