@@ -1,5 +1,11 @@
 # scanmesh_meshing: animation lines -> regions -> advancing-front mesh (DESIGN.md section 4).
-# The target exists so that the dependency order is fixed from the start; its algorithms arrive with the
-# region and mesher work. It depends on scanmesh_grid only.
-add_library(scanmesh_meshing INTERFACE)
-target_link_libraries(scanmesh_meshing INTERFACE scanmesh_grid)
+# Depends on scanmesh_grid only. CGAL stays inside the .cpp files: no public header includes it.
+find_package(CGAL REQUIRED)
+
+scanmesh_library(scanmesh_meshing
+  SOURCES
+    src/regions.cpp
+    src/region_prepare.cpp
+    src/region_finish.cpp
+  PUBLIC_DEPS scanmesh_grid
+  PRIVATE_DEPS CGAL::CGAL fmt::fmt)

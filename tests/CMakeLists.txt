@@ -30,4 +30,9 @@ scanmesh_test(sim_tests
     sim/head_lines_test.cpp
   DEPS scanmesh_sim)
 
+scanmesh_test(meshing_tests
+  SOURCES
+    meshing/regions_test.cpp
+  DEPS scanmesh_meshing)
+
 add_subdirectory(ui)

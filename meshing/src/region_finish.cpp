@@ -1,0 +1,325 @@
+// Labels, settings, measures and diagnostics of a decomposition.
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <cmath>
+#include <map>
+#include <numbers>
+#include <unordered_map>
+
+#include "region_internal.hpp"
+
+namespace scanmesh::meshing {
+
+const char* to_string(SegmentKind kind) noexcept {
+  switch (kind) {
+    case SegmentKind::line:
+      return "line";
+    case SegmentKind::border:
+      return "border";
+    case SegmentKind::void_edge:
+      return "void-edge";
+  }
+  return "line";
+}
+
+const char* to_string(Diagnostic::Code code) noexcept {
+  switch (code) {
+    case Diagnostic::Code::close_segments:
+      return "close-segments";
+    case Diagnostic::Code::small_region:
+      return "small-region";
+    case Diagnostic::Code::zero_length_piece:
+      return "zero-length-piece";
+    case Diagnostic::Code::overlapping_lines:
+      return "overlapping-lines";
+    case Diagnostic::Code::label_outside:
+      return "label-outside";
+    case Diagnostic::Code::duplicate_label:
+      return "duplicate-label";
+    case Diagnostic::Code::line_outside:
+      return "line-outside";
+    case Diagnostic::Code::snapped_endpoint:
+      return "snapped-endpoint";
+  }
+  return "unknown";
+}
+
+int RegionMap::region_at_cell(int iu, int iv) const noexcept {
+  if (iv < 0 || iv >= n_height || n_angle <= 0) return -1;
+  const int u = ((iu % n_angle) + n_angle) % n_angle;
+  return cell_region[std::size_t(iv) * std::size_t(n_angle) + std::size_t(u)];
+}
+
+const Region* RegionMap::find_region(std::string_view name) const noexcept {
+  for (const auto& r : regions) {
+    if (r.name == name) return &r;
+  }
+  return nullptr;
+}
+
+bool RegionMap::has_errors() const noexcept {
+  return std::any_of(diagnostics.begin(), diagnostics.end(),
+                     [](const Diagnostic& d) { return d.severity == Diagnostic::Severity::error; });
+}
+
+namespace detail {
+namespace {
+
+// Points along a segment at most `step` grid units apart, u unwrapped.
+std::vector<Vec2> densify(const std::vector<Vec2>& pts, double step) {
+  std::vector<Vec2> out;
+  for (std::size_t i = 0; i + 1 < pts.size(); ++i) {
+    const int n = std::max(1, int(std::ceil((pts[i + 1] - pts[i]).norm() / step)));
+    for (int k = 0; k < n; ++k) out.push_back(pts[i] + (pts[i + 1] - pts[i]) * (double(k) / n));
+  }
+  if (!pts.empty()) out.push_back(pts.back());
+  return out;
+}
+
+double mean_v(const RegionMap& map, const BoundaryCycle& c) {
+  double sum = 0;
+  std::size_t n = 0;
+  for (const auto& use : c.uses) {
+    for (const Vec2& p : map.segments[std::size_t(use.segment)].points) {
+      sum += p.y();
+      ++n;
+    }
+  }
+  return n ? sum / double(n) : 0.0;
+}
+
+}  // namespace
+
+void finish_regions(RegionMap& map, const LineSet& set, const ScanGrid* grid, const Surface* surface,
+                    const DecomposeOptions& opt, const std::function<std::optional<int>(Vec2)>& locate) {
+  // Void regions: mostly void cells, bounded by a void edge.
+  if (grid != nullptr) {
+    std::vector<std::size_t> void_cells(map.regions.size(), 0);
+    for (std::size_t c = 0; c < map.cell_region.size(); ++c) {
+      if (map.cell_region[c] >= 0 && grid->mask()[c] == 0) ++void_cells[std::size_t(map.cell_region[c])];
+    }
+    for (auto& r : map.regions) {
+      bool void_bounded = false;
+      for (const auto& b : r.boundaries) {
+        for (const auto& use : b.uses)
+          void_bounded |= map.segments[std::size_t(use.segment)].kind == SegmentKind::void_edge;
+      }
+      r.is_void = void_bounded && 2 * void_cells[std::size_t(r.id)] > r.cells;
+    }
+  }
+  // Labels.
+  for (int k = 0; k < int(set.regions.size()); ++k) {
+    const RegionSettings& s = set.regions[std::size_t(k)];
+    const std::string what =
+        s.name.empty() ? fmt::format("label {}", k) : fmt::format("label \"{}\"", s.name);
+    const auto r = locate(s.label);
+    if (!r || *r < 0) {
+      map.diagnostics.push_back(
+          {Diagnostic::Severity::warning,
+           Diagnostic::Code::label_outside,
+           fmt::format("{} at ({:.1f}, {:.1f}) lies on a line, not inside a region; it is ignored", what,
+                       s.label.x(), s.label.y()),
+           {},
+           {},
+           {}});
+      continue;
+    }
+    Region& region = map.regions[std::size_t(*r)];
+    if (region.is_void) {
+      map.diagnostics.push_back(
+          {Diagnostic::Severity::warning,
+           Diagnostic::Code::label_outside,
+           fmt::format("{} at ({:.1f}, {:.1f}) lies in a void area of the scan; it is ignored", what,
+                       s.label.x(), s.label.y()),
+           {*r},
+           {},
+           {}});
+      continue;
+    }
+    if (region.label) {
+      const auto& first = set.regions[std::size_t(*region.label)];
+      map.diagnostics.push_back(
+          {Diagnostic::Severity::warning,
+           Diagnostic::Code::duplicate_label,
+           fmt::format("{} is in the same region as label \"{}\"; the first label's settings are used", what,
+                       first.name),
+           {*r},
+           {},
+           {}});
+      continue;
+    }
+    region.label = k;
+  }
+  // Settings.
+  for (auto& r : map.regions) {
+    const RegionSettings* s = r.label ? &set.regions[std::size_t(*r.label)] : nullptr;
+    r.name = s && !s->name.empty() ? s->name : (r.is_void ? "void-" : "region-") + std::to_string(r.id);
+    r.role = r.is_void ? RegionRole::hole : s && s->role ? *s->role : set.defaults.role;
+    r.target_edge_mm = s && s->target_edge_mm ? *s->target_edge_mm : set.defaults.target_edge_mm;
+    r.max_error_mm = s && s->max_error_mm ? *s->max_error_mm : set.defaults.max_error_mm;
+    r.seed = s && s->seed ? *s->seed : set.defaults.seed;
+    // Outer boundary first (wrap cycles lowest first), holes after.
+    std::stable_sort(
+        r.boundaries.begin(), r.boundaries.end(), [&](const BoundaryCycle& a, const BoundaryCycle& b) {
+          auto rank = [](BoundaryCycle::Kind k) { return k == BoundaryCycle::Kind::inner ? 1 : 0; };
+          if (rank(a.kind) != rank(b.kind)) return rank(a.kind) < rank(b.kind);
+          if (a.kind == BoundaryCycle::Kind::wrap && b.kind == BoundaryCycle::Kind::wrap)
+            return mean_v(map, a) < mean_v(map, b);
+          return false;
+        });
+  }
+  // Lines drawn on top of each other.
+  std::map<std::vector<int>, std::vector<int>> overlaps;
+  for (int s = 0; s < int(map.segments.size()); ++s) {
+    if (map.segments[std::size_t(s)].lines.size() > 1)
+      overlaps[map.segments[std::size_t(s)].lines].push_back(s);
+  }
+  for (const auto& [lines, segs] : overlaps) {
+    std::string names;
+    for (int l : lines) names += (names.empty() ? "\"" : ", \"") + set.lines[std::size_t(l)].id + "\"";
+    map.diagnostics.push_back({Diagnostic::Severity::warning,
+                               Diagnostic::Code::overlapping_lines,
+                               fmt::format("lines {} run along the same path in {} segment{}; draw it once",
+                                           names, segs.size(), segs.size() == 1 ? "" : "s"),
+                               {},
+                               segs,
+                               lines});
+  }
+  if (surface == nullptr) return;
+
+  // Measures on the surface.
+  auto position = [&](const Vec2& uv) {
+    return surface->position(uv.x(), std::clamp(uv.y(), 0.0, double(map.n_height - 1)));
+  };
+  std::vector<std::vector<std::pair<Vec2, Vec3>>> samples(map.segments.size());
+  for (std::size_t s = 0; s < map.segments.size(); ++s) {
+    Segment& seg = map.segments[s];
+    bool have_last = false;
+    Vec3 last = Vec3::Zero();
+    for (const Vec2& uv : densify(seg.points, 0.5)) {
+      const auto p = position(uv);
+      if (p && have_last) seg.length_mm += (*p - last).norm();
+      if (p) {
+        samples[s].emplace_back(uv, *p);
+        last = *p;
+      }
+      have_last = p.has_value();
+    }
+  }
+  for (auto& r : map.regions) {
+    for (const auto& b : r.boundaries) {
+      for (const auto& use : b.uses) r.boundary_length_mm += map.segments[std::size_t(use.segment)].length_mm;
+    }
+  }
+  for (int iv = 0; iv < map.n_height; ++iv) {
+    for (int iu = 0; iu < map.n_angle; ++iu) {
+      const int r = map.cell_region[std::size_t(iv) * std::size_t(map.n_angle) + std::size_t(iu)];
+      if (r < 0) continue;
+      if (const auto p = surface->evaluate(iu, iv))
+        map.regions[std::size_t(r)].area_mm2 += std::sqrt(std::max(0.0, p->E * p->G - p->F * p->F));
+    }
+  }
+  // Small regions.
+  for (const auto& r : map.regions) {
+    if (r.is_void || r.role == RegionRole::hole) continue;
+    const double triangle = std::sqrt(3.0) / 4.0 * r.target_edge_mm * r.target_edge_mm;
+    if (r.area_mm2 < opt.small_region_triangles * triangle) {
+      map.diagnostics.push_back(
+          {Diagnostic::Severity::warning,
+           Diagnostic::Code::small_region,
+           fmt::format("region \"{}\" covers {:.1f} mm^2, less than {:.0f} triangles of its {:.2f} mm "
+                       "edge; merge it or lower its edge length",
+                       r.name, r.area_mm2, opt.small_region_triangles, r.target_edge_mm),
+           {r.id},
+           {},
+           {}});
+    }
+  }
+  // Closely neighboured segments: a spatial hash of 3D samples.
+  auto target_of = [&](const Segment& s) {
+    double h = std::numeric_limits<double>::infinity();
+    for (int r : {s.left_region, s.right_region}) {
+      if (r >= 0 && !map.regions[std::size_t(r)].is_void)
+        h = std::min(h, map.regions[std::size_t(r)].target_edge_mm);
+    }
+    return h;
+  };
+  double cell = 0.0;
+  for (const auto& s : map.segments) {
+    const double h = target_of(s);
+    if (std::isfinite(h)) cell = std::max(cell, opt.close_factor * h);
+  }
+  if (!(cell > 0.0)) return;
+  auto key = [&](const Vec3& p) {
+    return std::array<long, 3>{long(std::floor(p.x() / cell)), long(std::floor(p.y() / cell)),
+                               long(std::floor(p.z() / cell))};
+  };
+  struct KeyHash {
+    std::size_t operator()(const std::array<long, 3>& k) const noexcept {
+      return std::size_t(k[0] * 73856093L ^ k[1] * 19349663L ^ k[2] * 83492791L);
+    }
+  };
+  std::unordered_map<std::array<long, 3>, std::vector<std::pair<int, int>>, KeyHash> hash;
+  for (int s = 0; s < int(samples.size()); ++s) {
+    for (int i = 0; i < int(samples[std::size_t(s)].size()); ++i)
+      hash[key(samples[std::size_t(s)][std::size_t(i)].second)].emplace_back(s, i);
+  }
+  std::map<std::pair<int, int>, double> close;
+  for (int s = 0; s < int(samples.size()); ++s) {
+    const Segment& a = map.segments[std::size_t(s)];
+    for (const auto& [uv, p] : samples[std::size_t(s)]) {
+      const auto k = key(p);
+      for (long dx = -1; dx <= 1; ++dx) {
+        for (long dy = -1; dy <= 1; ++dy) {
+          for (long dz = -1; dz <= 1; ++dz) {
+            auto it = hash.find({k[0] + dx, k[1] + dy, k[2] + dz});
+            if (it == hash.end()) continue;
+            for (const auto& [t, j] : it->second) {
+              if (t <= s) continue;
+              const Segment& b = map.segments[std::size_t(t)];
+              const double limit = opt.close_factor * std::min(target_of(a), target_of(b));
+              const Vec3& q = samples[std::size_t(t)][std::size_t(j)].second;
+              const double d = (p - q).norm();
+              if (!(d < limit)) continue;
+              // Near an endpoint both segments share, closeness is the junction itself.
+              bool near_shared = false;
+              for (int e : {a.start, a.end}) {
+                if (e != b.start && e != b.end) continue;
+                const Vec2& uv_e = map.endpoints[std::size_t(e)].uv;
+                const auto pe = position(uv_e);
+                if (pe && ((p - *pe).norm() < 2.0 * limit || (q - *pe).norm() < 2.0 * limit))
+                  near_shared = true;
+              }
+              if (near_shared) continue;
+              auto [c, fresh] = close.try_emplace({s, t}, d);
+              if (!fresh) c->second = std::min(c->second, d);
+            }
+          }
+        }
+      }
+    }
+  }
+  for (const auto& [pair, d] : close) {
+    const Segment& a = map.segments[std::size_t(pair.first)];
+    const Segment& b = map.segments[std::size_t(pair.second)];
+    std::vector<int> regions;
+    for (int r : {a.left_region, a.right_region, b.left_region, b.right_region}) {
+      if (r >= 0 && std::find(regions.begin(), regions.end(), r) == regions.end()) regions.push_back(r);
+    }
+    std::vector<int> lines = a.lines;
+    lines.insert(lines.end(), b.lines.begin(), b.lines.end());
+    map.diagnostics.push_back(
+        {Diagnostic::Severity::warning,
+         Diagnostic::Code::close_segments,
+         fmt::format("segments {} and {} come within {:.2f} mm of each other, closer than their "
+                     "regions' edge lengths allow; move the lines apart or lower the edge length",
+                     pair.first, pair.second, d),
+         regions,
+         {pair.first, pair.second},
+         lines});
+  }
+}
+
+}  // namespace detail
+}  // namespace scanmesh::meshing

@@ -1,0 +1,39 @@
+#pragma once
+// Pieces of the region decomposition that need no CGAL: line clean-up and snapping, void contours, and
+// the finishing pass (labels, settings, measures, diagnostics).
+#include <functional>
+#include <optional>
+#include <vector>
+
+#include "scanmesh/meshing/regions.hpp"
+
+namespace scanmesh::meshing::detail {
+
+struct Polyline {
+  int line = -1;  ///< index into LineSet::lines, -1 for a void contour
+  bool closed = false;
+  bool void_edge = false;
+  std::vector<Vec2> points;  ///< u unwrapped
+  /// Added to the first point's u for the closing piece of a closed polyline: n_angle times the number of
+  /// turns for a loop that goes around the cylinder, 0 otherwise.
+  double closing_shift = 0.0;
+};
+
+/// Copies the lines without zero-length pieces or unusable lines, and snaps open line ends onto nearby line
+/// ends, lines and the grid's top and bottom rows (inserting the snapped point into the line it lands on, so
+/// that the junction is exact). Appends diagnostics for what it changed or dropped.
+std::vector<Polyline> prepare_lines(const LineSet& set, const DecomposeOptions& opt,
+                                    std::vector<Diagnostic>& out);
+
+/// Closed, simplified contours around every 4-connected void area of at least min_cells cells.
+std::vector<Polyline> void_contours(const ScanGrid& grid, std::size_t min_cells);
+
+/// A u at which to cut the cylinder open: no polyline vertex lies on it (mod n_angle).
+double choose_cut(const std::vector<Polyline>& lines, double n_angle);
+
+/// Resolves labels and settings, marks void regions, orders boundary cycles, measures lengths and areas on
+/// the surface and adds the diagnostics. `locate` gives the region containing a point (nullopt on a line).
+void finish_regions(RegionMap& map, const LineSet& set, const ScanGrid* grid, const Surface* surface,
+                    const DecomposeOptions& opt, const std::function<std::optional<int>(Vec2)>& locate);
+
+}  // namespace scanmesh::meshing::detail

@@ -1,0 +1,348 @@
+#include "scanmesh/meshing/regions.hpp"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <numeric>
+
+#include "scanmesh/grid/error.hpp"
+
+namespace scanmesh::meshing {
+namespace {
+
+// Tiny line sets on a 64 x 64 grid, built in code.
+LineSet lines_on_grid(std::vector<AnimationLine> lines, int n = 64) {
+  LineSet s;
+  s.n_angle = n;
+  s.n_height = n;
+  s.lines = std::move(lines);
+  return s;
+}
+
+AnimationLine open_line(std::string id, std::vector<Vec2> pts) {
+  return {std::move(id), "", false, std::move(pts), {}};
+}
+AnimationLine loop(std::string id, std::vector<Vec2> pts) {
+  return {std::move(id), "", true, std::move(pts), {}};
+}
+AnimationLine square(std::string id, double u0, double v0, double u1, double v1) {
+  return loop(std::move(id), {{u0, v0}, {u1, v0}, {u1, v1}, {u0, v1}});
+}
+
+std::size_t count_kind(const RegionMap& m, SegmentKind k) {
+  return std::size_t(
+      std::count_if(m.segments.begin(), m.segments.end(), [&](const Segment& s) { return s.kind == k; }));
+}
+
+std::size_t count_cycles(const Region& r, BoundaryCycle::Kind k) {
+  return std::size_t(std::count_if(r.boundaries.begin(), r.boundaries.end(),
+                                   [&](const BoundaryCycle& c) { return c.kind == k; }));
+}
+
+// Invariants every decomposition must keep.
+void expect_consistent(const RegionMap& m) {
+  std::size_t cells = 0;
+  for (const auto& r : m.regions) cells += r.cells;
+  EXPECT_EQ(cells, std::size_t(m.n_angle) * std::size_t(m.n_height));
+  EXPECT_TRUE(std::none_of(m.cell_region.begin(), m.cell_region.end(), [](int r) { return r < 0; }));
+  for (int s = 0; s < int(m.segments.size()); ++s) {
+    const Segment& seg = m.segments[std::size_t(s)];
+    ASSERT_GE(seg.start, 0);
+    ASSERT_GE(seg.end, 0);
+    const auto& a = m.endpoints[std::size_t(seg.start)].segments;
+    EXPECT_NE(std::find(a.begin(), a.end(), s), a.end());
+    EXPECT_GE(seg.points.size(), 2u);
+    // A line segment has a region on at least one side; a border has the outside on one side.
+    if (seg.kind == SegmentKind::border) {
+      EXPECT_TRUE(seg.left_region == -1 || seg.right_region == -1);
+    }
+  }
+  for (const auto& r : m.regions) {
+    EXPECT_FALSE(r.boundaries.empty()) << r.name;
+    for (const auto& c : r.boundaries) {
+      // Consecutive uses meet at a shared endpoint, and the cycle closes.
+      for (std::size_t i = 0; i < c.uses.size(); ++i) {
+        const auto& u = c.uses[i];
+        const auto& w = c.uses[(i + 1) % c.uses.size()];
+        const Segment& s = m.segments[std::size_t(u.segment)];
+        const Segment& t = m.segments[std::size_t(w.segment)];
+        EXPECT_EQ(u.forward ? s.end : s.start, w.forward ? t.start : t.end) << r.name;
+        EXPECT_EQ(u.forward ? s.left_region : s.right_region, r.id) << r.name;
+      }
+    }
+  }
+}
+
+TEST(Regions, NoLinesIsOneBandWithTwoBorders) {
+  const RegionMap m = decompose_regions(lines_on_grid({}));
+  expect_consistent(m);
+  ASSERT_EQ(m.regions.size(), 1u);
+  EXPECT_EQ(m.segments.size(), 2u);
+  EXPECT_EQ(count_kind(m, SegmentKind::border), 2u);
+  EXPECT_EQ(count_cycles(m.regions[0], BoundaryCycle::Kind::wrap), 2u);
+  EXPECT_EQ(m.endpoints.size(), 2u);
+}
+
+TEST(Regions, TwoVerticalLinesMakeTwoRegions) {
+  const RegionMap m = decompose_regions(
+      lines_on_grid({open_line("a", {{10, 0}, {10, 63}}), open_line("b", {{40, 0}, {40, 63}})}));
+  expect_consistent(m);
+  ASSERT_EQ(m.regions.size(), 2u);
+  EXPECT_EQ(count_kind(m, SegmentKind::line), 2u);
+  EXPECT_EQ(count_kind(m, SegmentKind::border), 4u);
+  // Each region is a quadrilateral: line, border, line, border.
+  for (const auto& r : m.regions) {
+    ASSERT_EQ(r.boundaries.size(), 1u);
+    EXPECT_EQ(r.boundaries[0].kind, BoundaryCycle::Kind::outer);
+    EXPECT_EQ(r.boundaries[0].uses.size(), 4u);
+  }
+  EXPECT_NE(m.region_at_cell(20, 30), m.region_at_cell(50, 30));
+  EXPECT_EQ(m.region_at_cell(50, 30), m.region_at_cell(5, 30));                             // across the seam
+  EXPECT_EQ(m.regions[std::size_t(m.region_at_cell(20, 30))].cells, std::size_t(30 * 64));  // u = 10..39
+}
+
+// The paper's Figure 2 layout: segments a-h forming regions A-D. Here: a square crossed by a vertical and a
+// horizontal line that end on its sides; 4 T-junctions and one crossing split it into 8 segments.
+TEST(Regions, Figure2Layout) {
+  const RegionMap m = decompose_regions(
+      lines_on_grid({square("outline", 10, 10, 50, 50), open_line("vertical", {{30, 50}, {30, 10}}),
+                     open_line("horizontal", {{10, 30}, {50, 30}})}));
+  expect_consistent(m);
+  EXPECT_EQ(count_kind(m, SegmentKind::line), 8u);  // a-h
+  EXPECT_EQ(m.regions.size(), 5u);                  // A-D and the rest of the cylinder
+  int quadrants = 0;
+  for (const auto& r : m.regions) {
+    if (count_cycles(r, BoundaryCycle::Kind::wrap) == 2) {
+      // The surrounding region: both borders, and the square as one hole of four segments.
+      EXPECT_EQ(count_cycles(r, BoundaryCycle::Kind::inner), 1u);
+      EXPECT_EQ(r.boundaries.back().uses.size(), 4u);
+      continue;
+    }
+    ++quadrants;
+    ASSERT_EQ(r.boundaries.size(), 1u);
+    EXPECT_EQ(r.boundaries[0].kind, BoundaryCycle::Kind::outer);
+    EXPECT_EQ(r.boundaries[0].uses.size(), 3u);  // one side arc, two half-lines
+    EXPECT_EQ(r.cells, std::size_t(20 * 20));
+  }
+  EXPECT_EQ(quadrants, 4);
+  // Endpoints shared by many: the crossing joins four segments, each T-junction three.
+  std::vector<std::size_t> degrees;
+  for (const auto& e : m.endpoints) degrees.push_back(e.segments.size());
+  std::sort(degrees.begin(), degrees.end());
+  EXPECT_EQ(degrees,
+            (std::vector<std::size_t>{2, 2, 3, 3, 3, 3, 4}));  // two border loops use their point twice
+}
+
+// The paper's Figure 3: a region with internal segments, one dangling from its boundary, one isolated.
+TEST(Regions, InternalSegments) {
+  const RegionMap m = decompose_regions(
+      lines_on_grid({square("outline", 10, 10, 50, 50), open_line("dangling", {{10, 40}, {25, 40}, {30, 35}}),
+                     open_line("isolated", {{20, 20}, {40, 25}})}));
+  expect_consistent(m);
+  ASSERT_EQ(m.regions.size(), 2u);
+  const Region& inside = m.regions[std::size_t(m.region_at_cell(30, 15))];
+  EXPECT_EQ(inside.internal_segments.size(), 2u);
+  ASSERT_EQ(inside.boundaries.size(), 1u);
+  EXPECT_EQ(inside.boundaries[0].kind, BoundaryCycle::Kind::outer);
+  // The T-junction is the outline's only endpoint: the outline is one closed segment from it back to it.
+  // The internal segments are not part of the boundary.
+  ASSERT_EQ(inside.boundaries[0].uses.size(), 1u);
+  const Segment& outline = m.segments[std::size_t(inside.boundaries[0].uses[0].segment)];
+  EXPECT_EQ(outline.start, outline.end);
+  EXPECT_EQ(m.endpoints[std::size_t(outline.start)].uv, Vec2(10, 40));
+  for (int s : inside.internal_segments) EXPECT_TRUE(m.segments[std::size_t(s)].internal());
+}
+
+TEST(Regions, LoopAcrossTheSeamIsOneRegion) {
+  const RegionMap m =
+      decompose_regions(lines_on_grid({loop("patch", {{56, 20}, {72, 20}, {72, 40}, {56, 40}})}));
+  expect_consistent(m);
+  ASSERT_EQ(m.regions.size(), 2u);
+  const int inside = m.region_at_cell(60, 30);
+  EXPECT_EQ(m.region_at_cell(3, 30), inside);
+  EXPECT_NE(m.region_at_cell(20, 30), inside);
+  const Region& r = m.regions[std::size_t(inside)];
+  EXPECT_EQ(r.cells, std::size_t(16 * 20));
+  ASSERT_EQ(r.boundaries.size(), 1u);
+  EXPECT_EQ(r.boundaries[0].kind, BoundaryCycle::Kind::outer);
+  EXPECT_EQ(r.boundaries[0].uses.size(), 1u);  // one closed segment, no artificial break at the seam
+  const Segment& s = m.segments[std::size_t(r.boundaries[0].uses[0].segment)];
+  EXPECT_EQ(s.start, s.end);
+  // Its points are continuous across the seam.
+  for (std::size_t i = 1; i < s.points.size(); ++i) EXPECT_LE((s.points[i] - s.points[i - 1]).norm(), 32.0);
+}
+
+TEST(Regions, BandAroundTheCylinder) {
+  const RegionMap m = decompose_regions(lines_on_grid(
+      {open_line("low", {{0, 20}, {32, 20}, {64, 20}}), open_line("high", {{5, 44}, {37, 44}, {69, 44}})}));
+  expect_consistent(m);
+  ASSERT_EQ(m.regions.size(), 3u);
+  const Region& band = m.regions[std::size_t(m.region_at_cell(10, 30))];
+  EXPECT_EQ(band.boundaries.size(), 2u);
+  EXPECT_EQ(count_cycles(band, BoundaryCycle::Kind::wrap), 2u);
+  EXPECT_EQ(band.cells, std::size_t(24 * 64));
+  // Lowest wrap cycle first.
+  const Segment& first = m.segments[std::size_t(band.boundaries[0].uses[0].segment)];
+  EXPECT_EQ(first.points[0].y(), 20.0);
+}
+
+TEST(Regions, NestedLoops) {
+  LineSet s = lines_on_grid({square("face", 10, 10, 54, 54), square("eye", 20, 30, 30, 40)});
+  s.regions.push_back({Vec2(25, 35), "eye", std::nullopt, std::nullopt, RegionRole::hole, std::nullopt});
+  s.regions.push_back({Vec2(40, 20), "cheek", 3.0, 0.2, std::nullopt, 9});
+  const RegionMap m = decompose_regions(s);
+  expect_consistent(m);
+  ASSERT_EQ(m.regions.size(), 3u);
+  const Region* face = m.find_region("cheek");
+  const Region* eye = m.find_region("eye");
+  ASSERT_TRUE(face && eye);
+  EXPECT_EQ(eye->role, RegionRole::hole);
+  EXPECT_EQ(face->role, RegionRole::mesh);
+  EXPECT_EQ(face->target_edge_mm, 3.0);
+  EXPECT_EQ(face->seed, 9u);
+  EXPECT_EQ(eye->target_edge_mm, s.defaults.target_edge_mm);
+  ASSERT_EQ(face->boundaries.size(), 2u);
+  EXPECT_EQ(face->boundaries[0].kind, BoundaryCycle::Kind::outer);
+  EXPECT_EQ(face->boundaries[1].kind, BoundaryCycle::Kind::inner);
+  EXPECT_EQ(eye->cells, std::size_t(10 * 10));
+  EXPECT_EQ(face->cells, std::size_t(44 * 44 - 100));
+  EXPECT_TRUE(m.diagnostics.empty());
+}
+
+TEST(Regions, HandDrawnTJunctionsSnap) {
+  // The dividing line stops 1.2 units short of the square's side and overshoots the other by 0.8.
+  const RegionMap m = decompose_regions(
+      lines_on_grid({square("outline", 10, 10, 50, 50), open_line("divider", {{11.2, 30}, {50.8, 30}})}));
+  expect_consistent(m);
+  EXPECT_EQ(m.regions.size(), 3u);
+  const auto snapped = std::count_if(m.diagnostics.begin(), m.diagnostics.end(), [](const Diagnostic& d) {
+    return d.code == Diagnostic::Code::snapped_endpoint;
+  });
+  EXPECT_EQ(snapped, 2);
+  EXPECT_EQ(m.regions[std::size_t(m.region_at_cell(30, 20))].internal_segments.size(), 0u);
+}
+
+TEST(Regions, DiagnosticsNameTheProblem) {
+  LineSet s = lines_on_grid({square("a", 10, 10, 30, 30), open_line("dup", {{40, 5}, {40, 5}, {40, 60}}),
+                             open_line("copy", {{40, 5}, {40, 60}}), open_line("bad", {{1, 2}, {3, 99}})});
+  s.regions.push_back({Vec2(20, 20), "first", {}, {}, {}, {}});
+  s.regions.push_back({Vec2(25, 25), "second", {}, {}, {}, {}});
+  s.regions.push_back({Vec2(10, 20), "on-line", {}, {}, {}, {}});
+  const RegionMap m = decompose_regions(s);
+  auto find = [&](Diagnostic::Code c) -> const Diagnostic* {
+    for (const auto& d : m.diagnostics) {
+      if (d.code == c) return &d;
+    }
+    return nullptr;
+  };
+  ASSERT_TRUE(find(Diagnostic::Code::zero_length_piece));
+  EXPECT_NE(find(Diagnostic::Code::zero_length_piece)->message.find("line \"dup\" repeats a point 1 time"),
+            std::string::npos);
+  ASSERT_TRUE(find(Diagnostic::Code::overlapping_lines));
+  EXPECT_NE(find(Diagnostic::Code::overlapping_lines)->message.find("\"dup\", \"copy\""), std::string::npos);
+  ASSERT_TRUE(find(Diagnostic::Code::line_outside));
+  EXPECT_EQ(find(Diagnostic::Code::line_outside)->severity, Diagnostic::Severity::error);
+  EXPECT_TRUE(m.has_errors());
+  ASSERT_TRUE(find(Diagnostic::Code::duplicate_label));
+  EXPECT_NE(find(Diagnostic::Code::duplicate_label)
+                ->message.find("label \"second\" is in the same region as label \"first\""),
+            std::string::npos);
+  ASSERT_TRUE(find(Diagnostic::Code::label_outside));
+  EXPECT_NE(find(Diagnostic::Code::label_outside)->message.find("\"on-line\""), std::string::npos);
+  expect_consistent(m);
+}
+
+TEST(Regions, RefusesALineSetOfAnotherGrid) {
+  const ScanGrid g(128, 64);
+  EXPECT_THROW(decompose_regions(lines_on_grid({}), &g), ArgumentError);
+}
+
+TEST(Regions, MeasuresOnTheSurface) {
+  // A cylinder of radius 100 mm, 1 mm rows: a 16 x 20 cell patch has an exactly known area and perimeter.
+  GridMetadata meta;
+  meta.height_step_mm = 1.0;
+  const auto cyl = AnalyticSurface::cylinder(100.0, 64, 64, meta);
+  const ScanGrid g = cyl.sample();
+  const GridSurface surf(g);
+  LineSet s = lines_on_grid({square("patch", 8, 20, 24, 40)});
+  s.defaults.target_edge_mm = 4.0;
+  const RegionMap m = decompose_regions(s, &g, &surf);
+  expect_consistent(m);
+  const Region& r = m.regions[std::size_t(m.region_at_cell(16, 30))];
+  const double arc = 100.0 * 2 * 3.141592653589793 / 64;  // mm per angle step
+  // Two arcs of 16 angle steps and two 20 mm verticals, measured along the surface to 0.05 mm.
+  EXPECT_NEAR(r.boundary_length_mm, 2 * (16 * arc + 20.0), 0.05);
+  EXPECT_NEAR(r.area_mm2, 16 * 20 * arc * 1.0, 1e-6);  // cells times the area element
+  EXPECT_FALSE(m.has_errors());
+}
+
+TEST(Regions, CloseSegmentsAndSmallRegionsAreReported) {
+  GridMetadata meta;
+  meta.height_step_mm = 1.0;
+  const auto cyl = AnalyticSurface::cylinder(100.0, 64, 64, meta);
+  const ScanGrid g = cyl.sample();
+  const GridSurface surf(g);
+  LineSet s =
+      lines_on_grid({open_line("upper", {{0, 30}, {64, 30}}), open_line("lower", {{0, 32.5}, {64, 32.5}})});
+  s.defaults.target_edge_mm = 6.0;
+  const RegionMap m = decompose_regions(s, &g, &surf);
+  bool close = false, small = false;
+  for (const auto& d : m.diagnostics) {
+    close |=
+        d.code == Diagnostic::Code::close_segments && d.message.find("within 2.50 mm") != std::string::npos;
+    small |= d.code == Diagnostic::Code::small_region;
+  }
+  EXPECT_TRUE(close);
+  EXPECT_FALSE(small);  // the thin band is long: 64 cells around, 2.5 mm high, about 1570 mm^2
+  LineSet t = lines_on_grid({square("speck", 30, 30, 31, 31)});
+  t.defaults.target_edge_mm = 6.0;
+  const RegionMap n = decompose_regions(t, &g, &surf);
+  small = false;
+  for (const auto& d : n.diagnostics) small |= d.code == Diagnostic::Code::small_region;
+  EXPECT_TRUE(small);
+}
+
+TEST(Regions, VoidAreasBecomeRegions) {
+  GridMetadata meta;
+  ScanGrid g = AnalyticSurface::cylinder(80.0, 64, 64, meta).sample();
+  for (int iv = 50; iv < 64; ++iv) {
+    for (int iu = 0; iu < 64; ++iu) g.set_void(iu, iv);  // the top rows: nothing was hit
+  }
+  for (int iv = 10; iv < 20; ++iv) {
+    for (int iu = 30; iu < 40; ++iu) g.set_void(iu, iv);  // a hole of 100 cells
+  }
+  g.set_void(5, 5);  // a single void cell stays inside its region
+  const GridSurface surf(g);
+  const RegionMap m = decompose_regions(lines_on_grid({}), &g, &surf);
+  expect_consistent(m);
+  std::size_t voids = 0;
+  for (const auto& r : m.regions) voids += r.is_void;
+  EXPECT_EQ(voids, 2u);
+  EXPECT_EQ(m.regions.size(), 3u);
+  EXPECT_TRUE(m.regions[std::size_t(m.region_at_cell(35, 15))].is_void);
+  EXPECT_TRUE(m.regions[std::size_t(m.region_at_cell(10, 60))].is_void);
+  EXPECT_FALSE(m.regions[std::size_t(m.region_at_cell(5, 5))].is_void);
+  EXPECT_EQ(m.regions[std::size_t(m.region_at_cell(35, 15))].role, RegionRole::hole);
+  EXPECT_GE(count_kind(m, SegmentKind::void_edge), 2u);
+}
+
+TEST(Regions, DeterministicAndIndependentOfLineOrder) {
+  const auto a =
+      decompose_regions(lines_on_grid({square("s", 10, 10, 50, 50), open_line("v", {{30, 0}, {30, 63}})}));
+  const auto b =
+      decompose_regions(lines_on_grid({open_line("v", {{30, 0}, {30, 63}}), square("s", 10, 10, 50, 50)}));
+  EXPECT_EQ(a.regions.size(), b.regions.size());
+  EXPECT_EQ(a.segments.size(), b.segments.size());
+  std::vector<std::size_t> ca, cb;
+  for (const auto& r : a.regions) ca.push_back(r.cells);
+  for (const auto& r : b.regions) cb.push_back(r.cells);
+  std::sort(ca.begin(), ca.end());
+  std::sort(cb.begin(), cb.end());
+  EXPECT_EQ(ca, cb);
+  const auto again =
+      decompose_regions(lines_on_grid({square("s", 10, 10, 50, 50), open_line("v", {{30, 0}, {30, 63}})}));
+  EXPECT_EQ(again.cell_region, a.cell_region);
+}
+
+}  // namespace
+}  // namespace scanmesh::meshing
