@@ -3,6 +3,7 @@ scanmesh_library(scanmesh_sim
   SOURCES
     src/figure.cpp
     src/head_figure.cpp
+    src/marching_tetrahedra.cpp
     src/mesh_loader.cpp
     src/ideal_sampler.cpp
     src/head_lines.cpp

@@ -4,7 +4,9 @@
 #include <array>
 #include <cstdint>
 #include <filesystem>
+#include <span>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "scanmesh/grid/image.hpp"
@@ -20,8 +22,10 @@ struct FigureMesh {
   std::vector<Rgb8> vertex_colors;                     ///< empty, or one per vertex
   std::vector<Eigen::Vector2f> corner_uvs;             ///< empty, or 3 per triangle; (0,0) = image bottom-left
   Image texture;                                       ///< used with corner_uvs
+  std::string name;                                    ///< what the figure is, for scan notes; may be empty
 
-  /// Colour at barycentric (b1, b2) of triangle t (weight of corner 0 is 1 - b1 - b2).
+  /// Colour at barycentric (b1, b2) of triangle t (weight of corner 0 is 1 - b1 - b2). Textures repeat
+  /// outside [0, 1] and are sampled at the nearest texel.
   Rgb8 color_at(std::size_t t, float b1, float b2) const;
   /// Axis-aligned bounds {min, max}; throws ArgumentError on an empty mesh.
   std::array<Eigen::Vector3f, 2> bounds() const;
@@ -36,30 +40,52 @@ struct Placement {
 };
 void place(FigureMesh& mesh, const Placement& placement);
 
-/// Parameters of the procedural cartoon head (all mm).
+/// Parameters of the procedural cartoon head (all mm). The crown is at z = 250; the chin at
+/// z = 250 - head_height; a neck and a round pedestal carry it down to the turntable.
 struct HeadParams {
-  double head_radius = 78.0;   ///< cranium half-width
-  double head_height = 230.0;  ///< chin to crown
-  double nose_length = 34.0;   ///< how far the nose tip stands out of the face
-  /// Marching resolution: cell size in mm of the polygonization (smaller = finer mesh).
+  double head_radius = 78.0;   ///< cranium half-width, 50..95
+  double head_height = 230.0;  ///< chin to crown, 150..235
+  double nose_length = 34.0;   ///< how far the nose tip stands out of the face, 5..40
+  /// Marching resolution: cell size in mm of the polygonization (smaller = finer mesh), 0.4..8.
   double cell_mm = 1.5;
 };
 
 /// The procedural cartoon head: cranium, large nose with steep flanks, ears, brow, chin, eye sockets with
-/// eyeballs, an open mouth cavity, and a neck standing on the turntable, painted (skin, lips, brows, eyes).
-/// Watertight and consistently oriented. The face looks along +x (theta = 0).
+/// eyeballs, an open mouth cavity (a blind pocket about 4 cm deep), and a neck on a pedestal standing on the
+/// turntable (z >= 0), painted (skin, lips, dark mouth, brows, eyes, cheeks). Watertight, consistently
+/// oriented, one component of genus 0. The face looks along -x (theta = pi), so the angle seam (theta = 0)
+/// runs down the back of the head. The character's left is -y. With the defaults the radius from the
+/// axis stays below 130 mm. Throws ArgumentError for parameters outside the ranges above.
 FigureMesh make_head_figure(const HeadParams& params = {});
 
-/// Loads an OBJ (v, vt, f, vertex colours as "v x y z r g b", usemtl/mtllib with map_Kd) or PLY (ascii or
-/// binary little/big endian; vertex x y z [red green blue], face vertex_indices) mesh. Polygons are fanned
-/// into triangles. Throws FileError naming the file, the line or element, and the problem.
+/// Loads an OBJ or PLY mesh, chosen by the extension (.obj / .ply, any case) or, failing that, by a
+/// leading "ply" line. Throws FileError naming the file, the line or element, and the problem.
 FigureMesh load_figure_mesh(const std::filesystem::path& path);
+
+/// Upper bounds any loader accepts (vertices, and faces after fanning into triangles).
+inline constexpr std::size_t kMaxMeshVertices = 50'000'000;
+inline constexpr std::size_t kMaxMeshTriangles = 50'000'000;
+
+/// Parses OBJ text: "v x y z [r g b]" (colours 0..1), "vt u v", "vn", "f" with v, v/vt, v//vn, v/vt/vn and
+/// negative (relative) indices, polygons fanned into triangles, "mtllib"/"usemtl" with one PNG "map_Kd"
+/// texture (read relative to base_dir). Other statements (o, g, s, l, p, ...) are ignored. `source` names
+/// the input in errors. Throws FileError naming source, line and problem.
+FigureMesh parse_obj(std::string_view text, const std::filesystem::path& source,
+                     const std::filesystem::path& base_dir);
+
+/// Parses PLY 1.0 (ascii, binary_little_endian, binary_big_endian): element "vertex" with x y z and optional
+/// red green blue (integer types 0..255) or r g b (float types 0..1), element "face" with a list property
+/// vertex_indices (or vertex_index) of any count and index type; other properties and elements are skipped.
+/// Throws FileError naming source, element and byte offset (line for ascii) and the problem.
+FigureMesh parse_ply(std::span<const std::uint8_t> bytes, const std::filesystem::path& source);
 
 struct FigureInfo {
   std::string name;
   std::string description;
 };
-/// The built-in figures, by name.
+/// The built-in figures, by name: "head" (make_head_figure with defaults), "calibration-cylinder" (radius
+/// 60 mm, z in [0, 200], closed, matte grey), "calibration-sphere" (radius 50 mm, centre (0, 0, 120), matte
+/// grey).
 std::vector<FigureInfo> figure_catalog();
 /// Builds a built-in figure by name; throws ArgumentError listing the known names for an unknown one.
 FigureMesh make_figure(const std::string& name);
