@@ -50,12 +50,12 @@ FigureMesh make_cylinder(double r, double height, int n) {
 // An icosphere: the icosahedron subdivided `levels` times, every vertex projected onto the sphere.
 FigureMesh make_sphere(const Vec3& centre, double r, int levels) {
   const double g = (1.0 + std::sqrt(5.0)) / 2.0;
-  std::vector<Vec3> v = {{-1, g, 0}, {1, g, 0}, {-1, -g, 0}, {1, -g, 0}, {0, -1, g}, {0, 1, g},
-                         {0, -1, -g}, {0, 1, -g}, {g, 0, -1}, {g, 0, 1}, {-g, 0, -1}, {-g, 0, 1}};
-  std::vector<std::array<std::uint32_t, 3>> f = {
-      {0, 11, 5}, {0, 5, 1}, {0, 1, 7}, {0, 7, 10}, {0, 10, 11}, {1, 5, 9}, {5, 11, 4},
-      {11, 10, 2}, {10, 7, 6}, {7, 1, 8}, {3, 9, 4}, {3, 4, 2}, {3, 2, 6}, {3, 6, 8},
-      {3, 8, 9}, {4, 9, 5}, {2, 4, 11}, {6, 2, 10}, {8, 6, 7}, {9, 8, 1}};
+  std::vector<Vec3> v = {{-1, g, 0},  {1, g, 0},  {-1, -g, 0}, {1, -g, 0}, {0, -1, g},  {0, 1, g},
+                         {0, -1, -g}, {0, 1, -g}, {g, 0, -1},  {g, 0, 1},  {-g, 0, -1}, {-g, 0, 1}};
+  std::vector<std::array<std::uint32_t, 3>> f = {{0, 11, 5}, {0, 5, 1},  {0, 1, 7},   {0, 7, 10}, {0, 10, 11},
+                                                 {1, 5, 9},  {5, 11, 4}, {11, 10, 2}, {10, 7, 6}, {7, 1, 8},
+                                                 {3, 9, 4},  {3, 4, 2},  {3, 2, 6},   {3, 6, 8},  {3, 8, 9},
+                                                 {4, 9, 5},  {2, 4, 11}, {6, 2, 10},  {8, 6, 7},  {9, 8, 1}};
   for (auto& p : v) p.normalize();
   for (int level = 0; level < levels; ++level) {
     std::map<std::pair<std::uint32_t, std::uint32_t>, std::uint32_t> midpoint;
@@ -93,7 +93,8 @@ FigureMesh make_sphere(const Vec3& centre, double r, int levels) {
 Rgb8 FigureMesh::color_at(std::size_t t, float b1, float b2) const {
   const float b0 = 1.0f - b1 - b2;
   if (!corner_uvs.empty() && texture.width > 0 && texture.height > 0) {
-    const Eigen::Vector2f uv = b0 * corner_uvs[3 * t] + b1 * corner_uvs[3 * t + 1] + b2 * corner_uvs[3 * t + 2];
+    const Eigen::Vector2f uv =
+        b0 * corner_uvs[3 * t] + b1 * corner_uvs[3 * t + 1] + b2 * corner_uvs[3 * t + 2];
     const float fu = uv.x() - std::floor(uv.x()), fv = uv.y() - std::floor(uv.y());
     const int x = std::clamp(int(fu * float(texture.width)), 0, texture.width - 1);
     const int y = std::clamp(int((1.0f - fv) * float(texture.height)), 0, texture.height - 1);
@@ -120,8 +121,8 @@ std::array<Eigen::Vector3f, 2> FigureMesh::bounds() const {
 
 void FigureMesh::validate() const {
   if (!vertex_colors.empty() && vertex_colors.size() != vertices.size()) {
-    throw ArgumentError(fmt::format("figure mesh: {} vertex colours for {} vertices", vertex_colors.size(),
-                                    vertices.size()));
+    throw ArgumentError(
+        fmt::format("figure mesh: {} vertex colours for {} vertices", vertex_colors.size(), vertices.size()));
   }
   if (!corner_uvs.empty() && corner_uvs.size() != 3 * triangles.size()) {
     throw ArgumentError(
@@ -138,8 +139,8 @@ void FigureMesh::validate() const {
   for (std::size_t t = 0; t < triangles.size(); ++t) {
     for (auto i : triangles[t]) {
       if (i >= vertices.size()) {
-        throw ArgumentError(fmt::format("figure mesh: triangle {} refers to vertex {} of {}", t, i,
-                                        vertices.size()));
+        throw ArgumentError(
+            fmt::format("figure mesh: triangle {} refers to vertex {} of {}", t, i, vertices.size()));
       }
     }
   }
@@ -147,7 +148,8 @@ void FigureMesh::validate() const {
 
 void place(FigureMesh& mesh, const Placement& placement) {
   if (!std::isfinite(placement.scale) || placement.scale <= 0 || !placement.offset.allFinite()) {
-    throw ArgumentError(fmt::format("place: scale {} must be positive and the offset finite", placement.scale));
+    throw ArgumentError(
+        fmt::format("place: scale {} must be positive and the offset finite", placement.scale));
   }
   for (auto& v : mesh.vertices) v = (placement.scale * v.cast<double>() + placement.offset).cast<float>();
 }

@@ -1,8 +1,9 @@
 // Marching tetrahedra, written here rather than taken from a library: CGAL's implicit surface mesher (in
 // Debian's CGAL 5.5) is slow to compile and far too slow to run for a figure that is rebuilt for every
 // simulated scan, and marching cubes needs case tables and has ambiguous faces. Splitting every cube into the
-// same six tetrahedra (the Freudenthal/Kuhn split along the 000-111 diagonal) makes neighbouring cubes agree on
-// every face diagonal, so the piecewise-linear zero set is closed without any table, and it is deterministic.
+// same six tetrahedra (the Freudenthal/Kuhn split along the 000-111 diagonal) makes neighbouring cubes agree
+// on every face diagonal, so the piecewise-linear zero set is closed without any table, and it is
+// deterministic.
 #include "marching_tetrahedra.hpp"
 
 #include <Eigen/Geometry>
@@ -63,7 +64,9 @@ ImplicitMesh marching_tetrahedra(const std::function<double(const Vec3&)>& f, co
   constexpr int kBlock = 4;
   const int bx = (nx - 2) / kBlock + 1, by = (ny - 2) / kBlock + 1, bz = (nz - 2) / kBlock + 1;
   const double reach = 2.0 * 0.5 * std::sqrt(3.0) * kBlock * cell + cell;
-  const auto lattice = [&](int ib, int jb, int kb) { return (std::size_t(kb) * (by + 1) + jb) * (bx + 1) + ib; };
+  const auto lattice = [&](int ib, int jb, int kb) {
+    return (std::size_t(kb) * (by + 1) + jb) * (bx + 1) + ib;
+  };
   std::vector<float> corner_value(std::size_t(bx + 1) * (by + 1) * (bz + 1));
   parallel_for(bz + 1, threads, [&](int begin, int end) {
     for (int kb = begin; kb < end; ++kb)
@@ -79,7 +82,8 @@ ImplicitMesh marching_tetrahedra(const std::function<double(const Vec3&)>& f, co
           const double d = f(lo + cell * kBlock * Vec3(ib + 0.5, jb + 0.5, kb + 0.5));
           bool near = std::abs(d) <= reach;
           for (int c = 0; c < 8 && !near; ++c) {
-            near = (corner_value[lattice(ib + (c & 1), jb + ((c >> 1) & 1), kb + ((c >> 2) & 1))] < 0) != (d < 0);
+            near = (corner_value[lattice(ib + (c & 1), jb + ((c >> 1) & 1), kb + ((c >> 2) & 1))] < 0) !=
+                   (d < 0);
           }
           active[(std::size_t(kb) * by + jb) * bx + ib] = near;
         }
@@ -93,7 +97,8 @@ ImplicitMesh marching_tetrahedra(const std::function<double(const Vec3&)>& f, co
         if (!active[(std::size_t(kb) * by + jb) * bx + ib]) continue;
         for (int k = kb * kBlock; k <= std::min(nz - 1, (kb + 1) * kBlock); ++k)
           for (int j = jb * kBlock; j <= std::min(ny - 1, (jb + 1) * kBlock); ++j)
-            for (int i = ib * kBlock; i <= std::min(nx - 1, (ib + 1) * kBlock); ++i) needed[node(i, j, k)] = 1;
+            for (int i = ib * kBlock; i <= std::min(nx - 1, (ib + 1) * kBlock); ++i)
+              needed[node(i, j, k)] = 1;
       }
   std::vector<float> value(needed.size(), std::numeric_limits<float>::quiet_NaN());
   parallel_for(nz, threads, [&](int begin, int end) {
@@ -160,8 +165,9 @@ ImplicitMesh marching_tetrahedra(const std::function<double(const Vec3&)>& f, co
                 if (n_in == 1 || n_out == 1) {
                   const int lone = n_in == 1 ? in[0] : out[0];
                   const int* others = n_in == 1 ? out : in;
-                  for (int o = 0; o < 3; ++o) poly[n_poly++] = edge_vertex(i, j, k, std::min(lone, others[o]),
-                                                                           std::max(lone, others[o]));
+                  for (int o = 0; o < 3; ++o)
+                    poly[n_poly++] =
+                        edge_vertex(i, j, k, std::min(lone, others[o]), std::max(lone, others[o]));
                 } else {
                   const int cyc[4][2] = {{in[0], out[0]}, {in[0], out[1]}, {in[1], out[1]}, {in[1], out[0]}};
                   for (const auto& e : cyc)
