@@ -50,7 +50,12 @@ class LineBuilder {
                         p.y(), n_height_ - 1));
       }
     }
-    set.lines.push_back({std::move(id), std::move(name), closed, std::move(points)});
+    AnimationLine line;
+    line.id = std::move(id);
+    line.name = std::move(name);
+    line.closed = closed;
+    line.points = std::move(points);
+    set.lines.push_back(std::move(line));
   }
 
  private:
@@ -172,6 +177,20 @@ LineSet head_default_lines(const HeadParams& params, const GridMetadata& meta, i
     lower.push_back(jaw_mid);
     b.add(set, "midline", "midline, forehead to mouth", false, std::move(upper));
     b.add(set, "midline-chin", "midline, mouth to jaw", false, std::move(lower));
+  }
+  // The mouth and the eyes are holes in the animation mesh; each region is labelled by a point inside it.
+  const auto hole = [&](const char* label_name, Vec2 label, const AnimationLine& loop) {
+    label.x() += n_angle * std::round((loop.points[0].x() - label.x()) / n_angle);
+    RegionSettings r;
+    r.label = label;
+    r.name = label_name;
+    r.role = RegionRole::hole;
+    set.regions.push_back(r);
+  };
+  hole("mouth", b.on_face(0, zm), *set.find("mouth"));
+  for (int s = 0; s < 2; ++s) {
+    const std::string id = fmt::format("eye-{}", side_name[s]);
+    hole(id.c_str(), b.on_face(fy(m.eye_centre[s]), m.eye_centre[s].z()), *set.find(id));
   }
   return set;
 }

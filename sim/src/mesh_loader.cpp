@@ -56,6 +56,9 @@ std::uint8_t unit_to_byte(double x) { return std::uint8_t(std::lround(std::clamp
 
 std::vector<std::uint8_t> read_file(const std::filesystem::path& path) {
   std::error_code ec;
+  if (!std::filesystem::is_regular_file(path, ec)) {
+    throw FileError(path, ec ? "cannot read: " + ec.message() : "cannot read: not a regular file");
+  }
   const auto size = std::filesystem::file_size(path, ec);
   if (ec) throw FileError(path, "cannot read: " + ec.message());
   if (size > kMaxFileBytes)
@@ -635,7 +638,8 @@ class PlyParser {
           values[k] = value(e.properties[k].type);
         }
       }
-      const Eigen::Vector3f v(float(values[xyz[0]]), float(values[xyz[1]]), float(values[xyz[2]]));
+      const Eigen::Vector3f v{static_cast<float>(values[xyz[0]]), static_cast<float>(values[xyz[1]]),
+                              static_cast<float>(values[xyz[2]])};
       if (!v.allFinite()) fail("coordinate is not finite (NaN or infinity)");
       mesh.vertices.push_back(v);
       if (has_color) {

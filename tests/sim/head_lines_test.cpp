@@ -88,6 +88,15 @@ TEST_F(HeadLines, HasTheExpectedLines) {
   }
 }
 
+TEST_F(HeadLines, MouthAndEyesAreHoleRegionsLabelledInsideTheirLoops) {
+  ASSERT_EQ(lines().regions.size(), 3u);
+  for (const auto& r : lines().regions) {
+    ASSERT_TRUE(r.role.has_value());
+    EXPECT_EQ(*r.role, RegionRole::hole) << r.name;
+    EXPECT_TRUE(inside_polygon(line(r.name.c_str()).points, r.label)) << r.name;
+  }
+}
+
 TEST_F(HeadLines, LieOnValidCellsOfTheScan) {
   for (const auto& l : lines().lines) {
     for (const auto& p : l.points) {
