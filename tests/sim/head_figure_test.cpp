@@ -120,11 +120,28 @@ TEST_F(HeadFigure, BoundsAreAsDocumented) {
   EXPECT_LT(std::abs(farthest.y()), 3.0f);
 }
 
-TEST_F(HeadFigure, BuildsQuicklyAndDeterministically) {
+// Timings mean nothing under the sanitizers (they slow the SDF evaluation about tenfold).
+#if defined(__SANITIZE_ADDRESS__)
+constexpr bool kSanitized = true;
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer)
+constexpr bool kSanitized = true;
+#else
+constexpr bool kSanitized = false;
+#endif
+#else
+constexpr bool kSanitized = false;
+#endif
+
+TEST_F(HeadFigure, BuildsInWellUnderASecond) {
   RecordProperty("head_build_seconds", std::to_string(build_seconds_));
   std::printf("head: %zu vertices, %zu triangles, built in %.3f s\n", head().vertices.size(),
               head().triangles.size(), build_seconds_);
-  EXPECT_LT(build_seconds_, 2.0);  // about 0.4 s on the 2-core build machine; generous for loaded CI
+  if (kSanitized) GTEST_SKIP() << "timing is not meaningful under AddressSanitizer";
+  EXPECT_LT(build_seconds_, 1.0);  // about 0.3-0.45 s on the 2-core build machine
+}
+
+TEST_F(HeadFigure, BuildsDeterministically) {
   const FigureMesh again = make_head_figure();
   EXPECT_EQ(again.vertices, head().vertices);
   EXPECT_EQ(again.triangles, head().triangles);

@@ -3,11 +3,12 @@
 
 #include <gtest/gtest.h>
 
+#include <cctype>
 #include <chrono>
 #include <cmath>
 #include <cstring>
 #include <numbers>
-#include <regex>
+#include <string>
 
 #include "scanmesh/grid/error.hpp"
 
@@ -15,6 +16,16 @@ namespace scanmesh::sim {
 namespace {
 
 constexpr double kPi = std::numbers::pi;
+
+// "YYYY-MM-DDTHH:MM:SSZ"
+bool is_iso8601_utc(const std::string& s) {
+  const std::string shape = "dddd-dd-ddTdd:dd:ddZ";
+  if (s.size() != shape.size()) return false;
+  for (std::size_t i = 0; i < s.size(); ++i) {
+    if (shape[i] == 'd' ? !std::isdigit(static_cast<unsigned char>(s[i])) : s[i] != shape[i]) return false;
+  }
+  return true;
+}
 
 TEST(IdealScan, CylinderHasItsRadiusEverywhereInItsHeightRangeAndVoidOutside) {
   IdealScanOptions o;
@@ -107,8 +118,7 @@ TEST(IdealScan, FillsTheMetadata) {
   EXPECT_DOUBLE_EQ(m.height_step_mm, 2);
   EXPECT_EQ(m.units, "mm");
   EXPECT_EQ(m.device_id, "sim:test");
-  EXPECT_TRUE(std::regex_match(m.capture_time, std::regex(R"(\d{4}-\d\d-\d\dT\d\d:\d\d:\d\dZ)")))
-      << m.capture_time;
+  EXPECT_TRUE(is_iso8601_utc(m.capture_time)) << m.capture_time;
   EXPECT_NE(m.notes.find("calibration-sphere"), std::string::npos) << m.notes;
 }
 
@@ -129,10 +139,13 @@ TEST(IdealScan, ScansTheHeadAt512By512InUnderHalfASecond) {
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   RecordProperty("ideal_scan_head_seconds", std::to_string(seconds));
   std::printf("ideal scan of the head, 512 x 512, %zu triangles: %.3f s\n", head.triangles.size(), seconds);
-  EXPECT_LT(seconds, 0.5);
   // The head covers z 0..250 of the 0..255.5 mm rows; all of it is seen.
   EXPECT_GT(g.valid_share(), 0.95);
   EXPECT_LT(g.valid_share(), 0.99);
+#if defined(__SANITIZE_ADDRESS__)
+  GTEST_SKIP() << "timing is not meaningful under AddressSanitizer";
+#endif
+  EXPECT_LT(seconds, 0.5);
 }
 
 TEST(IdealScan, RejectsBadOptionsAndFiguresBeyondTheStartRadius) {
