@@ -2,7 +2,6 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Geometry>
-#include <chrono>
 #include <cmath>
 #include <map>
 #include <numbers>
@@ -21,9 +20,7 @@ constexpr double kPi = std::numbers::pi;
 class HeadFigure : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
-    const auto t0 = std::chrono::steady_clock::now();
     head_ = new FigureMesh(make_head_figure());
-    build_seconds_ = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     scan_ = new ScanGrid(ideal_scan(*head_));
   }
   static void TearDownTestSuite() {
@@ -34,7 +31,6 @@ class HeadFigure : public ::testing::Test {
   static const ScanGrid& scan() { return *scan_; }
   static inline FigureMesh* head_ = nullptr;
   static inline ScanGrid* scan_ = nullptr;
-  static inline double build_seconds_ = 0;
 };
 
 TEST_F(HeadFigure, EveryEdgeIsSharedByTwoTrianglesWithOppositeOrientations) {
@@ -118,27 +114,6 @@ TEST_F(HeadFigure, BoundsAreAsDocumented) {
   // The farthest point is the nose tip, on the face side (theta = pi).
   EXPECT_LT(farthest.x(), 0.0f);
   EXPECT_LT(std::abs(farthest.y()), 3.0f);
-}
-
-// Timings mean nothing under the sanitizers (they slow the SDF evaluation about tenfold).
-#if defined(__SANITIZE_ADDRESS__)
-constexpr bool kSanitized = true;
-#elif defined(__has_feature)
-#if __has_feature(address_sanitizer)
-constexpr bool kSanitized = true;
-#else
-constexpr bool kSanitized = false;
-#endif
-#else
-constexpr bool kSanitized = false;
-#endif
-
-TEST_F(HeadFigure, BuildsInWellUnderASecond) {
-  RecordProperty("head_build_seconds", std::to_string(build_seconds_));
-  std::printf("head: %zu vertices, %zu triangles, built in %.3f s\n", head().vertices.size(),
-              head().triangles.size(), build_seconds_);
-  if (kSanitized) GTEST_SKIP() << "timing is not meaningful under AddressSanitizer";
-  EXPECT_LT(build_seconds_, 1.0);  // about 0.3-0.45 s on the 2-core build machine
 }
 
 TEST_F(HeadFigure, BuildsDeterministically) {

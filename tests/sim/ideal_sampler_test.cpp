@@ -4,7 +4,6 @@
 #include <gtest/gtest.h>
 
 #include <cctype>
-#include <chrono>
 #include <cmath>
 #include <cstring>
 #include <numbers>
@@ -131,21 +130,12 @@ TEST(IdealScan, IsBitIdenticalAcrossRuns) {
   EXPECT_TRUE(std::equal(a.texels().begin(), a.texels().end(), b.texels().begin()));
 }
 
-TEST(IdealScan, ScansTheHeadAt512By512InUnderHalfASecond) {
-  const FigureMesh head = make_figure("head");
-  ideal_scan(head);  // warm up: Embree's first device sets up its thread pool and CPU dispatch
-  const auto t0 = std::chrono::steady_clock::now();
-  const ScanGrid g = ideal_scan(head);
-  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  RecordProperty("ideal_scan_head_seconds", std::to_string(seconds));
-  std::printf("ideal scan of the head, 512 x 512, %zu triangles: %.3f s\n", head.triangles.size(), seconds);
+// Speed is measured in bench/sim_bench.cpp, not here.
+TEST(IdealScan, ScansTheWholeHeadAt512By512) {
+  const ScanGrid g = ideal_scan(make_figure("head"));
   // The head covers z 0..250 of the 0..255.5 mm rows; all of it is seen.
   EXPECT_GT(g.valid_share(), 0.95);
   EXPECT_LT(g.valid_share(), 0.99);
-#if defined(__SANITIZE_ADDRESS__)
-  GTEST_SKIP() << "timing is not meaningful under AddressSanitizer";
-#endif
-  EXPECT_LT(seconds, 0.5);
 }
 
 TEST(IdealScan, RejectsBadOptionsAndFiguresBeyondTheStartRadius) {

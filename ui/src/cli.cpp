@@ -2,6 +2,7 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <iostream>
 
 #include "commands.hpp"
@@ -18,6 +19,22 @@ int run_cli(const std::vector<std::string>& args, std::ostream& out, std::ostrea
   add_grid_commands(app, action);
   add_demo_command(app, action);
 
+  // An unknown verb gets its own message naming it (CLI11 would only say that a verb is required).
+  const CLI::App* group = &app;
+  for (const std::string& word : args) {
+    if (word.empty() || word[0] == '-' || group->get_subcommands({}).empty()) break;
+    const auto subs = group->get_subcommands({});
+    auto it =
+        std::find_if(subs.begin(), subs.end(), [&](const CLI::App* s) { return s->get_name() == word; });
+    if (it == subs.end()) {
+      std::string known;
+      for (const auto* s : subs) known += (known.empty() ? "" : ", ") + s->get_name();
+      err << "scanmesh: error: unknown verb \"" << word << "\" (verbs here: " << known
+          << "; see scanmesh --help)\n";
+      return kExitUsage;
+    }
+    group = *it;
+  }
   std::vector<std::string> reversed(args.rbegin(), args.rend());  // CLI11 consumes from the back
   try {
     app.parse(reversed);
