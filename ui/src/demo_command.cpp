@@ -58,7 +58,7 @@ void add_demo_command(CLI::App& app, Action& action) {
       const fs::path preview = out / "head-preview.png", lined = out / "head-lines.png";
       write_png(side_by_side(depth_image(grid), texture_image(grid)), preview);
       Image over = texture_image(grid);
-      draw_line_set(over, lines, Rgb8{255, 60, 40});
+      draw_line_set(over, lines, Rgb8{0, 170, 255});
       write_png(over, lined);
       ctx.out << fmt::format("[4/4] wrote the pictures ({:.0f} ms)\n\n", ms(t));
 

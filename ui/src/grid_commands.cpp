@@ -114,8 +114,8 @@ void add_grid_commands(CLI::App& app, Action& action) {
         Image depth = depth_image(g), texture = texture_image(g);
         if (!lines->empty()) {
           const LineSet set = load_line_set(*lines);
-          draw_line_set(depth, set, Rgb8{255, 60, 40});
-          draw_line_set(texture, set, Rgb8{255, 60, 40});
+          draw_line_set(depth, set, Rgb8{0, 170, 255});
+          draw_line_set(texture, set, Rgb8{0, 170, 255});
         }
         write_png(side_by_side(depth, texture), *png);
         ctx.out << "wrote " << *png << "\n";
