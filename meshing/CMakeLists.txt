@@ -7,5 +7,6 @@ scanmesh_library(scanmesh_meshing
     src/regions.cpp
     src/region_prepare.cpp
     src/region_finish.cpp
+    src/region_picture.cpp
   PUBLIC_DEPS scanmesh_grid
   PRIVATE_DEPS CGAL::CGAL fmt::fmt)

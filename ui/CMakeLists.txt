@@ -4,8 +4,9 @@ scanmesh_library(scanmesh_ui
     src/cli.cpp
     src/grid_commands.cpp
     src/sim_commands.cpp
+    src/region_commands.cpp
     src/demo_command.cpp
-  PUBLIC_DEPS scanmesh_sim scanmesh_grid
+  PUBLIC_DEPS scanmesh_meshing scanmesh_sim scanmesh_grid
   PRIVATE_DEPS CLI11::CLI11 nlohmann_json::nlohmann_json fmt::fmt)
 
 add_executable(scanmesh src/main.cpp)

@@ -23,7 +23,8 @@ GridFormat grid_format_for_name(const std::filesystem::path& path) {
   const auto ext = path.extension();
   if (ext == ".scan") return GridFormat::scan;
   if (ext == ".echo") return GridFormat::echo;
-  throw FileError(path, "unknown extension \"" + ext.string() + "\": use .scan (native) or .echo (Cyberware Echo)");
+  throw FileError(path,
+                  "unknown extension \"" + ext.string() + "\": use .scan (native) or .echo (Cyberware Echo)");
 }
 
 ScanGrid load_grid(const std::filesystem::path& path) {

@@ -17,6 +17,7 @@ using Action = std::function<void(CommandContext&)>;
 
 void add_grid_commands(CLI::App& app, Action& action);
 void add_sim_commands(CLI::App& app, Action& action);
+void add_region_commands(CLI::App& app, Action& action);
 void add_demo_command(CLI::App& app, Action& action);
 
 }  // namespace scanmesh::ui

@@ -10,6 +10,9 @@
 #include "scanmesh/grid/image.hpp"
 #include "scanmesh/grid/line_set.hpp"
 #include "scanmesh/grid/scan_file.hpp"
+#include "scanmesh/grid/surface.hpp"
+#include "scanmesh/meshing/region_picture.hpp"
+#include "scanmesh/meshing/regions.hpp"
 #include "scanmesh/sim/figure.hpp"
 #include "scanmesh/sim/head_lines.hpp"
 #include "scanmesh/sim/ideal_sampler.hpp"
@@ -34,13 +37,13 @@ void add_demo_command(CLI::App& app, Action& action) {
       auto t = Clock::now();
       const sim::HeadParams params;
       const sim::FigureMesh head = sim::make_head_figure(params);
-      ctx.out << fmt::format("[1/4] built the procedural head: {} triangles ({:.0f} ms)\n",
+      ctx.out << fmt::format("[1/5] built the procedural head: {} triangles ({:.0f} ms)\n",
                              head.triangles.size(), ms(t));
 
       t = Clock::now();
       ScanGrid grid = sim::ideal_scan(head);
       grid.metadata().notes = "ideal scan of head";
-      ctx.out << fmt::format("[2/4] ideal scan {} x {}: {:.1f} % valid ({:.0f} ms)\n", grid.n_angle(),
+      ctx.out << fmt::format("[2/5] ideal scan {} x {}: {:.1f} % valid ({:.0f} ms)\n", grid.n_angle(),
                              grid.n_height(), 100.0 * grid.valid_share(), ms(t));
 
       t = Clock::now();
@@ -50,7 +53,7 @@ void add_demo_command(CLI::App& app, Action& action) {
       const LineSet lines = sim::head_default_lines(params, grid.metadata(), grid.n_angle(), grid.n_height());
       save_line_set(lines, lines_path);
       ctx.out << fmt::format(
-          "[3/4] saved the scan, its Echo export ({} things Echo cannot hold) and {} default lines ({:.0f} "
+          "[3/5] saved the scan, its Echo export ({} things Echo cannot hold) and {} default lines ({:.0f} "
           "ms)\n",
           losses.size(), lines.lines.size(), ms(t));
 
@@ -60,14 +63,26 @@ void add_demo_command(CLI::App& app, Action& action) {
       Image over = texture_image(grid);
       draw_line_set(over, lines, Rgb8{0, 170, 255});
       write_png(over, lined);
-      ctx.out << fmt::format("[4/4] wrote the pictures ({:.0f} ms)\n\n", ms(t));
+      ctx.out << fmt::format("[4/5] wrote the pictures ({:.0f} ms)\n", ms(t));
+
+      t = Clock::now();
+      const GridSurface surface(grid);
+      const meshing::RegionMap regions = meshing::decompose_regions(lines, &grid, &surface);
+      const fs::path regions_png = out / "head-regions.png";
+      write_png(meshing::region_picture(&grid, regions), regions_png);
+      std::size_t holes = 0;
+      for (const auto& r : regions.regions) holes += r.role == RegionRole::hole;
+      ctx.out << fmt::format("[5/5] regions: {} ({} holes), {} segments, {} warnings ({:.0f} ms)\n\n",
+                             regions.regions.size(), holes, regions.segments.size(),
+                             regions.diagnostics.size(), ms(t));
 
       ctx.out << "Results:\n";
       for (const auto& [what, path] : {std::pair{"scan (native)", scan},
                                        {"scan (Cyberware Echo)", echo},
                                        {"animation lines", lines_path},
                                        {"depth | texture preview", preview},
-                                       {"lines over texture", lined}}) {
+                                       {"lines over texture", lined},
+                                       {"regions", regions_png}}) {
         ctx.out << fmt::format("  {:<24} {}\n", what, fs::absolute(path).lexically_normal().string());
       }
     };

@@ -3,6 +3,7 @@
 #include <cstdint>
 #include <filesystem>
 #include <span>
+#include <string>
 #include <vector>
 
 #include "scanmesh/grid/line_set.hpp"
@@ -38,6 +39,11 @@ Image depth_image(const ScanGrid& grid);
 /// Draws the lines over a picture of the grid they refer to (any picture size; coordinates are scaled),
 /// wrapping around the angle seam, `thickness` pixels wide.
 void draw_line_set(Image& image, const LineSet& lines, Rgb8 colour, int thickness = 1);
+/// Writes `text` (digits, A-Z, '-', '.', ' ') with a built-in 5 x 7 pixel font, `scale` pixels per font
+/// pixel, top-left corner at (x, y), with a one-pixel dark outline so it reads on any background.
+void draw_text(Image& image, int x, int y, const std::string& text, Rgb8 colour, int scale = 1);
+/// A distinct, readable colour for index i (golden-ratio hue steps).
+Rgb8 distinct_colour(int i);
 /// Images side by side with a gap.
 Image side_by_side(const Image& left, const Image& right, int gap = 8, Rgb8 background = {32, 32, 32});
 
