@@ -1,5 +1,6 @@
 #include "scanmesh/meshing/region_picture.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <numbers>
 
@@ -87,8 +88,10 @@ Image region_picture(const ScanGrid* grid, const RegionMap& map, int scale) {
       }
     }
     const std::string text = std::to_string(r);
-    draw_text(img, bu * scale - int(text.size()) * 6, (map.n_height - 1 - bv) * scale - 7, text,
-              Rgb8{255, 255, 255}, 2);
+    const int tw = int(text.size()) * 12;
+    const int tx = std::clamp(bu * scale - tw / 2, 1, std::max(1, w - tw - 1));
+    const int ty = std::clamp((map.n_height - 1 - bv) * scale - 7, 1, std::max(1, h - 15));
+    draw_text(img, tx, ty, text, Rgb8{255, 255, 255}, 2);
   }
   return img;
 }
