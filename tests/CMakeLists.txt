@@ -3,13 +3,17 @@ include(GoogleTest)
 
 # scanmesh_test(name SOURCES ... DEPS ...): one gtest executable, its cases registered with ctest.
 function(scanmesh_test name)
-  cmake_parse_arguments(ARG "" "" "SOURCES;DEPS" ${ARGN})
+  cmake_parse_arguments(ARG "" "" "SOURCES;DEPS;ENVIRONMENT" ${ARGN})
   add_executable(${name} ${ARG_SOURCES})
   target_link_libraries(${name} PRIVATE ${ARG_DEPS} GTest::gtest GTest::gtest_main)
   target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR}/tests)
   target_compile_definitions(${name} PRIVATE SCANMESH_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   scanmesh_target_defaults(${name})
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
+  if(ARG_ENVIRONMENT)
+    gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300 ENVIRONMENT "${ARG_ENVIRONMENT}")
+  else()
+    gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
+  endif()
 endfunction()
 
 scanmesh_test(grid_tests
@@ -33,6 +37,14 @@ scanmesh_test(sim_tests
 scanmesh_test(meshing_tests
   SOURCES
     meshing/regions_test.cpp
-  DEPS scanmesh_meshing)
+  DEPS scanmesh_meshing fmt::fmt)
+
+# Property tests with a fixed seed, so a run is repeatable; RC_PARAMS overrides it by hand.
+find_package(rapidcheck REQUIRED)
+scanmesh_test(meshing_property_tests
+  SOURCES
+    meshing/regions_property_test.cpp
+  DEPS scanmesh_meshing rapidcheck fmt::fmt
+  ENVIRONMENT "RC_PARAMS=seed=20261214 max_success=150 verbose_progress=0")
 
 add_subdirectory(ui)

@@ -91,6 +91,74 @@ double mean_v(const RegionMap& map, const BoundaryCycle& c) {
 
 }  // namespace
 
+std::vector<BoundaryCycle> split_cycles(const RegionMap& map, const std::vector<SegmentUse>& uses,
+                                        double n_angle) {
+  std::vector<BoundaryCycle> out;
+  if (uses.empty()) return out;
+  auto start_of = [&](const SegmentUse& u) {
+    const Segment& s = map.segments[std::size_t(u.segment)];
+    return u.forward ? s.start : s.end;
+  };
+  auto end_of = [&](const SegmentUse& u) {
+    const Segment& s = map.segments[std::size_t(u.segment)];
+    return u.forward ? s.end : s.start;
+  };
+  // Chains of uses that meet, cut where a removed internal chain left a break; the first chain starts
+  // after a break so that chains are in walking order.
+  std::size_t first = 0;
+  for (std::size_t i = 0; i < uses.size(); ++i) {
+    if (end_of(uses[i]) != start_of(uses[(i + 1) % uses.size()])) {
+      first = (i + 1) % uses.size();
+      break;
+    }
+  }
+  std::vector<std::vector<SegmentUse>> chains(1);
+  for (std::size_t k = 0; k < uses.size(); ++k) {
+    const SegmentUse& u = uses[(first + k) % uses.size()];
+    if (!chains.back().empty() && end_of(chains.back().back()) != start_of(u)) chains.emplace_back();
+    chains.back().push_back(u);
+  }
+  // Join chains into closed cycles, innermost first: a chain closes the run of chains on the stack that
+  // begins where it ends.
+  std::vector<std::vector<SegmentUse>> stack;
+  std::vector<std::vector<SegmentUse>> cycles;
+  for (auto& c : chains) {
+    stack.push_back(std::move(c));
+    const int e = end_of(stack.back().back());
+    for (std::size_t j = stack.size(); j-- > 0;) {
+      if (start_of(stack[j].front()) != e) continue;
+      std::vector<SegmentUse> cycle;
+      for (std::size_t k = j; k < stack.size(); ++k)
+        cycle.insert(cycle.end(), stack[k].begin(), stack[k].end());
+      stack.resize(j);
+      cycles.push_back(std::move(cycle));
+      break;
+    }
+  }
+  for (auto& c : stack) cycles.push_back(std::move(c));  // cannot happen for a traced face; kept, not lost
+  for (auto& c : cycles) {
+    double du = 0.0, area2 = 0.0;
+    Vec2 at(0, 0);
+    for (const auto& u : c) {
+      const auto& pts = map.segments[std::size_t(u.segment)].points;
+      for (std::size_t i = 0; i + 1 < pts.size(); ++i) {
+        const Vec2 d =
+            u.forward ? Vec2(pts[i + 1] - pts[i]) : Vec2(pts[pts.size() - 2 - i] - pts[pts.size() - 1 - i]);
+        area2 += at.x() * d.y() - at.y() * d.x();
+        at += d;
+        du += d.x();
+      }
+    }
+    BoundaryCycle bc;
+    bc.kind = std::lround(du / n_angle) != 0 ? BoundaryCycle::Kind::wrap
+              : area2 > 0                    ? BoundaryCycle::Kind::outer
+                                             : BoundaryCycle::Kind::inner;
+    bc.uses = std::move(c);
+    out.push_back(std::move(bc));
+  }
+  return out;
+}
+
 void finish_regions(RegionMap& map, const LineSet& set, const ScanGrid* grid, const Surface* surface,
                     const DecomposeOptions& opt, const std::function<std::optional<int>(Vec2)>& locate) {
   // Void regions: mostly void cells, bounded by a void edge.

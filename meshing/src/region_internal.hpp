@@ -31,6 +31,12 @@ std::vector<Polyline> void_contours(const ScanGrid& grid, std::size_t min_cells)
 /// A u at which to cut the cylinder open: no polyline vertex lies on it (mod n_angle).
 double choose_cut(const std::vector<Polyline>& lines, double n_angle);
 
+/// Turns one traced face boundary, with its internal segments removed, into closed boundary cycles: where
+/// an internal chain joined an inner loop to the outer boundary, removing it leaves two cycles. Classifies
+/// each cycle as outer, inner or wrap from its winding around the cylinder and its signed area.
+std::vector<BoundaryCycle> split_cycles(const RegionMap& map, const std::vector<SegmentUse>& uses,
+                                        double n_angle);
+
 /// Resolves labels and settings, marks void regions, orders boundary cycles, measures lengths and areas on
 /// the surface and adds the diagnostics. `locate` gives the region containing a point (nullopt on a line).
 void finish_regions(RegionMap& map, const LineSet& set, const ScanGrid* grid, const Surface* surface,

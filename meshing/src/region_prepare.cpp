@@ -174,12 +174,13 @@ std::vector<Polyline> prepare_lines(const LineSet& set, const DecomposeOptions& 
       if (best > 0.0) {
         report(ends[e], line_name(set, lines[best_line].line), best);
         // The junction point goes into the other line too, so both hold it exactly.
+        // The end is set first: inserting may move the line's points (the end can be on the same line).
+        p = best_point;
         auto& pts = lines[best_line].points;
         const Vec2 on = nearest_copy(best_point, pts[best_piece].x(), n);
         if (on != pts[best_piece] && (best_piece + 1 >= pts.size() || on != pts[best_piece + 1])) {
           pts.insert(pts.begin() + long(best_piece) + 1, on);
         }
-        p = best_point;
       }
       continue;
     }

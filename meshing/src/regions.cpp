@@ -333,19 +333,6 @@ RegionMap decompose_regions(const LineSet& set, const ScanGrid* grid, const Surf
       cycle.push_back(h);
     }
     Region& region = map.regions[std::size_t(hes[std::size_t(h0)].region)];
-    double du = 0.0, area2 = 0.0;
-    Vec2 at(0, 0);
-    for (int h : cycle) {
-      const Vec2 d = hes[std::size_t(h)].b - hes[std::size_t(h)].a;
-      area2 += at.x() * d.y() - at.y() * d.x();
-      at += d;
-      du += d.x();
-    }
-    BoundaryCycle bc;
-    const long turns = std::lround(du / N);
-    bc.kind = turns != 0  ? BoundaryCycle::Kind::wrap
-              : area2 > 0 ? BoundaryCycle::Kind::outer
-                          : BoundaryCycle::Kind::inner;
     // Rotate to start at a segment start, then one use per segment; internal segments are not boundary.
     const auto start = std::find_if(cycle.begin(), cycle.end(), [&](int h) {
       const auto& he = hes[std::size_t(h)];
@@ -354,14 +341,15 @@ RegionMap decompose_regions(const LineSet& set, const ScanGrid* grid, const Surf
              verts[std::size_t(he.from)].endpoint;
     });
     std::rotate(cycle.begin(), start, cycle.end());
+    std::vector<SegmentUse> uses;
     for (int h : cycle) {
       const auto& he = hes[std::size_t(h)];
       const SegmentUse use{he.segment, he.forward};
       if (map.segments[std::size_t(he.segment)].internal()) continue;
-      if (!bc.uses.empty() && bc.uses.back() == use) continue;
-      bc.uses.push_back(use);
+      if (!uses.empty() && uses.back() == use) continue;
+      uses.push_back(use);
     }
-    if (!bc.uses.empty()) region.boundaries.push_back(std::move(bc));
+    for (auto& bc : detail::split_cycles(map, uses, N)) region.boundaries.push_back(std::move(bc));
   }
   for (int s = 0; s < int(map.segments.size()); ++s) {
     const Segment& seg = map.segments[std::size_t(s)];

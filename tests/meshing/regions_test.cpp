@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <numeric>
 
+#include "meshing/region_checks.hpp"
 #include "scanmesh/grid/error.hpp"
 
 namespace scanmesh::meshing {
@@ -39,39 +40,7 @@ std::size_t count_cycles(const Region& r, BoundaryCycle::Kind k) {
                                    [&](const BoundaryCycle& c) { return c.kind == k; }));
 }
 
-// Invariants every decomposition must keep.
-void expect_consistent(const RegionMap& m) {
-  std::size_t cells = 0;
-  for (const auto& r : m.regions) cells += r.cells;
-  EXPECT_EQ(cells, std::size_t(m.n_angle) * std::size_t(m.n_height));
-  EXPECT_TRUE(std::none_of(m.cell_region.begin(), m.cell_region.end(), [](int r) { return r < 0; }));
-  for (int s = 0; s < int(m.segments.size()); ++s) {
-    const Segment& seg = m.segments[std::size_t(s)];
-    ASSERT_GE(seg.start, 0);
-    ASSERT_GE(seg.end, 0);
-    const auto& a = m.endpoints[std::size_t(seg.start)].segments;
-    EXPECT_NE(std::find(a.begin(), a.end(), s), a.end());
-    EXPECT_GE(seg.points.size(), 2u);
-    // A line segment has a region on at least one side; a border has the outside on one side.
-    if (seg.kind == SegmentKind::border) {
-      EXPECT_TRUE(seg.left_region == -1 || seg.right_region == -1);
-    }
-  }
-  for (const auto& r : m.regions) {
-    EXPECT_FALSE(r.boundaries.empty()) << r.name;
-    for (const auto& c : r.boundaries) {
-      // Consecutive uses meet at a shared endpoint, and the cycle closes.
-      for (std::size_t i = 0; i < c.uses.size(); ++i) {
-        const auto& u = c.uses[i];
-        const auto& w = c.uses[(i + 1) % c.uses.size()];
-        const Segment& s = m.segments[std::size_t(u.segment)];
-        const Segment& t = m.segments[std::size_t(w.segment)];
-        EXPECT_EQ(u.forward ? s.end : s.start, w.forward ? t.start : t.end) << r.name;
-        EXPECT_EQ(u.forward ? s.left_region : s.right_region, r.id) << r.name;
-      }
-    }
-  }
-}
+void expect_consistent(const RegionMap& m) { EXPECT_EQ(testing::check_consistent(m), ""); }
 
 TEST(Regions, NoLinesIsOneBandWithTwoBorders) {
   const RegionMap m = decompose_regions(lines_on_grid({}));
