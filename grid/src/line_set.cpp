@@ -223,7 +223,7 @@ std::vector<Vec2> sample_bspline(const std::vector<Vec2>& cp, bool closed, doubl
     double leg = 0.0;
     for (int j = 0; j < 3; ++j) leg = std::max(leg, (control(k - 2 + j) - control(k - 3 + j)).norm());
     const int steps = std::max(4, int(std::ceil(3.0 * leg / max_step)));
-    const double t0 = closed ? double(s) : double(s);
+    const double t0 = double(s);
     for (int q = 0; q < steps; ++q) out.push_back(eval(s, t0 + double(q) / steps));
   }
   if (!closed) out.push_back(cp.back());

@@ -9,7 +9,7 @@ function(scanmesh_fuzzer name)
 endfunction()
 
 # The libraries under test get coverage instrumentation too.
-foreach(lib scanmesh_grid scanmesh_sim)
+foreach(lib scanmesh_grid scanmesh_meshing scanmesh_sim)
   target_compile_options(${lib} PRIVATE -fsanitize=fuzzer-no-link,address,undefined)
 endforeach()
 
@@ -19,3 +19,5 @@ scanmesh_fuzzer(fuzz_line_set SOURCES fuzz_line_set.cpp DEPS scanmesh_grid)
 scanmesh_fuzzer(fuzz_png SOURCES fuzz_png.cpp DEPS scanmesh_grid)
 scanmesh_fuzzer(fuzz_obj SOURCES fuzz_obj.cpp DEPS scanmesh_sim)
 scanmesh_fuzzer(fuzz_ply SOURCES fuzz_ply.cpp DEPS scanmesh_sim)
+scanmesh_fuzzer(fuzz_regions SOURCES fuzz_regions.cpp DEPS scanmesh_meshing fmt::fmt)
+target_include_directories(fuzz_regions PRIVATE ${PROJECT_SOURCE_DIR}/tests)
