@@ -6,6 +6,8 @@
 #include <CGAL/Exact_predicates_exact_constructions_kernel.h>
 #include <benchmark/benchmark.h>
 
+#include <fmt/format.h>
+
 #include <cmath>
 #include <random>
 
@@ -45,14 +47,14 @@ const LineSet& stress_set() {
     std::mt19937 rng(5000);
     std::uniform_real_distribution<double> jitter(-1.5, 1.5);
     for (int i = 0; i < 100; ++i) {
-      AnimationLine l{"h" + std::to_string(i), "", false, {}, {}};
+      AnimationLine l{fmt::format("h{}", i), "", false, {}, {}};
       const double v = 3.0 + i * 5.05;
       for (int k = 0; k <= 16; ++k)
         l.points.emplace_back(k * 32.0 + 0.37, std::clamp(v + jitter(rng), 0.0, 511.0));
       set.lines.push_back(std::move(l));
     }
     for (int i = 0; i < 50; ++i) {
-      AnimationLine l{"v" + std::to_string(i), "", false, {}, {}};
+      AnimationLine l{fmt::format("v{}", i), "", false, {}, {}};
       const double u = 5.0 + i * 10.1;
       for (int k = 0; k <= 16; ++k) l.points.emplace_back(u + jitter(rng), std::min(511.0, k * 32.0));
       set.lines.push_back(std::move(l));
@@ -60,7 +62,7 @@ const LineSet& stress_set() {
     std::uniform_real_distribution<double> pos(10.0, 500.0);
     for (int i = 0; i < 50; ++i) {
       const double u = pos(rng), v = pos(rng);
-      set.lines.push_back({"s" + std::to_string(i), "", false, {{u, v}, {u + 6.3, v + 4.1}}, {}});
+      set.lines.push_back({fmt::format("s{}", i), "", false, {{u, v}, {u + 6.3, v + 4.1}}, {}});
     }
     return set;
   }();

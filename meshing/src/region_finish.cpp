@@ -91,6 +91,25 @@ double mean_v(const RegionMap& map, const BoundaryCycle& c) {
 
 }  // namespace
 
+std::optional<double> area_element(const ScanGrid& g, int iu, int iv) {
+  if (!g.valid(iu, iv)) return std::nullopt;
+  const double r = g.radius(iu, iv);
+  const auto& m = g.metadata();
+  auto diff = [&](bool ok_a, double a, bool ok_b, double b, double span) {
+    return ok_a && ok_b ? (b - a) / span : 0.0;
+  };
+  const int up = std::min(iv + 1, g.n_height() - 1), down = std::max(iv - 1, 0);
+  const double r_u =
+      diff(g.valid(iu - 1, iv), g.radius(iu - 1, iv), g.valid(iu + 1, iv), g.radius(iu + 1, iv), 2.0);
+  const double r_v = up > down ? diff(g.valid(iu, down), g.radius(iu, down), g.valid(iu, up),
+                                      g.radius(iu, up), double(up - down))
+                               : 0.0;
+  const double E = r_u * r_u + r * r * m.angle_step_rad * m.angle_step_rad;
+  const double G = r_v * r_v + m.height_step_mm * m.height_step_mm;
+  const double F = r_u * r_v;
+  return std::sqrt(std::max(0.0, E * G - F * F));
+}
+
 std::vector<BoundaryCycle> split_cycles(const RegionMap& map, const std::vector<SegmentUse>& uses,
                                         double n_angle) {
   std::vector<BoundaryCycle> out;
@@ -280,12 +299,19 @@ void finish_regions(RegionMap& map, const LineSet& set, const ScanGrid* grid, co
       for (const auto& use : b.uses) r.boundary_length_mm += map.segments[std::size_t(use.segment)].length_mm;
     }
   }
+  // Area: the area element sqrt(EG - F^2) at each valid cell. On a scan it comes from central differences
+  // of the samples (the interpolated surface agrees to O(h^2) and costs a 4 x 4 stencil per cell).
   for (int iv = 0; iv < map.n_height; ++iv) {
     for (int iu = 0; iu < map.n_angle; ++iu) {
       const int r = map.cell_region[std::size_t(iv) * std::size_t(map.n_angle) + std::size_t(iu)];
       if (r < 0) continue;
-      if (const auto p = surface->evaluate(iu, iv))
-        map.regions[std::size_t(r)].area_mm2 += std::sqrt(std::max(0.0, p->E * p->G - p->F * p->F));
+      std::optional<double> element;
+      if (grid != nullptr) {
+        element = detail::area_element(*grid, iu, iv);
+      } else if (const auto p = surface->evaluate(iu, iv)) {
+        element = std::sqrt(std::max(0.0, p->E * p->G - p->F * p->F));
+      }
+      if (element) map.regions[std::size_t(r)].area_mm2 += *element;
     }
   }
   // Small regions.

@@ -37,6 +37,10 @@ double choose_cut(const std::vector<Polyline>& lines, double n_angle);
 std::vector<BoundaryCycle> split_cycles(const RegionMap& map, const std::vector<SegmentUse>& uses,
                                         double n_angle);
 
+/// The surface area element sqrt(EG - F^2) (mm^2 per cell) at a valid cell, from central differences of the
+/// samples; nullopt in void.
+std::optional<double> area_element(const ScanGrid& grid, int iu, int iv);
+
 /// Resolves labels and settings, marks void regions, orders boundary cycles, measures lengths and areas on
 /// the surface and adds the diagnostics. `locate` gives the region containing a point (nullopt on a line).
 void finish_regions(RegionMap& map, const LineSet& set, const ScanGrid* grid, const Surface* surface,

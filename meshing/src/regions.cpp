@@ -190,9 +190,13 @@ RegionMap decompose_regions(const LineSet& set, const ScanGrid* grid, const Surf
     }
     v->set_data(id);
   }
-  for (const Pt& p : line_ends) {
+  {
+    auto less_xy = [](const Pt& a, const Pt& b) { return CGAL::compare_xy(a, b) == CGAL::SMALLER; };
+    std::sort(line_ends.begin(), line_ends.end(), less_xy);
     for (auto v = arr.vertices_begin(); v != arr.vertices_end(); ++v) {
-      if (v->point() == p) verts[std::size_t(v->data())].line_end = true;
+      if (std::binary_search(line_ends.begin(), line_ends.end(), v->point(), less_xy)) {
+        verts[std::size_t(v->data())].line_end = true;
+      }
     }
   }
   std::vector<CylHalfEdge> hes;
@@ -359,15 +363,24 @@ RegionMap decompose_regions(const LineSet& set, const ScanGrid* grid, const Surf
 
   // 7. Cells: a row-by-row sweep; crossing an edge going down enters the region on its left.
   map.cell_region.assign(std::size_t(set.n_angle) * std::size_t(set.n_height), -1);
+  // Edges by the rows they cross (row y crosses an edge when min v <= y < max v, y just above the row).
+  auto row_y = [&](int iv) { return std::min(double(iv) + 1e-7, top - 1e-7); };
+  std::vector<std::vector<std::size_t>> edges_of_row(std::size_t(set.n_height));
+  for (std::size_t h = 0; h < hes.size(); h += 2) {
+    const double lo = std::min(hes[h].a.y(), hes[h].b.y()), hi = std::max(hes[h].a.y(), hes[h].b.y());
+    for (int iv = std::max(0, int(std::floor(lo)) - 1); iv <= std::min(set.n_height - 1, int(std::ceil(hi)));
+         ++iv) {
+      if (lo <= row_y(iv) && row_y(iv) < hi) edges_of_row[std::size_t(iv)].push_back(h);
+    }
+  }
   for (int iv = 0; iv < set.n_height; ++iv) {
     // Just above the row (just below it for the top row), so that a row on a horizontal line or a border is
     // counted in the region above it and no sample point sits exactly on an edge.
-    const double y = std::min(double(iv) + 1e-7, top - 1e-7);
+    const double y = row_y(iv);
     std::vector<std::pair<double, int>> crossings;
-    for (std::size_t h = 0; h < hes.size(); h += 2) {
+    for (std::size_t h : edges_of_row[std::size_t(iv)]) {
       const auto& he = hes[h];
       const double v0 = he.a.y(), v1 = he.b.y();
-      if (!((v0 <= y && y < v1) || (v1 <= y && y < v0))) continue;
       const double u = he.a.x() + (y - v0) * (he.b.x() - he.a.x()) / (v1 - v0);
       crossings.emplace_back(u, v1 < v0 ? he.region : hes[h + 1].region);
     }
