@@ -12,6 +12,7 @@
 #include "scanmesh/grid/image.hpp"
 #include "scanmesh/grid/line_set.hpp"
 #include "scanmesh/grid/scan_file.hpp"
+#include "scanmesh/grid/surface.hpp"
 
 namespace scanmesh::ui {
 namespace {
@@ -150,11 +151,63 @@ TEST(Cli, IdealScanOfTheHeadWritesItsLines) {
                         kExitUsage, "only the built-in head has default animation lines");
 }
 
+TEST(Cli, RegionsTableJsonAndPicture) {
+  const auto dir = testing::temp_dir("cli-regions");
+  GridMetadata meta;
+  meta.height_step_mm = 1.0;
+  const ScanGrid g = AnalyticSurface::cylinder(100.0, 64, 64, meta).sample();
+  save_scan(g, dir / "c.scan");
+  LineSet lines;
+  lines.n_angle = lines.n_height = 64;
+  lines.lines.push_back({"eye", "", true, {{20, 30}, {30, 30}, {30, 40}, {20, 40}}, {}});
+  lines.lines.push_back({"band", "", false, {{0, 10}, {32, 10}, {64, 10}}, {}});
+  lines.regions.push_back({Vec2(25, 35), "eye", std::nullopt, std::nullopt, RegionRole::hole, std::nullopt});
+  save_line_set(lines, dir / "l.json");
+  const Result table =
+      run({"regions", (dir / "c.scan").string(), (dir / "l.json").string(), "-o", (dir / "r.png").string()});
+  ASSERT_EQ(table.code, kExitOk) << table.err;
+  EXPECT_NE(table.out.find("3 regions"), std::string::npos) << table.out;
+  EXPECT_NE(table.out.find("eye"), std::string::npos);
+  EXPECT_NE(table.out.find("hole"), std::string::npos);
+  const Image picture = read_png(dir / "r.png");
+  EXPECT_EQ(picture.width, 128);
+  EXPECT_EQ(picture.height, 128);
+  const Result json = run({"regions", (dir / "c.scan").string(), (dir / "l.json").string(), "--json"});
+  ASSERT_EQ(json.code, kExitOk) << json.err;
+  const auto j = nlohmann::json::parse(json.out);
+  ASSERT_EQ(j["regions"].size(), 3u);
+  int holes = 0;
+  double area = 0.0;
+  for (const auto& r : j["regions"]) {
+    holes += r["role"] == "hole";
+    area += r["area_mm2"].get<double>();
+  }
+  EXPECT_EQ(holes, 1);
+  EXPECT_NEAR(area, 64 * 64 * (100.0 * 2 * 3.141592653589793 / 64) * 1.0, 1e-6);
+  EXPECT_TRUE(j["diagnostics"].empty());
+}
+
+TEST(Cli, RegionsRefusesBadLineSets) {
+  const auto dir = testing::temp_dir("cli-regions-bad");
+  save_scan(AnalyticSurface::cylinder(100.0, 64, 64, GridMetadata{}).sample(), dir / "c.scan");
+  LineSet other;
+  other.n_angle = 128;
+  other.n_height = 64;
+  save_line_set(other, dir / "other.json");
+  expect_one_line_error(run({"regions", (dir / "c.scan").string(), (dir / "other.json").string()}),
+                        kExitInput, "drawn on a 128 x 64 grid");
+  std::ofstream(dir / "broken.json")
+      << R"({"format":"scanmesh-lines","version":2,"grid":{"n_angle":64,"n_height":64},"lines":[{"id":"a","points":[[1,2]]}]})";
+  expect_one_line_error(run({"regions", (dir / "c.scan").string(), (dir / "broken.json").string()}),
+                        kExitInput, "lines[0].points: an open line needs at least 2 points, has 1");
+}
+
 TEST(Cli, DemoWritesEveryResult) {
   const auto dir = testing::temp_dir("cli-demo");
   const Result r = run({"demo", "-o", dir.string()});
   ASSERT_EQ(r.code, kExitOk) << r.err;
-  for (const char* f : {"head.scan", "head.echo", "head.lines.json", "head-preview.png", "head-lines.png"}) {
+  for (const char* f : {"head.scan", "head.echo", "head.lines.json", "head-preview.png", "head-lines.png",
+                        "head-regions.png"}) {
     EXPECT_TRUE(std::filesystem::exists(dir / f)) << f;
     EXPECT_NE(r.out.find(f), std::string::npos) << f;
   }
