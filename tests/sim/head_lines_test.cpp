@@ -3,6 +3,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <numbers>
 #include <set>
@@ -70,30 +71,87 @@ std::vector<std::pair<Vec2, Vec2>> segments(const AnimationLine& l) {
   return s;
 }
 
+const char* const kLoops[] = {"mouth", "eye-left", "eye-right", "nose", "ear-left", "ear-right"};
+const char* const kFullTurns[] = {"crown", "neck"};
+
 TEST_F(HeadLines, HasTheExpectedLines) {
   std::set<std::string> ids;
   for (const auto& l : lines().lines) {
     ids.insert(l.id);
     EXPECT_FALSE(l.name.empty());
   }
-  EXPECT_EQ(ids,
-            (std::set<std::string>{"mouth", "eye-left", "eye-right", "brow-left", "brow-right",
-                                   "nasolabial-left", "nasolabial-right", "jaw", "midline", "midline-chin"}));
+  EXPECT_EQ(ids, (std::set<std::string>{"mouth",
+                                        "eye-left",
+                                        "eye-right",
+                                        "nose",
+                                        "ear-left",
+                                        "ear-right",
+                                        "crown",
+                                        "neck",
+                                        "brow",
+                                        "nasolabial-left",
+                                        "nasolabial-right",
+                                        "cheek-left",
+                                        "cheek-right",
+                                        "chin",
+                                        "jaw",
+                                        "neck-side-left",
+                                        "neck-side-right",
+                                        "midline",
+                                        "midline-lip",
+                                        "midline-chin"}));
+  EXPECT_EQ(lines().lines.size(), ids.size());
   EXPECT_EQ(lines().n_angle, 512);
   EXPECT_EQ(lines().n_height, 512);
-  for (const char* id : {"mouth", "eye-left", "eye-right"}) EXPECT_TRUE(line(id).closed) << id;
-  for (const char* id :
-       {"brow-left", "brow-right", "nasolabial-left", "nasolabial-right", "jaw", "midline"}) {
-    EXPECT_FALSE(line(id).closed) << id;
-  }
+  std::size_t closed = 0;
+  for (const char* id : kLoops) EXPECT_TRUE(line(id).closed) << id;
+  for (const auto& l : lines().lines) closed += l.closed;
+  EXPECT_EQ(closed, std::size(kLoops));
 }
 
-TEST_F(HeadLines, MouthAndEyesAreHoleRegionsLabelledInsideTheirLoops) {
-  ASSERT_EQ(lines().regions.size(), 3u);
+TEST_F(HeadLines, FullTurnsGoOnceRoundAndCloseExactly) {
+  for (const char* id : kFullTurns) {
+    const auto& l = line(id);
+    ASSERT_FALSE(l.closed) << id;
+    EXPECT_EQ(l.points.back().x(), l.points.front().x() + 512.0) << id;  // exact: one point on the cylinder
+    EXPECT_EQ(l.points.back().y(), l.points.front().y()) << id;
+    for (std::size_t i = 1; i < l.points.size(); ++i) {
+      EXPECT_GT(l.points[i].x(), l.points[i - 1].x()) << id << " turns back at point " << i;
+    }
+  }
+  // The neck line runs below the jaw all the way round; the crown line touches the tops of the ears and
+  // runs above everything else.
+  double neck_top = 0, jaw_bottom = 1e9, crown_bottom = 1e9, below_crown = 0;
+  for (const auto& p : line("neck").points) neck_top = std::max(neck_top, p.y());
+  for (const auto& p : line("jaw").points) jaw_bottom = std::min(jaw_bottom, p.y());
+  for (const auto& p : line("crown").points) crown_bottom = std::min(crown_bottom, p.y());
+  for (const auto& l : lines().lines) {
+    if (l.id == "crown") continue;
+    for (const auto& p : l.points) below_crown = std::max(below_crown, p.y());
+  }
+  EXPECT_LT(neck_top + 6.0, jaw_bottom);  // rows: 3 mm in height, under the chin a steep band of throat
+  EXPECT_EQ(crown_bottom, below_crown);
+}
+
+TEST_F(HeadLines, EveryRegionIsLabelledOnceAndLoopRegionsInsideTheirLoops) {
+  std::set<std::string> names, holes;
   for (const auto& r : lines().regions) {
-    ASSERT_TRUE(r.role.has_value());
-    EXPECT_EQ(*r.role, RegionRole::hole) << r.name;
-    EXPECT_TRUE(inside_polygon(line(r.name.c_str()).points, r.label)) << r.name;
+    EXPECT_TRUE(names.insert(r.name).second) << r.name << " labelled twice";
+    if (r.role == RegionRole::hole) holes.insert(r.name);
+    if (r.target_edge_mm) EXPECT_GT(*r.target_edge_mm, 0.0) << r.name;
+  }
+  EXPECT_EQ(names,
+            (std::set<std::string>{
+                "mouth",          "eye-left",        "eye-right",   "nose",           "chin",
+                "forehead",       "cheek-left",      "cheek-right", "upper-lip-left", "upper-lip-right",
+                "lower-lip-left", "lower-lip-right", "jaw-left",    "jaw-right",      "ear-left",
+                "ear-right",      "throat",          "back",        "crown",          "neck"}));
+  EXPECT_EQ(holes, (std::set<std::string>{"mouth", "eye-left", "eye-right"}));
+  for (const char* id : kLoops) {
+    const auto it = std::find_if(lines().regions.begin(), lines().regions.end(),
+                                 [&](const RegionSettings& r) { return r.name == id; });
+    ASSERT_NE(it, lines().regions.end()) << id;
+    EXPECT_TRUE(inside_polygon(line(id).points, it->label)) << id;
   }
 }
 
@@ -115,7 +173,7 @@ TEST_F(HeadLines, LieOnValidCellsOfTheScan) {
 }
 
 TEST_F(HeadLines, LoopsAreSimpleClosedCurvesAndNoTwoLinesCross) {
-  for (const char* id : {"mouth", "eye-left", "eye-right"}) {
+  for (const char* id : kLoops) {
     const auto& l = line(id);
     ASSERT_GE(l.points.size(), 8u);
     EXPECT_GT(std::abs(signed_area(l.points)), 50.0) << id;  // cells^2
@@ -127,34 +185,98 @@ TEST_F(HeadLines, LoopsAreSimpleClosedCurvesAndNoTwoLinesCross) {
       }
     }
   }
+  // Lines meet only at shared points, across the angle seam too (u is unwrapped: compare shifted copies).
   const auto& all = lines().lines;
   for (std::size_t a = 0; a < all.size(); ++a) {
     for (std::size_t b = a + 1; b < all.size(); ++b) {
       for (const auto& sa : segments(all[a])) {
         for (const auto& sb : segments(all[b])) {
-          ASSERT_FALSE(segments_cross(sa.first, sa.second, sb.first, sb.second))
-              << all[a].id << " x " << all[b].id;
+          for (double shift : {-512.0, 0.0, 512.0}) {
+            const Vec2 d(shift, 0.0);
+            ASSERT_FALSE(segments_cross(sa.first, sa.second, sb.first + d, sb.second + d))
+                << all[a].id << " x " << all[b].id;
+          }
         }
       }
     }
   }
 }
 
-TEST_F(HeadLines, MidlineEndsOnTheMouthLoopAndTheJaw) {
-  const auto& mouth = line("mouth");
-  const auto& mid = line("midline");
-  const auto& chin = line("midline-chin");
-  const auto& jaw = line("jaw");
-  const auto on = [](const AnimationLine& l, const Vec2& p) {
-    for (const auto& q : l.points)
-      if (q == p) return true;
-    return false;
-  };
-  EXPECT_TRUE(on(mouth, mid.points.back()));
-  EXPECT_TRUE(on(mouth, chin.points.front()));
-  EXPECT_TRUE(on(jaw, chin.points.back()));
-  EXPECT_GT(mid.points.front().y(), mid.points.back().y());  // runs down the face
-  for (const auto& p : mid.points) EXPECT_NEAR(p.x(), scan().u_at(std::numbers::pi), 1e-6);  // straight down
+// Whether p is one of l's points, up to whole turns.
+bool holds(const AnimationLine& l, const Vec2& p) {
+  return std::any_of(l.points.begin(), l.points.end(),
+                     [&](const Vec2& q) { return q.y() == p.y() && std::fmod(q.x() - p.x(), 512.0) == 0.0; });
+}
+
+TEST_F(HeadLines, LinesMeetAtPointsBothHoldExactly) {
+  // Each open line's first and last point, on the lines they end on (the full turns end on themselves).
+  const struct {
+    const char *id, *first_on, *last_on;
+  } ends[] = {{"midline", "brow", "nose"},
+              {"midline-lip", "nose", "mouth"},
+              {"midline-chin", "mouth", "chin"},
+              {"nasolabial-right", "nose", "jaw"},
+              {"nasolabial-left", "nose", "jaw"},
+              {"cheek-right", "mouth", "ear-right"},
+              {"cheek-left", "mouth", "ear-left"},
+              {"chin", "nasolabial-right", "nasolabial-left"},
+              {"jaw", "ear-right", "ear-left"},
+              {"brow", "ear-right", "ear-left"},
+              {"neck-side-right", "ear-right", "neck"},
+              {"neck-side-left", "ear-left", "neck"}};
+  for (const auto& e : ends) {
+    const auto& l = line(e.id);
+    EXPECT_TRUE(holds(line(e.first_on), l.points.front())) << e.id << " starts off " << e.first_on;
+    EXPECT_TRUE(holds(line(e.last_on), l.points.back())) << e.id << " ends off " << e.last_on;
+  }
+  std::size_t open = 0;
+  for (const auto& l : lines().lines) open += !l.closed;
+  EXPECT_EQ(open, std::size(ends) + std::size(kFullTurns));  // every open line is listed
+  // Lines that pass through another: the cheek lines through the folds, the crown line over the ear tops.
+  for (const std::string side : {"left", "right"}) {
+    const auto& cheek = line(("cheek-" + side).c_str());
+    const auto& fold = line(("nasolabial-" + side).c_str());
+    EXPECT_EQ(std::count_if(cheek.points.begin() + 1, cheek.points.end() - 1,
+                            [&](const Vec2& p) { return holds(fold, p); }),
+              1)
+        << side;
+    const auto& crown = line("crown");
+    EXPECT_EQ(std::count_if(crown.points.begin(), crown.points.end(),
+                            [&](const Vec2& p) { return holds(line(("ear-" + side).c_str()), p); }),
+              1)
+        << side;
+  }
+}
+
+TEST_F(HeadLines, NoseAndEarLoopsEncloseWhatStandsOut) {
+  const ScanGrid& g = scan();
+  for (const std::string id : {"nose", "ear-left", "ear-right"}) {
+    const auto& loop = line(id.c_str());
+    double on_loop = 0, inside_max = 0;
+    for (const auto& p : loop.points) on_loop += g.radius(int(std::lround(p.x())), int(std::lround(p.y())));
+    on_loop /= double(loop.points.size());
+    Vec2 lo = loop.points[0], hi = loop.points[0];
+    for (const auto& p : loop.points) lo = lo.cwiseMin(p), hi = hi.cwiseMax(p);
+    for (int v = int(lo.y()); v <= int(hi.y()) + 1; ++v) {
+      for (int u = int(lo.x()); u <= int(hi.x()) + 1; ++u) {
+        if (inside_polygon(loop.points, Vec2(u, v)))
+          inside_max = std::max(inside_max, double(g.radius(u, v)));
+      }
+    }
+    // The nose tip stands about 3 cm out of the face; the ears a few mm out of the side of the head.
+    EXPECT_GT(inside_max, on_loop + (id == "nose" ? 20.0 : 3.0)) << id;
+  }
+}
+
+TEST_F(HeadLines, MidlineRunsStraightDownTheFaceInThreePieces) {
+  double last_v = 1e9;
+  for (const char* id : {"midline", "midline-lip", "midline-chin"}) {
+    const auto& mid = line(id);
+    EXPECT_GT(mid.points.front().y(), mid.points.back().y()) << id;  // runs down the face
+    EXPECT_LT(mid.points.front().y(), last_v) << id;                 // below the piece before
+    last_v = mid.points.back().y();
+    for (const auto& p : mid.points) EXPECT_NEAR(p.x(), scan().u_at(std::numbers::pi), 1e-6) << id;
+  }
 }
 
 TEST_F(HeadLines, MouthLoopEnclosesTheMouthCavity) {
@@ -201,14 +323,15 @@ TEST_F(HeadLines, EyeLoopsEncloseTheEyeballsAndBrowsSitOnDarkBrows) {
     EXPECT_GT(white, 100) << id;
     EXPECT_GT(pupil, 20) << id;
   }
-  for (const char* id : {"brow-left", "brow-right"}) {
+  {
+    // Along both ridges (9 points each) the brow line sits on the dark brows; over the temples it does not.
     int dark = 0;
-    const auto& brow = line(id);
-    for (const auto& p : brow.points) {
+    for (const auto& p : line("brow").points) {
       const Rgb8 c = g.texture(int(std::lround(p.x())), int(std::lround(p.y())));
       dark += c.r < 100 && c.g < 80;
     }
-    EXPECT_GE(dark, int(brow.points.size()) - 2) << id;
+    EXPECT_GE(dark, 16);
+    EXPECT_LT(dark, int(line("brow").points.size()) - 6);
   }
   // The character's left is -y, which is the larger angle (theta > pi).
   EXPECT_GT(line("eye-left").points[0].x(), scan().u_at(std::numbers::pi));
@@ -245,6 +368,11 @@ TEST(HeadLinesGrid, FollowTheGridWhereverItsOriginIs) {
         ASSERT_LT(std::abs(l.points[i].x() - l.points[i - 1].x()), 60.0) << l.id;
       }
     }
+  }
+  for (const char* id : {"crown", "neck"}) {
+    const auto* l = set.find(id);
+    ASSERT_NE(l, nullptr);
+    EXPECT_EQ(l->points.back(), l->points.front() + Vec2(360.0, 0.0)) << id;
   }
   const auto* mouth = set.find("mouth");
   ASSERT_NE(mouth, nullptr);
