@@ -33,6 +33,7 @@ scanmesh_test(sim_tests
 scanmesh_test(meshing_tests
   SOURCES
     meshing/regions_test.cpp
-  DEPS scanmesh_meshing)
+    meshing/head_regions_test.cpp
+  DEPS scanmesh_meshing scanmesh_sim)
 
 add_subdirectory(ui)
