@@ -37,7 +37,8 @@ scanmesh_test(sim_tests
 scanmesh_test(meshing_tests
   SOURCES
     meshing/regions_test.cpp
-  DEPS scanmesh_meshing fmt::fmt)
+    meshing/head_regions_test.cpp
+  DEPS scanmesh_meshing scanmesh_sim fmt::fmt)
 
 # Property tests with a fixed seed, so a run is repeatable; RC_PARAMS overrides it by hand.
 find_package(rapidcheck REQUIRED)
