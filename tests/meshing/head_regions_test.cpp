@@ -261,7 +261,9 @@ TEST_F(HeadRegions, AreRealAreasThatAddUpToTheSurface) {
   }
   EXPECT_EQ(unassigned, 0u);
   EXPECT_LE(unmeasured, std::size_t(g.n_angle())) << "valid cells the surface cannot evaluate, of " << valid;
-  EXPECT_NEAR(sum, surface, 1e-9 * surface);
+  // Regions measure area from differences of the samples; the interpolated surface's area element agrees
+  // to O(h^2): within 0.1 % over the whole head.
+  EXPECT_NEAR(sum, surface, 1e-3 * surface);
   EXPECT_GT(surface, 1e5);  // mm^2: a head, not a speck
 }
 

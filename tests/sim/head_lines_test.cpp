@@ -138,7 +138,9 @@ TEST_F(HeadLines, EveryRegionIsLabelledOnceAndLoopRegionsInsideTheirLoops) {
   for (const auto& r : lines().regions) {
     EXPECT_TRUE(names.insert(r.name).second) << r.name << " labelled twice";
     if (r.role == RegionRole::hole) holes.insert(r.name);
-    if (r.target_edge_mm) EXPECT_GT(*r.target_edge_mm, 0.0) << r.name;
+    if (r.target_edge_mm) {
+      EXPECT_GT(*r.target_edge_mm, 0.0) << r.name;
+    }
   }
   EXPECT_EQ(names,
             (std::set<std::string>{
