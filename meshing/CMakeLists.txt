@@ -8,5 +8,6 @@ scanmesh_library(scanmesh_meshing
     src/region_prepare.cpp
     src/region_finish.cpp
     src/region_picture.cpp
+    src/boundary.cpp
   PUBLIC_DEPS scanmesh_grid
   PRIVATE_DEPS CGAL::CGAL fmt::fmt)

@@ -1,0 +1,41 @@
+#pragma once
+// Boundary initialization (DESIGN.md 4.1, the paper's 3.3): every segment becomes a chain of mesh nodes
+// whose end nodes are the segment's endpoints, shared by all regions that meet there.
+#include <vector>
+
+#include "scanmesh/grid/surface.hpp"
+#include "scanmesh/meshing/regions.hpp"
+
+namespace scanmesh::meshing {
+
+struct BoundaryOptions {
+  /// How fast the edge length may grow away from a smaller one: h(s) <= h_end + gradation * s (mm per mm).
+  double gradation = 0.3;
+  /// Arc length is integrated over samples this far apart along the segment (grid units).
+  double sample_step = 0.25;
+};
+
+/// The nodes of one segment, from its start endpoint to its end endpoint.
+struct SegmentNodes {
+  std::vector<Vec2> uv;   ///< grid index space, u unwrapped along the segment like Segment::points
+  std::vector<Vec3> xyz;  ///< turntable frame, mm, on the surface
+  double target_mm = 0;   ///< the segment's own edge length: the smaller target of its meshed regions
+  double length_mm = 0;   ///< 3D arc length along the surface
+};
+
+struct BoundaryNodes {
+  std::vector<SegmentNodes> segments;    ///< indexed like RegionMap::segments
+  std::vector<double> endpoint_size_mm;  ///< edge length at each endpoint: the smallest of its segments'
+};
+
+/// Places nodes on every segment that bounds or lies inside a meshed region (role mesh or interface): the
+/// count is the smallest that keeps every edge at most the local size h(s) = min(target, h_start +
+/// gradation s, h_end + gradation (L - s)), and the nodes are equidistant in the measure ds / h(s) -- so
+/// equidistant in 3D arc length where h is constant, graded with no sudden jump where two targets meet.
+/// A segment between two regions gets the smaller of their targets (an internal segment its region's).
+/// Segments that touch no meshed region (between two holes, or along a void) get no nodes.
+/// Throws ArgumentError naming the segment when the surface is undefined along it.
+BoundaryNodes initialize_boundary(const RegionMap& map, const Surface& surface,
+                                  const BoundaryOptions& options = {});
+
+}  // namespace scanmesh::meshing

@@ -1,0 +1,158 @@
+#include "scanmesh/meshing/boundary.hpp"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <optional>
+
+#include "scanmesh/grid/error.hpp"
+
+namespace scanmesh::meshing {
+namespace {
+
+bool meshed(const RegionMap& map, int region) {
+  if (region < 0) return false;
+  const Region& r = map.regions[std::size_t(region)];
+  return !r.is_void && r.role != RegionRole::hole;
+}
+
+// Dense samples of the segment with their 3D positions and cumulative 3D arc length.
+struct ArcTable {
+  std::vector<Vec2> uv;
+  std::vector<Vec3> xyz;
+  std::vector<double> s;
+};
+
+ArcTable arc_table(const Segment& seg, const std::string& what, const Surface& surface, double step,
+                   double v_max) {
+  ArcTable t;
+  for (std::size_t i = 0; i + 1 < seg.points.size(); ++i) {
+    const Vec2 a = seg.points[i], b = seg.points[i + 1];
+    const int n = std::max(1, int(std::ceil((b - a).norm() / step)));
+    for (int k = 0; k < n; ++k) t.uv.push_back(a + (b - a) * (double(k) / n));
+  }
+  t.uv.push_back(seg.points.back());
+  for (Vec2& p : t.uv) p.y() = std::clamp(p.y(), 0.0, v_max);
+  for (Vec2& p : t.uv) {
+    auto x = surface.position(p.x(), p.y());
+    if (!x) {
+      // Along a void edge the line runs between valid and void samples: take the nearest defined point.
+      double best = std::numeric_limits<double>::infinity();
+      for (double du = -2.0; du <= 2.0; du += 0.25) {
+        for (double dv = -2.0; dv <= 2.0; dv += 0.25) {
+          const double d = du * du + dv * dv;
+          if (d >= best || p.y() + dv < 0.0 || p.y() + dv > v_max) continue;
+          if (auto y = surface.position(p.x() + du, p.y() + dv)) {
+            best = d;
+            x = y;
+            p = Vec2(p.x() + du, p.y() + dv);
+          }
+        }
+      }
+    }
+    if (!x) {
+      throw ArgumentError(
+          fmt::format("{} runs through a void of the scan at ({:.2f}, {:.2f}); "
+                      "the surface is undefined there",
+                      what, p.x(), p.y()));
+    }
+    t.xyz.push_back(*x);
+    t.s.push_back(t.s.empty() ? 0.0 : t.s.back() + (*x - t.xyz[t.xyz.size() - 2]).norm());
+  }
+  return t;
+}
+
+}  // namespace
+
+BoundaryNodes initialize_boundary(const RegionMap& map, const Surface& surface, const BoundaryOptions& opt) {
+  if (!(opt.gradation > 0.0) || !(opt.sample_step > 0.0))
+    throw ArgumentError("boundary gradation and sample step must be positive");
+  BoundaryNodes out;
+  out.segments.resize(map.segments.size());
+  constexpr double kNone = std::numeric_limits<double>::infinity();
+  for (std::size_t s = 0; s < map.segments.size(); ++s) {
+    const Segment& seg = map.segments[s];
+    double h = kNone;
+    for (int r : {seg.left_region, seg.right_region}) {
+      if (meshed(map, r)) h = std::min(h, map.regions[std::size_t(r)].target_edge_mm);
+    }
+    out.segments[s].target_mm = h;
+  }
+  out.endpoint_size_mm.assign(map.endpoints.size(), kNone);
+  for (std::size_t s = 0; s < map.segments.size(); ++s) {
+    const Segment& seg = map.segments[s];
+    for (int e : {seg.start, seg.end}) {
+      out.endpoint_size_mm[std::size_t(e)] =
+          std::min(out.endpoint_size_mm[std::size_t(e)], out.segments[s].target_mm);
+    }
+  }
+  std::vector<std::optional<Vec3>> endpoint_cache(map.endpoints.size());
+  auto endpoint_xyz = [&](int e) {
+    auto& c = endpoint_cache[std::size_t(e)];
+    if (!c) {
+      const Vec2 uv = map.endpoints[std::size_t(e)].uv;
+      const ArcTable one = arc_table(Segment{SegmentKind::line, {}, e, e, {uv, uv}, -1, -1, 0.0},
+                                     fmt::format("endpoint {}", e), surface, 1.0, surface.v_max());
+      c = one.xyz.front();
+    }
+    return *c;
+  };
+  for (std::size_t s = 0; s < map.segments.size(); ++s) {
+    const Segment& seg = map.segments[s];
+    SegmentNodes& nodes = out.segments[s];
+    if (!std::isfinite(nodes.target_mm)) continue;  // touches no meshed region
+    const ArcTable t =
+        arc_table(seg, fmt::format("segment {}", s), surface, opt.sample_step, surface.v_max());
+    const double L = t.s.back();
+    nodes.length_mm = L;
+    const double h0 = out.endpoint_size_mm[std::size_t(seg.start)],
+                 h1 = out.endpoint_size_mm[std::size_t(seg.end)];
+    auto size_at = [&](double s_mm) {
+      return std::min({nodes.target_mm, h0 + opt.gradation * s_mm, h1 + opt.gradation * (L - s_mm)});
+    };
+    // phi(s) = integral of ds / h(s) over the samples (trapezoid rule).
+    std::vector<double> phi(t.s.size(), 0.0);
+    for (std::size_t i = 1; i < t.s.size(); ++i) {
+      const double ds = t.s[i] - t.s[i - 1];
+      phi[i] = phi[i - 1] + 0.5 * ds * (1.0 / size_at(t.s[i - 1]) + 1.0 / size_at(t.s[i]));
+    }
+    // The smallest count n with phi / n <= 1; one more while a 3D chord still exceeds the local size (the
+    // sampled arc length runs a little short of the true one on steep, curved stretches).
+    const int n_min = std::max(1, int(std::ceil(phi.back() - 1e-9)));
+    for (int n = n_min; n < n_min + 16; ++n) {
+      nodes.uv.assign(1, t.uv.front());
+      nodes.xyz.assign(1, t.xyz.front());
+      std::vector<double> at_s(1, 0.0);
+      std::size_t i = 1;
+      for (int k = 1; k < n; ++k) {
+        const double want = phi.back() * k / n;
+        while (i + 1 < phi.size() && phi[i] < want) ++i;
+        const double f = phi[i] > phi[i - 1] ? (want - phi[i - 1]) / (phi[i] - phi[i - 1]) : 0.0;
+        const Vec2 uv = t.uv[i - 1] + f * (t.uv[i] - t.uv[i - 1]);
+        const auto x = surface.position(uv.x(), uv.y());
+        nodes.uv.push_back(uv);
+        nodes.xyz.push_back(x ? *x : Vec3(t.xyz[i - 1] + f * (t.xyz[i] - t.xyz[i - 1])));
+        at_s.push_back(t.s[i - 1] + f * (t.s[i] - t.s[i - 1]));
+      }
+      nodes.xyz.push_back(t.xyz.back());
+      at_s.push_back(L);
+      bool fits = true;
+      for (std::size_t k = 1; k < nodes.xyz.size() && fits; ++k) {
+        const double limit = std::max(size_at(at_s[k - 1]), size_at(at_s[k]));
+        fits = (nodes.xyz[k] - nodes.xyz[k - 1]).norm() <= limit * (1.0 + 1e-9);
+      }
+      nodes.xyz.pop_back();
+      if (fits) break;
+    }
+    nodes.uv.push_back(t.uv.back());
+    nodes.xyz.push_back(t.xyz.back());
+    // End nodes are the endpoints themselves, computed once for every segment that shares them.
+    nodes.xyz.front() = endpoint_xyz(seg.start);
+    nodes.xyz.back() = endpoint_xyz(seg.end);
+  }
+  return out;
+}
+
+}  // namespace scanmesh::meshing
