@@ -4,6 +4,10 @@
 
 #include <zlib.h>
 
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
 #include <fstream>
 
 #include "scanmesh/grid/atomic_file.hpp"
@@ -66,6 +70,33 @@ TEST(ScanFile, FailedSaveKeepsThePreviousFile) {
   int files = 0;
   for ([[maybe_unused]] const auto& e : std::filesystem::directory_iterator(dir)) ++files;
   EXPECT_EQ(files, 2);
+}
+
+// A process killed at any moment while saving leaves the previous file or the new one, never a mix.
+TEST(ScanFile, KilledMidSaveLeavesAWholeFile) {
+  const auto dir = temp_dir("scanfile-crash");
+  const ScanGrid old_grid = varied_grid(512, 512);
+  ScanGrid new_grid = old_grid;
+  new_grid.metadata().notes = "second version";
+  save_scan(old_grid, dir / "a.scan");
+  for (int round = 0; round < 6; ++round) {
+    const pid_t child = ::fork();
+    ASSERT_GE(child, 0);
+    if (child == 0) {
+      for (;;) save_scan(round % 2 ? old_grid : new_grid, dir / "a.scan");  // until killed
+    }
+    ::usleep(useconds_t(3000 + 2500 * round));
+    ::kill(child, SIGKILL);
+    int status = 0;
+    ::waitpid(child, &status, 0);
+    const ScanGrid back = load_scan(dir / "a.scan");
+    EXPECT_TRUE(back == old_grid || back == new_grid) << "round " << round;
+  }
+  // The next save clears what the killed ones left behind.
+  save_scan(new_grid, dir / "a.scan");
+  int files = 0;
+  for ([[maybe_unused]] const auto& e : std::filesystem::directory_iterator(dir)) ++files;
+  EXPECT_EQ(files, 1);
 }
 
 TEST(ScanFile, RejectsTruncationAtEveryLength) {
