@@ -23,6 +23,18 @@ const char* to_string(SegmentKind kind) noexcept {
   return "line";
 }
 
+const char* to_string(BoundaryCycle::Kind kind) noexcept {
+  switch (kind) {
+    case BoundaryCycle::Kind::outer:
+      return "outer";
+    case BoundaryCycle::Kind::inner:
+      return "inner";
+    case BoundaryCycle::Kind::wrap:
+      return "wrap";
+  }
+  return "outer";
+}
+
 const char* to_string(Diagnostic::Code code) noexcept {
   switch (code) {
     case Diagnostic::Code::close_segments:

@@ -16,21 +16,8 @@
 namespace scanmesh::ui {
 namespace {
 
-using meshing::BoundaryCycle;
 using meshing::Diagnostic;
 using meshing::RegionMap;
-
-const char* to_string(BoundaryCycle::Kind k) {
-  switch (k) {
-    case BoundaryCycle::Kind::outer:
-      return "outer";
-    case BoundaryCycle::Kind::inner:
-      return "inner";
-    case BoundaryCycle::Kind::wrap:
-      return "wrap";
-  }
-  return "outer";
-}
 
 std::size_t warnings_of(const RegionMap& m, int region) {
   std::size_t n = 0;
@@ -53,7 +40,7 @@ nlohmann::json region_json(const RegionMap& m, const LineSet& lines) {
     for (const auto& b : r.boundaries) {
       json uses = json::array();
       for (const auto& u : b.uses) uses.push_back({{"segment", u.segment}, {"forward", u.forward}});
-      cycles.push_back({{"kind", to_string(b.kind)}, {"uses", uses}});
+      cycles.push_back({{"kind", meshing::to_string(b.kind)}, {"uses", uses}});
     }
     regions.push_back({{"id", r.id},
                        {"name", r.name},

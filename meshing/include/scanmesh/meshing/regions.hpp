@@ -63,6 +63,8 @@ struct BoundaryCycle {
   std::vector<SegmentUse> uses;
 };
 
+const char* to_string(BoundaryCycle::Kind kind) noexcept;
+
 struct Region {
   int id = -1;
   std::string name;  ///< from its label, or "region-<id>"
