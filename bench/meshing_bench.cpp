@@ -105,14 +105,19 @@ void BM_ArrangementOnly_Stress(benchmark::State& state) {
 }
 BENCHMARK(BM_ArrangementOnly_Stress)->Unit(benchmark::kMillisecond);
 
+// The stress set on a scan (a cylinder of radius 100 mm, 0.5 mm rows), so that lengths, areas and the 3D
+// closeness checks run as in `scanmesh regions`.
 void BM_DecomposeStress(benchmark::State& state) {
   const auto& s = stress_set();
-  for (auto _ : state) benchmark::DoNotOptimize(meshing::decompose_regions(s));
-  const auto m = meshing::decompose_regions(s);
+  static const ScanGrid grid = AnalyticSurface::cylinder(100.0, 512, 512, GridMetadata{}).sample();
+  const GridSurface surface(grid);
+  for (auto _ : state) benchmark::DoNotOptimize(meshing::decompose_regions(s, &grid, &surface));
+  const auto m = meshing::decompose_regions(s, &grid, &surface);
   std::size_t crossings = 0;
   for (const auto& e : m.endpoints) crossings += e.segments.size() == 4;
   state.counters["regions"] = double(m.regions.size());
   state.counters["crossings"] = double(crossings);
+  state.counters["diagnostics"] = double(m.diagnostics.size());
 }
 BENCHMARK(BM_DecomposeStress)->Unit(benchmark::kMillisecond);
 SCANMESH_COMPARE("BM_DecomposeStress", "BM_ArrangementOnly_Stress", "< 500 ms");

@@ -165,9 +165,27 @@ EchoExport encode_echo(const ScanGrid& g) {
   if (ltincr < 1)
     throw ArgumentError(fmt::format("height step {} mm is below Echo's 1 um resolution", m.height_step_mm));
 
+  if (ltincr > 100'000'000) {
+    throw ArgumentError(fmt::format("height step {} mm is beyond what Echo holds (100 m)", m.height_step_mm));
+  }
+  // Header values are one printable ASCII line each.
+  bool altered = false;
+  auto printable = [&altered](const std::string& text) {
+    std::string t = text;
+    for (char& c : t) {
+      if (static_cast<unsigned char>(c) < 0x20 || static_cast<unsigned char>(c) > 0x7e) {
+        c = '_';
+        altered = true;
+      }
+    }
+    return t;
+  };
+  const std::string name = printable(m.device_id.empty() ? "scanmesh" : m.device_id);
+  const std::string date = printable(m.capture_time);
+
   std::string header = std::string(kMagicLine) + "\n";
-  header += fmt::format("NAME={}\n", m.device_id.empty() ? "scanmesh" : m.device_id);
-  if (!m.capture_time.empty()) header += fmt::format("DATE={}\n", m.capture_time);
+  header += fmt::format("NAME={}\n", name);
+  if (!date.empty()) header += fmt::format("DATE={}\n", date);
   header += "SPACE=CYLINDRICAL\n";
   header += fmt::format("NLG={}\nNLT={}\n", g.n_angle(), g.n_height());
   header += fmt::format("LGMIN=0\nLGMAX={}\nLTMIN=0\nLTMAX={}\n", g.n_angle() - 1, g.n_height() - 1);
@@ -212,11 +230,18 @@ EchoExport encode_echo(const ScanGrid& g) {
     out.losses.push_back(fmt::format("height origin {} mm: Echo has none; 0 on import", m.height_origin_mm));
   if (!m.calibration_id.empty()) out.losses.push_back("calibration identity: Echo has no field for it");
   if (!m.notes.empty()) out.losses.push_back("notes: Echo has no field for them");
+  if (altered)
+    out.losses.push_back("device id or capture time: characters other than printable ASCII became '_'");
   return out;
 }
 
 std::vector<std::string> save_echo(const ScanGrid& grid, const std::filesystem::path& path) {
-  EchoExport e = encode_echo(grid);
+  EchoExport e;
+  try {
+    e = encode_echo(grid);
+  } catch (const ArgumentError& error) {
+    throw FileError(path, std::string("cannot be written as Echo: ") + error.what());
+  }
   atomic_write_file(path, e.bytes);
   return std::move(e.losses);
 }

@@ -74,7 +74,8 @@ void png_error_to_text(png_structp png, png_const_charp msg) {
 
 void png_warning_ignored(png_structp, png_const_charp) {}
 
-constexpr png_uint_32 kMaxPngSide = 16384;
+// Textures and pictures larger than this are refused before any pixel memory is taken (192 MiB at most).
+constexpr png_uint_32 kMaxPngSide = 8192;
 
 // Returns an empty string on success, else the problem. `out` receives the pixels.
 bool decode_png(PngReadState& state, Image& out, std::vector<std::uint8_t>& buffer,

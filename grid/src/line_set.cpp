@@ -101,8 +101,9 @@ std::uint64_t parse_seed(const json& v, const std::filesystem::path& src, const 
   return v.get<std::uint64_t>();
 }
 
-AnimationLine parse_line(const json& l, const LineSet& set, int version, const std::filesystem::path& src,
-                         const std::string& where) {
+// `budget` is how many points the set may still take; the line's points are counted against it.
+AnimationLine parse_line(const json& l, const LineSet& set, int version, std::size_t& budget,
+                         const std::filesystem::path& src, const std::string& where) {
   if (!l.is_object()) fail(src, where, "must be an object");
   if (version >= 2) {
     reject_unknown_keys(l, {"id", "name", "closed", "points", "bspline"}, src, where);
@@ -129,6 +130,11 @@ AnimationLine parse_line(const json& l, const LineSet& set, int version, const s
   if (has_points) {
     line.points = parse_points(l["points"], line.closed ? 3 : 2,
                                line.closed ? "a closed line" : "an open line", set, src, where + ".points");
+    if (line.points.size() > budget) {
+      fail(src, where,
+           fmt::format("the line set holds more than {} points in all", LineSet::kMaxTotalPoints));
+    }
+    budget -= line.points.size();
     return line;
   }
   const json& b = l["bspline"];
@@ -141,15 +147,16 @@ AnimationLine parse_line(const json& l, const LineSet& set, int version, const s
   line.control_points =
       parse_points(member(b, "control_points", src, bw), line.closed ? 3 : 4,
                    line.closed ? "a closed B-spline" : "an open B-spline", set, src, bw + ".control_points");
-  line.points = sample_bspline(line.control_points, line.closed);
-  if (line.points.size() > LineSet::kMaxPointsPerLine) {
-    fail(src, bw,
-         fmt::format("samples to {} points, more than the limit of {}", line.points.size(),
-                     LineSet::kMaxPointsPerLine));
+  try {
+    line.points =
+        sample_bspline(line.control_points, line.closed, 0.5, std::min(budget, LineSet::kMaxPointsPerLine));
+  } catch (const ArgumentError& e) {
+    fail(src, bw, e.what());
   }
   for (const Vec2& p : line.points) {
     if (p.y() < 0.0 || p.y() > set.n_height - 1) fail(src, bw, "the curve leaves the grid's height range");
   }
+  budget -= line.points.size();
   return line;
 }
 
@@ -186,7 +193,8 @@ const char* to_string(RegionRole role) noexcept {
   return "mesh";
 }
 
-std::vector<Vec2> sample_bspline(const std::vector<Vec2>& cp, bool closed, double max_step) {
+std::vector<Vec2> sample_bspline(const std::vector<Vec2>& cp, bool closed, double max_step,
+                                 std::size_t max_points) {
   const std::size_t n = cp.size();
   if (closed ? n < 3 : n < 4) {
     throw ArgumentError(fmt::format("a {} cubic B-spline needs at least {} control points, has {}",
@@ -215,21 +223,33 @@ std::vector<Vec2> sample_bspline(const std::vector<Vec2>& cp, bool closed, doubl
     }
     return d[3];
   };
-  std::vector<Vec2> out;
+  // Samples per span: the curve's speed in a span is at most 3 x its longest control leg divided by the
+  // smallest knot gap (1 here), so this many equal parameter steps keep consecutive samples within max_step.
+  std::vector<int> steps(spans);
+  double total = 1.0;
   for (std::size_t s = 0; s < spans; ++s) {
     const long k = closed ? long(s) + 2 : long(s) + 3;
-    // The curve's speed in a span is at most 3 x its longest control leg divided by the smallest knot gap
-    // (1 here), so this many equal parameter steps keep consecutive samples within max_step.
     double leg = 0.0;
     for (int j = 0; j < 3; ++j) leg = std::max(leg, (control(k - 2 + j) - control(k - 3 + j)).norm());
-    const int steps = std::max(4, int(std::ceil(3.0 * leg / max_step)));
+    const double n_steps = std::max(4.0, std::ceil(3.0 * leg / max_step));
+    total += n_steps;
+    if (!(total <= double(max_points))) {
+      throw ArgumentError(
+          fmt::format("the B-spline would sample to more than {} points; use fewer or closer control points",
+                      max_points));
+    }
+    steps[s] = int(n_steps);
+  }
+  std::vector<Vec2> out;
+  out.reserve(std::size_t(total));
+  for (std::size_t s = 0; s < spans; ++s) {
+    const int n_steps = steps[s];
     const double t0 = double(s);
-    for (int q = 0; q < steps; ++q) out.push_back(eval(s, t0 + double(q) / steps));
+    for (int q = 0; q < n_steps; ++q) out.push_back(eval(s, t0 + double(q) / n_steps));
   }
   if (!closed) out.push_back(cp.back());
   return out;
 }
-
 const AnimationLine* LineSet::find(std::string_view id) const noexcept {
   for (const auto& l : lines) {
     if (l.id == id) return &l;
@@ -245,7 +265,9 @@ LineSet parse_line_set(std::string_view text, const std::filesystem::path& src) 
   try {
     doc = json::parse(text.begin(), text.end());
   } catch (const json::parse_error& e) {
-    fail(src, "", fmt::format("not valid JSON (byte {}): {}", e.byte, e.what()));
+    fail(src, "", fmt::format("not valid JSON (byte {})", e.byte));
+  } catch (const json::exception& e) {
+    fail(src, "", fmt::format("not usable JSON ({})", e.what()));
   }
   if (!doc.is_object()) fail(src, "", "the top level must be a JSON object");
   const json& format = member(doc, "format", src, "");
@@ -286,9 +308,10 @@ LineSet parse_line_set(std::string_view text, const std::filesystem::path& src) 
     fail(src, "lines", fmt::format("{} lines exceed the limit of {}", lines.size(), LineSet::kMaxLines));
   }
   std::set<std::string> ids;
+  std::size_t budget = LineSet::kMaxTotalPoints;
   for (std::size_t i = 0; i < lines.size(); ++i) {
     const std::string where = fmt::format("lines[{}]", i);
-    AnimationLine line = parse_line(lines[i], set, int(version), src, where);
+    AnimationLine line = parse_line(lines[i], set, int(version), budget, src, where);
     if (!ids.insert(line.id).second)
       fail(src, where + ".id", fmt::format("\"{}\" is used by an earlier line", line.id));
     set.lines.push_back(std::move(line));

@@ -96,12 +96,12 @@ ScanGrid grid_from_header(const nlohmann::json& h, std::size_t available, const 
       throw FileError(src, fmt::format("header has unknown key \"{}\"", key));
     }
   }
-  auto integer = [&](const char* key) {
+  auto integer = [&](const char* key, int lo) {
     if (!h.contains(key) || !h[key].is_number_integer())
       throw FileError(src, fmt::format("header key \"{}\" must be an integer", key));
     const auto v = h[key].get<std::int64_t>();
-    if (v < 2 || v > ScanGrid::kMaxSize)
-      throw FileError(src, fmt::format("header {} = {} is outside 2..{}", key, v, ScanGrid::kMaxSize));
+    if (v < lo || v > ScanGrid::kMaxSize)
+      throw FileError(src, fmt::format("header {} = {} is outside {}..{}", key, v, lo, ScanGrid::kMaxSize));
     return int(v);
   };
   auto number = [&](const char* key) {
@@ -127,7 +127,7 @@ ScanGrid grid_from_header(const nlohmann::json& h, std::size_t available, const 
   if (m.units != "mm")
     throw FileError(src, fmt::format("header units \"{}\" are not supported (only \"mm\")", m.units));
   if (!(m.angle_step_rad > 0.0)) throw FileError(src, "header angle_step_rad must be positive");
-  const int na = integer("n_angle"), nh = integer("n_height");
+  const int na = integer("n_angle", 3), nh = integer("n_height", 2);
   // RADI (4 bytes a cell), MASK (1), TEXR (3), each section with 16 bytes of framing, and END.
   const std::uint64_t need = std::uint64_t(na) * std::uint64_t(nh) * 8 + 4 * 16;
   if (need > available) {
@@ -197,6 +197,7 @@ ScanGrid decode_scan(std::span<const std::uint8_t> bytes, const std::filesystem:
 
   bool seen_radi = false, seen_mask = false, seen_texr = false;
   const std::uint8_t* radi = nullptr;
+  std::size_t next_required = 0;
   for (;;) {
     const std::size_t at = in.pos();
     const std::uint8_t* tagp = in.take(4, "a section tag");
@@ -220,6 +221,14 @@ ScanGrid decode_scan(std::span<const std::uint8_t> bytes, const std::filesystem:
                                          tag, len, g.n_angle(), g.n_height(), size));
       seen = true;
     };
+    static const std::array<std::string_view, 4> kOrder = {"RADI", "MASK", "TEXR", "END "};
+    const bool optional = tag[0] >= 'a' && tag[0] <= 'z';
+    if (!optional && next_required < kOrder.size() && tag != kOrder[next_required] &&
+        std::find(kOrder.begin(), kOrder.end(), tag) != kOrder.end()) {
+      throw FileError(src, fmt::format("section \"{}\" at offset {} is out of order (expected \"{}\")", tag,
+                                       at, kOrder[next_required]));
+    }
+    if (!optional) ++next_required;
     if (tag == "END ") break;
     if (tag == "RADI") {
       expect(seen_radi, std::uint64_t(n) * 4);

@@ -21,9 +21,21 @@ ScanGrid::ScanGrid(int n_angle, int n_height, GridMetadata meta)
     throw ArgumentError(fmt::format("grid height step {} mm must be positive", meta_.height_step_mm));
   }
   if (meta_.angle_step_rad == 0.0) meta_.angle_step_rad = 2.0 * std::numbers::pi / n_angle;
-  if (!std::isfinite(meta_.angle_step_rad) || meta_.angle_step_rad <= 0.0 ||
-      !std::isfinite(meta_.angle_origin_rad) || !std::isfinite(meta_.height_origin_mm)) {
-    throw ArgumentError("grid angle step must be positive and origins finite");
+  // The columns cover one full turn: u is periodic with period n_angle everywhere in the product.
+  if (!std::isfinite(meta_.angle_step_rad) ||
+      std::abs(meta_.angle_step_rad * n_angle - 2.0 * std::numbers::pi) > 1e-6 * 2.0 * std::numbers::pi) {
+    throw ArgumentError(fmt::format("grid angle step {} rad times {} columns is not one full turn",
+                                    meta_.angle_step_rad, n_angle));
+  }
+  if (!std::isfinite(meta_.angle_origin_rad) || std::abs(meta_.angle_origin_rad) > 1e3) {
+    throw ArgumentError(
+        fmt::format("grid angle origin {} rad is not a plausible angle", meta_.angle_origin_rad));
+  }
+  if (!(std::abs(meta_.height_origin_mm) <= kMaxExtentMm) ||
+      !(meta_.height_step_mm * (n_height - 1) <= kMaxExtentMm)) {
+    throw ArgumentError(fmt::format("grid heights from {} mm in {} steps of {} mm reach beyond {} mm",
+                                    meta_.height_origin_mm, n_height - 1, meta_.height_step_mm,
+                                    kMaxExtentMm));
   }
   const std::size_t n = std::size_t(n_angle) * std::size_t(n_height);
   radius_.assign(n, std::numeric_limits<float>::quiet_NaN());

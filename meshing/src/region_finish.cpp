@@ -371,6 +371,8 @@ void finish_regions(RegionMap& map, const LineSet& set, const ScanGrid* grid, co
     for (int i = 0; i < int(samples[std::size_t(s)].size()); ++i)
       hash[key(samples[std::size_t(s)][std::size_t(i)].second)].emplace_back(s, i);
   }
+  std::vector<std::optional<Vec3>> endpoint_xyz;
+  for (const auto& e : map.endpoints) endpoint_xyz.push_back(position(e.uv));
   std::map<std::pair<int, int>, double> close;
   for (int s = 0; s < int(samples.size()); ++s) {
     const Segment& a = map.segments[std::size_t(s)];
@@ -392,8 +394,7 @@ void finish_regions(RegionMap& map, const LineSet& set, const ScanGrid* grid, co
               bool near_shared = false;
               for (int e : {a.start, a.end}) {
                 if (e != b.start && e != b.end) continue;
-                const Vec2& uv_e = map.endpoints[std::size_t(e)].uv;
-                const auto pe = position(uv_e);
+                const auto& pe = endpoint_xyz[std::size_t(e)];
                 if (pe && ((p - *pe).norm() < 2.0 * limit || (q - *pe).norm() < 2.0 * limit))
                   near_shared = true;
               }

@@ -130,6 +130,8 @@ std::vector<Polyline> prepare_lines(const LineSet& set, const DecomposeOptions& 
   for (std::size_t a = 0; a < ends.size(); ++a) {
     for (std::size_t b = a + 1; b < ends.size(); ++b) {
       if (settled[b]) continue;
+      // A two-point stroke is never closed onto itself: that would leave no length.
+      if (ends[a].line == ends[b].line && lines[ends[a].line].points.size() < 3) continue;
       const Vec2 pa = ends[a].point(lines);
       Vec2& pb = ends[b].point(lines);
       const Vec2 target = nearest_copy(pa, pb.x(), n);
@@ -192,7 +194,34 @@ std::vector<Polyline> prepare_lines(const LineSet& set, const DecomposeOptions& 
       p.y() = top;
     }
   }
-  return lines;
+  // Snapping may have made pieces vanish.
+  std::vector<Polyline> kept;
+  for (auto& pl : lines) {
+    auto last = std::unique(pl.points.begin(), pl.points.end());
+    const auto dropped = std::size_t(pl.points.end() - last);
+    pl.points.erase(last, pl.points.end());
+    if (pl.points.size() < (pl.closed ? 3u : 2u)) {
+      out.push_back({Diagnostic::Severity::error,
+                     Diagnostic::Code::zero_length_piece,
+                     fmt::format("{} has no length left once its ends are snapped; it is ignored",
+                                 line_name(set, pl.line)),
+                     {},
+                     {},
+                     {pl.line}});
+      continue;
+    }
+    if (dropped > 0) {
+      out.push_back({Diagnostic::Severity::warning,
+                     Diagnostic::Code::zero_length_piece,
+                     fmt::format("{} lost {} zero-length piece{} when its ends were snapped",
+                                 line_name(set, pl.line), dropped, dropped == 1 ? "" : "s"),
+                     {},
+                     {},
+                     {pl.line}});
+    }
+    kept.push_back(std::move(pl));
+  }
+  return kept;
 }
 
 std::vector<Polyline> void_contours(const ScanGrid& grid, std::size_t min_cells) {

@@ -124,6 +124,7 @@ class LineBuilder {
       return r < 0 ? r + kTurn : r;
     };
     std::vector<std::pair<double, Vec2>> all;
+    all.reserve(fixed.size() + std::size_t(samples));
     for (auto& [theta, p] : fixed) all.emplace_back(rel(theta), p);
     for (int k = 1; k < samples; ++k) {
       const double r = kTurn * k / samples;
@@ -165,7 +166,7 @@ double jaw_edge_z(const HeadModel& m, double theta, double z_neck, double z_face
 RegionSettings label(Vec2 at, std::string name, std::optional<double> edge_mm = {},
                      std::optional<double> error_mm = {}, RegionRole role = RegionRole::mesh) {
   RegionSettings r;
-  r.label = at;
+  r.label = std::move(at);
   r.name = std::move(name);
   r.target_edge_mm = edge_mm;
   r.max_error_mm = error_mm;
@@ -336,6 +337,7 @@ LineSet head_default_lines(const HeadParams& params, const GridMetadata& meta, i
     const double t0 = ear_theta[0] + 0.35, t1 = ear_theta[1] - 0.35;
     std::vector<double> thetas;
     constexpr int kSide = 8, kFront = 6;  // pieces from the ramus to a fold, and from a fold to the midline
+    thetas.reserve(2 * (kSide + kFront) + 1);
     for (int i = 0; i < kSide; ++i) thetas.push_back(t0 + (fold_end_theta[0] - t0) * i / kSide);
     for (int i = 0; i < kFront; ++i)
       thetas.push_back(fold_end_theta[0] + (kPi - fold_end_theta[0]) * i / kFront);
@@ -357,6 +359,7 @@ LineSet head_default_lines(const HeadParams& params, const GridMetadata& meta, i
   Vec2 fold_cheek[2], fold_chin[2];
   for (int s = 0; s < 2; ++s) {
     std::vector<Vec2> ctrl;
+    ctrl.reserve(fold.size());
     for (const auto& p : fold) ctrl.emplace_back(side_y[s] * p.x(), p.y());
     const auto samples = catmull_rom(ctrl, false, kFoldPer);
     std::vector<Vec2> pts{nose_wing[s]};

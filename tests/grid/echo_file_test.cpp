@@ -139,6 +139,35 @@ TEST(EchoFile, RejectsBadFilesWithTheReason) {
   EXPECT_NE(error_of(bytes_of(endless, {})).find("no DATA= line in its first"), std::string::npos);
 }
 
+TEST(EchoFile, ExportKeepsItsHeaderReadable) {
+  ScanGrid g(8, 4);
+  g.set_radius(1, 1, 8.0f);
+  g.metadata().device_id = "M\xc3\xbcller\nNLG=5";
+  const EchoExport e = encode_echo(g);
+  const ScanGrid back = decode_echo(e.bytes, "x.echo");
+  EXPECT_EQ(back.metadata().device_id, "M__ller_NLG=5");
+  EXPECT_EQ(back.n_angle(), 8);
+  bool reported = false;
+  for (const auto& l : e.losses) reported |= l.find("printable ASCII") != std::string::npos;
+  EXPECT_TRUE(reported);
+}
+
+TEST(EchoFile, WhatEchoCannotHoldIsAFileErrorOnSave) {
+  const auto dir = testing::temp_dir("echo-limits");
+  GridMetadata m;
+  m.height_step_mm = 1e-4;
+  ScanGrid g(8, 4, m);
+  try {
+    save_echo(g, dir / "fine.echo");
+    FAIL();
+  } catch (const FileError& e) {
+    EXPECT_NE(std::string(e.what()).find("fine.echo: cannot be written as Echo: height step"),
+              std::string::npos)
+        << e.what();
+  }
+  EXPECT_FALSE(std::filesystem::exists(dir / "fine.echo"));
+}
+
 TEST(EchoFile, LoadNamesTheFile) {
   const auto dir = testing::temp_dir("echo");
   const ScanGrid g = testing::varied_grid();

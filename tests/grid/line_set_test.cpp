@@ -1,5 +1,6 @@
 #include "scanmesh/grid/line_set.hpp"
 
+#include <fmt/format.h>
 #include <gtest/gtest.h>
 
 #include "scanmesh/grid/error.hpp"
@@ -146,6 +147,26 @@ TEST(LineSetV2, SplineShapes) {
   EXPECT_NEAR((closed.front() - Vec2(10.0 / 6.0, 10.0 / 6.0)).norm(), 0.0, 1e-12);
   EXPECT_THROW(sample_bspline({{0, 0}, {1, 1}, {2, 2}}, false), ArgumentError);
   EXPECT_THROW(sample_bspline({{0, 0}, {1, 1}}, true), ArgumentError);
+}
+
+TEST(LineSetV2, RefusesSplinesThatWouldSampleWithoutBound) {
+  // A few control points far apart would sample to millions of points: refused before sampling.
+  std::string cps;
+  for (int i = 0; i < 40; ++i)
+    cps += fmt::format("{}[{}, {}]", i ? "," : "", (i % 2) * 16000 - 8000, (i % 3) * 8000);
+  const std::string doc =
+      R"({"format":"scanmesh-lines","version":2,"grid":{"n_angle":16384,"n_height":16384},"lines":[)"
+      R"({"id":"bomb","bspline":{"control_points":[)" +
+      cps + "]}}]}";
+  EXPECT_NE(error_of(doc).find("lines[0].bspline: the B-spline would sample to more than"), std::string::npos)
+      << error_of(doc);
+  EXPECT_THROW(sample_bspline({{0, 0}, {1e6, 0}, {0, 1e6}, {1e6, 1e6}}, false, 0.5, 1000), ArgumentError);
+}
+
+TEST(LineSetV2, NumbersBeyondDoubleAreAFileError) {
+  const std::string doc = R"({"format":"scanmesh-lines","version":2,"grid":{"n_angle":8,"n_height":8},)"
+                          R"("lines":[{"id":"a","points":[[1,2],[3,1e999]]}]})";
+  EXPECT_EQ(error_of(doc).rfind("lines.json: not ", 0), 0u) << error_of(doc);
 }
 
 TEST(LineSetV2, VersionOneStillReadsAndRefusesNewKeys) {

@@ -150,7 +150,7 @@ std::vector<std::uint8_t> with_header(const std::string& header, std::size_t cel
 
 TEST(ScanFile, RejectsHostileHeaders) {
   const std::string good_tail =
-      R"("angle_origin_rad":0,"angle_step_rad":0.1,"height_origin_mm":0,"height_step_mm":0.5,"units":"mm",)"
+      R"("angle_origin_rad":0,"angle_step_rad":0.7853981633974483,"height_origin_mm":0,"height_step_mm":0.5,"units":"mm",)"
       R"("device_id":"","calibration_id":"","capture_time":"","notes":"")";
   // A huge grid declared by a tiny file: refused from the sizes, never allocated from the header alone.
   auto e = error_of(with_header(R"({"n_angle":100000,"n_height":100000,)" + good_tail + "}", 48, 48 * 4));
@@ -166,6 +166,15 @@ TEST(ScanFile, RejectsHostileHeaders) {
   e = error_of(with_header(R"({"n_angle":400,"n_height":400,)" + good_tail + "}", 48, 48 * 4));
   EXPECT_NE(e.find("truncated: a 400 x 400 grid needs 1280064 bytes after the header"), std::string::npos)
       << e;
+  // Eight columns of 0.001 rad are not a cylinder; heights beyond a kilometre are not a scan.
+  std::string partial = good_tail;
+  partial.replace(partial.find("0.7853981633974483"), 18, "0.001");
+  e = error_of(with_header(R"({"n_angle":8,"n_height":6,)" + partial + "}", 48, 48 * 4));
+  EXPECT_NE(e.find("is not one full turn"), std::string::npos) << e;
+  std::string far = good_tail;
+  far.replace(far.find("\"height_origin_mm\":0"), 20, "\"height_origin_mm\":1e308");
+  e = error_of(with_header(R"({"n_angle":8,"n_height":6,)" + far + "}", 48, 48 * 4));
+  EXPECT_NE(e.find("reach beyond"), std::string::npos) << e;
   e = error_of(with_header("[1,2]", 48, 48 * 4));
   EXPECT_NE(e.find("not a JSON object"), std::string::npos) << e;
   e = error_of(with_header(R"({"n_angle":8,"n_height":6,)" + good_tail.substr(0, good_tail.size() - 11) + "}",

@@ -191,6 +191,21 @@ TEST(Regions, HandDrawnTJunctionsSnap) {
   EXPECT_EQ(m.regions[std::size_t(m.region_at_cell(30, 20))].internal_segments.size(), 0u);
 }
 
+TEST(Regions, AShortStrokeIsNotSnappedOntoItself) {
+  const RegionMap m = decompose_regions(lines_on_grid({open_line("tick", {{20, 20}, {21, 20}})}));
+  expect_consistent(m);
+  EXPECT_TRUE(m.diagnostics.empty());
+  ASSERT_EQ(m.regions.size(), 1u);
+  EXPECT_EQ(m.regions[0].internal_segments.size(), 1u);  // the stroke is still there, inside the band
+  // A stroke of three points whose ends nearly meet is closed, and says so.
+  const RegionMap c =
+      decompose_regions(lines_on_grid({open_line("hook", {{20, 20}, {30, 20}, {25, 28}, {21, 20.5}})}));
+  expect_consistent(c);
+  EXPECT_EQ(c.regions.size(), 2u);
+  ASSERT_EQ(c.diagnostics.size(), 1u);
+  EXPECT_EQ(c.diagnostics[0].code, Diagnostic::Code::snapped_endpoint);
+}
+
 TEST(Regions, DiagnosticsNameTheProblem) {
   LineSet s = lines_on_grid({square("a", 10, 10, 30, 30), open_line("dup", {{40, 5}, {40, 5}, {40, 60}}),
                              open_line("copy", {{40, 5}, {40, 60}}), open_line("bad", {{1, 2}, {3, 99}})});

@@ -3,6 +3,7 @@
 #include <fmt/format.h>
 
 #include <algorithm>
+#include <filesystem>
 #include <iostream>
 
 #include "commands.hpp"
@@ -62,6 +63,9 @@ int run_cli(const std::vector<std::string>& args, std::ostream& out, std::ostrea
   } catch (const Error& e) {
     err << "scanmesh: error: " << e.what() << "\n";
     return kExitUsage;
+  } catch (const std::filesystem::filesystem_error& e) {
+    err << "scanmesh: error: " << e.path1().string() << ": " << e.code().message() << "\n";
+    return kExitInput;
   } catch (const std::exception& e) {
     err << "scanmesh: internal error: " << e.what() << "\n";
     return kExitInternal;

@@ -4,6 +4,8 @@
 #include <functional>
 #include <iosfwd>
 
+#include "scanmesh/meshing/regions.hpp"
+
 namespace scanmesh::ui {
 
 /// What a verb needs while it runs.
@@ -14,6 +16,9 @@ struct CommandContext {
 
 /// The verb that CLI11 selected sets this; run_cli calls it after parsing.
 using Action = std::function<void(CommandContext&)>;
+
+/// The region table and the diagnostics, as `scanmesh regions` prints them.
+void print_region_table(std::ostream& out, const meshing::RegionMap& map);
 
 void add_grid_commands(CLI::App& app, Action& action);
 void add_sim_commands(CLI::App& app, Action& action);

@@ -7,6 +7,7 @@
 
 #include "commands.hpp"
 #include "scanmesh/grid/echo_file.hpp"
+#include "scanmesh/grid/error.hpp"
 #include "scanmesh/grid/image.hpp"
 #include "scanmesh/grid/line_set.hpp"
 #include "scanmesh/grid/scan_file.hpp"
@@ -29,7 +30,9 @@ void add_demo_command(CLI::App& app, Action& action) {
       namespace fs = std::filesystem;
       using Clock = std::chrono::steady_clock;
       const fs::path out = *dir;
-      fs::create_directories(out);
+      std::error_code ec;
+      fs::create_directories(out, ec);
+      if (ec) throw FileError(out, "cannot create the results folder: " + ec.message());
       auto ms = [](Clock::time_point a) {
         return std::chrono::duration<double, std::milli>(Clock::now() - a).count();
       };
@@ -52,10 +55,9 @@ void add_demo_command(CLI::App& app, Action& action) {
       const auto losses = save_echo(grid, echo);
       const LineSet lines = sim::head_default_lines(params, grid.metadata(), grid.n_angle(), grid.n_height());
       save_line_set(lines, lines_path);
-      ctx.out << fmt::format(
-          "[3/5] saved the scan, its Echo export ({} things Echo cannot hold) and {} default lines ({:.0f} "
-          "ms)\n",
-          losses.size(), lines.lines.size(), ms(t));
+      ctx.out << fmt::format("[3/5] saved the scan, its Echo export and {} default lines ({:.0f} ms)\n",
+                             lines.lines.size(), ms(t));
+      for (const auto& loss : losses) ctx.out << "      not in the Echo file: " << loss << "\n";
 
       t = Clock::now();
       const fs::path preview = out / "head-preview.png", lined = out / "head-lines.png";
@@ -70,12 +72,16 @@ void add_demo_command(CLI::App& app, Action& action) {
       const meshing::RegionMap regions = meshing::decompose_regions(lines, &grid, &surface);
       const fs::path regions_png = out / "head-regions.png";
       write_png(meshing::region_picture(&grid, regions), regions_png);
-      std::size_t holes = 0;
+      std::size_t holes = 0, warnings = 0;
       for (const auto& r : regions.regions) holes += r.role == RegionRole::hole;
-      ctx.out << fmt::format("[5/5] regions: {} ({} holes), {} segments, {} warnings ({:.0f} ms)\n\n",
-                             regions.regions.size(), holes, regions.segments.size(),
-                             regions.diagnostics.size(), ms(t));
-
+      for (const auto& d : regions.diagnostics)
+        warnings += d.severity == meshing::Diagnostic::Severity::warning;
+      ctx.out << fmt::format(
+          "[5/5] regions: {} ({} holes), {} segments, {} warnings, {} errors ({:.0f} ms)\n\n",
+          regions.regions.size(), holes, regions.segments.size(), warnings,
+          regions.diagnostics.size() - warnings, ms(t));
+      print_region_table(ctx.out, regions);
+      ctx.out << "\n";
       ctx.out << "Results:\n";
       for (const auto& [what, path] : {std::pair{"scan (native)", scan},
                                        {"scan (Cyberware Echo)", echo},

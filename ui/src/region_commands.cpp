@@ -84,7 +84,9 @@ nlohmann::json region_json(const RegionMap& m, const LineSet& lines) {
   return {{"regions", regions}, {"segments", segments}, {"endpoints", endpoints}, {"diagnostics", diags}};
 }
 
-void print_table(std::ostream& out, const RegionMap& m) {
+}  // namespace
+
+void print_region_table(std::ostream& out, const RegionMap& m) {
   out << fmt::format("{:>3}  {:<20} {:<9} {:>10} {:>11} {:>8} {:>8} {:>8}\n", "id", "name", "role",
                      "area mm2", "boundary mm", "segments", "internal", "warnings");
   for (const auto& r : m.regions) {
@@ -99,8 +101,6 @@ void print_table(std::ostream& out, const RegionMap& m) {
         << meshing::to_string(d.code) << "]\n";
   }
 }
-
-}  // namespace
 
 void add_region_commands(CLI::App& app, Action& action) {
   auto* cmd = app.add_subcommand("regions",
@@ -126,7 +126,7 @@ void add_region_commands(CLI::App& app, Action& action) {
       if (*json) {
         ctx.out << region_json(map, set).dump(1) << "\n";
       } else {
-        print_table(ctx.out, map);
+        print_region_table(ctx.out, map);
       }
       if (!png->empty()) {
         write_png(meshing::region_picture(&grid, map), *png);

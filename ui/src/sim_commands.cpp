@@ -2,6 +2,7 @@
 #include <fmt/format.h>
 
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <ostream>
 
 #include "commands.hpp"
@@ -95,13 +96,16 @@ void add_sim_commands(CLI::App& app, Action& action) {
         }
         ScanGrid grid = sim::ideal_scan(mesh, a->options);
         grid.metadata().notes = "ideal scan of " + what;
+        // The lines first: if they cannot be made for this layout, nothing is written.
+        std::optional<LineSet> lines;
+        if (!a->lines.empty())
+          lines = sim::head_default_lines({}, grid.metadata(), grid.n_angle(), grid.n_height());
         for (const auto& loss : save_grid(grid, a->output))
           ctx.err << "scanmesh: warning: not kept: " << loss << "\n";
         ctx.out << fmt::format("wrote {} ({} x {}, {:.1f} % valid)\n", a->output, grid.n_angle(),
                                grid.n_height(), 100.0 * grid.valid_share());
-        if (!a->lines.empty()) {
-          save_line_set(sim::head_default_lines({}, grid.metadata(), grid.n_angle(), grid.n_height()),
-                        a->lines);
+        if (lines) {
+          save_line_set(*lines, a->lines);
           ctx.out << "wrote " << a->lines << "\n";
         }
       };

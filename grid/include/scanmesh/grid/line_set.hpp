@@ -32,8 +32,10 @@ struct AnimationLine {
 /// Samples a uniform cubic B-spline densely enough that consecutive samples are at most `max_step` grid
 /// units apart (and at least 4 per span). Open: clamped, passes through the first and last control point
 /// (needs >= 4 control points). Closed: periodic (needs >= 3), the last sample is not repeated.
-/// Throws ArgumentError for too few control points.
-std::vector<Vec2> sample_bspline(const std::vector<Vec2>& control_points, bool closed, double max_step = 0.5);
+/// Throws ArgumentError for too few control points, or when the samples would exceed `max_points` (checked
+/// before any is made).
+std::vector<Vec2> sample_bspline(const std::vector<Vec2>& control_points, bool closed, double max_step = 0.5,
+                                 std::size_t max_points = 100000);
 
 /// What the mesher does with a region.
 enum class RegionRole { mesh, hole, interface };
@@ -65,6 +67,7 @@ struct LineSet {
   static constexpr int kFormatVersion = 2;  ///< written; versions 1 and 2 are read
   static constexpr std::size_t kMaxLines = 10000;
   static constexpr std::size_t kMaxPointsPerLine = 100000;
+  static constexpr std::size_t kMaxTotalPoints = 2000000;  ///< over all lines, B-spline samples included
   static constexpr std::size_t kMaxFileBytes = 64u << 20;
 
   int n_angle = ScanGrid::kDefaultSize;  ///< size of the grid the coordinates refer to

@@ -44,10 +44,12 @@ struct GridMetadata {
 class ScanGrid {
  public:
   static constexpr int kDefaultSize = 512;
-  static constexpr int kMaxSize = 16384;  ///< largest n_angle or n_height any loader accepts
+  static constexpr int kMaxSize = 16384;       ///< largest n_angle or n_height any loader accepts
+  static constexpr double kMaxExtentMm = 1e6;  ///< largest |height origin| and height span, mm
 
-  /// Throws ArgumentError unless 3 <= n_angle <= kMaxSize, 2 <= n_height <= kMaxSize and height_step > 0.
-  /// All cells start void; angle_step 0 in meta becomes 2*pi / n_angle.
+  /// Throws ArgumentError unless 3 <= n_angle <= kMaxSize, 2 <= n_height <= kMaxSize, height_step > 0, the
+  /// columns cover one full turn (n_angle * angle_step = 2 pi to 1e-6) and the heights stay within
+  /// kMaxExtentMm. All cells start void; angle_step 0 in meta becomes 2*pi / n_angle.
   ScanGrid(int n_angle = kDefaultSize, int n_height = kDefaultSize, GridMetadata meta = {});
 
   int n_angle() const noexcept { return n_angle_; }
