@@ -9,5 +9,12 @@ scanmesh_library(scanmesh_meshing
     src/region_finish.cpp
     src/region_picture.cpp
     src/boundary.cpp
+    src/construction.cpp
   PUBLIC_DEPS scanmesh_grid
   PRIVATE_DEPS CGAL::CGAL fmt::fmt)
+
+# CGAL's arrangement iterators downcast its DCEL records in a way UBSan's vptr check rejects (inside CGAL's
+# own headers); every other sanitizer check stays on for this module.
+if(SCANMESH_SANITIZE)
+  target_compile_options(scanmesh_meshing PRIVATE -fno-sanitize=vptr)
+endif()

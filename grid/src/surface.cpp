@@ -14,6 +14,21 @@ std::optional<Vec3> Surface::position(double u, double v) const {
   return p->position;
 }
 
+Vec2 Surface::parameter_of(const Vec3& p) const {
+  const GridMetadata& m = layout();
+  double u = (std::atan2(p.y(), p.x()) - m.angle_origin_rad) / m.angle_step_rad;
+  u = std::fmod(u, period_u());
+  if (u < 0) u += period_u();
+  return {u, (p.z() - m.height_origin_mm) / m.height_step_mm};
+}
+
+std::optional<double> Surface::radial_offset(const Vec3& p) const {
+  const Vec2 uv = parameter_of(p);
+  const auto on = position(uv.x(), uv.y());
+  if (!on) return std::nullopt;
+  return std::hypot(p.x(), p.y()) - std::hypot(on->x(), on->y());
+}
+
 SurfacePoint cylindrical_surface_point(double theta, double a, double z, double b, double r, double r_u,
                                        double r_v, double r_uu, double r_uv, double r_vv) {
   const Vec3 er(std::cos(theta), std::sin(theta), 0.0);

@@ -12,6 +12,8 @@ endfunction()
 foreach(lib scanmesh_grid scanmesh_meshing scanmesh_sim)
   target_compile_options(${lib} PRIVATE -fsanitize=fuzzer-no-link,address,undefined)
 endforeach()
+# As in the sanitizer build: CGAL's arrangement iterators fail UBSan's vptr check inside CGAL's headers.
+target_compile_options(scanmesh_meshing PRIVATE -fno-sanitize=vptr)
 
 scanmesh_fuzzer(fuzz_scan_file SOURCES fuzz_scan_file.cpp DEPS scanmesh_grid)
 scanmesh_fuzzer(fuzz_echo_file SOURCES fuzz_echo_file.cpp DEPS scanmesh_grid)

@@ -35,6 +35,14 @@ class Surface {
   virtual std::optional<SurfacePoint> evaluate(double u, double v) const = 0;
   /// Position only; cheaper where an implementation can skip derivatives.
   virtual std::optional<Vec3> position(double u, double v) const;
+  /// How index space maps to the cylinder: angle and height origins and steps (the surface is the
+  /// cylindrical map P(u, v) = (r cos theta, r sin theta, z) of its radius function).
+  virtual const GridMetadata& layout() const = 0;
+  /// The (u, v) whose surface point lies on the radial ray through p (u in [0, period), v not clamped).
+  Vec2 parameter_of(const Vec3& p) const;
+  /// How far p lies outside the surface along its radial ray (negative inside), mm; nullopt where the
+  /// surface is undefined there.
+  std::optional<double> radial_offset(const Vec3& p) const;
   /// The parameter domain: u in [0, period_u()), v in [v_min(), v_max()].
   virtual double period_u() const = 0;
   virtual double v_min() const = 0;
@@ -61,6 +69,7 @@ class GridSurface final : public Surface {
   std::optional<Vec3> position(double u, double v) const override;
   /// Interpolated radius in mm, or nullopt in void.
   std::optional<double> radius(double u, double v) const;
+  const GridMetadata& layout() const override { return grid_.metadata(); }
   double period_u() const override { return grid_.n_angle(); }
   double v_min() const override { return 0.0; }
   double v_max() const override { return grid_.n_height() - 1; }
@@ -83,6 +92,7 @@ class AnalyticSurface final : public Surface {
  public:
   AnalyticSurface(RadialFunction f, int n_angle, int n_height, GridMetadata meta);
   std::optional<SurfacePoint> evaluate(double u, double v) const override;
+  const GridMetadata& layout() const override { return meta_; }
   double period_u() const override { return n_angle_; }
   double v_min() const override { return 0.0; }
   double v_max() const override { return n_height_ - 1; }

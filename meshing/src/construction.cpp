@@ -1,0 +1,104 @@
+#include "scanmesh/meshing/construction.hpp"
+
+#include <Eigen/Geometry>
+#include <cmath>
+#include <numbers>
+
+namespace scanmesh::meshing {
+namespace {
+
+// The apex at rotation phi about the edge: phi = 0 in the tangent plane on the left, phi > 0 towards the
+// outside (along the normal), phi < 0 into the surface.
+Vec3 apex_at(const Vec3& mid, const Vec3& left, const Vec3& normal, double height, double phi) {
+  return mid + height * (std::cos(phi) * left + std::sin(phi) * normal);
+}
+
+// Unwraps u next to a reference u (whole turns).
+Vec2 near(const Vec2& uv, double ref_u, double period) {
+  return {uv.x() + std::round((ref_u - uv.x()) / period) * period, uv.y()};
+}
+
+}  // namespace
+
+std::optional<RotativeResult> rotative_apex(const Surface& surface, const SurfaceNode& a,
+                                            const SurfaceNode& b, double side_mm,
+                                            const RotativeOptions& opt) {
+  const Vec3 ab = b.xyz - a.xyz;
+  const double base = ab.norm();
+  if (!(base > 0.0) || !(side_mm > 0.5 * base)) return std::nullopt;
+  const Vec3 t = ab / base;
+  const Vec3 mid = 0.5 * (a.xyz + b.xyz);
+  const Vec2 mid_uv = 0.5 * (a.uv + b.uv);
+  const auto m = surface.evaluate(mid_uv.x(), std::clamp(mid_uv.y(), surface.v_min(), surface.v_max()));
+  if (!m) return std::nullopt;
+  // The normal, made exactly perpendicular to the edge; the left direction completes the frame.
+  Vec3 n = m->normal - m->normal.dot(t) * t;
+  if (!(n.norm() > 1e-12)) return std::nullopt;
+  n.normalize();
+  const Vec3 left = n.cross(t);
+  const double period = surface.period_u();
+
+  RotativeResult result;
+  for (double side = side_mm; side >= opt.min_side_share * side_mm && side > 0.5 * base; side *= opt.shrink) {
+    const double height = std::sqrt(side * side - 0.25 * base * base);
+    auto offset = [&](double phi) { return surface.radial_offset(apex_at(mid, left, n, height, phi)); };
+    // Bracket a sign change of the offset, searching outwards from the tangent plane on both sides.
+    std::optional<double> lo, hi;
+    const auto f0 = offset(0.0);
+    if (f0 && *f0 == 0.0) {
+      lo = hi = 0.0;
+    } else if (f0) {
+      const double step = std::numbers::pi / 36;  // 5 degrees
+      const double dir = *f0 > 0 ? -1.0 : 1.0;    // outside: turn into the surface; inside: turn out
+      double prev = 0.0, fprev = *f0;
+      for (int k = 1; k <= 17; ++k) {
+        const double phi = dir * step * k;
+        const auto f = offset(phi);
+        if (!f) break;
+        if ((*f <= 0.0) != (fprev <= 0.0)) {
+          lo = prev;
+          hi = phi;
+          break;
+        }
+        prev = phi;
+        fprev = *f;
+      }
+    }
+    if (!lo || !hi) {  // no rotation reaches the surface with this side: try a shorter one
+      ++result.shortenings;
+      continue;
+    }
+    // Bisection on phi: the offset changes sign between lo and hi.
+    double p0 = *lo, p1 = *hi;
+    auto f_lo = offset(p0);
+    for (int it = 0; it < 60 && f_lo; ++it) {
+      const double pm = 0.5 * (p0 + p1);
+      const auto fm = offset(pm);
+      if (!fm) break;
+      if ((*fm <= 0.0) == (*f_lo <= 0.0)) {
+        p0 = pm;
+        f_lo = fm;
+      } else {
+        p1 = pm;
+      }
+    }
+    // The apex itself, projected radially onto the surface (it is within the bisection's width of it).
+    const Vec3 guess = apex_at(mid, left, n, height, 0.5 * (p0 + p1));
+    const Vec2 uv = near(surface.parameter_of(guess), mid_uv.x(), period);
+    const auto on = surface.position(uv.x(), uv.y());
+    const auto off_a = on ? surface.radial_offset(0.5 * (a.xyz + *on)) : std::nullopt;
+    const auto off_b = on ? surface.radial_offset(0.5 * (b.xyz + *on)) : std::nullopt;
+    if (!off_a || !off_b) {
+      ++result.shortenings;
+      continue;
+    }
+    result.node = {uv, *on};
+    result.side_mm = side;
+    result.centre_distance_mm = std::max(std::abs(*off_a), std::abs(*off_b));
+    if (result.centre_distance_mm <= opt.centre_tolerance_mm) return result;
+    ++result.shortenings;
+  }
+  return std::nullopt;
+}
+
+}  // namespace scanmesh::meshing
