@@ -10,6 +10,7 @@ scanmesh_library(scanmesh_meshing
     src/region_picture.cpp
     src/boundary.cpp
     src/construction.cpp
+    src/mesh.cpp
   PUBLIC_DEPS scanmesh_grid
   PRIVATE_DEPS CGAL::CGAL fmt::fmt)
 

@@ -1,0 +1,98 @@
+#pragma once
+// The region mesher (DESIGN.md 4.1, the paper's 3.3-5): boundary initialization, then an advancing front
+// per region whose new triangles come from an ideal node R or the constrained-Delaunay node S, in one of
+// two construction modes, all assembled into one conforming mesh.
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "scanmesh/grid/surface.hpp"
+#include "scanmesh/meshing/boundary.hpp"
+#include "scanmesh/meshing/construction.hpp"
+#include "scanmesh/meshing/mesh.hpp"
+#include "scanmesh/meshing/regions.hpp"
+
+namespace scanmesh::meshing {
+
+/// How the ideal node R of a front edge is constructed.
+enum class ConstructionMode {
+  planar,    ///< "2d": the equilateral triangle in grid index space, mapped to the surface (the baseline)
+  rotative,  ///< the triangle stood on the edge in 3D and rotated about it onto the surface
+};
+const char* to_string(ConstructionMode mode) noexcept;  ///< "2d" or "rotative"
+/// Parses "2d" or "rotative"; throws ArgumentError naming the value otherwise.
+ConstructionMode parse_construction_mode(std::string_view text);
+
+/// What one region is meshed with; remeshing a region changes only these.
+struct RegionPlan {
+  ConstructionMode mode = ConstructionMode::rotative;
+  std::uint64_t seed = 1;     ///< seeds the random choice of the next front edge
+  double target_edge_mm = 0;  ///< inside the region; the boundary keeps the nodes it was initialized with
+};
+
+struct MesherOptions {
+  ConstructionMode mode = ConstructionMode::rotative;  ///< for every region unless a plan says otherwise
+  /// Mixed into every region's own seed (RegionMap::Region::seed), so one number reseeds the whole mesh.
+  std::uint64_t seed = 0;
+  BoundaryOptions boundary;
+  RotativeOptions rotative;
+  /// The Figure 5 rule (docs/meshing.md): S replaces a surviving R when S's projection on the edge's
+  /// bisector reaches l1 of R's height and S lies within l2 of the edge length of the bisector.
+  double l1 = 0.8, l2 = 0.4;
+};
+
+/// What happened in one region.
+struct RegionMeshReport {
+  int region = -1;
+  std::string name;
+  RegionPlan plan;
+  bool meshed = false;    ///< false for holes, voids, and regions that failed
+  std::string failure;    ///< why a region to be meshed was not, naming it; empty when it was
+  std::size_t nodes = 0;  ///< interior nodes placed by the front
+  std::size_t triangles = 0;
+  std::size_t steps = 0;         ///< front steps (one triangle each)
+  std::size_t chose_r = 0;       ///< triangles on a new node R
+  std::size_t chose_s = 0;       ///< triangles on an existing node S
+  std::size_t r_not_built = 0;   ///< no R could be constructed (off the surface, beyond the grid)
+  std::size_t r_died = 0;        ///< R built but its triangle would not survive in the CDT
+  std::size_t r_captured = 0;    ///< R survived but the Figure 5 rule preferred S
+  std::size_t front_joins = 0;   ///< steps that joined two front parts at S (a split or a merge)
+  std::size_t max_front_parts = 0;  ///< most front components seen at once
+  double seconds = 0;
+};
+
+/// Meshes every meshed region of `map` on `surface`; both are borrowed and must outlive the mesher.
+/// Keeps each region's part so one region can be remeshed, and nodes moved, afterwards.
+class RegionMesher {
+ public:
+  /// Initializes the boundary and meshes every region. Throws ArgumentError where the boundary cannot be
+  /// placed (a segment through a void); a region that cannot be meshed is reported, not thrown.
+  RegionMesher(const RegionMap& map, const Surface& surface, const MesherOptions& options = {});
+  ~RegionMesher();
+  RegionMesher(RegionMesher&&) noexcept;
+  RegionMesher& operator=(RegionMesher&&) noexcept;
+
+  const TriangleMesh& mesh() const noexcept;
+  const std::vector<RegionMeshReport>& reports() const noexcept;
+  const RegionPlan& plan(int region) const;
+  const RegionMap& map() const noexcept;
+  const Surface& surface() const noexcept;
+  const BoundaryNodes& boundary() const noexcept;
+
+  /// Meshes one region again with another plan; every other region's nodes and triangles stay
+  /// bit-identical (node ids after the region's own may shift). Throws ArgumentError for a region that is
+  /// not meshed (a hole, a void) or a non-positive edge length.
+  const RegionMeshReport& remesh_region(int region, const RegionPlan& plan);
+
+  /// The mesh's triangles of one region, as node-coordinate triples: what stays identical on remeshing
+  /// a neighbour.
+  std::vector<std::array<Vec2, 3>> region_triangles(int region) const;
+
+ private:
+  struct State;
+  std::unique_ptr<State> state_;
+};
+
+}  // namespace scanmesh::meshing
