@@ -39,6 +39,7 @@ std::optional<RotativeResult> rotative_apex(const Surface& surface, const Surfac
   const double period = surface.period_u();
 
   RotativeResult result;
+  std::optional<RotativeResult> best;  // the attempt nearest the surface, should none meet the tolerance
   for (double side = side_mm; side >= opt.min_side_share * side_mm && side > 0.5 * base; side *= opt.shrink) {
     const double height = std::sqrt(side * side - 0.25 * base * base);
     auto offset = [&](double phi) { return surface.radial_offset(apex_at(mid, left, n, height, phi)); };
@@ -68,22 +69,33 @@ std::optional<RotativeResult> rotative_apex(const Surface& surface, const Surfac
       ++result.shortenings;
       continue;
     }
-    // Bisection on phi: the offset changes sign between lo and hi.
+    // Regula falsi with the Illinois modification on phi: the offset changes sign between lo and hi, and
+    // a smooth surface makes it nearly linear there, so a few steps reach the surface (bisection needs ~40).
     double p0 = *lo, p1 = *hi;
-    auto f_lo = offset(p0);
-    for (int it = 0; it < 60 && f_lo; ++it) {
-      const double pm = 0.5 * (p0 + p1);
+    auto f_lo = offset(p0), f_hi = offset(p1);
+    double pm = 0.5 * (p0 + p1);
+    int kept = 0;  // which end stayed last time: -1 low, +1 high
+    for (int it = 0; it < 40 && f_lo && f_hi; ++it) {
+      const double denom = *f_hi - *f_lo;
+      pm = denom != 0.0 ? p1 - *f_hi * (p1 - p0) / denom : 0.5 * (p0 + p1);
+      if (!(pm > std::min(p0, p1) && pm < std::max(p0, p1))) pm = 0.5 * (p0 + p1);
       const auto fm = offset(pm);
       if (!fm) break;
+      if (std::abs(*fm) < 1e-7 * height || std::abs(p1 - p0) < 1e-12) break;
       if ((*fm <= 0.0) == (*f_lo <= 0.0)) {
         p0 = pm;
         f_lo = fm;
+        if (kept == 1) *f_hi *= 0.5;
+        kept = 1;
       } else {
         p1 = pm;
+        f_hi = fm;
+        if (kept == -1) *f_lo *= 0.5;
+        kept = -1;
       }
     }
-    // The apex itself, projected radially onto the surface (it is within the bisection's width of it).
-    const Vec3 guess = apex_at(mid, left, n, height, 0.5 * (p0 + p1));
+    // The apex itself, projected radially onto the surface (the root finder left it within 1e-7 of its height from it).
+    const Vec3 guess = apex_at(mid, left, n, height, pm);
     const Vec2 uv = near(surface.parameter_of(guess), mid_uv.x(), period);
     const auto on = surface.position(uv.x(), uv.y());
     const auto off_a = on ? surface.radial_offset(0.5 * (a.xyz + *on)) : std::nullopt;
@@ -96,7 +108,13 @@ std::optional<RotativeResult> rotative_apex(const Surface& surface, const Surfac
     result.side_mm = side;
     result.centre_distance_mm = std::max(std::abs(*off_a), std::abs(*off_b));
     if (result.centre_distance_mm <= opt.centre_tolerance_mm) return result;
+    if (!best || result.centre_distance_mm < best->centre_distance_mm) best = result;
     ++result.shortenings;
+  }
+  if (best && opt.keep_nearest) {
+    best->within_tolerance = false;
+    best->shortenings = result.shortenings;
+    return best;
   }
   return std::nullopt;
 }

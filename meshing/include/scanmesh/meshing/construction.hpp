@@ -23,6 +23,9 @@ struct RotativeOptions {
   double shrink = 0.8;
   /// ...down to this share of the requested side, then the construction gives up.
   double min_side_share = 0.3;
+  /// Where no side down to min_side_share meets the tolerance (a strongly curved or steep stretch), return
+  /// the attempt nearest the surface, marked not within tolerance, instead of nothing.
+  bool keep_nearest = false;
 };
 
 struct RotativeResult {
@@ -30,6 +33,7 @@ struct RotativeResult {
   double side_mm = 0;             ///< |RA| = |RB| actually used
   double centre_distance_mm = 0;  ///< the larger radial distance of the new edges' centres from the surface
   int shortenings = 0;            ///< how often the side was shortened
+  bool within_tolerance = true;   ///< false only for a keep_nearest answer
 };
 
 /// The apex R of the isosceles triangle with base A->B and sides `side_mm` (an equilateral one when
@@ -37,7 +41,7 @@ struct RotativeResult {
 /// rotated about the edge until R lies on the surface. Where the new edges' centres are farther than the
 /// tolerance from the surface, the side is shortened and the construction repeated (adaptive edge length).
 /// Returns nullopt when no rotation puts R on the surface (a void, the top or bottom of the grid) or the
-/// side would have to shrink below min_side_share. Precondition: side_mm > |AB| / 2.
+/// side would have to shrink below min_side_share (unless keep_nearest). Precondition: side_mm > |AB| / 2.
 std::optional<RotativeResult> rotative_apex(const Surface& surface, const SurfaceNode& a,
                                             const SurfaceNode& b, double side_mm,
                                             const RotativeOptions& options = {});

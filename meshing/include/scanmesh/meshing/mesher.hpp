@@ -41,6 +41,9 @@ struct MesherOptions {
   /// The Figure 5 rule (docs/meshing.md): S replaces a surviving R when S's projection on the edge's
   /// bisector reaches l1 of R's height and S lies within l2 of the edge length of the bisector.
   double l1 = 0.8, l2 = 0.4;
+  /// Counts the front's components after every join (RegionMeshReport::max_front_parts); costs a walk of
+  /// the front each time, so it is off by default.
+  bool trace_front = false;
 };
 
 /// What happened in one region.
@@ -57,6 +60,8 @@ struct RegionMeshReport {
   std::size_t chose_s = 0;       ///< triangles on an existing node S
   std::size_t r_not_built = 0;   ///< no R could be constructed (off the surface, beyond the grid)
   std::size_t r_died = 0;        ///< R built but its triangle would not survive in the CDT
+  std::size_t r_too_close = 0;   ///< R would survive but lie too close to another front node or edge
+  std::size_t r_over_tolerance = 0;  ///< rotative R kept though no shorter side met the region's error bound
   std::size_t r_captured = 0;    ///< R survived but the Figure 5 rule preferred S
   std::size_t front_joins = 0;   ///< steps that joined two front parts at S (a split or a merge)
   std::size_t max_front_parts = 0;  ///< most front components seen at once

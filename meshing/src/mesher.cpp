@@ -1,0 +1,717 @@
+#include "scanmesh/meshing/mesher.hpp"
+
+#include <CGAL/Constrained_Delaunay_triangulation_2.h>
+#include <CGAL/Exact_predicates_inexact_constructions_kernel.h>
+#include <CGAL/Triangulation_face_base_with_info_2.h>
+#include <CGAL/Triangulation_vertex_base_with_info_2.h>
+#include <fmt/format.h>
+
+#include <Eigen/Geometry>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <numbers>
+#include <random>
+
+#include "front.hpp"
+#include "scanmesh/grid/error.hpp"
+
+namespace scanmesh::meshing {
+
+const char* to_string(ConstructionMode mode) noexcept {
+  return mode == ConstructionMode::planar ? "2d" : "rotative";
+}
+
+ConstructionMode parse_construction_mode(std::string_view text) {
+  if (text == "2d") return ConstructionMode::planar;
+  if (text == "rotative") return ConstructionMode::rotative;
+  throw ArgumentError(fmt::format("unknown construction mode '{}': expected 2d or rotative", text));
+}
+
+namespace {
+
+// The unmeshed region's constrained Delaunay triangulation lives in a conformal chart of the cylinder:
+// (u, v) -> exp(2 pi (v - v0) / P) * (cos(2 pi u / P), -sin(2 pi u / P)), which maps the whole periodic
+// index space onto an annulus of the plane. The chart has no seam (a region across u = 0, or a band
+// around the cylinder, is an ordinary polygon with holes there), preserves orientation (counter-clockwise
+// in (u, v) stays counter-clockwise) and angles, so Delaunay triangles of the chart are Delaunay in index
+// space up to second order in the triangle size.
+using Kernel = CGAL::Exact_predicates_inexact_constructions_kernel;
+using Point = Kernel::Point_2;
+struct FaceInfo {
+  bool domain = true;   // inside the region being meshed (faces created by insertions always are)
+  bool meshed = false;  // already one of the front's triangles
+};
+using VertexBase = CGAL::Triangulation_vertex_base_with_info_2<int, Kernel>;
+using FaceBase0 = CGAL::Triangulation_face_base_with_info_2<FaceInfo, Kernel>;
+using FaceBase = CGAL::Constrained_triangulation_face_base_2<Kernel, FaceBase0>;
+using Tds = CGAL::Triangulation_data_structure_2<VertexBase, FaceBase>;
+using Cdt = CGAL::Constrained_Delaunay_triangulation_2<Kernel, Tds,
+                                                       CGAL::No_constraint_intersection_requiring_constructions_tag>;
+using VertexHandle = Cdt::Vertex_handle;
+using FaceHandle = Cdt::Face_handle;
+
+struct Chart {
+  double k = 0, v0 = 0;
+  Chart(int n_angle, int n_height) : k(2.0 * std::numbers::pi / n_angle), v0(0.5 * (n_height - 1)) {}
+  Point operator()(const Vec2& uv) const {
+    const double rho = std::exp(k * (uv.y() - v0));
+    return {rho * std::cos(k * uv.x()), -rho * std::sin(k * uv.x())};
+  }
+};
+
+double wrap_u(double u, double period) {
+  double w = std::fmod(u, period);
+  if (w < 0) w += period;
+  if (w >= period) w -= period;
+  return w;
+}
+
+std::uint64_t splitmix(std::uint64_t x) {
+  x += 0x9E3779B97F4A7C15ULL;
+  x = (x ^ (x >> 30U)) * 0xBF58476D1CE4E5B9ULL;
+  x = (x ^ (x >> 27U)) * 0x94D049BB133111EBULL;
+  return x ^ (x >> 31U);
+}
+
+bool is_meshed_role(const Region& r) { return !r.is_void && r.role != RegionRole::hole; }
+
+// A node of the region being meshed: the boundary's own (global id >= 0) or one the front placed.
+struct LocalNode {
+  Vec2 uv;  // u in [0, period)
+  Vec3 xyz;
+  double size = 0;
+  int global = -1;  // boundary node id, -1 for a new node
+  bool over_tolerance = false;  // a rotative R whose new edges sag more than the region allows
+};
+
+}  // namespace
+
+// One region's triangles and new nodes: what a remesh replaces.
+struct RegionPart {
+  std::vector<LocalNode> nodes;               // boundary nodes first (global >= 0), then new ones
+  std::vector<std::array<int, 3>> triangles;  // local ids
+  RegionMeshReport report;
+};
+
+struct RegionMesher::State {
+  const RegionMap* map = nullptr;
+  const Surface* surface = nullptr;
+  MesherOptions options;
+  BoundaryNodes boundary;
+  // Boundary nodes, shared by every region: endpoints and the inner nodes of segment chains.
+  std::vector<Vec2> b_uv;
+  std::vector<Vec3> b_xyz;
+  std::vector<double> b_size;
+  std::vector<NodeOrigin> b_origin;
+  std::vector<std::vector<int>> chains;  // per segment, boundary node ids start -> end
+  std::vector<RegionPlan> plans;
+  std::vector<RegionPart> parts;
+  std::vector<RegionMeshReport> reports;
+  TriangleMesh mesh;
+
+  void build_boundary_nodes();
+  void mesh_region(int region);
+  void assemble();
+};
+
+void RegionMesher::State::build_boundary_nodes() {
+  const double period = map->n_angle;
+  std::vector<int> endpoint_node(map->endpoints.size(), -1);
+  chains.assign(map->segments.size(), {});
+  auto add = [&](const Vec2& uv, const Vec3& xyz, double size, NodeOrigin origin) {
+    b_uv.emplace_back(wrap_u(uv.x(), period), uv.y());
+    b_xyz.push_back(xyz);
+    b_size.push_back(size);
+    b_origin.push_back(origin);
+    return int(b_uv.size()) - 1;
+  };
+  for (std::size_t s = 0; s < map->segments.size(); ++s) {
+    const SegmentNodes& sn = boundary.segments[s];
+    if (sn.uv.size() < 2) continue;
+    const Segment& seg = map->segments[s];
+    auto& chain = chains[s];
+    const std::size_t n = sn.uv.size();
+    for (std::size_t i = 0; i < n; ++i) {
+      const bool first = i == 0, last = i + 1 == n;
+      if (first || last) {
+        const int e = first ? seg.start : seg.end;
+        if (endpoint_node[std::size_t(e)] < 0) {
+          endpoint_node[std::size_t(e)] =
+              add(sn.uv[i], sn.xyz[i], boundary.endpoint_size_mm[std::size_t(e)], {NodeOrigin::Kind::endpoint, e});
+        }
+        chain.push_back(endpoint_node[std::size_t(e)]);
+      } else {
+        // The local size: the mean of the two chords the node joins, which the initialization made
+        // equal to the graded size there.
+        const double size = 0.5 * ((sn.xyz[i] - sn.xyz[i - 1]).norm() + (sn.xyz[i + 1] - sn.xyz[i]).norm());
+        chain.push_back(add(sn.uv[i], sn.xyz[i], size, {NodeOrigin::Kind::segment, int(s)}));
+      }
+    }
+  }
+}
+
+namespace {
+
+// The apex of the ideal triangle on A->B in the construction mode's own space. Returns false when there is
+// none on the surface.
+bool ideal_node(const Surface& surface, ConstructionMode mode, const RotativeOptions& rot, const LocalNode& a,
+                const LocalNode& b_in, double side_mm, LocalNode& out) {
+  const double period = surface.period_u();
+  LocalNode b = b_in;
+  b.uv.x() += std::round((a.uv.x() - b.uv.x()) / period) * period;
+  if (mode == ConstructionMode::rotative) {
+    const auto r = rotative_apex(surface, {a.uv, a.xyz}, {b.uv, b.xyz}, side_mm, rot);
+    if (!r) return false;
+    out.uv = {wrap_u(r->node.uv.x(), period), r->node.uv.y()};
+    out.xyz = r->node.xyz;
+    out.size = r->side_mm;
+    out.over_tolerance = !r->within_tolerance;
+    return true;
+  }
+  // 2d: the equilateral triangle in index space, its side scaled by the edge's own mm per index unit.
+  const Vec2 ab = b.uv - a.uv;
+  const double len_uv = ab.norm();
+  const double len_mm = (b.xyz - a.xyz).norm();
+  if (!(len_uv > 0) || !(len_mm > 0)) return false;
+  const double side_uv = side_mm * len_uv / len_mm;
+  const double height = std::sqrt(std::max(0.0, side_uv * side_uv - 0.25 * len_uv * len_uv));
+  const Vec2 r = 0.5 * (a.uv + b.uv) + height * Vec2(-ab.y(), ab.x()) / len_uv;
+  if (r.y() < surface.v_min() || r.y() > surface.v_max()) return false;
+  const auto p = surface.position(r.x(), r.y());
+  if (!p) return false;
+  out.uv = {wrap_u(r.x(), period), r.y()};
+  out.xyz = *p;
+  out.size = side_mm;
+  return true;
+}
+
+// The Figure 5 rule (docs/meshing.md): S, though R would survive, is taken when it lies where R would be:
+// its projection on the edge's bisector within [l1, 1 / l1] of R's height, and at most l2 |AB| off the
+// bisector. Measured in the construction's own space: index space for 2d, 3D for rotative.
+bool s_captures_r(const Vec3& a, const Vec3& b, const Vec3& r, const Vec3& s, double l1, double l2) {
+  const Vec3 m = 0.5 * (a + b);
+  const double base = (b - a).norm();
+  const Vec3 t = (b - a) / base;
+  Vec3 n = (r - m) - (r - m).dot(t) * t;
+  const double h_r = n.norm();
+  if (!(h_r > 0)) return false;
+  n /= h_r;
+  const double h_s = (s - m).dot(n);
+  const double off = ((s - m) - h_s * n).norm();
+  return h_s >= l1 * h_r && h_s <= h_r / l1 && off <= l2 * base;
+}
+
+// Whether a surviving R would still crowd the front: a node of its future link closer than half the side,
+// or a front edge of the link nearer than 0.4 of the side (R would make a sliver with it later, which no
+// choice could then avoid). Measured in the chart, relative to the edge A-B there.
+bool crowds_front(const Point& r, const std::vector<Cdt::Edge>& link, const VertexHandle& a,
+                  const VertexHandle& b, double side_share) {
+  const double side2 = side_share * side_share * CGAL::squared_distance(a->point(), b->point());
+  for (const auto& [f, i] : link) {
+    const VertexHandle p = f->vertex(Cdt::ccw(i)), q = f->vertex(Cdt::cw(i));
+    if ((p == a && q == b) || (p == b && q == a)) continue;
+    for (const VertexHandle& v : {p, q}) {
+      if (v != a && v != b && CGAL::squared_distance(r, v->point()) < 0.25 * side2) return true;
+    }
+    if (f->is_constrained(i) && p != a && p != b && q != a && q != b &&
+        CGAL::squared_distance(r, Kernel::Segment_2(p->point(), q->point())) < 0.16 * side2) {
+      return true;
+    }
+  }
+  return false;
+}
+
+// Whether the chart segment from vertex `from` to point `to` stays clear of the front: it crosses no
+// constrained edge and passes through no vertex. Walks the triangulation from `from` face by face.
+bool segment_clear(const Cdt& cdt, const VertexHandle& from, const Point& to) {
+  const Point& p = from->point();
+  // The face of from's star that the segment enters.
+  FaceHandle g;
+  {
+    auto fc = cdt.incident_faces(from);
+    const auto done = fc;
+    bool found = false;
+    do {
+      if (!cdt.is_infinite(fc)) {
+        const int i = fc->index(from);
+        const Point& x = fc->vertex(Cdt::ccw(i))->point();
+        const Point& y = fc->vertex(Cdt::cw(i))->point();
+        const auto ox = CGAL::orientation(p, x, to), oy = CGAL::orientation(p, y, to);
+        if (ox == CGAL::COLLINEAR && CGAL::collinear_are_ordered_along_line(p, x, to) && x != to) return false;
+        if (ox == CGAL::LEFT_TURN && oy == CGAL::RIGHT_TURN) {
+          g = fc;
+          found = true;
+          break;
+        }
+      }
+    } while (++fc != done);
+    if (!found) return false;
+  }
+  // Step through the faces the segment crosses until one holds `to`.
+  int entry = g->index(from);  // the edge opposite `from` is where the segment leaves g
+  for (int steps = 0; steps < 4096; ++steps) {
+    const Point& x = g->vertex(Cdt::ccw(entry))->point();
+    const Point& y = g->vertex(Cdt::cw(entry))->point();
+    if (CGAL::orientation(x, y, to) != CGAL::RIGHT_TURN) return true;  // `to` lies in g (or on its far edge)
+    if (g->is_constrained(entry)) return false;
+    const FaceHandle h = g->neighbor(entry);
+    if (cdt.is_infinite(h)) return false;
+    const int back = h->index(g);
+    const Point& o = h->vertex(back)->point();
+    const auto side = CGAL::orientation(p, to, o);
+    if (side == CGAL::COLLINEAR) {
+      if (o == to) return true;
+      return false;  // through a vertex
+    }
+    // The segment leaves h through the edge between o and the entry vertex on o's other side.
+    entry = side == CGAL::LEFT_TURN ? Cdt::ccw(back) : Cdt::cw(back);
+    g = h;
+  }
+  return false;
+}
+
+enum class SurfaceConflict { none, inside, crowded };
+
+// The surface Delaunay test of a rotative R: nodes near R reached from the faces A-B-S and R's chart face
+// without crossing the front; one inside the 3D circumsphere of A-B-R kills R, one closer than half the
+// side to R, or a front edge closer than 0.4 of it, crowds it.
+SurfaceConflict surface_conflict(const Cdt& cdt, const std::vector<LocalNode>& nodes, const FaceHandle& f,
+                                 const FaceHandle& lf, int a, int b, const Vec3& r, double side) {
+  const Vec3& pa = nodes[std::size_t(a)].xyz;
+  const Vec3& pb = nodes[std::size_t(b)].xyz;
+  const Vec3 ab = pb - pa, ar = r - pa;
+  const Vec3 nrm = ab.cross(ar);
+  const double n2 = nrm.squaredNorm();
+  if (!(n2 > 0)) return SurfaceConflict::inside;
+  const Vec3 centre = pa + (ar.squaredNorm() * nrm.cross(ab) + ab.squaredNorm() * ar.cross(nrm)) / (2.0 * n2);
+  const double rho2 = (centre - pa).squaredNorm() * (1.0 - 1e-9);
+  const double reach = std::sqrt(rho2) + side;
+  std::array<FaceHandle, 64> queue;
+  std::size_t head = 0, tail = 0;
+  queue[tail++] = f;
+  if (lf != f) queue[tail++] = lf;
+  auto near_point = [&](const Vec3& p) { return (p - centre).norm() < reach; };
+  while (head < tail) {
+    const FaceHandle g = queue[head++];
+    for (int i = 0; i < 3; ++i) {
+      const int v = g->vertex(i)->info();
+      if (v == a || v == b) continue;
+      const Vec3& p = nodes[std::size_t(v)].xyz;
+      if ((p - r).squaredNorm() < 0.25 * side * side) return SurfaceConflict::crowded;
+      if ((p - centre).squaredNorm() < rho2) return SurfaceConflict::inside;
+    }
+    for (int i = 0; i < 3; ++i) {
+      const int p = g->vertex(Cdt::ccw(i))->info(), q = g->vertex(Cdt::cw(i))->info();
+      if (g->is_constrained(i)) {
+        if (p == a || p == b || q == a || q == b) continue;
+        const Vec3& x = nodes[std::size_t(p)].xyz;
+        const Vec3& y = nodes[std::size_t(q)].xyz;
+        const Vec3 d = y - x;
+        const double t = std::clamp((r - x).dot(d) / std::max(d.squaredNorm(), 1e-300), 0.0, 1.0);
+        if ((x + t * d - r).squaredNorm() < 0.16 * side * side) return SurfaceConflict::crowded;
+        continue;
+      }
+      const FaceHandle h = g->neighbor(i);
+      if (cdt.is_infinite(h) || !h->info().domain || h->info().meshed || tail == queue.size()) continue;
+      if (std::find(queue.begin(), queue.begin() + std::ptrdiff_t(tail), h) != queue.begin() + std::ptrdiff_t(tail))
+        continue;
+      if (!near_point(nodes[std::size_t(h->vertex(h->index(g))->info())].xyz) && !near_point(nodes[std::size_t(p)].xyz) &&
+          !near_point(nodes[std::size_t(q)].xyz))
+        continue;
+      queue[tail++] = h;
+    }
+  }
+  return SurfaceConflict::none;
+}
+
+Vec3 in_space(const LocalNode& p, const LocalNode& ref, ConstructionMode mode, double period) {
+  if (mode == ConstructionMode::rotative) return p.xyz;
+  const double u = p.uv.x() + std::round((ref.uv.x() - p.uv.x()) / period) * period;
+  return {u, p.uv.y(), 0.0};
+}
+
+}  // namespace
+
+void RegionMesher::State::mesh_region(int region) {
+  const auto t0 = std::chrono::steady_clock::now();
+  const Region& reg = map->regions[std::size_t(region)];
+  const RegionPlan& plan = plans[std::size_t(region)];
+  RegionPart part;
+  RegionMeshReport& rep = part.report;
+  rep.region = region;
+  rep.name = reg.name;
+  rep.plan = plan;
+  auto finish = [&](std::string failure) {
+    rep.failure = std::move(failure);
+    rep.meshed = rep.failure.empty();
+    if (!rep.meshed) part.triangles.clear();
+    rep.triangles = part.triangles.size();
+    rep.nodes = 0;
+    for (const LocalNode& n : part.nodes) rep.nodes += n.global < 0 ? 1 : 0;
+    rep.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    parts[std::size_t(region)] = std::move(part);
+  };
+  if (!is_meshed_role(reg)) {
+    finish({});
+    parts[std::size_t(region)].report.meshed = false;
+    return;
+  }
+
+  // The initial front: every boundary cycle with the region on its left, and every internal segment in both
+  // directions.
+  std::vector<int> local_of;  // boundary node id -> local id
+  local_of.assign(b_uv.size(), -1);
+  auto local = [&](int g) {
+    if (local_of[std::size_t(g)] < 0) {
+      local_of[std::size_t(g)] = int(part.nodes.size());
+      part.nodes.push_back({b_uv[std::size_t(g)], b_xyz[std::size_t(g)], b_size[std::size_t(g)], g});
+    }
+    return local_of[std::size_t(g)];
+  };
+  std::vector<std::array<int, 2>> initial;
+  auto add_chain = [&](int segment, bool forward) {
+    const auto& chain = chains[std::size_t(segment)];
+    for (std::size_t i = 0; i + 1 < chain.size(); ++i) {
+      const int p = local(chain[i]), q = local(chain[i + 1]);
+      if (forward) {
+        initial.push_back({p, q});
+      } else {
+        initial.push_back({q, p});
+      }
+    }
+  };
+  for (const BoundaryCycle& cycle : reg.boundaries) {
+    for (const SegmentUse& use : cycle.uses) {
+      if (chains[std::size_t(use.segment)].empty()) {
+        return finish(fmt::format("region '{}' (id {}): its boundary segment {} has no nodes", reg.name, region,
+                                  use.segment));
+      }
+      add_chain(use.segment, use.forward);
+    }
+  }
+  for (int s : reg.internal_segments) {
+    add_chain(s, true);
+    add_chain(s, false);
+  }
+  if (initial.empty()) return finish(fmt::format("region '{}' (id {}) has no boundary", reg.name, region));
+
+  const Chart chart(map->n_angle, map->n_height);
+  const double period = map->n_angle;
+  Cdt cdt;
+  std::vector<VertexHandle> vh;
+  vh.reserve(part.nodes.size() * 4);
+  try {
+    FaceHandle hint;
+    for (std::size_t i = 0; i < part.nodes.size(); ++i) {
+      const std::size_t before = cdt.number_of_vertices();
+      const VertexHandle v = cdt.insert(chart(part.nodes[i].uv), hint);
+      if (cdt.number_of_vertices() == before) {
+        const Vec2& p = part.nodes[i].uv;
+        return finish(fmt::format("region '{}' (id {}): two boundary nodes coincide at ({:.2f}, {:.2f})",
+                                  reg.name, region, p.x(), p.y()));
+      }
+      v->info() = int(i);
+      vh.push_back(v);
+      hint = v->face();
+    }
+    for (const auto& [p, q] : initial) cdt.insert_constraint(vh[std::size_t(p)], vh[std::size_t(q)]);
+  } catch (const std::exception&) {
+    return finish(fmt::format("region '{}' (id {}): its boundary crosses itself (two boundary chords "
+                              "intersect); move the lines apart or give the region a smaller edge",
+                              reg.name, region));
+  }
+  for (auto f = cdt.all_faces_begin(); f != cdt.all_faces_end(); ++f) f->info().domain = false;
+
+  // The unmeshed region: every face reached from the left of a front edge without crossing a constraint.
+  Front front(part.nodes.size());
+  {
+    std::vector<FaceHandle> stack;
+    for (const auto& [p, q] : initial) {
+      FaceHandle f;
+      int i = 0;
+      if (!cdt.is_edge(vh[std::size_t(p)], vh[std::size_t(q)], f, i)) {
+        return finish(fmt::format("region '{}' (id {}): a boundary edge is lost in the triangulation (a boundary "
+                                  "node lies on another boundary edge)",
+                                  reg.name, region));
+      }
+      if (f->vertex(Cdt::ccw(i)) != vh[std::size_t(p)]) f = f->neighbor(i);
+      stack.push_back(f);
+      if (!front.add(p, q, 0)) {
+        return finish(
+            fmt::format("region '{}' (id {}): its boundary uses one edge twice in one direction", reg.name, region));
+      }
+    }
+    while (!stack.empty()) {
+      const FaceHandle f = stack.back();
+      stack.pop_back();
+      if (f->info().domain) continue;
+      if (cdt.is_infinite(f)) {
+        return finish(fmt::format("region '{}' (id {}): its boundary does not close", reg.name, region));
+      }
+      f->info().domain = true;
+      for (int i = 0; i < 3; ++i) {
+        if (!f->is_constrained(i) && !f->neighbor(i)->info().domain) stack.push_back(f->neighbor(i));
+      }
+    }
+  }
+  // Faces beyond the region (outside it, inside its holes) keep domain = false; faces created later by
+  // insertions inside the region are domain by default.
+
+  std::mt19937_64 rng(plan.seed);
+  // The rotative construction's centre tolerance is the region's own approximation bound.
+  RotativeOptions rotative = options.rotative;
+  rotative.centre_tolerance_mm = reg.max_error_mm;
+  rotative.keep_nearest = true;
+  const double h = plan.target_edge_mm;
+  // A generous bound that normal use never reaches: several times the triangles the area can hold at the
+  // smallest size on the boundary.
+  double min_size = h;
+  for (const LocalNode& n : part.nodes) min_size = std::min(min_size, n.size);
+  const double expected = reg.area_mm2 / (0.433 * min_size * min_size);
+  const std::size_t step_limit = std::size_t(std::min(1e9, 20.0 * expected + 20.0 * double(initial.size()) + 1000));
+  const bool trace = options.trace_front;
+  std::vector<FaceHandle> conflicts;
+  std::vector<Cdt::Edge> link;
+  if (trace) rep.max_front_parts = front.parts(part.nodes, period);
+
+  while (!front.empty()) {
+    if (++rep.steps > step_limit) {
+      const Vec2& p = part.nodes[std::size_t(front.edges().front()[0])].uv;
+      return finish(fmt::format("region '{}' (id {}): the front did not close within {} steps ({} front edges "
+                                "left, one at ({:.1f}, {:.1f}))",
+                                reg.name, region, step_limit, front.size(), p.x(), p.y()));
+    }
+    const int e = front.draw(rng);
+    const auto [a, b] = front.edge(e);
+    const int layer = front.layer(e);
+    const VertexHandle va = vh[std::size_t(a)], vb = vh[std::size_t(b)];
+    FaceHandle f;
+    int i = 0;
+    if (!cdt.is_edge(va, vb, f, i)) {
+      return finish(fmt::format("region '{}' (id {}): internal error, front edge {}-{} left the triangulation",
+                                reg.name, region, a, b));
+    }
+    if (f->vertex(Cdt::ccw(i)) != va) {
+      const FaceHandle g = f->neighbor(i);
+      i = g->index(f);
+      f = g;
+    }
+    if (cdt.is_infinite(f) || !f->info().domain || f->info().meshed) {
+      return finish(fmt::format("region '{}' (id {}): internal error, the front edge at ({:.1f}, {:.1f}) faces "
+                                "no unmeshed area",
+                                reg.name, region, part.nodes[std::size_t(a)].uv.x(),
+                                part.nodes[std::size_t(a)].uv.y()));
+    }
+    const int s = f->vertex(i)->info();
+    const LocalNode& na = part.nodes[std::size_t(a)];
+    const LocalNode& nb = part.nodes[std::size_t(b)];
+    const double base = (nb.xyz - na.xyz).norm();
+    const double side = std::clamp(h, 0.7 * base, 1.3 * base);
+
+    int x = s;
+    LocalNode r;
+    if (!ideal_node(*surface, plan.mode, rotative, na, nb, side, r)) {
+      ++rep.r_not_built;
+    } else if (s_captures_r(in_space(na, na, plan.mode, period), in_space(nb, na, plan.mode, period),
+                            in_space(r, na, plan.mode, period), in_space(part.nodes[std::size_t(s)], na, plan.mode, period),
+                            options.l1, options.l2)) {
+      ++rep.r_captured;
+    } else {
+      const Point pr = chart(r.uv);
+      Cdt::Locate_type lt;
+      int li = 0;
+      const FaceHandle lf = cdt.locate(pr, lt, li, f);
+      bool survives = lt == Cdt::FACE || (lt == Cdt::EDGE && !lf->is_constrained(li));
+      survives = survives && !cdt.is_infinite(lf) && lf->info().domain && !lf->info().meshed;
+      bool forced = false;
+      if (survives && plan.mode == ConstructionMode::planar) {
+        // 2d: R survives when the face A-B-S is in R's conflict zone: inserting R then makes A-B-R a face
+        // of the chart's Delaunay triangulation, which is index space's up to second order.
+        survives = lf == f || cdt.test_conflict(pr, f);
+        if (survives) {
+          conflicts.clear();
+          link.clear();
+          cdt.get_conflicts_and_boundary(pr, std::back_inserter(conflicts), std::back_inserter(link), lf);
+          survives = std::find(conflicts.begin(), conflicts.end(), f) != conflicts.end();
+          if (survives && crowds_front(pr, link, va, vb, side / base)) {
+            survives = false;
+            ++rep.r_too_close;
+            --rep.r_died;
+          }
+        }
+      } else if (survives) {
+        // Rotative: the Delaunay test on the surface itself (docs/meshing.md): R survives when no node near
+        // it lies inside the 3D circumsphere of A-B-R; the chart then only has to hold A-B-R as a face,
+        // which constraining A-R and R-B gives when neither crosses the front.
+        const SurfaceConflict c = surface_conflict(cdt, part.nodes, f, lf, a, b, r.xyz, side);
+        survives = c == SurfaceConflict::none && segment_clear(cdt, va, pr) && segment_clear(cdt, vb, pr);
+        if (c == SurfaceConflict::crowded) {
+          ++rep.r_too_close;
+          --rep.r_died;
+        }
+        forced = survives;
+      }
+      if (survives) {
+        const VertexHandle v = cdt.insert(pr, lt, lf, li);
+        x = int(part.nodes.size());
+        v->info() = x;
+        vh.push_back(v);
+        part.nodes.push_back(r);
+        front.grow(part.nodes.size());
+        if (forced) {
+          cdt.insert_constraint(va, v);
+          cdt.insert_constraint(v, vb);
+          if (!cdt.is_face(va, vb, v)) {  // a whole front part inside A-B-R: take S after all
+            cdt.remove_incident_constraints(v);
+            cdt.remove(v);
+            vh.pop_back();
+            part.nodes.pop_back();
+            x = s;
+            survives = false;
+          }
+        }
+        if (survives && r.over_tolerance) ++rep.r_over_tolerance;
+      }
+      if (!survives) ++rep.r_died;
+    }
+    const VertexHandle vx = vh[std::size_t(x)];
+    FaceHandle tri;
+    if (!cdt.is_face(va, vb, vx, tri)) {
+      return finish(fmt::format("region '{}' (id {}): internal error, triangle on the front edge at ({:.1f}, "
+                                "{:.1f}) is not a face",
+                                reg.name, region, na.uv.x(), na.uv.y()));
+    }
+    cdt.insert_constraint(va, vx);
+    cdt.insert_constraint(vx, vb);
+    tri->info().meshed = true;
+    part.triangles.push_back({a, b, x});
+    if (x == s) {
+      ++rep.chose_s;
+    } else {
+      ++rep.chose_r;
+    }
+    const bool joins = x == s && !front.has(x, a) && !front.has(b, x);
+    front.remove(e);
+    front.add(a, x, layer + 1);
+    front.add(x, b, layer + 1);
+    if (joins) {
+      ++rep.front_joins;
+      if (trace) rep.max_front_parts = std::max(rep.max_front_parts, front.parts(part.nodes, period));
+    }
+  }
+  finish({});
+}
+
+void RegionMesher::State::assemble() {
+  TriangleMesh m;
+  m.n_angle = map->n_angle;
+  m.n_height = map->n_height;
+  m.uv = b_uv;
+  m.xyz = b_xyz;
+  m.node_size_mm = b_size;
+  m.node_origin = b_origin;
+  m.segment_nodes = chains;
+  m.segment_line.assign(map->segments.size(), -1);
+  for (std::size_t s = 0; s < map->segments.size(); ++s) {
+    const Segment& seg = map->segments[s];
+    if (seg.kind == SegmentKind::line && !seg.lines.empty()) m.segment_line[s] = seg.lines.front();
+  }
+  std::vector<int> global;
+  for (std::size_t r = 0; r < parts.size(); ++r) {
+    const RegionPart& part = parts[r];
+    if (!part.report.meshed) continue;
+    global.assign(part.nodes.size(), -1);
+    for (std::size_t i = 0; i < part.nodes.size(); ++i) {
+      const LocalNode& n = part.nodes[i];
+      if (n.global >= 0) {
+        global[i] = n.global;
+        continue;
+      }
+      global[i] = int(m.uv.size());
+      m.uv.push_back(n.uv);
+      m.xyz.push_back(n.xyz);
+      m.node_size_mm.push_back(n.size);
+      m.node_origin.push_back({NodeOrigin::Kind::interior, int(r)});
+    }
+    for (const auto& t : part.triangles) {
+      m.triangles.push_back({global[std::size_t(t[0])], global[std::size_t(t[1])], global[std::size_t(t[2])]});
+      m.triangle_region.push_back(int(r));
+    }
+  }
+  m.rebuild_edges();
+  mesh = std::move(m);
+  reports.clear();
+  for (const RegionPart& part : parts) reports.push_back(part.report);
+}
+
+RegionMesher::RegionMesher(const RegionMap& map, const Surface& surface, const MesherOptions& options)
+    : state_(std::make_unique<State>()) {
+  State& st = *state_;
+  st.map = &map;
+  st.surface = &surface;
+  st.options = options;
+  if (!(options.l1 > 0 && options.l1 <= 1) || !(options.l2 > 0)) {
+    throw ArgumentError(fmt::format("Figure 5 thresholds must satisfy 0 < L1 <= 1 and L2 > 0 (got L1 = {}, L2 = {})",
+                                    options.l1, options.l2));
+  }
+  st.boundary = initialize_boundary(map, surface, options.boundary);
+  st.build_boundary_nodes();
+  st.plans.resize(map.regions.size());
+  for (std::size_t r = 0; r < map.regions.size(); ++r) {
+    const Region& reg = map.regions[r];
+    st.plans[r] = {options.mode, splitmix(reg.seed ^ splitmix(options.seed)), reg.target_edge_mm};
+  }
+  st.parts.resize(map.regions.size());
+  for (std::size_t r = 0; r < map.regions.size(); ++r) st.mesh_region(int(r));
+  st.assemble();
+}
+
+RegionMesher::~RegionMesher() = default;
+RegionMesher::RegionMesher(RegionMesher&&) noexcept = default;
+RegionMesher& RegionMesher::operator=(RegionMesher&&) noexcept = default;
+
+const TriangleMesh& RegionMesher::mesh() const noexcept { return state_->mesh; }
+const std::vector<RegionMeshReport>& RegionMesher::reports() const noexcept { return state_->reports; }
+const RegionMap& RegionMesher::map() const noexcept { return *state_->map; }
+const Surface& RegionMesher::surface() const noexcept { return *state_->surface; }
+const BoundaryNodes& RegionMesher::boundary() const noexcept { return state_->boundary; }
+
+const RegionPlan& RegionMesher::plan(int region) const {
+  if (region < 0 || std::size_t(region) >= state_->plans.size())
+    throw ArgumentError(fmt::format("no region {}", region));
+  return state_->plans[std::size_t(region)];
+}
+
+const RegionMeshReport& RegionMesher::remesh_region(int region, const RegionPlan& plan) {
+  State& st = *state_;
+  if (region < 0 || std::size_t(region) >= st.plans.size())
+    throw ArgumentError(fmt::format("no region {} to remesh (the map has {})", region, st.plans.size()));
+  const Region& reg = st.map->regions[std::size_t(region)];
+  if (!is_meshed_role(reg)) {
+    throw ArgumentError(fmt::format("region '{}' is {}: it is not meshed", reg.name,
+                                    reg.is_void ? "a void of the scan" : "a hole"));
+  }
+  if (!(plan.target_edge_mm > 0) || !std::isfinite(plan.target_edge_mm)) {
+    throw ArgumentError(fmt::format("region '{}': edge length must be positive (got {})", reg.name,
+                                    plan.target_edge_mm));
+  }
+  st.plans[std::size_t(region)] = plan;
+  st.mesh_region(region);
+  st.assemble();
+  return st.reports[std::size_t(region)];
+}
+
+std::vector<std::array<Vec2, 3>> RegionMesher::region_triangles(int region) const {
+  const RegionPart& part = state_->parts.at(std::size_t(region));
+  std::vector<std::array<Vec2, 3>> out;
+  out.reserve(part.triangles.size());
+  for (const auto& t : part.triangles) {
+    out.push_back({part.nodes[std::size_t(t[0])].uv, part.nodes[std::size_t(t[1])].uv,
+                   part.nodes[std::size_t(t[2])].uv});
+  }
+  return out;
+}
+
+}  // namespace scanmesh::meshing
