@@ -12,6 +12,7 @@ scanmesh_library(scanmesh_meshing
     src/construction.cpp
     src/mesh.cpp
     src/quality.cpp
+    src/mesh_io.cpp
   PUBLIC_DEPS scanmesh_grid
   PRIVATE_DEPS CGAL::CGAL fmt::fmt)
 
