@@ -13,6 +13,7 @@ scanmesh_library(scanmesh_meshing
     src/mesh.cpp
     src/quality.cpp
     src/mesh_io.cpp
+    src/mesh_picture.cpp
   PUBLIC_DEPS scanmesh_grid
   PRIVATE_DEPS CGAL::CGAL fmt::fmt)
 

@@ -42,6 +42,7 @@ scanmesh_test(meshing_tests
     meshing/construction_test.cpp
     meshing/quality_test.cpp
     meshing/mesh_io_test.cpp
+    meshing/mesh_picture_test.cpp
   DEPS scanmesh_meshing scanmesh_sim fmt::fmt)
 
 # Property tests with a fixed seed, so a run is repeatable; RC_PARAMS overrides it by hand.
