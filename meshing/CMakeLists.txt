@@ -12,6 +12,9 @@ scanmesh_library(scanmesh_meshing
     src/construction.cpp
     src/mesh.cpp
     src/mesher.cpp
+    src/quality.cpp
+    src/mesh_io.cpp
+    src/mesh_picture.cpp
   PUBLIC_DEPS scanmesh_grid
   PRIVATE_DEPS CGAL::CGAL fmt::fmt)
 
