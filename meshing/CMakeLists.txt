@@ -11,6 +11,7 @@ scanmesh_library(scanmesh_meshing
     src/boundary.cpp
     src/construction.cpp
     src/mesh.cpp
+    src/mesh_edit.cpp
   PUBLIC_DEPS scanmesh_grid
   PRIVATE_DEPS CGAL::CGAL fmt::fmt)
 

@@ -40,6 +40,7 @@ scanmesh_test(meshing_tests
     meshing/head_regions_test.cpp
     meshing/boundary_test.cpp
     meshing/construction_test.cpp
+    meshing/mesh_edit_test.cpp
   DEPS scanmesh_meshing scanmesh_sim fmt::fmt)
 
 # Property tests with a fixed seed, so a run is repeatable; RC_PARAMS overrides it by hand.

@@ -1,0 +1,35 @@
+#pragma once
+// Edits of a finished mesh (DESIGN.md 4.1, "User interaction"): moving one node, smoothing, edge flips.
+// Every edit keeps nodes on the surface, segment nodes on their segment's polyline, endpoints where they are,
+// and every animation line an edge chain; an edit that would invert a triangle is not made.
+// Quality is gamma = 2 r_in / r_circ of the triangle in 3D (1 equilateral, 0 degenerate).
+#include <cstddef>
+#include <string>
+#include <vector>
+
+#include "scanmesh/grid/surface.hpp"
+#include "scanmesh/meshing/mesh.hpp"
+#include "scanmesh/meshing/regions.hpp"
+
+namespace scanmesh::meshing {
+
+struct MoveResult {
+  bool moved = false;
+  std::string reason;       ///< why the node did not move, naming it; empty when it moved
+  Vec2 uv = Vec2::Zero();   ///< where the node is after the call: grid index space, u in [0, n_angle)
+  Vec3 xyz = Vec3::Zero();  ///< turntable frame, mm, on the surface
+};
+
+/// Moves `node` towards `target_uv` (grid index space; u is taken modulo n_angle, nearest the node's u).
+///  - interior node: to target_uv itself;
+///  - segment node: to the nearest point of its segment's polyline (RegionMap::segments[id].points), which
+///    must lie strictly between its previous and next node on the segment's chain;
+///  - endpoint: never.
+/// The node's xyz becomes the surface position at its new (u, v). Refused, with the mesh unchanged, where the
+/// surface is undefined or any incident triangle would invert or degenerate, in (u, v) or against the surface
+/// normal in 3D. `map` and `surface` must be the ones the mesh was built from. Throws ArgumentError for a
+/// node id out of range or a segment node whose segment is not in `map` or `mesh.segment_nodes`.
+MoveResult move_node(TriangleMesh& mesh, const RegionMap& map, const Surface& surface, int node,
+                     Vec2 target_uv);
+
+}  // namespace scanmesh::meshing

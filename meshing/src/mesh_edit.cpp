@@ -1,0 +1,271 @@
+#include "scanmesh/meshing/mesh_edit.hpp"
+
+#include <fmt/format.h>
+
+#include <Eigen/Geometry>
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <optional>
+#include <utility>
+
+#include "scanmesh/grid/error.hpp"
+
+// Adjacency is built by hand (node -> triangles, edge -> triangles in a std::map): these edits touch one
+// node's star or one edge's pair at a time, so no half-edge structure (and no CGAL) is needed here.
+
+namespace scanmesh::meshing {
+namespace {
+
+// A triangle whose doubled area is at most this share of its longest side squared is degenerate (a sliver
+// thinner than 1e-9 of its length), in (u, v) and, against the surface normal, in 3D.
+constexpr double kMinRelativeArea = 1e-9;
+
+double wrap_u(double u, int period) {
+  double w = std::fmod(u, double(period));
+  if (w < 0.0) w += period;
+  if (w >= period) w -= period;
+  return w;
+}
+
+double unwrap_near(double u, double ref_u, int period) {
+  return u + std::round((ref_u - u) / period) * period;
+}
+
+enum class Fault {
+  none,
+  flat_uv,    // not counter-clockwise in (u, v), or degenerate there
+  flat_3d,    // its 3D normal does not point along the surface normal, or it is degenerate in 3D
+  undefined,  // the surface is undefined at its centroid
+};
+
+const char* describe(Fault f) {
+  switch (f) {
+    case Fault::flat_uv:
+      return "would invert or degenerate in (u, v)";
+    case Fault::flat_3d:
+      return "would turn against the surface normal or degenerate in 3D";
+    case Fault::undefined:
+      return "would have its centroid where the surface is undefined";
+    case Fault::none:
+      break;
+  }
+  return "is fine";
+}
+
+// uv: unwrapped together (continuous across the seam).
+Fault triangle_fault(const Surface& surface, const std::array<Vec2, 3>& uv, const std::array<Vec3, 3>& xyz) {
+  const Vec2 e1 = uv[1] - uv[0], e2 = uv[2] - uv[0], e3 = uv[2] - uv[1];
+  const double l2 = std::max({e1.squaredNorm(), e2.squaredNorm(), e3.squaredNorm()});
+  const double area2 = e1.x() * e2.y() - e1.y() * e2.x();
+  if (!(area2 > kMinRelativeArea * l2)) return Fault::flat_uv;
+  const Vec2 centre = (uv[0] + uv[1] + uv[2]) / 3.0;
+  const auto at = surface.evaluate(centre.x(), centre.y());
+  if (!at) return Fault::undefined;
+  const Vec3 f1 = xyz[1] - xyz[0], f2 = xyz[2] - xyz[0], f3 = xyz[2] - xyz[1];
+  const double m2 = std::max({f1.squaredNorm(), f2.squaredNorm(), f3.squaredNorm()});
+  if (!(f1.cross(f2).dot(at->normal) > kMinRelativeArea * m2)) return Fault::flat_3d;
+  return Fault::none;
+}
+
+std::vector<int> triangles_of(const TriangleMesh& mesh, int node) {
+  std::vector<int> out;
+  for (std::size_t t = 0; t < mesh.triangles.size(); ++t) {
+    const auto& tri = mesh.triangles[t];
+    if (std::find(tri.begin(), tri.end(), node) != tri.end()) out.push_back(int(t));
+  }
+  return out;
+}
+
+// The star of `node` (its incident triangles `tris`) with the node put at (uv, xyz), uv unwrapped.
+struct Star {
+  const TriangleMesh& mesh;
+  const std::vector<int>& tris;
+  int node;
+
+  void corners(int t, const Vec2& uv, const Vec3& xyz, std::array<Vec2, 3>& c_uv,
+               std::array<Vec3, 3>& c_xyz) const {
+    const auto& tri = mesh.triangles[std::size_t(t)];
+    for (std::size_t k = 0; k < 3; ++k) {
+      if (tri[k] == node) {
+        c_uv[k] = uv;
+        c_xyz[k] = xyz;
+      } else {
+        c_uv[k] = mesh.uv_near(tri[k], uv.x());
+        c_xyz[k] = mesh.xyz[std::size_t(tri[k])];
+      }
+    }
+  }
+
+  // The first incident triangle that would fail, or {-1, none}.
+  std::pair<int, Fault> fault(const Surface& surface, const Vec2& uv, const Vec3& xyz) const {
+    std::array<Vec2, 3> c_uv;
+    std::array<Vec3, 3> c_xyz;
+    for (int t : tris) {
+      corners(t, uv, xyz, c_uv, c_xyz);
+      if (const Fault f = triangle_fault(surface, c_uv, c_xyz); f != Fault::none) return {t, f};
+    }
+    return {-1, Fault::none};
+  }
+};
+
+// A point of a polyline, with its arc length t from the first point (index units).
+struct PolylinePoint {
+  Vec2 uv = Vec2::Zero();  // in the polyline's own unwrapped u
+  double t = 0.0;
+  double distance = 0.0;
+};
+
+double polyline_length(const std::vector<Vec2>& points) {
+  double length = 0.0;
+  for (std::size_t i = 0; i + 1 < points.size(); ++i) length += (points[i + 1] - points[i]).norm();
+  return length;
+}
+
+// The point of `points` (u unwrapped along it) nearest q, among arc lengths [t_lo, t_hi]; q is compared
+// shifted by whole turns to lie nearest each piece. The first of equally near points wins.
+PolylinePoint nearest_on_polyline(const std::vector<Vec2>& points, const Vec2& q, int period, double t_lo,
+                                  double t_hi) {
+  PolylinePoint best{points.front(), 0.0, HUGE_VAL};
+  double t0 = 0.0;
+  for (std::size_t i = 0; i + 1 < points.size(); ++i) {
+    const Vec2 a = points[i], b = points[i + 1];
+    const Vec2 ab = b - a;
+    const double len = ab.norm();
+    const double t1 = t0 + len;
+    if (t1 >= t_lo && t0 <= t_hi) {
+      const Vec2 qs(unwrap_near(q.x(), 0.5 * (a.x() + b.x()), period), q.y());
+      double s = len > 0.0 ? (qs - a).dot(ab) / (len * len) : 0.0;
+      if (len > 0.0) s = std::clamp(s, std::max(0.0, (t_lo - t0) / len), std::min(1.0, (t_hi - t0) / len));
+      const Vec2 p = a + s * ab;
+      const double d = (qs - p).norm();
+      if (d < best.distance) best = {p, t0 + s * len, d};
+    }
+    t0 = t1;
+  }
+  return best;
+}
+
+struct Target {
+  Vec2 uv;  // u as on the polyline (any whole turn)
+  std::string refusal;
+};
+
+// Where a segment node goes for `target`: the nearest point of its segment, strictly between its chain
+// neighbours.
+Target segment_target(const TriangleMesh& mesh, const RegionMap& map, int node, const Vec2& target) {
+  const int s = mesh.node_origin[std::size_t(node)].id;
+  if (s < 0 || std::size_t(s) >= map.segments.size() || std::size_t(s) >= mesh.segment_nodes.size()) {
+    throw ArgumentError(
+        fmt::format("node {} lies on segment {}, which the region map or the mesh lacks", node, s));
+  }
+  const auto& chain = mesh.segment_nodes[std::size_t(s)];
+  std::size_t k = 1;
+  while (k + 1 < chain.size() && chain[k] != node) ++k;
+  if (k + 1 >= chain.size()) {
+    throw ArgumentError(fmt::format("node {} lies on segment {} but is not inside its chain", node, s));
+  }
+  const auto& points = map.segments[std::size_t(s)].points;
+  if (points.size() < 2) {
+    return {Vec2::Zero(),
+            fmt::format("node {} lies on segment {}, which has no polyline to move along", node, s)};
+  }
+  const int period = mesh.n_angle;
+  const double length = polyline_length(points);
+  const int prev = chain[k - 1], next = chain[k + 1];
+  const double t_node = nearest_on_polyline(points, mesh.uv[std::size_t(node)], period, 0.0, length).t;
+  const double t_prev =
+      k - 1 == 0 ? 0.0 : nearest_on_polyline(points, mesh.uv[std::size_t(prev)], period, 0.0, t_node).t;
+  const double t_next =
+      k + 1 == chain.size() - 1
+          ? length
+          : nearest_on_polyline(points, mesh.uv[std::size_t(next)], period, t_node, length).t;
+  const PolylinePoint p = nearest_on_polyline(points, target, period, 0.0, length);
+  if (!(p.t > t_prev)) {
+    return {Vec2::Zero(), fmt::format("node {} lies on segment {}: the target's nearest point on it is past "
+                                      "the previous chain node {}",
+                                      node, s, prev)};
+  }
+  if (!(p.t < t_next)) {
+    return {Vec2::Zero(), fmt::format("node {} lies on segment {}: the target's nearest point on it is past "
+                                      "the next chain node {}",
+                                      node, s, next)};
+  }
+  return {p.uv, {}};
+}
+
+// Cheap checks of a mesh passed in; a mesh the mesher built always passes.
+void require_layout(const TriangleMesh& mesh) {
+  if (mesh.n_angle <= 0) throw ArgumentError("mesh edit: the mesh has no index space (n_angle <= 0)");
+  const std::size_t n = mesh.node_count();
+  if (mesh.xyz.size() != n || mesh.node_origin.size() != n) {
+    throw ArgumentError("mesh edit: the mesh's per-node arrays differ in size");
+  }
+  if (mesh.triangle_region.size() != mesh.triangles.size()) {
+    throw ArgumentError("mesh edit: the mesh's triangle_region does not match its triangles");
+  }
+}
+
+}  // namespace
+
+MoveResult move_node(TriangleMesh& mesh, const RegionMap& map, const Surface& surface, int node,
+                     Vec2 target_uv) {
+  require_layout(mesh);
+  if (node < 0 || std::size_t(node) >= mesh.node_count()) {
+    throw ArgumentError(
+        fmt::format("move_node: node {} is not in the mesh ({} nodes)", node, mesh.node_count()));
+  }
+  const std::size_t ni = std::size_t(node);
+  MoveResult result;
+  result.uv = mesh.uv[ni];
+  result.xyz = mesh.xyz[ni];
+  if (!target_uv.allFinite()) {
+    result.reason = fmt::format("node {} cannot move to a non-finite target", node);
+    return result;
+  }
+  Vec2 goal = target_uv;
+  switch (mesh.node_origin[ni].kind) {
+    case NodeOrigin::Kind::endpoint:
+      result.reason = fmt::format("node {} is an endpoint, where segments meet; it does not move", node);
+      return result;
+    case NodeOrigin::Kind::segment: {
+      Target t = segment_target(mesh, map, node, target_uv);
+      if (!t.refusal.empty()) {
+        result.reason = std::move(t.refusal);
+        return result;
+      }
+      goal = t.uv;
+      break;
+    }
+    case NodeOrigin::Kind::interior:
+      break;
+  }
+  // Stored wrapped straight from the goal (so a target u in [0, n_angle) is kept exactly); checked unwrapped
+  // next to the node's star.
+  const Vec2 stored(wrap_u(goal.x(), mesh.n_angle), goal.y());
+  const Vec2 to(unwrap_near(stored.x(), mesh.uv[ni].x(), mesh.n_angle), stored.y());
+  const auto xyz = surface.position(stored.x(), stored.y());
+  if (!xyz) {
+    result.reason =
+        fmt::format("node {} cannot move to (u, v) = ({:.3f}, {:.3f}): the surface is undefined there", node,
+                    stored.x(), stored.y());
+    return result;
+  }
+  const std::vector<int> tris = triangles_of(mesh, node);
+  const Star star{mesh, tris, node};
+  if (const auto [t, f] = star.fault(surface, to, *xyz); t >= 0) {
+    const auto& tri = mesh.triangles[std::size_t(t)];
+    result.reason =
+        fmt::format("node {} cannot move to (u, v) = ({:.3f}, {:.3f}): triangle {} (nodes {}, {}, {}) {}",
+                    node, stored.x(), stored.y(), t, tri[0], tri[1], tri[2], describe(f));
+    return result;
+  }
+  mesh.uv[ni] = stored;
+  mesh.xyz[ni] = *xyz;
+  result.moved = true;
+  result.uv = stored;
+  result.xyz = *xyz;
+  return result;
+}
+
+}  // namespace scanmesh::meshing

@@ -1,0 +1,432 @@
+#include "scanmesh/meshing/mesh_edit.hpp"
+
+#include <fmt/format.h>
+#include <gtest/gtest.h>
+
+#include <Eigen/Geometry>
+#include <algorithm>
+#include <cmath>
+#include <map>
+#include <numbers>
+#include <queue>
+#include <random>
+#include <set>
+
+#include "scanmesh/grid/error.hpp"
+
+namespace scanmesh::meshing {
+namespace {
+
+// Tiny meshes built in code: a band of lattice nodes all around an analytic cylinder (or sphere), rows
+// v = 0 .. rows-1, one node per column, each lattice quad split by one diagonal, with animation lines running
+// from the bottom row to the top row along lattice edges. The bottom and top rows are border segments split
+// at the lines' ends, so every node off a line or border is interior.
+
+enum class Diagonals { rising, longer };
+
+struct BandSpec {
+  int n_angle = 64;
+  int rows = 9;
+  double radius_mm = 50.0;
+  bool sphere = false;
+  bool stagger = false;   ///< odd rows shifted by half a column (with rows sqrt(3)/2 apart: equilateral)
+  double u_offset = 0.0;  ///< column i sits at u = i + u_offset
+  Diagonals diagonals = Diagonals::rising;
+  /// Per line: its column in every row, bottom to top; each step is -1, 0 or +1 (a lattice edge).
+  std::vector<std::vector<int>> lines;
+  double jitter = 0.0;  ///< interior nodes moved by up to this in u and in v (index units), fixed seed
+};
+
+struct Band {
+  AnalyticSurface surface;
+  TriangleMesh mesh;
+  RegionMap map;
+};
+
+double chord_mm(const BandSpec& s) { return 2.0 * s.radius_mm * std::sin(std::numbers::pi / s.n_angle); }
+
+Band make_band(const BandSpec& spec) {
+  const int N = spec.n_angle, rows = spec.rows;
+  GridMetadata meta;
+  meta.height_step_mm = chord_mm(spec) * (spec.stagger ? std::sqrt(3.0) / 2.0 : 1.0);
+  Band band{spec.sphere ? AnalyticSurface::sphere(spec.radius_mm, N, rows, meta)
+                        : AnalyticSurface::cylinder(spec.radius_mm, N, rows, meta),
+            {},
+            {}};
+  TriangleMesh& m = band.mesh;
+  RegionMap& map = band.map;
+  m.n_angle = map.n_angle = N;
+  m.n_height = map.n_height = rows;
+
+  const auto id = [&](int i, int j) { return j * N + ((i % N) + N) % N; };
+  const auto u_of = [&](int i, int j) {
+    return i + spec.u_offset + (spec.stagger && j % 2 == 1 ? 0.5 : 0.0);
+  };
+  const auto unwrapped = [&](int i, int j) { return Vec2(u_of(i, j), double(j)); };
+  for (int j = 0; j < rows; ++j) {
+    for (int i = 0; i < N; ++i) {
+      Vec2 uv = unwrapped(i, j);
+      uv.x() = std::fmod(uv.x(), double(N));
+      m.uv.push_back(uv);
+      m.xyz.push_back(*band.surface.position(uv.x(), uv.y()));
+      m.node_size_mm.push_back(chord_mm(spec));
+      m.node_origin.push_back({NodeOrigin::Kind::interior, -1});
+    }
+  }
+
+  // Quads: rising diagonal (i, j)-(i+1, j+1), or falling (i+1, j)-(i, j+1); a line's step forces its own.
+  std::map<std::pair<int, int>, bool> forced_rising;
+  for (const auto& cols : spec.lines) {
+    for (int j = 0; j + 1 < rows; ++j) {
+      const int c = cols[std::size_t(j)], step = cols[std::size_t(j) + 1] - c;
+      if (step == 1) forced_rising[{((c % N) + N) % N, j}] = true;
+      if (step == -1) forced_rising[{((c - 1) % N + N) % N, j}] = false;
+    }
+  }
+  for (int j = 0; j + 1 < rows; ++j) {
+    for (int i = 0; i < N; ++i) {
+      bool rising = true;
+      if (auto f = forced_rising.find({i, j}); f != forced_rising.end()) {
+        rising = f->second;
+      } else if (spec.diagonals == Diagonals::longer) {
+        const double du_rising = std::abs(u_of(i + 1, j + 1) - u_of(i, j));
+        const double du_falling = std::abs(u_of(i, j + 1) - u_of(i + 1, j));
+        rising = du_rising > du_falling;
+      }
+      const int l0 = id(i, j), l1 = id(i + 1, j), u1 = id(i + 1, j + 1), u0 = id(i, j + 1);
+      if (rising) {
+        m.triangles.push_back({l0, l1, u1});
+        m.triangles.push_back({l0, u1, u0});
+      } else {
+        m.triangles.push_back({l0, l1, u0});
+        m.triangles.push_back({l1, u1, u0});
+      }
+    }
+  }
+
+  // Segments: the lines, then the bottom and the top row split at the lines' ends.
+  const auto add_segment = [&](SegmentKind kind, int line, int start, int end, std::vector<int> nodes,
+                               std::vector<Vec2> points) {
+    Segment s;
+    s.kind = kind;
+    if (line >= 0) s.lines = {line};
+    s.start = start;
+    s.end = end;
+    s.points = std::move(points);
+    map.segments.push_back(std::move(s));
+    m.segment_nodes.push_back(std::move(nodes));
+    m.segment_line.push_back(line);
+  };
+  std::vector<std::pair<int, int>> bottoms, tops;  // (column mod N, endpoint id)
+  for (std::size_t k = 0; k < spec.lines.size(); ++k) {
+    const auto& cols = spec.lines[k];
+    std::vector<int> nodes;
+    std::vector<Vec2> points;
+    for (int j = 0; j < rows; ++j) {
+      nodes.push_back(id(cols[std::size_t(j)], j));
+      points.push_back(unwrapped(cols[std::size_t(j)], j));
+    }
+    const int e0 = int(map.endpoints.size());
+    map.endpoints.push_back({m.uv[std::size_t(nodes.front())], {int(k)}});
+    map.endpoints.push_back({m.uv[std::size_t(nodes.back())], {int(k)}});
+    bottoms.push_back({((cols.front() % N) + N) % N, e0});
+    tops.push_back({((cols.back() % N) + N) % N, e0 + 1});
+    add_segment(SegmentKind::line, int(k), e0, e0 + 1, std::move(nodes), std::move(points));
+  }
+  for (auto* ends : {&bottoms, &tops}) {
+    const int j = ends == &bottoms ? 0 : rows - 1;
+    std::sort(ends->begin(), ends->end());
+    for (std::size_t k = 0; k < ends->size(); ++k) {
+      const auto [c0, e0] = (*ends)[k];
+      const auto [c1_raw, e1] = (*ends)[(k + 1) % ends->size()];
+      const int c1 = k + 1 < ends->size() ? c1_raw : c1_raw + N;
+      std::vector<int> nodes;
+      std::vector<Vec2> points;
+      for (int i = c0; i <= c1; ++i) {
+        nodes.push_back(id(i, j));
+        points.push_back(unwrapped(i, j));
+      }
+      map.endpoints[std::size_t(e0)].segments.push_back(int(map.segments.size()));
+      map.endpoints[std::size_t(e1)].segments.push_back(int(map.segments.size()));
+      add_segment(SegmentKind::border, -1, e0, e1, std::move(nodes), std::move(points));
+    }
+  }
+
+  // Regions: triangles connected across edges on no segment.
+  std::set<std::pair<int, int>> on_segment;
+  for (const auto& chain : m.segment_nodes) {
+    for (std::size_t i = 0; i + 1 < chain.size(); ++i) on_segment.insert(std::minmax(chain[i], chain[i + 1]));
+  }
+  std::map<std::pair<int, int>, std::vector<int>> edge_tris;
+  for (std::size_t t = 0; t < m.triangles.size(); ++t) {
+    for (std::size_t k = 0; k < 3; ++k) {
+      edge_tris[std::minmax(m.triangles[t][k], m.triangles[t][(k + 1) % 3])].push_back(int(t));
+    }
+  }
+  m.triangle_region.assign(m.triangles.size(), -1);
+  int regions = 0;
+  for (std::size_t seed = 0; seed < m.triangles.size(); ++seed) {
+    if (m.triangle_region[seed] >= 0) continue;
+    std::queue<int> todo;
+    todo.push(int(seed));
+    m.triangle_region[seed] = regions;
+    while (!todo.empty()) {
+      const auto& tri = m.triangles[std::size_t(todo.front())];
+      todo.pop();
+      for (std::size_t k = 0; k < 3; ++k) {
+        const std::pair<int, int> e = std::minmax(tri[k], tri[(k + 1) % 3]);
+        if (on_segment.contains(e)) continue;
+        for (int t : edge_tris[e]) {
+          if (m.triangle_region[std::size_t(t)] < 0) {
+            m.triangle_region[std::size_t(t)] = regions;
+            todo.push(t);
+          }
+        }
+      }
+    }
+    Region r;
+    r.id = regions;
+    r.name = fmt::format("region-{}", regions);
+    map.regions.push_back(std::move(r));
+    ++regions;
+  }
+  for (std::size_t t = 0; t < m.triangles.size(); ++t) {
+    for (int n : m.triangles[t]) m.node_origin[std::size_t(n)].id = m.triangle_region[t];
+  }
+  for (std::size_t s = 0; s < m.segment_nodes.size(); ++s) {
+    for (int n : m.segment_nodes[s]) m.node_origin[std::size_t(n)] = {NodeOrigin::Kind::segment, int(s)};
+  }
+  for (std::size_t s = 0; s < m.segment_nodes.size(); ++s) {
+    const Segment& seg = map.segments[s];
+    m.node_origin[std::size_t(m.segment_nodes[s].front())] = {NodeOrigin::Kind::endpoint, seg.start};
+    m.node_origin[std::size_t(m.segment_nodes[s].back())] = {NodeOrigin::Kind::endpoint, seg.end};
+  }
+
+  if (spec.jitter > 0.0) {
+    std::mt19937 rng(20261214);
+    std::uniform_real_distribution<double> d(-spec.jitter, spec.jitter);
+    for (std::size_t n = 0; n < m.node_count(); ++n) {
+      if (m.node_origin[n].kind != NodeOrigin::Kind::interior) continue;
+      Vec2& uv = m.uv[n];
+      uv += Vec2(d(rng), d(rng));
+      uv.x() = std::fmod(uv.x() + N, double(N));
+      m.xyz[n] = *band.surface.position(uv.x(), uv.y());
+    }
+  }
+  m.rebuild_edges();
+  return band;
+}
+
+int node_at(const BandSpec& s, int i, int j) {
+  return j * s.n_angle + ((i % s.n_angle) + s.n_angle) % s.n_angle;
+}
+
+// Triangles not counter-clockwise in (u, v) (unwrapped) or turned against the surface normal in 3D.
+int inverted_triangles(const TriangleMesh& m, const Surface& s) {
+  int bad = 0;
+  for (const auto& t : m.triangles) {
+    const double ref = m.uv[std::size_t(t[0])].x();
+    const Vec2 a = m.uv_near(t[0], ref), b = m.uv_near(t[1], ref), c = m.uv_near(t[2], ref);
+    const Vec2 e1 = b - a, e2 = c - a;
+    const Vec3 n = (m.xyz[std::size_t(t[1])] - m.xyz[std::size_t(t[0])])
+                       .cross(m.xyz[std::size_t(t[2])] - m.xyz[std::size_t(t[0])]);
+    const Vec2 centre = (a + b + c) / 3.0;
+    if (!(e1.x() * e2.y() - e1.y() * e2.x() > 0.0) ||
+        !(n.dot(s.evaluate(centre.x(), centre.y())->normal) > 0.0)) {
+      ++bad;
+    }
+  }
+  return bad;
+}
+
+double distance_to_polyline(const std::vector<Vec2>& pts, const Vec2& q, int period) {
+  double best = HUGE_VAL;
+  for (std::size_t i = 0; i + 1 < pts.size(); ++i) {
+    const Vec2 a = pts[i], ab = pts[i + 1] - pts[i];
+    const double mid = a.x() + 0.5 * ab.x();
+    const Vec2 qs(q.x() + std::round((mid - q.x()) / period) * period, q.y());
+    const double s = std::clamp((qs - a).dot(ab) / ab.squaredNorm(), 0.0, 1.0);
+    best = std::min(best, (qs - (a + s * ab)).norm());
+  }
+  return best;
+}
+
+const MeshEdge* find_edge(const TriangleMesh& m, int a, int b) {
+  const auto [lo, hi] = std::minmax(a, b);
+  const auto it = std::lower_bound(m.edges.begin(), m.edges.end(), std::pair{lo, hi},
+                                   [](const MeshEdge& e, const std::pair<int, int>& k) {
+                                     return std::pair{e.a, e.b} < k;
+                                   });
+  return it != m.edges.end() && it->a == lo && it->b == hi ? &*it : nullptr;
+}
+
+bool contains(const std::string& text, const std::string& part) {
+  return text.find(part) != std::string::npos;
+}
+
+// ---------------------------------------------------------------------------------------------------------
+// move_node
+
+TEST(MeshEdit, InteriorNodeMovesOntoTheSurfaceAtTheTarget) {
+  BandSpec spec;
+  spec.lines = {std::vector<int>(9, 10)};
+  Band b = make_band(spec);
+  const int n = node_at(spec, 30, 4);
+  ASSERT_EQ(b.mesh.node_origin[std::size_t(n)].kind, NodeOrigin::Kind::interior);
+  const MoveResult r = move_node(b.mesh, b.map, b.surface, n, Vec2(30.3, 3.8));
+  ASSERT_TRUE(r.moved) << r.reason;
+  EXPECT_TRUE(r.reason.empty());
+  EXPECT_EQ(r.uv, Vec2(30.3, 3.8));
+  EXPECT_EQ(b.mesh.uv[std::size_t(n)], Vec2(30.3, 3.8));
+  EXPECT_EQ(b.mesh.xyz[std::size_t(n)], r.xyz);
+  EXPECT_LT(std::abs(*b.surface.radial_offset(r.xyz)), 1e-9);
+  EXPECT_LT((b.surface.parameter_of(r.xyz) - Vec2(30.3, 3.8)).norm(), 1e-9);
+}
+
+TEST(MeshEdit, InteriorNodeOnASphereStaysOnTheSphere) {
+  BandSpec spec;
+  spec.sphere = true;
+  spec.lines = {std::vector<int>(9, 10)};
+  Band b = make_band(spec);
+  const int n = node_at(spec, 30, 6);
+  const MoveResult r = move_node(b.mesh, b.map, b.surface, n, Vec2(29.6, 6.35));
+  ASSERT_TRUE(r.moved) << r.reason;
+  EXPECT_EQ(r.uv, Vec2(29.6, 6.35));
+  EXPECT_LT(std::abs(*b.surface.radial_offset(r.xyz)), 1e-9);
+  EXPECT_NEAR((r.xyz - Vec3(0, 0, 4 * chord_mm(spec))).norm(), 50.0, 1e-9);  // centred on the middle row
+}
+
+TEST(MeshEdit, SegmentNodeMovedOffItsLineLandsOnTheLine) {
+  // A line climbing one column per row: every point of it has u - v = 20.
+  BandSpec spec;
+  spec.lines = {{20, 21, 22, 23, 24, 25, 26, 27, 28}};
+  Band b = make_band(spec);
+  const int n = node_at(spec, 24, 4);
+  ASSERT_EQ(b.mesh.node_origin[std::size_t(n)].kind, NodeOrigin::Kind::segment);
+  const MoveResult r = move_node(b.mesh, b.map, b.surface, n, Vec2(24.5, 3.9));
+  ASSERT_TRUE(r.moved) << r.reason;
+  EXPECT_LT((r.uv - Vec2(24.2, 4.2)).norm(), 1e-12);
+  EXPECT_LT(distance_to_polyline(b.map.segments[0].points, r.uv, spec.n_angle), 1e-9);
+  EXPECT_LT(std::abs(*b.surface.radial_offset(r.xyz)), 1e-9);
+  // The line is still an edge chain through the node.
+  ASSERT_NE(find_edge(b.mesh, n, node_at(spec, 25, 5)), nullptr);
+  EXPECT_EQ(find_edge(b.mesh, n, node_at(spec, 25, 5))->segment, 0);
+}
+
+TEST(MeshEdit, SegmentNodeMayNotPassItsChainNeighbours) {
+  BandSpec spec;
+  spec.lines = {{20, 21, 22, 23, 24, 25, 26, 27, 28}};
+  Band b = make_band(spec);
+  const TriangleMesh before = b.mesh;
+  const int n = node_at(spec, 24, 4), next = node_at(spec, 25, 5), prev = node_at(spec, 23, 3);
+  const MoveResult past_next = move_node(b.mesh, b.map, b.surface, n, Vec2(25.3, 5.3));
+  EXPECT_FALSE(past_next.moved);
+  EXPECT_TRUE(contains(past_next.reason, fmt::format("node {}", n))) << past_next.reason;
+  EXPECT_TRUE(contains(past_next.reason, fmt::format("next chain node {}", next))) << past_next.reason;
+  const MoveResult past_prev = move_node(b.mesh, b.map, b.surface, n, Vec2(22.8, 2.8));
+  EXPECT_FALSE(past_prev.moved);
+  EXPECT_TRUE(contains(past_prev.reason, fmt::format("previous chain node {}", prev))) << past_prev.reason;
+  EXPECT_EQ(past_prev.uv, before.uv[std::size_t(n)]);
+  EXPECT_EQ(b.mesh.uv, before.uv);
+  EXPECT_EQ(b.mesh.xyz, before.xyz);
+}
+
+TEST(MeshEdit, EndpointIsRefused) {
+  BandSpec spec;
+  spec.lines = {std::vector<int>(9, 10)};
+  Band b = make_band(spec);
+  const TriangleMesh before = b.mesh;
+  const int n = node_at(spec, 10, 0);
+  ASSERT_EQ(b.mesh.node_origin[std::size_t(n)].kind, NodeOrigin::Kind::endpoint);
+  const MoveResult r = move_node(b.mesh, b.map, b.surface, n, Vec2(10.2, 0.0));
+  EXPECT_FALSE(r.moved);
+  EXPECT_TRUE(contains(r.reason, fmt::format("node {} is an endpoint", n))) << r.reason;
+  EXPECT_EQ(b.mesh.uv, before.uv);
+  EXPECT_EQ(b.mesh.xyz, before.xyz);
+}
+
+TEST(MeshEdit, MoveThatInvertsATriangleIsRefusedWithTheMeshBitIdentical) {
+  BandSpec spec;
+  spec.lines = {std::vector<int>(9, 10)};
+  Band b = make_band(spec);
+  const TriangleMesh before = b.mesh;
+  const int n = node_at(spec, 40, 4);
+  const MoveResult r = move_node(b.mesh, b.map, b.surface, n, Vec2(41.5, 4.0));  // past its right neighbour
+  EXPECT_FALSE(r.moved);
+  EXPECT_TRUE(contains(r.reason, fmt::format("node {} cannot move", n))) << r.reason;
+  EXPECT_TRUE(contains(r.reason, "would invert")) << r.reason;
+  EXPECT_EQ(r.uv, before.uv[std::size_t(n)]);
+  EXPECT_EQ(r.xyz, before.xyz[std::size_t(n)]);
+  EXPECT_EQ(b.mesh.uv, before.uv);
+  EXPECT_EQ(b.mesh.xyz, before.xyz);
+  EXPECT_EQ(b.mesh.triangles, before.triangles);
+}
+
+TEST(MeshEdit, MoveBeyondTheSurfaceIsRefused) {
+  // The bottom border node slides along v = 0; a target below the grid projects onto the border, but an
+  // interior node sent below the grid has no surface there.
+  BandSpec spec;
+  spec.lines = {std::vector<int>(9, 10)};
+  Band b = make_band(spec);
+  const TriangleMesh before = b.mesh;
+  const int n = node_at(spec, 30, 1);
+  const MoveResult r = move_node(b.mesh, b.map, b.surface, n, Vec2(30.0, -0.5));
+  EXPECT_FALSE(r.moved);
+  EXPECT_TRUE(contains(r.reason, "surface is undefined")) << r.reason;
+  EXPECT_EQ(b.mesh.uv, before.uv);
+}
+
+TEST(MeshEdit, MoveAcrossTheSeam) {
+  BandSpec spec;
+  spec.u_offset = 0.5;
+  spec.lines = {std::vector<int>(9, 10)};
+  Band b = make_band(spec);
+  const int last = node_at(spec, spec.n_angle - 1, 4);
+  ASSERT_EQ(b.mesh.uv[std::size_t(last)].x(), spec.n_angle - 0.5);
+  const MoveResult r = move_node(b.mesh, b.map, b.surface, last, Vec2(0.1, 4.2));
+  ASSERT_TRUE(r.moved) << r.reason;
+  EXPECT_EQ(r.uv, Vec2(0.1, 4.2));
+  EXPECT_LT(std::abs(*b.surface.radial_offset(r.xyz)), 1e-9);
+  // And back the other way, from u = 0.5 to just below n_angle.
+  const int first = node_at(spec, 0, 6);
+  const MoveResult back = move_node(b.mesh, b.map, b.surface, first, Vec2(-0.2, 5.9));
+  ASSERT_TRUE(back.moved) << back.reason;
+  EXPECT_NEAR(back.uv.x(), spec.n_angle - 0.2, 1e-12);
+  EXPECT_EQ(back.uv.y(), 5.9);
+  EXPECT_LT(std::abs(*b.surface.radial_offset(back.xyz)), 1e-9);
+  EXPECT_EQ(inverted_triangles(b.mesh, b.surface), 0);
+}
+
+TEST(MeshEdit, BorderNodeSlidesAlongItsBorderAcrossTheSeam) {
+  // The bottom border runs from the line's foot at u = 10.5 once around to u = 74.5 (unwrapped).
+  BandSpec spec;
+  spec.u_offset = 0.5;
+  spec.lines = {std::vector<int>(9, 10)};
+  Band b = make_band(spec);
+  const int n = node_at(spec, spec.n_angle - 1, 0);
+  ASSERT_EQ(b.mesh.node_origin[std::size_t(n)].kind, NodeOrigin::Kind::segment);
+  const MoveResult r = move_node(b.mesh, b.map, b.surface, n, Vec2(0.2, -0.4));
+  ASSERT_TRUE(r.moved) << r.reason;
+  EXPECT_NEAR(r.uv.x(), 0.2, 1e-12);
+  EXPECT_EQ(r.uv.y(), 0.0);
+  const int border = b.mesh.node_origin[std::size_t(n)].id;
+  EXPECT_LT(distance_to_polyline(b.map.segments[std::size_t(border)].points, r.uv, spec.n_angle), 1e-9);
+  // Its next chain node sits at u = 0.5: going past it is refused.
+  const MoveResult past = move_node(b.mesh, b.map, b.surface, n, Vec2(0.7, 0.0));
+  EXPECT_FALSE(past.moved);
+  EXPECT_TRUE(contains(past.reason, fmt::format("next chain node {}", node_at(spec, 0, 0)))) << past.reason;
+}
+
+TEST(MeshEdit, NodeOutsideTheMeshThrowsAndANonFiniteTargetIsRefused) {
+  BandSpec spec;
+  spec.lines = {std::vector<int>(9, 10)};
+  Band b = make_band(spec);
+  EXPECT_THROW(move_node(b.mesh, b.map, b.surface, -1, Vec2(1, 1)), ArgumentError);
+  EXPECT_THROW(move_node(b.mesh, b.map, b.surface, int(b.mesh.node_count()), Vec2(1, 1)), ArgumentError);
+  const MoveResult r = move_node(b.mesh, b.map, b.surface, node_at(spec, 30, 4), Vec2(NAN, 4.0));
+  EXPECT_FALSE(r.moved);
+  EXPECT_TRUE(contains(r.reason, "non-finite")) << r.reason;
+}
+
+}  // namespace
+}  // namespace scanmesh::meshing
