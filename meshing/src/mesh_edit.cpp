@@ -21,6 +21,15 @@ namespace {
 // thinner than 1e-9 of its length), in (u, v) and, against the surface normal, in 3D.
 constexpr double kMinRelativeArea = 1e-9;
 
+// Triangle quality gamma = 2 r_in / r_circ = (b + c - a)(c + a - b)(a + b - c) / (a b c) in 3D.
+// Local until the shared quality module is merged; then this can use its gamma instead.
+double gamma_3d(const Vec3& p, const Vec3& q, const Vec3& r) {
+  const double a = (q - r).norm(), b = (r - p).norm(), c = (p - q).norm();
+  const double abc = a * b * c;
+  if (!(abc > 0.0)) return 0.0;
+  return std::max(0.0, (b + c - a) * (c + a - b) * (a + b - c) / abc);
+}
+
 double wrap_u(double u, int period) {
   double w = std::fmod(u, double(period));
   if (w < 0.0) w += period;
@@ -68,6 +77,14 @@ Fault triangle_fault(const Surface& surface, const std::array<Vec2, 3>& uv, cons
   return Fault::none;
 }
 
+std::vector<std::vector<int>> node_triangles(const TriangleMesh& mesh) {
+  std::vector<std::vector<int>> out(mesh.node_count());
+  for (std::size_t t = 0; t < mesh.triangles.size(); ++t) {
+    for (int n : mesh.triangles[t]) out[std::size_t(n)].push_back(int(t));
+  }
+  return out;
+}
+
 std::vector<int> triangles_of(const TriangleMesh& mesh, int node) {
   std::vector<int> out;
   for (std::size_t t = 0; t < mesh.triangles.size(); ++t) {
@@ -106,6 +123,17 @@ struct Star {
       if (const Fault f = triangle_fault(surface, c_uv, c_xyz); f != Fault::none) return {t, f};
     }
     return {-1, Fault::none};
+  }
+
+  double min_gamma(const Vec2& uv, const Vec3& xyz) const {
+    std::array<Vec2, 3> c_uv;
+    std::array<Vec3, 3> c_xyz;
+    double g = 1.0;
+    for (int t : tris) {
+      corners(t, uv, xyz, c_uv, c_xyz);
+      g = std::min(g, gamma_3d(c_xyz[0], c_xyz[1], c_xyz[2]));
+    }
+    return g;
   }
 };
 
@@ -266,6 +294,61 @@ MoveResult move_node(TriangleMesh& mesh, const RegionMap& map, const Surface& su
   result.uv = stored;
   result.xyz = *xyz;
   return result;
+}
+
+std::size_t smooth_mesh(TriangleMesh& mesh, const RegionMap& map, const Surface& surface,
+                        const SmoothOptions& options) {
+  require_layout(mesh);
+  if (options.iterations < 0) throw ArgumentError("smooth_mesh: iterations must not be negative");
+  std::vector<bool> in_filter(map.regions.size(), options.regions.empty());
+  for (int r : options.regions) {
+    if (r < 0 || std::size_t(r) >= map.regions.size()) {
+      throw ArgumentError(fmt::format("smooth_mesh: region {} is not in the region map", r));
+    }
+    in_filter[std::size_t(r)] = true;
+  }
+  const auto incident = node_triangles(mesh);
+  std::vector<std::vector<int>> neighbours(mesh.node_count());
+  for (std::size_t n = 0; n < mesh.node_count(); ++n) {
+    for (int t : incident[n]) {
+      for (int m : mesh.triangles[std::size_t(t)]) {
+        if (std::size_t(m) != n) neighbours[n].push_back(m);
+      }
+    }
+    std::sort(neighbours[n].begin(), neighbours[n].end());
+    neighbours[n].erase(std::unique(neighbours[n].begin(), neighbours[n].end()), neighbours[n].end());
+  }
+  std::size_t moves = 0;
+  for (int it = 0; it < options.iterations; ++it) {
+    for (std::size_t n = 0; n < mesh.node_count(); ++n) {
+      const NodeOrigin& origin = mesh.node_origin[n];
+      if (origin.kind != NodeOrigin::Kind::interior || incident[n].empty()) continue;
+      if (origin.id < 0 || std::size_t(origin.id) >= in_filter.size() || !in_filter[std::size_t(origin.id)]) {
+        continue;
+      }
+      Vec3 mean = Vec3::Zero();
+      for (int m : neighbours[n]) mean += mesh.xyz[std::size_t(m)];
+      mean /= double(neighbours[n].size());
+      const Vec2 here = mesh.uv[n];
+      Vec2 pulled = surface.parameter_of(mean);
+      pulled.x() = unwrap_near(pulled.x(), here.x(), mesh.n_angle);
+      if (pulled == here) continue;
+      const Star star{mesh, incident[n], int(n)};
+      const double before = star.min_gamma(here, mesh.xyz[n]);
+      for (const double step : {1.0, 0.5, 0.25}) {
+        const Vec2 to = here + step * (pulled - here);
+        const Vec2 stored(wrap_u(to.x(), mesh.n_angle), to.y());
+        const auto xyz = surface.position(stored.x(), stored.y());
+        if (!xyz || star.fault(surface, to, *xyz).first >= 0) continue;
+        if (star.min_gamma(to, *xyz) < before) continue;
+        mesh.uv[n] = stored;
+        mesh.xyz[n] = *xyz;
+        ++moves;
+        break;
+      }
+    }
+  }
+  return moves;
 }
 
 }  // namespace scanmesh::meshing

@@ -221,6 +221,26 @@ int node_at(const BandSpec& s, int i, int j) {
   return j * s.n_angle + ((i % s.n_angle) + s.n_angle) % s.n_angle;
 }
 
+double gamma_of(const TriangleMesh& m, const std::array<int, 3>& t) {
+  const Vec3 &p = m.xyz[std::size_t(t[0])], &q = m.xyz[std::size_t(t[1])], &r = m.xyz[std::size_t(t[2])];
+  const double a = (q - r).norm(), b = (r - p).norm(), c = (p - q).norm();
+  return (b + c - a) * (c + a - b) * (a + b - c) / (a * b * c);
+}
+
+double min_gamma(const TriangleMesh& m, const std::set<int>& skip = {}) {
+  double g = 1.0;
+  for (std::size_t t = 0; t < m.triangle_count(); ++t) {
+    if (!skip.contains(int(t))) g = std::min(g, gamma_of(m, m.triangles[t]));
+  }
+  return g;
+}
+
+double mean_gamma(const TriangleMesh& m) {
+  double sum = 0.0;
+  for (const auto& t : m.triangles) sum += gamma_of(m, t);
+  return sum / double(m.triangle_count());
+}
+
 // Triangles not counter-clockwise in (u, v) (unwrapped) or turned against the surface normal in 3D.
 int inverted_triangles(const TriangleMesh& m, const Surface& s) {
   int bad = 0;
@@ -237,6 +257,12 @@ int inverted_triangles(const TriangleMesh& m, const Surface& s) {
     }
   }
   return bad;
+}
+
+double max_radial_offset(const TriangleMesh& m, const Surface& s) {
+  double worst = 0.0;
+  for (const Vec3& p : m.xyz) worst = std::max(worst, std::abs(*s.radial_offset(p)));
+  return worst;
 }
 
 double distance_to_polyline(const std::vector<Vec2>& pts, const Vec2& q, int period) {
@@ -426,6 +452,70 @@ TEST(MeshEdit, NodeOutsideTheMeshThrowsAndANonFiniteTargetIsRefused) {
   const MoveResult r = move_node(b.mesh, b.map, b.surface, node_at(spec, 30, 4), Vec2(NAN, 4.0));
   EXPECT_FALSE(r.moved);
   EXPECT_TRUE(contains(r.reason, "non-finite")) << r.reason;
+}
+
+// ---------------------------------------------------------------------------------------------------------
+// smooth_mesh
+
+void expect_smoothing_improves(const BandSpec& spec) {
+  Band b = make_band(spec);
+  ASSERT_EQ(inverted_triangles(b.mesh, b.surface), 0);
+  const TriangleMesh before = b.mesh;
+  const double min0 = min_gamma(b.mesh), mean0 = mean_gamma(b.mesh);
+  const std::size_t moves = smooth_mesh(b.mesh, b.map, b.surface);
+  EXPECT_GT(moves, 0u);
+  EXPECT_GT(min_gamma(b.mesh), min0);
+  EXPECT_GT(mean_gamma(b.mesh), mean0);
+  EXPECT_EQ(inverted_triangles(b.mesh, b.surface), 0);
+  EXPECT_LT(max_radial_offset(b.mesh, b.surface), 1e-9);
+  EXPECT_EQ(b.mesh.triangles, before.triangles);
+  for (std::size_t n = 0; n < b.mesh.node_count(); ++n) {
+    if (b.mesh.node_origin[n].kind != NodeOrigin::Kind::interior) {
+      EXPECT_EQ(b.mesh.uv[n], before.uv[n]) << n;
+      EXPECT_EQ(b.mesh.xyz[n], before.xyz[n]) << n;
+    }
+  }
+}
+
+TEST(MeshEdit, SmoothingAJitteredLatticeOnACylinderRaisesQuality) {
+  BandSpec spec;
+  spec.lines = {std::vector<int>(9, 20)};
+  spec.jitter = 0.2;
+  expect_smoothing_improves(spec);
+}
+
+TEST(MeshEdit, SmoothingAJitteredLatticeOnASphereRaisesQuality) {
+  BandSpec spec;
+  spec.sphere = true;
+  spec.lines = {{20, 21, 22, 23, 24, 25, 26, 27, 28}};
+  spec.jitter = 0.2;
+  expect_smoothing_improves(spec);
+}
+
+TEST(MeshEdit, SmoothingOnlyTheChosenRegion) {
+  BandSpec spec;
+  spec.lines = {std::vector<int>(9, 10), std::vector<int>(9, 40)};
+  spec.jitter = 0.2;
+  Band b = make_band(spec);
+  ASSERT_EQ(b.map.regions.size(), 2u);
+  const TriangleMesh before = b.mesh;
+  const int region = b.mesh.node_origin[std::size_t(node_at(spec, 25, 4))].id;
+  SmoothOptions only;
+  only.regions = {region};
+  EXPECT_GT(smooth_mesh(b.mesh, b.map, b.surface, only), 0u);
+  std::size_t moved = 0;
+  for (std::size_t n = 0; n < b.mesh.node_count(); ++n) {
+    const NodeOrigin& o = b.mesh.node_origin[n];
+    if (o.kind == NodeOrigin::Kind::interior && o.id == region) {
+      moved += b.mesh.uv[n] != before.uv[n];
+    } else {
+      EXPECT_EQ(b.mesh.uv[n], before.uv[n]) << n;
+    }
+  }
+  EXPECT_GT(moved, 0u);
+  SmoothOptions none;
+  none.iterations = 0;
+  EXPECT_EQ(smooth_mesh(b.mesh, b.map, b.surface, none), 0u);
 }
 
 }  // namespace
