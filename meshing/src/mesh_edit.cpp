@@ -6,7 +6,9 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <map>
 #include <optional>
+#include <set>
 #include <utility>
 
 #include "scanmesh/grid/error.hpp"
@@ -349,6 +351,90 @@ std::size_t smooth_mesh(TriangleMesh& mesh, const RegionMap& map, const Surface&
     }
   }
   return moves;
+}
+
+std::size_t flip_edges(TriangleMesh& mesh, const Surface& surface, const FlipOptions& options) {
+  require_layout(mesh);
+  if (options.max_passes < 0) throw ArgumentError("flip_edges: max_passes must not be negative");
+  if (!(options.surface_tolerance_mm >= 0.0)) {
+    throw ArgumentError("flip_edges: surface_tolerance_mm must not be negative");
+  }
+  using Key = std::pair<int, int>;
+  std::set<Key> on_segment;
+  for (const auto& chain : mesh.segment_nodes) {
+    for (std::size_t i = 0; i + 1 < chain.size(); ++i) on_segment.insert(std::minmax(chain[i], chain[i + 1]));
+  }
+  struct Pair {
+    std::array<int, 2> tri{-1, -1};
+    int uses = 0;  // more than 2: a non-manifold edge, never flipped
+  };
+  std::map<Key, Pair> pairs;
+  for (std::size_t t = 0; t < mesh.triangles.size(); ++t) {
+    const auto& tri = mesh.triangles[t];
+    for (std::size_t k = 0; k < 3; ++k) {
+      Pair& p = pairs[std::minmax(tri[k], tri[(k + 1) % 3])];
+      if (p.uses < 2) p.tri[std::size_t(p.uses)] = int(t);
+      ++p.uses;
+    }
+  }
+  const auto replace = [&](const Key& key, int from, int to) {
+    auto& tri = pairs.at(key).tri;
+    for (int& t : tri) {
+      if (t == from) t = to;
+    }
+  };
+
+  std::size_t flips = 0;
+  for (int pass = 0; pass < options.max_passes; ++pass) {
+    std::size_t this_pass = 0;
+    std::vector<Key> keys;
+    keys.reserve(pairs.size());
+    for (const auto& [key, p] : pairs) {
+      if (p.uses == 2 && !on_segment.contains(key)) keys.push_back(key);
+    }
+    for (const Key& key : keys) {
+      const auto found = pairs.find(key);
+      if (found == pairs.end() || found->second.uses != 2) continue;
+      const int t1 = found->second.tri[0], t2 = found->second.tri[1];
+      if (mesh.triangle_region[std::size_t(t1)] != mesh.triangle_region[std::size_t(t2)]) continue;
+      // t1 = (a, b, c) and t2 = (b, a, d), both counter-clockwise.
+      const auto& tri1 = mesh.triangles[std::size_t(t1)];
+      const auto& tri2 = mesh.triangles[std::size_t(t2)];
+      std::size_t k1 = 0;
+      while (k1 < 3 && Key(std::minmax(tri1[k1], tri1[(k1 + 1) % 3])) != key) ++k1;
+      const int a = tri1[k1], b = tri1[(k1 + 1) % 3], c = tri1[(k1 + 2) % 3];
+      std::size_t k2 = 0;
+      while (k2 < 3 && !(tri2[k2] == b && tri2[(k2 + 1) % 3] == a)) ++k2;
+      if (k2 == 3) continue;  // the pair is not consistently oriented: leave it
+      const int d = tri2[(k2 + 2) % 3];
+      if (c == d || pairs.contains(std::minmax(c, d))) continue;
+
+      const double ref = mesh.uv[std::size_t(a)].x();
+      const auto uv = [&](int n) { return mesh.uv_near(n, ref); };
+      const auto xyz = [&](int n) { return mesh.xyz[std::size_t(n)]; };
+      if (triangle_fault(surface, {uv(c), uv(a), uv(d)}, {xyz(c), xyz(a), xyz(d)}) != Fault::none ||
+          triangle_fault(surface, {uv(d), uv(b), uv(c)}, {xyz(d), xyz(b), xyz(c)}) != Fault::none) {
+        continue;
+      }
+      const auto offset = surface.radial_offset(0.5 * (xyz(c) + xyz(d)));
+      if (!offset || std::abs(*offset) > options.surface_tolerance_mm) continue;
+      const double old_min = std::min(gamma_3d(xyz(a), xyz(b), xyz(c)), gamma_3d(xyz(b), xyz(a), xyz(d)));
+      const double new_min = std::min(gamma_3d(xyz(c), xyz(a), xyz(d)), gamma_3d(xyz(d), xyz(b), xyz(c)));
+      if (!(new_min > old_min + options.min_gain)) continue;
+
+      mesh.triangles[std::size_t(t1)] = {c, a, d};
+      mesh.triangles[std::size_t(t2)] = {d, b, c};
+      pairs.erase(found);
+      pairs[std::minmax(c, d)] = Pair{{t1, t2}, 2};
+      replace(std::minmax(b, c), t1, t2);
+      replace(std::minmax(a, d), t2, t1);
+      ++this_pass;
+    }
+    flips += this_pass;
+    if (this_pass == 0) break;
+  }
+  mesh.rebuild_edges();
+  return flips;
 }
 
 }  // namespace scanmesh::meshing

@@ -286,6 +286,23 @@ const MeshEdge* find_edge(const TriangleMesh& m, int a, int b) {
   return it != m.edges.end() && it->a == lo && it->b == hi ? &*it : nullptr;
 }
 
+// Every edge between two triangles is used once in each direction, and no directed edge twice.
+bool orientation_consistent(const TriangleMesh& m) {
+  std::map<std::pair<int, int>, int> directed;
+  for (const auto& t : m.triangles) {
+    for (std::size_t k = 0; k < 3; ++k) ++directed[{t[k], t[(k + 1) % 3]}];
+  }
+  for (const auto& [e, count] : directed) {
+    if (count != 1) return false;
+  }
+  std::map<std::pair<int, int>, int> undirected;
+  for (const auto& [e, count] : directed) ++undirected[std::minmax(e.first, e.second)];
+  for (const auto& [e, uses] : undirected) {
+    if (uses == 2 && !(directed.contains(e) && directed.contains({e.second, e.first}))) return false;
+  }
+  return true;
+}
+
 bool contains(const std::string& text, const std::string& part) {
   return text.find(part) != std::string::npos;
 }
@@ -516,6 +533,91 @@ TEST(MeshEdit, SmoothingOnlyTheChosenRegion) {
   SmoothOptions none;
   none.iterations = 0;
   EXPECT_EQ(smooth_mesh(b.mesh, b.map, b.surface, none), 0u);
+}
+
+// ---------------------------------------------------------------------------------------------------------
+// flip_edges
+
+void expect_chains_are_edges(const TriangleMesh& m) {
+  for (std::size_t s = 0; s < m.segment_nodes.size(); ++s) {
+    const auto& chain = m.segment_nodes[s];
+    for (std::size_t i = 0; i + 1 < chain.size(); ++i) {
+      const MeshEdge* e = find_edge(m, chain[i], chain[i + 1]);
+      ASSERT_NE(e, nullptr) << "segment " << s << " at " << i;
+      EXPECT_EQ(e->segment, int(s));
+    }
+  }
+}
+
+TEST(MeshEdit, FlipsTurnBadDiagonalsIntoGoodOnes) {
+  // Staggered rows split along the long diagonals: 30-30-120 triangles (gamma 0.46) that flips make nearly
+  // equilateral. The line runs up one column, along lattice edges that are already good.
+  BandSpec spec;
+  spec.stagger = true;
+  spec.diagonals = Diagonals::longer;
+  spec.lines = {std::vector<int>(9, 20)};
+  Band b = make_band(spec);
+  const TriangleMesh before = b.mesh;
+  const double min0 = min_gamma(b.mesh);
+  EXPECT_LT(min0, 0.5);
+  const std::size_t flips = flip_edges(b.mesh, b.surface);
+  EXPECT_EQ(flips, std::size_t(spec.n_angle * (spec.rows - 1)));  // every quad's diagonal
+  EXPECT_GT(min_gamma(b.mesh), 0.99);
+  EXPECT_EQ(b.mesh.triangle_count(), before.triangle_count());
+  EXPECT_EQ(b.mesh.triangle_region, before.triangle_region);
+  EXPECT_EQ(b.mesh.uv, before.uv);
+  EXPECT_EQ(b.mesh.xyz, before.xyz);
+  EXPECT_TRUE(orientation_consistent(b.mesh));
+  EXPECT_EQ(inverted_triangles(b.mesh, b.surface), 0);
+  expect_chains_are_edges(b.mesh);
+  EXPECT_EQ(b.mesh.edges.size(), before.edges.size());
+  EXPECT_EQ(flip_edges(b.mesh, b.surface), 0u);  // converged
+}
+
+TEST(MeshEdit, FlipsNeverTakeALineEdgeEvenWhereItWouldHelp) {
+  // The line zigzags along the long diagonals themselves: the triangles on it stay bad, all others improve.
+  BandSpec spec;
+  spec.stagger = true;
+  spec.diagonals = Diagonals::longer;
+  spec.lines = {{20, 21, 20, 21, 20, 21, 20, 21, 20}};
+  Band b = make_band(spec);
+  std::set<int> on_line;
+  const auto& chain = b.mesh.segment_nodes[0];
+  for (std::size_t t = 0; t < b.mesh.triangle_count(); ++t) {
+    const auto& tri = b.mesh.triangles[t];
+    for (std::size_t i = 0; i + 1 < chain.size(); ++i) {
+      const int hits = int(std::count(tri.begin(), tri.end(), chain[i])) +
+                       int(std::count(tri.begin(), tri.end(), chain[i + 1]));
+      if (hits == 2) on_line.insert(int(t));
+    }
+  }
+  ASSERT_EQ(on_line.size(), 2 * chain.size() - 2);
+  std::map<int, std::array<int, 3>> line_triangles;
+  for (int t : on_line) line_triangles[t] = b.mesh.triangles[std::size_t(t)];
+  const double min0 = min_gamma(b.mesh);
+  EXPECT_GT(flip_edges(b.mesh, b.surface), 0u);
+  expect_chains_are_edges(b.mesh);
+  for (const auto& [t, tri] : line_triangles) {
+    EXPECT_EQ(b.mesh.triangles[std::size_t(t)], tri) << t;
+  }
+  EXPECT_NEAR(min_gamma(b.mesh), min0, 1e-12);  // the line's own triangles
+  EXPECT_GT(min_gamma(b.mesh, on_line), 0.99);
+  EXPECT_TRUE(orientation_consistent(b.mesh));
+  EXPECT_EQ(inverted_triangles(b.mesh, b.surface), 0);
+}
+
+TEST(MeshEdit, FlipsKeepNewEdgesNearTheSurface) {
+  // Every chord's midpoint lies inside the cylinder, so a zero tolerance allows no flip at all.
+  BandSpec spec;
+  spec.stagger = true;
+  spec.diagonals = Diagonals::longer;
+  spec.lines = {std::vector<int>(9, 20)};
+  Band b = make_band(spec);
+  const auto triangles = b.mesh.triangles;
+  FlipOptions strict;
+  strict.surface_tolerance_mm = 0.0;
+  EXPECT_EQ(flip_edges(b.mesh, b.surface, strict), 0u);
+  EXPECT_EQ(b.mesh.triangles, triangles);
 }
 
 }  // namespace
