@@ -15,6 +15,7 @@ scanmesh_library(scanmesh_meshing
     src/quality.cpp
     src/mesh_io.cpp
     src/mesh_picture.cpp
+    src/mesh_edit.cpp
   PUBLIC_DEPS scanmesh_grid
   PRIVATE_DEPS CGAL::CGAL fmt::fmt)
 

@@ -1,0 +1,61 @@
+#pragma once
+// Edits of a finished mesh (DESIGN.md 4.1, "User interaction"): moving one node, smoothing, edge flips.
+// Every edit keeps nodes on the surface, segment nodes on their segment's polyline, endpoints where they are,
+// and every animation line an edge chain; an edit that would invert a triangle is not made.
+// Quality is gamma = 2 r_in / r_circ of the triangle in 3D (1 equilateral, 0 degenerate).
+#include <cstddef>
+#include <string>
+#include <vector>
+
+#include "scanmesh/grid/surface.hpp"
+#include "scanmesh/meshing/mesh.hpp"
+#include "scanmesh/meshing/regions.hpp"
+
+namespace scanmesh::meshing {
+
+struct MoveResult {
+  bool moved = false;
+  std::string reason;       ///< why the node did not move, naming it; empty when it moved
+  Vec2 uv = Vec2::Zero();   ///< where the node is after the call: grid index space, u in [0, n_angle)
+  Vec3 xyz = Vec3::Zero();  ///< turntable frame, mm, on the surface
+};
+
+/// Moves `node` towards `target_uv` (grid index space; u is taken modulo n_angle, nearest the node's u).
+///  - interior node: to target_uv itself;
+///  - segment node: to the nearest point of its segment's polyline (RegionMap::segments[id].points), which
+///    must lie strictly between its previous and next node on the segment's chain;
+///  - endpoint: never.
+/// The node's xyz becomes the surface position at its new (u, v). Refused, with the mesh unchanged, where the
+/// surface is undefined or any incident triangle would invert or degenerate, in (u, v) or against the surface
+/// normal in 3D. `map` and `surface` must be the ones the mesh was built from. Throws ArgumentError for a
+/// node id out of range or a segment node whose segment is not in `map` or `mesh.segment_nodes`.
+MoveResult move_node(TriangleMesh& mesh, const RegionMap& map, const Surface& surface, int node,
+                     Vec2 target_uv);
+
+struct SmoothOptions {
+  int iterations = 3;        ///< sweeps over the nodes, >= 0
+  std::vector<int> regions;  ///< move only interior nodes of these regions; empty: of every region
+};
+
+/// Laplacian smoothing on the surface: each interior node (in node-id order, each move seen by the next)
+/// goes to the 3D average of its neighbours, pulled back to (u, v) along the radial ray and put on the
+/// surface, or half or a quarter of the way there. A move is kept only if no incident triangle inverts and
+/// the smallest gamma of its incident triangles does not drop. Endpoint and segment nodes never move, so
+/// nothing crosses a line. Returns the number of moves made. Throws ArgumentError for negative iterations.
+std::size_t smooth_mesh(TriangleMesh& mesh, const RegionMap& map, const Surface& surface,
+                        const SmoothOptions& options = {});
+
+struct FlipOptions {
+  int max_passes = 10;                ///< sweeps over the edges, until one flips nothing; >= 0
+  double surface_tolerance_mm = 0.1;  ///< the new edge's midpoint at most this far from the surface, radially
+  double min_gain = 1e-6;             ///< the pair's smaller gamma must rise by more than this
+};
+
+/// Flips interior edges (on no segment, both triangles of the same region) where the flip raises the
+/// smaller gamma of the two triangles, the new pair is not inverted in (u, v) nor against the surface
+/// normal, and the new edge's midpoint lies within the tolerance of the surface. Segment edges never flip,
+/// so lines and region boundaries stay; node positions and the triangle count do not change. Rebuilds
+/// mesh.edges. Returns the number of flips. Throws ArgumentError for negative passes or tolerance.
+std::size_t flip_edges(TriangleMesh& mesh, const Surface& surface, const FlipOptions& options = {});
+
+}  // namespace scanmesh::meshing
