@@ -44,7 +44,12 @@ scanmesh_test(meshing_tests
     meshing/mesh_io_test.cpp
     meshing/mesh_picture_test.cpp
     meshing/mesh_edit_test.cpp
+    meshing/mesher_test.cpp
+    meshing/front_test.cpp
   DEPS scanmesh_meshing scanmesh_sim fmt::fmt)
+
+# The front is internal to the mesher; its own rules are tested directly.
+target_include_directories(meshing_tests PRIVATE ${PROJECT_SOURCE_DIR}/meshing/src)
 
 # Property tests with a fixed seed, so a run is repeatable; RC_PARAMS overrides it by hand.
 find_package(rapidcheck REQUIRED)

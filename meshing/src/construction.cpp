@@ -94,7 +94,8 @@ std::optional<RotativeResult> rotative_apex(const Surface& surface, const Surfac
         kept = -1;
       }
     }
-    // The apex itself, projected radially onto the surface (the root finder left it within 1e-7 of its height from it).
+    // The apex itself, projected radially onto the surface (the root finder left it within 1e-7 of its height
+    // from it).
     const Vec3 guess = apex_at(mid, left, n, height, pm);
     const Vec2 uv = near(surface.parameter_of(guess), mid_uv.x(), period);
     const auto on = surface.position(uv.x(), uv.y());

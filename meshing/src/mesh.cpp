@@ -27,7 +27,8 @@ void TriangleMesh::rebuild_edges() {
   for (const auto& t : triangles) {
     for (int k = 0; k < 3; ++k) all.push_back(std::minmax(t[std::size_t(k)], t[std::size_t((k + 1) % 3)]));
   }
-  for (const auto& [key, value] : on_segment) all.push_back(key);  // chains along holes have no triangle on one side
+  for (const auto& [key, value] : on_segment)
+    all.push_back(key);  // chains along holes have no triangle on one side
   std::sort(all.begin(), all.end());
   all.erase(std::unique(all.begin(), all.end()), all.end());
   edges.clear();

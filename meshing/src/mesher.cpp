@@ -16,6 +16,8 @@
 
 #include "front.hpp"
 #include "scanmesh/grid/error.hpp"
+#include "scanmesh/meshing/mesh_edit.hpp"
+#include "scanmesh/meshing/quality.hpp"
 
 namespace scanmesh::meshing {
 
@@ -31,12 +33,13 @@ ConstructionMode parse_construction_mode(std::string_view text) {
 
 namespace {
 
-// The unmeshed region's constrained Delaunay triangulation lives in a conformal chart of the cylinder:
-// (u, v) -> exp(2 pi (v - v0) / P) * (cos(2 pi u / P), -sin(2 pi u / P)), which maps the whole periodic
-// index space onto an annulus of the plane. The chart has no seam (a region across u = 0, or a band
-// around the cylinder, is an ordinary polygon with holes there), preserves orientation (counter-clockwise
-// in (u, v) stays counter-clockwise) and angles, so Delaunay triangles of the chart are Delaunay in index
-// space up to second order in the triangle size.
+// The unmeshed region's constrained Delaunay triangulation lives in a chart of the cylinder:
+//  - a region that leaves some stretch of angle free is cut open there: the chart is index space itself,
+//    u unwrapped from the cut, so the CDT is index space's exactly;
+//  - a band around the cylinder (or a region that covers every angle) goes through the conformal map
+//    (u, v) -> exp(2 pi (v - v0) / P) (cos(2 pi u / P), -sin(2 pi u / P)), which takes the periodic index
+//    space onto an annulus with no seam, keeps orientation and angles, and so is index space's Delaunay up
+//    to second order in the triangle size.
 using Kernel = CGAL::Exact_predicates_inexact_constructions_kernel;
 using Point = Kernel::Point_2;
 struct FaceInfo {
@@ -47,15 +50,30 @@ using VertexBase = CGAL::Triangulation_vertex_base_with_info_2<int, Kernel>;
 using FaceBase0 = CGAL::Triangulation_face_base_with_info_2<FaceInfo, Kernel>;
 using FaceBase = CGAL::Constrained_triangulation_face_base_2<Kernel, FaceBase0>;
 using Tds = CGAL::Triangulation_data_structure_2<VertexBase, FaceBase>;
-using Cdt = CGAL::Constrained_Delaunay_triangulation_2<Kernel, Tds,
-                                                       CGAL::No_constraint_intersection_requiring_constructions_tag>;
+using Cdt =
+    CGAL::Constrained_Delaunay_triangulation_2<Kernel, Tds,
+                                               CGAL::No_constraint_intersection_requiring_constructions_tag>;
 using VertexHandle = Cdt::Vertex_handle;
 using FaceHandle = Cdt::Face_handle;
 
 struct Chart {
-  double k = 0, v0 = 0;
-  Chart(int n_angle, int n_height) : k(2.0 * std::numbers::pi / n_angle), v0(0.5 * (n_height - 1)) {}
+  bool annulus = true;
+  double k = 0, v0 = 0, u0 = 0, period = 0;
+  Chart(int n_angle, int n_height)
+      : k(2.0 * std::numbers::pi / n_angle), v0(0.5 * (n_height - 1)), period(n_angle) {}
+  /// Index space cut open at u = cut (u unwrapped into [cut, cut + P)).
+  static Chart cut_at(int n_angle, int n_height, double cut) {
+    Chart c(n_angle, n_height);
+    c.annulus = false;
+    c.u0 = cut;
+    return c;
+  }
   Point operator()(const Vec2& uv) const {
+    if (!annulus) {
+      double u = std::fmod(uv.x() - u0, period);
+      if (u < 0) u += period;
+      return {u0 + u, uv.y()};
+    }
     const double rho = std::exp(k * (uv.y() - v0));
     return {rho * std::cos(k * uv.x()), -rho * std::sin(k * uv.x())};
   }
@@ -75,6 +93,33 @@ std::uint64_t splitmix(std::uint64_t x) {
   return x ^ (x >> 31U);
 }
 
+// The least gamma an S or a lowered R may give before the mesher looks for another choice.
+constexpr double kMinGamma = 0.15;
+
+// The chart a region is meshed in (see Chart): cut open in the middle of the widest stretch of angle its
+// boundary leaves free, or the annulus when it wraps around the cylinder or leaves less than a column.
+Chart chart_for(const RegionMap& map, const Region& reg) {
+  const double period = map.n_angle;
+  std::vector<double> us;
+  for (const BoundaryCycle& cycle : reg.boundaries) {
+    if (cycle.kind == BoundaryCycle::Kind::wrap) return {map.n_angle, map.n_height};
+    for (const SegmentUse& use : cycle.uses) {
+      for (const Vec2& p : map.segments[std::size_t(use.segment)].points) us.push_back(wrap_u(p.x(), period));
+    }
+  }
+  if (us.empty()) return {map.n_angle, map.n_height};
+  std::sort(us.begin(), us.end());
+  double gap = us.front() + period - us.back(), cut = us.back() + 0.5 * gap;
+  for (std::size_t i = 1; i < us.size(); ++i) {
+    if (us[i] - us[i - 1] > gap) {
+      gap = us[i] - us[i - 1];
+      cut = us[i - 1] + 0.5 * gap;
+    }
+  }
+  if (gap < 1.0) return {map.n_angle, map.n_height};
+  return Chart::cut_at(map.n_angle, map.n_height, wrap_u(cut, period));
+}
+
 bool is_meshed_role(const Region& r) { return !r.is_void && r.role != RegionRole::hole; }
 
 // A node of the region being meshed: the boundary's own (global id >= 0) or one the front placed.
@@ -82,7 +127,7 @@ struct LocalNode {
   Vec2 uv;  // u in [0, period)
   Vec3 xyz;
   double size = 0;
-  int global = -1;  // boundary node id, -1 for a new node
+  int global = -1;              // boundary node id, -1 for a new node
   bool over_tolerance = false;  // a rotative R whose new edges sag more than the region allows
 };
 
@@ -113,6 +158,7 @@ struct RegionMesher::State {
 
   void build_boundary_nodes();
   void mesh_region(int region);
+  void improve(RegionPart& part, int region, const std::vector<int>& local_of);
   void assemble();
 };
 
@@ -138,8 +184,8 @@ void RegionMesher::State::build_boundary_nodes() {
       if (first || last) {
         const int e = first ? seg.start : seg.end;
         if (endpoint_node[std::size_t(e)] < 0) {
-          endpoint_node[std::size_t(e)] =
-              add(sn.uv[i], sn.xyz[i], boundary.endpoint_size_mm[std::size_t(e)], {NodeOrigin::Kind::endpoint, e});
+          endpoint_node[std::size_t(e)] = add(sn.uv[i], sn.xyz[i], boundary.endpoint_size_mm[std::size_t(e)],
+                                              {NodeOrigin::Kind::endpoint, e});
         }
         chain.push_back(endpoint_node[std::size_t(e)]);
       } else {
@@ -187,10 +233,9 @@ bool ideal_node(const Surface& surface, ConstructionMode mode, const RotativeOpt
   return true;
 }
 
-// The Figure 5 rule (docs/meshing.md): S, though R would survive, is taken when it lies where R would be:
-// its projection on the edge's bisector within [l1, 1 / l1] of R's height, and at most l2 |AB| off the
-// bisector. Measured in the construction's own space: index space for 2d, 3D for rotative.
-bool s_captures_r(const Vec3& a, const Vec3& b, const Vec3& r, const Vec3& s, double l1, double l2) {
+}  // namespace
+
+bool figure5_prefers_s(const Vec3& a, const Vec3& b, const Vec3& r, const Vec3& s, double l1, double l2) {
   const Vec3 m = 0.5 * (a + b);
   const double base = (b - a).norm();
   const Vec3 t = (b - a) / base;
@@ -202,6 +247,8 @@ bool s_captures_r(const Vec3& a, const Vec3& b, const Vec3& r, const Vec3& s, do
   const double off = ((s - m) - h_s * n).norm();
   return h_s >= l1 * h_r && h_s <= h_r / l1 && off <= l2 * base;
 }
+
+namespace {
 
 // Whether a surviving R would still crowd the front: a node of its future link closer than half the side,
 // or a front edge of the link nearer than 0.4 of the side (R would make a sliver with it later, which no
@@ -239,7 +286,8 @@ bool segment_clear(const Cdt& cdt, const VertexHandle& from, const Point& to) {
         const Point& x = fc->vertex(Cdt::ccw(i))->point();
         const Point& y = fc->vertex(Cdt::cw(i))->point();
         const auto ox = CGAL::orientation(p, x, to), oy = CGAL::orientation(p, y, to);
-        if (ox == CGAL::COLLINEAR && CGAL::collinear_are_ordered_along_line(p, x, to) && x != to) return false;
+        if (ox == CGAL::COLLINEAR && CGAL::collinear_are_ordered_along_line(p, x, to) && x != to)
+          return false;
         if (ox == CGAL::LEFT_TURN && oy == CGAL::RIGHT_TURN) {
           g = fc;
           found = true;
@@ -315,10 +363,11 @@ SurfaceConflict surface_conflict(const Cdt& cdt, const std::vector<LocalNode>& n
       }
       const FaceHandle h = g->neighbor(i);
       if (cdt.is_infinite(h) || !h->info().domain || h->info().meshed || tail == queue.size()) continue;
-      if (std::find(queue.begin(), queue.begin() + std::ptrdiff_t(tail), h) != queue.begin() + std::ptrdiff_t(tail))
+      if (std::find(queue.begin(), queue.begin() + std::ptrdiff_t(tail), h) !=
+          queue.begin() + std::ptrdiff_t(tail))
         continue;
-      if (!near_point(nodes[std::size_t(h->vertex(h->index(g))->info())].xyz) && !near_point(nodes[std::size_t(p)].xyz) &&
-          !near_point(nodes[std::size_t(q)].xyz))
+      if (!near_point(nodes[std::size_t(h->vertex(h->index(g))->info())].xyz) &&
+          !near_point(nodes[std::size_t(p)].xyz) && !near_point(nodes[std::size_t(q)].xyz))
         continue;
       queue[tail++] = h;
     }
@@ -385,8 +434,8 @@ void RegionMesher::State::mesh_region(int region) {
   for (const BoundaryCycle& cycle : reg.boundaries) {
     for (const SegmentUse& use : cycle.uses) {
       if (chains[std::size_t(use.segment)].empty()) {
-        return finish(fmt::format("region '{}' (id {}): its boundary segment {} has no nodes", reg.name, region,
-                                  use.segment));
+        return finish(fmt::format("region '{}' (id {}): its boundary segment {} has no nodes", reg.name,
+                                  region, use.segment));
       }
       add_chain(use.segment, use.forward);
     }
@@ -396,9 +445,21 @@ void RegionMesher::State::mesh_region(int region) {
     add_chain(s, false);
   }
   if (initial.empty()) return finish(fmt::format("region '{}' (id {}) has no boundary", reg.name, region));
+  {
+    // Boundary chords that cancel (two segments with the same end nodes and nothing between them) enclose
+    // no area: the region collapses at this edge length.
+    Front probe(part.nodes.size());
+    for (const auto& [p, q] : initial) probe.add(p, q, 0);
+    if (probe.size() < initial.size()) {
+      return finish(
+          fmt::format("region '{}' (id {}): its boundary collapses at this edge length (two of its "
+                      "segments get the same nodes); give it a smaller edge length",
+                      reg.name, region));
+    }
+  }
 
-  const Chart chart(map->n_angle, map->n_height);
   const double period = map->n_angle;
+  const Chart chart = chart_for(*map, reg);
   Cdt cdt;
   std::vector<VertexHandle> vh;
   vh.reserve(part.nodes.size() * 4);
@@ -418,9 +479,10 @@ void RegionMesher::State::mesh_region(int region) {
     }
     for (const auto& [p, q] : initial) cdt.insert_constraint(vh[std::size_t(p)], vh[std::size_t(q)]);
   } catch (const std::exception&) {
-    return finish(fmt::format("region '{}' (id {}): its boundary crosses itself (two boundary chords "
-                              "intersect); move the lines apart or give the region a smaller edge",
-                              reg.name, region));
+    return finish(
+        fmt::format("region '{}' (id {}): its boundary crosses itself (two boundary chords "
+                    "intersect); move the lines apart or give the region a smaller edge",
+                    reg.name, region));
   }
   for (auto f = cdt.all_faces_begin(); f != cdt.all_faces_end(); ++f) f->info().domain = false;
 
@@ -432,15 +494,16 @@ void RegionMesher::State::mesh_region(int region) {
       FaceHandle f;
       int i = 0;
       if (!cdt.is_edge(vh[std::size_t(p)], vh[std::size_t(q)], f, i)) {
-        return finish(fmt::format("region '{}' (id {}): a boundary edge is lost in the triangulation (a boundary "
-                                  "node lies on another boundary edge)",
-                                  reg.name, region));
+        return finish(
+            fmt::format("region '{}' (id {}): a boundary edge is lost in the triangulation (a boundary "
+                        "node lies on another boundary edge)",
+                        reg.name, region));
       }
       if (f->vertex(Cdt::ccw(i)) != vh[std::size_t(p)]) f = f->neighbor(i);
       stack.push_back(f);
       if (!front.add(p, q, 0)) {
-        return finish(
-            fmt::format("region '{}' (id {}): its boundary uses one edge twice in one direction", reg.name, region));
+        return finish(fmt::format("region '{}' (id {}): its boundary uses one edge twice in one direction",
+                                  reg.name, region));
       }
     }
     while (!stack.empty()) {
@@ -470,18 +533,114 @@ void RegionMesher::State::mesh_region(int region) {
   double min_size = h;
   for (const LocalNode& n : part.nodes) min_size = std::min(min_size, n.size);
   const double expected = reg.area_mm2 / (0.433 * min_size * min_size);
-  const std::size_t step_limit = std::size_t(std::min(1e9, 20.0 * expected + 20.0 * double(initial.size()) + 1000));
+  const std::size_t step_limit =
+      std::size_t(std::min(1e9, 20.0 * expected + 20.0 * double(initial.size()) + 1000));
   const bool trace = options.trace_front;
   std::vector<FaceHandle> conflicts;
   std::vector<Cdt::Edge> link;
   if (trace) rep.max_front_parts = front.parts(part.nodes, period);
 
+  // Whether the triangle a-b-x is acceptable: counter-clockwise in unwrapped index space and, measured in
+  // the mode's own space (index space for 2d, 3D for rotative), not a sliver; in rotative mode it must
+  // also face out of the surface.
+  auto acceptable = [&](int ia, int ib, int ix, double min_gamma = kMinGamma) {
+    const LocalNode& A = part.nodes[std::size_t(ia)];
+    const Vec3 pa = in_space(A, A, ConstructionMode::planar, period);
+    const Vec3 pb = in_space(part.nodes[std::size_t(ib)], A, ConstructionMode::planar, period);
+    const Vec3 px = in_space(part.nodes[std::size_t(ix)], A, ConstructionMode::planar, period);
+    const double cross = (pb - pa).x() * (px - pa).y() - (pb - pa).y() * (px - pa).x();
+    const double longest2 =
+        std::max({(pb - pa).squaredNorm(), (px - pa).squaredNorm(), (px - pb).squaredNorm()});
+    if (!(cross > 1e-9 * longest2)) return false;
+    if (plan.mode == ConstructionMode::planar) return triangle_gamma(pa, pb, px) >= min_gamma;
+    const Vec3& qa = A.xyz;
+    const Vec3& qb = part.nodes[std::size_t(ib)].xyz;
+    const Vec3& qx = part.nodes[std::size_t(ix)].xyz;
+    if (triangle_gamma(qa, qb, qx) < min_gamma) return false;
+    const Vec2 c = (pa + pb + px).head<2>() / 3.0;
+    const auto sp = surface->evaluate(c.x(), std::clamp(c.y(), surface->v_min(), surface->v_max()));
+    return !sp || (qb - qa).cross(qx - qa).dot(sp->normal) > 0;
+  };
+  // Inserts R when it survives (module comment) and its triangle is acceptable; returns its node, or -1.
+  auto place_r = [&](const LocalNode& rn, const FaceHandle& f, int ia, int ib, double side,
+                     ConstructionMode test, double min_gamma) -> int {
+    const VertexHandle va = vh[std::size_t(ia)], vb = vh[std::size_t(ib)];
+    const LocalNode& na = part.nodes[std::size_t(ia)];
+    const LocalNode& nb = part.nodes[std::size_t(ib)];
+    const double base = (nb.xyz - na.xyz).norm();
+    const Point pr = chart(rn.uv);
+    Cdt::Locate_type lt;
+    int li = 0;
+    const FaceHandle lf = cdt.locate(pr, lt, li, f);
+    bool survives = lt == Cdt::FACE || (lt == Cdt::EDGE && !lf->is_constrained(li));
+    survives = survives && !cdt.is_infinite(lf) && lf->info().domain && !lf->info().meshed;
+    if (!survives) {
+      ++rep.r_died;
+      return -1;
+    }
+    if (test == ConstructionMode::planar) {
+      // 2d: R survives when the face A-B-S is in R's conflict zone: inserting R then makes A-B-R a face of
+      // the chart's Delaunay triangulation, which is index space's up to second order.
+      survives = lf == f || cdt.test_conflict(pr, f);
+      if (survives) {
+        conflicts.clear();
+        link.clear();
+        cdt.get_conflicts_and_boundary(pr, std::back_inserter(conflicts), std::back_inserter(link), lf);
+        survives = std::find(conflicts.begin(), conflicts.end(), f) != conflicts.end();
+        if (survives && crowds_front(pr, link, va, vb, side / base)) {
+          ++rep.r_too_close;
+          return -1;
+        }
+      }
+    } else {
+      // Rotative: the Delaunay test on the surface itself (docs/meshing.md): R survives when no node near it
+      // lies inside the 3D circumsphere of A-B-R; the chart then only has to hold A-B-R as a face, which
+      // constraining A-R and R-B gives when neither crosses the front.
+      const SurfaceConflict c = surface_conflict(cdt, part.nodes, f, lf, ia, ib, rn.xyz, side);
+      if (c == SurfaceConflict::crowded) {
+        ++rep.r_too_close;
+        return -1;
+      }
+      survives = c == SurfaceConflict::none && segment_clear(cdt, va, pr) && segment_clear(cdt, vb, pr);
+    }
+    if (!survives) {
+      ++rep.r_died;
+      return -1;
+    }
+    const int x = int(part.nodes.size());
+    part.nodes.push_back(rn);
+    if (!acceptable(ia, ib, x, min_gamma)) {
+      part.nodes.pop_back();
+      ++rep.r_died;
+      return -1;
+    }
+    const VertexHandle v = cdt.insert(pr, lt, lf, li);
+    v->info() = x;
+    vh.push_back(v);
+    front.grow(part.nodes.size());
+    if (test == ConstructionMode::rotative) {
+      cdt.insert_constraint(va, v);
+      cdt.insert_constraint(v, vb);
+      if (!cdt.is_face(va, vb, v)) {  // a whole front part inside A-B-R: not this R
+        cdt.remove_incident_constraints(v);
+        cdt.remove(v);
+        vh.pop_back();
+        part.nodes.pop_back();
+        ++rep.r_died;
+        return -1;
+      }
+    }
+    if (rn.over_tolerance) ++rep.r_over_tolerance;
+    return x;
+  };
+
   while (!front.empty()) {
     if (++rep.steps > step_limit) {
       const Vec2& p = part.nodes[std::size_t(front.edges().front()[0])].uv;
-      return finish(fmt::format("region '{}' (id {}): the front did not close within {} steps ({} front edges "
-                                "left, one at ({:.1f}, {:.1f}))",
-                                reg.name, region, step_limit, front.size(), p.x(), p.y()));
+      return finish(
+          fmt::format("region '{}' (id {}): the front did not close within {} steps ({} front edges "
+                      "left, one at ({:.1f}, {:.1f}))",
+                      reg.name, region, step_limit, front.size(), p.x(), p.y()));
     }
     const int e = front.draw(rng);
     const auto [a, b] = front.edge(e);
@@ -490,8 +649,9 @@ void RegionMesher::State::mesh_region(int region) {
     FaceHandle f;
     int i = 0;
     if (!cdt.is_edge(va, vb, f, i)) {
-      return finish(fmt::format("region '{}' (id {}): internal error, front edge {}-{} left the triangulation",
-                                reg.name, region, a, b));
+      return finish(
+          fmt::format("region '{}' (id {}): internal error, front edge {}-{} left the triangulation",
+                      reg.name, region, a, b));
     }
     if (f->vertex(Cdt::ccw(i)) != va) {
       const FaceHandle g = f->neighbor(i);
@@ -499,10 +659,10 @@ void RegionMesher::State::mesh_region(int region) {
       f = g;
     }
     if (cdt.is_infinite(f) || !f->info().domain || f->info().meshed) {
-      return finish(fmt::format("region '{}' (id {}): internal error, the front edge at ({:.1f}, {:.1f}) faces "
-                                "no unmeshed area",
-                                reg.name, region, part.nodes[std::size_t(a)].uv.x(),
-                                part.nodes[std::size_t(a)].uv.y()));
+      return finish(fmt::format(
+          "region '{}' (id {}): internal error, the front edge at ({:.1f}, {:.1f}) faces "
+          "no unmeshed area",
+          reg.name, region, part.nodes[std::size_t(a)].uv.x(), part.nodes[std::size_t(a)].uv.y()));
     }
     const int s = f->vertex(i)->info();
     const LocalNode& na = part.nodes[std::size_t(a)];
@@ -510,78 +670,55 @@ void RegionMesher::State::mesh_region(int region) {
     const double base = (nb.xyz - na.xyz).norm();
     const double side = std::clamp(h, 0.7 * base, 1.3 * base);
 
-    int x = s;
+    // R when it is built, not captured by S (Figure 5), survives and makes an acceptable triangle; else S
+    // when its triangle is acceptable; else R lower over the edge; else S as it is.
+    int x = -1;
     LocalNode r;
-    if (!ideal_node(*surface, plan.mode, rotative, na, nb, side, r)) {
+    const bool built = ideal_node(*surface, plan.mode, rotative, na, nb, side, r);
+    if (!built) {
       ++rep.r_not_built;
-    } else if (s_captures_r(in_space(na, na, plan.mode, period), in_space(nb, na, plan.mode, period),
-                            in_space(r, na, plan.mode, period), in_space(part.nodes[std::size_t(s)], na, plan.mode, period),
-                            options.l1, options.l2)) {
+    } else if (figure5_prefers_s(in_space(na, na, plan.mode, period), in_space(nb, na, plan.mode, period),
+                                 in_space(r, na, plan.mode, period),
+                                 in_space(part.nodes[std::size_t(s)], na, plan.mode, period), options.l1,
+                                 options.l2)) {
       ++rep.r_captured;
     } else {
-      const Point pr = chart(r.uv);
-      Cdt::Locate_type lt;
-      int li = 0;
-      const FaceHandle lf = cdt.locate(pr, lt, li, f);
-      bool survives = lt == Cdt::FACE || (lt == Cdt::EDGE && !lf->is_constrained(li));
-      survives = survives && !cdt.is_infinite(lf) && lf->info().domain && !lf->info().meshed;
-      bool forced = false;
-      if (survives && plan.mode == ConstructionMode::planar) {
-        // 2d: R survives when the face A-B-S is in R's conflict zone: inserting R then makes A-B-R a face
-        // of the chart's Delaunay triangulation, which is index space's up to second order.
-        survives = lf == f || cdt.test_conflict(pr, f);
-        if (survives) {
-          conflicts.clear();
-          link.clear();
-          cdt.get_conflicts_and_boundary(pr, std::back_inserter(conflicts), std::back_inserter(link), lf);
-          survives = std::find(conflicts.begin(), conflicts.end(), f) != conflicts.end();
-          if (survives && crowds_front(pr, link, va, vb, side / base)) {
-            survives = false;
-            ++rep.r_too_close;
-            --rep.r_died;
-          }
+      x = place_r(r, f, a, b, side, plan.mode, kMinGamma);
+    }
+    if (x < 0 && acceptable(a, b, s)) x = s;
+    if (x < 0) {
+      const double height = std::sqrt(std::max(0.0, side * side - 0.25 * base * base));
+      for (double share : {0.6, 0.35}) {
+        const double low_side = std::sqrt(share * share * height * height + 0.25 * base * base);
+        LocalNode low;
+        if (!ideal_node(*surface, plan.mode, rotative, na, nb, low_side, low)) continue;
+        x = place_r(low, f, a, b, low_side, plan.mode, kMinGamma);
+        if (x >= 0) {
+          ++rep.r_lowered;
+          break;
         }
-      } else if (survives) {
-        // Rotative: the Delaunay test on the surface itself (docs/meshing.md): R survives when no node near
-        // it lies inside the 3D circumsphere of A-B-R; the chart then only has to hold A-B-R as a face,
-        // which constraining A-R and R-B gives when neither crosses the front.
-        const SurfaceConflict c = surface_conflict(cdt, part.nodes, f, lf, a, b, r.xyz, side);
-        survives = c == SurfaceConflict::none && segment_clear(cdt, va, pr) && segment_clear(cdt, vb, pr);
-        if (c == SurfaceConflict::crowded) {
-          ++rep.r_too_close;
-          --rep.r_died;
-        }
-        forced = survives;
       }
-      if (survives) {
-        const VertexHandle v = cdt.insert(pr, lt, lf, li);
-        x = int(part.nodes.size());
-        v->info() = x;
-        vh.push_back(v);
-        part.nodes.push_back(r);
-        front.grow(part.nodes.size());
-        if (forced) {
-          cdt.insert_constraint(va, v);
-          cdt.insert_constraint(v, vb);
-          if (!cdt.is_face(va, vb, v)) {  // a whole front part inside A-B-R: take S after all
-            cdt.remove_incident_constraints(v);
-            cdt.remove(v);
-            vh.pop_back();
-            part.nodes.pop_back();
-            x = s;
-            survives = false;
-          }
-        }
-        if (survives && r.over_tolerance) ++rep.r_over_tolerance;
+    }
+    if (x < 0 && plan.mode == ConstructionMode::rotative) {
+      // Where the surface defeats the rotative construction (occluded steps behind an ear, the underside
+      // of a chin), the planar R keeps the front going with a valid if poorer triangle.
+      LocalNode flat;
+      if (ideal_node(*surface, ConstructionMode::planar, rotative, na, nb, side, flat)) {
+        x = place_r(flat, f, a, b, side, ConstructionMode::planar, 0.0);
+        if (x >= 0) ++rep.r_planar;
       }
-      if (!survives) ++rep.r_died;
+    }
+    if (x < 0) {
+      x = s;
+      if (!acceptable(a, b, s, 0.0)) ++rep.s_forced;
     }
     const VertexHandle vx = vh[std::size_t(x)];
     FaceHandle tri;
     if (!cdt.is_face(va, vb, vx, tri)) {
-      return finish(fmt::format("region '{}' (id {}): internal error, triangle on the front edge at ({:.1f}, "
-                                "{:.1f}) is not a face",
-                                reg.name, region, na.uv.x(), na.uv.y()));
+      return finish(
+          fmt::format("region '{}' (id {}): internal error, triangle on the front edge at ({:.1f}, "
+                      "{:.1f}) is not a face",
+                      reg.name, region, na.uv.x(), na.uv.y()));
     }
     cdt.insert_constraint(va, vx);
     cdt.insert_constraint(vx, vb);
@@ -601,7 +738,53 @@ void RegionMesher::State::mesh_region(int region) {
       if (trace) rep.max_front_parts = std::max(rep.max_front_parts, front.parts(part.nodes, period));
     }
   }
+  improve(part, region, local_of);
   finish({});
+}
+
+// The optional clean-up of a closed front: edge flips, smoothing of the new nodes, flips again -- inside
+// the region only (segment edges never flip, boundary nodes never move), so it changes nothing any other
+// region sees and stays deterministic.
+void RegionMesher::State::improve(RegionPart& part, int region, const std::vector<int>& local_of) {
+  if (!options.flip_edges && options.smoothing_iterations == 0) return;
+  TriangleMesh m;
+  m.n_angle = map->n_angle;
+  m.n_height = map->n_height;
+  for (const LocalNode& n : part.nodes) {
+    m.uv.push_back(n.uv);
+    m.xyz.push_back(n.xyz);
+    m.node_size_mm.push_back(n.size);
+    m.node_origin.push_back(n.global >= 0 ? NodeOrigin{NodeOrigin::Kind::endpoint, -1}
+                                          : NodeOrigin{NodeOrigin::Kind::interior, region});
+  }
+  m.triangles = part.triangles;
+  m.triangle_region.assign(m.triangles.size(), region);
+  m.segment_nodes.resize(chains.size());
+  m.segment_line.assign(chains.size(), -1);
+  for (std::size_t s = 0; s < chains.size(); ++s) {
+    for (int g : chains[s]) {
+      const int l = local_of[std::size_t(g)];
+      if (l < 0) {
+        m.segment_nodes[s].clear();
+        break;
+      }
+      m.segment_nodes[s].push_back(l);
+    }
+  }
+  FlipOptions flips;
+  flips.surface_tolerance_mm = map->regions[std::size_t(region)].max_error_mm;
+  SmoothOptions smooth;
+  smooth.iterations = options.smoothing_iterations;
+  smooth.regions = {region};
+  RegionMeshReport& rep = part.report;
+  if (options.flip_edges) rep.flips += flip_edges(m, *surface, flips);
+  if (options.smoothing_iterations > 0) rep.smoothing_moves += smooth_mesh(m, *map, *surface, smooth);
+  if (options.flip_edges) rep.flips += flip_edges(m, *surface, flips);
+  for (std::size_t i = 0; i < part.nodes.size(); ++i) {
+    part.nodes[i].uv = m.uv[i];
+    part.nodes[i].xyz = m.xyz[i];
+  }
+  part.triangles = std::move(m.triangles);
 }
 
 void RegionMesher::State::assemble() {
@@ -636,7 +819,8 @@ void RegionMesher::State::assemble() {
       m.node_origin.push_back({NodeOrigin::Kind::interior, int(r)});
     }
     for (const auto& t : part.triangles) {
-      m.triangles.push_back({global[std::size_t(t[0])], global[std::size_t(t[1])], global[std::size_t(t[2])]});
+      m.triangles.push_back(
+          {global[std::size_t(t[0])], global[std::size_t(t[1])], global[std::size_t(t[2])]});
       m.triangle_region.push_back(int(r));
     }
   }
@@ -653,8 +837,9 @@ RegionMesher::RegionMesher(const RegionMap& map, const Surface& surface, const M
   st.surface = &surface;
   st.options = options;
   if (!(options.l1 > 0 && options.l1 <= 1) || !(options.l2 > 0)) {
-    throw ArgumentError(fmt::format("Figure 5 thresholds must satisfy 0 < L1 <= 1 and L2 > 0 (got L1 = {}, L2 = {})",
-                                    options.l1, options.l2));
+    throw ArgumentError(
+        fmt::format("Figure 5 thresholds must satisfy 0 < L1 <= 1 and L2 > 0 (got L1 = {}, L2 = {})",
+                    options.l1, options.l2));
   }
   st.boundary = initialize_boundary(map, surface, options.boundary);
   st.build_boundary_nodes();
@@ -662,6 +847,15 @@ RegionMesher::RegionMesher(const RegionMap& map, const Surface& surface, const M
   for (std::size_t r = 0; r < map.regions.size(); ++r) {
     const Region& reg = map.regions[r];
     st.plans[r] = {options.mode, splitmix(reg.seed ^ splitmix(options.seed)), reg.target_edge_mm};
+  }
+  for (const auto& [r, plan] : options.plans) {
+    if (r < 0 || std::size_t(r) >= map.regions.size())
+      throw ArgumentError(
+          fmt::format("a plan names region {}, but the map has {} regions", r, map.regions.size()));
+    if (!(plan.target_edge_mm > 0) || !std::isfinite(plan.target_edge_mm))
+      throw ArgumentError(fmt::format("region '{}': edge length must be positive (got {})",
+                                      map.regions[std::size_t(r)].name, plan.target_edge_mm));
+    st.plans[std::size_t(r)] = plan;
   }
   st.parts.resize(map.regions.size());
   for (std::size_t r = 0; r < map.regions.size(); ++r) st.mesh_region(int(r));
@@ -694,8 +888,8 @@ const RegionMeshReport& RegionMesher::remesh_region(int region, const RegionPlan
                                     reg.is_void ? "a void of the scan" : "a hole"));
   }
   if (!(plan.target_edge_mm > 0) || !std::isfinite(plan.target_edge_mm)) {
-    throw ArgumentError(fmt::format("region '{}': edge length must be positive (got {})", reg.name,
-                                    plan.target_edge_mm));
+    throw ArgumentError(
+        fmt::format("region '{}': edge length must be positive (got {})", reg.name, plan.target_edge_mm));
   }
   st.plans[std::size_t(region)] = plan;
   st.mesh_region(region);

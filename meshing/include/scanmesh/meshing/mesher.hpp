@@ -3,6 +3,7 @@
 // per region whose new triangles come from an ideal node R or the constrained-Delaunay node S, in one of
 // two construction modes, all assembled into one conforming mesh.
 #include <cstdint>
+#include <map>
 #include <memory>
 #include <optional>
 #include <string>
@@ -44,6 +45,14 @@ struct MesherOptions {
   /// Counts the front's components after every join (RegionMeshReport::max_front_parts); costs a walk of
   /// the front each time, so it is off by default.
   bool trace_front = false;
+  /// The clean-up after each region's front closes (docs/meshing.md): edge flips that raise the smaller
+  /// gamma of a pair, then smoothing sweeps over the region's new nodes, then flips again. Neither touches
+  /// a segment's edges or nodes. Off both, the mesh is the advancing front's own.
+  bool flip_edges = true;
+  int smoothing_iterations = 2;
+  /// Plans for single regions (by region id) instead of the defaults above: how a saved mesh with
+  /// remeshed regions is rebuilt exactly.
+  std::map<int, RegionPlan> plans;
 };
 
 /// What happened in one region.
@@ -55,18 +64,29 @@ struct RegionMeshReport {
   std::string failure;    ///< why a region to be meshed was not, naming it; empty when it was
   std::size_t nodes = 0;  ///< interior nodes placed by the front
   std::size_t triangles = 0;
-  std::size_t steps = 0;         ///< front steps (one triangle each)
-  std::size_t chose_r = 0;       ///< triangles on a new node R
-  std::size_t chose_s = 0;       ///< triangles on an existing node S
-  std::size_t r_not_built = 0;   ///< no R could be constructed (off the surface, beyond the grid)
-  std::size_t r_died = 0;        ///< R built but its triangle would not survive in the CDT
-  std::size_t r_too_close = 0;   ///< R would survive but lie too close to another front node or edge
+  std::size_t steps = 0;             ///< front steps (one triangle each)
+  std::size_t chose_r = 0;           ///< triangles on a new node R
+  std::size_t chose_s = 0;           ///< triangles on an existing node S
+  std::size_t r_not_built = 0;       ///< no R could be constructed (off the surface, beyond the grid)
+  std::size_t r_died = 0;            ///< R built but its triangle would not survive in the CDT
+  std::size_t r_too_close = 0;       ///< R would survive but lie too close to another front node or edge
   std::size_t r_over_tolerance = 0;  ///< rotative R kept though no shorter side met the region's error bound
-  std::size_t r_captured = 0;    ///< R survived but the Figure 5 rule preferred S
-  std::size_t front_joins = 0;   ///< steps that joined two front parts at S (a split or a merge)
+  std::size_t r_captured = 0;        ///< R survived but the Figure 5 rule preferred S
+  std::size_t r_lowered = 0;    ///< R built lower over the edge where neither R nor S made a good triangle
+  std::size_t r_planar = 0;     ///< rotative mode: the planar R where no rotative R or S would do
+  std::size_t s_forced = 0;     ///< S taken though its triangle is invalid: nothing else was possible
+  std::size_t front_joins = 0;  ///< steps that joined two front parts at S (a split or a merge)
   std::size_t max_front_parts = 0;  ///< most front components seen at once
+  std::size_t flips = 0;            ///< edges flipped by the clean-up
+  std::size_t smoothing_moves = 0;  ///< node moves made by the clean-up's smoothing
   double seconds = 0;
 };
+
+/// The Figure 5 rule (docs/meshing.md): whether the existing node S is taken although the triangle on the
+/// new node R would survive -- when S lies where R would be: its projection on the bisector of A-B within
+/// [l1, 1 / l1] of R's height above A-B, and at most l2 |AB| away from the bisector. Points in any
+/// Euclidean space (index space with z = 0 for 2d, 3D for rotative).
+bool figure5_prefers_s(const Vec3& a, const Vec3& b, const Vec3& r, const Vec3& s, double l1, double l2);
 
 /// Meshes every meshed region of `map` on `surface`; both are borrowed and must outlive the mesher.
 /// Keeps each region's part so one region can be remeshed, and nodes moved, afterwards.

@@ -1,0 +1,484 @@
+#include "scanmesh/meshing/mesher.hpp"
+
+#include <gtest/gtest.h>
+
+#include <Eigen/Geometry>
+#include <cmath>
+#include <map>
+#include <numbers>
+#include <set>
+
+#include "meshing/mesh_checks.hpp"
+#include "scanmesh/grid/error.hpp"
+#include "scanmesh/meshing/quality.hpp"
+#include "scanmesh/sim/head_lines.hpp"
+#include "scanmesh/sim/ideal_sampler.hpp"
+
+namespace scanmesh::meshing {
+namespace {
+
+using testing::mesh_problems;
+
+// A surface with its sampled grid and a line set drawn on it, decomposed.
+struct Case {
+  std::unique_ptr<Surface> surface;
+  ScanGrid grid;
+  LineSet lines;
+  RegionMap map;
+  Case(std::unique_ptr<Surface> s, LineSet l)
+      : surface(std::move(s)),
+        grid(static_cast<const AnalyticSurface&>(*surface).sample()),
+        lines(std::move(l)),
+        map(decompose_regions(lines, &grid, surface.get())) {}
+  int region(const std::string& name) const {
+    const Region* r = map.find_region(name);
+    if (r == nullptr) throw std::runtime_error("no region " + name);
+    return r->id;
+  }
+};
+
+// A cylinder of radius r on an n_angle x n_height grid with square cells (so index space is the cylinder's
+// development scaled by the cell size: nearly flat where r is large).
+std::unique_ptr<Surface> square_cell_cylinder(double r, int n_angle, int n_height) {
+  GridMetadata m;
+  m.height_step_mm = 2 * std::numbers::pi * r / n_angle;
+  return std::make_unique<AnalyticSurface>(AnalyticSurface::cylinder(r, n_angle, n_height, m));
+}
+
+LineSet lines_on(int n_angle, int n_height, std::vector<AnimationLine> lines,
+                 std::vector<RegionSettings> regions, double edge_mm) {
+  LineSet s;
+  s.n_angle = n_angle;
+  s.n_height = n_height;
+  s.lines = std::move(lines);
+  s.regions = std::move(regions);
+  s.defaults.target_edge_mm = edge_mm;
+  return s;
+}
+
+RegionSettings named(Vec2 at, std::string name, std::optional<RegionRole> role = {}) {
+  RegionSettings r;
+  r.label = at;
+  r.name = std::move(name);
+  r.role = role;
+  return r;
+}
+
+std::vector<int> triangles_of(const TriangleMesh& m, int region) {
+  std::vector<int> ids;
+  for (std::size_t t = 0; t < m.triangles.size(); ++t) {
+    if (m.triangle_region[t] == region) ids.push_back(int(t));
+  }
+  return ids;
+}
+
+std::size_t interior_nodes(const TriangleMesh& m, int region) {
+  std::size_t n = 0;
+  for (const auto& o : m.node_origin) n += o.kind == NodeOrigin::Kind::interior && o.id == region;
+  return n;
+}
+
+// V - E + F of one region's triangles.
+long euler_characteristic(const TriangleMesh& m, int region) {
+  std::set<int> nodes;
+  std::set<std::pair<int, int>> edges;
+  long faces = 0;
+  for (int t : triangles_of(m, region)) {
+    const auto& tr = m.triangles[std::size_t(t)];
+    ++faces;
+    for (int k = 0; k < 3; ++k) {
+      nodes.insert(tr[std::size_t(k)]);
+      edges.insert(std::minmax(tr[std::size_t(k)], tr[std::size_t((k + 1) % 3)]));
+    }
+  }
+  return long(nodes.size()) - long(edges.size()) + faces;
+}
+
+// ---------------------------------------------------------------------------------------------------------
+// Tiny regions with exact counts. A cylinder of radius 1000 mm on 1024 columns is flat to 1e-4 over these
+// few cells, and its square cells make index space and 3D agree up to scale.
+
+constexpr int kWide = 1024, kRows = 64;
+
+Case hole_around(std::vector<Vec2> loop, double edge_mm) {
+  return Case(square_cell_cylinder(1000.0, kWide, kRows),
+              lines_on(kWide, kRows, {{"loop", "", true, std::move(loop), {}}},
+                       {named({500, 5}, "outside", RegionRole::hole)}, edge_mm));
+}
+
+TEST(MesherTiny, SquareOfFourNodesGivesTwoTriangles) {
+  const double cell = 2 * std::numbers::pi * 1000.0 / kWide;
+  Case c = hole_around({{500, 20}, {510, 20}, {510, 30}, {500, 30}}, 10 * cell * 1.001);
+  for (auto mode : {ConstructionMode::planar, ConstructionMode::rotative}) {
+    MesherOptions o;
+    o.mode = mode;
+    o.flip_edges = false;
+    o.smoothing_iterations = 0;
+    const RegionMesher m(c.map, *c.surface, o);
+    const int inner = c.map.region_at_cell(505, 25);
+    EXPECT_EQ(triangles_of(m.mesh(), inner).size(), 2U) << to_string(mode);
+    EXPECT_EQ(interior_nodes(m.mesh(), inner), 0U);
+    EXPECT_EQ(m.mesh().node_count(), 4U);
+    EXPECT_TRUE(mesh_problems(m.mesh(), c.map, *c.surface).empty());
+  }
+}
+
+TEST(MesherTiny, RegularHexagonGetsItsCentreAndSixEquilateralTriangles) {
+  const double cell = 2 * std::numbers::pi * 1000.0 / kWide;
+  const double s = 8.0, h = s * std::sqrt(3.0) / 2;
+  const Vec2 o(500, 30);
+  Case c = hole_around({o + Vec2(s, 0), o + Vec2(s / 2, h), o + Vec2(-s / 2, h), o + Vec2(-s, 0),
+                        o + Vec2(-s / 2, -h), o + Vec2(s / 2, -h)},
+                       s * cell * 1.001);
+  MesherOptions opt;
+  opt.mode = ConstructionMode::planar;
+  opt.flip_edges = false;
+  opt.smoothing_iterations = 0;
+  const RegionMesher m(c.map, *c.surface, opt);
+  const int inner = c.map.region_at_cell(500, 30);
+  const auto tris = triangles_of(m.mesh(), inner);
+  ASSERT_EQ(tris.size(), 6U);
+  ASSERT_EQ(interior_nodes(m.mesh(), inner), 1U);
+  const Vec2 centre = m.mesh().uv.back();
+  // The ideal side is the target, 0.1 % over the boundary chord here: R stands that much higher.
+  EXPECT_NEAR(centre.x(), o.x(), 1e-6);
+  EXPECT_NEAR(centre.y(), o.y(), 0.02);
+  EXPECT_GT(measure_quality(m.mesh(), tris).gamma_min, 0.999);
+  EXPECT_EQ(m.reports()[std::size_t(inner)].chose_r, 1U);
+  EXPECT_EQ(m.reports()[std::size_t(inner)].chose_s, 5U);
+}
+
+TEST(MesherTiny, RectangleOfThreeSquaresGetsOneNodeInside) {
+  const double cell = 2 * std::numbers::pi * 1000.0 / kWide;
+  // 3 x 1 squares of 6 cells: 8 boundary nodes. R over a long side would crowd the opposite side; over a
+  // short side it fits: one node inside, and Euler's T = 2 I + B - 2 = 8.
+  Case c = hole_around({{500, 20}, {518, 20}, {518, 26}, {500, 26}}, 6 * cell * 1.001);
+  MesherOptions o;
+  o.flip_edges = false;
+  o.smoothing_iterations = 0;
+  for (std::uint64_t seed : {1, 2, 3}) {
+    o.seed = seed;
+    const RegionMesher m(c.map, *c.surface, o);
+    const int inner = c.map.region_at_cell(509, 23);
+    const std::size_t t = triangles_of(m.mesh(), inner).size(), i = interior_nodes(m.mesh(), inner);
+    EXPECT_EQ(long(t), 2 * long(i) + 8 - 2) << "seed " << seed;
+    EXPECT_LE(i, 2U);
+    EXPECT_GT(measure_quality(m.mesh(), inner).gamma_min, 0.5);
+  }
+}
+
+TEST(MesherTiny, EulerHoldsForADiscOfManyTriangles) {
+  Case c = hole_around({{480, 10}, {560, 10}, {560, 54}, {480, 54}}, 12.0);
+  for (auto mode : {ConstructionMode::planar, ConstructionMode::rotative}) {
+    MesherOptions o;
+    o.mode = mode;
+    const RegionMesher m(c.map, *c.surface, o);
+    const int inner = c.map.region_at_cell(520, 30);
+    EXPECT_EQ(euler_characteristic(m.mesh(), inner), 1) << to_string(mode);
+    EXPECT_GT(triangles_of(m.mesh(), inner).size(), 200U);
+    EXPECT_TRUE(mesh_problems(m.mesh(), c.map, *c.surface).empty());
+    const QualitySummary q = measure_quality(m.mesh(), inner);
+    EXPECT_GT(q.gamma_mean, 0.95) << to_string(mode);
+    EXPECT_GT(q.share_gamma_above_0_9, 0.9) << to_string(mode);
+    EXPECT_GT(q.gamma_min, 0.3) << to_string(mode);
+    EXPECT_GT(q.min_angle_deg, 15.0) << to_string(mode);
+    EXPECT_GT(q.edge_conformance, 0.95) << to_string(mode);
+  }
+}
+
+TEST(MesherTiny, CollapsedRegionSaysWhyAndNamesIt) {
+  // Two strokes from the same point to the same point, a hair apart: at a coarse edge both become the
+  // same single chord, and the thin region between them has nothing to mesh.
+  Case c(square_cell_cylinder(1000.0, kWide, kRows),
+         lines_on(kWide, kRows,
+                  {{"a", "", false, {{500, 20}, {520, 20}}, {}},
+                   {"b", "", false, {{500, 20}, {510, 20.6}, {520, 20}}, {}}},
+                  {named({510, 20.3}, "sliver")}, 200.0));
+  const RegionMesher m(c.map, *c.surface);
+  const auto& rep = m.reports()[std::size_t(c.region("sliver"))];
+  EXPECT_FALSE(rep.meshed);
+  EXPECT_EQ(rep.failure,
+            fmt::format("region 'sliver' (id {}): its boundary collapses at this edge length (two "
+                        "of its segments get the same nodes); give it a smaller edge length",
+                        c.region("sliver")));
+  const auto problems = mesh_problems(m.mesh(), c.map, *c.surface, {c.region("sliver")});
+  EXPECT_TRUE(problems.empty()) << problems.front();
+}
+
+// ---------------------------------------------------------------------------------------------------------
+// The Figure 5 rule and the front's components.
+
+TEST(Figure5, TakesSOnlyWhereRWouldBe) {
+  const Vec3 a(0, 0, 0), b(1, 0, 0), r(0.5, std::sqrt(3.0) / 2, 0);
+  const double h = r.y();
+  auto at = [&](double off, double height) { return Vec3(0.5 + off, height, 0); };
+  EXPECT_TRUE(figure5_prefers_s(a, b, r, at(0, h), 0.8, 0.4));
+  EXPECT_TRUE(figure5_prefers_s(a, b, r, at(0, 0.8 * h), 0.8, 0.4));    // lowest of the band
+  EXPECT_FALSE(figure5_prefers_s(a, b, r, at(0, 0.79 * h), 0.8, 0.4));  // too low: a flat triangle
+  EXPECT_TRUE(figure5_prefers_s(a, b, r, at(0, 1.25 * h), 0.8, 0.4));   // highest of the band
+  EXPECT_FALSE(figure5_prefers_s(a, b, r, at(0, 1.26 * h), 0.8, 0.4));  // too high: a tall triangle
+  EXPECT_TRUE(figure5_prefers_s(a, b, r, at(0.4, h), 0.8, 0.4));        // 0.4 |AB| off the bisector
+  EXPECT_FALSE(figure5_prefers_s(a, b, r, at(-0.41, h), 0.8, 0.4));
+  // In 3D the offset counts out of the plane too.
+  EXPECT_FALSE(figure5_prefers_s(a, b, r, Vec3(0.5, h, 0.41), 0.8, 0.4));
+  EXPECT_TRUE(figure5_prefers_s(a, b, r, Vec3(0.5, h, 0.39), 0.8, 0.4));
+}
+
+// ---------------------------------------------------------------------------------------------------------
+// The head: every region meshed into one conforming mesh.
+
+struct Head {
+  ScanGrid scan;
+  LineSet lines;
+  GridSurface surface;
+  RegionMap map;
+  Head()
+      : scan(sim::ideal_scan(sim::make_head_figure(), {})),
+        lines(sim::head_default_lines({}, scan.metadata(), scan.n_angle(), scan.n_height())),
+        surface(scan),
+        map(decompose_regions(lines, &scan, &surface)) {}
+  int region(const std::string& name) const { return map.find_region(name)->id; }
+};
+
+const Head& head() {
+  static const Head h;
+  return h;
+}
+
+TEST(MesherHead, BothModesGiveOneConformingMesh) {
+  const Head& h = head();
+  for (auto mode : {ConstructionMode::planar, ConstructionMode::rotative}) {
+    MesherOptions o;
+    o.mode = mode;
+    o.trace_front = true;
+    const RegionMesher m(h.map, h.surface, o);
+    const TriangleMesh& mesh = m.mesh();
+    const auto problems = mesh_problems(mesh, h.map, h.surface, {}, false);
+    EXPECT_TRUE(problems.empty()) << to_string(mode) << ": " << problems.size() << " problems, first "
+                                  << (problems.empty() ? "" : problems.front());
+    if (mode == ConstructionMode::rotative) {
+      // Facing into the surface happens only where the scan itself steps (the occluded underside of the
+      // nose, behind the ears), and rarely.
+      std::size_t inward = 0, inward_elsewhere = 0;
+      for (std::size_t t = 0; t < mesh.triangles.size(); ++t) {
+        if (testing::faces_outward(mesh, h.surface, t)) continue;
+        ++inward;
+        const std::string& name = h.map.regions[std::size_t(mesh.triangle_region[t])].name;
+        inward_elsewhere += name != "nose" && name != "ear-left" && name != "ear-right";
+      }
+      EXPECT_LT(double(inward), 0.01 * double(mesh.triangle_count()));
+      EXPECT_LT(double(inward_elsewhere), 0.002 * double(mesh.triangle_count()));
+    }
+    EXPECT_GT(mesh.triangle_count(), 5000U);
+    EXPECT_LT(mesh.triangle_count(), 30000U);
+    std::size_t split = 0;
+    for (const Region& r : h.map.regions) {
+      const auto& rep = m.reports()[std::size_t(r.id)];
+      const bool meshed = !r.is_void && r.role != RegionRole::hole;
+      EXPECT_EQ(rep.meshed, meshed) << r.name << ": " << rep.failure;
+      EXPECT_TRUE(rep.failure.empty()) << rep.failure;
+      if (!meshed) {
+        EXPECT_TRUE(triangles_of(mesh, r.id).empty());
+        continue;
+      }
+      EXPECT_EQ(rep.triangles, triangles_of(mesh, r.id).size());
+      EXPECT_EQ(rep.chose_r + rep.chose_s, rep.triangles);
+      EXPECT_EQ(rep.steps, rep.triangles);
+      // A region with k boundary cycles is a sphere with k discs cut out: V - E + F = 2 - k.
+      EXPECT_EQ(euler_characteristic(mesh, r.id), 2 - long(r.boundaries.size())) << r.name;
+      split += rep.max_front_parts > r.boundaries.size();
+    }
+    EXPECT_GT(split, 0U) << "no front ever split into parts";
+    // Every animation line is a chain of mesh edges carrying its line id.
+    std::map<std::pair<int, int>, int> line_of;
+    for (const MeshEdge& e : mesh.edges) line_of[{e.a, e.b}] = e.line;
+    for (std::size_t s = 0; s < h.map.segments.size(); ++s) {
+      const Segment& seg = h.map.segments[s];
+      if (seg.kind != SegmentKind::line || mesh.segment_nodes[s].empty()) continue;
+      const auto& chain = mesh.segment_nodes[s];
+      for (std::size_t i = 0; i + 1 < chain.size(); ++i) {
+        EXPECT_EQ(line_of[std::minmax(chain[i], chain[i + 1])], seg.lines.front());
+      }
+    }
+    // Each triangle's region is the region its centroid lies in (but for a few along curved lines, where
+    // the chord cuts the corner).
+    std::size_t agree = 0;
+    for (std::size_t t = 0; t < mesh.triangles.size(); ++t) {
+      const auto& tr = mesh.triangles[t];
+      const double ref = mesh.uv[std::size_t(tr[0])].x();
+      const Vec2 c = (mesh.uv_near(tr[0], ref) + mesh.uv_near(tr[1], ref) + mesh.uv_near(tr[2], ref)) / 3.0;
+      const int iu = int(std::lround(c.x())) % h.map.n_angle, iv = int(std::lround(c.y()));
+      agree += h.map.region_at_cell(iu, iv) == mesh.triangle_region[t];
+    }
+    EXPECT_GT(double(agree) / double(mesh.triangle_count()), 0.97) << to_string(mode);
+  }
+}
+
+TEST(MesherHead, BoundaryNodesAreTheInitializedOnesExactly) {
+  const Head& h = head();
+  const RegionMesher m(h.map, h.surface);
+  const BoundaryNodes& b = m.boundary();
+  for (std::size_t s = 0; s < h.map.segments.size(); ++s) {
+    const auto& chain = m.mesh().segment_nodes[s];
+    ASSERT_EQ(chain.size(), b.segments[s].uv.size()) << "segment " << s;
+    for (std::size_t i = 0; i < chain.size(); ++i) {
+      EXPECT_EQ(m.mesh().xyz[std::size_t(chain[i])], b.segments[s].xyz[i]);
+    }
+  }
+}
+
+TEST(MesherHead, SameSeedGivesTheSameMeshBitForBit) {
+  const Head& h = head();
+  MesherOptions o;
+  o.seed = 7;
+  const RegionMesher a(h.map, h.surface, o), b(h.map, h.surface, o);
+  EXPECT_EQ(a.mesh().uv, b.mesh().uv);
+  EXPECT_EQ(a.mesh().xyz, b.mesh().xyz);
+  EXPECT_EQ(a.mesh().triangles, b.mesh().triangles);
+  o.seed = 8;
+  const RegionMesher c(h.map, h.surface, o);
+  EXPECT_NE(a.mesh().triangles, c.mesh().triangles);
+  EXPECT_TRUE(mesh_problems(c.mesh(), h.map, h.surface, {}, false).empty());
+}
+
+TEST(MesherHead, RemeshingOneRegionLeavesEveryOtherBitIdentical) {
+  const Head& h = head();
+  RegionMesher m(h.map, h.surface);
+  std::vector<std::vector<std::array<Vec2, 3>>> before;
+  for (const Region& r : h.map.regions) before.push_back(m.region_triangles(r.id));
+  const int chin = h.region("chin");
+  RegionPlan plan = m.plan(chin);
+  plan.seed += 1;
+  m.remesh_region(chin, plan);
+  EXPECT_NE(m.region_triangles(chin), before[std::size_t(chin)]);
+  const std::size_t coarse = m.reports()[std::size_t(chin)].triangles;
+  plan.target_edge_mm = 2.0;  // from 4: inside the region only, the boundary keeps its nodes
+  const auto& rep = m.remesh_region(chin, plan);
+  EXPECT_TRUE(rep.meshed) << rep.failure;
+  EXPECT_GT(rep.triangles, coarse * 2);
+  for (const Region& r : h.map.regions) {
+    if (r.id != chin) {
+      EXPECT_EQ(m.region_triangles(r.id), before[std::size_t(r.id)]) << r.name;
+    }
+  }
+  EXPECT_TRUE(mesh_problems(m.mesh(), h.map, h.surface, {}, false).empty());
+}
+
+TEST(MesherHead, RemeshRefusesHolesAndBadEdgeLengths) {
+  const Head& h = head();
+  RegionMesher m(h.map, h.surface);
+  try {
+    m.remesh_region(h.region("mouth"), m.plan(h.region("mouth")));
+    FAIL() << "a hole was remeshed";
+  } catch (const ArgumentError& e) {
+    EXPECT_STREQ(e.what(), "region 'mouth' is a hole: it is not meshed");
+  }
+  RegionPlan plan = m.plan(h.region("nose"));
+  plan.target_edge_mm = 0;
+  try {
+    m.remesh_region(h.region("nose"), plan);
+    FAIL() << "a zero edge length was taken";
+  } catch (const ArgumentError& e) {
+    EXPECT_STREQ(e.what(), "region 'nose': edge length must be positive (got 0)");
+  }
+}
+
+// The paper's result: the rotative construction is clearly better than 2d where the surface is steep.
+TEST(MesherHead, RotativeBeatsPlanarOnTheNoseAndChin) {
+  const Head& h = head();
+  MesherOptions o;  // the paper's method as it is: no clean-up after the front
+  o.flip_edges = false;
+  o.smoothing_iterations = 0;
+  o.mode = ConstructionMode::planar;
+  const RegionMesher flat(h.map, h.surface, o);
+  o.mode = ConstructionMode::rotative;
+  const RegionMesher rot(h.map, h.surface, o);
+  for (const char* name : {"nose", "chin"}) {
+    const QualitySummary a = measure_quality(flat.mesh(), h.region(name));
+    const QualitySummary b = measure_quality(rot.mesh(), h.region(name));
+    EXPECT_GT(b.gamma_mean, a.gamma_mean + 0.1) << name;
+    EXPECT_GT(b.share_gamma_above_0_9, a.share_gamma_above_0_9 + 0.2) << name;
+    EXPECT_GT(b.edge_conformance, a.edge_conformance) << name;
+  }
+}
+
+// ---------------------------------------------------------------------------------------------------------
+// A steep analytic ridge (flanks at up to ~66 degrees to the cylinder) and the seam.
+
+std::unique_ptr<Surface> ridge(int n_angle, int n_height) {
+  GridMetadata m;
+  m.height_step_mm = 2 * std::numbers::pi * 100.0 / n_angle;
+  RadialFunction f;
+  f.eval = [](double theta, double) -> std::optional<std::array<double, 6>> {
+    constexpr double kAmp = 40.0, kSigma = 0.06;
+    double d = std::remainder(theta - std::numbers::pi, 2 * std::numbers::pi);
+    const double g = std::exp(-d * d / (2 * kSigma * kSigma));
+    const double s2 = kSigma * kSigma;
+    return std::array<double, 6>{
+        100.0 + kAmp * g, -kAmp * g * d / s2, 0.0, kAmp * g * (d * d / (s2 * s2) - 1.0 / s2), 0.0, 0.0};
+  };
+  return std::make_unique<AnalyticSurface>(std::move(f), n_angle, n_height, m);
+}
+
+TEST(MesherSteep, RotativeBeatsPlanarOnASteepRidge) {
+  constexpr int kN = 256;
+  Case c(ridge(kN, 128),
+         lines_on(kN, 128, {{"box", "", true, {{98, 20}, {158, 20}, {158, 108}, {98, 108}}, {}}},
+                  {named({128, 64}, "ridge"), named({10, 64}, "rest", RegionRole::hole)}, 4.0));
+  MesherOptions o;
+  o.flip_edges = false;
+  o.smoothing_iterations = 0;
+  o.mode = ConstructionMode::planar;
+  const RegionMesher flat(*&c.map, *c.surface, o);
+  o.mode = ConstructionMode::rotative;
+  const RegionMesher rot(c.map, *c.surface, o);
+  const int id = c.region("ridge");
+  const QualitySummary a = measure_quality(flat.mesh(), id), b = measure_quality(rot.mesh(), id);
+  EXPECT_TRUE(mesh_problems(flat.mesh(), c.map, *c.surface, {}, false).empty());
+  EXPECT_TRUE(mesh_problems(rot.mesh(), c.map, *c.surface).empty());
+  EXPECT_GT(b.gamma_mean, a.gamma_mean + 0.1);
+  EXPECT_GT(b.share_gamma_above_0_9, 2 * a.share_gamma_above_0_9);
+  EXPECT_GT(b.edge_conformance, a.edge_conformance + 0.2);
+}
+
+TEST(MesherSeam, NothingShowsAtTheSeam) {
+  // No lines: one band region around the whole cylinder, between the bottom and top rows.
+  constexpr int kN = 128;
+  Case c(square_cell_cylinder(100.0, kN, 64), lines_on(kN, 64, {}, {}, 6.0));
+  const RegionMesher m(c.map, *c.surface);
+  const TriangleMesh& mesh = m.mesh();
+  EXPECT_TRUE(mesh_problems(mesh, c.map, *c.surface).empty());
+  EXPECT_EQ(euler_characteristic(mesh, 0), 0);  // a band: two boundary cycles
+  // Triangles within two edge lengths (in 3D) of the seam's meridian against all of them.
+  const double cell = 2 * std::numbers::pi * 100.0 / kN;
+  const double reach = 2 * 6.0 / cell;  // two edge lengths in columns
+  std::vector<int> near, crossing;
+  for (std::size_t t = 0; t < mesh.triangles.size(); ++t) {
+    const auto& tr = mesh.triangles[t];
+    bool is_near = false;
+    double lo = 1e9, hi = -1e9;
+    for (int k : tr) {
+      const double u = mesh.uv[std::size_t(k)].x();
+      is_near = is_near || std::min(u, kN - u) < reach;
+      lo = std::min(lo, u);
+      hi = std::max(hi, u);
+    }
+    if (is_near) near.push_back(int(t));
+    if (hi - lo > kN / 2.0) crossing.push_back(int(t));
+  }
+  const QualitySummary all = measure_quality(mesh), seam = measure_quality(mesh, near);
+  EXPECT_GT(crossing.size(), 5U) << "triangles must span the seam";
+  EXPECT_GT(seam.gamma_mean, all.gamma_mean - 0.02);
+  EXPECT_GT(seam.share_gamma_above_0_9, all.share_gamma_above_0_9 - 0.05);
+  EXPECT_GE(seam.gamma_min, 0.3);
+  // No line of edges along the seam: no interior node sits on it.
+  std::size_t on_seam = 0;
+  for (std::size_t i = 0; i < mesh.node_count(); ++i) {
+    const double u = mesh.uv[i].x();
+    on_seam += mesh.node_origin[i].kind == NodeOrigin::Kind::interior && std::min(u, kN - u) < 1e-6;
+  }
+  EXPECT_EQ(on_seam, 0U);
+}
+
+}  // namespace
+}  // namespace scanmesh::meshing
