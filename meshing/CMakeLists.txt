@@ -16,8 +16,9 @@ scanmesh_library(scanmesh_meshing
     src/mesh_io.cpp
     src/mesh_picture.cpp
     src/mesh_edit.cpp
+    src/mesh_job.cpp
   PUBLIC_DEPS scanmesh_grid
-  PRIVATE_DEPS CGAL::CGAL fmt::fmt)
+  PRIVATE_DEPS CGAL::CGAL fmt::fmt nlohmann_json::nlohmann_json)
 
 # CGAL's arrangement iterators downcast its DCEL records in a way UBSan's vptr check rejects (inside CGAL's
 # own headers); every other sanitizer check stays on for this module.

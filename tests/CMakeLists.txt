@@ -46,6 +46,7 @@ scanmesh_test(meshing_tests
     meshing/mesh_edit_test.cpp
     meshing/mesher_test.cpp
     meshing/front_test.cpp
+    meshing/mesh_job_test.cpp
   DEPS scanmesh_meshing scanmesh_sim fmt::fmt)
 
 # The front is internal to the mesher; its own rules are tested directly.

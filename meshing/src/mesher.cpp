@@ -830,6 +830,10 @@ void RegionMesher::State::assemble() {
   for (const RegionPart& part : parts) reports.push_back(part.report);
 }
 
+RegionPlan default_plan(const Region& region, const MesherOptions& options) {
+  return {options.mode, splitmix(region.seed ^ splitmix(options.seed)), region.target_edge_mm};
+}
+
 RegionMesher::RegionMesher(const RegionMap& map, const Surface& surface, const MesherOptions& options)
     : state_(std::make_unique<State>()) {
   State& st = *state_;
@@ -846,7 +850,7 @@ RegionMesher::RegionMesher(const RegionMap& map, const Surface& surface, const M
   st.plans.resize(map.regions.size());
   for (std::size_t r = 0; r < map.regions.size(); ++r) {
     const Region& reg = map.regions[r];
-    st.plans[r] = {options.mode, splitmix(reg.seed ^ splitmix(options.seed)), reg.target_edge_mm};
+    st.plans[r] = default_plan(reg, options);
   }
   for (const auto& [r, plan] : options.plans) {
     if (r < 0 || std::size_t(r) >= map.regions.size())

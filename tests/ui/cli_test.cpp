@@ -4,6 +4,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <nlohmann/json.hpp>
 #include <sstream>
 
@@ -37,8 +38,15 @@ void expect_one_line_error(const Result& r, int code, const std::string& words) 
 }
 
 TEST(Cli, EveryVerbHasHelp) {
-  for (const auto& verb : std::vector<std::vector<std::string>>{
-           {"figure", "list"}, {"sim", "ideal-scan"}, {"scan-info"}, {"convert"}, {"preview"}, {"demo"}}) {
+  for (const auto& verb : std::vector<std::vector<std::string>>{{"figure", "list"},
+                                                                {"sim", "ideal-scan"},
+                                                                {"scan-info"},
+                                                                {"convert"},
+                                                                {"preview"},
+                                                                {"demo"},
+                                                                {"regions"},
+                                                                {"mesh"},
+                                                                {"remesh"}}) {
     auto args = verb;
     args.push_back("--help");
     const Result r = run(args);
@@ -47,7 +55,8 @@ TEST(Cli, EveryVerbHasHelp) {
     EXPECT_NE(r.out.find("Usage"), std::string::npos) << r.out;
   }
   const Result top = run({"--help"});
-  for (const char* verb : {"figure", "sim", "scan-info", "convert", "preview", "demo"}) {
+  for (const char* verb :
+       {"figure", "sim", "scan-info", "convert", "preview", "demo", "regions", "mesh", "remesh"}) {
     EXPECT_NE(top.out.find(verb), std::string::npos) << verb;
   }
 }
@@ -207,12 +216,124 @@ TEST(Cli, DemoWritesEveryResult) {
   const Result r = run({"demo", "-o", dir.string()});
   ASSERT_EQ(r.code, kExitOk) << r.err;
   for (const char* f : {"head.scan", "head.echo", "head.lines.json", "head-preview.png", "head-lines.png",
-                        "head-regions.png"}) {
+                        "head-regions.png", "mesh/mesh.obj", "mesh/mesh.json", "mesh/mesh-quality.png"}) {
     EXPECT_TRUE(std::filesystem::exists(dir / f)) << f;
     EXPECT_NE(r.out.find(f), std::string::npos) << f;
   }
   const ScanGrid g = load_scan(dir / "head.scan");
   EXPECT_GT(g.valid_share(), 0.3);
+  EXPECT_NE(r.out.find("whole mesh"), std::string::npos);
+  const auto summary = nlohmann::json::parse(std::ifstream(dir / "mesh" / "mesh.json"));
+  EXPECT_GT(summary["summary"]["total"]["triangles"].get<int>(), 5000);
+}
+
+// A cylinder with a square drawn on it: the square's inside and the band around it.
+struct MeshFixture {
+  std::filesystem::path dir;
+  explicit MeshFixture(const std::string& name) : dir(testing::temp_dir(name)) {
+    GridMetadata meta;
+    meta.height_step_mm = 2 * 3.141592653589793 * 100.0 / 64;
+    save_scan(AnalyticSurface::cylinder(100.0, 64, 48, meta).sample(), dir / "c.scan");
+    LineSet lines;
+    lines.n_angle = 64;
+    lines.n_height = 48;
+    lines.lines.push_back({"square", "", true, {{20, 14}, {40, 14}, {40, 34}, {20, 34}}, {}});
+    lines.regions.push_back({Vec2(30, 24), "patch", 4.0, std::nullopt, std::nullopt, std::nullopt});
+    lines.regions.push_back({Vec2(5, 5), "band", 8.0, std::nullopt, std::nullopt, std::nullopt});
+    save_line_set(lines, dir / "l.json");
+  }
+  std::string scan() const { return (dir / "c.scan").string(); }
+  std::string lines() const { return (dir / "l.json").string(); }
+  std::string out() const { return (dir / "out").string(); }
+};
+
+std::map<std::string, int> groups_of(const std::filesystem::path& obj) {
+  std::map<std::string, int> faces;
+  std::ifstream in(obj);
+  std::string line, group;
+  while (std::getline(in, line)) {
+    if (line.rfind("g ", 0) == 0) group = line.substr(2);
+    if (line.rfind("f ", 0) == 0) ++faces[group];
+  }
+  return faces;
+}
+
+TEST(Cli, MeshWritesObjSummaryAndPicture) {
+  const MeshFixture f("cli-mesh");
+  const Result r = run({"mesh", f.scan(), f.lines(), "-o", f.out(), "--seed", "3"});
+  ASSERT_EQ(r.code, kExitOk) << r.err;
+  for (const char* name : {"mesh.obj", "mesh.json", "mesh-quality.png"}) {
+    EXPECT_TRUE(std::filesystem::exists(std::filesystem::path(f.out()) / name)) << name;
+  }
+  EXPECT_NE(r.out.find("patch"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("band"), std::string::npos) << r.out;
+  const auto doc = nlohmann::json::parse(std::ifstream(std::filesystem::path(f.out()) / "mesh.json"));
+  EXPECT_EQ(doc["job"]["seed"], 3);
+  EXPECT_EQ(doc["job"]["mode"], "rotative");
+  int triangles = 0;
+  for (const auto& region : doc["summary"]["regions"]) {
+    EXPECT_TRUE(region["meshed"].get<bool>()) << region["name"];
+    triangles += region["quality"]["triangles"].get<int>();
+    EXPECT_GT(region["quality"]["gamma_mean"].get<double>(), 0.9) << region["name"];
+  }
+  EXPECT_EQ(triangles, doc["summary"]["total"]["triangles"].get<int>());
+  const auto groups = groups_of(std::filesystem::path(f.out()) / "mesh.obj");
+  EXPECT_EQ(groups.size(), 2U);
+  EXPECT_EQ(groups.at("patch") + groups.at("band"), triangles);
+  // The same command again gives the same file, byte for byte.
+  const std::string first = testing::read_text(std::filesystem::path(f.out()) / "mesh.obj");
+  ASSERT_EQ(run({"mesh", f.scan(), f.lines(), "-o", f.out(), "--seed", "3"}).code, kExitOk);
+  EXPECT_EQ(testing::read_text(std::filesystem::path(f.out()) / "mesh.obj"), first);
+}
+
+TEST(Cli, RemeshChangesOnlyTheNamedRegion) {
+  const MeshFixture f("cli-remesh");
+  ASSERT_EQ(run({"mesh", f.scan(), f.lines(), "-o", f.out()}).code, kExitOk);
+  const auto before = groups_of(std::filesystem::path(f.out()) / "mesh.obj");
+  auto region_lines = [&](const std::string& group) {
+    // The group's faces as coordinate triples: what must stay identical.
+    std::vector<std::string> v, faces;
+    std::ifstream in(std::filesystem::path(f.out()) / "mesh.obj");
+    std::string line, g;
+    while (std::getline(in, line)) {
+      if (line.rfind("v ", 0) == 0) v.push_back(line);
+      if (line.rfind("g ", 0) == 0) g = line.substr(2);
+      if (line.rfind("f ", 0) == 0 && g == group) {
+        std::istringstream ss(line.substr(2));
+        std::string corner, face;
+        while (ss >> corner) face += v[std::size_t(std::stoi(corner.substr(0, corner.find('/'))) - 1)] + ";";
+        faces.push_back(face);
+      }
+    }
+    return faces;
+  };
+  const auto band_before = region_lines("band");
+  const Result r = run({"remesh", f.out(), "--region", "patch", "--edge", "2"});
+  ASSERT_EQ(r.code, kExitOk) << r.err;
+  EXPECT_NE(r.out.find("remeshing 'patch'"), std::string::npos) << r.out;
+  const auto after = groups_of(std::filesystem::path(f.out()) / "mesh.obj");
+  EXPECT_GT(after.at("patch"), 3 * before.at("patch"));
+  EXPECT_EQ(region_lines("band"), band_before);
+  const auto doc = nlohmann::json::parse(std::ifstream(std::filesystem::path(f.out()) / "mesh.json"));
+  EXPECT_EQ(doc["job"]["plans"]["patch"]["target_edge_mm"], 2.0);
+  // The saved plan is kept: another remesh of the band leaves the patch at 2 mm.
+  ASSERT_EQ(run({"remesh", f.out(), "--region", "band", "--seed", "9"}).code, kExitOk);
+  EXPECT_EQ(groups_of(std::filesystem::path(f.out()) / "mesh.obj").at("patch"), after.at("patch"));
+}
+
+TEST(Cli, MeshAndRemeshErrorsNameWhatIsWrong) {
+  const MeshFixture f("cli-mesh-bad");
+  expect_one_line_error(run({"mesh", f.scan(), f.lines(), "-o", f.out(), "--mode", "3d"}), kExitUsage,
+                        "--mode");
+  expect_one_line_error(run({"remesh", f.out(), "--region", "patch"}), kExitInput, "mesh.json");
+  ASSERT_EQ(run({"mesh", f.scan(), f.lines(), "-o", f.out()}).code, kExitOk);
+  expect_one_line_error(run({"remesh", f.out(), "--region", "patc"}), kExitUsage,
+                        "no region 'patc' in " + f.lines() + " (meshed regions: ");
+  expect_one_line_error(run({"remesh", f.out(), "--region", "patch", "--edge", "-1"}), kExitUsage, "--edge");
+  std::ofstream(std::filesystem::path(f.out()) / "mesh.json")
+      << R"({"format":"scanmesh-mesh","version":1,"job":{}})";
+  expect_one_line_error(run({"remesh", f.out(), "--region", "patch"}), kExitInput,
+                        "job: missing key \"scan\"");
 }
 
 }  // namespace

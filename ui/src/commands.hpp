@@ -1,9 +1,11 @@
 #pragma once
 // Verb registration: each group of verbs adds its subcommands to the application.
 #include <CLI/CLI.hpp>
+#include <filesystem>
 #include <functional>
 #include <iosfwd>
 
+#include "scanmesh/meshing/mesh_job.hpp"
 #include "scanmesh/meshing/regions.hpp"
 
 namespace scanmesh::ui {
@@ -20,9 +22,23 @@ using Action = std::function<void(CommandContext&)>;
 /// The region table and the diagnostics, as `scanmesh regions` prints them.
 void print_region_table(std::ostream& out, const meshing::RegionMap& map);
 
+/// What a mesh job wrote.
+struct MeshRunResult {
+  std::filesystem::path obj, summary, picture;
+  std::size_t triangles = 0;
+  std::size_t failed = 0;  ///< regions that could not be meshed
+};
+
+/// Loads the job's scan and lines, meshes them and writes mesh.obj, mesh.json (the job and its summary)
+/// and mesh-quality.png into `out_dir`, printing progress and the per-region table. Throws FileError for
+/// unreadable inputs, a line set with errors or an unwritable folder.
+MeshRunResult run_mesh_job(const meshing::MeshJob& job, const std::filesystem::path& out_dir,
+                           std::ostream& out);
+
 void add_grid_commands(CLI::App& app, Action& action);
 void add_sim_commands(CLI::App& app, Action& action);
 void add_region_commands(CLI::App& app, Action& action);
+void add_mesh_commands(CLI::App& app, Action& action);
 void add_demo_command(CLI::App& app, Action& action);
 
 }  // namespace scanmesh::ui

@@ -22,7 +22,7 @@ namespace scanmesh::ui {
 
 void add_demo_command(CLI::App& app, Action& action) {
   auto* cmd =
-      app.add_subcommand("demo", "Scan the simulated head and write the scan, its pictures and its lines");
+      app.add_subcommand("demo", "Scan the simulated head, decompose its animation lines and mesh it");
   auto dir = std::make_shared<std::string>("scanmesh-demo");
   cmd->add_option("-o,--output", *dir, "Folder for the results")->capture_default_str();
   cmd->callback([&action, dir] {
@@ -40,13 +40,13 @@ void add_demo_command(CLI::App& app, Action& action) {
       auto t = Clock::now();
       const sim::HeadParams params;
       const sim::FigureMesh head = sim::make_head_figure(params);
-      ctx.out << fmt::format("[1/5] built the procedural head: {} triangles ({:.0f} ms)\n",
+      ctx.out << fmt::format("[1/6] built the procedural head: {} triangles ({:.0f} ms)\n",
                              head.triangles.size(), ms(t));
 
       t = Clock::now();
       ScanGrid grid = sim::ideal_scan(head);
       grid.metadata().notes = "ideal scan of head";
-      ctx.out << fmt::format("[2/5] ideal scan {} x {}: {:.1f} % valid ({:.0f} ms)\n", grid.n_angle(),
+      ctx.out << fmt::format("[2/6] ideal scan {} x {}: {:.1f} % valid ({:.0f} ms)\n", grid.n_angle(),
                              grid.n_height(), 100.0 * grid.valid_share(), ms(t));
 
       t = Clock::now();
@@ -55,7 +55,7 @@ void add_demo_command(CLI::App& app, Action& action) {
       const auto losses = save_echo(grid, echo);
       const LineSet lines = sim::head_default_lines(params, grid.metadata(), grid.n_angle(), grid.n_height());
       save_line_set(lines, lines_path);
-      ctx.out << fmt::format("[3/5] saved the scan, its Echo export and {} default lines ({:.0f} ms)\n",
+      ctx.out << fmt::format("[3/6] saved the scan, its Echo export and {} default lines ({:.0f} ms)\n",
                              lines.lines.size(), ms(t));
       for (const auto& loss : losses) ctx.out << "      not in the Echo file: " << loss << "\n";
 
@@ -65,7 +65,7 @@ void add_demo_command(CLI::App& app, Action& action) {
       Image over = texture_image(grid);
       draw_line_set(over, lines, Rgb8{0, 170, 255});
       write_png(over, lined);
-      ctx.out << fmt::format("[4/5] wrote the pictures ({:.0f} ms)\n", ms(t));
+      ctx.out << fmt::format("[4/6] wrote the pictures ({:.0f} ms)\n", ms(t));
 
       t = Clock::now();
       const GridSurface surface(grid);
@@ -77,10 +77,16 @@ void add_demo_command(CLI::App& app, Action& action) {
       for (const auto& d : regions.diagnostics)
         warnings += d.severity == meshing::Diagnostic::Severity::warning;
       ctx.out << fmt::format(
-          "[5/5] regions: {} ({} holes), {} segments, {} warnings, {} errors ({:.0f} ms)\n\n",
+          "[5/6] regions: {} ({} holes), {} segments, {} warnings, {} errors ({:.0f} ms)\n\n",
           regions.regions.size(), holes, regions.segments.size(), warnings,
           regions.diagnostics.size() - warnings, ms(t));
       print_region_table(ctx.out, regions);
+
+      ctx.out << "\n[6/6] the animation mesh, rotative construction on the surface:\n";
+      meshing::MeshJob job;
+      job.scan = fs::absolute(scan).lexically_normal();
+      job.lines = fs::absolute(lines_path).lexically_normal();
+      const MeshRunResult mesh = run_mesh_job(job, out / "mesh", ctx.out);
       ctx.out << "\n";
       ctx.out << "Results:\n";
       for (const auto& [what, path] : {std::pair{"scan (native)", scan},
@@ -88,7 +94,10 @@ void add_demo_command(CLI::App& app, Action& action) {
                                        {"animation lines", lines_path},
                                        {"depth | texture preview", preview},
                                        {"lines over texture", lined},
-                                       {"regions", regions_png}}) {
+                                       {"regions", regions_png},
+                                       {"mesh (OBJ with UVs)", mesh.obj},
+                                       {"mesh job and summary", mesh.summary},
+                                       {"mesh quality picture", mesh.picture}}) {
         ctx.out << fmt::format("  {:<24} {}\n", what, fs::absolute(path).lexically_normal().string());
       }
     };

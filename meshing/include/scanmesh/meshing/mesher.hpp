@@ -88,6 +88,10 @@ struct RegionMeshReport {
 /// Euclidean space (index space with z = 0 for 2d, 3D for rotative).
 bool figure5_prefers_s(const Vec3& a, const Vec3& b, const Vec3& r, const Vec3& s, double l1, double l2);
 
+/// The plan a region gets unless told otherwise: the options' mode, the region's seed mixed with the
+/// options' seed, the region's target edge length.
+RegionPlan default_plan(const Region& region, const MesherOptions& options);
+
 /// Meshes every meshed region of `map` on `surface`; both are borrowed and must outlive the mesher.
 /// Keeps each region's part so one region can be remeshed, and nodes moved, afterwards.
 class RegionMesher {

@@ -1,0 +1,254 @@
+// `scanmesh mesh` and `scanmesh remesh`: the animation mesh of a scan, and one region of it again.
+#include <fmt/format.h>
+
+#include <chrono>
+#include <filesystem>
+#include <nlohmann/json.hpp>
+#include <ostream>
+
+#include "commands.hpp"
+#include "scanmesh/grid/atomic_file.hpp"
+#include "scanmesh/grid/error.hpp"
+#include "scanmesh/grid/grid_file.hpp"
+#include "scanmesh/grid/image.hpp"
+#include "scanmesh/grid/line_set.hpp"
+#include "scanmesh/grid/surface.hpp"
+#include "scanmesh/meshing/mesh_io.hpp"
+#include "scanmesh/meshing/mesh_job.hpp"
+#include "scanmesh/meshing/mesh_picture.hpp"
+#include "scanmesh/meshing/quality.hpp"
+
+namespace scanmesh::ui {
+namespace {
+
+namespace fs = std::filesystem;
+using meshing::ConstructionMode;
+using meshing::RegionMesher;
+using Clock = std::chrono::steady_clock;
+
+double ms_since(Clock::time_point t) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - t).count();
+}
+
+nlohmann::json quality_json(const meshing::QualitySummary& q) {
+  return {{"nodes", q.nodes},
+          {"triangles", q.triangles},
+          {"gamma_mean", q.gamma_mean},
+          {"gamma_min", q.gamma_min},
+          {"share_gamma_above_0_9", q.share_gamma_above_0_9},
+          {"min_angle_deg", q.min_angle_deg},
+          {"max_angle_deg", q.max_angle_deg},
+          {"edge_conformance", q.edge_conformance}};
+}
+
+nlohmann::json summary_json(const RegionMesher& m, const std::map<std::string, double>& stage_ms) {
+  using nlohmann::json;
+  json regions = json::array();
+  for (const auto& rep : m.reports()) {
+    const meshing::Region& r = m.map().regions[std::size_t(rep.region)];
+    json entry = {{"id", rep.region},
+                  {"name", rep.name},
+                  {"role", r.is_void ? "void" : to_string(r.role)},
+                  {"meshed", rep.meshed}};
+    if (!rep.failure.empty()) entry["failure"] = rep.failure;
+    if (rep.meshed) {
+      entry["mode"] = meshing::to_string(rep.plan.mode);
+      entry["seed"] = rep.plan.seed;
+      entry["target_edge_mm"] = rep.plan.target_edge_mm;
+      entry["new_nodes"] = rep.nodes;
+      entry["quality"] = quality_json(meshing::measure_quality(m.mesh(), rep.region));
+      entry["front"] = {{"steps", rep.steps},           {"chose_r", rep.chose_r},
+                        {"chose_s", rep.chose_s},       {"r_not_built", rep.r_not_built},
+                        {"r_died", rep.r_died},         {"r_too_close", rep.r_too_close},
+                        {"r_captured", rep.r_captured}, {"r_over_tolerance", rep.r_over_tolerance},
+                        {"r_lowered", rep.r_lowered},   {"r_planar", rep.r_planar},
+                        {"s_forced", rep.s_forced},     {"front_joins", rep.front_joins},
+                        {"flips", rep.flips},           {"smoothing_moves", rep.smoothing_moves}};
+      entry["ms"] = rep.seconds * 1e3;
+    }
+    regions.push_back(entry);
+  }
+  return {{"regions", regions},
+          {"total", quality_json(meshing::measure_quality(m.mesh()))},
+          {"stages_ms", stage_ms}};
+}
+
+void print_mesh_table(std::ostream& out, const RegionMesher& m) {
+  out << fmt::format("{:>3}  {:<18} {:<8} {:>6} {:>7} {:>7} {:>6} {:>6} {:>7} {:>6} {:>7}\n", "id", "region",
+                     "mode", "edge", "nodes", "tris", "gamma", ">0.9", "min ang", "conf", "ms");
+  for (const auto& rep : m.reports()) {
+    if (!rep.meshed) {
+      if (!rep.failure.empty())
+        out << fmt::format("{:>3}  {:<18} not meshed: {}\n", rep.region, rep.name, rep.failure);
+      continue;
+    }
+    const auto q = meshing::measure_quality(m.mesh(), rep.region);
+    out << fmt::format(
+        "{:>3}  {:<18} {:<8} {:>6.1f} {:>7} {:>7} {:>6.3f} {:>5.0f}% {:>7.1f} {:>5.0f}% {:>7.1f}\n",
+        rep.region, rep.name, meshing::to_string(rep.plan.mode), rep.plan.target_edge_mm, q.nodes,
+        q.triangles, q.gamma_mean, 100 * q.share_gamma_above_0_9, q.min_angle_deg, 100 * q.edge_conformance,
+        rep.seconds * 1e3);
+  }
+  const auto q = meshing::measure_quality(m.mesh());
+  out << fmt::format("     {:<18} {:<8} {:>6} {:>7} {:>7} {:>6.3f} {:>5.0f}% {:>7.1f} {:>5.0f}%\n",
+                     "whole mesh", "", "", q.nodes, q.triangles, q.gamma_mean, 100 * q.share_gamma_above_0_9,
+                     q.min_angle_deg, 100 * q.edge_conformance);
+}
+
+}  // namespace
+
+MeshRunResult run_mesh_job(const meshing::MeshJob& job, const fs::path& out_dir, std::ostream& out) {
+  std::map<std::string, double> stage_ms;
+  auto t = Clock::now();
+  const ScanGrid grid = load_grid(job.scan);
+  const LineSet lines = load_line_set(job.lines);
+  if (lines.n_angle != grid.n_angle() || lines.n_height != grid.n_height()) {
+    throw FileError(job.lines,
+                    fmt::format("drawn on a {} x {} grid, but {} is {} x {}", lines.n_angle, lines.n_height,
+                                job.scan.string(), grid.n_angle(), grid.n_height()));
+  }
+  const GridSurface surface(grid);
+  stage_ms["load"] = ms_since(t);
+  t = Clock::now();
+  const meshing::RegionMap map = meshing::decompose_regions(lines, &grid, &surface);
+  stage_ms["regions"] = ms_since(t);
+  if (map.has_errors()) {
+    print_region_table(out, map);
+    throw FileError(job.lines, "the line set has errors (listed above)");
+  }
+  out << fmt::format("[1/3] {} regions from {} lines ({:.0f} ms)\n", map.regions.size(), lines.lines.size(),
+                     stage_ms["load"] + stage_ms["regions"]);
+  t = Clock::now();
+  meshing::MesherOptions options;
+  try {
+    options = job.options(map);
+  } catch (const ArgumentError& e) {
+    throw FileError(out_dir / "mesh.json", e.what());
+  }
+  const RegionMesher mesher(map, surface, options);
+  stage_ms["mesh"] = ms_since(t);
+  out << fmt::format("[2/3] meshed in {} mode: {} nodes, {} triangles ({:.0f} ms)\n", to_string(job.mode),
+                     mesher.mesh().node_count(), mesher.mesh().triangle_count(), stage_ms["mesh"]);
+
+  t = Clock::now();
+  std::error_code ec;
+  fs::create_directories(out_dir, ec);
+  if (ec) throw FileError(out_dir, "cannot create the output folder: " + ec.message());
+  MeshRunResult result;
+  result.obj = out_dir / "mesh.obj";
+  result.summary = out_dir / "mesh.json";
+  result.picture = out_dir / "mesh-quality.png";
+  std::vector<std::string> names;
+  for (const auto& r : map.regions) names.push_back(r.name);
+  meshing::write_obj(result.obj, mesher.mesh(), names);
+  const Image texture = texture_image(grid);
+  write_png(meshing::mesh_picture(mesher.mesh(), &texture, 2), result.picture);
+  stage_ms["write"] = ms_since(t);
+  nlohmann::json doc = {{"format", "scanmesh-mesh"},
+                        {"version", meshing::MeshJob::kFormatVersion},
+                        {"job", nlohmann::json::parse(meshing::mesh_job_json(job))},
+                        {"summary", summary_json(mesher, stage_ms)}};
+  atomic_write_file(result.summary, doc.dump(1) + "\n");
+  out << fmt::format("[3/3] wrote the mesh, its summary and its quality picture ({:.0f} ms)\n\n",
+                     stage_ms["write"]);
+  print_mesh_table(out, mesher);
+  for (const auto& rep : mesher.reports()) result.failed += !rep.failure.empty();
+  result.triangles = mesher.mesh().triangle_count();
+  return result;
+}
+
+void add_mesh_commands(CLI::App& app, Action& action) {
+  {
+    auto* cmd =
+        app.add_subcommand("mesh", "Mesh a scan along its animation lines: OBJ with UVs, summary, picture");
+    auto job = std::make_shared<meshing::MeshJob>();
+    auto scan = std::make_shared<std::string>(), lines = std::make_shared<std::string>();
+    auto dir = std::make_shared<std::string>(), mode = std::make_shared<std::string>("rotative");
+    auto raw = std::make_shared<bool>(false);
+    cmd->add_option("SCAN", *scan, "The scan (.scan or Echo)")->required();
+    cmd->add_option("LINES", *lines, "Its animation lines (JSON line set)")->required();
+    cmd->add_option("-o,--output", *dir, "Folder for mesh.obj, mesh.json and mesh-quality.png")->required();
+    cmd->add_option("--mode", *mode,
+                    "Construction of new nodes: 2d (index space) or rotative (on the surface)")
+        ->check(CLI::IsMember({"2d", "rotative"}))
+        ->capture_default_str();
+    cmd->add_option("--seed", job->seed, "Mixed into every region's seed; the same seed gives the same mesh")
+        ->capture_default_str();
+    cmd->add_flag("--no-cleanup", *raw,
+                  "Keep the advancing front's triangles as they are (no flips, no smoothing)");
+    cmd->callback([&action, job, scan, lines, dir, mode, raw] {
+      action = [job, scan, lines, dir, mode, raw](CommandContext& ctx) {
+        meshing::MeshJob j = *job;
+        j.scan = fs::absolute(*scan).lexically_normal();
+        j.lines = fs::absolute(*lines).lexically_normal();
+        j.mode = meshing::parse_construction_mode(*mode);
+        if (*raw) {
+          j.flip_edges = false;
+          j.smoothing_iterations = 0;
+        }
+        const MeshRunResult r = run_mesh_job(j, *dir, ctx.out);
+        ctx.out << fmt::format("\nmesh      {}\nsummary   {}\npicture   {}\n", r.obj.string(),
+                               r.summary.string(), r.picture.string());
+        if (r.failed > 0)
+          throw FileError(*lines, fmt::format("{} region(s) could not be meshed (listed above); the mesh has "
+                                              "holes there",
+                                              r.failed));
+      };
+    });
+  }
+  {
+    auto* cmd = app.add_subcommand(
+        "remesh", "Mesh one region of a saved mesh again; every other region stays as it is");
+    auto dir = std::make_shared<std::string>(), region = std::make_shared<std::string>();
+    auto seed = std::make_shared<std::optional<std::uint64_t>>();
+    auto edge = std::make_shared<std::optional<double>>();
+    auto mode = std::make_shared<std::optional<std::string>>();
+    cmd->add_option("OUT_DIR", *dir, "A folder written by `scanmesh mesh`")->required();
+    cmd->add_option("--region", *region, "The region's name (as `scanmesh regions` lists it)")->required();
+    cmd->add_option("--seed", *seed, "Another seed for the region's random front-edge choice");
+    cmd->add_option("--edge", *edge, "Another target edge length inside the region, mm")
+        ->check(CLI::PositiveNumber);
+    cmd->add_option("--mode", *mode, "Another construction mode for the region")
+        ->check(CLI::IsMember({"2d", "rotative"}));
+    cmd->callback([&action, dir, region, seed, edge, mode] {
+      action = [dir, region, seed, edge, mode](CommandContext& ctx) {
+        const fs::path summary = fs::path(*dir) / "mesh.json";
+        meshing::MeshJob job =
+            meshing::parse_mesh_job(read_file_text(summary, meshing::MeshJob::kMaxFileBytes), summary);
+        // The region's current plan: its saved one, or the default the job gives it.
+        const ScanGrid grid = load_grid(job.scan);
+        const LineSet lines = load_line_set(job.lines);
+        const GridSurface surface(grid);
+        const meshing::RegionMap map = meshing::decompose_regions(lines, &grid, &surface);
+        const meshing::Region* r = map.find_region(*region);
+        if (r == nullptr) {
+          std::string known;
+          for (const auto& x : map.regions) {
+            if (!x.is_void && x.role != RegionRole::hole) known += (known.empty() ? "" : ", ") + x.name;
+          }
+          throw ArgumentError(
+              fmt::format("no region '{}' in {} (meshed regions: {})", *region, job.lines.string(), known));
+        }
+        if (r->is_void || r->role == RegionRole::hole)
+          throw ArgumentError(
+              fmt::format("region '{}' is {}: it is not meshed", r->name, r->is_void ? "a void" : "a hole"));
+        meshing::RegionPlan plan =
+            job.plans.count(r->name) ? job.plans.at(r->name) : meshing::default_plan(*r, job.options(map));
+        if (*seed) plan.seed = **seed;
+        if (*edge) plan.target_edge_mm = **edge;
+        if (*mode) plan.mode = meshing::parse_construction_mode(**mode);
+        job.plans[r->name] = plan;
+        ctx.out << fmt::format(
+            "remeshing '{}' ({} mode, seed {}, edge {:.2f} mm); every other region stays as it is\n", r->name,
+            to_string(plan.mode), plan.seed, plan.target_edge_mm);
+        const MeshRunResult res = run_mesh_job(job, *dir, ctx.out);
+        ctx.out << fmt::format("\nmesh      {}\nsummary   {}\npicture   {}\n", res.obj.string(),
+                               res.summary.string(), res.picture.string());
+        if (res.failed > 0)
+          throw FileError(job.lines, fmt::format("{} region(s) could not be meshed", res.failed));
+      };
+    });
+  }
+}
+
+}  // namespace scanmesh::ui
