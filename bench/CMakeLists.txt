@@ -15,4 +15,4 @@ endfunction()
 
 scanmesh_bench(bench_grid SOURCES grid_bench.cpp DEPS scanmesh_grid)
 scanmesh_bench(bench_sim SOURCES sim_bench.cpp DEPS scanmesh_sim embree)
-scanmesh_bench(bench_meshing SOURCES meshing_bench.cpp DEPS scanmesh_meshing scanmesh_sim CGAL::CGAL)
+scanmesh_bench(bench_meshing SOURCES meshing_bench.cpp mesher_bench.cpp DEPS scanmesh_meshing scanmesh_sim CGAL::CGAL)

@@ -81,7 +81,7 @@ std::optional<RotativeResult> rotative_apex(const Surface& surface, const Surfac
       if (!(pm > std::min(p0, p1) && pm < std::max(p0, p1))) pm = 0.5 * (p0 + p1);
       const auto fm = offset(pm);
       if (!fm) break;
-      if (std::abs(*fm) < 1e-7 * height || std::abs(p1 - p0) < 1e-12) break;
+      if (std::abs(*fm) < 1e-5 * height || std::abs(p1 - p0) < 1e-9) break;
       if ((*fm <= 0.0) == (*f_lo <= 0.0)) {
         p0 = pm;
         f_lo = fm;

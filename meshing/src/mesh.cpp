@@ -2,7 +2,8 @@
 
 #include <algorithm>
 #include <cmath>
-#include <map>
+#include <cstdint>
+#include <unordered_map>
 #include <utility>
 
 namespace scanmesh::meshing {
@@ -14,12 +15,16 @@ Vec2 TriangleMesh::uv_near(int n, double ref_u) const noexcept {
 }
 
 void TriangleMesh::rebuild_edges() {
-  std::map<std::pair<int, int>, std::pair<int, int>> on_segment;  // (a, b) -> (segment, line)
+  auto key = [](int a, int b) { return (std::uint64_t(std::uint32_t(a)) << 32U) | std::uint32_t(b); };
+  std::unordered_map<std::uint64_t, std::pair<int, int>> on_segment;  // (a, b) -> (segment, line)
+  std::vector<std::pair<int, int>> chain_edges;
   for (std::size_t s = 0; s < segment_nodes.size(); ++s) {
     const auto& chain = segment_nodes[s];
     const int line = s < segment_line.size() ? segment_line[s] : -1;
     for (std::size_t i = 0; i + 1 < chain.size(); ++i) {
-      on_segment[std::minmax(chain[i], chain[i + 1])] = {int(s), line};
+      const auto [a, b] = std::minmax(chain[i], chain[i + 1]);
+      on_segment[key(a, b)] = {int(s), line};
+      chain_edges.emplace_back(a, b);
     }
   }
   std::vector<std::pair<int, int>> all;
@@ -27,15 +32,14 @@ void TriangleMesh::rebuild_edges() {
   for (const auto& t : triangles) {
     for (int k = 0; k < 3; ++k) all.push_back(std::minmax(t[std::size_t(k)], t[std::size_t((k + 1) % 3)]));
   }
-  for (const auto& [key, value] : on_segment)
-    all.push_back(key);  // chains along holes have no triangle on one side
+  all.insert(all.end(), chain_edges.begin(), chain_edges.end());  // a chain between two holes has no triangle
   std::sort(all.begin(), all.end());
   all.erase(std::unique(all.begin(), all.end()), all.end());
   edges.clear();
   edges.reserve(all.size());
   for (const auto& [a, b] : all) {
     MeshEdge e{a, b, -1, -1};
-    if (auto it = on_segment.find({a, b}); it != on_segment.end()) {
+    if (auto it = on_segment.find(key(a, b)); it != on_segment.end()) {
       e.segment = it->second.first;
       e.line = it->second.second;
     }

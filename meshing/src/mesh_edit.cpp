@@ -9,6 +9,8 @@
 #include <map>
 #include <optional>
 #include <set>
+#include <unordered_map>
+#include <unordered_set>
 #include <utility>
 
 #include "scanmesh/grid/error.hpp"
@@ -159,7 +161,8 @@ PolylinePoint nearest_on_polyline(const std::vector<Vec2>& points, const Vec2& q
   PolylinePoint best{points.front(), 0.0, HUGE_VAL};
   double t0 = 0.0;
   for (std::size_t i = 0; i + 1 < points.size(); ++i) {
-    const Vec2 a = points[i], b = points[i + 1];
+    const Vec2& a = points[i];
+    const Vec2& b = points[i + 1];
     const Vec2 ab = b - a;
     const double len = ab.norm();
     const double t1 = t0 + len;
@@ -239,7 +242,7 @@ void require_layout(const TriangleMesh& mesh) {
 }  // namespace
 
 MoveResult move_node(TriangleMesh& mesh, const RegionMap& map, const Surface& surface, int node,
-                     Vec2 target_uv) {
+                     const Vec2& target_uv) {
   require_layout(mesh);
   if (node < 0 || std::size_t(node) >= mesh.node_count()) {
     throw ArgumentError(
@@ -341,8 +344,8 @@ std::size_t smooth_mesh(TriangleMesh& mesh, const RegionMap& map, const Surface&
         const Vec2 to = here + step * (pulled - here);
         const Vec2 stored(wrap_u(to.x(), mesh.n_angle), to.y());
         const auto xyz = surface.position(stored.x(), stored.y());
-        if (!xyz || star.fault(surface, to, *xyz).first >= 0) continue;
-        if (star.min_gamma(to, *xyz) < before) continue;
+        if (!xyz || star.min_gamma(to, *xyz) < before) continue;  // the cheap test first
+        if (star.fault(surface, to, *xyz).first >= 0) continue;
         mesh.uv[n] = stored;
         mesh.xyz[n] = *xyz;
         ++moves;
@@ -360,7 +363,13 @@ std::size_t flip_edges(TriangleMesh& mesh, const Surface& surface, const FlipOpt
     throw ArgumentError("flip_edges: surface_tolerance_mm must not be negative");
   }
   using Key = std::pair<int, int>;
-  std::set<Key> on_segment;
+  struct KeyHash {
+    std::size_t operator()(const Key& k) const noexcept {
+      return std::hash<std::uint64_t>()((std::uint64_t(std::uint32_t(k.first)) << 32U) |
+                                        std::uint32_t(k.second));
+    }
+  };
+  std::unordered_set<Key, KeyHash> on_segment;
   for (const auto& chain : mesh.segment_nodes) {
     for (std::size_t i = 0; i + 1 < chain.size(); ++i) on_segment.insert(std::minmax(chain[i], chain[i + 1]));
   }
@@ -368,7 +377,8 @@ std::size_t flip_edges(TriangleMesh& mesh, const Surface& surface, const FlipOpt
     std::array<int, 2> tri{-1, -1};
     int uses = 0;  // more than 2: a non-manifold edge, never flipped
   };
-  std::map<Key, Pair> pairs;
+  std::unordered_map<Key, Pair, KeyHash> pairs;
+  pairs.reserve(mesh.triangles.size() * 2);
   for (std::size_t t = 0; t < mesh.triangles.size(); ++t) {
     const auto& tri = mesh.triangles[t];
     for (std::size_t k = 0; k < 3; ++k) {
@@ -392,6 +402,7 @@ std::size_t flip_edges(TriangleMesh& mesh, const Surface& surface, const FlipOpt
     for (const auto& [key, p] : pairs) {
       if (p.uses == 2 && !on_segment.contains(key)) keys.push_back(key);
     }
+    std::sort(keys.begin(), keys.end());  // a fixed order, whatever the hash table's
     for (const Key& key : keys) {
       const auto found = pairs.find(key);
       if (found == pairs.end() || found->second.uses != 2) continue;
@@ -412,15 +423,16 @@ std::size_t flip_edges(TriangleMesh& mesh, const Surface& surface, const FlipOpt
       const double ref = mesh.uv[std::size_t(a)].x();
       const auto uv = [&](int n) { return mesh.uv_near(n, ref); };
       const auto xyz = [&](int n) { return mesh.xyz[std::size_t(n)]; };
+      // The gain first: it is cheap, and most edges have none.
+      const double old_min = std::min(gamma_3d(xyz(a), xyz(b), xyz(c)), gamma_3d(xyz(b), xyz(a), xyz(d)));
+      const double new_min = std::min(gamma_3d(xyz(c), xyz(a), xyz(d)), gamma_3d(xyz(d), xyz(b), xyz(c)));
+      if (!(new_min > old_min + options.min_gain)) continue;
       if (triangle_fault(surface, {uv(c), uv(a), uv(d)}, {xyz(c), xyz(a), xyz(d)}) != Fault::none ||
           triangle_fault(surface, {uv(d), uv(b), uv(c)}, {xyz(d), xyz(b), xyz(c)}) != Fault::none) {
         continue;
       }
       const auto offset = surface.radial_offset(0.5 * (xyz(c) + xyz(d)));
       if (!offset || std::abs(*offset) > options.surface_tolerance_mm) continue;
-      const double old_min = std::min(gamma_3d(xyz(a), xyz(b), xyz(c)), gamma_3d(xyz(b), xyz(a), xyz(d)));
-      const double new_min = std::min(gamma_3d(xyz(c), xyz(a), xyz(d)), gamma_3d(xyz(d), xyz(b), xyz(c)));
-      if (!(new_min > old_min + options.min_gain)) continue;
 
       mesh.triangles[std::size_t(t1)] = {c, a, d};
       mesh.triangles[std::size_t(t2)] = {d, b, c};
@@ -433,7 +445,7 @@ std::size_t flip_edges(TriangleMesh& mesh, const Surface& surface, const FlipOpt
     flips += this_pass;
     if (this_pass == 0) break;
   }
-  mesh.rebuild_edges();
+  if (options.rebuild_edges) mesh.rebuild_edges();
   return flips;
 }
 

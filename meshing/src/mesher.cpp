@@ -97,17 +97,19 @@ std::uint64_t splitmix(std::uint64_t x) {
 constexpr double kMinGamma = 0.15;
 
 // The chart a region is meshed in (see Chart): cut open in the middle of the widest stretch of angle its
-// boundary leaves free, or the annulus when it wraps around the cylinder or leaves less than a column.
-Chart chart_for(const RegionMap& map, const Region& reg) {
+// boundary nodes leave free, where no boundary chord crosses; the annulus when the region wraps around the
+// cylinder or no such cut exists.
+template <class Nodes>
+Chart chart_for(const RegionMap& map, const Region& reg, const Nodes& nodes,
+                const std::vector<std::array<int, 2>>& chords) {
   const double period = map.n_angle;
-  std::vector<double> us;
+  const Chart annulus(map.n_angle, map.n_height);
   for (const BoundaryCycle& cycle : reg.boundaries) {
-    if (cycle.kind == BoundaryCycle::Kind::wrap) return {map.n_angle, map.n_height};
-    for (const SegmentUse& use : cycle.uses) {
-      for (const Vec2& p : map.segments[std::size_t(use.segment)].points) us.push_back(wrap_u(p.x(), period));
-    }
+    if (cycle.kind == BoundaryCycle::Kind::wrap) return annulus;
   }
-  if (us.empty()) return {map.n_angle, map.n_height};
+  std::vector<double> us;
+  for (const auto& n : nodes) us.push_back(wrap_u(n.uv.x(), period));
+  if (us.empty()) return annulus;
   std::sort(us.begin(), us.end());
   double gap = us.front() + period - us.back(), cut = us.back() + 0.5 * gap;
   for (std::size_t i = 1; i < us.size(); ++i) {
@@ -116,8 +118,18 @@ Chart chart_for(const RegionMap& map, const Region& reg) {
       cut = us[i - 1] + 0.5 * gap;
     }
   }
-  if (gap < 1.0) return {map.n_angle, map.n_height};
-  return Chart::cut_at(map.n_angle, map.n_height, wrap_u(cut, period));
+  cut = wrap_u(cut, period);
+  if (gap < 1.0) return annulus;
+  for (const auto& [p, q] : chords) {
+    const double up = nodes[std::size_t(p)].uv.x();
+    double uq = nodes[std::size_t(q)].uv.x();
+    uq += std::round((up - uq) / period) * period;
+    const double lo = std::min(up, uq), hi = std::max(up, uq);
+    const double c =
+        cut + std::ceil((lo - cut) / period) * period;  // the first copy of the cut at or above lo
+    if (c <= hi) return annulus;
+  }
+  return Chart::cut_at(map.n_angle, map.n_height, cut);
 }
 
 bool is_meshed_role(const Region& r) { return !r.is_void && r.role != RegionRole::hole; }
@@ -459,7 +471,7 @@ void RegionMesher::State::mesh_region(int region) {
   }
 
   const double period = map->n_angle;
-  const Chart chart = chart_for(*map, reg);
+  const Chart chart = chart_for(*map, reg, part.nodes, initial);
   Cdt cdt;
   std::vector<VertexHandle> vh;
   vh.reserve(part.nodes.size() * 4);
@@ -738,7 +750,9 @@ void RegionMesher::State::mesh_region(int region) {
       if (trace) rep.max_front_parts = std::max(rep.max_front_parts, front.parts(part.nodes, period));
     }
   }
+  const auto t_clean = std::chrono::steady_clock::now();
   improve(part, region, local_of);
+  rep.cleanup_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_clean).count();
   finish({});
 }
 
@@ -773,6 +787,7 @@ void RegionMesher::State::improve(RegionPart& part, int region, const std::vecto
   }
   FlipOptions flips;
   flips.surface_tolerance_mm = map->regions[std::size_t(region)].max_error_mm;
+  flips.rebuild_edges = false;
   SmoothOptions smooth;
   smooth.iterations = options.smoothing_iterations;
   smooth.regions = {region};

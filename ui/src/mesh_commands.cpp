@@ -22,7 +22,6 @@ namespace scanmesh::ui {
 namespace {
 
 namespace fs = std::filesystem;
-using meshing::ConstructionMode;
 using meshing::RegionMesher;
 using Clock = std::chrono::steady_clock;
 

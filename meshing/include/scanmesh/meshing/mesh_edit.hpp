@@ -30,7 +30,7 @@ struct MoveResult {
 /// normal in 3D. `map` and `surface` must be the ones the mesh was built from. Throws ArgumentError for a
 /// node id out of range or a segment node whose segment is not in `map` or `mesh.segment_nodes`.
 MoveResult move_node(TriangleMesh& mesh, const RegionMap& map, const Surface& surface, int node,
-                     Vec2 target_uv);
+                     const Vec2& target_uv);
 
 struct SmoothOptions {
   int iterations = 3;        ///< sweeps over the nodes, >= 0
@@ -49,6 +49,7 @@ struct FlipOptions {
   int max_passes = 10;                ///< sweeps over the edges, until one flips nothing; >= 0
   double surface_tolerance_mm = 0.1;  ///< the new edge's midpoint at most this far from the surface, radially
   double min_gain = 1e-6;             ///< the pair's smaller gamma must rise by more than this
+  bool rebuild_edges = true;  ///< rebuild mesh.edges afterwards (a caller that rebuilds later skips it)
 };
 
 /// Flips interior edges (on no segment, both triangles of the same region) where the flip raises the

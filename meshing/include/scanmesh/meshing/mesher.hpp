@@ -79,7 +79,8 @@ struct RegionMeshReport {
   std::size_t max_front_parts = 0;  ///< most front components seen at once
   std::size_t flips = 0;            ///< edges flipped by the clean-up
   std::size_t smoothing_moves = 0;  ///< node moves made by the clean-up's smoothing
-  double seconds = 0;
+  double seconds = 0;               ///< the whole region, clean-up included
+  double cleanup_seconds = 0;       ///< the clean-up alone
 };
 
 /// The Figure 5 rule (docs/meshing.md): whether the existing node S is taken although the triangle on the
