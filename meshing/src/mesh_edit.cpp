@@ -335,9 +335,18 @@ std::size_t smooth_mesh(TriangleMesh& mesh, const RegionMap& map, const Surface&
       for (int m : neighbours[n]) mean += mesh.xyz[std::size_t(m)];
       mean /= double(neighbours[n].size());
       const Vec2 here = mesh.uv[n];
-      Vec2 pulled = surface.parameter_of(mean);
-      pulled.x() = unwrap_near(pulled.x(), here.x(), mesh.n_angle);
-      if (pulled == here) continue;
+      // The step towards the mean in the tangent plane, through the surface's Jacobian (least squares):
+      // pulling the mean back along its radial ray instead would throw nodes on steep flanks far along the
+      // flank, where the ray runs almost within the surface.
+      const auto at = surface.evaluate(here.x(), here.y());
+      if (!at) continue;
+      const Vec3 d = mean - mesh.xyz[n];
+      const double a11 = at->du.dot(at->du), a12 = at->du.dot(at->dv), a22 = at->dv.dot(at->dv);
+      const double b1 = at->du.dot(d), b2 = at->dv.dot(d);
+      const double det = a11 * a22 - a12 * a12;
+      if (!(det > 1e-12 * a11 * a22)) continue;
+      const Vec2 pulled = here + Vec2(a22 * b1 - a12 * b2, a11 * b2 - a12 * b1) / det;
+      if (pulled == here || !pulled.allFinite()) continue;
       const Star star{mesh, incident[n], int(n)};
       const double before = star.min_gamma(here, mesh.xyz[n]);
       for (const double step : {1.0, 0.5, 0.25}) {

@@ -108,6 +108,7 @@ Chart chart_for(const RegionMap& map, const Region& reg, const Nodes& nodes,
     if (cycle.kind == BoundaryCycle::Kind::wrap) return annulus;
   }
   std::vector<double> us;
+  us.reserve(nodes.size());
   for (const auto& n : nodes) us.push_back(wrap_u(n.uv.x(), period));
   if (us.empty()) return annulus;
   std::sort(us.begin(), us.end());

@@ -10,6 +10,7 @@
 
 #include "meshing/mesh_checks.hpp"
 #include "scanmesh/grid/error.hpp"
+#include "scanmesh/meshing/mesh_edit.hpp"
 #include "scanmesh/meshing/quality.hpp"
 #include "scanmesh/sim/head_lines.hpp"
 #include "scanmesh/sim/ideal_sampler.hpp"
@@ -205,6 +206,25 @@ TEST(MesherTiny, CollapsedRegionSaysWhyAndNamesIt) {
   EXPECT_TRUE(problems.empty()) << problems.front();
 }
 
+TEST(MesherTiny, InterfaceRegionIsMeshedOnItsInitializedNodes) {
+  Case c(square_cell_cylinder(1000.0, kWide, kRows),
+         lines_on(kWide, kRows, {{"loop", "", true, {{480, 10}, {520, 10}, {520, 50}, {480, 50}}, {}}},
+                  {named({500, 30}, "seam-patch", RegionRole::interface),
+                   named({10, 5}, "outside", RegionRole::hole)},
+                  15.0));
+  const RegionMesher m(c.map, *c.surface);
+  const int id = c.region("seam-patch");
+  EXPECT_TRUE(m.reports()[std::size_t(id)].meshed);
+  EXPECT_GT(triangles_of(m.mesh(), id).size(), 20U);
+  EXPECT_EQ(euler_characteristic(m.mesh(), id), 1);
+  for (std::size_t s = 0; s < c.map.segments.size(); ++s) {
+    const auto& chain = m.mesh().segment_nodes[s];
+    ASSERT_EQ(chain.size(), m.boundary().segments[s].xyz.size());
+    for (std::size_t i = 0; i < chain.size(); ++i)
+      EXPECT_EQ(m.mesh().xyz[std::size_t(chain[i])], m.boundary().segments[s].xyz[i]);
+  }
+}
+
 // ---------------------------------------------------------------------------------------------------------
 // The Figure 5 rule and the front's components.
 
@@ -362,6 +382,67 @@ TEST(MesherHead, RemeshingOneRegionLeavesEveryOtherBitIdentical) {
     }
   }
   EXPECT_TRUE(mesh_problems(m.mesh(), h.map, h.surface, {}, false).empty());
+}
+
+TEST(MesherHead, ModesMixPerRegion) {
+  const Head& h = head();
+  MesherOptions o;
+  o.mode = ConstructionMode::planar;
+  const RegionMesher flat(h.map, h.surface, o);
+  o.mode = ConstructionMode::rotative;
+  const int chin = h.region("chin");
+  o.plans[chin] = flat.plan(chin);  // the chin in 2d, everything else rotative
+  const RegionMesher mixed(h.map, h.surface, o);
+  EXPECT_EQ(mixed.reports()[std::size_t(chin)].plan.mode, ConstructionMode::planar);
+  EXPECT_EQ(mixed.reports()[std::size_t(h.region("nose"))].plan.mode, ConstructionMode::rotative);
+  // Regions are meshed on their own: the chin is the 2d mesher's chin exactly.
+  EXPECT_EQ(mixed.region_triangles(chin), flat.region_triangles(chin));
+  EXPECT_TRUE(mesh_problems(mixed.mesh(), h.map, h.surface, {}, false).empty());
+}
+
+TEST(MesherHead, MovedNodesStayOnTheSurfaceAndLineNodesOnTheirLine) {
+  const Head& h = head();
+  const RegionMesher m(h.map, h.surface);
+  TriangleMesh mesh = m.mesh();
+  const int forehead = h.region("forehead");
+  int interior = -1, on_line = -1;
+  for (std::size_t i = 0; i < mesh.node_count(); ++i) {
+    const NodeOrigin& o = mesh.node_origin[i];
+    if (interior < 0 && o.kind == NodeOrigin::Kind::interior && o.id == forehead) interior = int(i);
+    if (on_line < 0 && o.kind == NodeOrigin::Kind::segment &&
+        h.map.segments[std::size_t(o.id)].kind == SegmentKind::line)
+      on_line = int(i);
+  }
+  ASSERT_GE(interior, 0);
+  ASSERT_GE(on_line, 0);
+  const Vec2 to = mesh.uv[std::size_t(interior)] + Vec2(0.3, -0.2);
+  const MoveResult moved = move_node(mesh, h.map, h.surface, interior, to);
+  ASSERT_TRUE(moved.moved) << moved.reason;
+  EXPECT_LT(std::abs(*h.surface.radial_offset(mesh.xyz[std::size_t(interior)])), 1e-9);
+  EXPECT_TRUE(mesh_problems(mesh, h.map, h.surface, {}, false).empty());
+  // Far away it would fold its triangles: refused, nothing changed.
+  const TriangleMesh before = mesh;
+  const MoveResult refused = move_node(mesh, h.map, h.surface, interior, to + Vec2(40, 0));
+  EXPECT_FALSE(refused.moved);
+  EXPECT_NE(refused.reason.find(fmt::format("node {}", interior)), std::string::npos) << refused.reason;
+  EXPECT_EQ(mesh.uv, before.uv);
+  // A line node pulled off its line lands back on the line's polyline.
+  const Segment& seg = h.map.segments[std::size_t(mesh.node_origin[std::size_t(on_line)].id)];
+  const MoveResult slid =
+      move_node(mesh, h.map, h.surface, on_line, mesh.uv[std::size_t(on_line)] + Vec2(0.2, 0.3));
+  if (slid.moved) {
+    double best = 1e9;
+    for (std::size_t i = 0; i + 1 < seg.points.size(); ++i) {
+      const Vec2 a = seg.points[i], b = seg.points[i + 1];
+      Vec2 p = slid.uv;
+      p.x() += std::round((a.x() - p.x()) / h.map.n_angle) * h.map.n_angle;
+      const double t = std::clamp((p - a).dot(b - a) / (b - a).squaredNorm(), 0.0, 1.0);
+      best = std::min(best, (a + t * (b - a) - p).norm());
+    }
+    EXPECT_LT(best, 1e-9);
+  } else {
+    EXPECT_FALSE(slid.reason.empty());
+  }
 }
 
 TEST(MesherHead, RemeshRefusesHolesAndBadEdgeLengths) {

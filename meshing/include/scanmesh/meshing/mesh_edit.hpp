@@ -38,10 +38,11 @@ struct SmoothOptions {
 };
 
 /// Laplacian smoothing on the surface: each interior node (in node-id order, each move seen by the next)
-/// goes to the 3D average of its neighbours, pulled back to (u, v) along the radial ray and put on the
-/// surface, or half or a quarter of the way there. A move is kept only if no incident triangle inverts and
-/// the smallest gamma of its incident triangles does not drop. Endpoint and segment nodes never move, so
-/// nothing crosses a line. Returns the number of moves made. Throws ArgumentError for negative iterations.
+/// steps towards the 3D average of its neighbours within the tangent plane (the step mapped to (u, v)
+/// through the surface's Jacobian) and is put on the surface there, or half or a quarter of the way. A move
+/// is kept only if no incident triangle inverts and the smallest gamma of its incident triangles does not
+/// drop. Endpoint and segment nodes never move, so nothing crosses a line. Returns the number of moves made.
+/// Throws ArgumentError for negative iterations.
 std::size_t smooth_mesh(TriangleMesh& mesh, const RegionMap& map, const Surface& surface,
                         const SmoothOptions& options = {});
 
