@@ -4,7 +4,10 @@
 #include <filesystem>
 #include <functional>
 #include <iosfwd>
+#include <map>
+#include <memory>
 
+#include "scanmesh/grid/surface.hpp"
 #include "scanmesh/meshing/mesh_job.hpp"
 #include "scanmesh/meshing/regions.hpp"
 
@@ -28,6 +31,25 @@ struct MeshRunResult {
   std::size_t triangles = 0;
   std::size_t failed = 0;  ///< regions that could not be meshed
 };
+
+/// A mesh job's inputs and its mesh, rebuilt (meshing is deterministic, so this is the saved mesh exactly).
+/// Members point into each other: keep the whole struct alive while using the mesher.
+struct LoadedMesh {
+  std::unique_ptr<ScanGrid> grid;
+  std::unique_ptr<LineSet> lines;
+  std::unique_ptr<GridSurface> surface;
+  std::unique_ptr<meshing::RegionMap> map;
+  std::unique_ptr<meshing::RegionMesher> mesher;
+  std::map<std::string, double> stage_ms;  ///< load, regions, mesh
+};
+
+/// Loads the job's scan and lines and meshes them. Throws FileError for unreadable inputs, a line set with
+/// errors (the region table and diagnostics are printed to `out` first) or a plan naming a region the
+/// lines no longer make (`job_file` is named then).
+LoadedMesh load_mesh(const meshing::MeshJob& job, const std::filesystem::path& job_file, std::ostream& out);
+
+/// The mesh folder's job: reads and checks `dir/mesh.json`.
+meshing::MeshJob read_mesh_job(const std::filesystem::path& dir);
 
 /// Loads the job's scan and lines, meshes them and writes mesh.obj, mesh.json (the job and its summary)
 /// and mesh-quality.png into `out_dir`, printing progress and the per-region table. Throws FileError for

@@ -96,40 +96,55 @@ void print_mesh_table(std::ostream& out, const RegionMesher& m) {
 
 }  // namespace
 
-MeshRunResult run_mesh_job(const meshing::MeshJob& job, const fs::path& out_dir, std::ostream& out) {
-  std::map<std::string, double> stage_ms;
+meshing::MeshJob read_mesh_job(const fs::path& dir) {
+  const fs::path summary = dir / "mesh.json";
+  return meshing::parse_mesh_job(read_file_text(summary, meshing::MeshJob::kMaxFileBytes), summary);
+}
+
+LoadedMesh load_mesh(const meshing::MeshJob& job, const fs::path& job_file, std::ostream& out) {
+  LoadedMesh m;
   auto t = Clock::now();
-  const ScanGrid grid = load_grid(job.scan);
-  const LineSet lines = load_line_set(job.lines);
-  if (lines.n_angle != grid.n_angle() || lines.n_height != grid.n_height()) {
+  m.grid = std::make_unique<ScanGrid>(load_grid(job.scan));
+  m.lines = std::make_unique<LineSet>(load_line_set(job.lines));
+  if (m.lines->n_angle != m.grid->n_angle() || m.lines->n_height != m.grid->n_height()) {
     throw FileError(job.lines,
-                    fmt::format("drawn on a {} x {} grid, but {} is {} x {}", lines.n_angle, lines.n_height,
-                                job.scan.string(), grid.n_angle(), grid.n_height()));
+                    fmt::format("drawn on a {} x {} grid, but {} is {} x {}", m.lines->n_angle,
+                                m.lines->n_height, job.scan.string(), m.grid->n_angle(), m.grid->n_height()));
   }
-  const GridSurface surface(grid);
-  stage_ms["load"] = ms_since(t);
+  m.surface = std::make_unique<GridSurface>(*m.grid);
+  m.stage_ms["load"] = ms_since(t);
   t = Clock::now();
-  const meshing::RegionMap map = meshing::decompose_regions(lines, &grid, &surface);
-  stage_ms["regions"] = ms_since(t);
-  if (map.has_errors()) {
-    print_region_table(out, map);
+  m.map = std::make_unique<meshing::RegionMap>(
+      meshing::decompose_regions(*m.lines, m.grid.get(), m.surface.get()));
+  m.stage_ms["regions"] = ms_since(t);
+  if (m.map->has_errors()) {
+    print_region_table(out, *m.map);
     throw FileError(job.lines, "the line set has errors (listed above)");
   }
-  out << fmt::format("[1/3] {} regions from {} lines ({:.0f} ms)\n", map.regions.size(), lines.lines.size(),
-                     stage_ms["load"] + stage_ms["regions"]);
-  t = Clock::now();
   meshing::MesherOptions options;
   try {
-    options = job.options(map);
+    options = job.options(*m.map);
   } catch (const ArgumentError& e) {
-    throw FileError(out_dir / "mesh.json", e.what());
+    throw FileError(job_file, e.what());
   }
-  const RegionMesher mesher(map, surface, options);
-  stage_ms["mesh"] = ms_since(t);
+  t = Clock::now();
+  m.mesher = std::make_unique<RegionMesher>(*m.map, *m.surface, options);
+  m.stage_ms["mesh"] = ms_since(t);
+  return m;
+}
+
+MeshRunResult run_mesh_job(const meshing::MeshJob& job, const fs::path& out_dir, std::ostream& out) {
+  LoadedMesh loaded = load_mesh(job, out_dir / "mesh.json", out);
+  std::map<std::string, double>& stage_ms = loaded.stage_ms;
+  const ScanGrid& grid = *loaded.grid;
+  const meshing::RegionMap& map = *loaded.map;
+  const RegionMesher& mesher = *loaded.mesher;
+  out << fmt::format("[1/3] {} regions from {} lines ({:.0f} ms)\n", map.regions.size(),
+                     loaded.lines->lines.size(), stage_ms["load"] + stage_ms["regions"]);
   out << fmt::format("[2/3] meshed in {} mode: {} nodes, {} triangles ({:.0f} ms)\n", to_string(job.mode),
                      mesher.mesh().node_count(), mesher.mesh().triangle_count(), stage_ms["mesh"]);
 
-  t = Clock::now();
+  auto t = Clock::now();
   std::error_code ec;
   fs::create_directories(out_dir, ec);
   if (ec) throw FileError(out_dir, "cannot create the output folder: " + ec.message());
@@ -211,9 +226,7 @@ void add_mesh_commands(CLI::App& app, Action& action) {
         ->check(CLI::IsMember({"2d", "rotative"}));
     cmd->callback([&action, dir, region, seed, edge, mode] {
       action = [dir, region, seed, edge, mode](CommandContext& ctx) {
-        const fs::path summary = fs::path(*dir) / "mesh.json";
-        meshing::MeshJob job =
-            meshing::parse_mesh_job(read_file_text(summary, meshing::MeshJob::kMaxFileBytes), summary);
+        meshing::MeshJob job = read_mesh_job(*dir);
         // The region's current plan: its saved one, or the default the job gives it.
         const ScanGrid grid = load_grid(job.scan);
         const LineSet lines = load_line_set(job.lines);
