@@ -6,6 +6,7 @@
 #include <nlohmann/json.hpp>
 
 #include "scanmesh/grid/error.hpp"
+#include "scanmesh/grid/json_fields.hpp"
 
 namespace scanmesh::meshing {
 namespace {
@@ -13,26 +14,9 @@ namespace {
 using nlohmann::json;
 constexpr std::string_view kFormatName = "scanmesh-mesh";
 
-[[noreturn]] void fail(const std::filesystem::path& src, const std::string& where,
-                       const std::string& problem) {
-  throw FileError(src, where.empty() ? problem : where + ": " + problem);
-}
-
-void reject_unknown_keys(const json& obj, std::initializer_list<std::string_view> known,
-                         const std::filesystem::path& src, const std::string& where) {
-  for (auto it = obj.begin(); it != obj.end(); ++it) {
-    bool ok = false;
-    for (auto k : known) ok = ok || it.key() == k;
-    if (!ok) fail(src, where, fmt::format("unknown key \"{}\"", it.key()));
-  }
-}
-
-const json& member(const json& obj, const char* key, const std::filesystem::path& src,
-                   const std::string& where) {
-  auto it = obj.find(key);
-  if (it == obj.end()) fail(src, where, fmt::format("missing key \"{}\"", key));
-  return *it;
-}
+using json_fields::fail;
+using json_fields::member;
+using json_fields::reject_unknown_keys;
 
 std::string path_of(const json& v, const std::filesystem::path& src, const std::string& where) {
   if (!v.is_string() || v.get<std::string>().empty() || v.get<std::string>().size() > 4096)
