@@ -114,8 +114,12 @@ bool decode_png(PngReadState& state, Image& out, std::vector<std::uint8_t>& buff
 
 }  // namespace
 
-void write_png(const Image& img, const std::filesystem::path& path) {
-  if (img.width <= 0 || img.height <= 0) throw FileError(path, "cannot write an empty image");
+std::vector<std::uint8_t> encode_png_bytes(const Image& img) {
+  if (img.width <= 0 || img.height <= 0 ||
+      img.pixels.size() != std::size_t(img.width) * std::size_t(img.height)) {
+    throw ArgumentError(fmt::format("encode_png_bytes: a {} x {} image with {} pixels cannot be encoded",
+                                    img.width, img.height, img.pixels.size()));
+  }
   std::vector<png_bytep> rows(std::size_t(img.height));
   std::vector<std::uint8_t> raw(img.pixels.size() * 3);
   for (std::size_t i = 0; i < img.pixels.size(); ++i) {
@@ -125,8 +129,19 @@ void write_png(const Image& img, const std::filesystem::path& path) {
   }
   for (int y = 0; y < img.height; ++y) rows[std::size_t(y)] = raw.data() + std::size_t(y) * img.width * 3;
   PngWriteState state;
-  if (!encode_png(img, state, rows)) throw FileError(path, "PNG encoding failed");
-  atomic_write_file(path, state.bytes);
+  if (!encode_png(img, state, rows)) throw Error("encode_png_bytes: libpng could not encode the image");
+  return std::move(state.bytes);
+}
+
+void write_png(const Image& img, const std::filesystem::path& path) {
+  if (img.width <= 0 || img.height <= 0) throw FileError(path, "cannot write an empty image");
+  std::vector<std::uint8_t> bytes;
+  try {
+    bytes = encode_png_bytes(img);
+  } catch (const Error&) {
+    throw FileError(path, "PNG encoding failed");
+  }
+  atomic_write_file(path, bytes);
 }
 
 Image decode_png_bytes(std::span<const std::uint8_t> bytes, const std::filesystem::path& source) {

@@ -23,6 +23,9 @@ struct Image {
 
 /// Writes a PNG atomically. Throws FileError on failure.
 void write_png(const Image& image, const std::filesystem::path& path);
+/// The image as PNG bytes (8-bit RGB), for embedding in other files. Throws ArgumentError for an empty
+/// image or one whose pixel count does not match its size.
+std::vector<std::uint8_t> encode_png_bytes(const Image& image);
 /// Reads an 8-bit RGB or RGBA PNG (alpha dropped). Throws FileError naming the file and the problem.
 Image read_png(const std::filesystem::path& path);
 /// Decodes PNG bytes; `source` names the input in errors.
