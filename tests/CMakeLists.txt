@@ -1,4 +1,5 @@
 find_package(GTest REQUIRED)
+find_package(TinyGLTF REQUIRED)  # the independent glTF reader of the export tests
 include(GoogleTest)
 
 # scanmesh_test(name SOURCES ... DEPS ...): one gtest executable, its cases registered with ctest.
@@ -47,7 +48,7 @@ scanmesh_test(meshing_tests
     meshing/mesher_test.cpp
     meshing/front_test.cpp
     meshing/mesh_job_test.cpp
-  DEPS scanmesh_meshing scanmesh_sim fmt::fmt)
+  DEPS scanmesh_meshing scanmesh_sim TinyGLTF::TinyGLTF fmt::fmt)
 
 # The front is internal to the mesher; its own rules are tested directly.
 target_include_directories(meshing_tests PRIVATE ${PROJECT_SOURCE_DIR}/meshing/src)

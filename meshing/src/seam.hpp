@@ -2,6 +2,7 @@
 // How a triangle's corners are unwrapped across the seam, shared by everything that draws or exports one.
 #include <algorithm>
 #include <array>
+#include <vector>
 
 #include "scanmesh/meshing/mesh.hpp"
 
@@ -33,6 +34,42 @@ inline Vec2 unwrapped_near(const TriangleMesh& mesh, int node, double ref_u) {
   if (p.x() - ref_u > half) p.x() -= mesh.n_angle;
   if (ref_u - p.x() > half) p.x() += mesh.n_angle;
   return p;
+}
+
+/// The extra texture vertices the seam needs: every node that is a corner below the seam of a triangle across
+/// it gets one copy with u one turn up. `copy_of[node]` is that copy's vertex index (node_count() + k) or -1;
+/// `copied[k]` is the node of copy k. Exporters write the nodes, then the copies.
+struct SeamCopies {
+  std::vector<int> copy_of;
+  std::vector<int> copied;
+};
+
+inline SeamCopies seam_copies(const TriangleMesh& mesh) {
+  SeamCopies s;
+  s.copy_of.assign(mesh.node_count(), -1);
+  for (const auto& tri : mesh.triangles) {
+    const auto corners = unwrapped_corners(mesh, tri);
+    for (std::size_t k = 0; k < 3; ++k) {
+      const auto node = std::size_t(tri[k]);
+      if (corners[k].x() > mesh.uv[node].x() && s.copy_of[node] < 0) {
+        s.copy_of[node] = int(mesh.node_count() + s.copied.size());
+        s.copied.push_back(tri[k]);
+      }
+    }
+  }
+  return s;
+}
+
+/// The vertex indices of a triangle's corners, with the seam copies where `unwrapped_corners` moves a corner.
+inline std::array<int, 3> seam_corner_vertices(const TriangleMesh& mesh, const SeamCopies& seam,
+                                               const std::array<int, 3>& tri) {
+  const auto corners = unwrapped_corners(mesh, tri);
+  std::array<int, 3> out = tri;
+  for (std::size_t k = 0; k < 3; ++k) {
+    const auto node = std::size_t(tri[k]);
+    if (corners[k].x() > mesh.uv[node].x()) out[k] = seam.copy_of[node];
+  }
+  return out;
 }
 
 }  // namespace scanmesh::meshing

@@ -4,6 +4,7 @@
 #include <string>
 #include <vector>
 
+#include "scanmesh/grid/image.hpp"
 #include "scanmesh/meshing/mesh.hpp"
 
 namespace scanmesh::meshing {
@@ -22,5 +23,27 @@ namespace scanmesh::meshing {
 /// n_height < 2), FileError when the file cannot be written.
 void write_obj(const std::filesystem::path& path, const TriangleMesh& mesh,
                const std::vector<std::string>& region_names);
+
+/// Writes the mesh as binary little-endian PLY, atomically (docs/formats.md, `mesh.ply`).
+/// - vertex `float x y z` (mm, turntable frame) and `float u v` (u / n_angle, v / (n_height - 1)): the nodes
+///   in node order, then one copy one turn up (u in [1, 2)) per node below the seam of a triangle across it;
+/// - face `list uchar int vertex_indices` (counter-clockwise from outside) and `int region`, in triangle
+/// order;
+/// - edge `int vertex1 vertex2 line`: every edge of a segment chain that carries an animation line;
+/// - a `comment region <id> <name>` line per region that has triangles (names as in write_obj).
+/// Throws as write_obj does.
+void write_ply(const std::filesystem::path& path, const TriangleMesh& mesh,
+               const std::vector<std::string>& region_names);
+
+/// Writes the mesh as glTF 2.0 binary (.glb), atomically (docs/formats.md, `mesh.glb`): node "surface" with
+/// one TRIANGLES primitive per region that has triangles (extras: region id and name), node
+/// "animation-lines" with one LINES primitive per segment chain that carries a line (extras: line index,
+/// line_ids[line], segment). Positions in metres, glTF's y-up frame: (x, z, -y) of the turntable frame in mm
+/// times 0.001. TEXCOORD_0 = (u / n_angle, 1 - v / (n_height - 1)), seam corners one turn up as in write_obj.
+/// `texture` (borrowed for the call, may be null) is embedded as PNG, the highest grid row at the top.
+/// Throws as write_obj does, and ArgumentError for an empty texture.
+void write_glb(const std::filesystem::path& path, const TriangleMesh& mesh,
+               const std::vector<std::string>& region_names, const Image* texture,
+               const std::vector<std::string>& line_ids);
 
 }  // namespace scanmesh::meshing
