@@ -43,6 +43,7 @@ scanmesh_test(meshing_tests
     meshing/construction_test.cpp
     meshing/quality_test.cpp
     meshing/mesh_io_test.cpp
+    meshing/mesh_export_test.cpp
     meshing/mesh_picture_test.cpp
     meshing/mesh_edit_test.cpp
     meshing/mesher_test.cpp
