@@ -1,6 +1,8 @@
 #include "scanmesh/ui/cli.hpp"
 
+#include <fmt/format.h>
 #include <gtest/gtest.h>
+#include <tiny_gltf.h>
 
 #include <filesystem>
 #include <fstream>
@@ -46,7 +48,8 @@ TEST(Cli, EveryVerbHasHelp) {
                                                                 {"demo"},
                                                                 {"regions"},
                                                                 {"mesh"},
-                                                                {"remesh"}}) {
+                                                                {"remesh"},
+                                                                {"export"}}) {
     auto args = verb;
     args.push_back("--help");
     const Result r = run(args);
@@ -56,7 +59,7 @@ TEST(Cli, EveryVerbHasHelp) {
   }
   const Result top = run({"--help"});
   for (const char* verb :
-       {"figure", "sim", "scan-info", "convert", "preview", "demo", "regions", "mesh", "remesh"}) {
+       {"figure", "sim", "scan-info", "convert", "preview", "demo", "regions", "mesh", "remesh", "export"}) {
     EXPECT_NE(top.out.find(verb), std::string::npos) << verb;
   }
 }
@@ -334,6 +337,64 @@ TEST(Cli, MeshAndRemeshErrorsNameWhatIsWrong) {
       << R"({"format":"scanmesh-mesh","version":1,"job":{}})";
   expect_one_line_error(run({"remesh", f.out(), "--region", "patch"}), kExitInput,
                         "job: missing key \"scan\"");
+}
+
+TEST(Cli, ExportWritesGlbAndPlyOfTheSavedMesh) {
+  const MeshFixture f("cli-export");
+  ASSERT_EQ(run({"mesh", f.scan(), f.lines(), "-o", f.out()}).code, kExitOk);
+  const auto doc = nlohmann::json::parse(std::ifstream(std::filesystem::path(f.out()) / "mesh.json"));
+  const int triangles = doc["summary"]["total"]["triangles"].get<int>();
+  std::map<std::string, int> region_ids;
+  for (const auto& region : doc["summary"]["regions"]) {
+    region_ids[region["name"].get<std::string>()] = region["id"].get<int>();
+  }
+
+  const std::filesystem::path glb = std::filesystem::path(f.out()) / "mesh.glb";
+  const Result r = run({"export", f.out(), "--format", "glb"});
+  ASSERT_EQ(r.code, kExitOk) << r.err;
+  EXPECT_NE(r.out.find(glb.string()), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find(fmt::format("{} triangles, 2 regions", triangles)), std::string::npos) << r.out;
+  tinygltf::Model model;
+  tinygltf::TinyGLTF loader;
+  std::string error, warning;
+  ASSERT_TRUE(loader.LoadBinaryFromFile(&model, &error, &warning, glb.string())) << error;
+  EXPECT_TRUE(warning.empty()) << warning;
+  ASSERT_EQ(model.meshes.size(), 2U);  // the surface and the square's line
+  std::size_t indices = 0;
+  for (const auto& prim : model.meshes[0].primitives) {
+    const std::string name = prim.extras.Get("name").Get<std::string>();
+    ASSERT_EQ(region_ids.count(name), 1U) << name;
+    EXPECT_EQ(prim.extras.Get("region").Get<int>(), region_ids.at(name));
+    indices += model.accessors.at(std::size_t(prim.indices)).count;
+  }
+  EXPECT_EQ(model.meshes[0].primitives.size(), 2U);
+  EXPECT_EQ(indices, 3U * std::size_t(triangles));
+  ASSERT_FALSE(model.meshes[1].primitives.empty());
+  for (const auto& prim : model.meshes[1].primitives) {
+    EXPECT_EQ(prim.mode, TINYGLTF_MODE_LINE);
+    EXPECT_EQ(prim.extras.Get("line_id").Get<std::string>(), "square");
+  }
+  ASSERT_EQ(model.images.size(), 1U);  // the scan's texture, one pixel per grid sample
+  EXPECT_EQ(model.images[0].width, 64);
+  EXPECT_EQ(model.images[0].height, 48);
+
+  const std::filesystem::path ply = std::filesystem::path(f.out()) / "band-and-patch.ply";
+  const Result p = run({"export", f.out(), "--format", "ply", "-o", ply.string()});
+  ASSERT_EQ(p.code, kExitOk) << p.err;
+  const std::string text = testing::read_text(ply);
+  const std::string header = text.substr(0, text.find("end_header\n"));
+  EXPECT_EQ(header.rfind("ply\nformat binary_little_endian 1.0\n", 0), 0U) << header;
+  EXPECT_NE(header.find(fmt::format("\nelement face {}\n", triangles)), std::string::npos) << header;
+  for (const auto& [name, id] : region_ids) {
+    EXPECT_NE(header.find(fmt::format("\ncomment region {} {}\n", id, name)), std::string::npos) << header;
+  }
+}
+
+TEST(Cli, ExportErrorsNameWhatIsWrong) {
+  const MeshFixture f("cli-export-bad");
+  expect_one_line_error(run({"export", f.out(), "--format", "glb"}), kExitInput, "mesh.json");
+  expect_one_line_error(run({"export", f.out(), "--format", "stl"}), kExitUsage, "--format");
+  expect_one_line_error(run({"export", f.out()}), kExitUsage, "--format");
 }
 
 }  // namespace

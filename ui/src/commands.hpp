@@ -61,6 +61,7 @@ void add_grid_commands(CLI::App& app, Action& action);
 void add_sim_commands(CLI::App& app, Action& action);
 void add_region_commands(CLI::App& app, Action& action);
 void add_mesh_commands(CLI::App& app, Action& action);
+void add_export_command(CLI::App& app, Action& action);
 void add_demo_command(CLI::App& app, Action& action);
 
 }  // namespace scanmesh::ui
