@@ -4,6 +4,8 @@
 
 #include <tiny_gltf.h>
 
+#include <Eigen/Geometry>
+
 #include <algorithm>
 #include <bit>
 #include <cctype>
