@@ -25,7 +25,7 @@ struct Result {
   std::string out, err;
 };
 
-Result run(std::vector<std::string> args) {
+Result run(const std::vector<std::string>& args) {
   std::ostringstream out, err;
   const int code = run_cli(args, out, err);
   return {code, out.str(), err.str()};
