@@ -13,6 +13,7 @@ scanmesh_library(scanmesh_meshing
     src/mesh.cpp
     src/mesher.cpp
     src/quality.cpp
+    src/hausdorff.cpp
     src/mesh_io.cpp
     src/mesh_picture.cpp
     src/mesh_edit.cpp

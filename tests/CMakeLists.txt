@@ -41,6 +41,7 @@ scanmesh_test(meshing_tests
     meshing/boundary_test.cpp
     meshing/construction_test.cpp
     meshing/quality_test.cpp
+    meshing/hausdorff_test.cpp
     meshing/mesh_io_test.cpp
     meshing/mesh_picture_test.cpp
     meshing/mesh_edit_test.cpp

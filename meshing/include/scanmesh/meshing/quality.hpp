@@ -4,7 +4,11 @@
 #include <cstddef>
 #include <vector>
 
+#include <map>
+
+#include "scanmesh/grid/surface.hpp"
 #include "scanmesh/meshing/mesh.hpp"
+#include "scanmesh/meshing/regions.hpp"
 
 namespace scanmesh::meshing {
 
@@ -38,5 +42,50 @@ QualitySummary measure_quality(const TriangleMesh& mesh, int region = -1);
 /// Quality of the triangles `triangle_ids` (indices into mesh.triangles; a repeated id counts once), e.g.
 /// the triangles near the seam. Throws ArgumentError as above, and for an id out of range.
 QualitySummary measure_quality(const TriangleMesh& mesh, const std::vector<int>& triangle_ids);
+
+/// Two-sided distance between a mesh and the surface it approximates (DESIGN.md 4.3), in mm.
+struct ApproximationError {
+  double mesh_to_surface_max_mm = 0, mesh_to_surface_rms_mm = 0;
+  double surface_to_mesh_max_mm = 0, surface_to_mesh_rms_mm = 0;
+  double hausdorff_mm = 0;  ///< max of the two maxima
+  std::size_t samples = 0;  ///< points measured, both directions together
+  double spacing_mm = 0;    ///< the sample spacing used (larger than asked when the cap applied)
+};
+
+/// Most sample points one approximation_error call measures (both directions together); with more, the
+/// spacing is widened evenly until the count fits, so a report stays O(cap) on any mesh.
+inline constexpr std::size_t kMaxApproximationSamples = 2'000'000;
+
+/// Hausdorff distance, max and RMS, between the triangles of `region` (-1: all) and `surface`, sampled on
+/// a barycentric grid of about `spacing_mm` (> 0) on every triangle (at least corners, edge midpoints and
+/// centroid):
+///  - mesh -> surface: |Surface::radial_offset| of each point on the 3D triangle. On a star-shaped surface
+///    the radial distance bounds the true (closest-point) distance from above, so the figure is safe.
+///  - surface -> mesh: each point of the triangle's (u, v) triangle is mapped to the surface by
+///    position(u, v) and measured along its radial ray to the plane of the 3D triangle covering that
+///    (u, v) (also an upper bound of the closest-point distance).
+/// Points where the surface is undefined (void) are skipped. An empty selection gives all zeros.
+/// Throws ArgumentError for spacing_mm <= 0 or a malformed mesh (as measure_quality).
+ApproximationError approximation_error(const TriangleMesh& mesh, const Surface& surface, int region,
+                                       double spacing_mm);
+
+/// approximation_error of every region that has triangles, and of the whole mesh, in one pass over the
+/// samples (the cap applies to the whole mesh).
+struct ApproximationReport {
+  std::map<int, ApproximationError> regions;
+  ApproximationError total;
+};
+ApproximationReport approximation_error_by_region(const TriangleMesh& mesh, const Surface& surface,
+                                                  double spacing_mm);
+
+/// Line conformance (DESIGN.md 4.3), mm: the largest two-sided Hausdorff distance, over the segments that
+/// carry an animation line (segment_line >= 0) and have a chain, between the chain of mesh nodes as a 3D
+/// polyline and the sketched curve (Segment::points mapped to `surface`), both sampled at `spacing_mm`
+/// (> 0). With `region` >= 0 only the segments on that region's side (left_region or right_region) count.
+/// The map has no surface of its own, hence the argument. 0 when no segment has a chain.
+/// Throws ArgumentError for spacing_mm <= 0, a chain node out of range or mesh and map that disagree in
+/// their number of segments.
+double line_conformance_mm(const TriangleMesh& mesh, const RegionMap& map, const Surface& surface,
+                           double spacing_mm, int region = -1);
 
 }  // namespace scanmesh::meshing

@@ -1,0 +1,250 @@
+// Approximation error and line conformance (DESIGN.md 4.3): sampled distances between the mesh, the surface
+// and the sketched curves. No spatial index is needed: every sample knows which triangle (or which chain)
+// it belongs to, so the cost is O(samples).
+#include <fmt/format.h>
+#include <Eigen/Geometry>
+
+#include <algorithm>
+#include <cmath>
+#include <cstddef>
+#include <limits>
+#include <map>
+#include <optional>
+#include <vector>
+
+#include "scanmesh/grid/error.hpp"
+#include "scanmesh/meshing/quality.hpp"
+
+namespace scanmesh::meshing {
+namespace {
+
+/// Running max and sum of squares of one direction.
+struct Accumulator {
+  double max = 0, sum2 = 0;
+  std::size_t n = 0;
+  void add(double d) {
+    max = std::max(max, d);
+    sum2 += d * d;
+    ++n;
+  }
+  double rms() const { return n > 0 ? std::sqrt(sum2 / double(n)) : 0.0; }
+};
+
+struct ErrorAccumulator {
+  Accumulator to_surface, to_mesh;
+  ApproximationError result(double spacing) const {
+    ApproximationError e;
+    e.mesh_to_surface_max_mm = to_surface.max;
+    e.mesh_to_surface_rms_mm = to_surface.rms();
+    e.surface_to_mesh_max_mm = to_mesh.max;
+    e.surface_to_mesh_rms_mm = to_mesh.rms();
+    e.hausdorff_mm = std::max(e.mesh_to_surface_max_mm, e.surface_to_mesh_max_mm);
+    e.samples = to_surface.n + to_mesh.n;
+    e.spacing_mm = spacing;
+    return e;
+  }
+};
+
+void check_mesh(const TriangleMesh& mesh, double spacing_mm, const char* what) {
+  if (!(spacing_mm > 0.0) || !std::isfinite(spacing_mm)) {
+    throw ArgumentError(fmt::format("{}: the sample spacing must be > 0 mm, got {}", what, spacing_mm));
+  }
+  const std::size_t n = mesh.xyz.size();
+  if (mesh.uv.size() != n || mesh.triangle_region.size() != mesh.triangles.size()) {
+    throw ArgumentError(fmt::format("{}: the mesh's per-node or per-triangle arrays disagree in size", what));
+  }
+  for (std::size_t t = 0; t < mesh.triangles.size(); ++t) {
+    for (const int node : mesh.triangles[t]) {
+      if (node < 0 || std::size_t(node) >= n) {
+        throw ArgumentError(
+            fmt::format("{}: triangle {} uses node {}, the mesh has {} nodes", what, t, node, n));
+      }
+    }
+  }
+}
+
+/// Subdivisions of a triangle's barycentric grid: even (so edge midpoints are samples), at least 2.
+int subdivisions(const std::array<Vec3, 3>& p, double spacing) {
+  const double longest = std::max({(p[1] - p[0]).norm(), (p[2] - p[1]).norm(), (p[0] - p[2]).norm()});
+  const double n = std::ceil(longest / spacing);
+  const int k = std::isfinite(n) ? int(std::clamp(n, 2.0, 1000.0)) : 2;
+  return k + (k % 2);
+}
+
+std::size_t samples_of(int k) { return std::size_t(k + 1) * std::size_t(k + 2) / 2 + 1; }
+
+/// Calls f(a, b, c) for every barycentric sample of a k-grid, and the centroid.
+template <class F>
+void for_each_sample(int k, F&& f) {
+  for (int i = 0; i <= k; ++i) {
+    for (int j = 0; i + j <= k; ++j) {
+      const double a = double(i) / k, b = double(j) / k;
+      f(a, b, 1.0 - a - b);
+    }
+  }
+  f(1.0 / 3, 1.0 / 3, 1.0 / 3);
+}
+
+/// Distance from the surface point s along its radial ray (horizontal, from the axis) to the plane of
+/// (a, b, c); nullopt when the ray runs parallel to the plane.
+std::optional<double> radial_distance_to_plane(const Vec3& s, const Vec3& a, const Vec3& b, const Vec3& c) {
+  const Vec3 origin(0.0, 0.0, s.z());
+  const Vec3 dir(s.x(), s.y(), 0.0);  // t = 1 at s
+  const Vec3 n = (b - a).cross(c - a);
+  const double denom = n.dot(dir);
+  if (!(std::abs(denom) > 1e-12 * n.norm() * dir.norm())) return std::nullopt;
+  const double t = n.dot(a - origin) / denom;
+  return std::abs(1.0 - t) * dir.norm();
+}
+
+template <class Sink>
+double sample_mesh(const TriangleMesh& mesh, const Surface& surface, int region, double spacing_mm,
+                   Sink&& sink) {
+  auto corners = [&](std::size_t t) {
+    const auto& tri = mesh.triangles[t];
+    return std::array<Vec3, 3>{mesh.xyz[std::size_t(tri[0])], mesh.xyz[std::size_t(tri[1])],
+                               mesh.xyz[std::size_t(tri[2])]};
+  };
+  auto selected = [&](std::size_t t) { return region < 0 || mesh.triangle_region[t] == region; };
+  // Widen the spacing until the sample count (two directions) fits the cap.
+  double spacing = spacing_mm;
+  for (int attempt = 0; attempt < 20; ++attempt) {
+    std::size_t total = 0;
+    for (std::size_t t = 0; t < mesh.triangles.size(); ++t) {
+      if (selected(t)) total += 2 * samples_of(subdivisions(corners(t), spacing));
+    }
+    if (total <= kMaxApproximationSamples) break;
+    spacing *= std::sqrt(double(total) / double(kMaxApproximationSamples)) * 1.05;
+  }
+  for (std::size_t t = 0; t < mesh.triangles.size(); ++t) {
+    if (!selected(t)) continue;
+    const auto p = corners(t);
+    if (!p[0].allFinite() || !p[1].allFinite() || !p[2].allFinite()) continue;
+    const auto& tri = mesh.triangles[t];
+    const Vec2 q0 = mesh.uv[std::size_t(tri[0])];
+    const Vec2 q1 = mesh.uv_near(tri[1], q0.x()), q2 = mesh.uv_near(tri[2], q0.x());
+    const int k = subdivisions(p, spacing);
+    for_each_sample(k, [&](double a, double b, double c) {
+      if (const auto off = surface.radial_offset(a * p[0] + b * p[1] + c * p[2])) {
+        sink(mesh.triangle_region[t], true, std::abs(*off));
+      }
+      const Vec2 q = a * q0 + b * q1 + c * q2;
+      if (const auto s = surface.position(q.x(), q.y())) {
+        if (const auto d = radial_distance_to_plane(*s, p[0], p[1], p[2])) {
+          sink(mesh.triangle_region[t], false, *d);
+        }
+      }
+    });
+  }
+  return spacing;
+}
+
+/// Points along a polyline, at most `spacing` apart, the vertices included.
+std::vector<Vec3> densify(const std::vector<Vec3>& polyline, double spacing) {
+  std::vector<Vec3> out;
+  for (std::size_t i = 0; i + 1 < polyline.size(); ++i) {
+    const double len = (polyline[i + 1] - polyline[i]).norm();
+    const int k = std::isfinite(len) ? int(std::clamp(std::ceil(len / spacing), 1.0, 1e4)) : 1;
+    for (int j = 0; j < k; ++j) {
+      out.push_back(polyline[i] + (double(j) / k) * (polyline[i + 1] - polyline[i]));
+    }
+  }
+  if (!polyline.empty()) out.push_back(polyline.back());
+  return out;
+}
+
+double distance_to_polyline(const Vec3& p, const std::vector<Vec3>& polyline) {
+  if (polyline.size() == 1) return (p - polyline[0]).norm();
+  double best = std::numeric_limits<double>::infinity();
+  for (std::size_t i = 0; i + 1 < polyline.size(); ++i) {
+    const Vec3 d = polyline[i + 1] - polyline[i];
+    const double len2 = d.squaredNorm();
+    const double t = len2 > 0 ? std::clamp((p - polyline[i]).dot(d) / len2, 0.0, 1.0) : 0.0;
+    best = std::min(best, (p - (polyline[i] + t * d)).norm());
+  }
+  return best;
+}
+
+double one_sided(const std::vector<Vec3>& samples, const std::vector<Vec3>& polyline) {
+  double worst = 0;
+  for (const Vec3& p : samples) worst = std::max(worst, distance_to_polyline(p, polyline));
+  return worst;
+}
+
+}  // namespace
+
+ApproximationError approximation_error(const TriangleMesh& mesh, const Surface& surface, int region,
+                                       double spacing_mm) {
+  check_mesh(mesh, spacing_mm, "approximation_error");
+  ErrorAccumulator acc;
+  const double spacing = sample_mesh(mesh, surface, region, spacing_mm, [&](int, bool to_surface, double d) {
+    (to_surface ? acc.to_surface : acc.to_mesh).add(d);
+  });
+  return acc.result(spacing);
+}
+
+ApproximationReport approximation_error_by_region(const TriangleMesh& mesh, const Surface& surface,
+                                                  double spacing_mm) {
+  check_mesh(mesh, spacing_mm, "approximation_error_by_region");
+  std::map<int, ErrorAccumulator> regions;
+  ErrorAccumulator total;
+  const double spacing = sample_mesh(mesh, surface, -1, spacing_mm, [&](int r, bool to_surface, double d) {
+    (to_surface ? regions[r].to_surface : regions[r].to_mesh).add(d);
+    (to_surface ? total.to_surface : total.to_mesh).add(d);
+  });
+  ApproximationReport report;
+  for (const auto& [r, acc] : regions) report.regions[r] = acc.result(spacing);
+  report.total = total.result(spacing);
+  return report;
+}
+
+double line_conformance_mm(const TriangleMesh& mesh, const RegionMap& map, const Surface& surface,
+                           double spacing_mm, int region) {
+  if (!(spacing_mm > 0.0) || !std::isfinite(spacing_mm)) {
+    throw ArgumentError(
+        fmt::format("line_conformance_mm: the sample spacing must be > 0 mm, got {}", spacing_mm));
+  }
+  if (mesh.segment_nodes.size() != map.segments.size()) {
+    throw ArgumentError(
+        fmt::format("line_conformance_mm: the mesh has chains for {} segments, the map has {}",
+                    mesh.segment_nodes.size(), map.segments.size()));
+  }
+  double worst = 0;
+  for (std::size_t s = 0; s < map.segments.size(); ++s) {
+    const auto& chain = mesh.segment_nodes[s];
+    const bool animation =
+        s < mesh.segment_line.size() ? mesh.segment_line[s] >= 0 : !map.segments[s].lines.empty();
+    const Segment& segment = map.segments[s];
+    const bool beside = region < 0 || segment.left_region == region || segment.right_region == region;
+    if (chain.empty() || !animation || !beside) continue;
+    std::vector<Vec3> nodes;
+    for (const int n : chain) {
+      if (n < 0 || std::size_t(n) >= mesh.xyz.size()) {
+        throw ArgumentError(fmt::format(
+            "line_conformance_mm: segment {} names node {}, the mesh has {} nodes", s, n, mesh.xyz.size()));
+      }
+      nodes.push_back(mesh.xyz[std::size_t(n)]);
+    }
+    // The sketched curve: its points on the surface, with the pieces between them subdivided in (u, v).
+    const auto& points = map.segments[s].points;
+    std::vector<Vec3> curve;
+    for (std::size_t i = 0; i < points.size(); ++i) {
+      const Vec2 a = points[i];
+      const Vec2 b = i + 1 < points.size() ? points[i + 1] : a;
+      const auto pa = surface.position(a.x(), a.y());
+      const auto pb = surface.position(b.x(), b.y());
+      if (!pa) continue;
+      const double len = pb ? (*pb - *pa).norm() : 0.0;
+      const int k = std::isfinite(len) ? int(std::clamp(std::ceil(len / spacing_mm), 1.0, 1e4)) : 1;
+      for (int j = 0; j < (i + 1 < points.size() ? k : 1); ++j) {
+        const Vec2 q = a + (double(j) / k) * (b - a);
+        if (const auto p = surface.position(q.x(), q.y())) curve.push_back(*p);
+      }
+    }
+    if (curve.empty()) continue;
+    worst = std::max({worst, one_sided(densify(nodes, spacing_mm), curve), one_sided(curve, nodes)});
+  }
+  return worst;
+}
+
+}  // namespace scanmesh::meshing

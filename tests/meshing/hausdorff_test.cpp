@@ -1,0 +1,155 @@
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <numbers>
+
+#include "meshing/test_meshes.hpp"
+#include "scanmesh/grid/error.hpp"
+#include "scanmesh/meshing/quality.hpp"
+
+namespace scanmesh::meshing {
+namespace {
+
+/// The sagitta of the band's chords: the largest radial gap between a chord and its arc.
+double band_sagitta() {
+  return testing::CylinderBand::kRadius * (1.0 - std::cos(std::numbers::pi / testing::CylinderBand::kRing));
+}
+
+AnalyticSurface band_cylinder() {
+  GridMetadata meta;
+  meta.height_step_mm = 2.0;
+  return AnalyticSurface::cylinder(testing::CylinderBand::kRadius, 64, 64, meta);
+}
+
+TEST(ApproximationError, ChordsOfACylinderDeviateByTheirSagitta) {
+  const auto band = testing::cylinder_band();
+  const auto cyl = band_cylinder();
+  const auto e = approximation_error(band.mesh, cyl, -1, 1.0);
+  EXPECT_NEAR(e.mesh_to_surface_max_mm, band_sagitta(), 0.01 * band_sagitta());
+  EXPECT_NEAR(e.surface_to_mesh_max_mm, band_sagitta(), 0.01 * band_sagitta());
+  EXPECT_NEAR(e.hausdorff_mm, band_sagitta(), 0.01 * band_sagitta());
+  EXPECT_GT(e.mesh_to_surface_rms_mm, 0.0);
+  EXPECT_LT(e.mesh_to_surface_rms_mm, e.mesh_to_surface_max_mm);
+  EXPECT_GT(e.surface_to_mesh_rms_mm, 0.0);
+  EXPECT_LT(e.surface_to_mesh_rms_mm, e.surface_to_mesh_max_mm);
+  EXPECT_GT(e.samples, 32U * 10);
+  EXPECT_EQ(e.spacing_mm, 1.0);
+  // Each region holds a row of chords, so each deviates by the sagitta too.
+  const auto report = approximation_error_by_region(band.mesh, cyl, 1.0);
+  ASSERT_EQ(report.regions.size(), 2U);
+  for (const auto& [region, r] : report.regions) {
+    EXPECT_NEAR(r.hausdorff_mm, band_sagitta(), 0.01 * band_sagitta()) << region;
+  }
+  EXPECT_EQ(report.total.hausdorff_mm, e.hausdorff_mm);
+  EXPECT_EQ(report.total.samples, e.samples);
+  EXPECT_EQ(report.regions.at(0).samples + report.regions.at(1).samples, e.samples);
+}
+
+TEST(ApproximationError, ARegionAloneAndAnEmptySelection) {
+  const auto band = testing::cylinder_band();
+  const auto cyl = band_cylinder();
+  const auto one = approximation_error(band.mesh, cyl, 1, 1.0);
+  EXPECT_NEAR(one.hausdorff_mm, band_sagitta(), 0.01 * band_sagitta());
+  const auto none = approximation_error(band.mesh, cyl, 7, 1.0);
+  EXPECT_EQ(none.samples, 0U);
+  EXPECT_EQ(none.hausdorff_mm, 0.0);
+  EXPECT_EQ(none.mesh_to_surface_rms_mm, 0.0);
+}
+
+TEST(ApproximationError, TheCapWidensTheSpacing) {
+  const auto band = testing::cylinder_band();
+  const auto e = approximation_error(band.mesh, band_cylinder(), -1, 1e-4);
+  EXPECT_LE(e.samples, kMaxApproximationSamples);
+  EXPECT_GT(e.spacing_mm, 1e-4);
+  EXPECT_NEAR(e.hausdorff_mm, band_sagitta(), 0.01 * band_sagitta());
+}
+
+TEST(ApproximationError, RejectsABadSpacing) {
+  const auto band = testing::cylinder_band();
+  EXPECT_THROW(approximation_error(band.mesh, band_cylinder(), -1, 0.0), ArgumentError);
+  EXPECT_THROW(approximation_error_by_region(band.mesh, band_cylinder(), -2.0), ArgumentError);
+}
+
+/// The plane x = -d seen from the axis, over theta around pi: r = -d / cos(theta).
+AnalyticSurface plane_surface(double d) {
+  GridMetadata meta;
+  meta.angle_step_rad = 2 * std::numbers::pi / 64;
+  meta.height_step_mm = 1.0;
+  RadialFunction f;
+  f.eval = [d](double theta, double) -> std::optional<std::array<double, 6>> {
+    const double c = std::cos(theta), s = std::sin(theta);
+    if (c > -0.2) return std::nullopt;
+    return std::array<double, 6>{-d / c, -d * s / (c * c), 0.0, -d * (1 + s * s) / (c * c * c), 0.0, 0.0};
+  };
+  return AnalyticSurface(f, 64, 64, meta);
+}
+
+TEST(ApproximationError, AMeshOnAPlaneHasNoError) {
+  const auto plane = plane_surface(80.0);
+  TriangleMesh m;
+  m.n_angle = 64;
+  m.n_height = 64;
+  m.uv = {Vec2(27, 10), Vec2(37, 10), Vec2(37, 40), Vec2(27, 40)};
+  for (const Vec2& uv : m.uv) m.xyz.push_back(*plane.position(uv.x(), uv.y()));
+  m.node_size_mm.assign(4, 10.0);
+  m.node_origin.assign(4, NodeOrigin{});
+  m.triangles = {{0, 1, 2}, {0, 2, 3}};
+  m.triangle_region = {0, 0};
+  m.rebuild_edges();
+  for (const Vec3& p : m.xyz) EXPECT_NEAR(p.x(), -80.0, 1e-9);
+  const auto e = approximation_error(m, plane, -1, 0.5);
+  EXPECT_GT(e.samples, 1000U);
+  EXPECT_LT(e.mesh_to_surface_max_mm, 1e-9);
+  EXPECT_LT(e.surface_to_mesh_max_mm, 1e-9);
+  EXPECT_LT(e.hausdorff_mm, 1e-9);
+}
+
+/// The band's two ring segments as a map: segment 0 sketched along the bottom ring's arc from node 0 to
+/// node 8 (v = 10), segment 1 the rest of the ring.
+RegionMap band_map() {
+  RegionMap map;
+  map.n_angle = 64;
+  map.n_height = 64;
+  map.segments.resize(2);
+  map.segments[0].lines = {3};
+  map.segments[0].points = {Vec2(0, 10), Vec2(8, 10), Vec2(32, 10)};
+  map.segments[1].points = {Vec2(32, 10), Vec2(64, 10)};
+  return map;
+}
+
+TEST(LineConformance, AChordChainOnAnArcDeviatesByTheSagitta) {
+  const auto band = testing::cylinder_band();
+  const double c = line_conformance_mm(band.mesh, band_map(), band_cylinder(), 0.5);
+  EXPECT_NEAR(c, band_sagitta(), 0.01 * band_sagitta());
+  // Segment 0 borders no region 5 (its sides are -1 in this hand-built map).
+  EXPECT_EQ(line_conformance_mm(band.mesh, band_map(), band_cylinder(), 0.5, 5), 0.0);
+}
+
+TEST(LineConformance, ACurveSketchedOffTheChainCountsItsOffset) {
+  const auto band = testing::cylinder_band();
+  RegionMap map = band_map();
+  // Two rows (4 mm) higher: the chain's ends are 4 mm from the curve, its chord midpoints farther.
+  for (Vec2& p : map.segments[0].points) p.y() += 2;
+  const double c = line_conformance_mm(band.mesh, map, band_cylinder(), 0.5);
+  EXPECT_NEAR(c, std::hypot(4.0, band_sagitta()), 0.01 * band_sagitta());
+}
+
+TEST(LineConformance, SegmentsWithoutALineOrAChainAreLeftOut) {
+  auto band = testing::cylinder_band();
+  band.mesh.segment_line = {-1, -1};
+  EXPECT_EQ(line_conformance_mm(band.mesh, band_map(), band_cylinder(), 0.5), 0.0);
+  band.mesh.segment_nodes = {{}, {}};
+  band.mesh.segment_line = {3, -1};
+  EXPECT_EQ(line_conformance_mm(band.mesh, band_map(), band_cylinder(), 0.5), 0.0);
+}
+
+TEST(LineConformance, RejectsAMapThatDoesNotFitTheMesh) {
+  const auto band = testing::cylinder_band();
+  RegionMap map = band_map();
+  map.segments.resize(3);
+  EXPECT_THROW(line_conformance_mm(band.mesh, map, band_cylinder(), 0.5), ArgumentError);
+  EXPECT_THROW(line_conformance_mm(band.mesh, band_map(), band_cylinder(), 0.0), ArgumentError);
+}
+
+}  // namespace
+}  // namespace scanmesh::meshing
