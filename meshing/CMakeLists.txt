@@ -14,6 +14,7 @@ scanmesh_library(scanmesh_meshing
     src/mesher.cpp
     src/quality.cpp
     src/hausdorff.cpp
+    src/mesh_render.cpp
     src/mesh_io.cpp
     src/mesh_picture.cpp
     src/mesh_edit.cpp

@@ -42,6 +42,7 @@ scanmesh_test(meshing_tests
     meshing/construction_test.cpp
     meshing/quality_test.cpp
     meshing/hausdorff_test.cpp
+    meshing/mesh_render_test.cpp
     meshing/mesh_io_test.cpp
     meshing/mesh_picture_test.cpp
     meshing/mesh_edit_test.cpp
