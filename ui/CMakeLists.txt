@@ -6,6 +6,7 @@ scanmesh_library(scanmesh_ui
     src/sim_commands.cpp
     src/region_commands.cpp
     src/mesh_commands.cpp
+    src/report_command.cpp
     src/demo_command.cpp
   PUBLIC_DEPS scanmesh_meshing scanmesh_sim scanmesh_grid
   PRIVATE_DEPS CLI11::CLI11 nlohmann_json::nlohmann_json fmt::fmt)

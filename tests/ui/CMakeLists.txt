@@ -1,3 +1,3 @@
 scanmesh_test(ui_tests
   SOURCES cli_test.cpp
-  DEPS scanmesh_ui nlohmann_json::nlohmann_json)
+  DEPS scanmesh_ui nlohmann_json::nlohmann_json fmt::fmt)

@@ -1,5 +1,6 @@
 #include "scanmesh/ui/cli.hpp"
 
+#include <fmt/format.h>
 #include <gtest/gtest.h>
 
 #include <filesystem>
@@ -14,6 +15,7 @@
 #include "scanmesh/grid/line_set.hpp"
 #include "scanmesh/grid/scan_file.hpp"
 #include "scanmesh/grid/surface.hpp"
+#include "scanmesh/meshing/mesh_render.hpp"
 
 namespace scanmesh::ui {
 namespace {
@@ -46,7 +48,8 @@ TEST(Cli, EveryVerbHasHelp) {
                                                                 {"demo"},
                                                                 {"regions"},
                                                                 {"mesh"},
-                                                                {"remesh"}}) {
+                                                                {"remesh"},
+                                                                {"report"}}) {
     auto args = verb;
     args.push_back("--help");
     const Result r = run(args);
@@ -56,7 +59,7 @@ TEST(Cli, EveryVerbHasHelp) {
   }
   const Result top = run({"--help"});
   for (const char* verb :
-       {"figure", "sim", "scan-info", "convert", "preview", "demo", "regions", "mesh", "remesh"}) {
+       {"figure", "sim", "scan-info", "convert", "preview", "demo", "regions", "mesh", "remesh", "report"}) {
     EXPECT_NE(top.out.find(verb), std::string::npos) << verb;
   }
 }
@@ -284,6 +287,67 @@ TEST(Cli, MeshWritesObjSummaryAndPicture) {
   const std::string first = testing::read_text(std::filesystem::path(f.out()) / "mesh.obj");
   ASSERT_EQ(run({"mesh", f.scan(), f.lines(), "-o", f.out(), "--seed", "3"}).code, kExitOk);
   EXPECT_EQ(testing::read_text(std::filesystem::path(f.out()) / "mesh.obj"), first);
+}
+
+TEST(Cli, ReportPrintsTheQualityTableAndJson) {
+  const MeshFixture f("cli-report");
+  ASSERT_EQ(run({"mesh", f.scan(), f.lines(), "-o", f.out()}).code, kExitOk);
+  const std::filesystem::path out(f.out());
+  for (const auto& view : meshing::standard_views()) {
+    const auto png = out / fmt::format("mesh-view-{}.png", view.name);
+    ASSERT_TRUE(std::filesystem::exists(png)) << png;
+    const Image image = read_png(png);
+    EXPECT_EQ(image.width, view.width) << png;
+    EXPECT_EQ(image.height, view.height) << png;
+  }
+  const auto saved = nlohmann::json::parse(std::ifstream(out / "mesh.json"));
+  for (const auto& region : saved["summary"]["regions"]) {
+    EXPECT_TRUE(region.contains("approximation_error")) << region["name"];
+    EXPECT_TRUE(region.contains("line_conformance_mm")) << region["name"];
+  }
+
+  const Result table = run({"report", f.out()});
+  ASSERT_EQ(table.code, kExitOk) << table.err;
+  EXPECT_NE(table.out.find("patch"), std::string::npos) << table.out;
+  EXPECT_NE(table.out.find("band"), std::string::npos) << table.out;
+  EXPECT_NE(table.out.find("hausdorff"), std::string::npos) << table.out;
+  EXPECT_NE(table.out.find("whole mesh"), std::string::npos) << table.out;
+
+  const Result json = run({"report", f.out(), "--json"});
+  ASSERT_EQ(json.code, kExitOk) << json.err;
+  const auto doc = nlohmann::json::parse(json.out);
+  ASSERT_EQ(doc["regions"].size(), 2U);
+  for (const auto& region : doc["regions"]) {
+    const auto& e = region["approximation_error"];
+    for (const char* key : {"mesh_to_surface_max_mm", "mesh_to_surface_rms_mm", "surface_to_mesh_max_mm",
+                            "surface_to_mesh_rms_mm", "hausdorff_mm"}) {
+      ASSERT_TRUE(e.contains(key)) << key;
+      EXPECT_GE(e[key].get<double>(), 0.0) << key;
+    }
+    // Chords of a 100 mm cylinder no longer than twice the largest target (8 mm) stay within their
+    // sagitta, 16^2 / (8 * 100) = 0.32 mm.
+    EXPECT_GT(e["hausdorff_mm"].get<double>(), 0.0) << region["name"];
+    EXPECT_LT(e["hausdorff_mm"].get<double>(), 0.32) << region["name"];
+    EXPECT_GE(region["line_conformance_mm"].get<double>(), 0.0) << region["name"];
+    // The table and the saved summary describe the same mesh.
+    for (const auto& same : saved["summary"]["regions"]) {
+      if (same["name"] == region["name"]) {
+        EXPECT_EQ(region["quality"], same["quality"]);
+        EXPECT_EQ(region["approximation_error"], same["approximation_error"]);
+      }
+    }
+  }
+  EXPECT_TRUE(doc["total"].contains("approximation_error"));
+  EXPECT_TRUE(doc["total"].contains("line_conformance_mm"));
+  // The square's corners are not mesh nodes, so its chain cuts them: by about h / (2 sqrt 2) = 1.4 mm for
+  // the patch's h = 4 mm, and by less than half an edge in any case.
+  EXPECT_GT(doc["total"]["line_conformance_mm"].get<double>(), 0.0);
+  EXPECT_LT(doc["total"]["line_conformance_mm"].get<double>(), 2.0);
+}
+
+TEST(Cli, ReportRefusesAFolderWithoutAMesh) {
+  const auto dir = testing::temp_dir("cli-report-empty");
+  expect_one_line_error(run({"report", dir.string()}), kExitInput, "mesh.json");
 }
 
 TEST(Cli, RemeshChangesOnlyTheNamedRegion) {

@@ -20,6 +20,7 @@ int run_cli(const std::vector<std::string>& args, std::ostream& out, std::ostrea
   add_grid_commands(app, action);
   add_region_commands(app, action);
   add_mesh_commands(app, action);
+  add_report_command(app, action);
   add_demo_command(app, action);
 
   // An unknown verb gets its own message naming it (CLI11 would only say that a verb is required).

@@ -6,9 +6,12 @@
 #include <iosfwd>
 #include <map>
 #include <memory>
+#include <nlohmann/json.hpp>
+#include <vector>
 
 #include "scanmesh/grid/surface.hpp"
 #include "scanmesh/meshing/mesh_job.hpp"
+#include "scanmesh/meshing/quality.hpp"
 #include "scanmesh/meshing/regions.hpp"
 
 namespace scanmesh::ui {
@@ -28,6 +31,7 @@ void print_region_table(std::ostream& out, const meshing::RegionMap& map);
 /// What a mesh job wrote.
 struct MeshRunResult {
   std::filesystem::path obj, summary, picture;
+  std::vector<std::filesystem::path> views;  ///< mesh-view-<name>.png, one per meshing::standard_views()
   std::size_t triangles = 0;
   std::size_t failed = 0;  ///< regions that could not be meshed
 };
@@ -48,12 +52,35 @@ struct LoadedMesh {
 /// lines no longer make (`job_file` is named then).
 LoadedMesh load_mesh(const meshing::MeshJob& job, const std::filesystem::path& job_file, std::ostream& out);
 
+/// A mesh's quality measures (DESIGN.md 4.3), per meshed region (by region id) and for the whole mesh,
+/// computed once for both the summary and the table.
+struct MeshMeasures {
+  std::map<int, meshing::QualitySummary> quality;
+  std::map<int, meshing::ApproximationError> approximation;
+  std::map<int, double> line_conformance_mm;
+  meshing::QualitySummary total_quality;
+  meshing::ApproximationError total_approximation;
+  double total_line_conformance_mm = 0;
+  /// Sample spacing asked for: a quarter of the smallest meshed region's target edge length (the
+  /// approximation error may widen it to stay under meshing::kMaxApproximationSamples).
+  double spacing_mm = 0;
+};
+MeshMeasures measure_mesh(const meshing::RegionMesher& m);
+
+/// mesh.json's "summary": per region its plan, quality, approximation error, line conformance, the front's
+/// counters and time; the whole mesh's measures; the stage times.
+nlohmann::json summary_json(const meshing::RegionMesher& m, const MeshMeasures& measures,
+                            const std::map<std::string, double>& stage_ms);
+/// The per-region quality table, with the Hausdorff and line conformance columns.
+void print_mesh_table(std::ostream& out, const meshing::RegionMesher& m, const MeshMeasures& measures);
+
 /// The mesh folder's job: reads and checks `dir/mesh.json`.
 meshing::MeshJob read_mesh_job(const std::filesystem::path& dir);
 
 /// Loads the job's scan and lines, meshes them and writes mesh.obj, mesh.json (the job and its summary)
-/// and mesh-quality.png into `out_dir`, printing progress and the per-region table. Throws FileError for
-/// unreadable inputs, a line set with errors or an unwritable folder.
+/// mesh-quality.png and the renders mesh-view-<name>.png (meshing::standard_views) into `out_dir`, printing
+/// progress and the per-region table. Throws FileError for unreadable inputs, a line set with errors or an
+/// unwritable folder.
 MeshRunResult run_mesh_job(const meshing::MeshJob& job, const std::filesystem::path& out_dir,
                            std::ostream& out);
 
@@ -62,5 +89,6 @@ void add_sim_commands(CLI::App& app, Action& action);
 void add_region_commands(CLI::App& app, Action& action);
 void add_mesh_commands(CLI::App& app, Action& action);
 void add_demo_command(CLI::App& app, Action& action);
+void add_report_command(CLI::App& app, Action& action);
 
 }  // namespace scanmesh::ui

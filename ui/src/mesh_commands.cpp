@@ -1,8 +1,11 @@
 // `scanmesh mesh` and `scanmesh remesh`: the animation mesh of a scan, and one region of it again.
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <filesystem>
+#include <limits>
 #include <nlohmann/json.hpp>
 #include <ostream>
 
@@ -16,6 +19,7 @@
 #include "scanmesh/meshing/mesh_io.hpp"
 #include "scanmesh/meshing/mesh_job.hpp"
 #include "scanmesh/meshing/mesh_picture.hpp"
+#include "scanmesh/meshing/mesh_render.hpp"
 #include "scanmesh/meshing/quality.hpp"
 
 namespace scanmesh::ui {
@@ -40,7 +44,47 @@ nlohmann::json quality_json(const meshing::QualitySummary& q) {
           {"edge_conformance", q.edge_conformance}};
 }
 
-nlohmann::json summary_json(const RegionMesher& m, const std::map<std::string, double>& stage_ms) {
+nlohmann::json approximation_json(const meshing::ApproximationError& e) {
+  return {{"mesh_to_surface_max_mm", e.mesh_to_surface_max_mm},
+          {"mesh_to_surface_rms_mm", e.mesh_to_surface_rms_mm},
+          {"surface_to_mesh_max_mm", e.surface_to_mesh_max_mm},
+          {"surface_to_mesh_rms_mm", e.surface_to_mesh_rms_mm},
+          {"hausdorff_mm", e.hausdorff_mm},
+          {"samples", e.samples},
+          {"spacing_mm", e.spacing_mm}};
+}
+
+template <class T>
+T value_or(const std::map<int, T>& map, int key) {
+  const auto it = map.find(key);
+  return it == map.end() ? T{} : it->second;
+}
+
+}  // namespace
+
+MeshMeasures measure_mesh(const RegionMesher& m) {
+  MeshMeasures r;
+  double smallest = std::numeric_limits<double>::infinity();
+  for (const auto& rep : m.reports()) {
+    if (rep.meshed && rep.plan.target_edge_mm > 0) smallest = std::min(smallest, rep.plan.target_edge_mm);
+  }
+  r.spacing_mm = std::isfinite(smallest) ? smallest / 4 : 1.0;
+  const auto approximation = meshing::approximation_error_by_region(m.mesh(), m.surface(), r.spacing_mm);
+  for (const auto& rep : m.reports()) {
+    if (!rep.meshed) continue;
+    r.quality[rep.region] = meshing::measure_quality(m.mesh(), rep.region);
+    r.approximation[rep.region] = value_or(approximation.regions, rep.region);
+    r.line_conformance_mm[rep.region] =
+        meshing::line_conformance_mm(m.mesh(), m.map(), m.surface(), r.spacing_mm, rep.region);
+  }
+  r.total_quality = meshing::measure_quality(m.mesh());
+  r.total_approximation = approximation.total;
+  r.total_line_conformance_mm = meshing::line_conformance_mm(m.mesh(), m.map(), m.surface(), r.spacing_mm);
+  return r;
+}
+
+nlohmann::json summary_json(const RegionMesher& m, const MeshMeasures& measures,
+                            const std::map<std::string, double>& stage_ms) {
   using nlohmann::json;
   json regions = json::array();
   for (const auto& rep : m.reports()) {
@@ -55,7 +99,9 @@ nlohmann::json summary_json(const RegionMesher& m, const std::map<std::string, d
       entry["seed"] = rep.plan.seed;
       entry["target_edge_mm"] = rep.plan.target_edge_mm;
       entry["new_nodes"] = rep.nodes;
-      entry["quality"] = quality_json(meshing::measure_quality(m.mesh(), rep.region));
+      entry["quality"] = quality_json(value_or(measures.quality, rep.region));
+      entry["approximation_error"] = approximation_json(value_or(measures.approximation, rep.region));
+      entry["line_conformance_mm"] = value_or(measures.line_conformance_mm, rep.region);
       entry["front"] = {{"steps", rep.steps},           {"chose_r", rep.chose_r},
                         {"chose_s", rep.chose_s},       {"r_not_built", rep.r_not_built},
                         {"r_died", rep.r_died},         {"r_too_close", rep.r_too_close},
@@ -67,34 +113,46 @@ nlohmann::json summary_json(const RegionMesher& m, const std::map<std::string, d
     }
     regions.push_back(entry);
   }
-  return {{"regions", regions},
-          {"total", quality_json(meshing::measure_quality(m.mesh()))},
-          {"stages_ms", stage_ms}};
+  json total = quality_json(measures.total_quality);
+  total["approximation_error"] = approximation_json(measures.total_approximation);
+  total["line_conformance_mm"] = measures.total_line_conformance_mm;
+  return {{"regions", regions}, {"total", total}, {"stages_ms", stage_ms}};
 }
 
-void print_mesh_table(std::ostream& out, const RegionMesher& m) {
-  out << fmt::format("{:>3}  {:<18} {:<8} {:>6} {:>7} {:>7} {:>6} {:>6} {:>7} {:>6} {:>7}\n", "id", "region",
-                     "mode", "edge", "nodes", "tris", "gamma", ">0.9", "min ang", "conf", "ms");
+void print_mesh_table(std::ostream& out, const RegionMesher& m, const MeshMeasures& measures) {
+  out << fmt::format(
+      "{:>3}  {:<18} {:<8} {:>6} {:>7} {:>7} {:>6} {:>6} {:>7} {:>6} {:>9} {:>7} {:>7} {:>7} {:>7}\n", "id",
+      "region", "mode", "edge", "nodes", "tris", "gamma", ">0.9", "min ang", "conf", "hausdorff", "rms m-s",
+      "rms s-m", "line", "ms");
+  auto row_end = [](const meshing::ApproximationError& e, double line) {
+    return fmt::format("{:>9.3f} {:>7.3f} {:>7.3f} {:>7.3f}", e.hausdorff_mm, e.mesh_to_surface_rms_mm,
+                       e.surface_to_mesh_rms_mm, line);
+  };
   for (const auto& rep : m.reports()) {
     if (!rep.meshed) {
       if (!rep.failure.empty())
         out << fmt::format("{:>3}  {:<18} not meshed: {}\n", rep.region, rep.name, rep.failure);
       continue;
     }
-    const auto q = meshing::measure_quality(m.mesh(), rep.region);
+    const auto q = value_or(measures.quality, rep.region);
     out << fmt::format(
-        "{:>3}  {:<18} {:<8} {:>6.1f} {:>7} {:>7} {:>6.3f} {:>5.0f}% {:>7.1f} {:>5.0f}% {:>7.1f}\n",
+        "{:>3}  {:<18} {:<8} {:>6.1f} {:>7} {:>7} {:>6.3f} {:>5.0f}% {:>7.1f} {:>5.0f}% {} {:>7.1f}\n",
         rep.region, rep.name, meshing::to_string(rep.plan.mode), rep.plan.target_edge_mm, q.nodes,
         q.triangles, q.gamma_mean, 100 * q.share_gamma_above_0_9, q.min_angle_deg, 100 * q.edge_conformance,
+        row_end(value_or(measures.approximation, rep.region),
+                value_or(measures.line_conformance_mm, rep.region)),
         rep.seconds * 1e3);
   }
-  const auto q = meshing::measure_quality(m.mesh());
-  out << fmt::format("     {:<18} {:<8} {:>6} {:>7} {:>7} {:>6.3f} {:>5.0f}% {:>7.1f} {:>5.0f}%\n",
+  const auto& q = measures.total_quality;
+  out << fmt::format("     {:<18} {:<8} {:>6} {:>7} {:>7} {:>6.3f} {:>5.0f}% {:>7.1f} {:>5.0f}% {}\n",
                      "whole mesh", "", "", q.nodes, q.triangles, q.gamma_mean, 100 * q.share_gamma_above_0_9,
-                     q.min_angle_deg, 100 * q.edge_conformance);
+                     q.min_angle_deg, 100 * q.edge_conformance,
+                     row_end(measures.total_approximation, measures.total_line_conformance_mm));
+  out << fmt::format(
+      "(distances in mm: hausdorff two-sided max, rms mesh->surface and surface->mesh, line "
+      "conformance; sampled every {:.2f} mm)\n",
+      measures.spacing_mm);
 }
-
-}  // namespace
 
 meshing::MeshJob read_mesh_job(const fs::path& dir) {
   const fs::path summary = dir / "mesh.json";
@@ -157,15 +215,24 @@ MeshRunResult run_mesh_job(const meshing::MeshJob& job, const fs::path& out_dir,
   meshing::write_obj(result.obj, mesher.mesh(), names);
   const Image texture = texture_image(grid);
   write_png(meshing::mesh_picture(mesher.mesh(), &texture, 2), result.picture);
+  for (const auto& view : meshing::standard_views()) {
+    result.views.push_back(out_dir / fmt::format("mesh-view-{}.png", view.name));
+    write_png(meshing::render_mesh(mesher.mesh(), view), result.views.back());
+  }
   stage_ms["write"] = ms_since(t);
+  t = Clock::now();
+  const MeshMeasures measures = measure_mesh(mesher);
+  stage_ms["measure"] = ms_since(t);
   nlohmann::json doc = {{"format", "scanmesh-mesh"},
                         {"version", meshing::MeshJob::kFormatVersion},
                         {"job", nlohmann::json::parse(meshing::mesh_job_json(job))},
-                        {"summary", summary_json(mesher, stage_ms)}};
+                        {"summary", summary_json(mesher, measures, stage_ms)}};
   atomic_write_file(result.summary, doc.dump(1) + "\n");
-  out << fmt::format("[3/3] wrote the mesh, its summary and its quality picture ({:.0f} ms)\n\n",
-                     stage_ms["write"]);
-  print_mesh_table(out, mesher);
+  out << fmt::format(
+      "[3/3] wrote the mesh, its summary, its quality picture and {} views ({:.0f} ms; measured in {:.0f} "
+      "ms)\n\n",
+      result.views.size(), stage_ms["write"], stage_ms["measure"]);
+  print_mesh_table(out, mesher, measures);
   for (const auto& rep : mesher.reports()) result.failed += !rep.failure.empty();
   result.triangles = mesher.mesh().triangle_count();
   return result;
