@@ -85,16 +85,57 @@ void for_each_sample(int k, F&& f) {
   f(1.0 / 3, 1.0 / 3, 1.0 / 3);
 }
 
-/// Distance from the surface point s along its radial ray (horizontal, from the axis) to the plane of
-/// (a, b, c); nullopt when the ray runs parallel to the plane.
-std::optional<double> radial_distance_to_plane(const Vec3& s, const Vec3& a, const Vec3& b, const Vec3& c) {
-  const Vec3 origin(0.0, 0.0, s.z());
-  const Vec3 dir(s.x(), s.y(), 0.0);  // t = 1 at s
-  const Vec3 n = (b - a).cross(c - a);
-  const double denom = n.dot(dir);
-  if (!(std::abs(denom) > 1e-12 * n.norm() * dir.norm())) return std::nullopt;
-  const double t = n.dot(a - origin) / denom;
-  return std::abs(1.0 - t) * dir.norm();
+/// Distance from p to the triangle (a, b, c) (closest point by Voronoi regions, Ericson 5.1.5).
+double distance_to_triangle(const Vec3& p, const Vec3& a, const Vec3& b, const Vec3& c) {
+  const Vec3 ab = b - a, ac = c - a, ap = p - a;
+  const double d1 = ab.dot(ap), d2 = ac.dot(ap);
+  if (d1 <= 0 && d2 <= 0) return ap.norm();
+  const Vec3 bp = p - b;
+  const double d3 = ab.dot(bp), d4 = ac.dot(bp);
+  if (d3 >= 0 && d4 <= d3) return bp.norm();
+  const double vc = d1 * d4 - d3 * d2;
+  if (vc <= 0 && d1 >= 0 && d3 <= 0) return (p - (a + (d1 / (d1 - d3)) * ab)).norm();
+  const Vec3 cp = p - c;
+  const double d5 = ab.dot(cp), d6 = ac.dot(cp);
+  if (d6 >= 0 && d5 <= d6) return cp.norm();
+  const double vb = d5 * d2 - d1 * d6;
+  if (vb <= 0 && d2 >= 0 && d6 <= 0) return (p - (a + (d2 / (d2 - d6)) * ac)).norm();
+  const double va = d3 * d6 - d5 * d4;
+  if (va <= 0 && (d4 - d3) >= 0 && (d5 - d6) >= 0) {
+    return (p - (b + ((d4 - d3) / ((d4 - d3) + (d5 - d6))) * (c - b))).norm();
+  }
+  const double sum = va + vb + vc;
+  if (!(std::abs(sum) > 0)) return std::min({ap.norm(), bp.norm(), cp.norm()});
+  return (p - (a + (vb / sum) * ab + (vc / sum) * ac)).norm();
+}
+
+/// Distance from p to the surface: the radial offset, improved by a few Gauss-Newton steps towards the
+/// closest surface point (which matters on steep flanks, where the radial distance overstates it). Every
+/// candidate is a distance to a surface point, so the result never understates the true distance.
+std::optional<double> distance_to_surface(const Surface& surface, const Vec3& p) {
+  const auto offset = surface.radial_offset(p);
+  if (!offset) return std::nullopt;
+  double best = std::abs(*offset);
+  Vec2 q = surface.parameter_of(p);
+  constexpr int kSteps = 5;
+  constexpr double kMaxStep = 4.0;  // index units per step, so a step cannot jump across the object
+  for (int step = 0; step < kSteps; ++step) {
+    const auto sp = surface.evaluate(q.x(), q.y());
+    if (!sp) break;
+    const Vec3 d = p - sp->position;
+    best = std::min(best, d.norm());
+    const double det = sp->E * sp->G - sp->F * sp->F;
+    if (!(det > 0)) break;
+    const double a = d.dot(sp->du), b = d.dot(sp->dv);
+    Vec2 delta((sp->G * a - sp->F * b) / det, (sp->E * b - sp->F * a) / det);
+    const double len = delta.norm();
+    if (!std::isfinite(len)) break;
+    if (len > kMaxStep) delta *= kMaxStep / len;
+    q += delta;
+    if (len < 1e-6) break;
+  }
+  if (const auto last = surface.position(q.x(), q.y())) best = std::min(best, (p - *last).norm());
+  return best;
 }
 
 template <class Sink>
@@ -116,6 +157,13 @@ double sample_mesh(const TriangleMesh& mesh, const Surface& surface, int region,
     if (total <= kMaxApproximationSamples) break;
     spacing *= std::sqrt(double(total) / double(kMaxApproximationSamples)) * 1.05;
   }
+  // Triangles at each node: a surface point of one (u, v) triangle may lie over a neighbour in 3D (the
+  // map from (u, v) to the surface is not affine), so it is measured against the covering triangle's ring.
+  std::vector<std::vector<int>> node_triangles(mesh.xyz.size());
+  for (std::size_t t = 0; t < mesh.triangles.size(); ++t) {
+    for (const int n : mesh.triangles[t]) node_triangles[std::size_t(n)].push_back(int(t));
+  }
+  std::vector<std::array<Vec3, 3>> ring;
   for (std::size_t t = 0; t < mesh.triangles.size(); ++t) {
     if (!selected(t)) continue;
     const auto p = corners(t);
@@ -124,15 +172,22 @@ double sample_mesh(const TriangleMesh& mesh, const Surface& surface, int region,
     const Vec2 q0 = mesh.uv[std::size_t(tri[0])];
     const Vec2 q1 = mesh.uv_near(tri[1], q0.x()), q2 = mesh.uv_near(tri[2], q0.x());
     const int k = subdivisions(p, spacing);
+    ring.clear();
+    for (const int n : tri) {
+      for (const int other : node_triangles[std::size_t(n)]) {
+        const auto q = corners(std::size_t(other));
+        if (q[0].allFinite() && q[1].allFinite() && q[2].allFinite()) ring.push_back(q);
+      }
+    }
     for_each_sample(k, [&](double a, double b, double c) {
-      if (const auto off = surface.radial_offset(a * p[0] + b * p[1] + c * p[2])) {
-        sink(mesh.triangle_region[t], true, std::abs(*off));
+      if (const auto d = distance_to_surface(surface, a * p[0] + b * p[1] + c * p[2])) {
+        sink(mesh.triangle_region[t], true, *d);
       }
       const Vec2 q = a * q0 + b * q1 + c * q2;
-      if (const auto s = surface.position(q.x(), q.y())) {
-        if (const auto d = radial_distance_to_plane(*s, p[0], p[1], p[2])) {
-          sink(mesh.triangle_region[t], false, *d);
-        }
+      if (const auto on = surface.position(q.x(), q.y())) {
+        double d = std::numeric_limits<double>::infinity();
+        for (const auto& r : ring) d = std::min(d, distance_to_triangle(*on, r[0], r[1], r[2]));
+        sink(mesh.triangle_region[t], false, d);
       }
     });
   }

@@ -104,6 +104,27 @@ TEST(ApproximationError, AMeshOnAPlaneHasNoError) {
   EXPECT_LT(e.hausdorff_mm, 1e-9);
 }
 
+TEST(ApproximationError, AMeshOffAPlaneIsMeasuredAlongTheNormalNotTheRay) {
+  // The mesh 1 mm outside the plane x = -80: the true distance is 1 mm everywhere, while the radial
+  // distance grows to 1 / cos(theta - pi) = 1.2 mm at the sides; a steep flank is the same case.
+  const auto plane = plane_surface(80.0);
+  TriangleMesh m;
+  m.n_angle = 64;
+  m.n_height = 64;
+  m.uv = {Vec2(26, 10), Vec2(38, 10), Vec2(38, 40), Vec2(26, 40)};
+  for (const Vec2& uv : m.uv) m.xyz.push_back(*plane.position(uv.x(), uv.y()) - Vec3(1, 0, 0));
+  m.node_size_mm.assign(4, 10.0);
+  m.node_origin.assign(4, NodeOrigin{});
+  m.triangles = {{0, 1, 2}, {0, 2, 3}};
+  m.triangle_region = {0, 0};
+  m.rebuild_edges();
+  const auto e = approximation_error(m, plane, -1, 1.0);
+  EXPECT_NEAR(e.mesh_to_surface_max_mm, 1.0, 1e-6);
+  EXPECT_NEAR(e.mesh_to_surface_rms_mm, 1.0, 1e-6);
+  EXPECT_NEAR(e.surface_to_mesh_max_mm, 1.0, 1e-6);
+  EXPECT_NEAR(e.hausdorff_mm, 1.0, 1e-6);
+}
+
 /// The band's two ring segments as a map: segment 0 sketched along the bottom ring's arc from node 0 to
 /// node 8 (v = 10), segment 1 the rest of the ring.
 RegionMap band_map() {

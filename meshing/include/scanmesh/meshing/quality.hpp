@@ -58,12 +58,14 @@ inline constexpr std::size_t kMaxApproximationSamples = 2'000'000;
 
 /// Hausdorff distance, max and RMS, between the triangles of `region` (-1: all) and `surface`, sampled on
 /// a barycentric grid of about `spacing_mm` (> 0) on every triangle (at least corners, edge midpoints and
-/// centroid):
-///  - mesh -> surface: |Surface::radial_offset| of each point on the 3D triangle. On a star-shaped surface
-///    the radial distance bounds the true (closest-point) distance from above, so the figure is safe.
-///  - surface -> mesh: each point of the triangle's (u, v) triangle is mapped to the surface by
-///    position(u, v) and measured along its radial ray to the plane of the 3D triangle covering that
-///    (u, v) (also an upper bound of the closest-point distance).
+/// centroid). Both directions are upper bounds of the true distances, never underestimates:
+///  - mesh -> surface: from each point of the 3D triangle, its radial distance to the surface
+///    (|Surface::radial_offset|; on a star-shaped surface the radial distance bounds the true distance from
+///    above), improved by a few Gauss-Newton steps towards the closest surface point, since on steep flanks
+///    the radial distance overstates the true one many times.
+///  - surface -> mesh: each point of the triangle's (u, v) triangle, mapped to the surface by
+///    position(u, v), measured to the closest point of the 3D triangles around the one covering that
+///    (u, v) (those sharing a node with it: the surface point may lie over a neighbour in 3D).
 /// Points where the surface is undefined (void) are skipped. An empty selection gives all zeros.
 /// Throws ArgumentError for spacing_mm <= 0 or a malformed mesh (as measure_quality).
 ApproximationError approximation_error(const TriangleMesh& mesh, const Surface& surface, int region,
