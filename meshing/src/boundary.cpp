@@ -2,6 +2,8 @@
 
 #include <fmt/format.h>
 
+#include <Eigen/Geometry>
+
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -64,6 +66,40 @@ ArcTable arc_table(const Segment& seg, const std::string& what, const Surface& s
   return t;
 }
 
+// The largest chord length at each sample of `t` that keeps the chord within the error bound of the
+// regions beside the segment (module comment in initialize_boundary), graded; infinity where the bound
+// asks for nothing. Curvature comes from the circle through the points half a target edge behind and ahead
+// along the arc, so grid-scale noise does not count as bending.
+std::vector<double> sag_cap(const RegionMap& map, const Segment& seg, const ArcTable& t, double target,
+                            const BoundaryOptions& opt) {
+  constexpr double kNone = std::numeric_limits<double>::infinity();
+  std::vector<double> cap(t.s.size(), kNone);
+  double bound = kNone;
+  for (int r : {seg.left_region, seg.right_region}) {
+    if (meshed(map, r) && map.regions[std::size_t(r)].max_error_mm > 0)
+      bound = std::min(bound, map.regions[std::size_t(r)].max_error_mm);
+  }
+  if (!std::isfinite(bound) || t.s.size() < 3) return cap;
+  const double reach = 0.5 * target;
+  const double floor_mm = std::max(opt.min_sag_edge_mm, 0.1 * target);
+  std::size_t lo = 0, hi = 0;
+  for (std::size_t i = 0; i < t.s.size(); ++i) {
+    while (lo + 1 < i && t.s[lo + 1] <= t.s[i] - reach) ++lo;
+    while (hi + 1 < t.s.size() && t.s[hi] < t.s[i] + reach) ++hi;
+    if (lo >= i || hi <= i) continue;
+    const Vec3 a = t.xyz[i] - t.xyz[lo], b = t.xyz[hi] - t.xyz[i], c = t.xyz[hi] - t.xyz[lo];
+    const double denom = a.norm() * b.norm() * c.norm();
+    if (!(denom > 0)) continue;
+    const double kappa = 2.0 * a.cross(b).norm() / denom;
+    if (kappa > 0) cap[i] = std::max(floor_mm, std::sqrt(8.0 * bound / kappa));
+  }
+  for (std::size_t i = 1; i < cap.size(); ++i)
+    cap[i] = std::min(cap[i], cap[i - 1] + opt.gradation * (t.s[i] - t.s[i - 1]));
+  for (std::size_t i = cap.size() - 1; i-- > 0;)
+    cap[i] = std::min(cap[i], cap[i + 1] + opt.gradation * (t.s[i + 1] - t.s[i]));
+  return cap;
+}
+
 }  // namespace
 
 BoundaryNodes initialize_boundary(const RegionMap& map, const Surface& surface, const BoundaryOptions& opt) {
@@ -109,8 +145,21 @@ BoundaryNodes initialize_boundary(const RegionMap& map, const Surface& surface, 
     nodes.length_mm = L;
     const double h0 = out.endpoint_size_mm[std::size_t(seg.start)],
                  h1 = out.endpoint_size_mm[std::size_t(seg.end)];
+    // The sag cap: where the segment bends, a chord of length h strays about h^2 kappa / 8 from it, so
+    // the size at each sample is at most sqrt(8 E / kappa) for the smaller error bound E of the regions
+    // beside it, graded like the ends (|dh/ds| <= gradation).
+    const std::vector<double> cap = opt.follow_error_bound ? sag_cap(map, seg, t, nodes.target_mm, opt)
+                                                           : std::vector<double>(t.s.size(), kNone);
     auto size_at = [&](double s_mm) {
-      return std::min({nodes.target_mm, h0 + opt.gradation * s_mm, h1 + opt.gradation * (L - s_mm)});
+      const auto it = std::lower_bound(t.s.begin(), t.s.end(), s_mm);
+      const std::size_t i = std::min(std::size_t(it - t.s.begin()), t.s.size() - 1);
+      double c = cap[i];
+      if (i > 0 && t.s[i] > t.s[i - 1]) {
+        const double f = std::clamp((s_mm - t.s[i - 1]) / (t.s[i] - t.s[i - 1]), 0.0, 1.0);
+        c = std::isfinite(cap[i - 1]) && std::isfinite(cap[i]) ? cap[i - 1] + f * (cap[i] - cap[i - 1])
+                                                               : std::min(cap[i - 1], cap[i]);
+      }
+      return std::min({nodes.target_mm, c, h0 + opt.gradation * s_mm, h1 + opt.gradation * (L - s_mm)});
     };
     // phi(s) = integral of ds / h(s) over the samples (trapezoid rule).
     std::vector<double> phi(t.s.size(), 0.0);

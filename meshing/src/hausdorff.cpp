@@ -181,13 +181,13 @@ double sample_mesh(const TriangleMesh& mesh, const Surface& surface, int region,
     }
     for_each_sample(k, [&](double a, double b, double c) {
       if (const auto d = distance_to_surface(surface, a * p[0] + b * p[1] + c * p[2])) {
-        sink(mesh.triangle_region[t], true, *d);
+        sink(t, true, *d);
       }
       const Vec2 q = a * q0 + b * q1 + c * q2;
       if (const auto on = surface.position(q.x(), q.y())) {
         double d = std::numeric_limits<double>::infinity();
         for (const auto& r : ring) d = std::min(d, distance_to_triangle(*on, r[0], r[1], r[2]));
-        sink(mesh.triangle_region[t], false, d);
+        sink(t, false, d);
       }
     });
   }
@@ -232,9 +232,9 @@ ApproximationError approximation_error(const TriangleMesh& mesh, const Surface& 
                                        double spacing_mm) {
   check_mesh(mesh, spacing_mm, "approximation_error");
   ErrorAccumulator acc;
-  const double spacing = sample_mesh(mesh, surface, region, spacing_mm, [&](int, bool to_surface, double d) {
-    (to_surface ? acc.to_surface : acc.to_mesh).add(d);
-  });
+  const double spacing = sample_mesh(
+      mesh, surface, region, spacing_mm,
+      [&](std::size_t, bool to_surface, double d) { (to_surface ? acc.to_surface : acc.to_mesh).add(d); });
   return acc.result(spacing);
 }
 
@@ -243,14 +243,25 @@ ApproximationReport approximation_error_by_region(const TriangleMesh& mesh, cons
   check_mesh(mesh, spacing_mm, "approximation_error_by_region");
   std::map<int, ErrorAccumulator> regions;
   ErrorAccumulator total;
-  const double spacing = sample_mesh(mesh, surface, -1, spacing_mm, [&](int r, bool to_surface, double d) {
-    (to_surface ? regions[r].to_surface : regions[r].to_mesh).add(d);
-    (to_surface ? total.to_surface : total.to_mesh).add(d);
-  });
+  const double spacing =
+      sample_mesh(mesh, surface, -1, spacing_mm, [&](std::size_t t, bool to_surface, double d) {
+        const int r = mesh.triangle_region[t];
+        (to_surface ? regions[r].to_surface : regions[r].to_mesh).add(d);
+        (to_surface ? total.to_surface : total.to_mesh).add(d);
+      });
   ApproximationReport report;
   for (const auto& [r, acc] : regions) report.regions[r] = acc.result(spacing);
   report.total = total.result(spacing);
   return report;
+}
+
+std::vector<double> triangle_errors(const TriangleMesh& mesh, const Surface& surface, int region,
+                                    double spacing_mm) {
+  check_mesh(mesh, spacing_mm, "triangle_errors");
+  std::vector<double> worst(mesh.triangles.size(), 0.0);
+  sample_mesh(mesh, surface, region, spacing_mm,
+              [&](std::size_t t, bool, double d) { worst[t] = std::max(worst[t], d); });
+  return worst;
 }
 
 double line_conformance_mm(const TriangleMesh& mesh, const RegionMap& map, const Surface& surface,

@@ -11,8 +11,10 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <limits>
 #include <numbers>
 #include <random>
+#include <unordered_map>
 
 #include "front.hpp"
 #include "scanmesh/grid/error.hpp"
@@ -144,6 +146,59 @@ struct LocalNode {
   bool over_tolerance = false;  // a rotative R whose new edges sag more than the region allows
 };
 
+// The edge length wanted at a point of one region: its target, lowered around the points where refinement
+// to the error bound asked for smaller triangles, and graded away from each (h <= h_i + gradation * d, the
+// boundary's own grading), so refined patches blend into the rest with no sudden jump. Points are
+// bucketed in 3D cells as wide as the largest distance a point can lower the size over (target /
+// gradation), so a query looks at 27 cells.
+class SizeField {
+ public:
+  SizeField(double target, double gradation)
+      : target_(target), gradation_(std::max(gradation, 0.05)), cell_(target / gradation_) {}
+
+  double at(const Vec3& p) const {
+    double h = target_;
+    if (points_.empty()) return h;
+    const auto c = cell_of(p);
+    for (int dx = -1; dx <= 1; ++dx) {
+      for (int dy = -1; dy <= 1; ++dy) {
+        for (int dz = -1; dz <= 1; ++dz) {
+          const auto it = cells_.find(key(c[0] + dx, c[1] + dy, c[2] + dz));
+          if (it == cells_.end()) continue;
+          for (const int i : it->second) {
+            h = std::min(h, sizes_[std::size_t(i)] + gradation_ * (p - points_[std::size_t(i)]).norm());
+          }
+        }
+      }
+    }
+    return h;
+  }
+  void lower(const Vec3& p, double h) {
+    const auto c = cell_of(p);
+    cells_[key(c[0], c[1], c[2])].push_back(int(points_.size()));
+    points_.push_back(p);
+    sizes_.push_back(h);
+    smallest_ = std::min(smallest_, h);
+  }
+  double target() const { return target_; }
+  double smallest() const { return std::min(smallest_, target_); }
+  std::size_t size() const { return points_.size(); }
+
+ private:
+  std::array<std::int64_t, 3> cell_of(const Vec3& p) const {
+    return {std::int64_t(std::floor(p.x() / cell_)), std::int64_t(std::floor(p.y() / cell_)),
+            std::int64_t(std::floor(p.z() / cell_))};
+  }
+  static std::int64_t key(std::int64_t x, std::int64_t y, std::int64_t z) {
+    return ((x & 0x1fffff) << 42) | ((y & 0x1fffff) << 21) | (z & 0x1fffff);
+  }
+  double target_, gradation_, cell_;
+  double smallest_ = std::numeric_limits<double>::infinity();
+  std::vector<Vec3> points_;
+  std::vector<double> sizes_;
+  std::unordered_map<std::int64_t, std::vector<int>> cells_;
+};
+
 }  // namespace
 
 // One region's triangles and new nodes: what a remesh replaces.
@@ -171,6 +226,11 @@ struct RegionMesher::State {
 
   void build_boundary_nodes();
   void mesh_region(int region);
+  void front_mesh(int region, const SizeField& size, std::uint64_t attempt = 0);
+  void valid_front_mesh(int region, const SizeField& size);
+  std::size_t inverted_triangles(const RegionPart& part) const;
+  void refine_to_bound(int region);
+  TriangleMesh part_mesh(const RegionPart& part, int region, const std::vector<int>* local_of) const;
   void improve(RegionPart& part, int region, const std::vector<int>& local_of);
   void assemble();
 };
@@ -398,6 +458,17 @@ Vec3 in_space(const LocalNode& p, const LocalNode& ref, ConstructionMode mode, d
 
 void RegionMesher::State::mesh_region(int region) {
   const auto t0 = std::chrono::steady_clock::now();
+  const SizeField size(plans[std::size_t(region)].target_edge_mm, options.boundary.gradation);
+  valid_front_mesh(region, size);
+  RegionMeshReport& rep = parts[std::size_t(region)].report;
+  rep.error_bound_mm = map->regions[std::size_t(region)].max_error_mm;
+  if (options.refine_to_error_bound && rep.meshed && rep.error_bound_mm > 0) refine_to_bound(region);
+  parts[std::size_t(region)].report.seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+void RegionMesher::State::front_mesh(int region, const SizeField& size, std::uint64_t attempt) {
+  const auto t0 = std::chrono::steady_clock::now();
   const Region& reg = map->regions[std::size_t(region)];
   const RegionPlan& plan = plans[std::size_t(region)];
   RegionPart part;
@@ -535,15 +606,14 @@ void RegionMesher::State::mesh_region(int region) {
   // Faces beyond the region (outside it, inside its holes) keep domain = false; faces created later by
   // insertions inside the region are domain by default.
 
-  std::mt19937_64 rng(plan.seed);
+  std::mt19937_64 rng(attempt == 0 ? plan.seed : splitmix(plan.seed + attempt));
   // The rotative construction's centre tolerance is the region's own approximation bound.
   RotativeOptions rotative = options.rotative;
   rotative.centre_tolerance_mm = reg.max_error_mm;
   rotative.keep_nearest = true;
-  const double h = plan.target_edge_mm;
   // A generous bound that normal use never reaches: several times the triangles the area can hold at the
-  // smallest size on the boundary.
-  double min_size = h;
+  // smallest size on the boundary or in the size field.
+  double min_size = size.smallest();
   for (const LocalNode& n : part.nodes) min_size = std::min(min_size, n.size);
   const double expected = reg.area_mm2 / (0.433 * min_size * min_size);
   const std::size_t step_limit =
@@ -681,6 +751,7 @@ void RegionMesher::State::mesh_region(int region) {
     const LocalNode& na = part.nodes[std::size_t(a)];
     const LocalNode& nb = part.nodes[std::size_t(b)];
     const double base = (nb.xyz - na.xyz).norm();
+    const double h = size.at(0.5 * (na.xyz + nb.xyz));
     const double side = std::clamp(h, 0.7 * base, 1.3 * base);
 
     // R when it is built, not captured by S (Figure 5), survives and makes an acceptable triangle; else S
@@ -760,8 +831,45 @@ void RegionMesher::State::mesh_region(int region) {
 // The optional clean-up of a closed front: edge flips, smoothing of the new nodes, flips again -- inside
 // the region only (segment edges never flip, boundary nodes never move), so it changes nothing any other
 // region sees and stays deterministic.
-void RegionMesher::State::improve(RegionPart& part, int region, const std::vector<int>& local_of) {
-  if (!options.flip_edges && options.smoothing_iterations == 0) return;
+// Triangles of a part that are clockwise or flat in unwrapped index space.
+std::size_t RegionMesher::State::inverted_triangles(const RegionPart& part) const {
+  const double period = map->n_angle;
+  std::size_t n = 0;
+  for (const auto& t : part.triangles) {
+    const LocalNode& a = part.nodes[std::size_t(t[0])];
+    const Vec3 pa = in_space(a, a, ConstructionMode::planar, period);
+    const Vec3 pb = in_space(part.nodes[std::size_t(t[1])], a, ConstructionMode::planar, period);
+    const Vec3 pc = in_space(part.nodes[std::size_t(t[2])], a, ConstructionMode::planar, period);
+    n += !((pb - pa).x() * (pc - pa).y() - (pb - pa).y() * (pc - pa).x() > 0);
+  }
+  return n;
+}
+
+// The front, run again from other seeds derived from the plan's when it had to close with a triangle that
+// is inverted in index space (an S forced where nothing valid was left); the first valid run is kept, or
+// the one with the fewest inverted triangles. Deterministic: the same plan gives the same attempts.
+void RegionMesher::State::valid_front_mesh(int region, const SizeField& size) {
+  constexpr std::uint64_t kAttempts = 4;
+  std::optional<RegionPart> best;
+  std::size_t best_inverted = 0;
+  for (std::uint64_t attempt = 0; attempt < kAttempts; ++attempt) {
+    front_mesh(region, size, attempt);
+    RegionPart& part = parts[std::size_t(region)];
+    if (!part.report.meshed) return;
+    const std::size_t inverted = part.report.s_forced > 0 ? inverted_triangles(part) : 0;
+    if (inverted == 0) return;
+    if (!best || inverted < best_inverted) {
+      best_inverted = inverted;
+      best = std::move(part);
+    }
+  }
+  parts[std::size_t(region)] = std::move(*best);
+}
+
+// One region's part as a mesh of its own (local node ids); with `local_of` (boundary node -> local id) also
+// the chains of the segments whose nodes are all in the part.
+TriangleMesh RegionMesher::State::part_mesh(const RegionPart& part, int region,
+                                            const std::vector<int>* local_of) const {
   TriangleMesh m;
   m.n_angle = map->n_angle;
   m.n_height = map->n_height;
@@ -776,9 +884,10 @@ void RegionMesher::State::improve(RegionPart& part, int region, const std::vecto
   m.triangle_region.assign(m.triangles.size(), region);
   m.segment_nodes.resize(chains.size());
   m.segment_line.assign(chains.size(), -1);
+  if (local_of == nullptr) return m;
   for (std::size_t s = 0; s < chains.size(); ++s) {
     for (int g : chains[s]) {
-      const int l = local_of[std::size_t(g)];
+      const int l = (*local_of)[std::size_t(g)];
       if (l < 0) {
         m.segment_nodes[s].clear();
         break;
@@ -786,6 +895,137 @@ void RegionMesher::State::improve(RegionPart& part, int region, const std::vecto
       m.segment_nodes[s].push_back(l);
     }
   }
+  return m;
+}
+
+// Refinement to the region's error bound (docs/meshing.md): while some triangle lies farther from the
+// surface than max_error_mm, the size field is lowered at each such triangle -- by the factor the error
+// asks for where it shrinks with the square of the size, at most to a quarter per round and never below
+// the smallest edge -- and the region is meshed again from its unchanged boundary. Stops when the bound
+// holds, or says why it does not: rounds used up, the smallest edge reached, or the worst triangle on the
+// boundary, whose nodes the neighbours share.
+void RegionMesher::State::refine_to_bound(int region) {
+  const Region& reg = map->regions[std::size_t(region)];
+  const RegionPlan& plan = plans[std::size_t(region)];
+  const double bound = reg.max_error_mm;
+  const double floor_mm = std::max(options.min_refined_edge_mm, 0.05 * plan.target_edge_mm);
+  const double spacing = std::max(0.5, plan.target_edge_mm / 4);
+  SizeField size(plan.target_edge_mm, options.boundary.gradation);
+  std::size_t rounds = 0;
+  double last_worst = std::numeric_limits<double>::infinity();
+  int stalled = 0;
+  std::size_t first_triangles = 0;
+  double best_worst = std::numeric_limits<double>::infinity();
+  RegionPart best;
+  for (;;) {
+    RegionPart& part = parts[std::size_t(region)];
+    const TriangleMesh m = part_mesh(part, region, nullptr);
+    const std::vector<double> error = triangle_errors(m, *surface, -1, spacing);
+    const auto worst_it = std::max_element(error.begin(), error.end());
+    const double worst = worst_it == error.end() ? 0.0 : *worst_it;
+    part.report.error_mm = worst;
+    part.report.refinements = rounds;
+    if (worst <= bound) return;
+    if (rounds == 0) first_triangles = m.triangles.size();
+    if (worst < best_worst) {
+      best_worst = worst;
+      best = part;
+    }
+    const auto& wt = m.triangles[std::size_t(worst_it - error.begin())];
+    const Vec2 at = m.uv[std::size_t(wt[0])];
+    const int on_boundary = int(part.nodes[std::size_t(wt[0])].global >= 0) +
+                            int(part.nodes[std::size_t(wt[1])].global >= 0) +
+                            int(part.nodes[std::size_t(wt[2])].global >= 0);
+    auto stop = [&](const std::string& why) {
+      if (best_worst < worst) {
+        // An earlier round came closer to the bound: that mesh is kept.
+        parts[std::size_t(region)] = std::move(best);
+      }
+      RegionPart& kept = parts[std::size_t(region)];
+      kept.report.error_note = fmt::format(
+          "region '{}' (id {}): error {:.2f} mm still above its bound {:.2f} mm after {} refinement{} ({}; "
+          "worst triangle at ({:.1f}, {:.1f}){})",
+          reg.name, region, kept.report.error_mm, bound, rounds, rounds == 1 ? "" : "s", why, at.x(), at.y(),
+          on_boundary >= 2 ? ", on the region's boundary, whose nodes the neighbouring regions share" : "");
+    };
+    if (rounds >= std::size_t(std::max(0, options.max_refinements))) {
+      stop("no refinement rounds left");
+      return;
+    }
+    stalled = worst > 0.9 * last_worst ? stalled + 1 : 0;
+    if (stalled >= 2) {
+      // Two rounds of smaller triangles did not bring the worst error down: a step in the scan (an occluded
+      // flank) that no size follows, so further rounds would only add triangles.
+      stop(
+          "the last two rounds did not lower the worst error: a step in the scan the triangles do not "
+          "follow");
+      return;
+    }
+    last_worst = std::min(last_worst, worst);
+    std::size_t lowered = 0, steps = 0;
+    for (std::size_t t = 0; t < error.size(); ++t) {
+      if (!(error[t] > bound)) continue;
+      const auto& tri = m.triangles[t];
+      const Vec3 &a = m.xyz[std::size_t(tri[0])], &b = m.xyz[std::size_t(tri[1])],
+                 &c = m.xyz[std::size_t(tri[2])];
+      const Vec3 centre = (a + b + c) / 3.0;
+      const double longest = std::max({(b - a).norm(), (c - b).norm(), (a - c).norm()});
+      const double now = std::min(size.at(centre), longest);
+      if (error[t] > longest) {
+        // Farther from the surface than the triangle is long: not a curve a smaller triangle follows but a
+        // step in the scan (an occluded flank), which refinement would only fill with triangles.
+        ++steps;
+        continue;
+      }
+      const double factor = std::clamp(0.7 * std::sqrt(bound / error[t]), 0.5, 0.6);
+      const double want = std::max(floor_mm, now * factor);
+      // At the centre and the corners, so the smaller size covers the whole triangle and not a point.
+      for (const Vec3& p : {centre, a, b, c}) {
+        if (want < 0.95 * size.at(p)) {
+          size.lower(p, want);
+          ++lowered;
+        }
+      }
+    }
+    if (lowered == 0) {
+      stop(steps > 0
+               ? fmt::format("{} triangle{} over the bound lie across a step in the scan, farther from "
+                             "it than they are long, which smaller triangles do not follow",
+                             steps, steps == 1 ? "" : "s")
+               : fmt::format("the triangles over the bound are at the smallest edge, {:.2f} mm", floor_mm));
+      return;
+    }
+    if (double(m.triangles.size()) > options.max_refinement_growth * double(first_triangles)) {
+      stop(fmt::format("refining further would pass {:g} times the region's unrefined triangle count",
+                       options.max_refinement_growth));
+      return;
+    }
+    if (size.size() > kMaxRefinementPoints) {
+      stop("the refinement would need more size points than the mesher keeps");
+      return;
+    }
+    RegionPart previous = std::move(part);
+    valid_front_mesh(region, size);
+    ++rounds;
+    RegionPart& next = parts[std::size_t(region)];
+    next.report.error_bound_mm = bound;
+    if (!next.report.meshed) {
+      // A denser mesh that cannot be built (the front no longer closes): keep the last one that was.
+      const std::string why = next.report.failure;
+      parts[std::size_t(region)] = std::move(previous);
+      parts[std::size_t(region)].report.refinements = rounds - 1;
+      parts[std::size_t(region)].report.error_note = fmt::format(
+          "region '{}' (id {}): error {:.2f} mm above its bound {:.2f} mm; refining further "
+          "failed ({}), so the mesh before that round is kept",
+          reg.name, region, worst, bound, why);
+      return;
+    }
+  }
+}
+
+void RegionMesher::State::improve(RegionPart& part, int region, const std::vector<int>& local_of) {
+  if (!options.flip_edges && options.smoothing_iterations == 0) return;
+  TriangleMesh m = part_mesh(part, region, &local_of);
   FlipOptions flips;
   flips.surface_tolerance_mm = map->regions[std::size_t(region)].max_error_mm;
   flips.rebuild_edges = false;

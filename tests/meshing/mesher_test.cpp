@@ -101,6 +101,15 @@ long euler_characteristic(const TriangleMesh& m, int region) {
 
 constexpr int kWide = 1024, kRows = 64;
 
+// The front on its own: no refinement to the error bound and no sag cap on the boundary, which on this
+// cylinder (flat to the eye, not to the default 0.5 mm bound over 60 mm triangles) would add nodes.
+MesherOptions front_only() {
+  MesherOptions o;
+  o.refine_to_error_bound = false;
+  o.boundary.follow_error_bound = false;
+  return o;
+}
+
 Case hole_around(std::vector<Vec2> loop, double edge_mm) {
   return Case(square_cell_cylinder(1000.0, kWide, kRows),
               lines_on(kWide, kRows, {{"loop", "", true, std::move(loop), {}}},
@@ -111,7 +120,7 @@ TEST(MesherTiny, SquareOfFourNodesGivesTwoTriangles) {
   const double cell = 2 * std::numbers::pi * 1000.0 / kWide;
   Case c = hole_around({{500, 20}, {510, 20}, {510, 30}, {500, 30}}, 10 * cell * 1.001);
   for (auto mode : {ConstructionMode::planar, ConstructionMode::rotative}) {
-    MesherOptions o;
+    MesherOptions o = front_only();
     o.mode = mode;
     o.flip_edges = false;
     o.smoothing_iterations = 0;
@@ -131,7 +140,7 @@ TEST(MesherTiny, RegularHexagonGetsItsCentreAndSixEquilateralTriangles) {
   Case c = hole_around({o + Vec2(s, 0), o + Vec2(s / 2, h), o + Vec2(-s / 2, h), o + Vec2(-s, 0),
                         o + Vec2(-s / 2, -h), o + Vec2(s / 2, -h)},
                        s * cell * 1.001);
-  MesherOptions opt;
+  MesherOptions opt = front_only();
   opt.mode = ConstructionMode::planar;
   opt.flip_edges = false;
   opt.smoothing_iterations = 0;
@@ -154,7 +163,7 @@ TEST(MesherTiny, RectangleOfThreeSquaresGetsOneNodeInside) {
   // 3 x 1 squares of 6 cells: 8 boundary nodes. R over a long side would crowd the opposite side; over a
   // short side it fits: one node inside, and Euler's T = 2 I + B - 2 = 8.
   Case c = hole_around({{500, 20}, {518, 20}, {518, 26}, {500, 26}}, 6 * cell * 1.001);
-  MesherOptions o;
+  MesherOptions o = front_only();
   o.flip_edges = false;
   o.smoothing_iterations = 0;
   for (std::uint64_t seed : {1, 2, 3}) {
@@ -195,7 +204,7 @@ TEST(MesherTiny, CollapsedRegionSaysWhyAndNamesIt) {
                   {{"a", "", false, {{500, 20}, {520, 20}}, {}},
                    {"b", "", false, {{500, 20}, {510, 20.6}, {520, 20}}, {}}},
                   {named({510, 20.3}, "sliver")}, 200.0));
-  const RegionMesher m(c.map, *c.surface);
+  const RegionMesher m(c.map, *c.surface, front_only());
   const auto& rep = m.reports()[std::size_t(c.region("sliver"))];
   EXPECT_FALSE(rep.meshed);
   EXPECT_EQ(rep.failure,
@@ -268,7 +277,9 @@ const Head& head() {
 TEST(MesherHead, BothModesGiveOneConformingMesh) {
   const Head& h = head();
   for (auto mode : {ConstructionMode::planar, ConstructionMode::rotative}) {
+    // The front's own mesh (the 10-30k triangles); refinement to the error bounds is tested below.
     MesherOptions o;
+    o.refine_to_error_bound = false;
     o.mode = mode;
     o.trace_front = true;
     const RegionMesher m(h.map, h.surface, o);
@@ -559,6 +570,129 @@ TEST(MesherSeam, NothingShowsAtTheSeam) {
     on_seam += mesh.node_origin[i].kind == NodeOrigin::Kind::interior && std::min(u, kN - u) < 1e-6;
   }
   EXPECT_EQ(on_seam, 0U);
+}
+
+// ---------------------------------------------------------------------------------------------------------
+// Refinement to the error bound (docs/meshing.md). A patch on a cylinder of radius 50 mm at a 15 mm target:
+// chords across the ring sag about 15^2 / (8 * 50) = 0.56 mm, far over a 0.1 mm bound, which needs edges
+// of about sqrt(8 * 0.1 * 50) = 6.3 mm.
+
+constexpr double kBendRadius = 50.0, kTightBound = 0.1;
+
+Case bent_patch() {
+  LineSet s = lines_on(256, 64, {{"patch", "", true, {{100, 10}, {140, 10}, {140, 50}, {100, 50}}, {}}},
+                       {named({120, 30}, "patch"), named({10, 5}, "outside", RegionRole::hole)}, 15.0);
+  s.defaults.max_error_mm = kTightBound;
+  return Case(square_cell_cylinder(kBendRadius, 256, 64), std::move(s));
+}
+
+TEST(MesherRefinement, APatchOverItsBoundIsRefinedUntilItHolds) {
+  const Case c = bent_patch();
+  const int patch = c.region("patch");
+  const RegionMesher coarse(c.map, *c.surface, front_only());
+  const double coarse_error = approximation_error(coarse.mesh(), *c.surface, patch, 0.25).hausdorff_mm;
+  EXPECT_GT(coarse_error, 3 * kTightBound);
+
+  const RegionMesher fine(c.map, *c.surface);
+  const RegionMeshReport& rep = fine.reports()[std::size_t(patch)];
+  EXPECT_TRUE(rep.error_note.empty()) << rep.error_note;
+  EXPECT_GE(rep.refinements, 1U);
+  EXPECT_DOUBLE_EQ(rep.error_bound_mm, kTightBound);
+  EXPECT_LE(rep.error_mm, kTightBound);
+  // Measured independently, four times finer than the check samples.
+  EXPECT_LE(approximation_error(fine.mesh(), *c.surface, patch, 0.25).hausdorff_mm, 1.2 * kTightBound);
+  EXPECT_GT(triangles_of(fine.mesh(), patch).size(), 3 * triangles_of(coarse.mesh(), patch).size());
+  EXPECT_EQ(euler_characteristic(fine.mesh(), patch), 1);
+  const auto problems = mesh_problems(fine.mesh(), c.map, *c.surface);
+  EXPECT_TRUE(problems.empty()) << problems.front();
+  // Deterministic like the rest of the mesher.
+  const RegionMesher again(c.map, *c.surface);
+  EXPECT_EQ(again.mesh().uv, fine.mesh().uv);
+  EXPECT_EQ(again.mesh().triangles, fine.mesh().triangles);
+}
+
+TEST(MesherRefinement, BoundaryChordsAlongABendKeepTheBound) {
+  const Case c = bent_patch();
+  auto worst_sag = [&](const RegionMesher& m) {
+    double worst = 0;
+    for (const auto& chain : m.mesh().segment_nodes) {
+      for (std::size_t i = 0; i + 1 < chain.size(); ++i) {
+        // A chord between two points of the circle of radius R at distance d strays R - sqrt(R^2 - d^2/4)
+        // (the cylinder's straight direction adds no sag).
+        const Vec3 a = m.mesh().xyz[std::size_t(chain[i])], b = m.mesh().xyz[std::size_t(chain[i + 1])];
+        const double d = std::hypot(a.x() - b.x(), a.y() - b.y());
+        worst = std::max(worst, kBendRadius - std::sqrt(kBendRadius * kBendRadius - d * d / 4));
+      }
+    }
+    return worst;
+  };
+  MesherOptions plain = front_only();
+  EXPECT_GT(worst_sag(RegionMesher(c.map, *c.surface, plain)), 3 * kTightBound);
+  plain.boundary.follow_error_bound = true;
+  const RegionMesher capped(c.map, *c.surface, plain);
+  EXPECT_LE(worst_sag(capped), 1.05 * kTightBound);
+  // Not denser than it needs: the longest ring chord is close to the 6.3 mm the bound allows.
+  double longest = 0;
+  for (const auto& chain : capped.mesh().segment_nodes) {
+    for (std::size_t i = 0; i + 1 < chain.size(); ++i) {
+      longest = std::max(
+          longest,
+          (capped.mesh().xyz[std::size_t(chain[i])] - capped.mesh().xyz[std::size_t(chain[i + 1])]).norm());
+    }
+  }
+  EXPECT_GT(longest, 0.8 * std::sqrt(8 * kTightBound * kBendRadius));
+}
+
+TEST(MesherRefinement, ABoundThatCannotBeMetIsReportedNamingTheRegion) {
+  const Case c = bent_patch();
+  const int patch = c.region("patch");
+  MesherOptions o;
+  o.max_refinements = 0;
+  const RegionMesher m(c.map, *c.surface, o);
+  const RegionMeshReport& rep = m.reports()[std::size_t(patch)];
+  EXPECT_TRUE(rep.meshed);
+  EXPECT_EQ(rep.refinements, 0U);
+  EXPECT_GT(rep.error_mm, kTightBound);
+  EXPECT_EQ(rep.error_note.rfind(fmt::format("region 'patch' (id {}): error {:.2f} mm still above its "
+                                             "bound 0.10 mm after 0 refinements (no refinement rounds left",
+                                             patch, rep.error_mm),
+                                 0),
+            0U)
+      << rep.error_note;
+}
+
+TEST(MesherRefinement, TheHeadsRegionsHoldTheirBoundsOrSayWhy) {
+  const Head& h = head();
+  const RegionMesher plain(h.map, h.surface, [] {
+    MesherOptions o;
+    o.refine_to_error_bound = false;
+    return o;
+  }());
+  const RegionMesher m(h.map, h.surface);
+  EXPECT_TRUE(mesh_problems(m.mesh(), h.map, h.surface, {}, false).empty());
+  for (const auto& rep : m.reports()) {
+    if (!rep.meshed) continue;
+    const double bound = h.map.regions[std::size_t(rep.region)].max_error_mm;
+    EXPECT_DOUBLE_EQ(rep.error_bound_mm, bound);
+    if (rep.error_note.empty()) {
+      EXPECT_LE(rep.error_mm, bound) << rep.name;
+    } else {
+      EXPECT_EQ(rep.error_note.rfind(fmt::format("region '{}' (id {}): error ", rep.name, rep.region), 0), 0U)
+          << rep.error_note;
+    }
+  }
+  // The smooth regions meet their bounds, refined or not; the lips need refining to.
+  for (const char* name : {"chin", "forehead", "crown", "back", "jaw-left", "jaw-right", "lower-lip-left",
+                           "lower-lip-right", "upper-lip-left"}) {
+    const auto& rep = m.reports()[std::size_t(h.map.find_region(name)->id)];
+    EXPECT_TRUE(rep.error_note.empty()) << rep.error_note;
+  }
+  EXPECT_GE(m.reports()[std::size_t(h.map.find_region("lower-lip-left")->id)].refinements, 1U);
+  // Denser where refined, never more than the growth cap allows per region (plus the round that passed it).
+  const auto approx_plain = approximation_error_by_region(plain.mesh(), h.surface, 1.0);
+  const auto approx = approximation_error_by_region(m.mesh(), h.surface, 1.0);
+  EXPECT_LT(approx.total.mesh_to_surface_rms_mm, approx_plain.total.mesh_to_surface_rms_mm);
+  EXPECT_GT(m.mesh().triangle_count(), plain.mesh().triangle_count());
 }
 
 }  // namespace

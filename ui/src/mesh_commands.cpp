@@ -109,6 +109,11 @@ nlohmann::json summary_json(const RegionMesher& m, const MeshMeasures& measures,
                         {"r_lowered", rep.r_lowered},   {"r_planar", rep.r_planar},
                         {"s_forced", rep.s_forced},     {"front_joins", rep.front_joins},
                         {"flips", rep.flips},           {"smoothing_moves", rep.smoothing_moves}};
+      entry["error_bound"] = {{"max_error_mm", rep.error_bound_mm},
+                              {"checked_error_mm", rep.error_mm},
+                              {"refinements", rep.refinements},
+                              {"holds", rep.error_note.empty()}};
+      if (!rep.error_note.empty()) entry["error_bound"]["note"] = rep.error_note;
       entry["ms"] = rep.seconds * 1e3;
     }
     regions.push_back(entry);
@@ -152,6 +157,20 @@ void print_mesh_table(std::ostream& out, const RegionMesher& m, const MeshMeasur
       "(distances in mm: hausdorff two-sided max, rms mesh->surface and surface->mesh, line "
       "conformance; sampled every {:.2f} mm)\n",
       measures.spacing_mm);
+  std::size_t refined = 0, held = 0, checked = 0;
+  for (const auto& rep : m.reports()) {
+    if (!rep.meshed || !(rep.error_bound_mm > 0)) continue;
+    ++checked;
+    refined += rep.refinements > 0;
+    held += rep.error_note.empty();
+  }
+  if (checked > 0) {
+    out << fmt::format("error bounds: {} of {} regions hold their max_error_mm, {} refined to it\n", held,
+                       checked, refined);
+  }
+  for (const auto& rep : m.reports()) {
+    if (rep.meshed && !rep.error_note.empty()) out << fmt::format("  {}\n", rep.error_note);
+  }
 }
 
 meshing::MeshJob read_mesh_job(const fs::path& dir) {

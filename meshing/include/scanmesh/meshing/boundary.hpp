@@ -13,6 +13,11 @@ struct BoundaryOptions {
   double gradation = 0.3;
   /// Arc length is integrated over samples this far apart along the segment (grid units).
   double sample_step = 0.25;
+  /// Where a segment bends, its spacing also keeps each chord within the error bound (max_error_mm) of the
+  /// regions beside it: h <= sqrt(8 max_error / curvature), graded, never below min_sag_edge_mm (or 10 %
+  /// of the target).
+  bool follow_error_bound = true;
+  double min_sag_edge_mm = 0.3;
 };
 
 /// The nodes of one segment, from its start endpoint to its end endpoint.
@@ -30,11 +35,11 @@ struct BoundaryNodes {
 
 /// Places nodes on every segment that bounds or lies inside a meshed region (role mesh or interface): the
 /// count is the smallest that keeps every edge at most the local size h(s) = min(target, h_start +
-/// gradation s, h_end + gradation (L - s)), and the nodes are equidistant in the measure ds / h(s) -- so
-/// equidistant in 3D arc length where h is constant, graded with no sudden jump where two targets meet.
-/// A segment between two regions gets the smaller of their targets (an internal segment its region's).
-/// Segments that touch no meshed region (between two holes, or along a void) get no nodes.
-/// Throws ArgumentError naming the segment when the surface is undefined along it.
+/// gradation s, h_end + gradation (L - s), sag cap (BoundaryOptions::follow_error_bound)), and the nodes are
+/// equidistant in the measure ds / h(s) -- so equidistant in 3D arc length where h is constant, graded with
+/// no sudden jump where two targets meet. A segment between two regions gets the smaller of their targets (an
+/// internal segment its region's). Segments that touch no meshed region (between two holes, or along a void)
+/// get no nodes. Throws ArgumentError naming the segment when the surface is undefined along it.
 BoundaryNodes initialize_boundary(const RegionMap& map, const Surface& surface,
                                   const BoundaryOptions& options = {});
 

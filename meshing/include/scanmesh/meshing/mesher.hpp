@@ -50,6 +50,16 @@ struct MesherOptions {
   /// a segment's edges or nodes. Off both, the mesh is the advancing front's own.
   bool flip_edges = true;
   int smoothing_iterations = 2;
+  /// Refinement to each region's error bound (Region::max_error_mm, docs/meshing.md): a region whose mesh
+  /// lies farther from the surface than the bound is meshed again, denser where the error is and graded
+  /// around it, at most `max_refinements` times and never below `min_refined_edge_mm` (or 5 % of the
+  /// region's target); of the rounds tried, the mesh closest to the bound is kept. RegionMeshReport says how
+  /// many rounds it took, or why the bound does not hold.
+  bool refine_to_error_bound = true;
+  int max_refinements = 4;
+  double min_refined_edge_mm = 0.3;
+  /// Refinement stops once a region has this many times the triangles it had before it.
+  double max_refinement_growth = 4;
   /// Plans for single regions (by region id) instead of the defaults above: how a saved mesh with
   /// remeshed regions is rebuilt exactly.
   std::map<int, RegionPlan> plans;
@@ -79,9 +89,17 @@ struct RegionMeshReport {
   std::size_t max_front_parts = 0;  ///< most front components seen at once
   std::size_t flips = 0;            ///< edges flipped by the clean-up
   std::size_t smoothing_moves = 0;  ///< node moves made by the clean-up's smoothing
-  double seconds = 0;               ///< the whole region, clean-up included
-  double cleanup_seconds = 0;       ///< the clean-up alone
+  std::size_t refinements = 0;      ///< rounds of refinement to the error bound that remeshed the region
+  double error_mm = 0;         ///< largest triangle error the refinement check measured (0 when not checked)
+  double error_bound_mm = 0;   ///< the region's max_error_mm
+  std::string error_note;      ///< why the error bound does not hold, naming the region; empty when it does
+  double seconds = 0;          ///< the whole region, clean-up and refinement included
+  double cleanup_seconds = 0;  ///< the clean-up alone
 };
+
+/// Most size points refinement keeps per region (each is a triangle that was over the bound), so a region
+/// that cannot meet its bound costs bounded memory.
+inline constexpr std::size_t kMaxRefinementPoints = 200'000;
 
 /// The Figure 5 rule (docs/meshing.md): whether the existing node S is taken although the triangle on the
 /// new node R would survive -- when S lies where R would be: its projection on the bisector of A-B within

@@ -80,6 +80,12 @@ struct ApproximationReport {
 ApproximationReport approximation_error_by_region(const TriangleMesh& mesh, const Surface& surface,
                                                   double spacing_mm);
 
+/// The largest distance, either direction, sampled on each triangle as approximation_error samples it: one
+/// entry per triangle of the mesh, 0 for triangles outside `region` (-1: all). What refinement to a
+/// region's error bound looks at (MesherOptions::refine_to_error_bound). Throws as approximation_error.
+std::vector<double> triangle_errors(const TriangleMesh& mesh, const Surface& surface, int region,
+                                    double spacing_mm);
+
 /// Line conformance (DESIGN.md 4.3), mm: the largest two-sided Hausdorff distance, over the segments that
 /// carry an animation line (segment_line >= 0) and have a chain, between the chain of mesh nodes as a 3D
 /// polyline and the sketched curve (Segment::points mapped to `surface`), both sampled at `spacing_mm`
