@@ -16,3 +16,20 @@ endfunction()
 scanmesh_bench(bench_grid SOURCES grid_bench.cpp DEPS scanmesh_grid)
 scanmesh_bench(bench_sim SOURCES sim_bench.cpp DEPS scanmesh_sim embree)
 scanmesh_bench(bench_meshing SOURCES meshing_bench.cpp mesher_bench.cpp DEPS scanmesh_meshing scanmesh_sim CGAL::CGAL)
+
+# The side-by-side comparison with gmsh and CGAL on the same region boundaries (issue 5 item 4): one run of
+# each method, its own table and PASS / MISS lines, so no Google Benchmark harness. Debian's libgmsh-dev
+# ships no CMake config.
+find_path(SCANMESH_GMSH_INCLUDE_DIR gmsh.h REQUIRED)
+find_library(SCANMESH_GMSH_LIBRARY gmsh REQUIRED)
+add_executable(bench_compare compare_bench.cpp compare_peers.cpp compare_gmsh.cpp compare_mesh2.cpp
+                             compare_grid_peers.cpp)
+target_include_directories(bench_compare SYSTEM PRIVATE ${SCANMESH_GMSH_INCLUDE_DIR})
+target_link_libraries(bench_compare PRIVATE scanmesh_meshing scanmesh_sim CGAL::CGAL Eigen3::Eigen fmt::fmt
+                                            ${SCANMESH_GMSH_LIBRARY})
+scanmesh_target_defaults(bench_compare)
+# GCC 12 reports Eigen's 4x4 quadrics inside CGAL's Garland-Heckbert policies as maybe uninitialized once
+# they are inlined (a false positive in library code); the rest of the bench keeps the warning.
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+  set_source_files_properties(compare_grid_peers.cpp PROPERTIES COMPILE_OPTIONS -Wno-maybe-uninitialized)
+endif()

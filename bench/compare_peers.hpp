@@ -1,0 +1,100 @@
+#pragma once
+// The peers of the side-by-side benchmark (bench/compare_bench.cpp): gmsh and CGAL, each fed one region's
+// boundary exactly as the product's mesher placed it, each returning a TriangleMesh the project's own
+// quality measures can read. gmsh and CGAL headers stay in the peers' .cpp files.
+#include <array>
+#include <cstddef>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "scanmesh/grid/surface.hpp"
+#include "scanmesh/meshing/mesh.hpp"
+
+namespace scanmesh::bench {
+
+/// One region's boundary as the mesher's result holds it, laid out in one chart of index space: u is
+/// unwrapped so that the loops are plain polygons (a region that wraps the turn has no such chart and is
+/// not made into a RegionInput).
+struct RegionInput {
+  const Surface* surface = nullptr;  ///< borrowed
+  int n_angle = 0, n_height = 0;
+  int region = -1;              ///< RegionMap region id, kept as every output triangle's region
+  double target_mm = 0;         ///< the region's target edge length
+  std::vector<Vec2> uv;         ///< boundary nodes, u unwrapped into the chart
+  std::vector<Vec3> xyz;        ///< the same nodes on the surface, as the mesher placed them
+  std::vector<double> size_mm;  ///< the boundary initialization's local size at each node
+  /// Closed loops of indices into uv (the first node is not repeated): the outer one counter-clockwise
+  /// first, then the holes clockwise.
+  std::vector<std::vector<int>> loops;
+  /// Open chains of indices into uv inside the region (internal segments), kept as edges by every peer.
+  std::vector<std::vector<int>> lines;
+
+  /// The target edge length in index units at (u, v): target_mm / (EG - F^2)^(1/4), the metric's area
+  /// scale (mm per index unit, the geometric mean of the two principal stretches). An isotropic 2D mesher
+  /// given this size makes triangles of the target's area in 3D; on a steep flank, where the metric is
+  /// strongly anisotropic, their shape in 3D still degrades -- which is what the comparison shows. Read
+  /// bilinearly from a table sampled at every grid point of the chart's bounding box (set_up_size_table),
+  /// so a peer calling it pays no surface evaluation.
+  double size_uv(double u, double v) const;
+  void set_up_size_table();
+
+  double min_u = 0, min_v = 0;  ///< the table's origin (whole index units)
+  int table_w = 0, table_h = 0;
+  std::vector<double> table;  ///< size_uv at (min_u + i, min_v + j), row-major by j
+};
+
+/// What a peer made of one region: a mesh of that region alone, positioned on (or, for the grid-mesh
+/// peers, near) the surface, with node_size_mm = the boundary's size at boundary nodes and the region's
+/// target elsewhere. `failure` is set (and the mesh empty) when the peer could not mesh the region.
+struct PeerResult {
+  meshing::TriangleMesh mesh;
+  double seconds = 0;        ///< the peer's algorithm alone (what the table's time column shows)
+  double setup_seconds = 0;  ///< building its input (gmsh model, grid mesh), stated apart
+  std::string failure;
+  std::string note;  ///< anything the reader of the table must know (boundary nodes added, ...)
+};
+
+/// gmsh 4.8 (built-in kernel) in the chart's plane: every boundary node a point, every boundary edge a
+/// line kept as one mesh edge (transfinite, 2 nodes), the size from RegionInput::size_uv through a size
+/// callback. `algorithm`: 6 Frontal-Delaunay, 5 Delaunay.
+PeerResult gmsh_mesh(const RegionInput& in, int algorithm);
+
+/// CGAL Mesh_2: a CDT of the boundary refined with Delaunay_mesh_size_criteria_2's rule (shape bound 0.125,
+/// i.e. a smallest angle of 20.7 degrees; longest edge at most size_uv at the triangle's centroid), then
+/// optionally lloyd_optimize_mesh_2 (10 iterations).
+PeerResult cgal_mesh2(const RegionInput& in, bool lloyd);
+
+/// CGAL isotropic_remeshing, 3 iterations, to target_mm, of the region's full-resolution grid mesh (every
+/// grid point inside the region, joined to the boundary nodes by a CDT in the chart: two triangles per grid
+/// cell away from the boundary), the boundary and the internal lines protected.
+PeerResult cgal_isotropic(const RegionInput& in);
+
+/// CGAL edge_collapse with Garland-Heckbert plane quadrics of the same grid mesh, stopped at `vertices`
+/// vertices, boundary and line edges constrained (their nodes stay).
+PeerResult cgal_decimation(const RegionInput& in, std::size_t vertices);
+
+namespace detail {
+
+/// A mesh of one region from peer output in the chart: `uv` unwrapped, `xyz` per node, `boundary` per node
+/// (index into in.uv, or -1 for a node the peer placed), triangles in any orientation (made
+/// counter-clockwise in the chart here).
+meshing::TriangleMesh region_mesh(const RegionInput& in, const std::vector<Vec2>& uv,
+                                  const std::vector<Vec3>& xyz, const std::vector<int>& boundary,
+                                  std::vector<std::array<int, 3>> triangles);
+
+/// The boundary node at exactly this chart position, or -1 (peers copy the coordinates they were given).
+class BoundaryLookup {
+ public:
+  explicit BoundaryLookup(const RegionInput& in);
+  int find(double u, double v) const;
+  int find(const Vec3& xyz) const;
+
+ private:
+  std::vector<std::pair<std::array<double, 2>, int>> by_uv_;
+  std::vector<std::pair<std::array<double, 3>, int>> by_xyz_;
+};
+
+}  // namespace detail
+
+}  // namespace scanmesh::bench
