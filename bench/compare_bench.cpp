@@ -284,6 +284,7 @@ Row peer_row(const std::string& case_name, const std::string& method, const Regi
   }
   std::string note = best.note;
   if (setup > 0) note += fmt::format("set-up {:.1f} ms", setup * 1e3);
+  while (note.size() >= 2 && note.compare(note.size() - 2, 2, "; ") == 0) note.resize(note.size() - 2);
   return measure(case_name, method, best.mesh, *in.surface, -1, in.target_mm, seconds, note);
 }
 
@@ -293,11 +294,11 @@ double rms(const meshing::ApproximationError& e) {
 
 void print_row(const Row& r) {
   if (!r.ran) {
-    fmt::print("{:<16} {:<22} {}\n", r.case_name, r.method, fmt::format("not run: {}", r.why));
+    fmt::print("{:<21} {:<22} {}\n", r.case_name, r.method, fmt::format("not run: {}", r.why));
     return;
   }
   fmt::print(
-      "{:<16} {:<22} {:>9.2f} {:>7} {:>7} {:>6.3f} {:>6.1f}% {:>6.1f} {:>6.1f}% {:>7.3f} {:>7.3f}  {}\n",
+      "{:<21} {:<22} {:>9.2f} {:>7} {:>7} {:>6.3f} {:>6.1f}% {:>6.1f} {:>6.1f}% {:>7.3f} {:>7.3f}  {}\n",
       r.case_name, r.method, r.seconds * 1e3, r.q.triangles, r.q.nodes, r.q.gamma_mean,
       100 * r.q.share_gamma_above_0_9, r.q.min_angle_deg, 100 * r.q.edge_conformance, r.err.hausdorff_mm,
       rms(r.err), r.note);
@@ -364,7 +365,7 @@ int main(int argc, char** argv) {
       std::string why;
       const auto in = region_input(*f, rot.mesh, id, why);
       if (!in) {
-        fmt::print("{:<16} skipped: {}\n", c, why);
+        fmt::print("{:<21} skipped: {}\n", c, why);
         continue;
       }
       cases.push_back(c);
@@ -389,13 +390,13 @@ int main(int argc, char** argv) {
       "shared boundary; gmsh: generate(2); Mesh_2: CDT of the boundary + refinement [+ Lloyd]; CGAL grid "
       "peers: the remeshing / collapse call). All measures in 3D on the scan surface.\n",
       repeats);
-  fmt::print("{:<16} {:<22} {:>9} {:>7} {:>7} {:>6} {:>7} {:>6} {:>7} {:>7} {:>7}  {}\n", "case", "method",
+  fmt::print("{:<21} {:<22} {:>9} {:>7} {:>7} {:>6} {:>7} {:>6} {:>7} {:>7} {:>7}  {}\n", "case", "method",
              "time ms", "tris", "verts", "γ mean", "γ>0.9", "minang", "conform", "Hd max", "RMS mm", "notes");
   for (const Row& r : rows) print_row(r);
 
   // --- ratios and the targets ---
   fmt::print("\nRatios (ours = rotative, default options)\n");
-  fmt::print("{:<16} {:>10} {:>10} {:>10} {:>10} {:>10} {:>10}\n", "case", "γ/FD", "γ>.9/FD", "speed×FD",
+  fmt::print("{:<21} {:>10} {:>10} {:>10} {:>10} {:>10} {:>10}\n", "case", "γ/FD", "γ>.9/FD", "speed×FD",
              "speed×M2", "Hd/decim", "γ>.9/dec");
   int quality_pass = 0, quality_n = 0, decim_pass = 0, decim_n = 0;
   double t_ours = 0, t_fd = 0, t_ours_m2 = 0, t_m2 = 0;
@@ -406,7 +407,7 @@ int main(int argc, char** argv) {
     const Row* m2 = find(rows, c, kMesh2);
     const Row* dec = find(rows, c, kDecim);
     auto ratio = [](double a, double b) { return b > 0 ? fmt::format("{:.2f}", a / b) : std::string("inf"); };
-    fmt::print("{:<16} {:>10} {:>10} {:>10} {:>10} {:>10} {:>10}\n", c,
+    fmt::print("{:<21} {:>10} {:>10} {:>10} {:>10} {:>10} {:>10}\n", c,
                fd ? ratio(o->q.gamma_mean, fd->q.gamma_mean) : "-",
                fd ? ratio(o->q.share_gamma_above_0_9, fd->q.share_gamma_above_0_9) : "-",
                fd ? ratio(fd->seconds, o->seconds) : "-", m2 ? ratio(m2->seconds, o->seconds) : "-",

@@ -84,6 +84,10 @@ PeerResult gmsh_mesh(const RegionInput& in, int algorithm) {
     std::vector<std::size_t> elem_tags, elem_nodes;
     gmsh::model::mesh::getElementsByType(2, elem_tags, elem_nodes);
     gmsh::model::mesh::removeSizeCallback();
+    // Nodes inside a curve: gmsh split a boundary edge after all (none expected with 2-node curves).
+    std::vector<std::size_t> curve_tags;
+    std::vector<double> curve_coord, curve_param;
+    gmsh::model::mesh::getNodes(curve_tags, curve_coord, curve_param, 1, -1, false, false);
 
     const detail::BoundaryLookup lookup(in);
     std::unordered_map<std::size_t, int> index_of;
@@ -120,6 +124,7 @@ PeerResult gmsh_mesh(const RegionInput& in, int algorithm) {
     for (int b : boundary) added += b < 0 ? 0 : 1;
     added = in.uv.size() - added;  // boundary nodes gmsh did not keep (should be 0 with 2-node curves)
     if (added > 0) out.note += fmt::format("{} boundary nodes missing; ", added);
+    if (!curve_tags.empty()) out.note += fmt::format("{} nodes added on the boundary; ", curve_tags.size());
     if (unplaced > 0) out.note += fmt::format("{} nodes over void dropped; ", unplaced);
     if (triangles.empty()) {
       out.failure = "gmsh made no triangles";
