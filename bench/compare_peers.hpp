@@ -65,9 +65,10 @@ PeerResult gmsh_mesh(const RegionInput& in, int algorithm);
 /// optionally lloyd_optimize_mesh_2 (10 iterations).
 PeerResult cgal_mesh2(const RegionInput& in, bool lloyd);
 
-/// CGAL isotropic_remeshing, 3 iterations, to target_mm, of the region's full-resolution grid mesh (every
-/// grid point inside the region, joined to the boundary nodes by a CDT in the chart: two triangles per grid
-/// cell away from the boundary), the boundary and the internal lines protected.
+/// CGAL isotropic_remeshing, 10 iterations (from the grid's resolution 3 fall short), to target_mm, of the
+/// region's full-resolution grid mesh (every grid point inside the region, joined to the boundary nodes by a
+/// CDT in the chart: two triangles per grid cell away from the boundary), the boundary and the internal lines
+/// protected.
 PeerResult cgal_isotropic(const RegionInput& in);
 
 /// CGAL edge_collapse with Garland-Heckbert plane quadrics of the same grid mesh, stopped at `vertices`
