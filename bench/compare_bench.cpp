@@ -124,13 +124,17 @@ struct OurRun {
   double total_seconds = 0;
 };
 
-// Best of `repeats` meshings of the whole map with default options (clean-up on) in one mode. Each
+// Best of `repeats` meshings of the whole map with default options (clean-up on, no refinement to the
+// error bound) in one mode. Each
 // region's time is its RegionMeshReport::seconds (front and clean-up, from the shared boundary on), the
 // minimum over the repeats.
 OurRun run_ours(const Fixture& f, meshing::ConstructionMode mode, int repeats) {
   OurRun run;
   meshing::MesherOptions o;
   o.mode = mode;
+  // The peers mesh to a size, not to an error bound, so ours does too here: refinement to max_error_mm
+  // would remesh regions the others never revisit. The boundary (with its sag cap) is the same for all.
+  o.refine_to_error_bound = false;
   run.region_seconds.assign(f.map.regions.size(), 1e300);
   run.total_seconds = 1e300;
   for (int k = 0; k < repeats; ++k) {
@@ -395,7 +399,7 @@ int main(int argc, char** argv) {
   for (const Row& r : rows) print_row(r);
 
   // --- ratios and the targets ---
-  fmt::print("\nRatios (ours = rotative, default options)\n");
+  fmt::print("\nRatios (ours = rotative, default options without refinement to the error bound)\n");
   fmt::print("{:<21} {:>10} {:>10} {:>10} {:>10} {:>10} {:>10}\n", "case", "γ/FD", "γ>.9/FD", "speed×FD",
              "speed×M2", "Hd/decim", "γ>.9/dec");
   int quality_pass = 0, quality_n = 0, decim_pass = 0, decim_n = 0;

@@ -70,8 +70,15 @@ const Head& head() {
   return h;
 }
 
-meshing::MesherOptions raw(meshing::ConstructionMode mode) {
+// The front with its clean-up but without refinement to the error bounds: what the mesher targets count.
+meshing::MesherOptions front_only() {
   meshing::MesherOptions o;
+  o.refine_to_error_bound = false;
+  return o;
+}
+
+meshing::MesherOptions raw(meshing::ConstructionMode mode) {
+  meshing::MesherOptions o = front_only();
   o.mode = mode;
   o.flip_edges = false;
   o.smoothing_iterations = 0;
@@ -117,12 +124,24 @@ void BM_MeshHead_Rotative(benchmark::State& state) {
   const auto& h = head();
   std::size_t triangles = 0;
   for (auto _ : state) {
-    const meshing::RegionMesher m(h.map, h.surface);
+    const meshing::RegionMesher m(h.map, h.surface, front_only());
     triangles = m.mesh().triangle_count();
   }
   state.counters["triangles"] = double(triangles);
 }
 BENCHMARK(BM_MeshHead_Rotative)->Unit(benchmark::kMillisecond);
+
+// The default: regions over their max_error_mm are refined until they hold or cannot.
+void BM_MeshHead_RotativeRefined(benchmark::State& state) {
+  const auto& h = head();
+  std::size_t triangles = 0;
+  for (auto _ : state) {
+    const meshing::RegionMesher m(h.map, h.surface);
+    triangles = m.mesh().triangle_count();
+  }
+  state.counters["triangles"] = double(triangles);
+}
+BENCHMARK(BM_MeshHead_RotativeRefined)->Unit(benchmark::kMillisecond);
 
 void BM_MeshHead_RotativeNoCleanup(benchmark::State& state) {
   const auto& h = head();
@@ -145,18 +164,19 @@ void BM_MeshHead_2d(benchmark::State& state) {
 BENCHMARK(BM_MeshHead_2d)->Unit(benchmark::kMillisecond);
 
 void BM_DelaunayOfItsNodes_Head(benchmark::State& state) {
-  const meshing::RegionMesher m(head().map, head().surface);
+  const meshing::RegionMesher m(head().map, head().surface, front_only());
   delaunay_of(m.mesh(), state);
 }
 BENCHMARK(BM_DelaunayOfItsNodes_Head)->Unit(benchmark::kMillisecond);
 SCANMESH_COMPARE("BM_MeshHead_Rotative", "BM_DelaunayOfItsNodes_Head", "< 150 ms");
 SCANMESH_COMPARE("BM_MeshHead_RotativeNoCleanup", "BM_DelaunayOfItsNodes_Head", "< 150 ms");
+SCANMESH_COMPARE("BM_MeshHead_RotativeRefined", "BM_MeshHead_Rotative", "");
 SCANMESH_COMPARE("BM_MeshHead_2d", "BM_DelaunayOfItsNodes_Head", "");
 
 // Remeshing the nose (the hardest region) and the chin with a new seed each time.
 void remesh(benchmark::State& state, const char* name) {
   const auto& h = head();
-  meshing::RegionMesher m(h.map, h.surface);
+  meshing::RegionMesher m(h.map, h.surface, front_only());
   const int id = h.map.find_region(name)->id;
   meshing::RegionPlan plan = m.plan(id);
   for (auto _ : state) {

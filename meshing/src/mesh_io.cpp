@@ -93,8 +93,11 @@ std::vector<int> regions_with_triangles(const TriangleMesh& mesh) {
 }  // namespace
 
 void write_obj(const std::filesystem::path& path, const TriangleMesh& mesh,
-               const std::vector<std::string>& region_names) {
+               const std::vector<std::string>& region_names, const std::string& texture_file) {
   check_mesh(mesh, "write_obj");
+  if (texture_file.find_first_of("\n\r") != std::string::npos) {
+    throw ArgumentError("write_obj: the texture file name holds a line break");
+  }
   const std::size_t n = mesh.node_count();
   const double turn = mesh.n_angle, top = mesh.n_height - 1;
 
@@ -119,6 +122,16 @@ void write_obj(const std::filesystem::path& path, const TriangleMesh& mesh,
     fmt::format_to(put, "# vt {}..{} repeat seam nodes one turn up for the triangles across the seam.\n",
                    n + 1, n + shifted_order.size());
   }
+  std::filesystem::path mtl = path;
+  mtl.replace_extension(".mtl");
+  if (!texture_file.empty()) {
+    // The material first, so an OBJ that names it never exists without it.
+    atomic_write_file(mtl,
+                      fmt::format("# scanmesh material: the scan's texture\nnewmtl {}\nKa 0 0 0\nKd 1 1 1\n"
+                                  "Ks 0 0 0\nd 1\nillum 1\nmap_Kd {}\n",
+                                  kObjMaterial, texture_file));
+    fmt::format_to(put, "mtllib {}\n", mtl.filename().string());
+  }
   for (const Vec3& p : mesh.xyz) fmt::format_to(put, "v {} {} {}\n", p.x(), p.y(), p.z());
   for (const Vec2& p : mesh.uv) fmt::format_to(put, "vt {} {}\n", p.x() / turn, p.y() / top);
   for (const int node : shifted_order) {
@@ -138,6 +151,7 @@ void write_obj(const std::filesystem::path& path, const TriangleMesh& mesh,
   int group = 0;
   for (const int t : order) {
     const int region = mesh.triangle_region[std::size_t(t)];
+    if (first && !texture_file.empty()) fmt::format_to(put, "usemtl {}\n", kObjMaterial);
     if (first || region != group) {
       fmt::format_to(put, "g {}\n", group_name(region, region_names));
       group = region;

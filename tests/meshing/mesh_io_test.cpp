@@ -6,6 +6,7 @@
 #include <charconv>
 #include <cmath>
 #include <filesystem>
+#include <set>
 #include <stdexcept>
 #include <string>
 #include <string_view>
@@ -37,6 +38,7 @@ struct ObjFile {
   std::vector<std::string> groups;  // in file order
   std::vector<std::vector<int>> lines;
   std::vector<std::string> line_comments;  // the comment just before each `l`
+  std::string mtllib, usemtl;              // at most one of each, before the first group
 };
 
 std::vector<std::string_view> split(std::string_view s) {
@@ -95,6 +97,12 @@ ObjFile read_obj_strict(const fs::path& path) {
                          number<double>(f[3], line_no));
     } else if (kind == "vt" && f.size() == 3) {
       obj.vt.emplace_back(number<double>(f[1], line_no), number<double>(f[2], line_no));
+    } else if (kind == "mtllib" && f.size() == 2 && !f[1].empty() && obj.mtllib.empty() &&
+               obj.groups.empty()) {
+      obj.mtllib = f[1];
+    } else if (kind == "usemtl" && f.size() == 2 && !f[1].empty() && !obj.mtllib.empty() &&
+               obj.usemtl.empty() && obj.groups.empty()) {
+      obj.usemtl = f[1];
     } else if (kind == "g" && f.size() == 2 && !f[1].empty()) {
       obj.groups.emplace_back(f[1]);
     } else if (kind == "f" && f.size() == 4) {
@@ -192,6 +200,42 @@ TEST_F(MeshIo, GroupsFollowRegionIdsWithDefaultNames) {
   m.triangle_region = {0, 0};
   write_obj(path, m, {"mouth"});
   EXPECT_EQ(read_obj_strict(path).groups, (std::vector<std::string>{"mouth"}));
+}
+
+TEST_F(MeshIo, TextureGivesAMaterialFileBesideTheObj) {
+  const auto band = testing::cylinder_band();
+  const fs::path path = dir_ / "band.obj";
+  write_obj(path, band.mesh, {"chin", "left cheek"}, "band-texture.png");
+  const ObjFile obj = read_obj_strict(path);
+  EXPECT_EQ(obj.mtllib, "band.mtl");
+  EXPECT_EQ(obj.usemtl, kObjMaterial);
+  EXPECT_EQ(obj.faces.size(), 32u);
+  // The material file, read strictly: every statement known, one material, the texture as its map.
+  const std::string mtl = read_file_text(dir_ / "band.mtl", 1u << 16);
+  std::vector<std::string> statements;
+  std::size_t start = 0;
+  while (start < mtl.size()) {
+    const std::size_t end = mtl.find('\n', start);
+    ASSERT_NE(end, std::string::npos) << "the material file ends without a newline";
+    const std::string line = mtl.substr(start, end - start);
+    start = end + 1;
+    if (line[0] == '#') continue;
+    const auto f = split(line);
+    const std::set<std::string_view> known = {"newmtl", "Ka", "Kd", "Ks", "d", "illum", "map_Kd"};
+    EXPECT_TRUE(known.count(f[0])) << line;
+    statements.push_back(line);
+  }
+  EXPECT_EQ(statements.front(), fmt::format("newmtl {}", kObjMaterial));
+  EXPECT_EQ(statements.back(), "map_Kd band-texture.png");
+  EXPECT_EQ(std::count_if(statements.begin(), statements.end(),
+                          [](const std::string& l) { return l.rfind("newmtl", 0) == 0; }),
+            1);
+  // Without a texture, no material is named and none written.
+  write_obj(dir_ / "plain.obj", band.mesh, {});
+  EXPECT_TRUE(read_obj_strict(dir_ / "plain.obj").mtllib.empty());
+  EXPECT_FALSE(fs::exists(dir_ / "plain.mtl"));
+  EXPECT_THROW(write_obj(dir_ / "bad.obj", band.mesh, {}, "a\nb.png"), ArgumentError);
+  EXPECT_FALSE(fs::exists(dir_ / "bad.obj"));
 }
 
 TEST_F(MeshIo, RejectsAnInconsistentMesh) {

@@ -60,9 +60,8 @@ TEST(Cli, EveryVerbHasHelp) {
     EXPECT_NE(r.out.find("Usage"), std::string::npos) << r.out;
   }
   const Result top = run({"--help"});
-  for (const char* verb :
-       {"figure", "sim", "scan-info", "convert", "preview", "demo", "regions", "mesh", "remesh", "export",
-        "report"}) {
+  for (const char* verb : {"figure", "sim", "scan-info", "convert", "preview", "demo", "regions", "mesh",
+                           "remesh", "export", "report"}) {
     EXPECT_NE(top.out.find(verb), std::string::npos) << verb;
   }
 }
@@ -222,7 +221,8 @@ TEST(Cli, DemoWritesEveryResult) {
   const Result r = run({"demo", "-o", dir.string()});
   ASSERT_EQ(r.code, kExitOk) << r.err;
   for (const char* f : {"head.scan", "head.echo", "head.lines.json", "head-preview.png", "head-lines.png",
-                        "head-regions.png", "mesh/mesh.obj", "mesh/mesh.json", "mesh/mesh-quality.png"}) {
+                        "head-regions.png", "mesh/mesh.obj", "mesh/mesh.mtl", "mesh/mesh-texture.png",
+                        "mesh/mesh.ply", "mesh/mesh.glb", "mesh/mesh.json", "mesh/mesh-quality.png"}) {
     EXPECT_TRUE(std::filesystem::exists(dir / f)) << f;
     EXPECT_NE(r.out.find(f), std::string::npos) << f;
   }
@@ -268,7 +268,8 @@ TEST(Cli, MeshWritesObjSummaryAndPicture) {
   const MeshFixture f("cli-mesh");
   const Result r = run({"mesh", f.scan(), f.lines(), "-o", f.out(), "--seed", "3"});
   ASSERT_EQ(r.code, kExitOk) << r.err;
-  for (const char* name : {"mesh.obj", "mesh.json", "mesh-quality.png"}) {
+  for (const char* name : {"mesh.obj", "mesh.mtl", "mesh-texture.png", "mesh.ply", "mesh.glb", "mesh.json",
+                           "mesh-quality.png"}) {
     EXPECT_TRUE(std::filesystem::exists(std::filesystem::path(f.out()) / name)) << name;
   }
   EXPECT_NE(r.out.find("patch"), std::string::npos) << r.out;

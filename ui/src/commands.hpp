@@ -31,6 +31,7 @@ void print_region_table(std::ostream& out, const meshing::RegionMap& map);
 /// What a mesh job wrote.
 struct MeshRunResult {
   std::filesystem::path obj, summary, picture;
+  std::filesystem::path texture, ply, glb;  ///< mesh-texture.png (the OBJ's material map), mesh.ply, mesh.glb
   std::vector<std::filesystem::path> views;  ///< mesh-view-<name>.png, one per meshing::standard_views()
   std::size_t triangles = 0;
   std::size_t failed = 0;  ///< regions that could not be meshed

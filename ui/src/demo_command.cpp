@@ -95,11 +95,21 @@ void add_demo_command(CLI::App& app, Action& action) {
                                        {"depth | texture preview", preview},
                                        {"lines over texture", lined},
                                        {"regions", regions_png},
-                                       {"mesh (OBJ with UVs)", mesh.obj},
+                                       {"mesh (OBJ + MTL, UVs)", mesh.obj},
+                                       {"mesh material (MTL)", fs::path(mesh.obj).replace_extension(".mtl")},
+                                       {"mesh texture", mesh.texture},
+                                       {"mesh (binary PLY)", mesh.ply},
+                                       {"mesh (glTF binary)", mesh.glb},
                                        {"mesh job and summary", mesh.summary},
                                        {"mesh quality picture", mesh.picture}}) {
         ctx.out << fmt::format("  {:<24} {}\n", what, fs::absolute(path).lexically_normal().string());
       }
+      for (const fs::path& view : mesh.views) {
+        ctx.out << fmt::format("  {:<24} {}\n", "mesh render",
+                               fs::absolute(view).lexically_normal().string());
+      }
+      ctx.out << fmt::format("The quality report again: scanmesh report {}\n",
+                             fs::absolute(out / "mesh").lexically_normal().string());
     };
   });
 }

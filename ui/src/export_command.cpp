@@ -25,7 +25,12 @@ void export_mesh(const fs::path& dir, const std::string& format, const fs::path&
   for (const auto& r : loaded.map->regions) region_names.push_back(r.name);
   const fs::path path = file.empty() ? dir / fmt::format("mesh.{}", format) : file;
   if (format == "obj") {
-    meshing::write_obj(path, mesh, region_names);
+    // The texture beside the OBJ, named after it, so the export is complete wherever it is written.
+    fs::path texture = path;
+    texture.replace_extension();
+    texture += "-texture.png";
+    write_png(texture_image(*loaded.grid), texture);
+    meshing::write_obj(path, mesh, region_names, texture.filename().string());
   } else if (format == "ply") {
     meshing::write_ply(path, mesh, region_names);
   } else {

@@ -231,8 +231,16 @@ MeshRunResult run_mesh_job(const meshing::MeshJob& job, const fs::path& out_dir,
   result.picture = out_dir / "mesh-quality.png";
   std::vector<std::string> names;
   for (const auto& r : map.regions) names.push_back(r.name);
-  meshing::write_obj(result.obj, mesher.mesh(), names);
   const Image texture = texture_image(grid);
+  result.texture = out_dir / "mesh-texture.png";
+  write_png(texture, result.texture);
+  meshing::write_obj(result.obj, mesher.mesh(), names, result.texture.filename().string());
+  result.ply = out_dir / "mesh.ply";
+  meshing::write_ply(result.ply, mesher.mesh(), names);
+  result.glb = out_dir / "mesh.glb";
+  std::vector<std::string> line_ids;
+  for (const auto& line : loaded.lines->lines) line_ids.push_back(line.id);
+  meshing::write_glb(result.glb, mesher.mesh(), names, &texture, line_ids);
   write_png(meshing::mesh_picture(mesher.mesh(), &texture, 2), result.picture);
   for (const auto& view : meshing::standard_views()) {
     result.views.push_back(out_dir / fmt::format("mesh-view-{}.png", view.name));

@@ -19,10 +19,17 @@ namespace scanmesh::meshing {
 /// - `g <name>` per region that has triangles, in region id order, followed by its faces
 ///   `f v/vt v/vt v/vt` (1-based). A region's name is region_names[id] with whitespace replaced by '_';
 ///   an id with no (or an empty) name gets "region-<id>", a negative id "no-region".
+/// - with a `texture_file` (a path relative to the OBJ's folder, e.g. "mesh-texture.png", which the caller
+///   writes), the material file beside it (path with extension .mtl, written first) holds one material,
+///   kObjMaterial, with map_Kd texture_file; the OBJ names it by `mtllib` and `usemtl` before the first
+///   group. Without one, no material is written or named.
 /// Throws ArgumentError for an inconsistent mesh (array sizes, node ids out of range, n_angle < 1,
-/// n_height < 2), FileError when the file cannot be written.
+/// n_height < 2) or a texture name with a line break, FileError when a file cannot be written.
 void write_obj(const std::filesystem::path& path, const TriangleMesh& mesh,
-               const std::vector<std::string>& region_names);
+               const std::vector<std::string>& region_names, const std::string& texture_file = {});
+
+/// The material name write_obj gives the scan's texture.
+inline constexpr const char* kObjMaterial = "scan-texture";
 
 /// Writes the mesh as binary little-endian PLY, atomically (docs/formats.md, `mesh.ply`).
 /// - vertex `float x y z` (mm, turntable frame) and `float u v` (u / n_angle, v / (n_height - 1)): the nodes
