@@ -7,7 +7,11 @@ target_include_directories(scanmesh_protocol PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/
 target_link_libraries(scanmesh_protocol PUBLIC scanmesh_grid)
 scanmesh_target_defaults(scanmesh_protocol)
 
-# scanmesh_drivers: Modbus motion controller and sensor-head clients (DESIGN.md section 2).
-# Declared to fix the dependency order; the protocol clients arrive with the driver work.
-add_library(scanmesh_drivers INTERFACE)
-target_link_libraries(scanmesh_drivers INTERFACE scanmesh_protocol)
+# scanmesh_drivers: Modbus motion controller and sensor-head clients (DESIGN.md section 2) and the device
+# configuration that names their transports.
+find_package(tomlplusplus 3 REQUIRED)
+scanmesh_library(scanmesh_drivers
+  SOURCES
+    src/device_config.cpp
+  PUBLIC_DEPS scanmesh_protocol
+  PRIVATE_DEPS tomlplusplus::tomlplusplus fmt::fmt)

@@ -64,4 +64,9 @@ scanmesh_test(meshing_property_tests
   DEPS scanmesh_meshing rapidcheck fmt::fmt
   ENVIRONMENT "RC_PARAMS=seed=20261214 max_success=150 verbose_progress=0")
 
+scanmesh_test(drivers_tests
+  SOURCES
+    drivers/device_config_test.cpp
+  DEPS scanmesh_drivers)
+
 add_subdirectory(ui)
