@@ -2,12 +2,20 @@
 # codes, frame layout) and the device error category -- nothing else, so the simulator never sees a
 # driver's code paths (DESIGN.md section 2).
 add_library(scanmesh_protocol
-  protocol/src/device_error.cpp)
+  protocol/src/device_error.cpp
+  protocol/src/head_protocol.cpp)
 target_include_directories(scanmesh_protocol PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/protocol/include)
-target_link_libraries(scanmesh_protocol PUBLIC scanmesh_grid)
+target_link_libraries(scanmesh_protocol PUBLIC scanmesh_grid PRIVATE ZLIB::ZLIB)
 scanmesh_target_defaults(scanmesh_protocol)
 
 # scanmesh_drivers: Modbus motion controller and sensor-head clients (DESIGN.md section 2).
-# Declared to fix the dependency order; the protocol clients arrive with the driver work.
-add_library(scanmesh_drivers INTERFACE)
-target_link_libraries(scanmesh_drivers INTERFACE scanmesh_protocol)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(LIBUSB REQUIRED IMPORTED_TARGET libusb-1.0)
+scanmesh_library(scanmesh_drivers
+  SOURCES
+    src/head_stream.cpp
+    src/head_client.cpp
+    src/head_tcp_transport.cpp
+    src/head_usb_transport.cpp
+  PUBLIC_DEPS scanmesh_protocol
+  PRIVATE_DEPS PkgConfig::LIBUSB fmt::fmt)

@@ -7,5 +7,6 @@ scanmesh_library(scanmesh_sim
     src/mesh_loader.cpp
     src/ideal_sampler.cpp
     src/head_lines.cpp
-  PUBLIC_DEPS scanmesh_grid
+    src/head_sim.cpp
+  PUBLIC_DEPS scanmesh_grid scanmesh_protocol
   PRIVATE_DEPS embree fmt::fmt)

@@ -65,3 +65,12 @@ scanmesh_test(meshing_property_tests
   ENVIRONMENT "RC_PARAMS=seed=20261214 max_success=150 verbose_progress=0")
 
 add_subdirectory(ui)
+
+# The sensor head: client, stream parser and URI over TCP against the simulated head, and the protocol
+# document check.
+scanmesh_test(head_tests
+  SOURCES
+    drivers/head_client_test.cpp
+    drivers/head_protocol_doc_test.cpp
+    sim/head_sim_test.cpp
+  DEPS scanmesh_drivers scanmesh_sim fmt::fmt)

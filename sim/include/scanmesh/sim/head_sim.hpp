@@ -1,0 +1,130 @@
+#pragma once
+// The simulated sensor head: the device itself (settings, laser, trigger counting, synthetic frames,
+// fault plan) and its TCP server of the framed protocol (docs/protocol.md, "Sensor head (USB and TCP)").
+// The USB side is head_usb_sim.hpp. Only the protocol definitions are shared with the driver.
+#include <chrono>
+#include <cstdint>
+#include <deque>
+#include <functional>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <set>
+#include <span>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "scanmesh/protocol/head_protocol.hpp"
+
+namespace scanmesh::sim {
+
+/// Faults the head injects, by frame counter (so a run is repeatable). Each fires once.
+struct HeadFaultPlan {
+  std::set<std::uint32_t> drop_frames;     ///< counted but never sent (the device's frames_dropped rises)
+  std::set<std::uint32_t> corrupt_frames;  ///< sent with one payload byte flipped after the CRC was computed
+  std::set<std::uint32_t> late_frames;     ///< held back and sent after the next frame (out of order)
+  std::set<std::uint32_t> slow_frames;     ///< sent only after slow_delay of wall-clock time
+  std::chrono::milliseconds slow_delay{2000};
+  /// The link goes down instead of sending this frame: TCP closes the connection, USB fails every URB with
+  /// ENODEV until replugged. The head switches its laser off either way.
+  std::optional<std::uint32_t> disconnect_at_frame;
+};
+
+struct HeadSimConfig {
+  std::uint64_t seed = 1;  ///< synthetic frames are a function of (seed, frame counter, laser state)
+  std::uint16_t width = 64;
+  std::uint16_t height = 48;
+  std::string serial = "SMH-SIM-0001";
+  /// Free-run frame period; zero sends frames as fast as the link takes them.
+  std::chrono::microseconds frame_period{0};
+  /// Whether the laser may emit (the motion controller's interlock); frames report laser off when not.
+  /// Called from the simulator's threads; default: always.
+  std::function<bool()> laser_permitted;
+  HeadFaultPlan faults;
+};
+
+/// The head's state machine, shared by its TCP server and its USB (umockdev) handler. Thread-safe.
+class HeadDevice {
+ public:
+  explicit HeadDevice(HeadSimConfig config);
+
+  /// Handles control request `code` with `data`; fills `reply` for IN requests.
+  head::Status control(std::uint8_t code, std::span<const std::uint8_t> data,
+                       std::vector<std::uint8_t>& reply);
+  /// One trigger pulse from the motion controller; in external mode it exposes one frame.
+  void trigger();
+  /// Up to `max` bytes of the frame stream, never past the end of the current frame (a bulk transfer ends
+  /// with a short packet there). Empty when nothing is due; `retry_in` then says when to ask again.
+  std::vector<std::uint8_t> take_stream(std::size_t max, std::chrono::microseconds& retry_in);
+  /// True once, when the disconnect fault fires.
+  bool take_disconnect();
+  /// The host link is gone: laser off, streaming stopped, pending bytes dropped.
+  void link_lost();
+
+  void set_fault_plan(HeadFaultPlan plan);
+  head::DeviceStatus status() const;
+  bool laser_emitting() const;
+  const HeadSimConfig& config() const noexcept { return config_; }
+
+  /// The synthetic image of frame `counter`: noise from the seed, plus a vertical stripe when the laser is
+  /// on. width x height bytes, row-major.
+  static std::vector<std::uint8_t> render(std::uint64_t seed, std::uint32_t counter, std::uint16_t width,
+                                          std::uint16_t height, bool laser_on);
+
+ private:
+  bool permitted() const;
+  std::vector<std::uint8_t> make_frame(std::uint32_t counter);
+  void produce_locked(std::chrono::microseconds& retry_in);
+  void stop_locked();
+
+  HeadSimConfig config_;
+  mutable std::mutex mutex_;
+  head::DeviceStatus status_;
+  bool laser_requested_ = false;
+  head::TriggerMode mode_ = head::TriggerMode::free_run;
+  bool streaming_ = false;
+  std::uint32_t next_counter_ = 0;
+  std::uint32_t pending_triggers_ = 0;
+  std::deque<std::vector<std::uint8_t>> ready_;    ///< encoded frames to send, front first
+  std::size_t sent_ = 0;                           ///< bytes of ready_.front() already taken
+  std::optional<std::vector<std::uint8_t>> late_;  ///< a late frame, sent after the next one
+  std::optional<std::vector<std::uint8_t>> slow_;  ///< a slow frame, sent at hold_until_
+  std::optional<std::chrono::steady_clock::time_point> hold_until_;
+  std::chrono::steady_clock::time_point next_due_{};
+  std::chrono::steady_clock::time_point created_ = std::chrono::steady_clock::now();
+  bool disconnect_pending_ = false;
+};
+
+/// The head as a TCP server on 127.0.0.1, one client at a time, on its own thread.
+class HeadTcpServer {
+ public:
+  /// Binds 127.0.0.1:`port` (0 picks a free port, see port()) and starts serving.
+  explicit HeadTcpServer(HeadSimConfig config, std::uint16_t port = 0);
+  ~HeadTcpServer();  ///< stops the thread, closes the sockets
+  HeadTcpServer(const HeadTcpServer&) = delete;
+  HeadTcpServer& operator=(const HeadTcpServer&) = delete;
+
+  std::uint16_t port() const noexcept { return port_; }
+  std::string uri() const;
+  HeadDevice& device() noexcept { return device_; }
+  /// A trigger pulse (as HeadDevice::trigger) that also wakes the server to send the frame.
+  void trigger();
+  /// Number of client connections accepted so far.
+  int connections() const;
+
+ private:
+  void run();
+  void wake();
+
+  HeadDevice device_;
+  int listen_fd_ = -1;
+  int wake_fds_[2] = {-1, -1};
+  std::uint16_t port_ = 0;
+  mutable std::mutex mutex_;
+  int connections_ = 0;
+  bool stop_ = false;
+  std::thread thread_;
+};
+
+}  // namespace scanmesh::sim

@@ -1,0 +1,438 @@
+#include "scanmesh/sim/head_sim.hpp"
+
+#include <arpa/inet.h>
+#include <fcntl.h>
+#include <netinet/in.h>
+#include <netinet/tcp.h>
+#include <poll.h>
+#include <sys/socket.h>
+#include <unistd.h>
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <limits>
+#include <numbers>
+#include <stdexcept>
+#include <utility>
+
+namespace scanmesh::sim {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+std::uint64_t splitmix(std::uint64_t& x) {
+  std::uint64_t z = (x += 0x9E3779B97F4A7C15ull);
+  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+  z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+  return z ^ (z >> 31);
+}
+
+bool take(std::set<std::uint32_t>& set, std::uint32_t counter) { return set.erase(counter) > 0; }
+
+}  // namespace
+
+// --- HeadDevice ------------------------------------------------------------------------------------------
+
+HeadDevice::HeadDevice(HeadSimConfig config) : config_(std::move(config)) {
+  status_.exposure_us = 1000;
+  if (config_.width == 0 || config_.height == 0 ||
+      std::uint32_t(config_.width) * config_.height > head::max_payload_length) {
+    throw std::invalid_argument("head simulator: frame size out of range");
+  }
+}
+
+bool HeadDevice::permitted() const { return !config_.laser_permitted || config_.laser_permitted(); }
+
+std::vector<std::uint8_t> HeadDevice::render(std::uint64_t seed, std::uint32_t counter, std::uint16_t width,
+                                             std::uint16_t height, bool laser_on) {
+  std::vector<std::uint8_t> image(std::size_t(width) * height);
+  std::uint64_t state = seed ^ (std::uint64_t(counter) << 32);
+  for (std::size_t i = 0; i < image.size(); i += 8) {
+    std::uint64_t bits = splitmix(state);
+    for (std::size_t k = i; k < std::min(i + 8, image.size()); ++k, bits >>= 8) {
+      image[k] = static_cast<std::uint8_t>(8 + (bits & 31));  // ambient light and sensor noise
+    }
+  }
+  if (laser_on) {
+    for (std::uint16_t row = 0; row < height; ++row) {
+      const double centre =
+          width / 2.0 + width / 5.0 * std::sin(2 * std::numbers::pi * row / height + 0.05 * counter);
+      const int first = std::max(0, static_cast<int>(centre) - 4);
+      const int last = std::min(width - 1, static_cast<int>(centre) + 4);
+      for (int col = first; col <= last; ++col) {
+        const double d = col - centre;
+        const double v = image[std::size_t(row) * width + col] + 215.0 * std::exp(-d * d / 2.88);
+        image[std::size_t(row) * width + col] = static_cast<std::uint8_t>(std::min(255.0, v));
+      }
+    }
+  }
+  return image;
+}
+
+head::Status HeadDevice::control(std::uint8_t code, std::span<const std::uint8_t> data,
+                                 std::vector<std::uint8_t>& reply) {
+  std::lock_guard lock(mutex_);
+  reply.clear();
+  const head::RequestInfo* info = head::find_request(code);
+  head::Status result = head::Status::ok;
+  if (!info) {
+    result = head::Status::unknown_request;
+  } else if (info->direction == head::Direction::out && data.size() != info->length) {
+    result = head::Status::bad_length;
+  } else {
+    switch (info->code) {
+      case head::Request::get_identity: {
+        head::Identity id;
+        id.firmware_major = 1;
+        id.firmware_minor = 2;
+        id.sensor_width = config_.width;
+        id.sensor_height = config_.height;
+        id.serial = config_.serial;
+        id.model = "scanmesh SH-1 sim";
+        const auto b = head::encode_identity(id);
+        reply.assign(b.begin(), b.end());
+        break;
+      }
+      case head::Request::set_exposure: {
+        const std::uint32_t us = head::load_u32(data.data());
+        if (us < head::exposure_min_us || us > head::exposure_max_us) {
+          result = head::Status::out_of_range;
+        } else {
+          status_.exposure_us = us;
+        }
+        break;
+      }
+      case head::Request::set_laser:
+        if (data[0] > 1) {
+          result = head::Status::out_of_range;
+        } else {
+          laser_requested_ = data[0] == 1;
+        }
+        break;
+      case head::Request::set_trigger_mode:
+        if (data[0] > 1) {
+          result = head::Status::out_of_range;
+        } else {
+          mode_ = static_cast<head::TriggerMode>(data[0]);
+          pending_triggers_ = 0;
+        }
+        break;
+      case head::Request::start_stream:
+        streaming_ = true;
+        next_due_ = Clock::now();
+        break;
+      case head::Request::stop_stream:
+        stop_locked();
+        break;
+      case head::Request::get_status: {
+        head::DeviceStatus s = status_;
+        s.flags = (streaming_ ? head::DeviceStatus::streaming : 0u) |
+                  (laser_requested_ ? head::DeviceStatus::laser_requested : 0u) |
+                  (permitted() ? head::DeviceStatus::laser_permitted : 0u) |
+                  (laser_requested_ && permitted() ? head::DeviceStatus::laser_emitting : 0u) |
+                  (mode_ == head::TriggerMode::external ? head::DeviceStatus::external_trigger : 0u);
+        const auto b = head::encode_status(s);
+        reply.assign(b.begin(), b.end());
+        break;
+      }
+    }
+  }
+  status_.last_error = result;
+  return result;
+}
+
+void HeadDevice::stop_locked() {
+  streaming_ = false;
+  ready_.clear();
+  sent_ = 0;
+  late_.reset();
+  slow_.reset();
+  hold_until_.reset();
+  pending_triggers_ = 0;
+}
+
+void HeadDevice::trigger() {
+  std::lock_guard lock(mutex_);
+  ++status_.triggers_seen;
+  if (streaming_ && mode_ == head::TriggerMode::external) ++pending_triggers_;
+}
+
+std::vector<std::uint8_t> HeadDevice::make_frame(std::uint32_t counter) {
+  head::FrameHeader h;
+  h.frame_counter = counter;
+  h.trigger_counter = status_.triggers_seen;
+  h.timestamp_us = static_cast<std::uint64_t>(
+      std::chrono::duration_cast<std::chrono::microseconds>(Clock::now() - created_).count());
+  h.laser_on = laser_requested_ && permitted();
+  h.width = config_.width;
+  h.height = config_.height;
+  const auto pixels = render(config_.seed, counter, h.width, h.height, h.laser_on);
+  auto bytes = head::encode_frame(h, pixels);
+  if (take(config_.faults.corrupt_frames, counter))
+    bytes[head::frame_header_length + pixels.size() / 2] ^= 0x5A;
+  ++status_.frames_sent;
+  return bytes;
+}
+
+void HeadDevice::produce_locked(std::chrono::microseconds& retry_in) {
+  using std::chrono::microseconds;
+  const auto now = Clock::now();
+  retry_in = microseconds(10000);
+  while (ready_.empty() && streaming_) {
+    if (hold_until_) {
+      if (now < *hold_until_) {
+        retry_in = std::chrono::duration_cast<microseconds>(*hold_until_ - now) + microseconds(1);
+        return;
+      }
+      ready_.push_back(std::move(*slow_));
+      slow_.reset();
+      hold_until_.reset();
+      return;
+    }
+    if (mode_ == head::TriggerMode::external) {
+      if (pending_triggers_ == 0) return;
+      --pending_triggers_;
+    } else {
+      if (now < next_due_) {
+        retry_in = std::chrono::duration_cast<microseconds>(next_due_ - now) + microseconds(1);
+        return;
+      }
+      next_due_ = std::max(next_due_ + config_.frame_period, now - config_.frame_period);
+    }
+    const std::uint32_t counter = next_counter_++;
+    if (config_.faults.disconnect_at_frame == counter) {
+      config_.faults.disconnect_at_frame.reset();
+      disconnect_pending_ = true;
+      laser_requested_ = false;
+      stop_locked();
+      return;
+    }
+    if (take(config_.faults.drop_frames, counter)) {
+      ++status_.frames_dropped;
+      continue;
+    }
+    if (take(config_.faults.slow_frames, counter)) {
+      slow_ = make_frame(counter);
+      hold_until_ = now + config_.faults.slow_delay;
+      continue;
+    }
+    if (take(config_.faults.late_frames, counter)) {
+      late_ = make_frame(counter);
+      continue;
+    }
+    ready_.push_back(make_frame(counter));
+    if (late_) {
+      ready_.push_back(std::move(*late_));
+      late_.reset();
+    }
+  }
+  retry_in = microseconds(0);
+}
+
+std::vector<std::uint8_t> HeadDevice::take_stream(std::size_t max, std::chrono::microseconds& retry_in) {
+  std::lock_guard lock(mutex_);
+  retry_in = std::chrono::microseconds(0);
+  if (ready_.empty()) produce_locked(retry_in);
+  if (ready_.empty()) return {};
+  const auto& frame = ready_.front();
+  const std::size_t n = std::min(max, frame.size() - sent_);
+  std::vector<std::uint8_t> out(frame.begin() + static_cast<std::ptrdiff_t>(sent_),
+                                frame.begin() + static_cast<std::ptrdiff_t>(sent_ + n));
+  sent_ += n;
+  if (sent_ == frame.size()) {
+    ready_.pop_front();
+    sent_ = 0;
+  }
+  return out;
+}
+
+bool HeadDevice::take_disconnect() {
+  std::lock_guard lock(mutex_);
+  return std::exchange(disconnect_pending_, false);
+}
+
+void HeadDevice::link_lost() {
+  std::lock_guard lock(mutex_);
+  laser_requested_ = false;
+  stop_locked();
+}
+
+void HeadDevice::set_fault_plan(HeadFaultPlan plan) {
+  std::lock_guard lock(mutex_);
+  config_.faults = std::move(plan);
+}
+
+head::DeviceStatus HeadDevice::status() const {
+  std::lock_guard lock(mutex_);
+  return status_;
+}
+
+bool HeadDevice::laser_emitting() const {
+  std::lock_guard lock(mutex_);
+  return laser_requested_ && permitted();
+}
+
+// --- HeadTcpServer ----------------------------------------------------------------------------------------
+
+HeadTcpServer::HeadTcpServer(HeadSimConfig config, std::uint16_t port) : device_(std::move(config)) {
+  listen_fd_ = ::socket(AF_INET, SOCK_STREAM | SOCK_NONBLOCK | SOCK_CLOEXEC, 0);
+  if (listen_fd_ < 0)
+    throw std::runtime_error(fmt::format("head simulator: socket(): {}", std::strerror(errno)));
+  const int one = 1;
+  ::setsockopt(listen_fd_, SOL_SOCKET, SO_REUSEADDR, &one, sizeof one);
+  sockaddr_in address{};
+  address.sin_family = AF_INET;
+  address.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  address.sin_port = htons(port);
+  if (::bind(listen_fd_, reinterpret_cast<const sockaddr*>(&address), sizeof address) != 0 ||
+      ::listen(listen_fd_, 4) != 0) {
+    const std::string why = std::strerror(errno);
+    ::close(listen_fd_);
+    throw std::runtime_error(fmt::format("head simulator: cannot listen on 127.0.0.1:{}: {}", port, why));
+  }
+  socklen_t len = sizeof address;
+  ::getsockname(listen_fd_, reinterpret_cast<sockaddr*>(&address), &len);
+  port_ = ntohs(address.sin_port);
+  if (::pipe2(wake_fds_, O_NONBLOCK | O_CLOEXEC) != 0) {
+    ::close(listen_fd_);
+    throw std::runtime_error(fmt::format("head simulator: pipe(): {}", std::strerror(errno)));
+  }
+  thread_ = std::thread([this] { run(); });
+}
+
+HeadTcpServer::~HeadTcpServer() {
+  {
+    std::lock_guard lock(mutex_);
+    stop_ = true;
+  }
+  wake();
+  thread_.join();
+  ::close(listen_fd_);
+  ::close(wake_fds_[0]);
+  ::close(wake_fds_[1]);
+}
+
+std::string HeadTcpServer::uri() const { return fmt::format("tcp://127.0.0.1:{}", port_); }
+
+void HeadTcpServer::wake() {
+  const char b = 1;
+  [[maybe_unused]] const ssize_t n = ::write(wake_fds_[1], &b, 1);
+}
+
+void HeadTcpServer::trigger() {
+  device_.trigger();
+  wake();
+}
+
+int HeadTcpServer::connections() const {
+  std::lock_guard lock(mutex_);
+  return connections_;
+}
+
+void HeadTcpServer::run() {
+  int client = -1;
+  std::vector<std::uint8_t> out;
+  std::size_t out_pos = 0;
+  std::vector<std::uint8_t> in;
+  std::vector<std::uint8_t> reply;
+  std::array<std::uint8_t, 4096> buffer{};
+  const auto drop_client = [&] {
+    if (client >= 0) ::close(client);
+    client = -1;
+    out.clear();
+    out_pos = 0;
+    in.clear();
+    device_.link_lost();  // a head switches its laser off when the host goes away
+  };
+  for (;;) {
+    {
+      std::lock_guard lock(mutex_);
+      if (stop_) break;
+    }
+    std::chrono::microseconds retry{10000};
+    if (client >= 0 && out_pos == out.size()) {
+      out.clear();
+      out_pos = 0;
+      out = device_.take_stream(std::numeric_limits<std::size_t>::max(), retry);
+      if (device_.take_disconnect()) {
+        drop_client();
+        continue;
+      }
+    }
+    std::array<pollfd, 3> fds{};
+    fds[0] = {wake_fds_[0], POLLIN, 0};
+    fds[1] = {listen_fd_, POLLIN, 0};
+    fds[2] = {client, static_cast<short>(POLLIN | (out_pos < out.size() ? POLLOUT : 0)), 0};
+    const int timeout_ms = out_pos < out.size()
+                               ? 50
+                               : static_cast<int>(std::clamp<long long>((retry.count() + 999) / 1000, 0, 50));
+    if (::poll(fds.data(), client >= 0 ? 3 : 2, timeout_ms) < 0 && errno != EINTR) break;
+    if (fds[0].revents & POLLIN) {
+      while (::read(wake_fds_[0], buffer.data(), buffer.size()) > 0) {
+      }
+    }
+    if (fds[1].revents & POLLIN) {
+      const int fresh = ::accept4(listen_fd_, nullptr, nullptr, SOCK_NONBLOCK | SOCK_CLOEXEC);
+      if (fresh >= 0) {
+        drop_client();  // one host at a time: a new connection replaces a stale one
+        client = fresh;
+        const int one = 1;
+        ::setsockopt(client, IPPROTO_TCP, TCP_NODELAY, &one, sizeof one);
+        std::lock_guard lock(mutex_);
+        ++connections_;
+      }
+      continue;
+    }
+    if (client < 0) continue;
+    if (fds[2].revents & (POLLIN | POLLHUP | POLLERR)) {
+      const ssize_t n = ::recv(client, buffer.data(), buffer.size(), 0);
+      if (n == 0 || (n < 0 && errno != EAGAIN && errno != EINTR)) {
+        drop_client();
+        continue;
+      }
+      if (n > 0) in.insert(in.end(), buffer.begin(), buffer.begin() + n);
+      bool bad = false;
+      while (in.size() >= head::message_header_length) {
+        head::ControlMessage m;
+        std::uint32_t length = 0;
+        if (!head::decode_message_header(in, m, length) || m.magic != head::request_magic) {
+          bad = true;  // not our protocol: hang up, as the firmware does
+          break;
+        }
+        if (in.size() < head::message_header_length + length) break;
+        const std::span<const std::uint8_t> data(in.data() + head::message_header_length, length);
+        head::ControlMessage r;
+        r.magic = head::reply_magic;
+        r.code = m.code;
+        r.sequence = m.sequence;
+        r.status = device_.control(m.code, data, reply);
+        r.payload = reply;
+        const auto bytes = head::encode_message(r);
+        out.insert(out.end(), bytes.begin(), bytes.end());
+        in.erase(in.begin(), in.begin() + static_cast<std::ptrdiff_t>(head::message_header_length + length));
+      }
+      if (bad) {
+        drop_client();
+        continue;
+      }
+    }
+    while (out_pos < out.size()) {
+      const ssize_t n =
+          ::send(client, out.data() + out_pos, out.size() - out_pos, MSG_NOSIGNAL | MSG_DONTWAIT);
+      if (n > 0) {
+        out_pos += static_cast<std::size_t>(n);
+        continue;
+      }
+      if (n < 0 && (errno == EAGAIN || errno == EWOULDBLOCK || errno == EINTR)) break;
+      drop_client();
+      break;
+    }
+  }
+  if (client >= 0) ::close(client);
+}
+
+}  // namespace scanmesh::sim

@@ -1,0 +1,76 @@
+// The simulated sensor head on its own: deterministic frames, trigger counting, the laser interlock and the
+// fault plan, seen through the device's stream (no client).
+#include <gtest/gtest.h>
+
+#include <limits>
+
+#include "scanmesh/sim/head_sim.hpp"
+
+namespace {
+
+using namespace scanmesh;
+
+std::vector<std::uint8_t> take_frame(sim::HeadDevice& d) {
+  std::chrono::microseconds retry{};
+  return d.take_stream(std::numeric_limits<std::size_t>::max(), retry);
+}
+
+void command(sim::HeadDevice& d, head::Request r, std::vector<std::uint8_t> data = {}) {
+  std::vector<std::uint8_t> reply;
+  ASSERT_EQ(d.control(static_cast<std::uint8_t>(r), data, reply), head::Status::ok);
+}
+
+TEST(HeadSim, FramesAreAFunctionOfSeedAndCounter) {
+  EXPECT_EQ(sim::HeadDevice::render(5, 3, 32, 16, true), sim::HeadDevice::render(5, 3, 32, 16, true));
+  EXPECT_NE(sim::HeadDevice::render(5, 3, 32, 16, true), sim::HeadDevice::render(6, 3, 32, 16, true));
+  EXPECT_NE(sim::HeadDevice::render(5, 3, 32, 16, true), sim::HeadDevice::render(5, 3, 32, 16, false));
+}
+
+TEST(HeadSim, ExternalTriggerExposesOneFramePerPulse) {
+  sim::HeadSimConfig c;
+  c.width = 16;
+  c.height = 8;
+  sim::HeadDevice d(c);
+  command(d, head::Request::set_trigger_mode, {1});
+  command(d, head::Request::start_stream);
+  EXPECT_TRUE(take_frame(d).empty());
+  d.trigger();
+  d.trigger();
+  for (std::uint32_t i = 0; i < 2; ++i) {
+    const auto bytes = take_frame(d);
+    head::FrameHeader h;
+    ASSERT_EQ(head::decode_frame_header(bytes, h), head::HeaderProblem::none);
+    EXPECT_EQ(h.frame_counter, i);
+    EXPECT_EQ(h.trigger_counter, 2u);
+  }
+  EXPECT_TRUE(take_frame(d).empty());
+  EXPECT_EQ(d.status().triggers_seen, 2u);
+}
+
+TEST(HeadSim, LaserEmitsOnlyWhilePermittedAndGoesOffWhenTheLinkIsLost) {
+  bool permitted = false;
+  sim::HeadSimConfig c;
+  c.laser_permitted = [&] { return permitted; };
+  sim::HeadDevice d(c);
+  command(d, head::Request::set_laser, {1});
+  EXPECT_FALSE(d.laser_emitting());
+  permitted = true;
+  EXPECT_TRUE(d.laser_emitting());
+  d.link_lost();
+  EXPECT_FALSE(d.laser_emitting());
+}
+
+TEST(HeadSim, RejectsBadRequests) {
+  sim::HeadDevice d(sim::HeadSimConfig{});
+  std::vector<std::uint8_t> reply;
+  EXPECT_EQ(d.control(0x7F, {}, reply), head::Status::unknown_request);
+  const std::vector<std::uint8_t> two{1, 0};
+  EXPECT_EQ(d.control(static_cast<std::uint8_t>(head::Request::set_laser), two, reply),
+            head::Status::bad_length);
+  const std::vector<std::uint8_t> tiny{1, 0, 0, 0};
+  EXPECT_EQ(d.control(static_cast<std::uint8_t>(head::Request::set_exposure), tiny, reply),
+            head::Status::out_of_range);
+  EXPECT_EQ(d.status().last_error, head::Status::out_of_range);
+}
+
+}  // namespace
