@@ -10,3 +10,12 @@ scanmesh_library(scanmesh_sim
     src/head_sim.cpp
   PUBLIC_DEPS scanmesh_grid scanmesh_protocol
   PRIVATE_DEPS embree fmt::fmt)
+
+# The sensor head behind umockdev for the libusb client's tests: its own library so that only the USB tests
+# and bench link GLib and umockdev.
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(UMOCKDEV REQUIRED IMPORTED_TARGET umockdev-1.0)
+scanmesh_library(scanmesh_sim_head_usb
+  SOURCES src/head_usb_sim.cpp
+  PUBLIC_DEPS scanmesh_sim
+  PRIVATE_DEPS PkgConfig::UMOCKDEV fmt::fmt)

@@ -74,3 +74,17 @@ scanmesh_test(head_tests
     drivers/head_protocol_doc_test.cpp
     sim/head_sim_test.cpp
   DEPS scanmesh_drivers scanmesh_sim fmt::fmt)
+
+# The libusb path against the simulated head behind umockdev. umockdev works by LD_PRELOAD, so the binary
+# runs through umockdev-wrapper as one ctest test; without umockdev its cases skip and say why.
+add_executable(head_usb_tests drivers/head_usb_test.cpp)
+target_link_libraries(head_usb_tests PRIVATE scanmesh_drivers scanmesh_sim_head_usb fmt::fmt GTest::gtest
+                                             GTest::gtest_main)
+scanmesh_target_defaults(head_usb_tests)
+find_program(SCANMESH_UMOCKDEV_WRAPPER umockdev-wrapper)
+if(SCANMESH_UMOCKDEV_WRAPPER)
+  add_test(NAME head_usb_tests COMMAND ${SCANMESH_UMOCKDEV_WRAPPER} $<TARGET_FILE:head_usb_tests>)
+else()
+  add_test(NAME head_usb_tests COMMAND head_usb_tests)
+endif()
+set_tests_properties(head_usb_tests PROPERTIES TIMEOUT 300)

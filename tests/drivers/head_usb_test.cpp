@@ -1,0 +1,242 @@
+// The libusb sensor-head client against the simulated head behind umockdev: the real libusb talks to the
+// head's usbdevfs node, whose ioctls the simulator answers. Runs under umockdev-wrapper (ctest does that);
+// skips, saying why, without it.
+#include <gtest/gtest.h>
+
+#include <fmt/format.h>
+
+#include <memory>
+
+#include "scanmesh/drivers/head_client.hpp"
+#include "scanmesh/sim/head_usb_sim.hpp"
+
+namespace {
+
+using namespace scanmesh;
+using namespace std::chrono_literals;
+using drivers::SensorHead;
+
+constexpr const char* uri = "usb://1209:5CA9";
+
+class HeadUsb : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    if (!sim::HeadUsbSim::available()) {
+      GTEST_SKIP()
+          << "not running under umockdev-wrapper (install umockdev; ctest runs this binary through it)";
+    }
+  }
+
+  void start(sim::HeadFaultPlan faults = {}, std::uint16_t width = 64, std::uint16_t height = 48) {
+    sim::HeadSimConfig c;
+    c.seed = 11;
+    c.width = width;
+    c.height = height;
+    c.faults = std::move(faults);
+    usb_ = std::make_unique<sim::HeadUsbSim>(c);
+  }
+
+  static drivers::SensorHeadOptions options() {
+    drivers::SensorHeadOptions o;
+    o.control_timeout = 2000ms;
+    o.frame_timeout = 2000ms;
+    return o;
+  }
+
+  template <typename F>
+  static DeviceError expect_device_error(F&& f) {
+    try {
+      f();
+    } catch (const DeviceError& e) {
+      return e;
+    }
+    ADD_FAILURE() << "no DeviceError thrown";
+    return DeviceError(DeviceFault::protocol, "none");
+  }
+
+  static void expect_streaming_works(SensorHead& head) {
+    head.set_laser(true);
+    head.start_streaming();
+    const auto a = head.next_frame();
+    const auto b = head.next_frame();
+    EXPECT_EQ(b.header.frame_counter, a.header.frame_counter + 1);
+    EXPECT_TRUE(b.header.laser_on);
+    head.stop_streaming();
+  }
+
+  std::unique_ptr<sim::HeadUsbSim> usb_;  // declared first: destroyed after the client
+};
+
+TEST_F(HeadUsb, OpensByIdAndSerialAndReadsIdentity) {
+  start();
+  auto head = SensorHead::open("usb://1209:5ca9?serial=SMH-SIM-0001", options());
+  const auto id = head.identity();
+  EXPECT_EQ(id.serial, "SMH-SIM-0001");
+  EXPECT_EQ(id.model, "scanmesh SH-1 sim");
+  head.set_exposure(800us);
+  EXPECT_EQ(head.status().exposure_us, 800u);
+}
+
+TEST_F(HeadUsb, WrongSerialIsUnreachable) {
+  start();
+  const auto e = expect_device_error([] { SensorHead::open("usb://1209:5CA9?serial=OTHER", options()); });
+  EXPECT_EQ(e.fault(), DeviceFault::unreachable);
+  EXPECT_EQ(std::string(e.what()),
+            "sensor head at usb://1209:5CA9?serial=OTHER: 1 device(s) with that id, none with that serial "
+            "(check the "
+            "USB cable and the head's power, then reconnect)");
+}
+
+TEST_F(HeadUsb, NoDeviceIsUnreachable) {
+  start();
+  const auto e = expect_device_error([] { SensorHead::open("usb://1209:0001", options()); });
+  EXPECT_EQ(e.fault(), DeviceFault::unreachable);
+  EXPECT_EQ(
+      std::string(e.what()),
+      "sensor head at usb://1209:0001: no such device on the bus (check the USB cable and the head's power, "
+      "then reconnect)");
+}
+
+TEST_F(HeadUsb, StallIsReportedWithTheHeadsReason) {
+  start();
+  auto transport = drivers::open_head_transport(drivers::parse_head_uri(uri), drivers::HeadClock::now() + 2s);
+  const std::uint8_t bad = 9;
+  const auto e = expect_device_error([&] {
+    transport->control(head::Request::set_trigger_mode, std::span(&bad, 1), drivers::HeadClock::now() + 2s);
+  });
+  EXPECT_EQ(e.fault(), DeviceFault::refused);
+  EXPECT_EQ(std::string(e.what()),
+            "sensor head at usb://1209:5CA9 refused SET_TRIGGER_MODE: value out of range");
+}
+
+TEST_F(HeadUsb, FramesSpanningSeveralBulkTransfersAreReassembled) {
+  start({}, 320, 240);  // 76.8 kB frames, bulk transfers of 64 kB
+  auto head = SensorHead::open(uri, options());
+  head.set_trigger_mode(head::TriggerMode::external);
+  head.set_laser(true);
+  head.start_streaming();
+  for (std::uint32_t i = 0; i < 3; ++i) {
+    usb_->device().trigger();
+    const auto f = head.next_frame();
+    EXPECT_EQ(f.header.frame_counter, i);
+    EXPECT_EQ(f.header.trigger_counter, i + 1);
+    EXPECT_EQ(f.pixels, sim::HeadDevice::render(11, i, 320, 240, true));
+  }
+  head.close();
+  EXPECT_FALSE(usb_->device().laser_emitting());
+}
+
+TEST_F(HeadUsb, DroppedFrame) {
+  sim::HeadFaultPlan plan;
+  plan.drop_frames = {1};
+  start(plan);
+  auto head = SensorHead::open(uri, options());
+  head.set_laser(true);
+  head.start_streaming();
+  head.next_frame();
+  const auto e = expect_device_error([&] { head.next_frame(); });
+  EXPECT_EQ(e.fault(), DeviceFault::protocol);
+  EXPECT_EQ(
+      std::string(e.what()),
+      "sensor head at usb://1209:5CA9: 1 frame(s) dropped (frame 2 followed frame 0); laser switched off and "
+      "streaming stopped (lower the frame rate or check the link)");
+  EXPECT_FALSE(usb_->device().laser_emitting());
+  expect_streaming_works(head);
+}
+
+TEST_F(HeadUsb, CorruptFrameThenResync) {
+  sim::HeadFaultPlan plan;
+  plan.corrupt_frames = {1};
+  start(plan);
+  auto head = SensorHead::open(uri, options());
+  head.set_laser(true);
+  head.start_streaming();
+  head.next_frame();
+  const auto e = expect_device_error([&] { head.next_frame(); });
+  EXPECT_EQ(e.fault(), DeviceFault::corrupt);
+  EXPECT_TRUE(
+      std::string(e.what()).starts_with("sensor head at usb://1209:5CA9: frame 1 failed its CRC check"))
+      << e.what();
+  EXPECT_FALSE(usb_->device().laser_emitting());
+  expect_streaming_works(head);
+}
+
+TEST_F(HeadUsb, OutOfOrderFrame) {
+  sim::HeadFaultPlan plan;
+  plan.late_frames = {1};
+  start(plan);
+  auto head = SensorHead::open(uri, options());
+  head.set_laser(true);
+  head.start_streaming();
+  head.next_frame();
+  const auto e = expect_device_error([&] { head.next_frame(); });
+  EXPECT_EQ(e.fault(), DeviceFault::protocol);
+  EXPECT_EQ(
+      std::string(e.what()),
+      "sensor head at usb://1209:5CA9: frame 1 arrived after frame 2 (out of order); laser switched off and "
+      "streaming stopped");
+  EXPECT_FALSE(usb_->device().laser_emitting());
+  expect_streaming_works(head);
+}
+
+TEST_F(HeadUsb, SlowFrameTimesOut) {
+  sim::HeadFaultPlan plan;
+  plan.slow_frames = {1};
+  plan.slow_delay = 60s;
+  start(plan);
+  auto o = options();
+  o.frame_timeout = 100ms;
+  auto head = SensorHead::open(uri, o);
+  head.set_laser(true);
+  head.start_streaming();
+  head.next_frame();
+  const auto e = expect_device_error([&] { head.next_frame(); });
+  EXPECT_EQ(e.fault(), DeviceFault::timeout);
+  EXPECT_EQ(
+      std::string(e.what()),
+      "sensor head at usb://1209:5CA9: no frame within 100 ms (waiting for frame 1); laser switched off and "
+      "streaming stopped (check the trigger wiring from the motion controller and the exposure)");
+  EXPECT_FALSE(usb_->device().laser_emitting());
+  expect_streaming_works(head);
+}
+
+TEST_F(HeadUsb, DisconnectWhileStreamingThenReplug) {
+  sim::HeadFaultPlan plan;
+  plan.disconnect_at_frame = 2;
+  start(plan);
+  auto head = SensorHead::open(uri, options());
+  head.set_laser(true);
+  head.start_streaming();
+  head.next_frame();
+  head.next_frame();
+  const auto e = expect_device_error([&] { head.next_frame(); });
+  EXPECT_EQ(e.fault(), DeviceFault::unreachable);
+  EXPECT_EQ(
+      std::string(e.what()),
+      "sensor head at usb://1209:5CA9: disconnected during frame read (check the USB cable and the head's "
+      "power, then reconnect)");
+  EXPECT_FALSE(usb_->device().laser_emitting());
+  EXPECT_EQ(expect_device_error([&] { head.set_laser(true); }).fault(), DeviceFault::unreachable);
+  usb_->replug();
+  head.reconnect();
+  expect_streaming_works(head);
+}
+
+TEST_F(HeadUsb, UnplugDuringControlRequest) {
+  start();
+  auto head = SensorHead::open(uri, options());
+  head.set_laser(true);
+  usb_->unplug();
+  const auto e = expect_device_error([&] { head.status(); });
+  EXPECT_EQ(e.fault(), DeviceFault::unreachable);
+  EXPECT_EQ(
+      std::string(e.what()),
+      "sensor head at usb://1209:5CA9: disconnected during GET_STATUS (check the USB cable and the head's "
+      "power, then reconnect)");
+  EXPECT_FALSE(usb_->device().laser_emitting());
+  usb_->replug();
+  head.reconnect();
+  expect_streaming_works(head);
+}
+
+}  // namespace
