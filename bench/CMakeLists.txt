@@ -33,3 +33,6 @@ scanmesh_target_defaults(bench_compare)
 if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
   set_source_files_properties(compare_grid_peers.cpp PROPERTIES COMPILE_OPTIONS -Wno-maybe-uninitialized)
 endif()
+
+# Sensor-head frame throughput over TCP and the umockdev libusb path (run under umockdev-wrapper).
+scanmesh_bench(bench_head SOURCES head_bench.cpp DEPS scanmesh_drivers scanmesh_sim_head_usb)

@@ -24,3 +24,10 @@ scanmesh_fuzzer(fuzz_ply SOURCES fuzz_ply.cpp DEPS scanmesh_sim)
 scanmesh_fuzzer(fuzz_regions SOURCES fuzz_regions.cpp DEPS scanmesh_meshing fmt::fmt)
 target_include_directories(fuzz_regions PRIVATE ${PROJECT_SOURCE_DIR}/tests)
 scanmesh_fuzzer(fuzz_mesh_job SOURCES fuzz_mesh_job.cpp DEPS scanmesh_meshing)
+
+# The sensor head's URI and frame-stream parsers.
+foreach(lib scanmesh_protocol scanmesh_drivers)
+  target_compile_options(${lib} PRIVATE -fsanitize=fuzzer-no-link,address,undefined)
+endforeach()
+scanmesh_fuzzer(fuzz_head_uri SOURCES fuzz_head_uri.cpp DEPS scanmesh_drivers)
+scanmesh_fuzzer(fuzz_head_frame SOURCES fuzz_head_frame.cpp DEPS scanmesh_drivers)

@@ -10,7 +10,8 @@ namespace scanmesh::head {
 namespace {
 
 void store_text(std::uint8_t* p, std::size_t capacity, const std::string& text) {
-  std::memcpy(p, text.data(), std::min(capacity, text.size()));
+  // NUL padded, not NUL terminated: a field of exactly `capacity` characters has no terminator.
+  std::copy_n(text.begin(), std::min(capacity, text.size()), p);
 }
 
 std::string load_text(const std::uint8_t* p, std::size_t capacity) {

@@ -1,0 +1,16 @@
+// libFuzzer target: parse_head_uri must accept or reject any string with scanmesh::ArgumentError, never
+// crash.
+#include <cstddef>
+#include <cstdint>
+#include <string_view>
+
+#include "scanmesh/drivers/head_client.hpp"
+#include "scanmesh/grid/error.hpp"
+
+extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
+  try {
+    (void)scanmesh::drivers::parse_head_uri(std::string_view(reinterpret_cast<const char*>(data), size));
+  } catch (const scanmesh::ArgumentError&) {
+  }
+  return 0;
+}
