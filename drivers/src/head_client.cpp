@@ -218,7 +218,6 @@ void SensorHead::set_trigger_mode(head::TriggerMode mode) {
 }
 
 void SensorHead::start_streaming() {
-  transport_ ? transport_->discard_stream() : void();
   request(head::Request::start_stream, {});
   expected_counter_.reset();
 }
