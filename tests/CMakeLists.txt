@@ -88,3 +88,8 @@ else()
   add_test(NAME head_usb_tests COMMAND head_usb_tests)
 endif()
 set_tests_properties(head_usb_tests PROPERTIES TIMEOUT 300)
+if(SCANMESH_SANITIZE)
+  # umockdev's preload library comes before the ASan runtime in the library list; ASan works regardless.
+  set_tests_properties(head_usb_tests PROPERTIES ENVIRONMENT
+                       "ASAN_OPTIONS=verify_asan_link_order=0:detect_leaks=1:abort_on_error=1")
+endif()
