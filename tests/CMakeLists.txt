@@ -70,3 +70,31 @@ scanmesh_test(drivers_tests
   DEPS scanmesh_drivers)
 
 add_subdirectory(ui)
+
+# The sensor head: client, stream parser and URI over TCP against the simulated head, and the protocol
+# document check.
+scanmesh_test(head_tests
+  SOURCES
+    drivers/head_client_test.cpp
+    drivers/head_protocol_doc_test.cpp
+    sim/head_sim_test.cpp
+  DEPS scanmesh_drivers scanmesh_sim fmt::fmt)
+
+# The libusb path against the simulated head behind umockdev. umockdev works by LD_PRELOAD, so the binary
+# runs through umockdev-wrapper as one ctest test; without umockdev its cases skip and say why.
+add_executable(head_usb_tests drivers/head_usb_test.cpp)
+target_link_libraries(head_usb_tests PRIVATE scanmesh_drivers scanmesh_sim_head_usb fmt::fmt GTest::gtest
+                                             GTest::gtest_main)
+scanmesh_target_defaults(head_usb_tests)
+find_program(SCANMESH_UMOCKDEV_WRAPPER umockdev-wrapper)
+if(SCANMESH_UMOCKDEV_WRAPPER)
+  add_test(NAME head_usb_tests COMMAND ${SCANMESH_UMOCKDEV_WRAPPER} $<TARGET_FILE:head_usb_tests>)
+else()
+  add_test(NAME head_usb_tests COMMAND head_usb_tests)
+endif()
+set_tests_properties(head_usb_tests PROPERTIES TIMEOUT 300)
+if(SCANMESH_SANITIZE)
+  # umockdev's preload library comes before the ASan runtime in the library list; ASan works regardless.
+  set_tests_properties(head_usb_tests PROPERTIES ENVIRONMENT
+                       "ASAN_OPTIONS=verify_asan_link_order=0:detect_leaks=1:abort_on_error=1")
+endif()

@@ -25,3 +25,7 @@ scanmesh_fuzzer(fuzz_regions SOURCES fuzz_regions.cpp DEPS scanmesh_meshing fmt:
 target_include_directories(fuzz_regions PRIVATE ${PROJECT_SOURCE_DIR}/tests)
 scanmesh_fuzzer(fuzz_mesh_job SOURCES fuzz_mesh_job.cpp DEPS scanmesh_meshing)
 scanmesh_fuzzer(fuzz_device_config SOURCES fuzz_device_config.cpp DEPS scanmesh_drivers)
+
+# The sensor head's URI and frame-stream parsers.
+scanmesh_fuzzer(fuzz_head_uri SOURCES fuzz_head_uri.cpp DEPS scanmesh_drivers)
+scanmesh_fuzzer(fuzz_head_frame SOURCES fuzz_head_frame.cpp DEPS scanmesh_drivers)
