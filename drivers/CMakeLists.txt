@@ -1,3 +1,8 @@
+# libmodbus (Debian libmodbus-dev ships a pkg-config file, no CMake config). GLOBAL: the simulator's
+# Modbus server links it too.
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(LIBMODBUS REQUIRED IMPORTED_TARGET GLOBAL libmodbus>=3.1.6)
+
 # scanmesh_protocol: the protocol definitions the drivers and the simulator share (register map, request
 # codes, frame layout) and the device error category -- nothing else, so the simulator never sees a
 # driver's code paths (DESIGN.md section 2).
@@ -8,6 +13,9 @@ target_link_libraries(scanmesh_protocol PUBLIC scanmesh_grid)
 scanmesh_target_defaults(scanmesh_protocol)
 
 # scanmesh_drivers: Modbus motion controller and sensor-head clients (DESIGN.md section 2).
-# Declared to fix the dependency order; the protocol clients arrive with the driver work.
-add_library(scanmesh_drivers INTERFACE)
-target_link_libraries(scanmesh_drivers INTERFACE scanmesh_protocol)
+scanmesh_library(scanmesh_drivers
+  SOURCES
+    src/motion_endpoint.cpp
+    src/motion_controller.cpp
+  PUBLIC_DEPS scanmesh_protocol
+  PRIVATE_DEPS PkgConfig::LIBMODBUS fmt::fmt)

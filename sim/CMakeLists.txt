@@ -1,4 +1,6 @@
-# scanmesh_sim: the simulated scanner. Figures to scan and the ideal cylindrical sampler.
+# scanmesh_sim: the simulated scanner. Figures to scan and the ideal cylindrical sampler; the motion
+# controller (physics, fault plan, Modbus TCP / RTU-on-pty server). Never depends on scanmesh_drivers.
+find_package(Threads REQUIRED)
 scanmesh_library(scanmesh_sim
   SOURCES
     src/figure.cpp
@@ -7,5 +9,8 @@ scanmesh_library(scanmesh_sim
     src/mesh_loader.cpp
     src/ideal_sampler.cpp
     src/head_lines.cpp
-  PUBLIC_DEPS scanmesh_grid
-  PRIVATE_DEPS embree fmt::fmt)
+    src/motion_sim.cpp
+    src/motion_fault_plan.cpp
+    src/modbus_server.cpp
+  PUBLIC_DEPS scanmesh_grid scanmesh_protocol
+  PRIVATE_DEPS embree fmt::fmt nlohmann_json::nlohmann_json PkgConfig::LIBMODBUS Threads::Threads)

@@ -1,0 +1,597 @@
+#include "scanmesh/drivers/motion_controller.hpp"
+
+#include <fmt/format.h>
+#include <modbus/modbus.h>
+
+#include <algorithm>
+#include <array>
+#include <cerrno>
+#include <cmath>
+#include <cstring>
+
+#include "scanmesh/grid/error.hpp"
+
+namespace scanmesh::drivers {
+
+namespace reg = motion;
+namespace off = motion::axis_offset;
+using Clock = std::chrono::steady_clock;
+
+namespace {
+
+constexpr std::uint16_t machine_base = 16;  // estop .. machine_command
+constexpr std::uint16_t machine_words = 8;
+
+struct AxisDefaults {
+  double velocity, acceleration, home_velocity, travel;
+};
+AxisDefaults defaults(Axis axis) {
+  if (axis == Axis::turntable) return {90.0, 360.0, 180.0, 360.0};
+  return {50.0, 200.0, 40.0, reg::carriage_travel_mm};
+}
+
+/// Time of a trapezoidal (or triangular) profile over `distance`.
+double profile_seconds(double distance, double velocity, double acceleration) {
+  distance = std::fabs(distance);
+  if (distance * acceleration >= velocity * velocity) return distance / velocity + velocity / acceleration;
+  return 2.0 * std::sqrt(distance / acceleration);
+}
+
+const char* exception_name(int code) {
+  switch (code) {
+    case reg::exception_code::illegal_function:
+      return "illegal function";
+    case reg::exception_code::illegal_address:
+      return "illegal data address";
+    case reg::exception_code::illegal_value:
+      return "illegal data value";
+    case reg::exception_code::device_failure:
+      return "device failure";
+    case reg::exception_code::busy:
+      return "device busy";
+    default:
+      return "unknown exception";
+  }
+}
+
+bool is_exception(int error) { return error > MODBUS_ENOBASE && error <= EMBXGTAR; }
+
+AxisStatus decode_status(Axis axis, const std::uint16_t* block) {
+  namespace sb = reg::status_bit;
+  AxisStatus s;
+  const std::uint16_t bits = block[off::status];
+  s.homed = (bits & sb::homed) != 0;
+  s.moving = (bits & sb::moving) != 0;
+  s.in_position = (bits & sb::in_position) != 0;
+  s.at_home_switch = (bits & sb::at_home_switch) != 0;
+  s.at_end_limit = (bits & sb::at_end_limit) != 0;
+  s.stalled = (bits & sb::stalled) != 0;
+  s.fault = (bits & sb::fault) != 0;
+  s.homing = (bits & sb::homing) != 0;
+  s.fault_code = static_cast<reg::AxisFault>(block[off::fault]);
+  s.counts = reg::decode_i32(block + off::actual);
+  s.position = s.counts / MotionController::counts_per_unit(axis);
+  s.command_count = block[off::command_count];
+  return s;
+}
+
+}  // namespace
+
+double MotionController::counts_per_unit(Axis axis) noexcept {
+  return axis == Axis::turntable ? reg::turntable_counts_per_rev / 360.0
+                                 : static_cast<double>(reg::carriage_counts_per_mm);
+}
+
+std::string MotionController::unit_text(Axis axis, double value) const {
+  return axis == Axis::turntable ? fmt::format("{:.2f}°", value) : fmt::format("{:.2f} mm", value);
+}
+
+MotionController::MotionController(const ModbusEndpoint& endpoint, const MotionOptions& options)
+    : endpoint_(endpoint), options_(options), uri_(to_uri(endpoint)) {
+  if (options_.read_attempts < 1) throw ArgumentError("MotionOptions: read_attempts must be at least 1");
+  if (endpoint_.transport == ModbusEndpoint::Transport::tcp)
+    ctx_ = modbus_new_tcp(endpoint_.host.c_str(), endpoint_.port);
+  else
+    ctx_ = modbus_new_rtu(endpoint_.device.c_str(), endpoint_.baud, endpoint_.parity, endpoint_.data_bits,
+                          endpoint_.stop_bits);
+  if (ctx_ == nullptr)
+    throw DeviceError(DeviceFault::unreachable,
+                      fmt::format("motion controller at {}: cannot set up the connection: {}", uri_,
+                                  modbus_strerror(errno)));
+  modbus_set_slave(ctx_, endpoint_.unit);
+  const auto timeout_us = static_cast<std::uint32_t>(endpoint_.timeout_ms) * 1000U;
+  modbus_set_response_timeout(ctx_, timeout_us / 1000000U, timeout_us % 1000000U);
+  modbus_set_byte_timeout(ctx_, 0, 50000);
+  try {
+    std::array<std::uint16_t, 8> id{};
+    read(0, 8, id.data(), "the identity");
+    identity_ = {id[0], id[1], id[2], id[3], reg::decode32(id.data() + 4)};
+    if (identity_.vendor_id != reg::vendor_id || identity_.protocol_version != reg::protocol_version)
+      throw DeviceError(
+          DeviceFault::protocol,
+          fmt::format("device at {} is not a scanmesh motion controller speaking protocol {} "
+                      "(vendor 0x{:04X}, protocol {}): check the address and unit id",
+                      uri_, reg::protocol_version, identity_.vendor_id, identity_.protocol_version));
+    const std::uint16_t timeout = options_.watchdog_timeout_ms;
+    write(22, 1, &timeout, "the watchdog timeout", true);
+    const std::uint16_t beat = heartbeat_value_;
+    write(21, 1, &beat, "the heartbeat", true);
+  } catch (...) {
+    if (connected_) modbus_close(ctx_);
+    modbus_free(ctx_);
+    throw;
+  }
+  if (options_.heartbeat_period.count() > 0) heartbeat_ = std::thread([this] { heartbeat_loop(); });
+}
+
+MotionController::~MotionController() {
+  {
+    std::lock_guard lock(heartbeat_mutex_);
+    stop_heartbeat_ = true;
+  }
+  heartbeat_cv_.notify_all();
+  if (heartbeat_.joinable()) heartbeat_.join();
+  safe_stop();
+  std::lock_guard lock(io_);
+  if (connected_) modbus_close(ctx_);
+  modbus_free(ctx_);
+}
+
+void MotionController::heartbeat_loop() {
+  std::unique_lock lock(heartbeat_mutex_);
+  while (!stop_heartbeat_) {
+    heartbeat_cv_.wait_for(lock, options_.heartbeat_period, [this] { return stop_heartbeat_; });
+    if (stop_heartbeat_) break;
+    lock.unlock();
+    std::optional<std::string> failure;
+    try {
+      std::uint16_t value = 0;
+      {
+        std::lock_guard io_lock(io_);
+        value = ++heartbeat_value_;
+      }
+      write(21, 1, &value, "the heartbeat", false);
+    } catch (const DeviceError& e) {
+      failure = e.what();
+    }
+    lock.lock();
+    heartbeat_error_ = failure;
+  }
+}
+
+std::optional<std::string> MotionController::heartbeat_error() {
+  std::lock_guard lock(heartbeat_mutex_);
+  return heartbeat_error_;
+}
+
+void MotionController::connect_locked() {
+  if (connected_) return;
+  if (modbus_connect(ctx_) != 0) {
+    const int error = errno;
+    modbus_close(ctx_);
+    errno = error;
+    throw DeviceError(
+        DeviceFault::unreachable,
+        fmt::format("motion controller at {} is unreachable ({}): check the cable, the address and "
+                    "that the controller is powered",
+                    uri_, modbus_strerror(error)));
+  }
+  connected_ = true;
+  if (endpoint_.transport == ModbusEndpoint::Transport::rtu) modbus_flush(ctx_);
+}
+
+// After a failed request: TCP reconnects on the next request (a late reply dies with the old socket); RTU
+// waits out one response timeout and flushes, so a late reply is not taken for the next one.
+void MotionController::recover_locked() {
+  if (!connected_) return;
+  if (endpoint_.transport == ModbusEndpoint::Transport::tcp) {
+    modbus_close(ctx_);
+    connected_ = false;
+  } else {
+    std::this_thread::sleep_for(std::chrono::milliseconds(endpoint_.timeout_ms));
+    modbus_flush(ctx_);
+  }
+}
+
+void MotionController::throw_io(int error, const std::string& what, int attempts) {
+  const std::string tries = attempts == 1 ? "1 attempt" : fmt::format("{} attempts", attempts);
+  if (error == ETIMEDOUT)
+    throw DeviceError(
+        DeviceFault::timeout,
+        fmt::format("motion controller at {}: no reply to {} within {:.2f} s ({}): check the cable, "
+                    "the unit id and the controller's power",
+                    uri_, what, endpoint_.timeout_ms / 1000.0, tries));
+  if (error == EMBBADCRC)
+    throw DeviceError(
+        DeviceFault::corrupt,
+        fmt::format("motion controller at {}: the reply to {} failed its CRC check ({}): check the "
+                    "RS-485 wiring, its termination and the baud rate",
+                    uri_, what, tries));
+  if (error == EMBBADDATA || error == EMBBADEXC || error == EMBUNKEXC || error == EMBMDATA ||
+      error == EMBBADSLAVE)
+    throw DeviceError(
+        DeviceFault::protocol,
+        fmt::format("motion controller at {}: malformed reply to {} ({}, {}): check that only one "
+                    "device answers at this address",
+                    uri_, what, modbus_strerror(error), tries));
+  if (is_exception(error)) {
+    const int code = error - MODBUS_ENOBASE;
+    throw DeviceError(DeviceFault::refused,
+                      fmt::format("motion controller at {} refused {}: {} (exception {})", uri_, what,
+                                  exception_name(code), code));
+  }
+  throw DeviceError(
+      DeviceFault::unreachable,
+      fmt::format("motion controller at {}: connection lost during {} ({}, {}): check the cable and "
+                  "that the controller is powered",
+                  uri_, what, modbus_strerror(error), tries));
+}
+
+void MotionController::read(std::uint16_t address, std::uint16_t count, std::uint16_t* out,
+                            const std::string& what) {
+  int error = 0;
+  std::lock_guard lock(io_);
+  for (int attempt = 1; attempt <= options_.read_attempts; ++attempt) {
+    try {
+      connect_locked();
+    } catch (const DeviceError&) {
+      error = errno == 0 ? ECONNREFUSED : errno;
+      if (attempt == options_.read_attempts) throw;
+      std::this_thread::sleep_for(std::chrono::milliseconds(endpoint_.timeout_ms));
+      continue;
+    }
+    const int rc = modbus_read_registers(ctx_, address, count, out);
+    if (rc == count) return;
+    error = rc < 0 ? errno : EMBBADDATA;
+    if (is_exception(error)) throw_io(error, what, attempt);  // an answer, not a transport failure
+    recover_locked();
+  }
+  throw_io(error, what, options_.read_attempts);
+}
+
+void MotionController::write(std::uint16_t address, std::uint16_t count, const std::uint16_t* values,
+                             const std::string& what, bool may_retry) {
+  const int attempts = may_retry ? options_.read_attempts : 1;
+  int error = 0;
+  std::lock_guard lock(io_);
+  for (int attempt = 1; attempt <= attempts; ++attempt) {
+    try {
+      connect_locked();
+    } catch (const DeviceError&) {
+      if (attempt == attempts) throw;
+      std::this_thread::sleep_for(std::chrono::milliseconds(endpoint_.timeout_ms));
+      continue;
+    }
+    const int rc = count == 1 ? modbus_write_register(ctx_, address, values[0])
+                              : modbus_write_registers(ctx_, address, count, values);
+    if (rc == count) return;
+    error = rc < 0 ? errno : EMBBADDATA;
+    if (is_exception(error)) throw_io(error, what, attempt);
+    recover_locked();
+  }
+  throw_io(error, what, attempts);
+}
+
+void MotionController::safe_stop() noexcept {
+  const std::uint16_t stop_code = static_cast<std::uint16_t>(reg::Command::stop);
+  const std::uint16_t off_value = 0;
+  for (const Axis axis : reg::all_axes) {
+    try {
+      write(reg::axis_register(axis, off::command), 1, &stop_code, "stop", false);
+    } catch (const Error&) {  // best effort: the controller stops on its own when the host is gone
+    }
+  }
+  try {
+    write(20, 1, &off_value, "laser off", false);
+  } catch (const Error&) {
+  }
+}
+
+template <class F>
+auto MotionController::guarded(F&& f) -> decltype(f()) {
+  try {
+    return f();
+  } catch (const DeviceError&) {
+    safe_stop();
+    throw;
+  }
+}
+
+MachineState MotionController::machine_state() {
+  return guarded([&] {
+    std::array<std::uint16_t, machine_words> w{};
+    read(machine_base, machine_words, w.data(), "the machine state");
+    return MachineState{w[0] != 0, w[1] != 0, w[2] != 0, w[3] != 0, w[4] != 0};
+  });
+}
+
+AxisStatus MotionController::status(Axis axis) {
+  return guarded([&] {
+    std::array<std::uint16_t, reg::axis_block_size> block{};
+    read(reg::axis_block_base(axis), reg::axis_block_size, block.data(),
+         fmt::format("the {} status", reg::axis_name(axis)));
+    return decode_status(axis, block.data());
+  });
+}
+
+void MotionController::send_motion(Axis axis, reg::Command command, std::int32_t target,
+                                   std::int32_t velocity, std::uint32_t acceleration,
+                                   const std::string& what) {
+  std::array<std::uint16_t, reg::axis_block_size> block{};
+  read(reg::axis_block_base(axis), reg::axis_block_size, block.data(),
+       fmt::format("the {} status", reg::axis_name(axis)));
+  const std::uint16_t before = block[off::command_count];
+  std::array<std::uint16_t, 7> words{};
+  reg::encode_i32(target, words.data() + off::target);
+  reg::encode_i32(velocity, words.data() + off::velocity);
+  reg::encode32(acceleration, words.data() + off::acceleration);
+  words[off::command] = static_cast<std::uint16_t>(command);
+  try {
+    write(reg::axis_block_base(axis), 7, words.data(), what, false);
+  } catch (const DeviceError& e) {
+    if (e.fault() == DeviceFault::refused) explain_refusal(axis, what);
+    // The reply was lost, not necessarily the command: re-read instead of sending it again.
+    std::array<std::uint16_t, reg::axis_block_size> after{};
+    read(reg::axis_block_base(axis), reg::axis_block_size, after.data(),
+         fmt::format("the {} status", reg::axis_name(axis)));
+    const bool applied = after[off::command_count] == static_cast<std::uint16_t>(before + 1) &&
+                         after[off::command] == static_cast<std::uint16_t>(command);
+    if (!applied)
+      throw DeviceError(e.fault(),
+                        fmt::format("{}; {} was not applied and was not repeated", e.what(), what));
+  }
+}
+
+void MotionController::explain_refusal(Axis axis, const std::string& what) {
+  std::array<std::uint16_t, machine_words> m{};
+  read(machine_base, machine_words, m.data(), "the machine state");
+  std::array<std::uint16_t, reg::axis_block_size> block{};
+  read(reg::axis_block_base(axis), reg::axis_block_size, block.data(),
+       fmt::format("the {} status", reg::axis_name(axis)));
+  const AxisStatus s = decode_status(axis, block.data());
+  if (m[0] != 0)
+    throw DeviceError(
+        DeviceFault::safety,
+        fmt::format("{} refused: the e-stop is pressed or latched; release it, then reset the machine",
+                    what));
+  if (m[1] != 0)
+    throw DeviceError(DeviceFault::safety,
+                      fmt::format("{} refused: the door is open; close it, then reset the machine", what));
+  if (m[2] != 0)
+    throw DeviceError(DeviceFault::safety,
+                      fmt::format("{} refused: the watchdog expired; reset the machine", what));
+  if (s.homing)
+    throw DeviceError(DeviceFault::refused, fmt::format("{} refused: the {} is homing; wait for it to finish",
+                                                        what, reg::axis_name(axis)));
+  if (s.fault)
+    throw DeviceError(
+        DeviceFault::motion,
+        fmt::format("{} refused: the {} has a latched fault (code {}); reset the machine and home it", what,
+                    reg::axis_name(axis), static_cast<int>(s.fault_code)));
+  if (!s.homed)
+    throw DeviceError(DeviceFault::refused, fmt::format("{} refused: the {} is not homed; home it first",
+                                                        what, reg::axis_name(axis)));
+  throw DeviceError(
+      DeviceFault::refused,
+      fmt::format("motion controller at {} refused {} (value out of range or not allowed now)", uri_, what));
+}
+
+void MotionController::wait_for(Axis axis, std::int32_t target, double bound_s, bool homing) {
+  const std::string name(reg::axis_name(axis));
+  const double cpu = counts_per_unit(axis);
+  const std::string goal = homing ? std::string("its home switch") : unit_text(axis, target / cpu);
+  const std::string action = homing ? fmt::format("{} homing", name) : fmt::format("the {} move", name);
+  const auto deadline =
+      Clock::now() + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(bound_s));
+  for (;;) {
+    std::array<std::uint16_t, machine_words> m{};
+    read(machine_base, machine_words, m.data(), "the machine state");
+    std::array<std::uint16_t, reg::axis_block_size> block{};
+    read(reg::axis_block_base(axis), reg::axis_block_size, block.data(), fmt::format("the {} status", name));
+    const AxisStatus s = decode_status(axis, block.data());
+    if (m[0] != 0)
+      throw DeviceError(
+          DeviceFault::safety,
+          fmt::format("e-stop pressed during {}: axes stopped, laser off; release the e-stop, then "
+                      "reset the machine and home",
+                      action));
+    if (m[1] != 0)
+      throw DeviceError(
+          DeviceFault::safety,
+          fmt::format("door opened during {}: axes stopped, laser off; close the door, then reset the "
+                      "machine",
+                      action));
+    if (m[2] != 0)
+      throw DeviceError(
+          DeviceFault::safety,
+          fmt::format("watchdog expired during {}: the controller stopped the axes and dropped the "
+                      "laser permit because the host's heartbeat did not arrive within {:.2f} s; "
+                      "check the host's load and the cable, then reset the machine",
+                      action, options_.watchdog_timeout_ms / 1000.0));
+    if (s.stalled || s.fault_code == reg::AxisFault::stall)
+      throw DeviceError(
+          DeviceFault::motion,
+          fmt::format("{} stalled at {} on the way to {}: check the belt and that nothing blocks the "
+                      "{}, then reset the machine and home",
+                      name, unit_text(axis, s.position), goal, name));
+    if (s.fault_code == reg::AxisFault::end_limit)
+      throw DeviceError(
+          DeviceFault::motion,
+          fmt::format("{} hit its end limit at {} on the way to {}: check for an obstruction above "
+                      "the {}, then reset the machine and move it down",
+                      name, unit_text(axis, s.position), goal, name));
+    if (s.fault)
+      throw DeviceError(DeviceFault::motion,
+                        fmt::format("{} stopped with fault code {} at {}", name,
+                                    static_cast<int>(s.fault_code), unit_text(axis, s.position)));
+    if (!s.moving) {
+      if (homing && s.homed) return;
+      if (!homing && s.in_position && std::abs(s.counts - target) <= 1) return;
+      throw DeviceError(DeviceFault::motion, fmt::format("{} stopped at {} before reaching {}", name,
+                                                         unit_text(axis, s.position), goal));
+    }
+    if (Clock::now() > deadline)
+      throw DeviceError(DeviceFault::motion,
+                        fmt::format("{} did not reach {} within {:.1f} s: stall suspected; "
+                                    "check the belt",
+                                    name, goal, bound_s));
+    std::this_thread::sleep_for(options_.poll_period);
+  }
+}
+
+void MotionController::home(Axis axis) {
+  guarded([&] {
+    const AxisDefaults d = defaults(axis);
+    const double cpu = counts_per_unit(axis);
+    const double bound = 1.5 * (d.travel / d.home_velocity) + 2.0;
+    send_motion(axis, reg::Command::home, 0, static_cast<std::int32_t>(std::lround(d.home_velocity * cpu)),
+                static_cast<std::uint32_t>(std::lround(d.acceleration * cpu)),
+                fmt::format("homing the {}", reg::axis_name(axis)));
+    wait_for(axis, 0, bound, true);
+  });
+}
+
+void MotionController::start_move_absolute(Axis axis, double position, const MoveProfile& profile) {
+  guarded([&] {
+    const AxisDefaults d = defaults(axis);
+    const double cpu = counts_per_unit(axis);
+    const double v = profile.velocity > 0 ? profile.velocity : d.velocity;
+    const double a = profile.acceleration > 0 ? profile.acceleration : d.acceleration;
+    if (!std::isfinite(position) || std::fabs(position * cpu) > 2.0e9)
+      throw ArgumentError(fmt::format("{} target {} is out of range", reg::axis_name(axis), position));
+    const auto target = static_cast<std::int32_t>(std::llround(position * cpu));
+    std::array<std::uint16_t, reg::axis_block_size> block{};
+    read(reg::axis_block_base(axis), reg::axis_block_size, block.data(),
+         fmt::format("the {} status", reg::axis_name(axis)));
+    const double from = reg::decode_i32(block.data() + off::actual) / cpu;
+    const double bound = 1.5 * profile_seconds(position - from, v, a) + 2.0;
+    send_motion(axis, reg::Command::move, target, static_cast<std::int32_t>(std::lround(v * cpu)),
+                static_cast<std::uint32_t>(std::lround(a * cpu)),
+                fmt::format("the {} move to {}", reg::axis_name(axis), unit_text(axis, position)));
+    pending_[static_cast<std::size_t>(axis)] = {target, bound, true};
+  });
+}
+
+void MotionController::wait_move(Axis axis) {
+  guarded([&] {
+    const Pending p = pending_[static_cast<std::size_t>(axis)];
+    if (!p.active) throw ArgumentError(fmt::format("no {} move was started", reg::axis_name(axis)));
+    pending_[static_cast<std::size_t>(axis)].active = false;
+    wait_for(axis, p.target, p.bound_s, false);
+  });
+}
+
+void MotionController::move_absolute(Axis axis, double position, const MoveProfile& profile) {
+  start_move_absolute(axis, position, profile);
+  wait_move(axis);
+}
+
+void MotionController::move_relative(Axis axis, double delta, const MoveProfile& profile) {
+  const AxisStatus s = status(axis);
+  move_absolute(axis, s.position + delta, profile);
+}
+
+void MotionController::rotate_continuous(double velocity, double acceleration) {
+  guarded([&] {
+    const double cpu = counts_per_unit(Axis::turntable);
+    const double a = acceleration > 0 ? acceleration : defaults(Axis::turntable).acceleration;
+    if (!std::isfinite(velocity) || velocity == 0.0 || std::fabs(velocity * cpu) > reg::max_velocity_counts)
+      throw ArgumentError(fmt::format("turntable rotation speed {} deg/s is out of range", velocity));
+    send_motion(Axis::turntable, reg::Command::rotate, 0,
+                static_cast<std::int32_t>(std::lround(velocity * cpu)),
+                static_cast<std::uint32_t>(std::lround(a * cpu)),
+                fmt::format("turning the turntable at {:.2f}°/s", velocity));
+  });
+}
+
+void MotionController::stop() {
+  guarded([&] {
+    const std::uint16_t code = static_cast<std::uint16_t>(reg::Command::stop);
+    for (const Axis axis : reg::all_axes)
+      write(reg::axis_register(axis, off::command), 1, &code,
+            fmt::format("stopping the {}", reg::axis_name(axis)), true);
+    // Slowest ramp-down: full speed at the lowest default acceleration, with margin.
+    const auto deadline = Clock::now() + std::chrono::seconds(5);
+    for (const Axis axis : reg::all_axes)
+      while (status(axis).moving) {
+        if (Clock::now() > deadline)
+          throw DeviceError(DeviceFault::motion,
+                            fmt::format("{} did not come to rest within 5.0 s after stop: "
+                                        "press the e-stop",
+                                        reg::axis_name(axis)));
+        std::this_thread::sleep_for(options_.poll_period);
+      }
+  });
+}
+
+void MotionController::set_laser(bool on) {
+  guarded([&] {
+    const std::uint16_t value = on ? 1 : 0;
+    try {
+      write(20, 1, &value, on ? "laser on" : "laser off", true);
+    } catch (const DeviceError& e) {
+      if (!on || e.fault() != DeviceFault::refused) throw;
+      const MachineState m = machine_state();
+      throw DeviceError(DeviceFault::safety, fmt::format("laser on refused: {}",
+                                                         m.estop       ? "the e-stop is pressed or latched"
+                                                         : m.door_open ? "the door is open"
+                                                         : m.watchdog_tripped ? "the watchdog expired; reset"
+                                                                              : "the interlock is open"));
+    }
+  });
+}
+
+void MotionController::reset() {
+  guarded([&] {
+    const std::uint16_t value = static_cast<std::uint16_t>(reg::MachineCommand::reset);
+    try {
+      write(23, 1, &value, "the machine reset", true);
+    } catch (const DeviceError& e) {
+      if (e.fault() != DeviceFault::refused) throw;
+      std::array<std::uint16_t, machine_words> m{};
+      read(machine_base, machine_words, m.data(), "the machine state");
+      throw DeviceError(DeviceFault::safety, fmt::format("machine reset refused: {}",
+                                                         m[1] != 0 ? "the door is open; close it"
+                                                                   : "the e-stop is pressed; release it"));
+    }
+    // Re-arm the watchdog at once so the laser may be requested again.
+    std::uint16_t beat = 0;
+    {
+      std::lock_guard lock(io_);
+      beat = ++heartbeat_value_;
+    }
+    write(21, 1, &beat, "the heartbeat", true);
+  });
+}
+
+void MotionController::configure_trigger(std::int32_t start_counts, std::int32_t interval_counts,
+                                         std::uint32_t count) {
+  guarded([&] {
+    if (interval_counts == 0 && count > 0) throw ArgumentError("trigger interval must not be 0");
+    std::array<std::uint16_t, 6> words{};
+    reg::encode_i32(start_counts, words.data());
+    reg::encode_i32(interval_counts, words.data() + 2);
+    reg::encode32(count, words.data() + 4);
+    write(24, 6, words.data(), "the trigger set-up", true);
+  });
+}
+
+void MotionController::configure_trigger_degrees(double start, double interval, std::uint32_t count) {
+  const double cpu = counts_per_unit(Axis::turntable);
+  const double interval_counts = interval * cpu;
+  if (!std::isfinite(interval_counts) || std::fabs(interval_counts - std::round(interval_counts)) > 1e-6)
+    throw ArgumentError(fmt::format(
+        "trigger interval {}° is not a whole number of encoder counts ({} per degree)", interval, cpu));
+  configure_trigger(static_cast<std::int32_t>(std::llround(start * cpu)),
+                    static_cast<std::int32_t>(std::llround(interval_counts)), count);
+}
+
+std::uint32_t MotionController::trigger_counter() {
+  return guarded([&] {
+    std::array<std::uint16_t, 2> w{};
+    read(30, 2, w.data(), "the trigger counter");
+    return reg::decode32(w.data());
+  });
+}
+
+}  // namespace scanmesh::drivers

@@ -1,0 +1,59 @@
+#pragma once
+// The simulated motion controller: turntable and carriage physics (trapezoidal profiles, encoders, home and
+// end-limit switches, stalls), the position-compare trigger, e-stop, door interlock, heartbeat watchdog and
+// the laser permit, behind the register map of scanmesh/protocol/motion_registers.hpp. Thread-safe: every
+// call locks. Time is machine time: wall time since construction times `time_scale`, advanced lazily in
+// 1 ms machine steps whenever the simulator is touched, so what any observer sees is consistent.
+#include <chrono>
+#include <cstdint>
+#include <memory>
+#include <optional>
+
+#include "scanmesh/protocol/motion_registers.hpp"
+#include "scanmesh/sim/motion_fault_plan.hpp"
+
+namespace scanmesh::sim {
+
+struct MotionSimOptions {
+  double time_scale = 1.0;  ///< machine seconds per wall second (> 0)
+  std::uint64_t seed = 1;   ///< fixes the power-on positions and encoder offsets
+};
+
+class MotionSim {
+ public:
+  explicit MotionSim(const MotionSimOptions& options = {});
+  ~MotionSim();
+  MotionSim(const MotionSim&) = delete;
+  MotionSim& operator=(const MotionSim&) = delete;
+
+  // The register interface the Modbus servers call. Both return 0 or a Modbus exception code.
+  std::uint8_t read_registers(std::uint16_t address, std::uint16_t count, std::uint16_t* out);
+  std::uint8_t write_registers(std::uint16_t address, std::uint16_t count, const std::uint16_t* values);
+
+  /// Installs a fault plan, replacing the previous one.
+  void set_fault_plan(const MotionFaultPlan& plan);
+  /// The wire fault that hits this request, if any (consumes one `times` of it).
+  std::optional<MotionFault> take_wire_fault(std::uint8_t function, std::uint16_t address,
+                                             std::uint16_t count);
+
+  // The operator's panel.
+  void press_estop();
+  void release_estop();
+  void open_door();
+  void close_door();
+
+  // Observation (tests, the head simulator's laser).
+  bool laser_permit();
+  bool axis_moving(motion::Axis axis);
+  std::int32_t actual_counts(motion::Axis axis);
+  std::uint16_t command_count(motion::Axis axis);
+  std::uint32_t trigger_counter();
+  double machine_ms();
+  double time_scale() const noexcept;
+
+ private:
+  struct State;
+  std::unique_ptr<State> state_;  // owned; guarded by its mutex
+};
+
+}  // namespace scanmesh::sim
