@@ -65,3 +65,12 @@ scanmesh_test(meshing_property_tests
   ENVIRONMENT "RC_PARAMS=seed=20261214 max_success=150 verbose_progress=0")
 
 add_subdirectory(ui)
+
+# The device drivers against the in-process simulator over real transports (loopback TCP, a pty pair).
+scanmesh_test(drivers_tests
+  SOURCES
+    drivers/motion_endpoint_test.cpp
+    drivers/motion_protocol_doc_test.cpp
+    drivers/motion_controller_test.cpp
+    drivers/motion_fault_test.cpp
+  DEPS scanmesh_drivers scanmesh_sim fmt::fmt)

@@ -329,7 +329,7 @@ void MotionController::send_motion(Axis axis, reg::Command command, std::int32_t
   try {
     write(reg::axis_block_base(axis), 7, words.data(), what, false);
   } catch (const DeviceError& e) {
-    if (e.fault() == DeviceFault::refused) explain_refusal(axis, what);
+    if (e.fault() == DeviceFault::refused) explain_refusal(axis, what, e.what());
     // The reply was lost, not necessarily the command: re-read instead of sending it again.
     std::array<std::uint16_t, reg::axis_block_size> after{};
     read(reg::axis_block_base(axis), reg::axis_block_size, after.data(),
@@ -342,7 +342,7 @@ void MotionController::send_motion(Axis axis, reg::Command command, std::int32_t
   }
 }
 
-void MotionController::explain_refusal(Axis axis, const std::string& what) {
+void MotionController::explain_refusal(Axis axis, const std::string& what, const std::string& answer) {
   std::array<std::uint16_t, machine_words> m{};
   read(machine_base, machine_words, m.data(), "the machine state");
   std::array<std::uint16_t, reg::axis_block_size> block{};
@@ -371,9 +371,7 @@ void MotionController::explain_refusal(Axis axis, const std::string& what) {
   if (!s.homed)
     throw DeviceError(DeviceFault::refused, fmt::format("{} refused: the {} is not homed; home it first",
                                                         what, reg::axis_name(axis)));
-  throw DeviceError(
-      DeviceFault::refused,
-      fmt::format("motion controller at {} refused {} (value out of range or not allowed now)", uri_, what));
+  throw DeviceError(DeviceFault::refused, answer);
 }
 
 void MotionController::wait_for(Axis axis, std::int32_t target, double bound_s, bool homing) {
@@ -389,19 +387,19 @@ void MotionController::wait_for(Axis axis, std::int32_t target, double bound_s, 
     std::array<std::uint16_t, reg::axis_block_size> block{};
     read(reg::axis_block_base(axis), reg::axis_block_size, block.data(), fmt::format("the {} status", name));
     const AxisStatus s = decode_status(axis, block.data());
-    if (m[0] != 0)
+    if (m[0] != 0 || s.fault_code == reg::AxisFault::estop)
       throw DeviceError(
           DeviceFault::safety,
           fmt::format("e-stop pressed during {}: axes stopped, laser off; release the e-stop, then "
                       "reset the machine and home",
                       action));
-    if (m[1] != 0)
+    if (m[1] != 0 || s.fault_code == reg::AxisFault::door)
       throw DeviceError(
           DeviceFault::safety,
           fmt::format("door opened during {}: axes stopped, laser off; close the door, then reset the "
                       "machine",
                       action));
-    if (m[2] != 0)
+    if (m[2] != 0 || s.fault_code == reg::AxisFault::watchdog)
       throw DeviceError(
           DeviceFault::safety,
           fmt::format("watchdog expired during {}: the controller stopped the axes and dropped the "

@@ -122,7 +122,7 @@ class MotionController {
              bool may_retry);
   void send_motion(Axis axis, motion::Command command, std::int32_t target, std::int32_t velocity,
                    std::uint32_t acceleration, const std::string& what);
-  [[noreturn]] void explain_refusal(Axis axis, const std::string& what);
+  [[noreturn]] void explain_refusal(Axis axis, const std::string& what, const std::string& answer);
   void wait_for(Axis axis, std::int32_t target, double bound_s, bool homing);
   void safe_stop() noexcept;
   template <class F>

@@ -1,0 +1,126 @@
+// The motion-controller client against the simulated controller over loopback TCP and over the pty pair.
+#include "scanmesh/drivers/motion_controller.hpp"
+
+#include <gtest/gtest.h>
+
+#include "drivers/motion_rig.hpp"
+
+namespace scanmesh::test {
+namespace {
+
+using drivers::Axis;
+
+class MotionController : public ::testing::TestWithParam<Wire> {};
+
+TEST_P(MotionController, ReadsTheIdentity) {
+  MotionRig rig(GetParam());
+  const auto& id = rig.client->identity();
+  EXPECT_EQ(id.vendor_id, 0x534D);
+  EXPECT_EQ(id.model, 0x0C20);
+  EXPECT_EQ(id.firmware_version, 0x0104);
+  EXPECT_EQ(id.protocol_version, 1);
+  EXPECT_EQ(id.serial, 20260001U);
+}
+
+TEST_P(MotionController, HomesAndMovesInPhysicalUnits) {
+  MotionRig rig(GetParam());
+  EXPECT_FALSE(rig.client->status(Axis::turntable).homed);
+  EXPECT_THROW(rig.client->move_absolute(Axis::turntable, 90.0), DeviceError);  // not homed yet
+  rig.client->home(Axis::turntable);
+  rig.client->home(Axis::carriage);
+  auto t = rig.client->status(Axis::turntable);
+  EXPECT_TRUE(t.homed);
+  EXPECT_TRUE(t.at_home_switch);
+  EXPECT_EQ(t.counts, 0);
+  EXPECT_EQ(rig.client->status(Axis::carriage).counts, 0);
+
+  rig.client->move_absolute(Axis::turntable, 180.0);
+  t = rig.client->status(Axis::turntable);
+  EXPECT_EQ(t.counts, 25600);
+  EXPECT_DOUBLE_EQ(t.position, 180.0);
+  EXPECT_TRUE(t.in_position);
+  EXPECT_FALSE(t.moving);
+
+  rig.client->move_absolute(Axis::carriage, 120.5, {80.0, 400.0});
+  EXPECT_EQ(rig.client->status(Axis::carriage).counts, 48200);
+  rig.client->move_relative(Axis::carriage, -20.5);
+  EXPECT_EQ(rig.sim.actual_counts(Axis::carriage), 40000);
+
+  rig.client->start_move_absolute(Axis::turntable, -90.0);
+  EXPECT_TRUE(rig.client->status(Axis::turntable).moving);
+  rig.client->wait_move(Axis::turntable);
+  EXPECT_EQ(rig.sim.actual_counts(Axis::turntable), -12800);
+}
+
+TEST_P(MotionController, RotatesAndStops) {
+  MotionRig rig(GetParam());
+  rig.client->rotate_continuous(-120.0);
+  ASSERT_TRUE(eventually([&] { return rig.sim.actual_counts(Axis::turntable) < -51200 * 2; }));
+  rig.client->stop();
+  EXPECT_FALSE(rig.sim.axis_moving(Axis::turntable));
+  EXPECT_FALSE(rig.client->status(Axis::turntable).moving);
+}
+
+TEST_P(MotionController, TriggersAtEveryComparePositionOfARevolution) {
+  MotionRig rig(GetParam());
+  rig.client->home(Axis::turntable);
+  rig.client->configure_trigger_degrees(0.0, 360.0 / 512.0, 512);
+  EXPECT_EQ(rig.client->trigger_counter(), 0U);
+  rig.client->rotate_continuous(180.0);
+  ASSERT_TRUE(eventually([&] { return rig.client->trigger_counter() == 512; }));
+  ASSERT_TRUE(eventually([&] { return rig.sim.actual_counts(Axis::turntable) > 2 * 51200; }));
+  rig.client->stop();
+  EXPECT_EQ(rig.client->trigger_counter(), 512U);  // no pulse past the programmed count
+}
+
+TEST_P(MotionController, TriggersOnlyAtComparePositionsPassed) {
+  MotionRig rig(GetParam());
+  rig.client->home(Axis::turntable);
+  rig.client->configure_trigger(1000, 1000, 10);
+  rig.client->move_absolute(Axis::turntable, 45.0);  // 6400 counts: 1000 .. 6000 passed
+  EXPECT_EQ(rig.client->trigger_counter(), 6U);
+  rig.client->move_absolute(Axis::turntable, 90.0);  // 12800: all ten
+  EXPECT_EQ(rig.client->trigger_counter(), 10U);
+  rig.client->configure_trigger(12800, -1600, 4);    // backwards from 90 deg: 12800, 11200, 9600, 8000
+  rig.client->move_absolute(Axis::turntable, 60.0);  // 8533 counts
+  EXPECT_EQ(rig.client->trigger_counter(), 3U);
+}
+
+TEST_P(MotionController, LaserPermitFollowsTheRequestAndTheInterlock) {
+  MotionRig rig(GetParam());
+  EXPECT_FALSE(rig.sim.laser_permit());
+  rig.client->set_laser(true);
+  EXPECT_TRUE(rig.sim.laser_permit());
+  EXPECT_TRUE(rig.client->machine_state().laser_permit);
+  rig.client->set_laser(false);
+  EXPECT_FALSE(rig.sim.laser_permit());
+  rig.sim.open_door();
+  try {
+    rig.client->set_laser(true);
+    FAIL() << "laser on with the door open";
+  } catch (const DeviceError& e) {
+    EXPECT_EQ(e.fault(), DeviceFault::safety);
+    EXPECT_STREQ(e.what(), "laser on refused: the door is open");
+  }
+  EXPECT_FALSE(rig.sim.laser_permit());
+  rig.sim.close_door();
+  rig.client->reset();
+  rig.client->set_laser(true);
+  EXPECT_TRUE(rig.sim.laser_permit());
+}
+
+TEST_P(MotionController, ReconnectsAfterTheClientIsRecreated) {
+  MotionRig rig(GetParam());
+  rig.client->home(Axis::carriage);
+  rig.client.reset();
+  rig.connect();
+  EXPECT_TRUE(rig.client->status(Axis::carriage).homed);
+}
+
+INSTANTIATE_TEST_SUITE_P(Wire, MotionController, ::testing::Values(Wire::tcp, Wire::pty),
+                         [](const ::testing::TestParamInfo<Wire>& wire) {
+                           return wire.param == Wire::tcp ? "tcp" : "pty";
+                         });
+
+}  // namespace
+}  // namespace scanmesh::test
