@@ -33,6 +33,7 @@ scanmesh_test(sim_tests
     sim/mesh_loader_test.cpp
     sim/ideal_sampler_test.cpp
     sim/head_lines_test.cpp
+    sim/motion_sim_test.cpp
   DEPS scanmesh_sim)
 
 scanmesh_test(meshing_tests
@@ -73,4 +74,5 @@ scanmesh_test(drivers_tests
     drivers/motion_protocol_doc_test.cpp
     drivers/motion_controller_test.cpp
     drivers/motion_fault_test.cpp
+    drivers/motion_mbpoll_test.cpp
   DEPS scanmesh_drivers scanmesh_sim fmt::fmt)

@@ -1,0 +1,173 @@
+// The simulated motion controller through its register interface, without a wire: profiles, exceptions,
+// safety latches and the fault plan's JSON form.
+#include "scanmesh/sim/motion_sim.hpp"
+
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <thread>
+
+#include "scanmesh/grid/error.hpp"
+#include "scanmesh/sim/motion_fault_plan.hpp"
+
+namespace scanmesh::sim {
+namespace {
+
+using motion::Axis;
+namespace ex = motion::exception_code;
+
+std::uint16_t read1(MotionSim& sim, std::uint16_t address) {
+  std::uint16_t v = 0;
+  EXPECT_EQ(sim.read_registers(address, 1, &v), 0);
+  return v;
+}
+
+bool wait_until(const std::function<bool()>& condition) {
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(5);
+  while (std::chrono::steady_clock::now() < deadline) {
+    if (condition()) return true;
+    std::this_thread::sleep_for(std::chrono::milliseconds(2));
+  }
+  return condition();
+}
+
+TEST(MotionSim, AnswersTheIdentityAndRejectsBadAddresses) {
+  MotionSim sim({20.0, 1});
+  std::uint16_t id[4] = {};
+  ASSERT_EQ(sim.read_registers(0, 4, id), 0);
+  EXPECT_EQ(id[0], motion::vendor_id);
+  EXPECT_EQ(id[3], motion::protocol_version);
+  std::uint16_t v = 1;
+  EXPECT_EQ(sim.read_registers(14, 1, &v), ex::illegal_address);    // unmapped
+  EXPECT_EQ(sim.read_registers(100, 20, id), ex::illegal_address);  // past the map
+  EXPECT_EQ(sim.write_registers(0, 1, &v), ex::illegal_address);    // read-only
+  EXPECT_EQ(sim.write_registers(65, 1, &v), ex::illegal_address);   // half of the turntable target
+  v = 20;
+  EXPECT_EQ(sim.write_registers(22, 1, &v), ex::illegal_value);  // watchdog below 50 ms
+  v = 3;
+  EXPECT_EQ(sim.write_registers(102, 1, &v), ex::illegal_value);  // rotate on the carriage
+  v = 9;
+  EXPECT_EQ(sim.write_registers(70, 1, &v), ex::illegal_value);  // unknown command
+  v = 2;
+  EXPECT_EQ(sim.write_registers(70, 1, &v), ex::illegal_value);  // move at speed 0
+}
+
+TEST(MotionSim, HomesThenMovesExactlyToTheTarget) {
+  MotionSim sim({50.0, 3});
+  std::uint16_t v = 1;
+  ASSERT_EQ(sim.write_registers(102, 1, &v), 0);  // home the carriage
+  EXPECT_EQ(sim.write_registers(102, 1, &v), ex::busy);
+  ASSERT_TRUE(wait_until([&] { return !sim.axis_moving(Axis::carriage); }));
+  EXPECT_EQ(sim.actual_counts(Axis::carriage), 0);
+  std::uint16_t block[7] = {};
+  motion::encode_i32(123457, block);
+  motion::encode_i32(40000, block + 2);
+  motion::encode32(100000, block + 4);
+  block[6] = 2;
+  ASSERT_EQ(sim.write_registers(96, 7, block), 0);
+  EXPECT_TRUE(read1(sim, 103) & motion::status_bit::moving);
+  ASSERT_TRUE(wait_until([&] { return !sim.axis_moving(Axis::carriage); }));
+  EXPECT_EQ(sim.actual_counts(Axis::carriage), 123457);
+  EXPECT_TRUE(read1(sim, 103) & motion::status_bit::in_position);
+  motion::encode_i32(170000, block);  // beyond the travel
+  EXPECT_EQ(sim.write_registers(96, 7, block), ex::illegal_value);
+}
+
+TEST(MotionSim, EstopLatchesUntilReleasedAndReset) {
+  MotionSim sim({20.0, 1});
+  std::uint16_t beat = 1, on = 1, reset = 1, home = 1;
+  ASSERT_EQ(sim.write_registers(21, 1, &beat), 0);
+  ASSERT_EQ(sim.write_registers(20, 1, &on), 0);
+  EXPECT_TRUE(sim.laser_permit());
+  sim.press_estop();
+  EXPECT_FALSE(sim.laser_permit());
+  EXPECT_EQ(sim.write_registers(70, 1, &home), ex::device_failure);
+  EXPECT_EQ(sim.write_registers(23, 1, &reset), ex::device_failure);
+  sim.release_estop();
+  EXPECT_EQ(read1(sim, 16), 1);  // still latched
+  ASSERT_EQ(sim.write_registers(23, 1, &reset), 0);
+  EXPECT_EQ(read1(sim, 16), 0);
+  EXPECT_FALSE(sim.laser_permit());  // the request was cleared by the e-stop
+  EXPECT_EQ(sim.write_registers(70, 1, &home), 0);
+}
+
+TEST(MotionSim, WatchdogTripsWithoutHeartbeat) {
+  MotionSim sim({100.0, 1});
+  std::uint16_t timeout = 100, beat = 1, on = 1;
+  ASSERT_EQ(sim.write_registers(22, 1, &timeout), 0);
+  ASSERT_EQ(sim.write_registers(21, 1, &beat), 0);
+  ASSERT_EQ(sim.write_registers(20, 1, &on), 0);
+  ASSERT_TRUE(wait_until([&] { return read1(sim, 18) == 1; }));
+  EXPECT_FALSE(sim.laser_permit());
+}
+
+TEST(FaultPlan, ParsesEveryKind) {
+  const auto plan = parse_motion_fault_plan(R"({"faults": [
+    {"kind": "no_reply", "address": 71, "function": 3, "skip": 1, "times": 2},
+    {"kind": "exception", "function": 16, "code": 6},
+    {"kind": "slow_reply", "delay_ms": 300},
+    {"kind": "crc_error"},
+    {"kind": "disconnect", "duration_ms": 2000},
+    {"kind": "stall", "axis": "turntable", "after_move_ms": 200},
+    {"kind": "limit_hit", "axis": "carriage", "after_move_ms": 200.5},
+    {"kind": "estop", "after_move_ms": 200, "release_after_ms": 500},
+    {"kind": "door_open", "axis": "turntable", "after_move_ms": 0},
+    {"kind": "watchdog_expiry", "after_move_ms": 100}]})",
+                                            "plan.json");
+  ASSERT_EQ(plan.faults.size(), 10U);
+  EXPECT_EQ(plan.faults[0].address, 71);
+  EXPECT_EQ(plan.faults[0].function, 3);
+  EXPECT_EQ(plan.faults[0].skip, 1);
+  EXPECT_EQ(plan.faults[0].times, 2);
+  EXPECT_EQ(plan.faults[1].code, 6);
+  EXPECT_EQ(plan.faults[2].delay_ms, 300);
+  EXPECT_EQ(plan.faults[3].times, 1);
+  EXPECT_EQ(plan.faults[4].duration_ms, 2000);
+  EXPECT_EQ(plan.faults[5].axis, Axis::turntable);
+  EXPECT_DOUBLE_EQ(plan.faults[6].after_move_ms, 200.5);
+  EXPECT_EQ(plan.faults[7].release_after_ms, 500.0);
+  EXPECT_EQ(plan.faults[9].kind, MotionFaultKind::watchdog_expiry);
+}
+
+void expect_error(const char* json, const std::string& message) {
+  try {
+    parse_motion_fault_plan(json, "plan.json");
+    ADD_FAILURE() << json << " parsed";
+  } catch (const Error& e) {
+    EXPECT_EQ(e.what(), message);
+  }
+}
+
+TEST(FaultPlan, RejectsWithErrorsNamingTheKey) {
+  expect_error(R"({"faults": [], "seed": 1})", R"(plan.json: unknown key "seed")");
+  expect_error(R"({})", R"(plan.json: missing key "faults")");
+  expect_error(R"([])", R"(plan.json: the plan must be a JSON object)");
+  expect_error(R"({"faults": {}})", R"(plan.json: key "faults" must be an array)");
+  expect_error(R"({"faults": [3]})", R"(plan.json: faults[0]: must be an object)");
+  expect_error(R"({"faults": [{"kind": "stal"}]})", R"(plan.json: faults[0]: unknown kind "stal")");
+  expect_error(R"({"faults": [{"axis": "turntable"}]})", R"(plan.json: faults[0]: missing key "kind")");
+  expect_error(R"({"faults": [{"kind": "stall", "axs": "turntable", "after_move_ms": 1}]})",
+               R"(plan.json: faults[0] (stall): missing key "axis")");
+  expect_error(R"({"faults": [{"kind": "stall", "axis": "turntable", "after_move_ms": 1, "axs": 1}]})",
+               R"(plan.json: faults[0] (stall): unknown key "axs")");
+  expect_error(R"({"faults": [{"kind": "crc_error", "delay_ms": 5}]})",
+               R"(plan.json: faults[0] (crc_error): unknown key "delay_ms")");
+  expect_error(R"({"faults": [{"kind": "exception", "code": 5}]})",
+               R"(plan.json: faults[0] (exception): key "code" = 5 must be 1, 2, 3, 4 or 6)");
+  expect_error(R"({"faults": [{"kind": "no_reply", "function": 4}]})",
+               R"(plan.json: faults[0] (no_reply): key "function" = 4 must be 3, 6 or 16)");
+  expect_error(R"({"faults": [{"kind": "no_reply", "times": 0}]})",
+               R"(plan.json: faults[0] (no_reply): key "times" = 0 is outside 1..1000000)");
+  expect_error(R"({"faults": [{"kind": "slow_reply", "delay_ms": "5"}]})",
+               R"(plan.json: faults[0] (slow_reply): key "delay_ms" must be an integer)");
+  expect_error(R"({"faults": [{"kind": "limit_hit", "axis": "turntable", "after_move_ms": 1}]})",
+               R"(plan.json: faults[0] (limit_hit): key "axis": the turntable has no end limit)");
+  expect_error(R"({"faults": [{"kind": "estop"}]})",
+               R"(plan.json: faults[0] (estop): missing key "after_move_ms")");
+  expect_error(R"({"faults": [{"kind": "estop", "after_move_ms": 1, "duration_ms": 5}]})",
+               R"(plan.json: faults[0] (estop): unknown key "duration_ms")");
+  EXPECT_THROW(parse_motion_fault_plan("{", "plan.json"), Error);
+}
+
+}  // namespace
+}  // namespace scanmesh::sim
