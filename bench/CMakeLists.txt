@@ -33,3 +33,6 @@ scanmesh_target_defaults(bench_compare)
 if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
   set_source_files_properties(compare_grid_peers.cpp PROPERTIES COMPILE_OPTIONS -Wno-maybe-uninitialized)
 endif()
+
+# Modbus round trips to the simulated motion controller, client against a raw libmodbus loop (issue 6).
+scanmesh_bench(bench_motion SOURCES motion_bench.cpp DEPS scanmesh_drivers scanmesh_sim PkgConfig::LIBMODBUS)

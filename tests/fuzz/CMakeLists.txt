@@ -9,7 +9,7 @@ function(scanmesh_fuzzer name)
 endfunction()
 
 # The libraries under test get coverage instrumentation too.
-foreach(lib scanmesh_grid scanmesh_meshing scanmesh_sim)
+foreach(lib scanmesh_grid scanmesh_meshing scanmesh_sim scanmesh_protocol scanmesh_drivers)
   target_compile_options(${lib} PRIVATE -fsanitize=fuzzer-no-link,address,undefined)
 endforeach()
 # As in the sanitizer build: CGAL's arrangement iterators fail UBSan's vptr check inside CGAL's headers.
@@ -24,3 +24,5 @@ scanmesh_fuzzer(fuzz_ply SOURCES fuzz_ply.cpp DEPS scanmesh_sim)
 scanmesh_fuzzer(fuzz_regions SOURCES fuzz_regions.cpp DEPS scanmesh_meshing fmt::fmt)
 target_include_directories(fuzz_regions PRIVATE ${PROJECT_SOURCE_DIR}/tests)
 scanmesh_fuzzer(fuzz_mesh_job SOURCES fuzz_mesh_job.cpp DEPS scanmesh_meshing)
+scanmesh_fuzzer(fuzz_fault_plan SOURCES fuzz_fault_plan.cpp DEPS scanmesh_sim)
+scanmesh_fuzzer(fuzz_device_uri SOURCES fuzz_device_uri.cpp DEPS scanmesh_drivers)

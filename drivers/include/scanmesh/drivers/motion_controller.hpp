@@ -21,7 +21,7 @@
 #include "scanmesh/protocol/device_error.hpp"
 #include "scanmesh/protocol/motion_registers.hpp"
 
-struct _modbus;  // libmodbus's context
+struct _modbus;  // NOLINT(bugprone-reserved-identifier): libmodbus names its context so (modbus_t)
 
 namespace scanmesh::drivers {
 
