@@ -33,6 +33,7 @@ scanmesh_test(sim_tests
     sim/mesh_loader_test.cpp
     sim/ideal_sampler_test.cpp
     sim/head_lines_test.cpp
+    sim/motion_sim_test.cpp
   DEPS scanmesh_sim)
 
 scanmesh_test(meshing_tests
@@ -64,11 +65,6 @@ scanmesh_test(meshing_property_tests
   DEPS scanmesh_meshing rapidcheck fmt::fmt
   ENVIRONMENT "RC_PARAMS=seed=20261214 max_success=150 verbose_progress=0")
 
-scanmesh_test(drivers_tests
-  SOURCES
-    drivers/device_config_test.cpp
-  DEPS scanmesh_drivers)
-
 add_subdirectory(ui)
 
 # The sensor head: client, stream parser and URI over TCP against the simulated head, and the protocol
@@ -98,3 +94,14 @@ if(SCANMESH_SANITIZE)
   set_tests_properties(head_usb_tests PROPERTIES ENVIRONMENT
                        "ASAN_OPTIONS=verify_asan_link_order=0:detect_leaks=1:abort_on_error=1")
 endif()
+
+# The device drivers against the in-process simulator over real transports (loopback TCP, a pty pair).
+scanmesh_test(drivers_tests
+  SOURCES
+    drivers/device_config_test.cpp
+    drivers/motion_endpoint_test.cpp
+    drivers/motion_protocol_doc_test.cpp
+    drivers/motion_controller_test.cpp
+    drivers/motion_fault_test.cpp
+    drivers/motion_mbpoll_test.cpp
+  DEPS scanmesh_drivers scanmesh_sim fmt::fmt)

@@ -29,3 +29,5 @@ scanmesh_fuzzer(fuzz_device_config SOURCES fuzz_device_config.cpp DEPS scanmesh_
 # The sensor head's URI and frame-stream parsers.
 scanmesh_fuzzer(fuzz_head_uri SOURCES fuzz_head_uri.cpp DEPS scanmesh_drivers)
 scanmesh_fuzzer(fuzz_head_frame SOURCES fuzz_head_frame.cpp DEPS scanmesh_drivers)
+scanmesh_fuzzer(fuzz_fault_plan SOURCES fuzz_fault_plan.cpp DEPS scanmesh_sim)
+scanmesh_fuzzer(fuzz_device_uri SOURCES fuzz_device_uri.cpp DEPS scanmesh_drivers)
