@@ -9,8 +9,9 @@ scanmesh_library(scanmesh_ui
     src/export_command.cpp
     src/report_command.cpp
     src/demo_command.cpp
+    src/device_commands.cpp
   PUBLIC_DEPS scanmesh_meshing scanmesh_sim scanmesh_grid
-  PRIVATE_DEPS CLI11::CLI11 nlohmann_json::nlohmann_json fmt::fmt)
+  PRIVATE_DEPS scanmesh_drivers CLI11::CLI11 nlohmann_json::nlohmann_json fmt::fmt)
 
 add_executable(scanmesh src/main.cpp)
 target_link_libraries(scanmesh PRIVATE scanmesh_ui)

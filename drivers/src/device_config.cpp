@@ -8,6 +8,8 @@
 #include <initializer_list>
 #include <sstream>
 
+#include "scanmesh/drivers/head_client.hpp"
+#include "scanmesh/drivers/motion_endpoint.hpp"
 #include "scanmesh/grid/atomic_file.hpp"
 #include "scanmesh/grid/error.hpp"
 
@@ -59,6 +61,16 @@ std::string uri(const toml::table& table, const std::string& name,
     for (const auto s : schemes) list += fmt::format("{}{}://", list.empty() ? "" : ", ", s);
     fail(source, *node, fmt::format("'{}' is \"{}\": expected one of {}", name, *value, list));
   }
+  // The transport's own parser checks the rest, so a bad port or baud rate is reported with the line.
+  try {
+    if (scheme == "modbus-tcp" || scheme == "modbus-rtu") parse_modbus_uri(*value);
+    if (scheme == "usb" || scheme == "tcp") parse_head_uri(*value);
+    if (scheme == "sim" && *value != "sim://") {
+      fail(source, *node, fmt::format("'{}' is \"{}\": sim:// takes nothing after it", name, *value));
+    }
+  } catch (const ArgumentError& e) {
+    fail(source, *node, fmt::format("'{}': {}", name, e.what()));
+  }
   return *value;
 }
 
@@ -91,7 +103,7 @@ DeviceConfig parse_device_config(std::string_view text, const std::filesystem::p
     reject_unknown(*m, {"uri", "response_timeout_ms", "read_retries", "heartbeat_ms"}, "motion.", source);
     MotionSettings& s = config.motion;
     s.uri = uri(*m, "motion.uri", {"modbus-tcp", "modbus-rtu", "sim"}, s.uri, source);
-    s.response_timeout_ms = integer(*m, "response_timeout_ms", "motion.response_timeout_ms", 10, 60000,
+    s.response_timeout_ms = integer(*m, "response_timeout_ms", "motion.response_timeout_ms", 10, 10000,
                                     s.response_timeout_ms, source);
     s.read_retries = integer(*m, "read_retries", "motion.read_retries", 0, 10, s.read_retries, source);
     s.heartbeat_ms = integer(*m, "heartbeat_ms", "motion.heartbeat_ms", 20, 10000, s.heartbeat_ms, source);

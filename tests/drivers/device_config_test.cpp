@@ -40,7 +40,7 @@ read_retries = 0
 heartbeat_ms = 100
 
 [head]
-uri = "usb://1d50:6190?serial=H-0042"
+uri = "usb://1209:5ca9?serial=H-0042"
 timeout_ms = 2000
 )",
                                              "scanner.toml");
@@ -48,7 +48,7 @@ timeout_ms = 2000
   EXPECT_EQ(c.motion.response_timeout_ms, 250);
   EXPECT_EQ(c.motion.read_retries, 0);
   EXPECT_EQ(c.motion.heartbeat_ms, 100);
-  EXPECT_EQ(c.head.uri, "usb://1d50:6190?serial=H-0042");
+  EXPECT_EQ(c.head.uri, "usb://1209:5ca9?serial=H-0042");
   EXPECT_EQ(c.head.timeout_ms, 2000);
 }
 
@@ -83,6 +83,12 @@ TEST(DeviceConfig, BadInputNamesTheFileLineAndKey) {
             "modbus-rtu://, sim://");
   EXPECT_EQ(error_of("[head]\nuri = \"modbus-tcp://x\"\n"),
             "scanner.toml: line 2: 'head.uri' is \"modbus-tcp://x\": expected one of usb://, tcp://, sim://");
+  EXPECT_EQ(error_of("[motion]\nuri = \"modbus-tcp://127.0.0.1:99999?unit=1\"\n")
+                .rfind("scanner.toml: line 2: 'motion.uri': ", 0),
+            0U);
+  EXPECT_EQ(error_of("[head]\nuri = \"usb://12:34\"\n").rfind("scanner.toml: line 2: 'head.uri': ", 0), 0U);
+  EXPECT_EQ(error_of("[head]\nuri = \"sim://x\"\n"),
+            "scanner.toml: line 2: 'head.uri' is \"sim://x\": sim:// takes nothing after it");
   EXPECT_EQ(error_of("motion = 3\n"), "scanner.toml: line 1: 'motion' must be a table ([motion])");
   const std::string syntax = error_of("[motion\n");
   EXPECT_EQ(syntax.rfind("scanner.toml: line 1: ", 0), 0U) << syntax;

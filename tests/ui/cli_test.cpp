@@ -51,7 +51,9 @@ TEST(Cli, EveryVerbHasHelp) {
                                                                 {"mesh"},
                                                                 {"remesh"},
                                                                 {"export"},
-                                                                {"report"}}) {
+                                                                {"report"},
+                                                                {"device", "status"},
+                                                                {"sim", "serve"}}) {
     auto args = verb;
     args.push_back("--help");
     const Result r = run(args);
@@ -61,7 +63,7 @@ TEST(Cli, EveryVerbHasHelp) {
   }
   const Result top = run({"--help"});
   for (const char* verb : {"figure", "sim", "scan-info", "convert", "preview", "demo", "regions", "mesh",
-                           "remesh", "export", "report"}) {
+                           "remesh", "export", "report", "device"}) {
     EXPECT_NE(top.out.find(verb), std::string::npos) << verb;
   }
 }

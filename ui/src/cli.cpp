@@ -8,6 +8,7 @@
 
 #include "commands.hpp"
 #include "scanmesh/grid/error.hpp"
+#include "scanmesh/protocol/device_error.hpp"
 
 namespace scanmesh::ui {
 
@@ -23,6 +24,7 @@ int run_cli(const std::vector<std::string>& args, std::ostream& out, std::ostrea
   add_export_command(app, action);
   add_report_command(app, action);
   add_demo_command(app, action);
+  add_device_commands(app, action);
 
   // An unknown verb gets its own message naming it (CLI11 would only say that a verb is required).
   const CLI::App* group = &app;
@@ -63,6 +65,9 @@ int run_cli(const std::vector<std::string>& args, std::ostream& out, std::ostrea
   } catch (const FileError& e) {
     err << "scanmesh: error: " << e.what() << "\n";
     return kExitInput;
+  } catch (const DeviceError& e) {
+    err << "scanmesh: error: " << e.what() << "\n";
+    return kExitDevice;
   } catch (const Error& e) {
     err << "scanmesh: error: " << e.what() << "\n";
     return kExitUsage;

@@ -92,5 +92,7 @@ void add_mesh_commands(CLI::App& app, Action& action);
 void add_export_command(CLI::App& app, Action& action);
 void add_demo_command(CLI::App& app, Action& action);
 void add_report_command(CLI::App& app, Action& action);
+/// `sim serve` (under the existing `sim` verb, so add_sim_commands must run first) and `device ...`.
+void add_device_commands(CLI::App& app, Action& action);
 
 }  // namespace scanmesh::ui

@@ -12,7 +12,7 @@ struct MotionSettings {
   /// modbus-tcp://HOST:PORT?unit=N, modbus-rtu:///dev/PATH?baud=N&parity=N|E|O&unit=N, or sim:// (the
   /// simulated scanner, in process).
   std::string uri = "sim://";
-  int response_timeout_ms = 500;  ///< per Modbus request, 10..60000
+  int response_timeout_ms = 500;  ///< per Modbus request, 10..10000
   int read_retries = 2;           ///< reads only; a command that moves is never retried blindly. 0..10
   int heartbeat_ms = 250;         ///< how often the host writes the watchdog heartbeat, 20..10000
 };

@@ -12,6 +12,7 @@ enum ExitCode : int {
   kExitInternal = 1,  ///< a bug: an exception nothing expected
   kExitUsage = 2,     ///< the command line is wrong (unknown verb or option, value out of range)
   kExitInput = 3,     ///< an input or output file is unreadable, invalid or cannot be written
+  kExitDevice = 4,    ///< the scanner failed or could not be reached (DeviceError)
 };
 
 /// Runs the command line `args` (without the program name). Normal output goes to `out`, diagnostics to

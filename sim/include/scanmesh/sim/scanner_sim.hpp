@@ -1,0 +1,46 @@
+#pragma once
+// The whole simulated scanner as devices on real transports: the motion controller served over Modbus TCP
+// (and, if asked, RTU on a pty pair) and the sensor head over its framed TCP protocol, the head's laser
+// wired to the controller's laser permit as the real machine's interlock is (docs/hardware.md). What
+// `scanmesh sim serve` runs as its own process, and what a device configuration of sim:// starts in process.
+#include <cstdint>
+#include <memory>
+#include <string>
+
+#include "scanmesh/sim/head_sim.hpp"
+#include "scanmesh/sim/modbus_server.hpp"
+#include "scanmesh/sim/motion_fault_plan.hpp"
+#include "scanmesh/sim/motion_sim.hpp"
+
+namespace scanmesh::sim {
+
+struct ScannerSimOptions {
+  std::uint16_t motion_port = 0;  ///< Modbus TCP on 127.0.0.1; 0: a free port
+  std::uint16_t head_port = 0;    ///< the head's framed protocol on 127.0.0.1; 0: a free port
+  bool serial_line = false;       ///< also serve the controller as RTU on a pty pair
+  MotionSimOptions motion;
+  HeadSimConfig head;  ///< its laser_permitted is replaced by the controller's permit
+  MotionFaultPlan motion_faults;
+};
+
+class ScannerSim {
+ public:
+  /// Starts every server. Throws scanmesh::Error naming the port when one cannot be opened.
+  explicit ScannerSim(ScannerSimOptions options = {});
+  ~ScannerSim();
+  ScannerSim(const ScannerSim&) = delete;
+  ScannerSim& operator=(const ScannerSim&) = delete;
+
+  MotionSim& motion() noexcept { return *motion_; }
+  HeadDevice& head() noexcept { return head_->device(); }
+  std::string motion_uri() const;         ///< modbus-tcp://127.0.0.1:PORT?unit=1
+  std::string motion_serial_uri() const;  ///< modbus-rtu://PTY?…, empty without serial_line
+  std::string head_uri() const;           ///< tcp://127.0.0.1:PORT
+
+ private:
+  std::unique_ptr<MotionSim> motion_;  // owned; the servers below borrow it
+  std::unique_ptr<ModbusServer> modbus_tcp_, modbus_pty_;
+  std::unique_ptr<HeadTcpServer> head_;
+};
+
+}  // namespace scanmesh::sim
