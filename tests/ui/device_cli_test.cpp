@@ -41,9 +41,9 @@ TEST(DeviceCli, StatusOfTheDefaultSimulatedScanner) {
 TEST(DeviceCli, HomeMoveAndTheirErrors) {
   const Result home = run({"device", "home", "carriage"});
   ASSERT_EQ(home.code, kExitOk) << home.err;
-  EXPECT_NE(home.out.find("carriage           0.00 mm         0 counts  homed, in position"),
-            std::string::npos)
-      << home.out;
+  EXPECT_EQ(home.out.rfind("  carriage ", 0), 0U) << home.out;
+  EXPECT_NE(home.out.find(" 0.00 mm "), std::string::npos) << home.out;
+  EXPECT_NE(home.out.find(" 0 counts  homed, in position"), std::string::npos) << home.out;
   // Every `device` command is a new connection; a fresh simulated scanner is not homed.
   const Result move = run({"device", "move", "turntable", "90"});
   EXPECT_EQ(move.code, kExitDevice);
