@@ -92,6 +92,15 @@ void add_mesh_commands(CLI::App& app, Action& action);
 void add_export_command(CLI::App& app, Action& action);
 void add_demo_command(CLI::App& app, Action& action);
 void add_report_command(CLI::App& app, Action& action);
+/// What the demo's device step saw: the simulated scanner reached over its real transports (Modbus TCP,
+/// the head's TCP), both axes homed, one turn with the 512 position-compare triggers a scan uses.
+struct DeviceCheck {
+  std::string motion_uri, head_uri, head_serial;
+  std::uint32_t motion_serial = 0;
+  std::uint32_t triggers = 0;
+};
+DeviceCheck check_simulated_devices();
+
 /// `sim serve` (under the existing `sim` verb, so add_sim_commands must run first) and `device ...`.
 void add_device_commands(CLI::App& app, Action& action);
 

@@ -1,4 +1,6 @@
-// `scanmesh demo`: the main job end to end on the simulated scanner, as far as the product goes today.
+// `scanmesh demo`: the main job end to end on the simulated scanner, as far as the product goes today: the
+// devices on their real transports, the scan (the ideal sampler until camera acquisition lands), the regions
+// and the head's mesh with its report and exports.
 #include <fmt/format.h>
 
 #include <chrono>
@@ -14,6 +16,7 @@
 #include "scanmesh/grid/surface.hpp"
 #include "scanmesh/meshing/region_picture.hpp"
 #include "scanmesh/meshing/regions.hpp"
+#include "scanmesh/protocol/device_error.hpp"
 #include "scanmesh/sim/figure.hpp"
 #include "scanmesh/sim/head_lines.hpp"
 #include "scanmesh/sim/ideal_sampler.hpp"
@@ -38,15 +41,28 @@ void add_demo_command(CLI::App& app, Action& action) {
       };
 
       auto t = Clock::now();
+      const DeviceCheck devices = check_simulated_devices();
+      ctx.out << fmt::format(
+          "[1/7] the simulated scanner on its real transports: motion controller {} (serial {}), sensor head "
+          "{} ({}); both axes homed, one turn gave {} of 512 trigger pulses ({:.0f} ms)\n",
+          devices.motion_uri, devices.motion_serial, devices.head_uri, devices.head_serial, devices.triggers,
+          ms(t));
+      if (devices.triggers != 512) {
+        throw DeviceError(DeviceFault::protocol,
+                          fmt::format("the simulated turntable gave {} trigger pulses in one turn, not 512",
+                                      devices.triggers));
+      }
+
+      t = Clock::now();
       const sim::HeadParams params;
       const sim::FigureMesh head = sim::make_head_figure(params);
-      ctx.out << fmt::format("[1/6] built the procedural head: {} triangles ({:.0f} ms)\n",
+      ctx.out << fmt::format("[2/7] built the procedural head: {} triangles ({:.0f} ms)\n",
                              head.triangles.size(), ms(t));
 
       t = Clock::now();
       ScanGrid grid = sim::ideal_scan(head);
       grid.metadata().notes = "ideal scan of head";
-      ctx.out << fmt::format("[2/6] ideal scan {} x {}: {:.1f} % valid ({:.0f} ms)\n", grid.n_angle(),
+      ctx.out << fmt::format("[3/7] ideal scan {} x {}: {:.1f} % valid ({:.0f} ms)\n", grid.n_angle(),
                              grid.n_height(), 100.0 * grid.valid_share(), ms(t));
 
       t = Clock::now();
@@ -55,7 +71,7 @@ void add_demo_command(CLI::App& app, Action& action) {
       const auto losses = save_echo(grid, echo);
       const LineSet lines = sim::head_default_lines(params, grid.metadata(), grid.n_angle(), grid.n_height());
       save_line_set(lines, lines_path);
-      ctx.out << fmt::format("[3/6] saved the scan, its Echo export and {} default lines ({:.0f} ms)\n",
+      ctx.out << fmt::format("[4/7] saved the scan, its Echo export and {} default lines ({:.0f} ms)\n",
                              lines.lines.size(), ms(t));
       for (const auto& loss : losses) ctx.out << "      not in the Echo file: " << loss << "\n";
 
@@ -65,7 +81,7 @@ void add_demo_command(CLI::App& app, Action& action) {
       Image over = texture_image(grid);
       draw_line_set(over, lines, Rgb8{0, 170, 255});
       write_png(over, lined);
-      ctx.out << fmt::format("[4/6] wrote the pictures ({:.0f} ms)\n", ms(t));
+      ctx.out << fmt::format("[5/7] wrote the pictures ({:.0f} ms)\n", ms(t));
 
       t = Clock::now();
       const GridSurface surface(grid);
@@ -77,12 +93,12 @@ void add_demo_command(CLI::App& app, Action& action) {
       for (const auto& d : regions.diagnostics)
         warnings += d.severity == meshing::Diagnostic::Severity::warning;
       ctx.out << fmt::format(
-          "[5/6] regions: {} ({} holes), {} segments, {} warnings, {} errors ({:.0f} ms)\n\n",
+          "[6/7] regions: {} ({} holes), {} segments, {} warnings, {} errors ({:.0f} ms)\n\n",
           regions.regions.size(), holes, regions.segments.size(), warnings,
           regions.diagnostics.size() - warnings, ms(t));
       print_region_table(ctx.out, regions);
 
-      ctx.out << "\n[6/6] the animation mesh, rotative construction on the surface:\n";
+      ctx.out << "\n[7/7] the animation mesh, rotative construction on the surface:\n";
       meshing::MeshJob job;
       job.scan = fs::absolute(scan).lexically_normal();
       job.lines = fs::absolute(lines_path).lexically_normal();

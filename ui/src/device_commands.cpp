@@ -91,7 +91,9 @@ struct Scanner {
   Scanner& operator=(Scanner&&) = delete;
 };
 
-Scanner connect(const drivers::DeviceConfig& config) {
+// `watchdog_ms` is machine time: a simulator running faster than the wall clock needs a longer one.
+Scanner connect(const drivers::DeviceConfig& config,
+                std::uint16_t watchdog_ms = motion::default_watchdog_ms) {
   Scanner s;
   if (config.motion.uri == "sim://" || config.head.uri == "sim://") {
     s.local = std::make_unique<sim::ScannerSim>();
@@ -102,6 +104,7 @@ Scanner connect(const drivers::DeviceConfig& config) {
   drivers::MotionOptions motion;
   motion.read_attempts = 1 + config.motion.read_retries;
   motion.heartbeat_period = std::chrono::milliseconds(config.motion.heartbeat_ms);
+  motion.watchdog_timeout_ms = watchdog_ms;
   s.motion = std::make_unique<drivers::MotionController>(endpoint, motion);
   drivers::SensorHeadOptions head;
   head.control_timeout = std::chrono::milliseconds(config.head.timeout_ms);
@@ -345,6 +348,29 @@ void add_device_command(CLI::App& app, Action& action) {
 }
 
 }  // namespace
+
+DeviceCheck check_simulated_devices() {
+  sim::ScannerSimOptions o;
+  o.motion.time_scale = 20.0;  // machine time runs 20x the wall clock: homing and a turn take a moment
+  auto scanner = std::make_unique<sim::ScannerSim>(o);
+  drivers::DeviceConfig config;
+  config.motion.uri = scanner->motion_uri();
+  config.head.uri = scanner->head_uri();
+  config.motion.heartbeat_ms = 50;
+  Scanner s = connect(config, 10000);  // 10 s of machine time: half a second of wall clock
+  s.local = std::move(scanner);
+  DeviceCheck check;
+  check.motion_uri = drivers::to_uri(s.motion->endpoint());
+  check.head_uri = s.head->uri();
+  check.head_serial = s.head->identity().serial;
+  check.motion_serial = s.motion->identity().serial;
+  for (const Axis axis : motion::all_axes) s.motion->home(axis);
+  s.motion->configure_trigger_degrees(0.0, 360.0 / 512.0, 512);
+  s.motion->move_absolute(Axis::turntable, 361.0);
+  check.triggers = s.motion->trigger_counter();
+  s.motion->move_absolute(Axis::turntable, 0.0);
+  return check;
+}
 
 void add_device_commands(CLI::App& app, Action& action) {
   for (CLI::App* sub : app.get_subcommands({})) {
