@@ -17,20 +17,13 @@
 #include "scanmesh/grid/scan_file.hpp"
 #include "scanmesh/grid/surface.hpp"
 #include "scanmesh/meshing/mesh_render.hpp"
+#include "ui/cli_run.hpp"
 
 namespace scanmesh::ui {
 namespace {
 
-struct Result {
-  int code;
-  std::string out, err;
-};
-
-Result run(const std::vector<std::string>& args) {
-  std::ostringstream out, err;
-  const int code = run_cli(args, out, err);
-  return {code, out.str(), err.str()};
-}
+using testing::Result;
+using testing::run;
 
 // Exactly one line on stderr, naming what is wrong.
 void expect_one_line_error(const Result& r, int code, const std::string& words) {

@@ -12,20 +12,13 @@
 
 #include "grid/test_grids.hpp"
 #include "scanmesh/ui/cli.hpp"
+#include "ui/cli_run.hpp"
 
 namespace scanmesh::ui {
 namespace {
 
-struct Result {
-  int code;
-  std::string out, err;
-};
-
-Result run(const std::vector<std::string>& args) {
-  std::ostringstream out, err;
-  const int code = run_cli(args, out, err);
-  return {code, out.str(), err.str()};
-}
+using testing::Result;
+using testing::run;
 
 TEST(DeviceCli, StatusOfTheDefaultSimulatedScanner) {
   const Result r = run({"device", "status"});
