@@ -99,6 +99,7 @@ endif()
 scanmesh_test(drivers_tests
   SOURCES
     drivers/device_config_test.cpp
+    drivers/scanner_sim_test.cpp
     drivers/motion_endpoint_test.cpp
     drivers/motion_protocol_doc_test.cpp
     drivers/motion_controller_test.cpp

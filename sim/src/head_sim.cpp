@@ -118,7 +118,7 @@ head::Status HeadDevice::control(std::uint8_t code, std::span<const std::uint8_t
           result = head::Status::out_of_range;
         } else {
           mode_ = static_cast<head::TriggerMode>(data[0]);
-          pending_triggers_ = 0;
+          pending_triggers_.clear();
         }
         break;
       case head::Request::start_stream:
@@ -152,19 +152,27 @@ void HeadDevice::stop_locked() {
   late_.reset();
   slow_.reset();
   hold_until_.reset();
-  pending_triggers_ = 0;
+  pending_triggers_.clear();
 }
 
 void HeadDevice::trigger() {
   std::lock_guard lock(mutex_);
   ++status_.triggers_seen;
-  if (streaming_ && mode_ == head::TriggerMode::external) ++pending_triggers_;
+  if (streaming_ && mode_ == head::TriggerMode::external) {
+    constexpr std::size_t kMaxPendingTriggers = 4096;
+    if (pending_triggers_.size() >= kMaxPendingTriggers) {
+      pending_triggers_.pop_front();
+      ++status_.frames_dropped;
+    }
+    pending_triggers_.push_back(status_.triggers_seen);
+  }
 }
 
 std::vector<std::uint8_t> HeadDevice::make_frame(std::uint32_t counter) {
   head::FrameHeader h;
   h.frame_counter = counter;
-  h.trigger_counter = status_.triggers_seen;
+  // Latched at exposure: the pulse that made this frame (external mode), the count so far (free run).
+  h.trigger_counter = mode_ == head::TriggerMode::external ? exposure_trigger_ : status_.triggers_seen;
   h.timestamp_us = static_cast<std::uint64_t>(
       std::chrono::duration_cast<std::chrono::microseconds>(Clock::now() - created_).count());
   h.laser_on = laser_requested_ && permitted();
@@ -194,8 +202,9 @@ void HeadDevice::produce_locked(std::chrono::microseconds& retry_in) {
       return;
     }
     if (mode_ == head::TriggerMode::external) {
-      if (pending_triggers_ == 0) return;
-      --pending_triggers_;
+      if (pending_triggers_.empty()) return;
+      exposure_trigger_ = pending_triggers_.front();
+      pending_triggers_.pop_front();
     } else {
       if (now < next_due_) {
         retry_in = std::chrono::duration_cast<microseconds>(next_due_ - now) + microseconds(1);

@@ -1,5 +1,6 @@
 #include "scanmesh/sim/scanner_sim.hpp"
 
+#include <chrono>
 #include <utility>
 
 namespace scanmesh::sim {
@@ -11,10 +12,21 @@ ScannerSim::ScannerSim(ScannerSimOptions options) : motion_(std::make_unique<Mot
   MotionSim* motion = motion_.get();
   options.head.laser_permitted = [motion] { return motion->laser_permit(); };
   head_ = std::make_unique<HeadTcpServer>(std::move(options.head), options.head_port);
+  trigger_line_ = std::thread([this] {
+    std::uint32_t seen = motion_->trigger_counter();
+    while (!stop_) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(1));
+      const std::uint32_t now = motion_->trigger_counter();
+      if (now < seen) seen = 0;  // the trigger was set up again: its counter restarted
+      for (; seen < now; ++seen) head_->trigger();
+    }
+  });
 }
 
 // Servers first (they borrow the controller), the controller last.
 ScannerSim::~ScannerSim() {
+  stop_ = true;
+  trigger_line_.join();
   head_.reset();
   modbus_pty_.reset();
   modbus_tcp_.reset();

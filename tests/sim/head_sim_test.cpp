@@ -41,7 +41,7 @@ TEST(HeadSim, ExternalTriggerExposesOneFramePerPulse) {
     head::FrameHeader h;
     ASSERT_EQ(head::decode_frame_header(bytes, h), head::HeaderProblem::none);
     EXPECT_EQ(h.frame_counter, i);
-    EXPECT_EQ(h.trigger_counter, 2u);
+    EXPECT_EQ(h.trigger_counter, i + 1);  // latched at exposure: the pulse that made the frame
   }
   EXPECT_TRUE(take_frame(d).empty());
   EXPECT_EQ(d.status().triggers_seen, 2u);

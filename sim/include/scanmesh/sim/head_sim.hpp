@@ -85,7 +85,10 @@ class HeadDevice {
   head::TriggerMode mode_ = head::TriggerMode::free_run;
   bool streaming_ = false;
   std::uint32_t next_counter_ = 0;
-  std::uint32_t pending_triggers_ = 0;
+  // Trigger numbers waiting for their exposure (external mode), oldest first; at most kMaxPendingTriggers,
+  // beyond which the oldest is dropped as a real head's buffer overruns.
+  std::deque<std::uint32_t> pending_triggers_;
+  std::uint32_t exposure_trigger_ = 0;             // the trigger number of the frame being made
   std::deque<std::vector<std::uint8_t>> ready_;    ///< encoded frames to send, front first
   std::size_t sent_ = 0;                           ///< bytes of ready_.front() already taken
   std::optional<std::vector<std::uint8_t>> late_;  ///< a late frame, sent after the next one

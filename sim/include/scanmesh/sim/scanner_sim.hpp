@@ -1,11 +1,14 @@
 #pragma once
 // The whole simulated scanner as devices on real transports: the motion controller served over Modbus TCP
 // (and, if asked, RTU on a pty pair) and the sensor head over its framed TCP protocol, the head's laser
-// wired to the controller's laser permit as the real machine's interlock is (docs/hardware.md). What
+// wired to the controller's laser permit as the real machine's interlock is, and the controller's
+// position-compare trigger output wired to the head's trigger input (docs/hardware.md). What
 // `scanmesh sim serve` runs as its own process, and what a device configuration of sim:// starts in process.
+#include <atomic>
 #include <cstdint>
 #include <memory>
 #include <string>
+#include <thread>
 
 #include "scanmesh/sim/head_sim.hpp"
 #include "scanmesh/sim/modbus_server.hpp"
@@ -41,6 +44,10 @@ class ScannerSim {
   std::unique_ptr<MotionSim> motion_;  // owned; the servers below borrow it
   std::unique_ptr<ModbusServer> modbus_tcp_, modbus_pty_;
   std::unique_ptr<HeadTcpServer> head_;
+  // The trigger line: pulses the controller counted since the last look go to the head, polled every
+  // millisecond of wall time (pulses closer together than that arrive together, each still exposes a frame).
+  std::atomic<bool> stop_{false};
+  std::thread trigger_line_;
 };
 
 }  // namespace scanmesh::sim
