@@ -25,8 +25,12 @@ find_package(embree 3 REQUIRED)
 find_package(CLI11 REQUIRED)
 
 # Modules, lowest first: each may use only those listed before it (docs/architecture.md).
+add_subdirectory(base)
 add_subdirectory(grid)
 add_subdirectory(meshing)
+add_subdirectory(render)
+add_subdirectory(export)
+add_subdirectory(protocol)
 add_subdirectory(drivers)
 add_subdirectory(sim)
 add_subdirectory(acquisition)

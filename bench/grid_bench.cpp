@@ -6,7 +6,7 @@
 #include <random>
 
 #include "bench_main.hpp"
-#include "scanmesh/grid/atomic_file.hpp"
+#include "scanmesh/base/atomic_file.hpp"
 #include "scanmesh/grid/echo_file.hpp"
 #include "scanmesh/grid/scan_file.hpp"
 #include "scanmesh/grid/surface.hpp"

@@ -1,29 +1,21 @@
 # scanmesh_meshing: animation lines -> regions -> advancing-front mesh (DESIGN.md section 4).
 # Depends on scanmesh_grid only. CGAL stays inside the .cpp files: no public header includes it.
 find_package(CGAL REQUIRED)
-# Debian ships tinygltf as a shared library with a CMake config (README.Debian): link it, and define no
-# TINYGLTF_IMPLEMENTATION here. Only src/mesh_io.cpp includes it.
-find_package(TinyGLTF REQUIRED)
 
 scanmesh_library(scanmesh_meshing
   SOURCES
     src/regions.cpp
     src/region_prepare.cpp
     src/region_finish.cpp
-    src/region_picture.cpp
     src/boundary.cpp
     src/construction.cpp
     src/mesh.cpp
     src/mesher.cpp
     src/quality.cpp
     src/hausdorff.cpp
-    src/mesh_render.cpp
-    src/mesh_io.cpp
-    src/mesh_picture.cpp
     src/mesh_edit.cpp
-    src/mesh_job.cpp
   PUBLIC_DEPS scanmesh_grid
-  PRIVATE_DEPS CGAL::CGAL TinyGLTF::TinyGLTF fmt::fmt nlohmann_json::nlohmann_json)
+  PRIVATE_DEPS CGAL::CGAL fmt::fmt)
 
 # CGAL's arrangement iterators downcast its DCEL records in a way UBSan's vptr check rejects (inside CGAL's
 # own headers); every other sanitizer check stays on for this module.

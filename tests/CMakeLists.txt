@@ -17,6 +17,11 @@ function(scanmesh_test name)
   endif()
 endfunction()
 
+scanmesh_test(base_tests
+  SOURCES
+    base/image_test.cpp
+  DEPS scanmesh_base)
+
 scanmesh_test(grid_tests
   SOURCES
     grid/scan_grid_test.cpp
@@ -24,7 +29,6 @@ scanmesh_test(grid_tests
     grid/scan_file_test.cpp
     grid/echo_file_test.cpp
     grid/line_set_test.cpp
-    grid/image_test.cpp
   DEPS scanmesh_grid ZLIB::ZLIB)
 
 scanmesh_test(sim_tests
@@ -44,18 +48,34 @@ scanmesh_test(meshing_tests
     meshing/construction_test.cpp
     meshing/quality_test.cpp
     meshing/hausdorff_test.cpp
-    meshing/mesh_render_test.cpp
-    meshing/mesh_io_test.cpp
-    meshing/mesh_export_test.cpp
-    meshing/mesh_picture_test.cpp
     meshing/mesh_edit_test.cpp
     meshing/mesher_test.cpp
     meshing/front_test.cpp
-    meshing/mesh_job_test.cpp
-  DEPS scanmesh_meshing scanmesh_sim TinyGLTF::TinyGLTF fmt::fmt)
+  DEPS scanmesh_meshing scanmesh_sim fmt::fmt)
 
 # The front is internal to the mesher; its own rules are tested directly.
 target_include_directories(meshing_tests PRIVATE ${PROJECT_SOURCE_DIR}/meshing/src)
+
+scanmesh_test(render_tests
+  SOURCES
+    render/grid_pictures_test.cpp
+    render/mesh_picture_test.cpp
+    render/mesh_render_test.cpp
+  DEPS scanmesh_render scanmesh_sim fmt::fmt)
+
+scanmesh_test(export_tests
+  SOURCES
+    export/mesh_io_test.cpp
+    export/mesh_export_test.cpp
+    export/mesh_job_test.cpp
+  DEPS scanmesh_export scanmesh_render scanmesh_sim TinyGLTF::TinyGLTF fmt::fmt)
+
+# The protocol definitions against docs/protocol.md.
+scanmesh_test(protocol_tests
+  SOURCES
+    protocol/head_protocol_doc_test.cpp
+    protocol/motion_protocol_doc_test.cpp
+  DEPS scanmesh_protocol fmt::fmt)
 
 # Property tests with a fixed seed, so a run is repeatable; RC_PARAMS overrides it by hand.
 find_package(rapidcheck REQUIRED)
@@ -72,7 +92,6 @@ add_subdirectory(ui)
 scanmesh_test(head_tests
   SOURCES
     drivers/head_client_test.cpp
-    drivers/head_protocol_doc_test.cpp
     sim/head_sim_test.cpp
   DEPS scanmesh_drivers scanmesh_sim fmt::fmt)
 
@@ -101,7 +120,6 @@ scanmesh_test(drivers_tests
     drivers/device_config_test.cpp
     drivers/scanner_sim_test.cpp
     drivers/motion_endpoint_test.cpp
-    drivers/motion_protocol_doc_test.cpp
     drivers/motion_controller_test.cpp
     drivers/motion_fault_test.cpp
     drivers/motion_mbpoll_test.cpp

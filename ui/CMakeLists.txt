@@ -10,7 +10,7 @@ scanmesh_library(scanmesh_ui
     src/report_command.cpp
     src/demo_command.cpp
     src/device_commands.cpp
-  PUBLIC_DEPS scanmesh_meshing scanmesh_sim scanmesh_grid
+  PUBLIC_DEPS scanmesh_export scanmesh_render scanmesh_meshing scanmesh_sim scanmesh_grid
   PRIVATE_DEPS scanmesh_drivers CLI11::CLI11 nlohmann_json::nlohmann_json fmt::fmt)
 
 add_executable(scanmesh src/main.cpp)

@@ -8,10 +8,10 @@
 #include <initializer_list>
 #include <sstream>
 
+#include "scanmesh/base/atomic_file.hpp"
+#include "scanmesh/base/error.hpp"
 #include "scanmesh/drivers/head_client.hpp"
 #include "scanmesh/drivers/motion_endpoint.hpp"
-#include "scanmesh/grid/atomic_file.hpp"
-#include "scanmesh/grid/error.hpp"
 
 namespace scanmesh::drivers {
 namespace {

@@ -6,7 +6,7 @@
 #include <charconv>
 
 #include "head_transports.hpp"
-#include "scanmesh/grid/error.hpp"
+#include "scanmesh/base/error.hpp"
 
 namespace scanmesh::drivers {
 

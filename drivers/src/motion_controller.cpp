@@ -9,7 +9,7 @@
 #include <cmath>
 #include <cstring>
 
-#include "scanmesh/grid/error.hpp"
+#include "scanmesh/base/error.hpp"
 
 namespace scanmesh::drivers {
 

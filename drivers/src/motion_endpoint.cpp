@@ -5,7 +5,7 @@
 #include <charconv>
 #include <set>
 
-#include "scanmesh/grid/error.hpp"
+#include "scanmesh/base/error.hpp"
 
 namespace scanmesh::drivers {
 namespace {

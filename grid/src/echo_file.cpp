@@ -7,8 +7,8 @@
 #include <numbers>
 #include <optional>
 
-#include "scanmesh/grid/atomic_file.hpp"
-#include "scanmesh/grid/error.hpp"
+#include "scanmesh/base/atomic_file.hpp"
+#include "scanmesh/base/error.hpp"
 
 namespace scanmesh {
 namespace {

@@ -2,8 +2,8 @@
 
 #include <fstream>
 
+#include "scanmesh/base/error.hpp"
 #include "scanmesh/grid/echo_file.hpp"
-#include "scanmesh/grid/error.hpp"
 #include "scanmesh/grid/scan_file.hpp"
 
 namespace scanmesh {

@@ -6,9 +6,9 @@
 #include <nlohmann/json.hpp>
 #include <set>
 
-#include "scanmesh/grid/atomic_file.hpp"
-#include "scanmesh/grid/error.hpp"
-#include "scanmesh/grid/json_fields.hpp"
+#include "scanmesh/base/atomic_file.hpp"
+#include "scanmesh/base/error.hpp"
+#include "scanmesh/base/json_fields.hpp"
 
 namespace scanmesh {
 namespace {

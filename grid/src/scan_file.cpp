@@ -8,9 +8,9 @@
 #include <limits>
 #include <nlohmann/json.hpp>
 
-#include "byte_io.hpp"
-#include "scanmesh/grid/atomic_file.hpp"
-#include "scanmesh/grid/error.hpp"
+#include "scanmesh/base/atomic_file.hpp"
+#include "scanmesh/base/byte_io.hpp"
+#include "scanmesh/base/error.hpp"
 
 namespace scanmesh {
 namespace {

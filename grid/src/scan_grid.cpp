@@ -5,7 +5,7 @@
 #include <limits>
 #include <numbers>
 
-#include "scanmesh/grid/error.hpp"
+#include "scanmesh/base/error.hpp"
 
 namespace scanmesh {
 

@@ -9,7 +9,7 @@
 #include <limits>
 #include <optional>
 
-#include "scanmesh/grid/error.hpp"
+#include "scanmesh/base/error.hpp"
 
 namespace scanmesh::meshing {
 namespace {

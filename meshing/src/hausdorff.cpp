@@ -12,7 +12,7 @@
 #include <optional>
 #include <vector>
 
-#include "scanmesh/grid/error.hpp"
+#include "scanmesh/base/error.hpp"
 #include "scanmesh/meshing/quality.hpp"
 
 namespace scanmesh::meshing {

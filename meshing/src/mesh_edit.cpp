@@ -13,7 +13,7 @@
 #include <unordered_set>
 #include <utility>
 
-#include "scanmesh/grid/error.hpp"
+#include "scanmesh/base/error.hpp"
 
 // Adjacency is built by hand (node -> triangles, edge -> triangles in a std::map): these edits touch one
 // node's star or one edge's pair at a time, so no half-edge structure (and no CGAL) is needed here.

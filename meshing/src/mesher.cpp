@@ -17,7 +17,7 @@
 #include <unordered_map>
 
 #include "front.hpp"
-#include "scanmesh/grid/error.hpp"
+#include "scanmesh/base/error.hpp"
 #include "scanmesh/meshing/mesh_edit.hpp"
 #include "scanmesh/meshing/quality.hpp"
 

@@ -8,7 +8,7 @@
 #include <numbers>
 #include <utility>
 
-#include "scanmesh/grid/error.hpp"
+#include "scanmesh/base/error.hpp"
 
 namespace scanmesh::meshing {
 

@@ -19,7 +19,7 @@
 #include <numeric>
 
 #include "region_internal.hpp"
-#include "scanmesh/grid/error.hpp"
+#include "scanmesh/base/error.hpp"
 #include "scanmesh/meshing/regions.hpp"
 
 namespace scanmesh::meshing {

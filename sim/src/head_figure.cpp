@@ -7,7 +7,7 @@
 
 #include "head_model.hpp"
 #include "marching_tetrahedra.hpp"
-#include "scanmesh/grid/error.hpp"
+#include "scanmesh/base/error.hpp"
 
 namespace scanmesh::sim {
 namespace detail {

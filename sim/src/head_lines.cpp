@@ -14,7 +14,7 @@
 #include <fmt/format.h>
 
 #include "head_model.hpp"
-#include "scanmesh/grid/error.hpp"
+#include "scanmesh/base/error.hpp"
 
 namespace scanmesh::sim {
 namespace {

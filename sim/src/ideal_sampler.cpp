@@ -13,7 +13,7 @@
 
 #include <fmt/format.h>
 
-#include "scanmesh/grid/error.hpp"
+#include "scanmesh/base/error.hpp"
 
 namespace scanmesh::sim {
 namespace {

@@ -13,7 +13,7 @@
 #include <thread>
 #include <unordered_map>
 
-#include "scanmesh/grid/error.hpp"
+#include "scanmesh/base/error.hpp"
 
 namespace scanmesh::sim::detail {
 namespace {

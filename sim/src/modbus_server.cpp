@@ -21,7 +21,7 @@
 #include <thread>
 #include <vector>
 
-#include "scanmesh/grid/error.hpp"
+#include "scanmesh/base/error.hpp"
 
 namespace scanmesh::sim {
 namespace {

@@ -9,7 +9,7 @@
 #include <sstream>
 #include <utility>
 
-#include "scanmesh/grid/error.hpp"
+#include "scanmesh/base/error.hpp"
 
 namespace scanmesh::sim {
 namespace {

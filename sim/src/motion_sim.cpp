@@ -7,7 +7,7 @@
 #include <random>
 #include <vector>
 
-#include "scanmesh/grid/error.hpp"
+#include "scanmesh/base/error.hpp"
 
 namespace scanmesh::sim {
 

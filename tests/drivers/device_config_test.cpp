@@ -6,7 +6,7 @@
 
 #include <string>
 
-#include "scanmesh/grid/error.hpp"
+#include "scanmesh/base/error.hpp"
 
 namespace scanmesh::drivers {
 namespace {

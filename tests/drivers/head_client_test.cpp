@@ -7,8 +7,8 @@
 
 #include <string>
 
+#include "scanmesh/base/error.hpp"
 #include "scanmesh/drivers/head_client.hpp"
-#include "scanmesh/grid/error.hpp"
 #include "scanmesh/sim/head_sim.hpp"
 
 namespace {

@@ -3,7 +3,7 @@
 
 #include <gtest/gtest.h>
 
-#include "scanmesh/grid/error.hpp"
+#include "scanmesh/base/error.hpp"
 
 namespace scanmesh::drivers {
 namespace {

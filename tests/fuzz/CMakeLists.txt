@@ -9,7 +9,8 @@ function(scanmesh_fuzzer name)
 endfunction()
 
 # The libraries under test get coverage instrumentation too.
-foreach(lib scanmesh_grid scanmesh_meshing scanmesh_sim scanmesh_protocol scanmesh_drivers)
+foreach(lib scanmesh_base scanmesh_grid scanmesh_meshing scanmesh_export scanmesh_sim scanmesh_protocol
+            scanmesh_drivers)
   target_compile_options(${lib} PRIVATE -fsanitize=fuzzer-no-link,address,undefined)
 endforeach()
 # As in the sanitizer build: CGAL's arrangement iterators fail UBSan's vptr check inside CGAL's headers.
@@ -18,12 +19,12 @@ target_compile_options(scanmesh_meshing PRIVATE -fno-sanitize=vptr)
 scanmesh_fuzzer(fuzz_scan_file SOURCES fuzz_scan_file.cpp DEPS scanmesh_grid)
 scanmesh_fuzzer(fuzz_echo_file SOURCES fuzz_echo_file.cpp DEPS scanmesh_grid)
 scanmesh_fuzzer(fuzz_line_set SOURCES fuzz_line_set.cpp DEPS scanmesh_grid)
-scanmesh_fuzzer(fuzz_png SOURCES fuzz_png.cpp DEPS scanmesh_grid)
+scanmesh_fuzzer(fuzz_png SOURCES fuzz_png.cpp DEPS scanmesh_base)
 scanmesh_fuzzer(fuzz_obj SOURCES fuzz_obj.cpp DEPS scanmesh_sim)
 scanmesh_fuzzer(fuzz_ply SOURCES fuzz_ply.cpp DEPS scanmesh_sim)
 scanmesh_fuzzer(fuzz_regions SOURCES fuzz_regions.cpp DEPS scanmesh_meshing fmt::fmt)
 target_include_directories(fuzz_regions PRIVATE ${PROJECT_SOURCE_DIR}/tests)
-scanmesh_fuzzer(fuzz_mesh_job SOURCES fuzz_mesh_job.cpp DEPS scanmesh_meshing)
+scanmesh_fuzzer(fuzz_mesh_job SOURCES fuzz_mesh_job.cpp DEPS scanmesh_export)
 scanmesh_fuzzer(fuzz_device_config SOURCES fuzz_device_config.cpp DEPS scanmesh_drivers)
 
 # The sensor head's URI and frame-stream parsers.

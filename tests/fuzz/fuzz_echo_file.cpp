@@ -3,8 +3,8 @@
 #include <cstdint>
 #include <span>
 
+#include "scanmesh/base/error.hpp"
 #include "scanmesh/grid/echo_file.hpp"
-#include "scanmesh/grid/error.hpp"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   try {

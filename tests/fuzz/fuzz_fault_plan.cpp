@@ -3,7 +3,7 @@
 #include <cstdint>
 #include <string_view>
 
-#include "scanmesh/grid/error.hpp"
+#include "scanmesh/base/error.hpp"
 #include "scanmesh/sim/motion_fault_plan.hpp"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {

@@ -4,8 +4,8 @@
 #include <cstdint>
 #include <string_view>
 
+#include "scanmesh/base/error.hpp"
 #include "scanmesh/drivers/head_client.hpp"
-#include "scanmesh/grid/error.hpp"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   try {

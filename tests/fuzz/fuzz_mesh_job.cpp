@@ -5,11 +5,11 @@
 #include <string>
 #include <string_view>
 
-#include "scanmesh/grid/error.hpp"
-#include "scanmesh/meshing/mesh_job.hpp"
+#include "scanmesh/base/error.hpp"
+#include "scanmesh/export/mesh_job.hpp"
 
 namespace {
-bool same(const scanmesh::meshing::MeshJob& a, const scanmesh::meshing::MeshJob& b) {
+bool same(const scanmesh::formats::MeshJob& a, const scanmesh::formats::MeshJob& b) {
   if (a.scan != b.scan || a.lines != b.lines || a.mode != b.mode || a.seed != b.seed ||
       a.flip_edges != b.flip_edges || a.smoothing_iterations != b.smoothing_iterations ||
       a.plans.size() != b.plans.size())
@@ -25,7 +25,7 @@ bool same(const scanmesh::meshing::MeshJob& a, const scanmesh::meshing::MeshJob&
 }  // namespace
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
-  using namespace scanmesh::meshing;
+  using namespace scanmesh::formats;
   try {
     const MeshJob job =
         parse_mesh_job(std::string_view(reinterpret_cast<const char*>(data), size), "fuzz-input");

@@ -4,8 +4,8 @@
 #include <cstdint>
 #include <span>
 
-#include "scanmesh/grid/error.hpp"
-#include "scanmesh/grid/image.hpp"
+#include "scanmesh/base/error.hpp"
+#include "scanmesh/base/image.hpp"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   try {

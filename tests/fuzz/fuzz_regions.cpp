@@ -4,7 +4,7 @@
 #include <string_view>
 
 #include "meshing/region_checks.hpp"
-#include "scanmesh/grid/error.hpp"
+#include "scanmesh/base/error.hpp"
 #include "scanmesh/grid/line_set.hpp"
 #include "scanmesh/meshing/regions.hpp"
 

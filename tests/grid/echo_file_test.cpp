@@ -5,7 +5,7 @@
 #include <cmath>
 #include <numbers>
 
-#include "scanmesh/grid/error.hpp"
+#include "scanmesh/base/error.hpp"
 #include "test_grids.hpp"
 
 namespace scanmesh {

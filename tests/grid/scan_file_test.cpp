@@ -10,8 +10,8 @@
 
 #include <fstream>
 
-#include "scanmesh/grid/atomic_file.hpp"
-#include "scanmesh/grid/error.hpp"
+#include "scanmesh/base/atomic_file.hpp"
+#include "scanmesh/base/error.hpp"
 #include "test_grids.hpp"
 
 namespace scanmesh {

@@ -1,13 +1,9 @@
 #pragma once
 // Small grids built in code for the format tests.
-#include <unistd.h>
-
-#include <filesystem>
-#include <fstream>
-#include <iterator>
 #include <random>
 #include <string>
 
+#include "base/test_files.hpp"
 #include "scanmesh/grid/scan_grid.hpp"
 
 namespace scanmesh::testing {
@@ -33,21 +29,6 @@ inline ScanGrid varied_grid(int n_angle = 64, int n_height = 48) {
     }
   }
   return g;
-}
-
-/// A fresh, empty folder under the system temp folder, unique to the test.
-inline std::filesystem::path temp_dir(const std::string& name) {
-  auto dir =
-      std::filesystem::temp_directory_path() / ("scanmesh-test-" + name + "-" + std::to_string(::getpid()));
-  std::filesystem::remove_all(dir);
-  std::filesystem::create_directories(dir);
-  return dir;
-}
-
-/// The whole file as text (empty when it cannot be read).
-inline std::string read_text(const std::filesystem::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
 }
 
 }  // namespace scanmesh::testing

@@ -4,7 +4,7 @@
 #include <numbers>
 
 #include "meshing/test_meshes.hpp"
-#include "scanmesh/grid/error.hpp"
+#include "scanmesh/base/error.hpp"
 #include "scanmesh/meshing/quality.hpp"
 
 namespace scanmesh::meshing {

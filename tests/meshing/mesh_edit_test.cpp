@@ -12,7 +12,7 @@
 #include <random>
 #include <set>
 
-#include "scanmesh/grid/error.hpp"
+#include "scanmesh/base/error.hpp"
 
 namespace scanmesh::meshing {
 namespace {

@@ -9,7 +9,7 @@
 #include <set>
 
 #include "meshing/mesh_checks.hpp"
-#include "scanmesh/grid/error.hpp"
+#include "scanmesh/base/error.hpp"
 #include "scanmesh/meshing/mesh_edit.hpp"
 #include "scanmesh/meshing/quality.hpp"
 #include "scanmesh/sim/head_lines.hpp"

@@ -7,7 +7,7 @@
 #include <numbers>
 
 #include "meshing/test_meshes.hpp"
-#include "scanmesh/grid/error.hpp"
+#include "scanmesh/base/error.hpp"
 
 namespace scanmesh::meshing {
 namespace {

@@ -6,7 +6,7 @@
 #include <numeric>
 
 #include "meshing/region_checks.hpp"
-#include "scanmesh/grid/error.hpp"
+#include "scanmesh/base/error.hpp"
 
 namespace scanmesh::meshing {
 namespace {

@@ -7,7 +7,7 @@
 #include <numbers>
 #include <numeric>
 
-#include "scanmesh/grid/error.hpp"
+#include "scanmesh/base/error.hpp"
 #include "scanmesh/sim/figure.hpp"
 #include "scanmesh/sim/ideal_sampler.hpp"
 

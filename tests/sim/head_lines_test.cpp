@@ -8,7 +8,7 @@
 #include <numbers>
 #include <set>
 
-#include "scanmesh/grid/error.hpp"
+#include "scanmesh/base/error.hpp"
 #include "scanmesh/sim/ideal_sampler.hpp"
 
 namespace scanmesh::sim {

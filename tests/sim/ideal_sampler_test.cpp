@@ -9,7 +9,7 @@
 #include <numbers>
 #include <string>
 
-#include "scanmesh/grid/error.hpp"
+#include "scanmesh/base/error.hpp"
 
 namespace scanmesh::sim {
 namespace {

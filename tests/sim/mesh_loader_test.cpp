@@ -11,8 +11,8 @@
 #include <map>
 #include <numbers>
 
-#include "scanmesh/grid/error.hpp"
-#include "scanmesh/grid/image.hpp"
+#include "scanmesh/base/error.hpp"
+#include "scanmesh/base/image.hpp"
 #include "scanmesh/sim/figure.hpp"
 
 namespace scanmesh::sim {

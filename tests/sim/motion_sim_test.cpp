@@ -7,7 +7,7 @@
 #include <chrono>
 #include <thread>
 
-#include "scanmesh/grid/error.hpp"
+#include "scanmesh/base/error.hpp"
 #include "scanmesh/sim/motion_fault_plan.hpp"
 
 namespace scanmesh::sim {

@@ -11,12 +11,12 @@
 #include <sstream>
 
 #include "grid/test_grids.hpp"
+#include "scanmesh/base/image.hpp"
 #include "scanmesh/grid/echo_file.hpp"
-#include "scanmesh/grid/image.hpp"
 #include "scanmesh/grid/line_set.hpp"
 #include "scanmesh/grid/scan_file.hpp"
 #include "scanmesh/grid/surface.hpp"
-#include "scanmesh/meshing/mesh_render.hpp"
+#include "scanmesh/render/mesh_render.hpp"
 #include "ui/cli_run.hpp"
 
 namespace scanmesh::ui {
@@ -292,7 +292,7 @@ TEST(Cli, ReportPrintsTheQualityTableAndJson) {
   const MeshFixture f("cli-report");
   ASSERT_EQ(run({"mesh", f.scan(), f.lines(), "-o", f.out()}).code, kExitOk);
   const std::filesystem::path out(f.out());
-  for (const auto& view : meshing::standard_views()) {
+  for (const auto& view : render::standard_views()) {
     const auto png = out / fmt::format("mesh-view-{}.png", view.name);
     ASSERT_TRUE(std::filesystem::exists(png)) << png;
     const Image image = read_png(png);

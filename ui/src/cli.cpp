@@ -7,7 +7,7 @@
 #include <iostream>
 
 #include "commands.hpp"
-#include "scanmesh/grid/error.hpp"
+#include "scanmesh/base/error.hpp"
 #include "scanmesh/protocol/device_error.hpp"
 
 namespace scanmesh::ui {

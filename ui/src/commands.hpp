@@ -9,8 +9,8 @@
 #include <nlohmann/json.hpp>
 #include <vector>
 
+#include "scanmesh/export/mesh_job.hpp"
 #include "scanmesh/grid/surface.hpp"
-#include "scanmesh/meshing/mesh_job.hpp"
 #include "scanmesh/meshing/quality.hpp"
 #include "scanmesh/meshing/regions.hpp"
 
@@ -32,7 +32,7 @@ void print_region_table(std::ostream& out, const meshing::RegionMap& map);
 struct MeshRunResult {
   std::filesystem::path obj, summary, picture;
   std::filesystem::path texture, ply, glb;  ///< mesh-texture.png (the OBJ's material map), mesh.ply, mesh.glb
-  std::vector<std::filesystem::path> views;  ///< mesh-view-<name>.png, one per meshing::standard_views()
+  std::vector<std::filesystem::path> views;  ///< mesh-view-<name>.png, one per render::standard_views()
   std::size_t triangles = 0;
   std::size_t failed = 0;  ///< regions that could not be meshed
 };
@@ -51,7 +51,7 @@ struct LoadedMesh {
 /// Loads the job's scan and lines and meshes them. Throws FileError for unreadable inputs, a line set with
 /// errors (the region table and diagnostics are printed to `out` first) or a plan naming a region the
 /// lines no longer make (`job_file` is named then).
-LoadedMesh load_mesh(const meshing::MeshJob& job, const std::filesystem::path& job_file, std::ostream& out);
+LoadedMesh load_mesh(const formats::MeshJob& job, const std::filesystem::path& job_file, std::ostream& out);
 
 /// A mesh's quality measures (DESIGN.md 4.3), per meshed region (by region id) and for the whole mesh,
 /// computed once for both the summary and the table.
@@ -76,13 +76,13 @@ nlohmann::json summary_json(const meshing::RegionMesher& m, const MeshMeasures& 
 void print_mesh_table(std::ostream& out, const meshing::RegionMesher& m, const MeshMeasures& measures);
 
 /// The mesh folder's job: reads and checks `dir/mesh.json`.
-meshing::MeshJob read_mesh_job(const std::filesystem::path& dir);
+formats::MeshJob read_mesh_job(const std::filesystem::path& dir);
 
 /// Loads the job's scan and lines, meshes them and writes mesh.obj, mesh.json (the job and its summary)
-/// mesh-quality.png and the renders mesh-view-<name>.png (meshing::standard_views) into `out_dir`, printing
+/// mesh-quality.png and the renders mesh-view-<name>.png (render::standard_views) into `out_dir`, printing
 /// progress and the per-region table. Throws FileError for unreadable inputs, a line set with errors or an
 /// unwritable folder.
-MeshRunResult run_mesh_job(const meshing::MeshJob& job, const std::filesystem::path& out_dir,
+MeshRunResult run_mesh_job(const formats::MeshJob& job, const std::filesystem::path& out_dir,
                            std::ostream& out);
 
 void add_grid_commands(CLI::App& app, Action& action);

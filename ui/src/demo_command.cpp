@@ -8,15 +8,17 @@
 #include <ostream>
 
 #include "commands.hpp"
+#include "scanmesh/base/error.hpp"
+#include "scanmesh/base/image.hpp"
 #include "scanmesh/grid/echo_file.hpp"
-#include "scanmesh/grid/error.hpp"
-#include "scanmesh/grid/image.hpp"
 #include "scanmesh/grid/line_set.hpp"
 #include "scanmesh/grid/scan_file.hpp"
 #include "scanmesh/grid/surface.hpp"
-#include "scanmesh/meshing/region_picture.hpp"
 #include "scanmesh/meshing/regions.hpp"
 #include "scanmesh/protocol/device_error.hpp"
+#include "scanmesh/render/draw.hpp"
+#include "scanmesh/render/grid_pictures.hpp"
+#include "scanmesh/render/region_picture.hpp"
 #include "scanmesh/sim/figure.hpp"
 #include "scanmesh/sim/head_lines.hpp"
 #include "scanmesh/sim/ideal_sampler.hpp"
@@ -77,9 +79,9 @@ void add_demo_command(CLI::App& app, Action& action) {
 
       t = Clock::now();
       const fs::path preview = out / "head-preview.png", lined = out / "head-lines.png";
-      write_png(side_by_side(depth_image(grid), texture_image(grid)), preview);
-      Image over = texture_image(grid);
-      draw_line_set(over, lines, Rgb8{0, 170, 255});
+      write_png(render::side_by_side(render::depth_image(grid), render::texture_image(grid)), preview);
+      Image over = render::texture_image(grid);
+      render::draw_line_set(over, lines, Rgb8{0, 170, 255});
       write_png(over, lined);
       ctx.out << fmt::format("[5/7] wrote the pictures ({:.0f} ms)\n", ms(t));
 
@@ -87,7 +89,7 @@ void add_demo_command(CLI::App& app, Action& action) {
       const GridSurface surface(grid);
       const meshing::RegionMap regions = meshing::decompose_regions(lines, &grid, &surface);
       const fs::path regions_png = out / "head-regions.png";
-      write_png(meshing::region_picture(&grid, regions), regions_png);
+      write_png(render::region_picture(&grid, regions), regions_png);
       std::size_t holes = 0, warnings = 0;
       for (const auto& r : regions.regions) holes += r.role == RegionRole::hole;
       for (const auto& d : regions.diagnostics)
@@ -99,7 +101,7 @@ void add_demo_command(CLI::App& app, Action& action) {
       print_region_table(ctx.out, regions);
 
       ctx.out << "\n[7/7] the animation mesh, rotative construction on the surface:\n";
-      meshing::MeshJob job;
+      formats::MeshJob job;
       job.scan = fs::absolute(scan).lexically_normal();
       job.lines = fs::absolute(lines_path).lexically_normal();
       const MeshRunResult mesh = run_mesh_job(job, out / "mesh", ctx.out);

@@ -12,11 +12,11 @@
 #include <thread>
 
 #include "commands.hpp"
+#include "scanmesh/base/error.hpp"
 #include "scanmesh/drivers/device_config.hpp"
 #include "scanmesh/drivers/head_client.hpp"
 #include "scanmesh/drivers/motion_controller.hpp"
 #include "scanmesh/drivers/motion_endpoint.hpp"
-#include "scanmesh/grid/error.hpp"
 #include "scanmesh/protocol/device_error.hpp"
 #include "scanmesh/sim/motion_fault_plan.hpp"
 #include "scanmesh/sim/scanner_sim.hpp"

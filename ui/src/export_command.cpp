@@ -9,8 +9,9 @@
 #include <vector>
 
 #include "commands.hpp"
-#include "scanmesh/grid/image.hpp"
-#include "scanmesh/meshing/mesh_io.hpp"
+#include "scanmesh/base/image.hpp"
+#include "scanmesh/export/mesh_io.hpp"
+#include "scanmesh/render/grid_pictures.hpp"
 
 namespace scanmesh::ui {
 namespace {
@@ -18,7 +19,7 @@ namespace {
 namespace fs = std::filesystem;
 
 void export_mesh(const fs::path& dir, const std::string& format, const fs::path& file, std::ostream& out) {
-  const meshing::MeshJob job = read_mesh_job(dir);
+  const formats::MeshJob job = read_mesh_job(dir);
   const LoadedMesh loaded = load_mesh(job, dir / "mesh.json", out);
   const meshing::TriangleMesh& mesh = loaded.mesher->mesh();
   std::vector<std::string> region_names;
@@ -29,15 +30,15 @@ void export_mesh(const fs::path& dir, const std::string& format, const fs::path&
     fs::path texture = path;
     texture.replace_extension();
     texture += "-texture.png";
-    write_png(texture_image(*loaded.grid), texture);
-    meshing::write_obj(path, mesh, region_names, texture.filename().string());
+    write_png(render::texture_image(*loaded.grid), texture);
+    formats::write_obj(path, mesh, region_names, texture.filename().string());
   } else if (format == "ply") {
-    meshing::write_ply(path, mesh, region_names);
+    formats::write_ply(path, mesh, region_names);
   } else {
     std::vector<std::string> line_ids;
     for (const auto& line : loaded.lines->lines) line_ids.push_back(line.id);
-    const Image texture = texture_image(*loaded.grid);
-    meshing::write_glb(path, mesh, region_names, &texture, line_ids);
+    const Image texture = render::texture_image(*loaded.grid);
+    formats::write_glb(path, mesh, region_names, &texture, line_ids);
   }
   std::vector<int> regions = mesh.triangle_region;
   std::sort(regions.begin(), regions.end());

@@ -6,9 +6,11 @@
 #include <ostream>
 
 #include "commands.hpp"
+#include "scanmesh/base/image.hpp"
 #include "scanmesh/grid/grid_file.hpp"
-#include "scanmesh/grid/image.hpp"
 #include "scanmesh/grid/line_set.hpp"
+#include "scanmesh/render/draw.hpp"
+#include "scanmesh/render/grid_pictures.hpp"
 
 namespace scanmesh::ui {
 namespace {
@@ -111,13 +113,13 @@ void add_grid_commands(CLI::App& app, Action& action) {
     cmd->callback([&action, file, png, lines] {
       action = [file, png, lines](CommandContext& ctx) {
         const ScanGrid g = load_grid(*file);
-        Image depth = depth_image(g), texture = texture_image(g);
+        Image depth = render::depth_image(g), texture = render::texture_image(g);
         if (!lines->empty()) {
           const LineSet set = load_line_set(*lines);
-          draw_line_set(depth, set, Rgb8{0, 170, 255});
-          draw_line_set(texture, set, Rgb8{0, 170, 255});
+          render::draw_line_set(depth, set, Rgb8{0, 170, 255});
+          render::draw_line_set(texture, set, Rgb8{0, 170, 255});
         }
-        write_png(side_by_side(depth, texture), *png);
+        write_png(render::side_by_side(depth, texture), *png);
         ctx.out << "wrote " << *png << "\n";
       };
     });

@@ -10,17 +10,18 @@
 #include <ostream>
 
 #include "commands.hpp"
-#include "scanmesh/grid/atomic_file.hpp"
-#include "scanmesh/grid/error.hpp"
+#include "scanmesh/base/atomic_file.hpp"
+#include "scanmesh/base/error.hpp"
+#include "scanmesh/base/image.hpp"
+#include "scanmesh/export/mesh_io.hpp"
+#include "scanmesh/export/mesh_job.hpp"
 #include "scanmesh/grid/grid_file.hpp"
-#include "scanmesh/grid/image.hpp"
 #include "scanmesh/grid/line_set.hpp"
 #include "scanmesh/grid/surface.hpp"
-#include "scanmesh/meshing/mesh_io.hpp"
-#include "scanmesh/meshing/mesh_job.hpp"
-#include "scanmesh/meshing/mesh_picture.hpp"
-#include "scanmesh/meshing/mesh_render.hpp"
 #include "scanmesh/meshing/quality.hpp"
+#include "scanmesh/render/grid_pictures.hpp"
+#include "scanmesh/render/mesh_picture.hpp"
+#include "scanmesh/render/mesh_render.hpp"
 
 namespace scanmesh::ui {
 namespace {
@@ -173,12 +174,12 @@ void print_mesh_table(std::ostream& out, const RegionMesher& m, const MeshMeasur
   }
 }
 
-meshing::MeshJob read_mesh_job(const fs::path& dir) {
+formats::MeshJob read_mesh_job(const fs::path& dir) {
   const fs::path summary = dir / "mesh.json";
-  return meshing::parse_mesh_job(read_file_text(summary, meshing::MeshJob::kMaxFileBytes), summary);
+  return formats::parse_mesh_job(read_file_text(summary, formats::MeshJob::kMaxFileBytes), summary);
 }
 
-LoadedMesh load_mesh(const meshing::MeshJob& job, const fs::path& job_file, std::ostream& out) {
+LoadedMesh load_mesh(const formats::MeshJob& job, const fs::path& job_file, std::ostream& out) {
   LoadedMesh m;
   auto t = Clock::now();
   m.grid = std::make_unique<ScanGrid>(load_grid(job.scan));
@@ -210,7 +211,7 @@ LoadedMesh load_mesh(const meshing::MeshJob& job, const fs::path& job_file, std:
   return m;
 }
 
-MeshRunResult run_mesh_job(const meshing::MeshJob& job, const fs::path& out_dir, std::ostream& out) {
+MeshRunResult run_mesh_job(const formats::MeshJob& job, const fs::path& out_dir, std::ostream& out) {
   LoadedMesh loaded = load_mesh(job, out_dir / "mesh.json", out);
   std::map<std::string, double>& stage_ms = loaded.stage_ms;
   const ScanGrid& grid = *loaded.grid;
@@ -231,28 +232,28 @@ MeshRunResult run_mesh_job(const meshing::MeshJob& job, const fs::path& out_dir,
   result.picture = out_dir / "mesh-quality.png";
   std::vector<std::string> names;
   for (const auto& r : map.regions) names.push_back(r.name);
-  const Image texture = texture_image(grid);
+  const Image texture = render::texture_image(grid);
   result.texture = out_dir / "mesh-texture.png";
   write_png(texture, result.texture);
-  meshing::write_obj(result.obj, mesher.mesh(), names, result.texture.filename().string());
+  formats::write_obj(result.obj, mesher.mesh(), names, result.texture.filename().string());
   result.ply = out_dir / "mesh.ply";
-  meshing::write_ply(result.ply, mesher.mesh(), names);
+  formats::write_ply(result.ply, mesher.mesh(), names);
   result.glb = out_dir / "mesh.glb";
   std::vector<std::string> line_ids;
   for (const auto& line : loaded.lines->lines) line_ids.push_back(line.id);
-  meshing::write_glb(result.glb, mesher.mesh(), names, &texture, line_ids);
-  write_png(meshing::mesh_picture(mesher.mesh(), &texture, 2), result.picture);
-  for (const auto& view : meshing::standard_views()) {
+  formats::write_glb(result.glb, mesher.mesh(), names, &texture, line_ids);
+  write_png(render::mesh_picture(mesher.mesh(), &texture, 2), result.picture);
+  for (const auto& view : render::standard_views()) {
     result.views.push_back(out_dir / fmt::format("mesh-view-{}.png", view.name));
-    write_png(meshing::render_mesh(mesher.mesh(), view), result.views.back());
+    write_png(render::render_mesh(mesher.mesh(), view), result.views.back());
   }
   stage_ms["write"] = ms_since(t);
   t = Clock::now();
   const MeshMeasures measures = measure_mesh(mesher);
   stage_ms["measure"] = ms_since(t);
   nlohmann::json doc = {{"format", "scanmesh-mesh"},
-                        {"version", meshing::MeshJob::kFormatVersion},
-                        {"job", nlohmann::json::parse(meshing::mesh_job_json(job))},
+                        {"version", formats::MeshJob::kFormatVersion},
+                        {"job", nlohmann::json::parse(formats::mesh_job_json(job))},
                         {"summary", summary_json(mesher, measures, stage_ms)}};
   atomic_write_file(result.summary, doc.dump(1) + "\n");
   out << fmt::format(
@@ -269,7 +270,7 @@ void add_mesh_commands(CLI::App& app, Action& action) {
   {
     auto* cmd =
         app.add_subcommand("mesh", "Mesh a scan along its animation lines: OBJ with UVs, summary, picture");
-    auto job = std::make_shared<meshing::MeshJob>();
+    auto job = std::make_shared<formats::MeshJob>();
     auto scan = std::make_shared<std::string>(), lines = std::make_shared<std::string>();
     auto dir = std::make_shared<std::string>(), mode = std::make_shared<std::string>("rotative");
     auto raw = std::make_shared<bool>(false);
@@ -286,7 +287,7 @@ void add_mesh_commands(CLI::App& app, Action& action) {
                   "Keep the advancing front's triangles as they are (no flips, no smoothing)");
     cmd->callback([&action, job, scan, lines, dir, mode, raw] {
       action = [job, scan, lines, dir, mode, raw](CommandContext& ctx) {
-        meshing::MeshJob j = *job;
+        formats::MeshJob j = *job;
         j.scan = fs::absolute(*scan).lexically_normal();
         j.lines = fs::absolute(*lines).lexically_normal();
         j.mode = meshing::parse_construction_mode(*mode);
@@ -320,7 +321,7 @@ void add_mesh_commands(CLI::App& app, Action& action) {
         ->check(CLI::IsMember({"2d", "rotative"}));
     cmd->callback([&action, dir, region, seed, edge, mode] {
       action = [dir, region, seed, edge, mode](CommandContext& ctx) {
-        meshing::MeshJob job = read_mesh_job(*dir);
+        formats::MeshJob job = read_mesh_job(*dir);
         // The region's current plan: its saved one, or the default the job gives it.
         const ScanGrid grid = load_grid(job.scan);
         const LineSet lines = load_line_set(job.lines);

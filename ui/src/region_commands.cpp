@@ -6,12 +6,12 @@
 #include <ostream>
 
 #include "commands.hpp"
-#include "scanmesh/grid/error.hpp"
+#include "scanmesh/base/error.hpp"
 #include "scanmesh/grid/grid_file.hpp"
 #include "scanmesh/grid/line_set.hpp"
 #include "scanmesh/grid/surface.hpp"
-#include "scanmesh/meshing/region_picture.hpp"
 #include "scanmesh/meshing/regions.hpp"
+#include "scanmesh/render/region_picture.hpp"
 
 namespace scanmesh::ui {
 namespace {
@@ -129,7 +129,7 @@ void add_region_commands(CLI::App& app, Action& action) {
         print_region_table(ctx.out, map);
       }
       if (!png->empty()) {
-        write_png(meshing::region_picture(&grid, map), *png);
+        write_png(render::region_picture(&grid, map), *png);
         if (!*json) ctx.out << "wrote " << *png << "\n";
       }
       if (map.has_errors()) throw FileError(*lines, "the line set has errors (listed above)");

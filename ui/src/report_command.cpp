@@ -22,7 +22,7 @@ void add_report_command(CLI::App& app, Action& action) {
   cmd->callback([&action, dir, json] {
     action = [dir, json](CommandContext& ctx) {
       const std::filesystem::path folder(*dir);
-      const meshing::MeshJob job = read_mesh_job(folder);
+      const formats::MeshJob job = read_mesh_job(folder);
       // With --json, stdout carries the JSON only; anything load_mesh prints goes to stderr.
       const LoadedMesh loaded = load_mesh(job, folder / "mesh.json", *json ? ctx.err : ctx.out);
       const meshing::RegionMesher& mesher = *loaded.mesher;

@@ -6,7 +6,7 @@
 #include <ostream>
 
 #include "commands.hpp"
-#include "scanmesh/grid/error.hpp"
+#include "scanmesh/base/error.hpp"
 #include "scanmesh/grid/grid_file.hpp"
 #include "scanmesh/grid/line_set.hpp"
 #include "scanmesh/sim/figure.hpp"

@@ -14,15 +14,12 @@
 #include <string>
 #include <vector>
 
+#include "scanmesh/base/rgb.hpp"
+
 namespace scanmesh {
 
 using Vec2 = Eigen::Vector2d;
 using Vec3 = Eigen::Vector3d;
-
-struct Rgb8 {
-  std::uint8_t r = 0, g = 0, b = 0;
-  friend bool operator==(const Rgb8&, const Rgb8&) = default;
-};
 
 /// Where the grid sits in space and where it came from.
 struct GridMetadata {

@@ -9,7 +9,7 @@
 #include <string_view>
 #include <vector>
 
-#include "scanmesh/grid/image.hpp"
+#include "scanmesh/base/image.hpp"
 #include "scanmesh/grid/scan_grid.hpp"
 
 namespace scanmesh::sim {

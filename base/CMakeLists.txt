@@ -1,0 +1,8 @@
+# scanmesh_base: what every module stands on and nothing else -- the error types, crash-safe files, RGB
+# images and their PNG codec, strict JSON field reading, byte order helpers, progress and cancellation.
+scanmesh_library(scanmesh_base
+  SOURCES
+    src/atomic_file.cpp
+    src/image.cpp
+  PUBLIC_DEPS
+  PRIVATE_DEPS PNG::PNG fmt::fmt)

@@ -1,0 +1,88 @@
+#include "scanmesh/export/mesh_job.hpp"
+
+#include <fmt/format.h>
+#include <gtest/gtest.h>
+
+#include <string>
+
+#include "scanmesh/base/error.hpp"
+
+namespace scanmesh::meshing {
+using namespace scanmesh::formats;  // NOLINT(google-build-using-namespace): the tests name the formats' API
+                                    // unqualified
+namespace {
+
+std::string doc(const std::string& job) {
+  return fmt::format(R"({{"format":"scanmesh-mesh","version":1,"job":{}}})", job);
+}
+
+const std::string kJob =
+    R"({"scan":"/s/head.scan","lines":"/s/head.lines.json","mode":"2d","seed":18446744073709551615,)"
+    R"("flip_edges":false,"smoothing_iterations":3,)"
+    R"("plans":{"nose":{"mode":"rotative","seed":7,"target_edge_mm":2.5}}})";
+
+TEST(MeshJob, ReadsWhatItWrites) {
+  const MeshJob job = parse_mesh_job(doc(kJob), "mesh.json");
+  EXPECT_EQ(job.scan, "/s/head.scan");
+  EXPECT_EQ(job.lines, "/s/head.lines.json");
+  EXPECT_EQ(job.mode, ConstructionMode::planar);
+  EXPECT_EQ(job.seed, 18446744073709551615ULL);
+  EXPECT_FALSE(job.flip_edges);
+  EXPECT_EQ(job.smoothing_iterations, 3);
+  ASSERT_EQ(job.plans.size(), 1U);
+  EXPECT_EQ(job.plans.at("nose").mode, ConstructionMode::rotative);
+  EXPECT_EQ(job.plans.at("nose").seed, 7U);
+  EXPECT_EQ(job.plans.at("nose").target_edge_mm, 2.5);
+  const MeshJob again = parse_mesh_job(doc(mesh_job_json(job)), "again.json");
+  EXPECT_EQ(again.seed, job.seed);
+  EXPECT_EQ(again.plans.at("nose").target_edge_mm, 2.5);
+  EXPECT_NO_THROW(parse_mesh_job(
+      fmt::format(R"({{"format":"scanmesh-mesh","version":1,"job":{},"summary":{{"anything":1}}}})", kJob),
+      "with-summary.json"));
+}
+
+// kJob with its first `from` replaced by `to`.
+std::string job_with(std::string_view from, std::string_view to) {
+  const std::string_view j = kJob;
+  const std::size_t i = j.find(from);
+  return fmt::format("{}{}{}", j.substr(0, i), to, j.substr(i + from.size()));
+}
+
+void expect_error(const std::string& text, const std::string& message) {
+  try {
+    parse_mesh_job(text, "out/mesh.json");
+    ADD_FAILURE() << "accepted: " << text;
+  } catch (const FileError& e) {
+    EXPECT_EQ(std::string(e.what()), fmt::format("out/mesh.json: {}", message)) << text;
+  }
+}
+
+TEST(MeshJob, BadInputNamesTheFileAndThePlace) {
+  expect_error("{", "not valid JSON (byte 2)");
+  expect_error("[]", "the top level must be a JSON object");
+  expect_error(R"({"format":"x","version":1,"job":{}})", "format: must be \"scanmesh-mesh\"");
+  expect_error(R"({"format":"scanmesh-mesh","version":2,"job":{}})", "version: must be 1");
+  expect_error(R"({"format":"scanmesh-mesh","version":1,"jobs":{}})", "unknown key \"jobs\"");
+  expect_error(doc("{}"), "job: missing key \"scan\"");
+  expect_error(doc(job_with("\"2d\"", "\"3d\"")),
+               "job.mode: unknown construction mode '3d': expected 2d or rotative");
+  expect_error(doc(job_with("18446744073709551615", "-1")), "job.seed: must be a non-negative integer");
+  expect_error(doc(job_with("2.5", "0")),
+               "job.plans.nose.target_edge_mm: must be a length in mm, > 0 and at most 100000");
+  expect_error(doc(job_with("\"seed\":7", "\"sead\":7")), "job.plans.nose: unknown key \"sead\"");
+  expect_error(doc(job_with("3,", "1000,")), "job.smoothing_iterations: must be an integer in 0..100");
+}
+
+TEST(MeshJob, PlansForRegionsTheLinesNoLongerMakeAreRefused) {
+  MeshJob job = parse_mesh_job(doc(kJob), "mesh.json");
+  RegionMap map;
+  try {
+    (void)job.options(map);
+    FAIL();
+  } catch (const ArgumentError& e) {
+    EXPECT_STREQ(e.what(), "the mesh job has a plan for region 'nose', which the lines no longer make");
+  }
+}
+
+}  // namespace
+}  // namespace scanmesh::meshing
