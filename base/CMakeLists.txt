@@ -4,5 +4,7 @@ scanmesh_library(scanmesh_base
   SOURCES
     src/atomic_file.cpp
     src/image.cpp
+    src/section_file.cpp
+    src/progress.cpp
   PUBLIC_DEPS
-  PRIVATE_DEPS PNG::PNG fmt::fmt)
+  PRIVATE_DEPS PNG::PNG ZLIB::ZLIB fmt::fmt)

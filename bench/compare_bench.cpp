@@ -361,7 +361,7 @@ int main(int argc, char** argv) {
         "included; the table's times are per region, without them)\n",
         f->name, rot.total_seconds * 1e3, flat.total_seconds * 1e3);
     for (const meshing::Region& reg : f->map.regions) {
-      if (reg.is_void || reg.role == RegionRole::hole) continue;
+      if (!reg.meshed()) continue;
       const std::string c = fmt::format("{}/{}", f->name, reg.name);
       if (!wanted(c)) continue;
       const double h = reg.target_edge_mm;

@@ -28,34 +28,6 @@ using meshing::SeamCopies;
 using meshing::unwrapped_corners;
 namespace {
 
-void check_mesh(const TriangleMesh& mesh, const char* writer) {
-  const std::size_t n = mesh.uv.size();
-  if (mesh.n_angle < 1 || mesh.n_height < 2) {
-    throw ArgumentError(
-        fmt::format("{}: the mesh's index space {} x {} is empty", writer, mesh.n_angle, mesh.n_height));
-  }
-  if (mesh.xyz.size() != n) {
-    throw ArgumentError(
-        fmt::format("{}: the mesh has {} node parameters but {} node positions", writer, n, mesh.xyz.size()));
-  }
-  if (mesh.triangle_region.size() != mesh.triangles.size()) {
-    throw ArgumentError(fmt::format("{}: the mesh has {} triangles but {} triangle regions", writer,
-                                    mesh.triangles.size(), mesh.triangle_region.size()));
-  }
-  auto check_node = [&](int node, const char* what, std::size_t index) {
-    if (node < 0 || std::size_t(node) >= n) {
-      throw ArgumentError(
-          fmt::format("{}: {} {} uses node {}, the mesh has {} nodes", writer, what, index, node, n));
-    }
-  };
-  for (std::size_t t = 0; t < mesh.triangles.size(); ++t) {
-    for (const int node : mesh.triangles[t]) check_node(node, "triangle", t);
-  }
-  for (std::size_t s = 0; s < mesh.segment_nodes.size(); ++s) {
-    for (const int node : mesh.segment_nodes[s]) check_node(node, "segment", s);
-  }
-}
-
 std::string group_name(int region, const std::vector<std::string>& names) {
   if (region < 0) return "no-region";
   std::string name = std::size_t(region) < names.size() ? names[std::size_t(region)] : std::string();
@@ -100,7 +72,7 @@ std::vector<int> regions_with_triangles(const TriangleMesh& mesh) {
 
 void write_obj(const std::filesystem::path& path, const TriangleMesh& mesh,
                const std::vector<std::string>& region_names, const std::string& texture_file) {
-  check_mesh(mesh, "write_obj");
+  mesh.validate("write_obj");
   if (texture_file.find_first_of("\n\r") != std::string::npos) {
     throw ArgumentError("write_obj: the texture file name holds a line break");
   }
@@ -174,7 +146,7 @@ void write_obj(const std::filesystem::path& path, const TriangleMesh& mesh,
 
 void write_ply(const std::filesystem::path& path, const TriangleMesh& mesh,
                const std::vector<std::string>& region_names) {
-  check_mesh(mesh, "write_ply");
+  mesh.validate("write_ply");
   const std::size_t n = mesh.node_count();
   const double turn = mesh.n_angle, top = mesh.n_height - 1;
   const SeamCopies seam = seam_copies(mesh);
@@ -306,7 +278,7 @@ std::vector<Vec3> node_normals(const TriangleMesh& mesh) {
 void write_glb(const std::filesystem::path& path, const TriangleMesh& mesh,
                const std::vector<std::string>& region_names, const Image* texture,
                const std::vector<std::string>& line_ids) {
-  check_mesh(mesh, "write_glb");
+  mesh.validate("write_glb");
   if (texture != nullptr && (texture->width <= 0 || texture->height <= 0)) {
     throw ArgumentError(fmt::format("write_glb: the texture is {} x {}", texture->width, texture->height));
   }

@@ -365,4 +365,12 @@ void save_line_set(const LineSet& set, const std::filesystem::path& path) {
   atomic_write_file(path, format_line_set(set));
 }
 
+void require_drawn_on(const LineSet& lines, const ScanGrid& grid, const std::filesystem::path& lines_file,
+                      const std::filesystem::path& scan_file) {
+  if (lines.drawn_on(grid)) return;
+  throw FileError(lines_file,
+                  fmt::format("drawn on a {} x {} grid, but {} is {} x {}", lines.n_angle, lines.n_height,
+                              scan_file.string(), grid.n_angle(), grid.n_height()));
+}
+
 }  // namespace scanmesh

@@ -1,7 +1,5 @@
 #include "scanmesh/grid/scan_file.hpp"
 
-#include <zlib.h>
-
 #include <fmt/format.h>
 #include <array>
 #include <cmath>
@@ -11,39 +9,16 @@
 #include "scanmesh/base/atomic_file.hpp"
 #include "scanmesh/base/byte_io.hpp"
 #include "scanmesh/base/error.hpp"
+#include "scanmesh/base/section_file.hpp"
 
 namespace scanmesh {
 namespace {
 
-using detail::get_u32le;
-using detail::get_u64le;
-using detail::put_u32le;
-using detail::put_u64le;
-
-constexpr std::array<std::uint8_t, 8> kMagic = {0x89, 'S', 'C', 'A', 'N', 0x0D, 0x0A, 0x1A};
+constexpr FileSignature kMagic = {0x89, 'S', 'C', 'A', 'N', 0x0D, 0x0A, 0x1A};
 constexpr std::uint32_t kMaxHeaderBytes = 1u << 20;
 // The largest file a valid header can describe: 16384^2 cells * 8 bytes plus headroom.
 constexpr std::uint64_t kMaxFileBytes =
     std::uint64_t(ScanGrid::kMaxSize) * ScanGrid::kMaxSize * 8 + (2u << 20);
-
-std::uint32_t crc_of(const std::uint8_t* data, std::size_t n) {
-  uLong crc = crc32(0L, Z_NULL, 0);
-  while (n > 0) {  // zlib takes uInt lengths
-    const uInt chunk = uInt(std::min<std::size_t>(n, 1u << 30));
-    crc = crc32(crc, data, chunk);
-    data += chunk;
-    n -= chunk;
-  }
-  return std::uint32_t(crc);
-}
-
-void put_section(std::vector<std::uint8_t>& out, const char (&tag)[5], const std::uint8_t* data,
-                 std::size_t n) {
-  out.insert(out.end(), tag, tag + 4);
-  put_u64le(out, n);
-  if (n > 0) out.insert(out.end(), data, data + n);
-  put_u32le(out, crc_of(data, n));
-}
 
 nlohmann::json header_json(const ScanGrid& g) {
   const auto& m = g.metadata();
@@ -59,28 +34,6 @@ nlohmann::json header_json(const ScanGrid& g) {
           {"capture_time", m.capture_time},
           {"notes", m.notes}};
 }
-
-// Reads bytes with a cursor; every read names what it wanted when the input ends.
-class Reader {
- public:
-  Reader(std::span<const std::uint8_t> b, const std::filesystem::path& src) : b_(b), src_(src) {}
-  const std::uint8_t* take(std::uint64_t n, const char* what) {
-    if (n > b_.size() - pos_) {
-      throw FileError(src_, fmt::format("truncated: {} needs {} bytes at offset {} but only {} remain", what,
-                                        n, pos_, b_.size() - pos_));
-    }
-    const std::uint8_t* p = b_.data() + pos_;
-    pos_ += std::size_t(n);
-    return p;
-  }
-  std::size_t pos() const { return pos_; }
-  std::size_t remaining() const { return b_.size() - pos_; }
-
- private:
-  std::span<const std::uint8_t> b_;
-  const std::filesystem::path& src_;
-  std::size_t pos_ = 0;
-};
 
 // `available` is what the file holds after the header: a grid is only allocated once the file is known to be
 // large enough to fill it.
@@ -147,21 +100,15 @@ ScanGrid grid_from_header(const nlohmann::json& h, std::size_t available, const 
 std::vector<std::uint8_t> encode_scan(const ScanGrid& g) {
   const std::string header = header_json(g).dump();
   const std::size_t n = g.cell_count();
-  std::vector<std::uint8_t> out(kMagic.begin(), kMagic.end());
-  out.reserve(16 + header.size() + 4 + n * 8 + 64);
-  put_u32le(out, kScanFormatVersion);
-  put_u32le(out, std::uint32_t(header.size()));
-  out.insert(out.end(), header.begin(), header.end());
-  put_u32le(out, crc_of(reinterpret_cast<const std::uint8_t*>(header.data()), header.size()));
-
+  SectionWriter out(kMagic, kScanFormatVersion, header, n * 8);
   std::vector<std::uint8_t> buf(n * 4);
   const auto radii = g.radii();
   const auto mask = g.mask();
   for (std::size_t i = 0; i < n; ++i) {
     detail::put_f32le(&buf[i * 4], mask[i] ? radii[i] : std::numeric_limits<float>::quiet_NaN());
   }
-  put_section(out, "RADI", buf.data(), buf.size());
-  put_section(out, "MASK", mask.data(), mask.size());
+  out.add("RADI", buf);
+  out.add("MASK", {mask.data(), mask.size()});
   const auto tex = g.texels();
   buf.resize(n * 3);
   for (std::size_t i = 0; i < n; ++i) {
@@ -169,28 +116,16 @@ std::vector<std::uint8_t> encode_scan(const ScanGrid& g) {
     buf[3 * i + 1] = tex[i].g;
     buf[3 * i + 2] = tex[i].b;
   }
-  put_section(out, "TEXR", buf.data(), buf.size());
-  put_section(out, "END ", nullptr, 0);
-  return out;
+  out.add("TEXR", buf);
+  return out.finish();
 }
 
 ScanGrid decode_scan(std::span<const std::uint8_t> bytes, const std::filesystem::path& src) {
-  Reader in(bytes, src);
-  const std::uint8_t* magic = in.take(8, "the signature");
-  if (!std::equal(kMagic.begin(), kMagic.end(), magic))
-    throw FileError(src, "not a .scan file (signature missing)");
-  const std::uint32_t version = get_u32le(in.take(4, "the format version"));
-  if (version != kScanFormatVersion) {
-    throw FileError(src, fmt::format("format version {} is not supported (this build reads version {})",
-                                     version, kScanFormatVersion));
-  }
-  const std::uint32_t hlen = get_u32le(in.take(4, "the header length"));
-  if (hlen > kMaxHeaderBytes)
-    throw FileError(src, fmt::format("header length {} exceeds the {} byte limit", hlen, kMaxHeaderBytes));
-  const std::uint8_t* hbytes = in.take(hlen, "the header");
-  if (get_u32le(in.take(4, "the header checksum")) != crc_of(hbytes, hlen))
-    throw FileError(src, "header checksum mismatch (file corrupt)");
-  nlohmann::json h = nlohmann::json::parse(hbytes, hbytes + hlen, nullptr, false);
+  SectionReader in(bytes, src);
+  const std::uint32_t versions[] = {kScanFormatVersion};
+  in.open(kMagic, "a .scan file", versions);
+  const std::string_view hbytes = in.header(kMaxHeaderBytes);
+  nlohmann::json h = nlohmann::json::parse(hbytes.begin(), hbytes.end(), nullptr, false);
   if (h.is_discarded()) throw FileError(src, "header is not valid JSON");
   ScanGrid g = grid_from_header(h, in.remaining(), src);
   const std::size_t n = g.cell_count();
@@ -199,21 +134,11 @@ ScanGrid decode_scan(std::span<const std::uint8_t> bytes, const std::filesystem:
   const std::uint8_t* radi = nullptr;
   std::size_t next_required = 0;
   for (;;) {
-    const std::size_t at = in.pos();
-    const std::uint8_t* tagp = in.take(4, "a section tag");
-    const std::string tag(reinterpret_cast<const char*>(tagp), 4);
-    const std::uint64_t len = get_u64le(in.take(8, "a section length"));
-    if (len > in.remaining()) {
-      throw FileError(
-          src, fmt::format("truncated: section \"{}\" at offset {} declares {} bytes but only {} remain", tag,
-                           at, len, in.remaining()));
-    }
-    const std::uint8_t* data = in.take(len, "a section");
-    const std::uint32_t crc = get_u32le(in.take(4, "a section checksum"));
-    if (crc != crc_of(data, std::size_t(len))) {
-      throw FileError(src,
-                      fmt::format("section \"{}\" at offset {}: checksum mismatch (file corrupt)", tag, at));
-    }
+    const FileSection section = in.next_section();
+    const std::string& tag = section.tag;
+    const std::size_t at = section.offset;
+    const std::uint64_t len = section.data.size();
+    const std::uint8_t* data = section.data.data();
     auto expect = [&](bool& seen, std::uint64_t size) {
       if (seen) throw FileError(src, fmt::format("section \"{}\" appears twice", tag));
       if (len != size)
@@ -222,7 +147,7 @@ ScanGrid decode_scan(std::span<const std::uint8_t> bytes, const std::filesystem:
       seen = true;
     };
     static const std::array<std::string_view, 4> kOrder = {"RADI", "MASK", "TEXR", "END "};
-    const bool optional = tag[0] >= 'a' && tag[0] <= 'z';
+    const bool optional = section.optional();
     if (!optional && next_required < kOrder.size() && tag != kOrder[next_required] &&
         std::find(kOrder.begin(), kOrder.end(), tag) != kOrder.end()) {
       throw FileError(src, fmt::format("section \"{}\" at offset {} is out of order (expected \"{}\")", tag,
@@ -260,7 +185,7 @@ ScanGrid decode_scan(std::span<const std::uint8_t> bytes, const std::filesystem:
       expect(seen_texr, std::uint64_t(n) * 3);
       auto tex = g.texels();
       for (std::size_t i = 0; i < n; ++i) tex[i] = Rgb8{data[3 * i], data[3 * i + 1], data[3 * i + 2]};
-    } else if (tag[0] >= 'a' && tag[0] <= 'z') {
+    } else if (optional) {
       continue;  // optional section from a later writer: skipped
     } else {
       throw FileError(src, fmt::format("unknown required section \"{}\" at offset {}", tag, at));
@@ -270,8 +195,7 @@ ScanGrid decode_scan(std::span<const std::uint8_t> bytes, const std::filesystem:
     throw FileError(src, fmt::format("incomplete: missing section{}{}{}", seen_radi ? "" : " RADI",
                                      seen_mask ? "" : " MASK", seen_texr ? "" : " TEXR"));
   }
-  if (in.remaining() != 0)
-    throw FileError(src, fmt::format("{} unexpected bytes after the END section", in.remaining()));
+  in.expect_end();
   return g;
 }
 

@@ -15,9 +15,7 @@ namespace scanmesh::meshing {
 namespace {
 
 bool meshed(const RegionMap& map, int region) {
-  if (region < 0) return false;
-  const Region& r = map.regions[std::size_t(region)];
-  return !r.is_void && r.role != RegionRole::hole;
+  return region >= 0 && map.regions[std::size_t(region)].meshed();
 }
 
 // Dense samples of the segment with their 3D positions and cumulative 3D arc length.

@@ -49,18 +49,7 @@ void check_mesh(const TriangleMesh& mesh, double spacing_mm, const char* what) {
   if (!(spacing_mm > 0.0) || !std::isfinite(spacing_mm)) {
     throw ArgumentError(fmt::format("{}: the sample spacing must be > 0 mm, got {}", what, spacing_mm));
   }
-  const std::size_t n = mesh.xyz.size();
-  if (mesh.uv.size() != n || mesh.triangle_region.size() != mesh.triangles.size()) {
-    throw ArgumentError(fmt::format("{}: the mesh's per-node or per-triangle arrays disagree in size", what));
-  }
-  for (std::size_t t = 0; t < mesh.triangles.size(); ++t) {
-    for (const int node : mesh.triangles[t]) {
-      if (node < 0 || std::size_t(node) >= n) {
-        throw ArgumentError(
-            fmt::format("{}: triangle {} uses node {}, the mesh has {} nodes", what, t, node, n));
-      }
-    }
-  }
+  mesh.validate(what);
 }
 
 /// Subdivisions of a triangle's barycentric grid: even (so edge midpoints are samples), at least 2.

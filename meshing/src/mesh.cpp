@@ -1,10 +1,14 @@
 #include "scanmesh/meshing/mesh.hpp"
 
+#include <fmt/format.h>
+
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <unordered_map>
 #include <utility>
+
+#include "scanmesh/base/error.hpp"
 
 namespace scanmesh::meshing {
 
@@ -12,6 +16,39 @@ Vec2 TriangleMesh::uv_near(int n, double ref_u) const noexcept {
   const Vec2 p = uv[std::size_t(n)];
   const double period = n_angle;
   return {p.x() + std::round((ref_u - p.x()) / period) * period, p.y()};
+}
+
+void TriangleMesh::validate(std::string_view caller) const {
+  if ((!uv.empty() || !triangles.empty()) && (n_angle < 1 || n_height < 2)) {
+    throw ArgumentError(
+        fmt::format("{}: the mesh's index space {} x {} is empty", caller, n_angle, n_height));
+  }
+  const std::size_t n = uv.size();
+  if (xyz.size() != n || node_size_mm.size() != n || node_origin.size() != n) {
+    throw ArgumentError(fmt::format(
+        "{}: the mesh's per-node arrays disagree in size ({} parameters, {} positions, {} sizes, {} origins)",
+        caller, n, xyz.size(), node_size_mm.size(), node_origin.size()));
+  }
+  if (triangle_region.size() != triangles.size()) {
+    throw ArgumentError(fmt::format("{}: the mesh has {} triangles but {} triangle regions", caller,
+                                    triangles.size(), triangle_region.size()));
+  }
+  auto check_node = [&](int node, const char* what, std::size_t index) {
+    if (node < 0 || std::size_t(node) >= n) {
+      throw ArgumentError(
+          fmt::format("{}: {} {} uses node {}, the mesh has {} nodes", caller, what, index, node, n));
+    }
+  };
+  for (std::size_t t = 0; t < triangles.size(); ++t) {
+    for (const int node : triangles[t]) check_node(node, "triangle", t);
+  }
+  for (std::size_t e = 0; e < edges.size(); ++e) {
+    check_node(edges[e].a, "edge", e);
+    check_node(edges[e].b, "edge", e);
+  }
+  for (std::size_t s = 0; s < segment_nodes.size(); ++s) {
+    for (const int node : segment_nodes[s]) check_node(node, "segment", s);
+  }
 }
 
 void TriangleMesh::rebuild_edges() {

@@ -227,23 +227,11 @@ Target segment_target(const TriangleMesh& mesh, const RegionMap& map, int node, 
   return {p.uv, {}};
 }
 
-// Cheap checks of a mesh passed in; a mesh the mesher built always passes.
-void require_layout(const TriangleMesh& mesh) {
-  if (mesh.n_angle <= 0) throw ArgumentError("mesh edit: the mesh has no index space (n_angle <= 0)");
-  const std::size_t n = mesh.node_count();
-  if (mesh.xyz.size() != n || mesh.node_origin.size() != n) {
-    throw ArgumentError("mesh edit: the mesh's per-node arrays differ in size");
-  }
-  if (mesh.triangle_region.size() != mesh.triangles.size()) {
-    throw ArgumentError("mesh edit: the mesh's triangle_region does not match its triangles");
-  }
-}
-
 }  // namespace
 
 MoveResult move_node(TriangleMesh& mesh, const RegionMap& map, const Surface& surface, int node,
                      const Vec2& target_uv) {
-  require_layout(mesh);
+  mesh.validate("mesh edit");
   if (node < 0 || std::size_t(node) >= mesh.node_count()) {
     throw ArgumentError(
         fmt::format("move_node: node {} is not in the mesh ({} nodes)", node, mesh.node_count()));
@@ -303,7 +291,7 @@ MoveResult move_node(TriangleMesh& mesh, const RegionMap& map, const Surface& su
 
 std::size_t smooth_mesh(TriangleMesh& mesh, const RegionMap& map, const Surface& surface,
                         const SmoothOptions& options) {
-  require_layout(mesh);
+  mesh.validate("mesh edit");
   if (options.iterations < 0) throw ArgumentError("smooth_mesh: iterations must not be negative");
   std::vector<bool> in_filter(map.regions.size(), options.regions.empty());
   for (int r : options.regions) {
@@ -366,7 +354,7 @@ std::size_t smooth_mesh(TriangleMesh& mesh, const RegionMap& map, const Surface&
 }
 
 std::size_t flip_edges(TriangleMesh& mesh, const Surface& surface, const FlipOptions& options) {
-  require_layout(mesh);
+  mesh.validate("mesh edit");
   if (options.max_passes < 0) throw ArgumentError("flip_edges: max_passes must not be negative");
   if (!(options.surface_tolerance_mm >= 0.0)) {
     throw ArgumentError("flip_edges: surface_tolerance_mm must not be negative");

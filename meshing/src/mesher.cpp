@@ -33,6 +33,34 @@ ConstructionMode parse_construction_mode(std::string_view text) {
   throw ArgumentError(fmt::format("unknown construction mode '{}': expected 2d or rotative", text));
 }
 
+const char* to_string(MeshFailure failure) noexcept {
+  switch (failure) {
+    case MeshFailure::none:
+      return "none";
+    case MeshFailure::boundary_without_nodes:
+      return "boundary_without_nodes";
+    case MeshFailure::no_boundary:
+      return "no_boundary";
+    case MeshFailure::boundary_collapses:
+      return "boundary_collapses";
+    case MeshFailure::nodes_coincide:
+      return "nodes_coincide";
+    case MeshFailure::boundary_crosses_itself:
+      return "boundary_crosses_itself";
+    case MeshFailure::boundary_edge_lost:
+      return "boundary_edge_lost";
+    case MeshFailure::boundary_edge_repeated:
+      return "boundary_edge_repeated";
+    case MeshFailure::boundary_open:
+      return "boundary_open";
+    case MeshFailure::step_limit:
+      return "step_limit";
+    case MeshFailure::internal:
+      return "internal";
+  }
+  return "internal";
+}
+
 namespace {
 
 // The unmeshed region's constrained Delaunay triangulation lives in a chart of the cylinder:
@@ -135,8 +163,6 @@ Chart chart_for(const RegionMap& map, const Region& reg, const Nodes& nodes,
   return Chart::cut_at(map.n_angle, map.n_height, cut);
 }
 
-bool is_meshed_role(const Region& r) { return !r.is_void && r.role != RegionRole::hole; }
-
 // A node of the region being meshed: the boundary's own (global id >= 0) or one the front placed.
 struct LocalNode {
   Vec2 uv;  // u in [0, period)
@@ -223,8 +249,14 @@ struct RegionMesher::State {
   std::vector<RegionPart> parts;
   std::vector<RegionMeshReport> reports;
   TriangleMesh mesh;
+  // Per mesh node: the region whose part holds it as a new node and its local id there; -1, -1 for
+  // boundary nodes (b_uv). Rebuilt with the mesh.
+  std::vector<std::array<int, 2>> node_home;
+  Progress* progress = nullptr;  // borrowed for the call under way
 
   void build_boundary_nodes();
+  void mesh_all_regions();
+  void restore_parts();
   void mesh_region(int region);
   void front_mesh(int region, const SizeField& size, std::uint64_t attempt = 0);
   void valid_front_mesh(int region, const SizeField& size);
@@ -476,8 +508,9 @@ void RegionMesher::State::front_mesh(int region, const SizeField& size, std::uin
   rep.region = region;
   rep.name = reg.name;
   rep.plan = plan;
-  auto finish = [&](std::string failure) {
+  auto finish = [&](MeshFailure code, std::string failure) {
     rep.failure = std::move(failure);
+    rep.failure_code = code;
     rep.meshed = rep.failure.empty();
     if (!rep.meshed) part.triangles.clear();
     rep.triangles = part.triangles.size();
@@ -486,8 +519,8 @@ void RegionMesher::State::front_mesh(int region, const SizeField& size, std::uin
     rep.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     parts[std::size_t(region)] = std::move(part);
   };
-  if (!is_meshed_role(reg)) {
-    finish({});
+  if (!reg.meshed()) {
+    finish(MeshFailure::none, {});
     parts[std::size_t(region)].report.meshed = false;
     return;
   }
@@ -518,7 +551,8 @@ void RegionMesher::State::front_mesh(int region, const SizeField& size, std::uin
   for (const BoundaryCycle& cycle : reg.boundaries) {
     for (const SegmentUse& use : cycle.uses) {
       if (chains[std::size_t(use.segment)].empty()) {
-        return finish(fmt::format("region '{}' (id {}): its boundary segment {} has no nodes", reg.name,
+        return finish(MeshFailure::boundary_without_nodes,
+                      fmt::format("region '{}' (id {}): its boundary segment {} has no nodes", reg.name,
                                   region, use.segment));
       }
       add_chain(use.segment, use.forward);
@@ -528,17 +562,19 @@ void RegionMesher::State::front_mesh(int region, const SizeField& size, std::uin
     add_chain(s, true);
     add_chain(s, false);
   }
-  if (initial.empty()) return finish(fmt::format("region '{}' (id {}) has no boundary", reg.name, region));
+  if (initial.empty())
+    return finish(MeshFailure::no_boundary,
+                  fmt::format("region '{}' (id {}) has no boundary", reg.name, region));
   {
     // Boundary chords that cancel (two segments with the same end nodes and nothing between them) enclose
     // no area: the region collapses at this edge length.
     Front probe(part.nodes.size());
     for (const auto& [p, q] : initial) probe.add(p, q, 0);
     if (probe.size() < initial.size()) {
-      return finish(
-          fmt::format("region '{}' (id {}): its boundary collapses at this edge length (two of its "
-                      "segments get the same nodes); give it a smaller edge length",
-                      reg.name, region));
+      return finish(MeshFailure::boundary_collapses,
+                    fmt::format("region '{}' (id {}): its boundary collapses at this edge length (two of its "
+                                "segments get the same nodes); give it a smaller edge length",
+                                reg.name, region));
     }
   }
 
@@ -554,7 +590,8 @@ void RegionMesher::State::front_mesh(int region, const SizeField& size, std::uin
       const VertexHandle v = cdt.insert(chart(part.nodes[i].uv), hint);
       if (cdt.number_of_vertices() == before) {
         const Vec2& p = part.nodes[i].uv;
-        return finish(fmt::format("region '{}' (id {}): two boundary nodes coincide at ({:.2f}, {:.2f})",
+        return finish(MeshFailure::nodes_coincide,
+                      fmt::format("region '{}' (id {}): two boundary nodes coincide at ({:.2f}, {:.2f})",
                                   reg.name, region, p.x(), p.y()));
       }
       v->info() = int(i);
@@ -563,10 +600,10 @@ void RegionMesher::State::front_mesh(int region, const SizeField& size, std::uin
     }
     for (const auto& [p, q] : initial) cdt.insert_constraint(vh[std::size_t(p)], vh[std::size_t(q)]);
   } catch (const std::exception&) {
-    return finish(
-        fmt::format("region '{}' (id {}): its boundary crosses itself (two boundary chords "
-                    "intersect); move the lines apart or give the region a smaller edge",
-                    reg.name, region));
+    return finish(MeshFailure::boundary_crosses_itself,
+                  fmt::format("region '{}' (id {}): its boundary crosses itself (two boundary chords "
+                              "intersect); move the lines apart or give the region a smaller edge",
+                              reg.name, region));
   }
   for (auto f = cdt.all_faces_begin(); f != cdt.all_faces_end(); ++f) f->info().domain = false;
 
@@ -579,6 +616,7 @@ void RegionMesher::State::front_mesh(int region, const SizeField& size, std::uin
       int i = 0;
       if (!cdt.is_edge(vh[std::size_t(p)], vh[std::size_t(q)], f, i)) {
         return finish(
+            MeshFailure::boundary_edge_lost,
             fmt::format("region '{}' (id {}): a boundary edge is lost in the triangulation (a boundary "
                         "node lies on another boundary edge)",
                         reg.name, region));
@@ -586,7 +624,8 @@ void RegionMesher::State::front_mesh(int region, const SizeField& size, std::uin
       if (f->vertex(Cdt::ccw(i)) != vh[std::size_t(p)]) f = f->neighbor(i);
       stack.push_back(f);
       if (!front.add(p, q, 0)) {
-        return finish(fmt::format("region '{}' (id {}): its boundary uses one edge twice in one direction",
+        return finish(MeshFailure::boundary_edge_repeated,
+                      fmt::format("region '{}' (id {}): its boundary uses one edge twice in one direction",
                                   reg.name, region));
       }
     }
@@ -595,7 +634,8 @@ void RegionMesher::State::front_mesh(int region, const SizeField& size, std::uin
       stack.pop_back();
       if (f->info().domain) continue;
       if (cdt.is_infinite(f)) {
-        return finish(fmt::format("region '{}' (id {}): its boundary does not close", reg.name, region));
+        return finish(MeshFailure::boundary_open,
+                      fmt::format("region '{}' (id {}): its boundary does not close", reg.name, region));
       }
       f->info().domain = true;
       for (int i = 0; i < 3; ++i) {
@@ -718,9 +758,11 @@ void RegionMesher::State::front_mesh(int region, const SizeField& size, std::uin
   };
 
   while (!front.empty()) {
+    if ((rep.steps & 511U) == 0) check_progress(progress);
     if (++rep.steps > step_limit) {
       const Vec2& p = part.nodes[std::size_t(front.edges().front()[0])].uv;
       return finish(
+          MeshFailure::step_limit,
           fmt::format("region '{}' (id {}): the front did not close within {} steps ({} front edges "
                       "left, one at ({:.1f}, {:.1f}))",
                       reg.name, region, step_limit, front.size(), p.x(), p.y()));
@@ -733,6 +775,7 @@ void RegionMesher::State::front_mesh(int region, const SizeField& size, std::uin
     int i = 0;
     if (!cdt.is_edge(va, vb, f, i)) {
       return finish(
+          MeshFailure::internal,
           fmt::format("region '{}' (id {}): internal error, front edge {}-{} left the triangulation",
                       reg.name, region, a, b));
     }
@@ -742,10 +785,12 @@ void RegionMesher::State::front_mesh(int region, const SizeField& size, std::uin
       f = g;
     }
     if (cdt.is_infinite(f) || !f->info().domain || f->info().meshed) {
-      return finish(fmt::format(
-          "region '{}' (id {}): internal error, the front edge at ({:.1f}, {:.1f}) faces "
-          "no unmeshed area",
-          reg.name, region, part.nodes[std::size_t(a)].uv.x(), part.nodes[std::size_t(a)].uv.y()));
+      return finish(
+          MeshFailure::internal,
+          fmt::format("region '{}' (id {}): internal error, the front edge at ({:.1f}, {:.1f}) faces "
+                      "no unmeshed area",
+                      reg.name, region, part.nodes[std::size_t(a)].uv.x(),
+                      part.nodes[std::size_t(a)].uv.y()));
     }
     const int s = f->vertex(i)->info();
     const LocalNode& na = part.nodes[std::size_t(a)];
@@ -799,10 +844,10 @@ void RegionMesher::State::front_mesh(int region, const SizeField& size, std::uin
     const VertexHandle vx = vh[std::size_t(x)];
     FaceHandle tri;
     if (!cdt.is_face(va, vb, vx, tri)) {
-      return finish(
-          fmt::format("region '{}' (id {}): internal error, triangle on the front edge at ({:.1f}, "
-                      "{:.1f}) is not a face",
-                      reg.name, region, na.uv.x(), na.uv.y()));
+      return finish(MeshFailure::internal,
+                    fmt::format("region '{}' (id {}): internal error, triangle on the front edge at ({:.1f}, "
+                                "{:.1f}) is not a face",
+                                reg.name, region, na.uv.x(), na.uv.y()));
     }
     cdt.insert_constraint(va, vx);
     cdt.insert_constraint(vx, vb);
@@ -825,7 +870,7 @@ void RegionMesher::State::front_mesh(int region, const SizeField& size, std::uin
   const auto t_clean = std::chrono::steady_clock::now();
   improve(part, region, local_of);
   rep.cleanup_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_clean).count();
-  finish({});
+  finish(MeshFailure::none, {});
 }
 
 // The optional clean-up of a closed front: edge flips, smoothing of the new nodes, flips again -- inside
@@ -918,6 +963,7 @@ void RegionMesher::State::refine_to_bound(int region) {
   double best_worst = std::numeric_limits<double>::infinity();
   RegionPart best;
   for (;;) {
+    check_progress(progress);
     RegionPart& part = parts[std::size_t(region)];
     const TriangleMesh m = part_mesh(part, region, nullptr);
     const std::vector<double> error = triangle_errors(m, *surface, -1, spacing);
@@ -1058,6 +1104,7 @@ void RegionMesher::State::assemble() {
     if (seg.kind == SegmentKind::line && !seg.lines.empty()) m.segment_line[s] = seg.lines.front();
   }
   std::vector<int> global;
+  node_home.assign(m.uv.size(), {-1, -1});
   for (std::size_t r = 0; r < parts.size(); ++r) {
     const RegionPart& part = parts[r];
     if (!part.report.meshed) continue;
@@ -1069,6 +1116,7 @@ void RegionMesher::State::assemble() {
         continue;
       }
       global[i] = int(m.uv.size());
+      node_home.push_back({int(r), int(i)});
       m.uv.push_back(n.uv);
       m.xyz.push_back(n.xyz);
       m.node_size_mm.push_back(n.size);
@@ -1090,7 +1138,23 @@ RegionPlan default_plan(const Region& region, const MesherOptions& options) {
   return {options.mode, splitmix(region.seed ^ splitmix(options.seed)), region.target_edge_mm};
 }
 
-RegionMesher::RegionMesher(const RegionMap& map, const Surface& surface, const MesherOptions& options)
+void RegionMesher::State::mesh_all_regions() {
+  parts.resize(map->regions.size());
+  const std::size_t n = map->regions.size();
+  for (std::size_t r = 0; r < n; ++r) {
+    if (progress != nullptr) {
+      progress->advance(double(r) / double(n),
+                        fmt::format("region '{}' ({} of {})", map->regions[r].name, r + 1, n));
+    }
+    mesh_region(int(r));
+  }
+  if (progress != nullptr) progress->advance(1.0);
+}
+
+RegionMesher::RegionMesher(std::unique_ptr<State> state) : state_(std::move(state)) {}
+
+RegionMesher::RegionMesher(const RegionMap& map, const Surface& surface, const MesherOptions& options,
+                           Progress* progress)
     : state_(std::make_unique<State>()) {
   State& st = *state_;
   st.map = &map;
@@ -1117,8 +1181,9 @@ RegionMesher::RegionMesher(const RegionMap& map, const Surface& surface, const M
                                       map.regions[std::size_t(r)].name, plan.target_edge_mm));
     st.plans[std::size_t(r)] = plan;
   }
-  st.parts.resize(map.regions.size());
-  for (std::size_t r = 0; r < map.regions.size(); ++r) st.mesh_region(int(r));
+  st.progress = progress;
+  st.mesh_all_regions();
+  st.progress = nullptr;
   st.assemble();
 }
 
@@ -1138,12 +1203,12 @@ const RegionPlan& RegionMesher::plan(int region) const {
   return state_->plans[std::size_t(region)];
 }
 
-const RegionMeshReport& RegionMesher::remesh_region(int region, const RegionPlan& plan) {
+const RegionMeshReport& RegionMesher::remesh_region(int region, const RegionPlan& plan, Progress* progress) {
   State& st = *state_;
   if (region < 0 || std::size_t(region) >= st.plans.size())
     throw ArgumentError(fmt::format("no region {} to remesh (the map has {})", region, st.plans.size()));
   const Region& reg = st.map->regions[std::size_t(region)];
-  if (!is_meshed_role(reg)) {
+  if (!reg.meshed()) {
     throw ArgumentError(fmt::format("region '{}' is {}: it is not meshed", reg.name,
                                     reg.is_void ? "a void of the scan" : "a hole"));
   }
@@ -1151,10 +1216,188 @@ const RegionMeshReport& RegionMesher::remesh_region(int region, const RegionPlan
     throw ArgumentError(
         fmt::format("region '{}': edge length must be positive (got {})", reg.name, plan.target_edge_mm));
   }
+  // Kept until the region is meshed, so a cancelled remesh leaves the mesher as it was.
+  const RegionPlan old_plan = st.plans[std::size_t(region)];
+  RegionPart old_part = st.parts[std::size_t(region)];
   st.plans[std::size_t(region)] = plan;
-  st.mesh_region(region);
+  st.progress = progress;
+  try {
+    if (progress != nullptr) progress->advance(0.0, fmt::format("region '{}'", reg.name));
+    st.mesh_region(region);
+  } catch (...) {
+    st.progress = nullptr;
+    st.plans[std::size_t(region)] = old_plan;
+    st.parts[std::size_t(region)] = std::move(old_part);
+    throw;
+  }
+  st.progress = nullptr;
   st.assemble();
+  if (progress != nullptr) progress->advance(1.0, fmt::format("region '{}'", reg.name));
   return st.reports[std::size_t(region)];
+}
+
+MoveResult RegionMesher::move_node(int node, const Vec2& target_uv) {
+  State& st = *state_;
+  MoveResult r = meshing::move_node(st.mesh, *st.map, *st.surface, node, target_uv);
+  if (!r.moved) return r;
+  const auto n = std::size_t(node);
+  const auto [region, local] = st.node_home[n];
+  if (region >= 0) {
+    LocalNode& ln = st.parts[std::size_t(region)].nodes[std::size_t(local)];
+    ln.uv = r.uv;
+    ln.xyz = r.xyz;
+    return r;
+  }
+  // A boundary node: every part that holds it, and the segment's node chain as initialized.
+  st.b_uv[n] = r.uv;
+  st.b_xyz[n] = r.xyz;
+  for (RegionPart& part : st.parts) {
+    for (LocalNode& ln : part.nodes) {
+      if (ln.global == node) {
+        ln.uv = r.uv;
+        ln.xyz = r.xyz;
+      }
+    }
+  }
+  const NodeOrigin& origin = st.mesh.node_origin[n];
+  if (origin.kind == NodeOrigin::Kind::segment && origin.id >= 0 &&
+      std::size_t(origin.id) < st.chains.size()) {
+    const auto& chain = st.chains[std::size_t(origin.id)];
+    SegmentNodes& sn = st.boundary.segments[std::size_t(origin.id)];
+    for (std::size_t i = 0; i < chain.size() && i < sn.uv.size(); ++i) {
+      if (chain[i] != node) continue;
+      // SegmentNodes keep u unwrapped along the segment: the new u by whole turns nearest the old one.
+      const double period = st.map->n_angle;
+      const double u = r.uv.x() + std::round((sn.uv[i].x() - r.uv.x()) / period) * period;
+      sn.uv[i] = Vec2(u, r.uv.y());
+      sn.xyz[i] = r.xyz;
+    }
+  }
+  return r;
+}
+
+MesherSnapshot RegionMesher::snapshot() const {
+  const State& st = *state_;
+  return {st.boundary, st.mesh, st.plans, st.reports};
+}
+
+// Rebuilds each region's part from the assembled mesh: the boundary nodes its triangles use, then its new
+// nodes (origin: this region), each in mesh order, so assemble() numbers the new nodes as they are.
+void RegionMesher::State::restore_parts() {
+  const std::size_t nb = b_uv.size();
+  parts.assign(map->regions.size(), {});
+  std::vector<std::vector<int>> used(map->regions.size());
+  std::vector<int> seen(mesh.node_count(), -1);  // the last region that took a boundary node
+  for (std::size_t t = 0; t < mesh.triangles.size(); ++t) {
+    const int r = mesh.triangle_region[t];
+    for (const int g : mesh.triangles[t]) {
+      if (std::size_t(g) < nb && seen[std::size_t(g)] != r) {
+        seen[std::size_t(g)] = r;
+        used[std::size_t(r)].push_back(g);
+      }
+    }
+  }
+  for (std::size_t g = nb; g < mesh.node_count(); ++g)
+    used[std::size_t(mesh.node_origin[g].id)].push_back(int(g));
+  std::vector<std::vector<std::size_t>> triangles_of(map->regions.size());
+  for (std::size_t t = 0; t < mesh.triangles.size(); ++t) {
+    triangles_of[std::size_t(mesh.triangle_region[t])].push_back(t);
+  }
+  std::vector<int> local(mesh.node_count(), -1);
+  for (std::size_t r = 0; r < parts.size(); ++r) {
+    RegionPart& part = parts[r];
+    part.report = reports[r];
+    std::vector<int>& nodes = used[r];
+    std::sort(nodes.begin(), nodes.end());
+    nodes.erase(std::unique(nodes.begin(), nodes.end()), nodes.end());
+    for (const int g : nodes) {
+      const auto gi = std::size_t(g);
+      local[gi] = int(part.nodes.size());
+      part.nodes.push_back({mesh.uv[gi], mesh.xyz[gi], mesh.node_size_mm[gi], gi < nb ? g : -1});
+    }
+    for (const std::size_t t : triangles_of[r]) {
+      const auto& tri = mesh.triangles[t];
+      part.triangles.push_back(
+          {local[std::size_t(tri[0])], local[std::size_t(tri[1])], local[std::size_t(tri[2])]});
+    }
+    for (const int g : nodes) local[std::size_t(g)] = -1;
+  }
+}
+
+RegionMesher RegionMesher::restore(const RegionMap& map, const Surface& surface, const MesherOptions& options,
+                                   MesherSnapshot snapshot) {
+  auto st = std::make_unique<State>();
+  st->map = &map;
+  st->surface = &surface;
+  st->options = options;
+  const TriangleMesh& m = snapshot.mesh;
+  m.validate("restoring a saved mesh");
+  auto wrong = [](const std::string& what) {
+    throw ArgumentError("the saved mesh does not fit the region map: " + what);
+  };
+  const std::size_t regions = map.regions.size(), segments = map.segments.size();
+  if (m.n_angle != map.n_angle || m.n_height != map.n_height)
+    wrong(fmt::format("it is {} x {}, the map {} x {}", m.n_angle, m.n_height, map.n_angle, map.n_height));
+  if (snapshot.plans.size() != regions || snapshot.reports.size() != regions)
+    wrong(fmt::format("{} plans and {} reports for {} regions", snapshot.plans.size(),
+                      snapshot.reports.size(), regions));
+  if (m.segment_nodes.size() != segments || snapshot.boundary.segments.size() != segments ||
+      snapshot.boundary.endpoint_size_mm.size() != map.endpoints.size())
+    wrong(fmt::format("{} node chains for {} segments", m.segment_nodes.size(), segments));
+  std::size_t nb = 0;
+  while (nb < m.node_count() && m.node_origin[nb].kind != NodeOrigin::Kind::interior) ++nb;
+  for (std::size_t i = 0; i < m.node_count(); ++i) {
+    const NodeOrigin& o = m.node_origin[i];
+    const bool interior = o.kind == NodeOrigin::Kind::interior;
+    if (interior != (i >= nb)) wrong(fmt::format("node {} is out of order (boundary nodes come first)", i));
+    const std::size_t limit = interior                              ? regions
+                              : o.kind == NodeOrigin::Kind::segment ? segments
+                                                                    : map.endpoints.size();
+    if (o.id < 0 || std::size_t(o.id) >= limit) wrong(fmt::format("node {} has origin id {}", i, o.id));
+  }
+  for (std::size_t t = 0; t < m.triangles.size(); ++t) {
+    const int r = m.triangle_region[t];
+    if (r < 0 || std::size_t(r) >= regions || !map.regions[std::size_t(r)].meshed())
+      wrong(fmt::format("triangle {} is in region {}, which is not meshed", t, r));
+    for (const int g : m.triangles[t]) {
+      const NodeOrigin& o = m.node_origin[std::size_t(g)];
+      if (o.kind == NodeOrigin::Kind::interior && o.id != r)
+        wrong(fmt::format("triangle {} of region {} uses node {} of region {}", t, r, g, o.id));
+    }
+  }
+  for (std::size_t r = 0; r < regions; ++r) {
+    if (snapshot.reports[r].region != int(r))
+      wrong(fmt::format("report {} is for region {}", r, snapshot.reports[r].region));
+  }
+  for (std::size_t s = 0; s < segments; ++s) {
+    for (const int g : m.segment_nodes[s]) {
+      if (std::size_t(g) >= nb) wrong(fmt::format("segment {} runs through interior node {}", s, g));
+    }
+  }
+  st->boundary = std::move(snapshot.boundary);
+  st->b_uv.assign(m.uv.begin(), m.uv.begin() + std::ptrdiff_t(nb));
+  st->b_xyz.assign(m.xyz.begin(), m.xyz.begin() + std::ptrdiff_t(nb));
+  st->b_size.assign(m.node_size_mm.begin(), m.node_size_mm.begin() + std::ptrdiff_t(nb));
+  st->b_origin.assign(m.node_origin.begin(), m.node_origin.begin() + std::ptrdiff_t(nb));
+  st->chains = m.segment_nodes;
+  st->plans = std::move(snapshot.plans);
+  st->reports = std::move(snapshot.reports);
+  st->mesh = std::move(snapshot.mesh);
+  st->restore_parts();
+  // The node homes as assemble() numbers them: by region, then by local id.
+  st->node_home.assign(st->mesh.node_count(), {-1, -1});
+  std::size_t next = nb;
+  for (std::size_t r = 0; r < st->parts.size(); ++r) {
+    const RegionPart& part = st->parts[r];
+    if (!part.report.meshed) continue;
+    for (std::size_t i = 0; i < part.nodes.size(); ++i) {
+      if (part.nodes[i].global >= 0) continue;
+      if (next >= st->node_home.size()) wrong("more new nodes in the regions than in the mesh");
+      st->node_home[next++] = {int(r), int(i)};
+    }
+  }
+  if (next != st->node_home.size()) wrong("nodes that no meshed region's triangle uses");
+  return RegionMesher(std::move(st));
 }
 
 std::vector<std::array<Vec2, 3>> RegionMesher::region_triangles(int region) const {

@@ -36,22 +36,6 @@ std::array<double, 3> triangle_angles_deg(const Vec3& a, const Vec3& b, const Ve
 
 namespace {
 
-void check_mesh(const TriangleMesh& mesh) {
-  const std::size_t n = mesh.xyz.size();
-  if (mesh.node_size_mm.size() != n) {
-    throw ArgumentError(fmt::format("measure_quality: the mesh has {} node positions but {} node sizes", n,
-                                    mesh.node_size_mm.size()));
-  }
-  for (std::size_t t = 0; t < mesh.triangles.size(); ++t) {
-    for (const int node : mesh.triangles[t]) {
-      if (node < 0 || std::size_t(node) >= n) {
-        throw ArgumentError(
-            fmt::format("measure_quality: triangle {} uses node {}, the mesh has {} nodes", t, node, n));
-      }
-    }
-  }
-}
-
 QualitySummary summarize(const TriangleMesh& mesh, const std::vector<int>& ids) {
   QualitySummary q;
   if (ids.empty()) return q;
@@ -104,15 +88,12 @@ QualitySummary summarize(const TriangleMesh& mesh, const std::vector<int>& ids) 
 }  // namespace
 
 QualitySummary measure_quality(const TriangleMesh& mesh, int region) {
+  mesh.validate("measure_quality");
   std::vector<int> ids;
   if (region < 0) {
     ids.resize(mesh.triangles.size());
     for (std::size_t t = 0; t < ids.size(); ++t) ids[t] = int(t);
   } else {
-    if (mesh.triangle_region.size() != mesh.triangles.size()) {
-      throw ArgumentError(fmt::format("measure_quality: the mesh has {} triangles but {} triangle regions",
-                                      mesh.triangles.size(), mesh.triangle_region.size()));
-    }
     for (std::size_t t = 0; t < mesh.triangles.size(); ++t) {
       if (mesh.triangle_region[t] == region) ids.push_back(int(t));
     }
@@ -121,7 +102,7 @@ QualitySummary measure_quality(const TriangleMesh& mesh, int region) {
 }
 
 QualitySummary measure_quality(const TriangleMesh& mesh, const std::vector<int>& triangle_ids) {
-  check_mesh(mesh);
+  mesh.validate("measure_quality");
   std::vector<int> ids = triangle_ids;
   std::sort(ids.begin(), ids.end());
   ids.erase(std::unique(ids.begin(), ids.end()), ids.end());

@@ -80,7 +80,7 @@ double to_double(const FT& x) { return CGAL::to_double(x); }
 
 RegionMap decompose_regions(const LineSet& set, const ScanGrid* grid, const Surface* surface,
                             const DecomposeOptions& opt) {
-  if (grid != nullptr && (grid->n_angle() != set.n_angle || grid->n_height() != set.n_height)) {
+  if (grid != nullptr && !set.drawn_on(*grid)) {
     throw ArgumentError(fmt::format("the lines were drawn on a {} x {} grid but the scan is {} x {}",
                                     set.n_angle, set.n_height, grid->n_angle(), grid->n_height()));
   }

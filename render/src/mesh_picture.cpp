@@ -109,27 +109,7 @@ void draw_legend(Image& img, int grid_height) {
 
 Image mesh_picture(const TriangleMesh& mesh, const Image* texture, int scale) {
   if (scale < 1) throw ArgumentError(fmt::format("mesh_picture: scale {} is below 1", scale));
-  if (mesh.n_angle < 1 || mesh.n_height < 1) {
-    throw ArgumentError(
-        fmt::format("mesh_picture: the index space {} x {} is empty", mesh.n_angle, mesh.n_height));
-  }
-  const std::size_t n = mesh.uv.size();
-  if (mesh.xyz.size() != n) {
-    throw ArgumentError(fmt::format("mesh_picture: the mesh has {} node parameters but {} node positions", n,
-                                    mesh.xyz.size()));
-  }
-  auto check_node = [&](int node) {
-    if (node < 0 || std::size_t(node) >= n) {
-      throw ArgumentError(fmt::format("mesh_picture: node {} does not exist, the mesh has {}", node, n));
-    }
-  };
-  for (const auto& tri : mesh.triangles) {
-    for (const int node : tri) check_node(node);
-  }
-  for (const auto& e : mesh.edges) {
-    check_node(e.a);
-    check_node(e.b);
-  }
+  mesh.validate("mesh_picture");
 
   const int w = mesh.n_angle * scale, h = mesh.n_height * scale;
   const bool legend = w >= kLegendMinWidth;

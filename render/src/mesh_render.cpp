@@ -50,14 +50,7 @@ Image render_mesh(const TriangleMesh& mesh, const RenderView& view) {
     throw ArgumentError(
         fmt::format("render_mesh: image size {} x {} is outside 1..{}", view.width, view.height, kMaxSize));
   }
-  for (std::size_t t = 0; t < mesh.triangles.size(); ++t) {
-    for (const int n : mesh.triangles[t]) {
-      if (n < 0 || std::size_t(n) >= mesh.xyz.size()) {
-        throw ArgumentError(fmt::format("render_mesh: triangle {} uses node {}, the mesh has {} nodes", t, n,
-                                        mesh.xyz.size()));
-      }
-    }
-  }
+  mesh.validate("render_mesh");
   // Camera frame: `to_camera` from the mesh towards the camera, `right` horizontal, `up` completing it.
   const double ce = std::cos(view.elevation_rad), se = std::sin(view.elevation_rad);
   const Vec3 to_camera(ce * std::cos(view.azimuth_rad), ce * std::sin(view.azimuth_rad), se);

@@ -207,6 +207,8 @@ TEST(MesherTiny, CollapsedRegionSaysWhyAndNamesIt) {
   const RegionMesher m(c.map, *c.surface, front_only());
   const auto& rep = m.reports()[std::size_t(c.region("sliver"))];
   EXPECT_FALSE(rep.meshed);
+  EXPECT_EQ(rep.failure_code, MeshFailure::boundary_collapses);
+  EXPECT_STREQ(to_string(rep.failure_code), "boundary_collapses");
   EXPECT_EQ(rep.failure,
             fmt::format("region 'sliver' (id {}): its boundary collapses at this edge length (two "
                         "of its segments get the same nodes); give it a smaller edge length",
@@ -693,6 +695,163 @@ TEST(MesherRefinement, TheHeadsRegionsHoldTheirBoundsOrSayWhy) {
   const auto approx = approximation_error_by_region(m.mesh(), h.surface, 1.0);
   EXPECT_LT(approx.total.mesh_to_surface_rms_mm, approx_plain.total.mesh_to_surface_rms_mm);
   EXPECT_GT(m.mesh().triangle_count(), plain.mesh().triangle_count());
+}
+
+// ---------------------------------------------------------------------------------------------------------
+// The mesher as a project keeps it: saved and restored, edited, cancelled.
+
+void expect_same_mesh(const TriangleMesh& a, const TriangleMesh& b) {
+  EXPECT_EQ(a.uv, b.uv);
+  EXPECT_EQ(a.xyz, b.xyz);
+  EXPECT_EQ(a.node_size_mm, b.node_size_mm);
+  EXPECT_EQ(a.triangles, b.triangles);
+  EXPECT_EQ(a.triangle_region, b.triangle_region);
+  EXPECT_EQ(a.segment_nodes, b.segment_nodes);
+  EXPECT_EQ(a.segment_line, b.segment_line);
+  ASSERT_EQ(a.edges.size(), b.edges.size());
+  for (std::size_t e = 0; e < a.edges.size(); ++e) {
+    EXPECT_TRUE(a.edges[e].a == b.edges[e].a && a.edges[e].b == b.edges[e].b &&
+                a.edges[e].segment == b.edges[e].segment && a.edges[e].line == b.edges[e].line)
+        << "edge " << e;
+  }
+  for (std::size_t n = 0; n < a.node_origin.size() && n < b.node_origin.size(); ++n) {
+    EXPECT_TRUE(a.node_origin[n].kind == b.node_origin[n].kind && a.node_origin[n].id == b.node_origin[n].id)
+        << "node " << n;
+  }
+}
+
+MesherOptions quick() {
+  MesherOptions o;
+  o.refine_to_error_bound = false;
+  return o;
+}
+
+TEST(MesherState, ARestoredMesherIsTheSavedOneAndRemeshesAsItWould) {
+  const Head& h = head();
+  RegionMesher original(h.map, h.surface, quick());
+  RegionMesher restored = RegionMesher::restore(h.map, h.surface, quick(), original.snapshot());
+  expect_same_mesh(restored.mesh(), original.mesh());
+  ASSERT_EQ(restored.reports().size(), original.reports().size());
+  for (std::size_t r = 0; r < original.reports().size(); ++r) {
+    EXPECT_EQ(restored.reports()[r].triangles, original.reports()[r].triangles);
+    EXPECT_EQ(restored.plan(int(r)).seed, original.plan(int(r)).seed);
+  }
+  // Remeshing a region of each gives the same mesh: the restored parts are the meshed ones.
+  const int chin = h.region("chin");
+  RegionPlan plan = original.plan(chin);
+  plan.seed += 5;
+  original.remesh_region(chin, plan);
+  restored.remesh_region(chin, plan);
+  expect_same_mesh(restored.mesh(), original.mesh());
+}
+
+TEST(MesherState, AMovedNodeStaysMovedWhenAnotherRegionIsRemeshed) {
+  const Head& h = head();
+  RegionMesher m(h.map, h.surface, quick());
+  const int forehead = h.region("forehead"), chin = h.region("chin");
+  int interior = -1, on_chin = -1;
+  for (std::size_t i = 0; i < m.mesh().node_count(); ++i) {
+    const NodeOrigin& o = m.mesh().node_origin[i];
+    if (interior < 0 && o.kind == NodeOrigin::Kind::interior && o.id == forehead) interior = int(i);
+    if (on_chin < 0 && o.kind == NodeOrigin::Kind::segment) {
+      const Segment& seg = h.map.segments[std::size_t(o.id)];
+      if (seg.left_region == chin || seg.right_region == chin) on_chin = int(i);
+    }
+  }
+  ASSERT_GE(interior, 0);
+  ASSERT_GE(on_chin, 0);
+  const MoveResult moved = m.move_node(interior, m.mesh().uv[std::size_t(interior)] + Vec2(0.3, -0.2));
+  ASSERT_TRUE(moved.moved) << moved.reason;
+  EXPECT_EQ(m.mesh().uv[std::size_t(interior)], moved.uv);
+  const auto forehead_after_move = m.region_triangles(forehead);
+  // A chin boundary node slid along its segment: the chin remeshed next is built on it.
+  const Vec2 from = m.mesh().uv[std::size_t(on_chin)];
+  MoveResult slid;
+  for (const Vec2& d : {Vec2(0.15, 0.1), Vec2(-0.15, -0.1), Vec2(0.1, -0.15), Vec2(-0.1, 0.15)}) {
+    slid = m.move_node(on_chin, from + d);
+    if (slid.moved) break;
+  }
+  ASSERT_TRUE(slid.moved) << slid.reason;
+  RegionPlan plan = m.plan(chin);
+  plan.seed += 1;
+  m.remesh_region(chin, plan);
+  EXPECT_EQ(m.region_triangles(forehead), forehead_after_move);
+  EXPECT_EQ(m.mesh().uv[std::size_t(on_chin)], slid.uv);
+  bool chin_uses_it = false;
+  for (std::size_t t = 0; t < m.mesh().triangles.size(); ++t) {
+    if (m.mesh().triangle_region[t] != chin) continue;
+    for (const int n : m.mesh().triangles[t]) chin_uses_it = chin_uses_it || n == on_chin;
+  }
+  EXPECT_TRUE(chin_uses_it);
+  EXPECT_TRUE(mesh_problems(m.mesh(), h.map, h.surface, {}, false).empty());
+  // And the moves survive a save and restore.
+  const RegionMesher restored = RegionMesher::restore(h.map, h.surface, quick(), m.snapshot());
+  expect_same_mesh(restored.mesh(), m.mesh());
+}
+
+TEST(MesherState, CancellingStopsTheMesherAndLeavesARemeshUndone) {
+  const Head& h = head();
+  int regions_seen = 0;
+  Progress progress([&](const ProgressState& s) {
+    if (!s.stages.empty() && !s.stages.back().detail.empty()) ++regions_seen;
+  });
+  int calls = 0;
+  Progress* cancelling_ptr = nullptr;
+  Progress cancelling([&](const ProgressState&) {
+    if (++calls == 4) cancelling_ptr->cancel();  // a few regions in: the next check stops it
+  });
+  cancelling_ptr = &cancelling;
+  {
+    const auto stage = cancelling.stage("mesh", 1, 1);
+    EXPECT_THROW(RegionMesher(h.map, h.surface, quick(), &cancelling), Cancelled);
+  }
+  EXPECT_EQ(calls, 4);
+  // Reported region by region.
+  {
+    const auto stage = progress.stage("mesh", 1, 1);
+    RegionMesher m(h.map, h.surface, quick(), &progress);
+    EXPECT_EQ(regions_seen, int(h.map.regions.size()));  // one report naming each region
+    const TriangleMesh before = m.mesh();
+    const int chin = h.region("chin");
+    const auto chin_before = m.region_triangles(chin);
+    RegionPlan plan = m.plan(chin);
+    plan.seed += 3;
+    Progress stop;
+    stop.cancel();
+    EXPECT_THROW(m.remesh_region(chin, plan, &stop), Cancelled);
+    expect_same_mesh(m.mesh(), before);
+    EXPECT_EQ(m.region_triangles(chin), chin_before);
+    EXPECT_EQ(m.plan(chin).seed, plan.seed - 3);
+  }
+}
+
+TEST(MesherState, ASnapshotOfOtherLinesIsRefusedSayingWhat) {
+  const Head& h = head();
+  const RegionMesher m(h.map, h.surface, quick());
+  MesherSnapshot fewer = m.snapshot();
+  fewer.plans.pop_back();
+  try {
+    (void)RegionMesher::restore(h.map, h.surface, quick(), fewer);
+    FAIL() << "restored a snapshot with a plan missing";
+  } catch (const ArgumentError& e) {
+    EXPECT_NE(std::string(e.what()).find("plans and"), std::string::npos) << e.what();
+  }
+  MesherSnapshot crossed = m.snapshot();
+  // A forehead triangle made to use a chin node.
+  const int forehead = h.region("forehead"), chin = h.region("chin");
+  int chin_node = -1;
+  for (std::size_t i = 0; i < crossed.mesh.node_count() && chin_node < 0; ++i) {
+    const NodeOrigin& o = crossed.mesh.node_origin[i];
+    if (o.kind == NodeOrigin::Kind::interior && o.id == chin) chin_node = int(i);
+  }
+  ASSERT_GE(chin_node, 0);
+  for (std::size_t t = 0; t < crossed.mesh.triangles.size(); ++t) {
+    if (crossed.mesh.triangle_region[t] == forehead) {
+      crossed.mesh.triangles[t][0] = chin_node;
+      break;
+    }
+  }
+  EXPECT_THROW((void)RegionMesher::restore(h.map, h.surface, quick(), crossed), ArgumentError);
 }
 
 }  // namespace

@@ -77,8 +77,17 @@ struct LineSet {
   RegionDefaults defaults;
 
   const AnimationLine* find(std::string_view id) const noexcept;
+  /// Whether the lines were drawn on a grid of `grid`'s size (their coordinates refer to it).
+  bool drawn_on(const ScanGrid& grid) const noexcept {
+    return n_angle == grid.n_angle() && n_height == grid.n_height();
+  }
   friend bool operator==(const LineSet&, const LineSet&) = default;
 };
+
+/// Throws FileError naming `lines_file` when `lines` were not drawn on a grid of `grid`'s size (the scan
+/// `scan_file`): "drawn on a W x H grid, but SCAN is w x h".
+void require_drawn_on(const LineSet& lines, const ScanGrid& grid, const std::filesystem::path& lines_file,
+                      const std::filesystem::path& scan_file);
 
 /// Parses a line set from JSON text. `source` names the input in errors (a path or "<stdin>").
 /// Throws FileError naming the source, the JSON location (e.g. "lines[3].points[7]") and the problem for

@@ -3,6 +3,7 @@
 // surface, with the region of every triangle and the animation line of every edge kept.
 #include <array>
 #include <cstdint>
+#include <string_view>
 #include <vector>
 
 #include "scanmesh/grid/scan_grid.hpp"
@@ -46,6 +47,12 @@ struct TriangleMesh {
   std::size_t triangle_count() const noexcept { return triangles.size(); }
   /// u of node `n` shifted by whole turns to lie nearest `ref_u` (for a triangle across the seam).
   Vec2 uv_near(int n, double ref_u) const noexcept;
+  /// Checks that the mesh is consistent: a non-empty index space (n_angle >= 1, n_height >= 2) unless the
+  /// mesh is empty, one entry
+  /// per node in uv, xyz, node_size_mm and node_origin, one region per triangle, and every node id in
+  /// triangles, edges and segment chains in range. Throws ArgumentError "<caller>: <what is wrong>". Every
+  /// function that takes a mesh from outside the mesher checks it so.
+  void validate(std::string_view caller) const;
   /// Rebuilds `edges` from the triangles and the segment chains (an edge lies on a segment when its nodes
   /// are consecutive on that segment's chain).
   void rebuild_edges();

@@ -9,10 +9,12 @@
 #include <string>
 #include <vector>
 
+#include "scanmesh/base/progress.hpp"
 #include "scanmesh/grid/surface.hpp"
 #include "scanmesh/meshing/boundary.hpp"
 #include "scanmesh/meshing/construction.hpp"
 #include "scanmesh/meshing/mesh.hpp"
+#include "scanmesh/meshing/mesh_edit.hpp"
 #include "scanmesh/meshing/regions.hpp"
 
 namespace scanmesh::meshing {
@@ -65,14 +67,32 @@ struct MesherOptions {
   std::map<int, RegionPlan> plans;
 };
 
+/// Why a region to be meshed was not (RegionMeshReport::failure_code), so a front-end can act on the kind.
+enum class MeshFailure {
+  none,                     ///< meshed, or not to be meshed (a hole, a void)
+  boundary_without_nodes,   ///< a segment of its boundary got no nodes
+  no_boundary,              ///< it has no boundary to start a front from
+  boundary_collapses,       ///< two of its segments got the same nodes: the region is thinner than its edges
+  nodes_coincide,           ///< two boundary nodes lie on the same point of index space
+  boundary_crosses_itself,  ///< two boundary chords intersect
+  boundary_edge_lost,       ///< a boundary node lies on another boundary edge
+  boundary_edge_repeated,   ///< its boundary uses one edge twice in one direction
+  boundary_open,            ///< its boundary does not close around an area
+  step_limit,               ///< the front did not close within its step budget
+  internal,                 ///< the front reached a state it should never reach (a bug)
+};
+/// A stable name for scripts: "boundary_collapses", ..., "none".
+const char* to_string(MeshFailure failure) noexcept;
+
 /// What happened in one region.
 struct RegionMeshReport {
   int region = -1;
   std::string name;
   RegionPlan plan;
-  bool meshed = false;    ///< false for holes, voids, and regions that failed
-  std::string failure;    ///< why a region to be meshed was not, naming it; empty when it was
-  std::size_t nodes = 0;  ///< interior nodes placed by the front
+  bool meshed = false;  ///< false for holes, voids, and regions that failed
+  std::string failure;  ///< why a region to be meshed was not, naming it; empty when it was
+  MeshFailure failure_code = MeshFailure::none;  ///< the kind of failure; none when `failure` is empty
+  std::size_t nodes = 0;                         ///< interior nodes placed by the front
   std::size_t triangles = 0;
   std::size_t steps = 0;             ///< front steps (one triangle each)
   std::size_t chose_r = 0;           ///< triangles on a new node R
@@ -111,13 +131,34 @@ bool figure5_prefers_s(const Vec3& a, const Vec3& b, const Vec3& r, const Vec3& 
 /// options' seed, the region's target edge length.
 RegionPlan default_plan(const Region& region, const MesherOptions& options);
 
+/// Everything a RegionMesher keeps between calls, as plain data: what a saved mesh holds so that it reloads
+/// as it was (export/mesh_state.hpp) without meshing again.
+struct MesherSnapshot {
+  BoundaryNodes boundary;                 ///< as initialized, with node moves applied
+  TriangleMesh mesh;                      ///< the whole mesh, boundary nodes first
+  std::vector<RegionPlan> plans;          ///< per region id
+  std::vector<RegionMeshReport> reports;  ///< per region id
+};
+
 /// Meshes every meshed region of `map` on `surface`; both are borrowed and must outlive the mesher.
 /// Keeps each region's part so one region can be remeshed, and nodes moved, afterwards.
+///
+/// Not thread-safe: one thread at a time may call it (the const members may be called concurrently with
+/// each other). A `progress` passed to a call is borrowed for that call: it is told each region as it is
+/// meshed, and a cancel() there makes the call throw Cancelled at its next check, leaving the mesher as it
+/// was before the call (a constructor then throws, so no mesher exists).
 class RegionMesher {
  public:
   /// Initializes the boundary and meshes every region. Throws ArgumentError where the boundary cannot be
-  /// placed (a segment through a void); a region that cannot be meshed is reported, not thrown.
-  RegionMesher(const RegionMap& map, const Surface& surface, const MesherOptions& options = {});
+  /// placed (a segment through a void); a region that cannot be meshed is reported, not thrown. Throws
+  /// Cancelled when `progress` is cancelled.
+  RegionMesher(const RegionMap& map, const Surface& surface, const MesherOptions& options = {},
+               Progress* progress = nullptr);
+  /// A mesher as `snapshot` left it, on the `map` and `surface` it was made on, without meshing anything.
+  /// Throws ArgumentError naming what does not fit (counts of regions or segments, node ids, node origins,
+  /// a triangle using another region's nodes): the snapshot belongs to other lines or is damaged.
+  static RegionMesher restore(const RegionMap& map, const Surface& surface, const MesherOptions& options,
+                              MesherSnapshot snapshot);
   ~RegionMesher();
   RegionMesher(RegionMesher&&) noexcept;
   RegionMesher& operator=(RegionMesher&&) noexcept;
@@ -128,11 +169,19 @@ class RegionMesher {
   const RegionMap& map() const noexcept;
   const Surface& surface() const noexcept;
   const BoundaryNodes& boundary() const noexcept;
+  /// The state to save, such that restore() gives this mesher back.
+  MesherSnapshot snapshot() const;
 
   /// Meshes one region again with another plan; every other region's nodes and triangles stay
   /// bit-identical (node ids after the region's own may shift). Throws ArgumentError for a region that is
-  /// not meshed (a hole, a void) or a non-positive edge length.
-  const RegionMeshReport& remesh_region(int region, const RegionPlan& plan);
+  /// not meshed (a hole, a void) or a non-positive edge length, Cancelled (the mesher unchanged) when
+  /// `progress` is cancelled.
+  const RegionMeshReport& remesh_region(int region, const RegionPlan& plan, Progress* progress = nullptr);
+
+  /// Moves one node as meshing::move_node does (mesh_edit.hpp: interior nodes on the surface, segment nodes
+  /// along their segment, endpoints never) and keeps the move: a later remesh of a region builds on the
+  /// moved node. Throws ArgumentError for a node id out of range.
+  MoveResult move_node(int node, const Vec2& target_uv);
 
   /// The mesh's triangles of one region, as node-coordinate triples: what stays identical on remeshing
   /// a neighbour.
@@ -140,6 +189,7 @@ class RegionMesher {
 
  private:
   struct State;
+  explicit RegionMesher(std::unique_ptr<State> state);
   std::unique_ptr<State> state_;
 };
 

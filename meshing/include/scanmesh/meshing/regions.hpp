@@ -79,6 +79,11 @@ struct Region {
   double area_mm2 = 0.0;            ///< surface area over the region's valid cells (0 without a surface)
   double boundary_length_mm = 0.0;  ///< sum of its boundary segments' lengths
   std::size_t cells = 0;            ///< grid cells whose sample point lies in the region
+
+  /// Whether the mesher meshes it: neither a void of the scan nor a hole.
+  bool meshed() const noexcept { return !is_void && role != RegionRole::hole; }
+  /// "void" for a void of the scan, else its role's name ("mesh", "hole", "interface").
+  const char* role_name() const noexcept { return is_void ? "void" : to_string(role); }
 };
 
 /// A problem found in the line set, with what it concerns.
