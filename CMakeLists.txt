@@ -34,6 +34,7 @@ add_subdirectory(protocol)
 add_subdirectory(drivers)
 add_subdirectory(sim)
 add_subdirectory(acquisition)
+add_subdirectory(app)
 add_subdirectory(ui)
 
 if(SCANMESH_BUILD_TESTS)

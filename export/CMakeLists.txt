@@ -6,6 +6,7 @@ find_package(TinyGLTF REQUIRED)
 scanmesh_library(scanmesh_export
   SOURCES
     src/mesh_io.cpp
-    src/mesh_job.cpp
+    src/mesh_document.cpp
+    src/mesh_state.cpp
   PUBLIC_DEPS scanmesh_meshing scanmesh_base
   PRIVATE_DEPS TinyGLTF::TinyGLTF fmt::fmt nlohmann_json::nlohmann_json)

@@ -13,6 +13,7 @@ scanmesh_library(scanmesh_meshing
     src/mesher.cpp
     src/quality.cpp
     src/hausdorff.cpp
+    src/mesh_measures.cpp
     src/mesh_edit.cpp
   PUBLIC_DEPS scanmesh_grid
   PRIVATE_DEPS CGAL::CGAL fmt::fmt)

@@ -67,7 +67,7 @@ scanmesh_test(export_tests
   SOURCES
     export/mesh_io_test.cpp
     export/mesh_export_test.cpp
-    export/mesh_job_test.cpp
+    export/mesh_document_test.cpp
   DEPS scanmesh_export scanmesh_render scanmesh_sim TinyGLTF::TinyGLTF fmt::fmt)
 
 # The protocol definitions against docs/protocol.md.

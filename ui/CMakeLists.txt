@@ -1,7 +1,10 @@
-# scanmesh_ui: the `scanmesh` command line (and, later, the web server). No algorithms live here.
+# scanmesh_ui: the `scanmesh` command line (and, later, the web server). A verb parses its options, calls
+# one operation of app/ and prints the result: no operation logic lives here.
 scanmesh_library(scanmesh_ui
   SOURCES
     src/cli.cpp
+    src/progress_view.cpp
+    src/print.cpp
     src/grid_commands.cpp
     src/sim_commands.cpp
     src/region_commands.cpp
@@ -10,8 +13,8 @@ scanmesh_library(scanmesh_ui
     src/report_command.cpp
     src/demo_command.cpp
     src/device_commands.cpp
-  PUBLIC_DEPS scanmesh_export scanmesh_render scanmesh_meshing scanmesh_sim scanmesh_grid
-  PRIVATE_DEPS scanmesh_drivers CLI11::CLI11 nlohmann_json::nlohmann_json fmt::fmt)
+  PUBLIC_DEPS scanmesh_app
+  PRIVATE_DEPS CLI11::CLI11 nlohmann_json::nlohmann_json fmt::fmt)
 
 add_executable(scanmesh src/main.cpp)
 target_link_libraries(scanmesh PRIVATE scanmesh_ui)

@@ -8,8 +8,8 @@ namespace scanmesh {
 Progress::Scope::~Scope() {
   if (progress_ == nullptr) return;
   const std::lock_guard lock(progress_->mutex_);
+  // The running stage is the parent again; observers hear of it at its next advance or child stage.
   if (!progress_->state_.stages.empty()) progress_->state_.stages.pop_back();
-  if (!progress_->state_.stages.empty()) progress_->notify_locked();
 }
 
 Progress::Scope Progress::stage(std::string_view name, int index, int count) {

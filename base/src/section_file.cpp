@@ -12,7 +12,11 @@
 namespace scanmesh {
 
 std::uint32_t crc32_of(std::span<const std::uint8_t> bytes) {
-  uLong crc = crc32(0L, Z_NULL, 0);
+  return crc32_continue(std::uint32_t(crc32(0L, Z_NULL, 0)), bytes);
+}
+
+std::uint32_t crc32_continue(std::uint32_t start, std::span<const std::uint8_t> bytes) {
+  uLong crc = start;
   const std::uint8_t* data = bytes.data();
   std::size_t n = bytes.size();
   while (n > 0) {  // zlib takes uInt lengths

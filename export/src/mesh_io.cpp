@@ -70,11 +70,22 @@ std::vector<int> regions_with_triangles(const TriangleMesh& mesh) {
 
 }  // namespace
 
-void write_obj(const std::filesystem::path& path, const TriangleMesh& mesh,
-               const std::vector<std::string>& region_names, const std::string& texture_file) {
-  mesh.validate("write_obj");
+std::string mtl_text(const std::string& texture_file) {
   if (texture_file.find_first_of("\n\r") != std::string::npos) {
     throw ArgumentError("write_obj: the texture file name holds a line break");
+  }
+  return fmt::format(
+      "# scanmesh material: the scan's texture\nnewmtl {}\nKa 0 0 0\nKd 1 1 1\nKs 0 0 0\nd 1\nillum "
+      "1\nmap_Kd "
+      "{}\n",
+      kObjMaterial, texture_file);
+}
+
+std::string obj_text(const TriangleMesh& mesh, const std::vector<std::string>& region_names,
+                     const std::string& material_file) {
+  mesh.validate("write_obj");
+  if (material_file.find_first_of("\n\r") != std::string::npos) {
+    throw ArgumentError("write_obj: the material file name holds a line break");
   }
   const std::size_t n = mesh.node_count();
   const double turn = mesh.n_angle, top = mesh.n_height - 1;
@@ -100,16 +111,7 @@ void write_obj(const std::filesystem::path& path, const TriangleMesh& mesh,
     fmt::format_to(put, "# vt {}..{} repeat seam nodes one turn up for the triangles across the seam.\n",
                    n + 1, n + shifted_order.size());
   }
-  std::filesystem::path mtl = path;
-  mtl.replace_extension(".mtl");
-  if (!texture_file.empty()) {
-    // The material first, so an OBJ that names it never exists without it.
-    atomic_write_file(mtl,
-                      fmt::format("# scanmesh material: the scan's texture\nnewmtl {}\nKa 0 0 0\nKd 1 1 1\n"
-                                  "Ks 0 0 0\nd 1\nillum 1\nmap_Kd {}\n",
-                                  kObjMaterial, texture_file));
-    fmt::format_to(put, "mtllib {}\n", mtl.filename().string());
-  }
+  if (!material_file.empty()) fmt::format_to(put, "mtllib {}\n", material_file);
   for (const Vec3& p : mesh.xyz) fmt::format_to(put, "v {} {} {}\n", p.x(), p.y(), p.z());
   for (const Vec2& p : mesh.uv) fmt::format_to(put, "vt {} {}\n", p.x() / turn, p.y() / top);
   for (const int node : shifted_order) {
@@ -129,7 +131,7 @@ void write_obj(const std::filesystem::path& path, const TriangleMesh& mesh,
   int group = 0;
   for (const int t : order) {
     const int region = mesh.triangle_region[std::size_t(t)];
-    if (first && !texture_file.empty()) fmt::format_to(put, "usemtl {}\n", kObjMaterial);
+    if (first && !material_file.empty()) fmt::format_to(put, "usemtl {}\n", kObjMaterial);
     if (first || region != group) {
       fmt::format_to(put, "g {}\n", group_name(region, region_names));
       group = region;
@@ -141,11 +143,20 @@ void write_obj(const std::filesystem::path& path, const TriangleMesh& mesh,
     for (std::size_t k = 0; k < 3; ++k) fmt::format_to(put, " {}/{}", tri[k] + 1, vt[k] + 1);
     fmt::format_to(put, "\n");
   }
-  atomic_write_file(path, std::string_view(out.data(), out.size()));
+  return {out.data(), out.size()};
 }
 
-void write_ply(const std::filesystem::path& path, const TriangleMesh& mesh,
-               const std::vector<std::string>& region_names) {
+void write_obj(const std::filesystem::path& path, const TriangleMesh& mesh,
+               const std::vector<std::string>& region_names, const std::string& texture_file) {
+  std::filesystem::path mtl = path;
+  mtl.replace_extension(".mtl");
+  const std::string text = obj_text(mesh, region_names, texture_file.empty() ? "" : mtl.filename().string());
+  // The material first, so an OBJ that names it never exists without it.
+  if (!texture_file.empty()) atomic_write_file(mtl, mtl_text(texture_file));
+  atomic_write_file(path, text);
+}
+
+std::vector<std::uint8_t> ply_bytes(const TriangleMesh& mesh, const std::vector<std::string>& region_names) {
   mesh.validate("write_ply");
   const std::size_t n = mesh.node_count();
   const double turn = mesh.n_angle, top = mesh.n_height - 1;
@@ -200,7 +211,12 @@ void write_ply(const std::filesystem::path& path, const TriangleMesh& mesh,
       out.i32(line);
     }
   }
-  atomic_write_file(path, out.bytes);
+  return std::move(out.bytes);
+}
+
+void write_ply(const std::filesystem::path& path, const TriangleMesh& mesh,
+               const std::vector<std::string>& region_names) {
+  atomic_write_file(path, ply_bytes(mesh, region_names));
 }
 
 namespace {
@@ -275,13 +291,9 @@ std::vector<Vec3> node_normals(const TriangleMesh& mesh) {
 
 }  // namespace
 
-void write_glb(const std::filesystem::path& path, const TriangleMesh& mesh,
-               const std::vector<std::string>& region_names, const Image* texture,
-               const std::vector<std::string>& line_ids) {
+std::string glb_bytes(const TriangleMesh& mesh, const std::vector<std::string>& region_names,
+                      std::span<const std::uint8_t> texture_png, const std::vector<std::string>& line_ids) {
   mesh.validate("write_glb");
-  if (texture != nullptr && (texture->width <= 0 || texture->height <= 0)) {
-    throw ArgumentError(fmt::format("write_glb: the texture is {} x {}", texture->width, texture->height));
-  }
   const double turn = mesh.n_angle, top = mesh.n_height - 1;
   const SeamCopies seam = seam_copies(mesh);
   const std::vector<Vec3> normals = node_normals(mesh);
@@ -296,11 +308,10 @@ void write_glb(const std::filesystem::path& path, const TriangleMesh& mesh,
   material.pbrMetallicRoughness.metallicFactor = 0.0;
   material.pbrMetallicRoughness.roughnessFactor = 1.0;
   material.doubleSided = false;
-  if (texture != nullptr) {
-    const std::vector<std::uint8_t> png = encode_png_bytes(*texture);
+  if (!texture_png.empty()) {
     tinygltf::Image image;  // no name and no uri: tinygltf then writes it as a buffer view, untouched
     image.mimeType = "image/png";
-    image.bufferView = b.view(png.data(), png.size(), 0);
+    image.bufferView = b.view(texture_png.data(), texture_png.size(), 0);
     model.bufferViews.back().target = 0;
     model.images.push_back(image);
     tinygltf::Sampler sampler;
@@ -401,9 +412,20 @@ void write_glb(const std::filesystem::path& path, const TriangleMesh& mesh,
   std::ostringstream stream;
   tinygltf::TinyGLTF writer;
   if (!writer.WriteGltfSceneToStream(&model, stream, false, true)) {
-    throw FileError(path, "tinygltf could not serialise the model");
+    throw Error("write_glb: tinygltf could not serialise the model");
   }
-  atomic_write_file(path, stream.str());
+  return std::move(stream).str();
+}
+
+void write_glb(const std::filesystem::path& path, const TriangleMesh& mesh,
+               const std::vector<std::string>& region_names, const Image* texture,
+               const std::vector<std::string>& line_ids) {
+  if (texture != nullptr && (texture->width <= 0 || texture->height <= 0)) {
+    throw ArgumentError(fmt::format("write_glb: the texture is {} x {}", texture->width, texture->height));
+  }
+  const std::vector<std::uint8_t> png =
+      texture != nullptr ? encode_png_bytes(*texture) : std::vector<std::uint8_t>{};
+  atomic_write_file(path, glb_bytes(mesh, region_names, png, line_ids));
 }
 
 }  // namespace scanmesh::formats

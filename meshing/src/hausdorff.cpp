@@ -40,6 +40,8 @@ struct ErrorAccumulator {
     e.surface_to_mesh_rms_mm = to_mesh.rms();
     e.hausdorff_mm = std::max(e.mesh_to_surface_max_mm, e.surface_to_mesh_max_mm);
     e.samples = to_surface.n + to_mesh.n;
+    e.mesh_to_surface_samples = to_surface.n;
+    e.surface_to_mesh_samples = to_mesh.n;
     e.spacing_mm = spacing;
     return e;
   }
@@ -127,25 +129,27 @@ std::optional<double> distance_to_surface(const Surface& surface, const Vec3& p)
   return best;
 }
 
+std::size_t sample_count(const TriangleMesh& mesh, int region, double spacing) {
+  std::size_t total = 0;
+  for (std::size_t t = 0; t < mesh.triangles.size(); ++t) {
+    if (region >= 0 && mesh.triangle_region[t] != region) continue;
+    const auto& tri = mesh.triangles[t];
+    const std::array<Vec3, 3> p{mesh.xyz[std::size_t(tri[0])], mesh.xyz[std::size_t(tri[1])],
+                                mesh.xyz[std::size_t(tri[2])]};
+    total += 2 * samples_of(subdivisions(p, spacing));
+  }
+  return total;
+}
+
+// Samples the triangles `ids` of the mesh at `spacing` and hands each distance to sink(t, to_surface, d).
 template <class Sink>
-double sample_mesh(const TriangleMesh& mesh, const Surface& surface, int region, double spacing_mm,
-                   Sink&& sink) {
+void sample_triangles(const TriangleMesh& mesh, const Surface& surface, const std::vector<std::size_t>& ids,
+                      double spacing, Sink&& sink, Progress* progress) {
   auto corners = [&](std::size_t t) {
     const auto& tri = mesh.triangles[t];
     return std::array<Vec3, 3>{mesh.xyz[std::size_t(tri[0])], mesh.xyz[std::size_t(tri[1])],
                                mesh.xyz[std::size_t(tri[2])]};
   };
-  auto selected = [&](std::size_t t) { return region < 0 || mesh.triangle_region[t] == region; };
-  // Widen the spacing until the sample count (two directions) fits the cap.
-  double spacing = spacing_mm;
-  for (int attempt = 0; attempt < 20; ++attempt) {
-    std::size_t total = 0;
-    for (std::size_t t = 0; t < mesh.triangles.size(); ++t) {
-      if (selected(t)) total += 2 * samples_of(subdivisions(corners(t), spacing));
-    }
-    if (total <= kMaxApproximationSamples) break;
-    spacing *= std::sqrt(double(total) / double(kMaxApproximationSamples)) * 1.05;
-  }
   // Triangles at each node: a surface point of one (u, v) triangle may lie over a neighbour in 3D (the
   // map from (u, v) to the surface is not affine), so it is measured against the covering triangle's ring.
   std::vector<std::vector<int>> node_triangles(mesh.xyz.size());
@@ -153,8 +157,9 @@ double sample_mesh(const TriangleMesh& mesh, const Surface& surface, int region,
     for (const int n : mesh.triangles[t]) node_triangles[std::size_t(n)].push_back(int(t));
   }
   std::vector<std::array<Vec3, 3>> ring;
-  for (std::size_t t = 0; t < mesh.triangles.size(); ++t) {
-    if (!selected(t)) continue;
+  for (std::size_t i = 0; i < ids.size(); ++i) {
+    if (progress != nullptr && (i & 1023U) == 0) progress->advance(double(i) / double(ids.size()));
+    const std::size_t t = ids[i];
     const auto p = corners(t);
     if (!p[0].allFinite() || !p[1].allFinite() || !p[2].allFinite()) continue;
     const auto& tri = mesh.triangles[t];
@@ -180,7 +185,42 @@ double sample_mesh(const TriangleMesh& mesh, const Surface& surface, int region,
       }
     });
   }
+}
+
+// The spacing the cap allows for `region` (-1: all): `spacing_mm`, widened until the samples fit.
+double capped_spacing(const TriangleMesh& mesh, int region, double spacing_mm) {
+  double spacing = spacing_mm;
+  for (int attempt = 0; attempt < 20; ++attempt) {
+    const std::size_t total = sample_count(mesh, region, spacing);
+    if (total <= kMaxApproximationSamples) break;
+    spacing *= std::sqrt(double(total) / double(kMaxApproximationSamples)) * 1.05;
+  }
   return spacing;
+}
+
+template <class Sink>
+double sample_mesh(const TriangleMesh& mesh, const Surface& surface, int region, double spacing_mm,
+                   Sink&& sink, Progress* progress = nullptr) {
+  const double spacing = capped_spacing(mesh, region, spacing_mm);
+  std::vector<std::size_t> ids;
+  ids.reserve(mesh.triangles.size());
+  for (std::size_t t = 0; t < mesh.triangles.size(); ++t) {
+    if (region < 0 || mesh.triangle_region[t] == region) ids.push_back(t);
+  }
+  sample_triangles(mesh, surface, ids, spacing, sink, progress);
+  return spacing;
+}
+
+void add_to(TriangleError& e, bool to_surface, double d) {
+  if (to_surface) {
+    e.to_surface_max = std::max(e.to_surface_max, d);
+    e.to_surface_sum2 += d * d;
+    ++e.to_surface_n;
+  } else {
+    e.to_mesh_max = std::max(e.to_mesh_max, d);
+    e.to_mesh_sum2 += d * d;
+    ++e.to_mesh_n;
+  }
 }
 
 /// Points along a polyline, at most `spacing` apart, the vertices included.
@@ -228,20 +268,82 @@ ApproximationError approximation_error(const TriangleMesh& mesh, const Surface& 
 }
 
 ApproximationReport approximation_error_by_region(const TriangleMesh& mesh, const Surface& surface,
-                                                  double spacing_mm) {
+                                                  double spacing_mm, Progress* progress,
+                                                  std::vector<TriangleError>* per_triangle) {
   check_mesh(mesh, spacing_mm, "approximation_error_by_region");
   std::map<int, ErrorAccumulator> regions;
   ErrorAccumulator total;
-  const double spacing =
-      sample_mesh(mesh, surface, -1, spacing_mm, [&](std::size_t t, bool to_surface, double d) {
+  if (per_triangle != nullptr) per_triangle->assign(mesh.triangles.size(), {});
+  const double spacing = sample_mesh(
+      mesh, surface, -1, spacing_mm,
+      [&](std::size_t t, bool to_surface, double d) {
         const int r = mesh.triangle_region[t];
         (to_surface ? regions[r].to_surface : regions[r].to_mesh).add(d);
         (to_surface ? total.to_surface : total.to_mesh).add(d);
-      });
+        if (per_triangle != nullptr) add_to((*per_triangle)[t], to_surface, d);
+      },
+      progress);
   ApproximationReport report;
   for (const auto& [r, acc] : regions) report.regions[r] = acc.result(spacing);
   report.total = total.result(spacing);
   return report;
+}
+
+std::vector<TriangleError> triangle_error_samples(const TriangleMesh& mesh, const Surface& surface,
+                                                  const std::vector<std::size_t>& triangles,
+                                                  double spacing_mm) {
+  check_mesh(mesh, spacing_mm, "triangle_error_samples");
+  std::vector<std::size_t> where(mesh.triangles.size(), std::size_t(-1));
+  for (std::size_t i = 0; i < triangles.size(); ++i) {
+    if (triangles[i] >= mesh.triangles.size())
+      throw ArgumentError(fmt::format("triangle_error_samples: triangle {} is out of range, the mesh has {}",
+                                      triangles[i], mesh.triangles.size()));
+    where[triangles[i]] = i;
+  }
+  std::vector<TriangleError> out(triangles.size());
+  sample_triangles(
+      mesh, surface, triangles, spacing_mm,
+      [&](std::size_t t, bool to_surface, double d) { add_to(out[where[t]], to_surface, d); }, nullptr);
+  return out;
+}
+
+ApproximationError aggregate(const std::vector<TriangleError>& triangles, double spacing_mm) {
+  ErrorAccumulator acc;
+  for (const TriangleError& e : triangles) {
+    acc.to_surface.max = std::max(acc.to_surface.max, e.to_surface_max);
+    acc.to_surface.sum2 += e.to_surface_sum2;
+    acc.to_surface.n += e.to_surface_n;
+    acc.to_mesh.max = std::max(acc.to_mesh.max, e.to_mesh_max);
+    acc.to_mesh.sum2 += e.to_mesh_sum2;
+    acc.to_mesh.n += e.to_mesh_n;
+  }
+  return acc.result(spacing_mm);
+}
+
+std::size_t approximation_samples(const TriangleMesh& mesh, int region, double spacing_mm) {
+  check_mesh(mesh, spacing_mm, "approximation_samples");
+  return sample_count(mesh, region, spacing_mm);
+}
+
+ApproximationError combine(const std::vector<ApproximationError>& parts) {
+  ApproximationError e;
+  double to_surface2 = 0, to_mesh2 = 0;
+  for (const ApproximationError& p : parts) {
+    e.mesh_to_surface_max_mm = std::max(e.mesh_to_surface_max_mm, p.mesh_to_surface_max_mm);
+    e.surface_to_mesh_max_mm = std::max(e.surface_to_mesh_max_mm, p.surface_to_mesh_max_mm);
+    to_surface2 += double(p.mesh_to_surface_samples) * p.mesh_to_surface_rms_mm * p.mesh_to_surface_rms_mm;
+    to_mesh2 += double(p.surface_to_mesh_samples) * p.surface_to_mesh_rms_mm * p.surface_to_mesh_rms_mm;
+    e.mesh_to_surface_samples += p.mesh_to_surface_samples;
+    e.surface_to_mesh_samples += p.surface_to_mesh_samples;
+    e.spacing_mm = std::max(e.spacing_mm, p.spacing_mm);
+  }
+  e.samples = e.mesh_to_surface_samples + e.surface_to_mesh_samples;
+  if (e.mesh_to_surface_samples > 0)
+    e.mesh_to_surface_rms_mm = std::sqrt(to_surface2 / double(e.mesh_to_surface_samples));
+  if (e.surface_to_mesh_samples > 0)
+    e.surface_to_mesh_rms_mm = std::sqrt(to_mesh2 / double(e.surface_to_mesh_samples));
+  e.hausdorff_mm = std::max(e.mesh_to_surface_max_mm, e.surface_to_mesh_max_mm);
+  return e;
 }
 
 std::vector<double> triangle_errors(const TriangleMesh& mesh, const Surface& surface, int region,

@@ -40,17 +40,51 @@ bool on_line(const std::vector<MeshEdge>& edges, int a, int b) {
   return it != edges.end() && it->a == a && it->b == b && it->line >= 0;
 }
 
-}  // namespace
-
-double render_shade(double cos_to_camera) { return 0.25 + 0.75 * std::min(1.0, std::abs(cos_to_camera)); }
-
-Image render_mesh(const TriangleMesh& mesh, const RenderView& view) {
+void check_view(const RenderView& view) {
   constexpr int kMaxSize = 8192;
   if (view.width < 1 || view.height < 1 || view.width > kMaxSize || view.height > kMaxSize) {
     throw ArgumentError(
         fmt::format("render_mesh: image size {} x {} is outside 1..{}", view.width, view.height, kMaxSize));
   }
+}
+
+}  // namespace
+
+double render_shade(double cos_to_camera) { return 0.25 + 0.75 * std::min(1.0, std::abs(cos_to_camera)); }
+
+RenderTriangles prepare_render(const TriangleMesh& mesh) {
   mesh.validate("render_mesh");
+  RenderTriangles r;
+  r.fill.resize(mesh.triangles.size());
+  r.normal.resize(mesh.triangles.size(), Vec3::Zero());
+  r.line.resize(mesh.triangles.size());
+  for (std::size_t t = 0; t < mesh.triangles.size(); ++t) {
+    const auto& tri = mesh.triangles[t];
+    const Vec3 &p0 = mesh.xyz[std::size_t(tri[0])], &p1 = mesh.xyz[std::size_t(tri[1])],
+               &p2 = mesh.xyz[std::size_t(tri[2])];
+    if (!p0.allFinite() || !p1.allFinite() || !p2.allFinite()) continue;
+    const Vec3 normal = (p1 - p0).cross(p2 - p0);
+    if (!(normal.norm() > 0.0)) continue;
+    r.normal[t] = normal.normalized();
+    r.fill[t] = gamma_colour(triangle_gamma(p0, p1, p2));
+    for (std::size_t i = 0; i < 3; ++i) {
+      r.line[t][i] = on_line(mesh.edges, tri[(i + 1) % 3], tri[(i + 2) % 3]);
+    }
+  }
+  return r;
+}
+
+Image render_mesh(const TriangleMesh& mesh, const RenderView& view) {
+  check_view(view);
+  return render_mesh(mesh, view, prepare_render(mesh));
+}
+
+Image render_mesh(const TriangleMesh& mesh, const RenderView& view, const RenderTriangles& prepared) {
+  check_view(view);
+  if (prepared.fill.size() != mesh.triangles.size() || prepared.normal.size() != mesh.triangles.size() ||
+      prepared.line.size() != mesh.triangles.size()) {
+    throw ArgumentError("render_mesh: the prepared triangles are not this mesh's");
+  }
   // Camera frame: `to_camera` from the mesh towards the camera, `right` horizontal, `up` completing it.
   const double ce = std::cos(view.elevation_rad), se = std::sin(view.elevation_rad);
   const Vec3 to_camera(ce * std::cos(view.azimuth_rad), ce * std::sin(view.azimuth_rad), se);
@@ -76,34 +110,36 @@ Image render_mesh(const TriangleMesh& mesh, const RenderView& view) {
   const double cx = 0.5 * (x0 + x1), cy = 0.5 * (y0 + y1);
   std::vector<double> depth(std::size_t(view.width) * std::size_t(view.height),
                             -std::numeric_limits<double>::infinity());
+  // Screen coordinates of every node, once.
+  std::vector<std::array<double, 3>> screen(mesh.xyz.size());
+  for (std::size_t n = 0; n < mesh.xyz.size(); ++n) {
+    const Vec3& p = mesh.xyz[n];
+    screen[n] = {0.5 * view.width + (p.dot(right) - cx) * scale, 0.5 * view.height - (p.dot(up) - cy) * scale,
+                 p.dot(to_camera)};
+  }
 
-  for (const auto& tri : mesh.triangles) {
-    std::array<Vec3, 3> p;
+  for (std::size_t t = 0; t < mesh.triangles.size(); ++t) {
+    const Vec3& unit_normal = prepared.normal[t];
+    if (unit_normal.isZero(0.0)) continue;  // a corner not finite, or no area
+    const auto& tri = mesh.triangles[t];
     std::array<double, 3> sx{}, sy{}, sz{};
-    bool finite = true;
     for (std::size_t i = 0; i < 3; ++i) {
-      p[i] = mesh.xyz[std::size_t(tri[i])];
-      finite = finite && p[i].allFinite();
-      sx[i] = 0.5 * view.width + (p[i].dot(right) - cx) * scale;
-      sy[i] = 0.5 * view.height - (p[i].dot(up) - cy) * scale;
-      sz[i] = p[i].dot(to_camera);
+      const auto& q = screen[std::size_t(tri[i])];
+      sx[i] = q[0];
+      sy[i] = q[1];
+      sz[i] = q[2];
     }
-    if (!finite) continue;
-    const Vec3 normal = (p[1] - p[0]).cross(p[2] - p[0]);
-    if (!(normal.norm() > 0.0)) continue;
-    const double cos_to_camera = normal.normalized().dot(to_camera);
+    const double cos_to_camera = unit_normal.dot(to_camera);
     const Rgb8 fill =
-        scaled(cos_to_camera > 0 ? gamma_colour(triangle_gamma(p[0], p[1], p[2])) : kMeshRenderBack,
-               render_shade(cos_to_camera));
+        scaled(cos_to_camera > 0 ? prepared.fill[t] : kMeshRenderBack, render_shade(cos_to_camera));
     // Signed doubled area in screen space; edge i is opposite corner i.
     const double area2 = (sx[1] - sx[0]) * (sy[2] - sy[0]) - (sx[2] - sx[0]) * (sy[1] - sy[0]);
     if (!(std::abs(area2) > 1e-12)) continue;
     std::array<double, 3> edge_len{};
-    std::array<bool, 3> line{};
+    const std::array<bool, 3>& line = prepared.line[t];
     for (std::size_t i = 0; i < 3; ++i) {
       const std::size_t a = (i + 1) % 3, b = (i + 2) % 3;
       edge_len[i] = std::hypot(sx[b] - sx[a], sy[b] - sy[a]);
-      line[i] = on_line(mesh.edges, tri[a], tri[b]);
     }
     const int px0 = std::max(0, int(std::floor(std::min({sx[0], sx[1], sx[2]}))));
     const int px1 = std::min(view.width - 1, int(std::ceil(std::max({sx[0], sx[1], sx[2]}))));

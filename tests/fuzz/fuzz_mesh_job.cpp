@@ -6,7 +6,7 @@
 #include <string_view>
 
 #include "scanmesh/base/error.hpp"
-#include "scanmesh/export/mesh_job.hpp"
+#include "scanmesh/export/mesh_document.hpp"
 
 namespace {
 bool same(const scanmesh::formats::MeshJob& a, const scanmesh::formats::MeshJob& b) {

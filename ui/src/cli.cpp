@@ -1,18 +1,66 @@
 #include "scanmesh/ui/cli.hpp"
 
+#include <csignal>
+
 #include <fmt/format.h>
 
 #include <algorithm>
+#include <atomic>
 #include <filesystem>
 #include <iostream>
+#include <optional>
 
-#include "commands.hpp"
+#include "progress_view.hpp"
+#include "scanmesh/app/mesh_project.hpp"
 #include "scanmesh/base/error.hpp"
 #include "scanmesh/protocol/device_error.hpp"
+#include "verbs.hpp"
 
 namespace scanmesh::ui {
+namespace {
 
-int run_cli(const std::vector<std::string>& args, std::ostream& out, std::ostream& err) {
+// The Progress a listening verb's SIGINT / SIGTERM cancels. cancel() is a lock-free atomic store, safe in
+// a signal handler.
+std::atomic<Progress*> g_interruptible{nullptr};
+extern "C" void on_interrupt(int /*signal*/) {
+  if (Progress* p = g_interruptible.load()) p->cancel();
+}
+
+// Restores the previous handlers when the verb returns.
+class InterruptScope {
+ public:
+  explicit InterruptScope(Progress& progress) {
+    g_interruptible = &progress;
+    struct sigaction action {};
+    action.sa_handler = on_interrupt;
+    sigemptyset(&action.sa_mask);
+    action.sa_flags = SA_RESETHAND;  // a second Ctrl-C ends the process the usual way
+    sigaction(SIGINT, &action, &previous_int_);
+    sigaction(SIGTERM, &action, &previous_term_);
+  }
+  ~InterruptScope() {
+    sigaction(SIGINT, &previous_int_, nullptr);
+    sigaction(SIGTERM, &previous_term_, nullptr);
+    g_interruptible = nullptr;
+  }
+  InterruptScope(const InterruptScope&) = delete;
+  InterruptScope& operator=(const InterruptScope&) = delete;
+
+ private:
+  struct sigaction previous_int_ {};
+  struct sigaction previous_term_ {};
+};
+
+std::optional<InterruptScope>* g_scope = nullptr;
+
+}  // namespace
+
+void CommandContext::listen_for_interrupt() {
+  if (g_scope != nullptr && !g_scope->has_value()) g_scope->emplace(progress);
+}
+
+int run_cli(const std::vector<std::string>& args, std::ostream& out, std::ostream& err,
+            const CliOptions& options) {
   CLI::App app{"scanmesh: cylindrical laser scanner and animation mesher", "scanmesh"};
   app.require_subcommand(1);
   app.set_version_flag("--version", "scanmesh 0.1.0");
@@ -58,26 +106,44 @@ int run_cli(const std::vector<std::string>& args, std::ostream& out, std::ostrea
     err << "scanmesh: error: " << e.what() << " (see scanmesh --help)\n";
     return kExitUsage;
   }
-  CommandContext ctx{out, err};
+  ProgressView view(err, out, options.terminal);
+  Progress progress([&view](const ProgressState& s) { view.show(s); });
+  CommandContext ctx{out, err, progress};
+  std::optional<InterruptScope> scope;
+  g_scope = &scope;
+  auto fail = [&](const std::string& message, int code) {
+    view.finish();
+    err << "scanmesh: error: " << message << "\n";
+    return code;
+  };
+  int code = kExitOk;
   try {
     if (action) action(ctx);
-    return kExitOk;
+    view.finish();
+  } catch (const Cancelled&) {
+    view.finish();
+    err << "scanmesh: cancelled; what it was writing was left as it was before\n";
+    code = kExitCancelled;
+  } catch (const app::LineSetErrors& e) {
+    view.finish();
+    print_region_table(out, e.map());
+    code = fail(e.what(), kExitInput);
   } catch (const FileError& e) {
-    err << "scanmesh: error: " << e.what() << "\n";
-    return kExitInput;
+    code = fail(e.what(), kExitInput);
   } catch (const DeviceError& e) {
-    err << "scanmesh: error: " << e.what() << "\n";
-    return kExitDevice;
+    code = fail(e.what(), kExitDevice);
   } catch (const Error& e) {
-    err << "scanmesh: error: " << e.what() << "\n";
-    return kExitUsage;
+    code = fail(e.what(), kExitUsage);
   } catch (const std::filesystem::filesystem_error& e) {
-    err << "scanmesh: error: " << e.path1().string() << ": " << e.code().message() << "\n";
-    return kExitInput;
+    code = fail(e.path1().string() + ": " + e.code().message(), kExitInput);
   } catch (const std::exception& e) {
+    view.finish();
     err << "scanmesh: internal error: " << e.what() << "\n";
-    return kExitInternal;
+    code = kExitInternal;
   }
+  scope.reset();
+  g_scope = nullptr;
+  return code;
 }
 
 }  // namespace scanmesh::ui

@@ -1,29 +1,19 @@
-// Verbs of the simulated scanner: figure list, sim ideal-scan.
+// Verbs of the simulated scanner's figures: figure list, sim ideal-scan.
 #include <fmt/format.h>
 
 #include <nlohmann/json.hpp>
-#include <optional>
 #include <ostream>
 
-#include "commands.hpp"
-#include "scanmesh/base/error.hpp"
-#include "scanmesh/grid/grid_file.hpp"
-#include "scanmesh/grid/line_set.hpp"
-#include "scanmesh/sim/figure.hpp"
-#include "scanmesh/sim/head_lines.hpp"
-#include "scanmesh/sim/ideal_sampler.hpp"
+#include "scanmesh/app/views.hpp"
+#include "verbs.hpp"
 
 namespace scanmesh::ui {
 namespace {
 
-struct IdealScanArgs {
-  std::string figure = "head";
-  std::string figure_file;
-  double scale = 1.0;
+struct IdealScanOptions {
+  app::IdealScanRequest request;
+  std::string figure_file, output, lines;
   std::vector<double> offset = {0.0, 0.0, 0.0};
-  sim::IdealScanOptions options;
-  std::string output;
-  std::string lines;
 };
 
 }  // namespace
@@ -39,9 +29,7 @@ void add_sim_commands(CLI::App& app, Action& action) {
       action = [json](CommandContext& ctx) {
         const auto figures = sim::figure_catalog();
         if (*json) {
-          nlohmann::json j = nlohmann::json::array();
-          for (const auto& f : figures) j.push_back({{"name", f.name}, {"description", f.description}});
-          ctx.out << j.dump(2) << "\n";
+          ctx.out << app::to_json(figures).dump(2) << "\n";
           return;
         }
         for (const auto& f : figures) ctx.out << fmt::format("{:<22} {}\n", f.name, f.description);
@@ -53,61 +41,44 @@ void add_sim_commands(CLI::App& app, Action& action) {
   simulator->require_subcommand(1);
   {
     auto* cmd = simulator->add_subcommand("ideal-scan", "Scan a figure with the ideal cylindrical sampler");
-    auto a = std::make_shared<IdealScanArgs>();
-    auto* by_name = cmd->add_option("--figure", a->figure, "Built-in figure (see: scanmesh figure list)")
+    auto o = std::make_shared<IdealScanOptions>();
+    app::IdealScanRequest& r = o->request;
+    auto* by_name = cmd->add_option("--figure", r.figure, "Built-in figure (see: scanmesh figure list)")
                         ->capture_default_str();
     auto* by_file =
-        cmd->add_option("--figure-file", a->figure_file, "OBJ or PLY mesh to scan instead (mm, z up)");
+        cmd->add_option("--figure-file", o->figure_file, "OBJ or PLY mesh to scan instead (mm, z up)");
     by_name->excludes(by_file);
-    cmd->add_option("--scale", a->scale, "Scale of the --figure-file mesh about its origin")
+    cmd->add_option("--scale", r.scale, "Scale of the --figure-file mesh about its origin")
         ->check(CLI::PositiveNumber)
         ->capture_default_str();
-    cmd->add_option("--offset", a->offset, "Offset X Y Z in mm after scaling")
+    cmd->add_option("--offset", o->offset, "Offset X Y Z in mm after scaling")
         ->expected(3)
         ->capture_default_str();
-    cmd->add_option("--n-angle", a->options.n_angle, "Angle samples per revolution")
+    cmd->add_option("--n-angle", r.options.n_angle, "Angle samples per revolution")
         ->check(CLI::Range(3, ScanGrid::kMaxSize))
         ->capture_default_str();
-    cmd->add_option("--n-height", a->options.n_height, "Height samples")
+    cmd->add_option("--n-height", r.options.n_height, "Height samples")
         ->check(CLI::Range(2, ScanGrid::kMaxSize))
         ->capture_default_str();
-    cmd->add_option("--height-step", a->options.height_step_mm, "Row spacing in mm")
+    cmd->add_option("--height-step", r.options.height_step_mm, "Row spacing in mm")
         ->check(CLI::PositiveNumber)
         ->capture_default_str();
-    cmd->add_option("--height-origin", a->options.height_origin_mm, "Height of row 0 in mm")
+    cmd->add_option("--height-origin", r.options.height_origin_mm, "Height of row 0 in mm")
         ->capture_default_str();
-    cmd->add_option("-o,--output", a->output, "The scan to write (.scan or .echo)")->required();
-    cmd->add_option("--lines", a->lines, "Also write the figure's default animation lines (JSON) here");
-    cmd->callback([&action, a] {
-      action = [a](CommandContext& ctx) {
-        grid_format_for_name(a->output);
-        sim::FigureMesh mesh;
-        std::string what;
-        if (!a->figure_file.empty()) {
-          mesh = sim::load_figure_mesh(a->figure_file);
-          sim::place(mesh, sim::Placement{a->scale, Vec3(a->offset[0], a->offset[1], a->offset[2])});
-          what = a->figure_file;
-        } else {
-          mesh = sim::make_figure(a->figure);
-          what = a->figure;
-        }
-        if (!a->lines.empty() && (a->figure != "head" || !a->figure_file.empty())) {
-          throw ArgumentError("--lines: only the built-in head has default animation lines");
-        }
-        ScanGrid grid = sim::ideal_scan(mesh, a->options);
-        grid.metadata().notes = "ideal scan of " + what;
-        // The lines first: if they cannot be made for this layout, nothing is written.
-        std::optional<LineSet> lines;
-        if (!a->lines.empty())
-          lines = sim::head_default_lines({}, grid.metadata(), grid.n_angle(), grid.n_height());
-        for (const auto& loss : save_grid(grid, a->output))
-          ctx.err << "scanmesh: warning: not kept: " << loss << "\n";
-        ctx.out << fmt::format("wrote {} ({} x {}, {:.1f} % valid)\n", a->output, grid.n_angle(),
-                               grid.n_height(), 100.0 * grid.valid_share());
-        if (lines) {
-          save_line_set(*lines, a->lines);
-          ctx.out << "wrote " << a->lines << "\n";
-        }
+    cmd->add_option("-o,--output", o->output, "The scan to write (.scan or .echo)")->required();
+    cmd->add_option("--lines", o->lines, "Also write the figure's default animation lines (JSON) here");
+    cmd->callback([&action, o] {
+      action = [o](CommandContext& ctx) {
+        app::IdealScanRequest request = o->request;
+        request.figure_file = o->figure_file;
+        request.offset = Vec3(o->offset[0], o->offset[1], o->offset[2]);
+        request.output = o->output;
+        request.lines = o->lines;
+        const app::IdealScanResult result = app::ideal_scan(request);
+        for (const auto& loss : result.losses) ctx.err << "scanmesh: warning: not kept: " << loss << "\n";
+        ctx.out << fmt::format("wrote {} ({} x {}, {:.1f} % valid)\n", o->output, result.n_angle,
+                               result.n_height, 100.0 * result.valid_share);
+        if (!result.lines.empty()) ctx.out << "wrote " << o->lines << "\n";
       };
     });
   }

@@ -14,8 +14,9 @@
 
 namespace scanmesh {
 
-/// zlib's CRC-32 of `bytes` (any length).
+/// zlib's CRC-32 of `bytes` (any length), and of more bytes after ones whose CRC is `crc`.
 std::uint32_t crc32_of(std::span<const std::uint8_t> bytes);
+std::uint32_t crc32_continue(std::uint32_t crc, std::span<const std::uint8_t> bytes);
 
 using FileSignature = std::array<std::uint8_t, 8>;
 

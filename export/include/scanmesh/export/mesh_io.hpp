@@ -1,6 +1,8 @@
 #pragma once
 // Writing a mesh for other tools (Blender, MeshLab, animation packages).
+#include <cstdint>
 #include <filesystem>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -30,6 +32,13 @@ using meshing::TriangleMesh;
 void write_obj(const std::filesystem::path& path, const TriangleMesh& mesh,
                const std::vector<std::string>& region_names, const std::string& texture_file = {});
 
+/// write_obj's files as bytes, for a caller that saves several files together: the OBJ naming
+/// `material_file` (empty: no material; otherwise a file name beside the OBJ) and the material file naming
+/// `texture_file`. Throw as write_obj does.
+std::string obj_text(const TriangleMesh& mesh, const std::vector<std::string>& region_names,
+                     const std::string& material_file);
+std::string mtl_text(const std::string& texture_file);
+
 /// The material name write_obj gives the scan's texture.
 inline constexpr const char* kObjMaterial = "scan-texture";
 
@@ -44,6 +53,9 @@ inline constexpr const char* kObjMaterial = "scan-texture";
 void write_ply(const std::filesystem::path& path, const TriangleMesh& mesh,
                const std::vector<std::string>& region_names);
 
+/// write_ply's bytes.
+std::vector<std::uint8_t> ply_bytes(const TriangleMesh& mesh, const std::vector<std::string>& region_names);
+
 /// Writes the mesh as glTF 2.0 binary (.glb), atomically (docs/formats.md, `mesh.glb`): node "surface" with
 /// one TRIANGLES primitive per region that has triangles (extras: region id and name), node
 /// "animation-lines" with one LINES primitive per segment chain that carries a line (extras: line index,
@@ -54,5 +66,8 @@ void write_ply(const std::filesystem::path& path, const TriangleMesh& mesh,
 void write_glb(const std::filesystem::path& path, const TriangleMesh& mesh,
                const std::vector<std::string>& region_names, const Image* texture,
                const std::vector<std::string>& line_ids);
+/// write_glb's bytes, with the texture already encoded as PNG (empty: no texture).
+std::string glb_bytes(const TriangleMesh& mesh, const std::vector<std::string>& region_names,
+                      std::span<const std::uint8_t> texture_png, const std::vector<std::string>& line_ids);
 
 }  // namespace scanmesh::formats

@@ -2,10 +2,12 @@
 // Triangle and mesh quality, as DESIGN.md section 4.3 defines it: measured in 3D on the nodes' xyz.
 #include <array>
 #include <cstddef>
+#include <cstdint>
 #include <vector>
 
 #include <map>
 
+#include "scanmesh/base/progress.hpp"
 #include "scanmesh/grid/surface.hpp"
 #include "scanmesh/meshing/mesh.hpp"
 #include "scanmesh/meshing/regions.hpp"
@@ -49,7 +51,8 @@ struct ApproximationError {
   double surface_to_mesh_max_mm = 0, surface_to_mesh_rms_mm = 0;
   double hausdorff_mm = 0;  ///< max of the two maxima
   std::size_t samples = 0;  ///< points measured, both directions together
-  double spacing_mm = 0;    ///< the sample spacing used (larger than asked when the cap applied)
+  std::size_t mesh_to_surface_samples = 0, surface_to_mesh_samples = 0;  ///< points measured, per direction
+  double spacing_mm = 0;  ///< the sample spacing used (larger than asked when the cap applied)
 };
 
 /// Most sample points one approximation_error call measures (both directions together); with more, the
@@ -77,8 +80,36 @@ struct ApproximationReport {
   std::map<int, ApproximationError> regions;
   ApproximationError total;
 };
+/// What the approximation error's samples on one triangle add up to, per direction: what a report keeps so
+/// that, after one region changes, only the triangles whose samples can change are measured again.
+struct TriangleError {
+  double to_surface_max = 0, to_surface_sum2 = 0, to_mesh_max = 0, to_mesh_sum2 = 0;
+  std::uint32_t to_surface_n = 0, to_mesh_n = 0;
+  friend bool operator==(const TriangleError&, const TriangleError&) = default;
+};
+
+/// With a `progress`, the running stage's fraction follows the triangles, and a cancel there throws
+/// Cancelled. With `per_triangle`, also each triangle's share of the samples, in triangle order.
 ApproximationReport approximation_error_by_region(const TriangleMesh& mesh, const Surface& surface,
+                                                  double spacing_mm, Progress* progress = nullptr,
+                                                  std::vector<TriangleError>* per_triangle = nullptr);
+
+/// The samples of the listed triangles (indices into mesh.triangles), as approximation_error takes them at
+/// exactly `spacing_mm` (no cap: the caller chose the spacing), one entry per listed triangle. A triangle's
+/// surface-to-mesh samples look at the triangles around it, so its entry changes when a neighbour does.
+/// Throws ArgumentError as approximation_error, and for an index out of range.
+std::vector<TriangleError> triangle_error_samples(const TriangleMesh& mesh, const Surface& surface,
+                                                  const std::vector<std::size_t>& triangles,
                                                   double spacing_mm);
+/// The error of a selection from its triangles' samples (equal to approximation_error's up to rounding).
+ApproximationError aggregate(const std::vector<TriangleError>& triangles, double spacing_mm);
+
+/// The points approximation_error would measure at `spacing_mm` (both directions, before the cap widens the
+/// spacing), for `region` (-1: all). Throws as approximation_error.
+std::size_t approximation_samples(const TriangleMesh& mesh, int region, double spacing_mm);
+
+/// The error of the union of the measured selections: maxima of maxima, RMS over all their points.
+ApproximationError combine(const std::vector<ApproximationError>& parts);
 
 /// The largest distance, either direction, sampled on each triangle as approximation_error samples it: one
 /// entry per triangle of the mesh, 0 for triangles outside `region` (-1: all). What refinement to a

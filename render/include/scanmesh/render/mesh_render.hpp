@@ -1,5 +1,6 @@
 #pragma once
 // Renders of the 3D mesh from a few viewpoints, where steep areas and the animation lines can be judged.
+#include <array>
 #include <string>
 #include <vector>
 
@@ -35,6 +36,18 @@ double render_shade(double cos_to_camera);
 /// kMeshRenderBackground. Triangles with a non-finite corner are left out. Throws ArgumentError for a
 /// size below 1 x 1 or above 8192 x 8192, or a node id out of range.
 Image render_mesh(const TriangleMesh& mesh, const RenderView& view);
+
+/// What render_mesh works out per triangle whatever the view -- its gamma colour, its unit normal (zero
+/// for a triangle left out) and which of its edges lie on an animation line -- so several views of one
+/// mesh share it. Throws ArgumentError as render_mesh.
+struct RenderTriangles {
+  std::vector<Rgb8> fill;
+  std::vector<Vec3> normal;
+  std::vector<std::array<bool, 3>> line;  ///< edge i is opposite corner i
+};
+RenderTriangles prepare_render(const TriangleMesh& mesh);
+/// render_mesh with the triangles prepared once for the mesh (the same picture, pixel for pixel).
+Image render_mesh(const TriangleMesh& mesh, const RenderView& view, const RenderTriangles& prepared);
 
 /// Front (theta = pi, where the head's face looks: sim/figure.hpp), the character's left (theta = 3 pi / 2,
 /// -y) and right (theta = pi / 2), back (theta = 0) and three-quarter (front-left, slightly from above),

@@ -1,4 +1,4 @@
-#include "scanmesh/export/mesh_job.hpp"
+#include "scanmesh/export/mesh_document.hpp"
 
 #include <fmt/format.h>
 #include <gtest/gtest.h>

@@ -1,0 +1,124 @@
+#pragma once
+// A connection to the scanner a device configuration names: the motion controller and the sensor head,
+// the simulated scanner started in process when a device is sim://. What every device operation, the scan
+// loop and the web server hold while they talk to the machine.
+#include <chrono>
+#include <cstdint>
+#include <memory>
+#include <mutex>
+#include <string>
+
+#include "scanmesh/drivers/device_config.hpp"
+#include "scanmesh/drivers/head_client.hpp"
+#include "scanmesh/drivers/motion_controller.hpp"
+#include "scanmesh/protocol/motion_registers.hpp"
+
+namespace scanmesh::sim {
+class ScannerSim;
+}
+
+namespace scanmesh::app {
+
+using drivers::Axis;
+
+/// Where a session is. `calibrated` and `scanning` come with acquisition; until then a session is never in
+/// them.
+enum class SessionState {
+  connected,   ///< both devices answer; at least one axis is not homed
+  homed,       ///< both axes homed, no fault latched
+  calibrated,  ///< homed, with a valid calibration loaded (acquisition)
+  scanning,    ///< a scan is under way (acquisition)
+  faulted,     ///< the last call failed with a DeviceError, or the controller latched a fault
+};
+const char* to_string(SessionState state) noexcept;
+
+/// Everything an operator sees of the scanner at one moment.
+struct ScannerStatus {
+  SessionState state = SessionState::connected;
+  bool simulated = false;  ///< the configuration named sim://: the simulator runs in this process
+  std::string motion_uri, head_uri;
+  drivers::MotionIdentity motion_identity;
+  drivers::MachineState machine;
+  drivers::AxisStatus turntable, carriage;
+  std::uint32_t trigger_counter = 0;
+  head::Identity head_identity;
+  head::DeviceStatus head;
+  const drivers::AxisStatus& axis(Axis a) const noexcept {
+    return a == Axis::turntable ? turntable : carriage;
+  }
+  bool laser_emitting() const noexcept { return (head.flags & head::DeviceStatus::laser_emitting) != 0; }
+};
+
+struct SessionOptions {
+  /// The controller's watchdog, in machine time: a simulator running faster than the wall clock needs a
+  /// longer one.
+  std::uint16_t watchdog_ms = motion::default_watchdog_ms;
+};
+
+/// One session with the scanner.
+///
+/// Ownership: the session owns its clients and, for sim://, the simulator they talk to; the simulator
+/// outlives the clients so they can still switch the laser off and stop the axes on it.
+///
+/// Thread-safety: calls are serialised by the session, so any thread may call; a call that waits for
+/// motion holds the session for the wait. safe_stop() does not wait for that: it goes straight to the
+/// devices (the motion client serialises its own requests), so another thread can stop the machine while
+/// a move is waited for.
+///
+/// Faults: every call but safe_stop() and state() throws DeviceError when a device fails or refuses
+/// (DeviceFault says which: unreachable, timeout, corrupt, refused, motion, safety, protocol), after the
+/// laser was switched off and the axes stopped; the session is faulted then. ArgumentError for a request
+/// outside the machine's range.
+class ScannerSession {
+ public:
+  /// Connects to both devices of `config`, starting the simulator for sim://. Throws DeviceError when a
+  /// device cannot be reached or does not identify as expected, scanmesh::Error when the simulator cannot
+  /// open its ports.
+  static std::unique_ptr<ScannerSession> open(const drivers::DeviceConfig& config,
+                                              SessionOptions options = {});
+  /// A session on an already running simulator that the session then owns (the demo's faster machine).
+  static std::unique_ptr<ScannerSession> open_simulator(std::unique_ptr<sim::ScannerSim> simulator,
+                                                        const drivers::DeviceConfig& timing,
+                                                        SessionOptions options = {});
+  /// Laser off and axes stopped (best effort), then the devices closed and the simulator stopped.
+  ~ScannerSession();
+  ScannerSession(const ScannerSession&) = delete;
+  ScannerSession& operator=(const ScannerSession&) = delete;
+
+  ScannerStatus status();
+  SessionState state();
+  bool simulated() const noexcept { return simulator_ != nullptr; }
+
+  /// Homes the axis on its switch and waits (bounded by the controller's travel and homing speed).
+  void home(Axis axis);
+  /// Moves to `position` (degrees / mm), or by it when `relative`, and waits until in position.
+  void move(Axis axis, double position, bool relative, const drivers::MoveProfile& profile = {});
+  /// Turns the turntable continuously (deg/s, sign = direction) until stop().
+  void rotate(double velocity);
+  /// Decelerates both axes to rest.
+  void stop();
+  /// The laser request on the controller and the head.
+  void set_laser(bool on);
+  /// Laser off first (head, then the controller's request), then both axes stopped; every step tried
+  /// whatever the others do. Never throws.
+  void safe_stop() noexcept;
+
+  /// The clients, for work the session has no call for yet (the scan loop). Borrowed: valid while the
+  /// session lives; calls on them bypass the session's serialisation.
+  drivers::MotionController& motion() noexcept { return *motion_; }
+  drivers::SensorHead& head() noexcept { return *head_; }
+
+ private:
+  ScannerSession() = default;
+  void connect(const drivers::DeviceConfig& config, const SessionOptions& options);
+  template <class F>
+  auto guarded(F&& f) -> decltype(f());
+
+  std::unique_ptr<sim::ScannerSim> simulator_;  // owned; declared first, so destroyed last
+  std::unique_ptr<drivers::MotionController> motion_;
+  std::unique_ptr<drivers::SensorHead> head_;
+  std::mutex mutex_;  // serialises the calls (not safe_stop)
+  bool faulted_ = false;
+};
+
+}  // namespace scanmesh::app

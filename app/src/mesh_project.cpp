@@ -1,0 +1,402 @@
+#include "scanmesh/app/mesh_project.hpp"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <chrono>
+#include <functional>
+#include <mutex>
+
+#include "scanmesh/base/atomic_file.hpp"
+#include "scanmesh/base/image.hpp"
+#include "scanmesh/base/parallel.hpp"
+#include "scanmesh/base/section_file.hpp"
+#include "scanmesh/export/mesh_io.hpp"
+#include "scanmesh/export/mesh_state.hpp"
+#include "scanmesh/grid/grid_file.hpp"
+#include "scanmesh/render/grid_pictures.hpp"
+#include "scanmesh/render/mesh_picture.hpp"
+#include "scanmesh/render/mesh_render.hpp"
+
+namespace scanmesh::app {
+namespace {
+
+namespace fs = std::filesystem;
+using Clock = std::chrono::steady_clock;
+using meshing::RegionMesher;
+
+double ms_since(Clock::time_point t) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - t).count();
+}
+
+constexpr std::uint64_t kMaxTextureBytes = 256u << 20;
+
+}  // namespace
+
+namespace {
+
+// The measures' per-triangle samples in mesh order (regions follow each other in id order there), or none
+// when they do not cover the mesh.
+std::vector<meshing::TriangleError> flat_errors(const meshing::TriangleMesh& mesh,
+                                                const meshing::MeshMeasures& m) {
+  std::vector<meshing::TriangleError> out;
+  out.reserve(mesh.triangles.size());
+  std::map<int, std::size_t> next;
+  for (const int region : mesh.triangle_region) {
+    const auto it = m.triangle_errors.find(region);
+    std::size_t& k = next[region];
+    if (it == m.triangle_errors.end() || k >= it->second.size()) return {};
+    out.push_back(it->second[k++]);
+  }
+  return out;
+}
+
+// The saved per-triangle samples split by region, when they fit the mesh.
+std::map<int, std::vector<meshing::TriangleError>> split_errors(
+    const meshing::TriangleMesh& mesh, const std::vector<meshing::TriangleError>& flat) {
+  std::map<int, std::vector<meshing::TriangleError>> out;
+  if (flat.size() != mesh.triangles.size()) return out;
+  for (std::size_t t = 0; t < flat.size(); ++t) out[mesh.triangle_region[t]].push_back(flat[t]);
+  return out;
+}
+
+}  // namespace
+
+MeshFiles MeshFiles::in(const fs::path& dir) {
+  MeshFiles f;
+  f.dir = dir;
+  f.document = dir / "mesh.json";
+  f.state = dir / "mesh.state";
+  f.obj = dir / "mesh.obj";
+  f.material = dir / "mesh.mtl";
+  f.texture = dir / "mesh-texture.png";
+  f.ply = dir / "mesh.ply";
+  f.glb = dir / "mesh.glb";
+  f.picture = dir / "mesh-quality.png";
+  for (const auto& view : render::standard_views())
+    f.views.push_back(dir / fmt::format("mesh-view-{}.png", view.name));
+  return f;
+}
+
+struct MeshProject::Parts {
+  MeshFiles files;
+  formats::MeshJob job;
+  std::unique_ptr<ScanGrid> grid;
+  std::unique_ptr<LineSet> lines;
+  std::unique_ptr<GridSurface> surface;
+  std::unique_ptr<meshing::RegionMap> map;
+  std::unique_ptr<RegionMesher> mesher;  // borrows *map and *surface
+  meshing::MeshMeasures measures;
+  std::vector<formats::MeshEdit> edits;
+  FileFingerprint scan_fp, lines_fp;
+  std::map<std::string, double> stage_ms;
+  formats::MeshSummary summary;
+  std::vector<std::uint8_t> texture_png;  // mesh-texture.png's bytes
+  bool texture_saved = false;             // files.texture holds texture_png already
+  std::string rebuilt_note;
+
+  void load_inputs(Progress* progress);
+  meshing::MesherOptions options() const;
+  void mesh(Progress* progress);
+  void refresh_summary();
+};
+
+void MeshProject::Parts::load_inputs(Progress* progress) {
+  auto t = Clock::now();
+  {
+    std::optional<Progress::Scope> stage;
+    if (progress != nullptr) stage.emplace(progress->stage("load", 1, 4));
+    grid = std::make_unique<ScanGrid>(load_grid(job.scan));
+    lines = std::make_unique<LineSet>(load_line_set(job.lines));
+    require_drawn_on(*lines, *grid, job.lines, job.scan);
+    scan_fp = fingerprint_file(job.scan);
+    lines_fp = fingerprint_file(job.lines);
+    surface = std::make_unique<GridSurface>(*grid);
+  }
+  stage_ms["load"] = ms_since(t);
+  t = Clock::now();
+  {
+    std::optional<Progress::Scope> stage;
+    if (progress != nullptr) stage.emplace(progress->stage("regions", 2, 4));
+    map = std::make_unique<meshing::RegionMap>(meshing::decompose_regions(*lines, grid.get(), surface.get()));
+  }
+  stage_ms["regions"] = ms_since(t);
+  if (map->has_errors()) throw LineSetErrors(job.lines, std::make_shared<meshing::RegionMap>(*map));
+}
+
+meshing::MesherOptions MeshProject::Parts::options() const {
+  try {
+    return job.options(*map);
+  } catch (const ArgumentError& e) {
+    throw FileError(files.document, e.what());
+  }
+}
+
+void MeshProject::Parts::mesh(Progress* progress) {
+  const meshing::MesherOptions o = options();
+  auto t = Clock::now();
+  {
+    std::optional<Progress::Scope> stage;
+    if (progress != nullptr) stage.emplace(progress->stage("mesh", 3, 4));
+    mesher = std::make_unique<RegionMesher>(*map, *surface, o, progress);
+  }
+  stage_ms["mesh"] = ms_since(t);
+  t = Clock::now();
+  {
+    std::optional<Progress::Scope> stage;
+    if (progress != nullptr) stage.emplace(progress->stage("measure", 4, 4));
+    measures = meshing::measure_mesh(*mesher, progress);
+  }
+  stage_ms["measure"] = ms_since(t);
+}
+
+void MeshProject::Parts::refresh_summary() {
+  const fs::path state_file = summary.state_file;
+  const FileFingerprint state_fp = summary.state;
+  summary = formats::make_summary(*map, mesher->reports(), measures);
+  summary.stages_ms = stage_ms;
+  summary.edits = edits;
+  summary.scan = scan_fp;
+  summary.lines = lines_fp;
+  summary.state_file = state_file.string();
+  summary.state = state_fp;
+}
+
+MeshProject::MeshProject(std::unique_ptr<Parts> parts) : p_(std::move(parts)) {}
+MeshProject::MeshProject(MeshProject&&) noexcept = default;
+MeshProject& MeshProject::operator=(MeshProject&&) noexcept = default;
+MeshProject::~MeshProject() = default;
+
+MeshProject MeshProject::create(formats::MeshJob job, const fs::path& dir, Progress* progress) {
+  auto p = std::make_unique<Parts>();
+  p->files = MeshFiles::in(dir);
+  p->job = std::move(job);
+  p->load_inputs(progress);
+  p->mesh(progress);
+  p->refresh_summary();
+  return MeshProject(std::move(p));
+}
+
+MeshProject MeshProject::open(const fs::path& dir, Progress* progress) {
+  auto p = std::make_unique<Parts>();
+  p->files = MeshFiles::in(dir);
+  const formats::MeshDocument doc = formats::parse_mesh_document(
+      read_file_text(p->files.document, formats::MeshJob::kMaxFileBytes), p->files.document);
+  p->job = doc.job;
+  p->load_inputs(progress);
+  std::optional<Progress::Scope> stage;
+  if (progress != nullptr) stage.emplace(progress->stage("restore", 3, 4));
+  const auto t = Clock::now();
+  // The saved state, when it is this document's and its inputs are unchanged.
+  const formats::MeshSummary& saved = doc.summary;
+  std::string why;
+  std::optional<formats::MeshState> state;
+  std::error_code ec;
+  if (saved.state_file.empty()) {
+    why = "the folder holds no saved mesh state (it was made by an earlier version)";
+  } else if (!(saved.scan == p->scan_fp)) {
+    why = fmt::format("{} changed since the mesh was saved", p->job.scan.string());
+  } else if (!(saved.lines == p->lines_fp)) {
+    why = fmt::format("{} changed since the mesh was saved", p->job.lines.string());
+  } else if (!fs::exists(dir / saved.state_file, ec)) {
+    why = fmt::format("{} is missing", (dir / saved.state_file).string());
+  } else {
+    try {
+      const fs::path path = dir / saved.state_file;
+      const std::vector<std::uint8_t> bytes = read_file_bytes(path, formats::MeshState::kMaxFileBytes);
+      if (bytes.size() != saved.state.bytes || crc32_of(bytes) != saved.state.crc32) {
+        why = fmt::format("{} is not the one mesh.json was saved with", path.string());
+      } else {
+        state = formats::decode_mesh_state(bytes, path);
+      }
+    } catch (const FileError& e) {
+      why = e.what();
+    }
+  }
+  if (state) {
+    try {
+      p->mesher = std::make_unique<RegionMesher>(
+          RegionMesher::restore(*p->map, *p->surface, p->options(), std::move(state->snapshot)));
+      p->measures = saved.measures();
+      if (state->sample_spacing_mm == p->measures.spacing_mm) {
+        p->measures.triangle_errors = split_errors(p->mesher->mesh(), state->triangle_errors);
+      }
+      p->edits = saved.edits;
+      p->summary.state_file = saved.state_file;
+      p->summary.state = saved.state;
+      p->stage_ms["restore"] = ms_since(t);
+    } catch (const ArgumentError& e) {
+      why = fmt::format("{}: {}", (dir / saved.state_file).string(), e.what());
+      p->mesher.reset();
+    }
+  }
+  if (!p->mesher) {
+    p->rebuilt_note = fmt::format("meshed the job again: {}", why);
+    std::size_t moves = 0;
+    for (const auto& e : saved.edits) {
+      if (e.kind == formats::MeshEdit::Kind::remesh) {
+        p->edits.push_back(e);  // its plan is in the job's plans
+      } else {
+        ++moves;
+      }
+    }
+    if (moves > 0)
+      p->rebuilt_note += fmt::format("; {} node move{} could not be kept", moves, moves == 1 ? "" : "s");
+    stage.reset();
+    p->mesh(progress);
+  }
+  // The texture already saved beside the mesh, when the scan is the one it was made from.
+  if (saved.scan == p->scan_fp && fs::exists(p->files.texture, ec)) {
+    try {
+      p->texture_png = read_file_bytes(p->files.texture, kMaxTextureBytes);
+      p->texture_saved = true;
+    } catch (const FileError&) {
+      p->texture_png.clear();  // written again on save
+    }
+  }
+  p->refresh_summary();
+  return MeshProject(std::move(p));
+}
+
+const meshing::RegionMeshReport& MeshProject::remesh(const std::string& name, const PlanChange& change,
+                                                     Progress* progress) {
+  Parts& p = *p_;
+  const meshing::Region* r = p.map->find_region(name);
+  if (r == nullptr) {
+    std::string known;
+    for (const auto& x : p.map->regions) {
+      if (x.meshed()) known += (known.empty() ? "" : ", ") + x.name;
+    }
+    throw ArgumentError(
+        fmt::format("no region '{}' in {} (meshed regions: {})", name, p.job.lines.string(), known));
+  }
+  if (!r->meshed())
+    throw ArgumentError(
+        fmt::format("region '{}' is {}: it is not meshed", r->name, r->is_void ? "a void" : "a hole"));
+  meshing::RegionPlan plan = p.mesher->plan(r->id);
+  if (change.seed) plan.seed = *change.seed;
+  if (change.target_edge_mm) plan.target_edge_mm = *change.target_edge_mm;
+  if (change.mode) plan.mode = *change.mode;
+  auto t = Clock::now();
+  const meshing::RegionMeshReport& report = p.mesher->remesh_region(r->id, plan, progress);
+  p.stage_ms = {{"load", p.stage_ms["load"]}, {"regions", p.stage_ms["regions"]}};
+  p.stage_ms["mesh"] = ms_since(t);
+  p.job.plans[r->name] = plan;
+  formats::MeshEdit edit;
+  edit.kind = formats::MeshEdit::Kind::remesh;
+  edit.region = r->name;
+  edit.plan = plan;
+  p.edits.push_back(edit);
+  t = Clock::now();
+  p.measures = meshing::update_measures(*p.mesher, std::move(p.measures), {{r->id}, {}}, progress);
+  p.stage_ms["measure"] = ms_since(t);
+  p.refresh_summary();
+  return report;
+}
+
+meshing::MoveResult MeshProject::move_node(int node, const Vec2& target_uv) {
+  Parts& p = *p_;
+  const meshing::MoveResult r = p.mesher->move_node(node, target_uv);
+  if (!r.moved) return r;
+  formats::MeshEdit edit;
+  edit.kind = formats::MeshEdit::Kind::move;
+  edit.node = node;
+  edit.target = target_uv;
+  p.edits.push_back(edit);
+  p.measures = meshing::update_measures(*p.mesher, std::move(p.measures), {{}, {node}});
+  p.refresh_summary();
+  return r;
+}
+
+void MeshProject::save(Progress* progress) {
+  Parts& p = *p_;
+  const MeshFiles& f = p.files;
+  std::optional<Progress::Scope> stage;
+  if (progress != nullptr) stage.emplace(progress->stage("write", 1, 1));
+  check_progress(progress);
+  const auto t = Clock::now();
+  std::error_code ec;
+  fs::create_directories(f.dir, ec);
+  if (ec) throw FileError(f.dir, "cannot create the output folder: " + ec.message());
+  const meshing::TriangleMesh& mesh = p.mesher->mesh();
+  const std::vector<std::string> names = region_names();
+  const std::vector<std::string> ids = line_ids();
+  const Image texture = render::texture_image(*p.grid);
+  const bool write_texture = !p.texture_saved || p.texture_png.empty();
+  if (p.texture_png.empty()) p.texture_png = encode_png_bytes(texture);
+
+  // Every file, made and staged in parallel (each piece is independent and deterministic); the set is
+  // committed once all are staged, mesh.json last.
+  AtomicFileSet set;
+  const auto views = render::standard_views();
+  std::once_flag prepared_once;
+  render::RenderTriangles prepared;
+  std::size_t state_bytes = 0;
+  std::uint32_t state_crc = 0;
+  std::vector<std::function<void()>> tasks = {
+      [&] { set.add(f.picture, encode_png_bytes(render::mesh_picture(mesh, &texture, 2))); },
+      [&] {
+        const formats::MeshState s{
+            p.mesher->snapshot(), ids, p.scan_fp, p.lines_fp, flat_errors(mesh, p.measures),
+            p.measures.spacing_mm};
+        const std::vector<std::uint8_t> state = formats::encode_mesh_state(s);
+        state_bytes = state.size();
+        state_crc = crc32_of(state);
+        set.add(f.state, state);
+      },
+      [&] {
+        set.add(f.material, formats::mtl_text(f.texture.filename().string()));
+        set.add(f.obj, formats::obj_text(mesh, names, f.material.filename().string()));
+      },
+      [&] { set.add(f.ply, formats::ply_bytes(mesh, names)); },
+      [&] { set.add(f.glb, formats::glb_bytes(mesh, names, p.texture_png, ids)); },
+  };
+  if (write_texture) tasks.emplace_back([&] { set.add(f.texture, p.texture_png); });
+  for (std::size_t v = 0; v < views.size(); ++v) {
+    tasks.emplace_back([&, v] {
+      std::call_once(prepared_once, [&] { prepared = render::prepare_render(mesh); });
+      set.add(f.views[v], encode_png_bytes(render::render_mesh(mesh, views[v], prepared)));
+    });
+  }
+  for (auto& task : tasks) {
+    task = [task, progress] {
+      check_progress(progress);
+      task();
+    };
+  }
+  run_tasks(tasks, 2);
+  check_progress(progress);
+
+  p.stage_ms["write"] = ms_since(t);
+  p.summary.state_file = f.state.filename().string();
+  p.summary.state = {state_bytes, state_crc};
+  p.refresh_summary();
+  check_progress(progress);
+  set.add(f.document, formats::mesh_document_text({p.job, p.summary}));
+  set.commit();
+  p.texture_saved = true;
+}
+
+const MeshFiles& MeshProject::files() const noexcept { return p_->files; }
+const formats::MeshJob& MeshProject::job() const noexcept { return p_->job; }
+const formats::MeshSummary& MeshProject::summary() const noexcept { return p_->summary; }
+const ScanGrid& MeshProject::grid() const noexcept { return *p_->grid; }
+const LineSet& MeshProject::lines() const noexcept { return *p_->lines; }
+const Surface& MeshProject::surface() const noexcept { return *p_->surface; }
+const meshing::RegionMap& MeshProject::map() const noexcept { return *p_->map; }
+const meshing::RegionMesher& MeshProject::mesher() const noexcept { return *p_->mesher; }
+const std::string& MeshProject::rebuilt_note() const noexcept { return p_->rebuilt_note; }
+
+std::vector<std::string> MeshProject::region_names() const {
+  std::vector<std::string> names;
+  for (const auto& r : p_->map->regions) names.push_back(r.name);
+  return names;
+}
+
+std::vector<std::string> MeshProject::line_ids() const {
+  std::vector<std::string> ids;
+  for (const auto& line : p_->lines->lines) ids.push_back(line.id);
+  return ids;
+}
+
+}  // namespace scanmesh::app

@@ -1,0 +1,299 @@
+#include "scanmesh/app/operations.hpp"
+
+#include <fmt/format.h>
+
+#include <chrono>
+#include <cmath>
+
+#include "scanmesh/base/atomic_file.hpp"
+#include "scanmesh/base/error.hpp"
+#include "scanmesh/base/image.hpp"
+#include "scanmesh/export/mesh_io.hpp"
+#include "scanmesh/grid/echo_file.hpp"
+#include "scanmesh/grid/scan_file.hpp"
+#include "scanmesh/grid/surface.hpp"
+#include "scanmesh/render/draw.hpp"
+#include "scanmesh/render/grid_pictures.hpp"
+#include "scanmesh/render/region_picture.hpp"
+#include "scanmesh/sim/head_lines.hpp"
+
+namespace scanmesh::app {
+namespace {
+
+namespace fs = std::filesystem;
+using Clock = std::chrono::steady_clock;
+
+double ms_since(Clock::time_point t) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - t).count();
+}
+
+constexpr Rgb8 kLineColour{0, 170, 255};
+
+MeshResult result_of(const MeshProject& project) {
+  MeshResult r;
+  r.files = project.files();
+  r.job = project.job();
+  r.summary = project.summary();
+  r.regions = project.map().regions.size();
+  r.lines = project.lines().lines.size();
+  r.nodes = project.mesher().mesh().node_count();
+  r.triangles = project.mesher().mesh().triangle_count();
+  for (const auto& rep : project.mesher().reports()) r.failed += !rep.failure.empty();
+  r.rebuilt_note = project.rebuilt_note();
+  return r;
+}
+
+}  // namespace
+
+ScanInfo scan_info(const fs::path& file) {
+  const ScanGrid g = load_grid(file);
+  ScanInfo i;
+  i.file = file;
+  i.format = sniff_grid_format(file);
+  i.n_angle = g.n_angle();
+  i.n_height = g.n_height();
+  i.metadata = g.metadata();
+  i.height_top_mm = g.height_at(g.n_height() - 1);
+  i.valid_share = g.valid_share();
+  const auto [lo, hi] = g.radius_range();
+  if (!std::isnan(lo)) {
+    i.radius_min_mm = lo;
+    i.radius_max_mm = hi;
+  }
+  return i;
+}
+
+ConvertResult convert_scan(const fs::path& input, const fs::path& output) {
+  grid_format_for_name(output);  // refuse a bad extension before reading anything
+  const ScanGrid g = load_grid(input);
+  return {output, save_grid(g, output)};
+}
+
+void write_preview(const fs::path& scan, const fs::path& png, const fs::path& lines) {
+  const ScanGrid g = load_grid(scan);
+  Image depth = render::depth_image(g), texture = render::texture_image(g);
+  if (!lines.empty()) {
+    const LineSet set = load_line_set(lines);
+    render::draw_line_set(depth, set, kLineColour);
+    render::draw_line_set(texture, set, kLineColour);
+  }
+  write_png(render::side_by_side(depth, texture), png);
+}
+
+IdealScanResult ideal_scan(const IdealScanRequest& request) {
+  grid_format_for_name(request.output);
+  sim::FigureMesh mesh;
+  std::string what;
+  if (!request.figure_file.empty()) {
+    mesh = sim::load_figure_mesh(request.figure_file);
+    sim::place(mesh, sim::Placement{request.scale, request.offset});
+    what = request.figure_file.string();
+  } else {
+    mesh = sim::make_figure(request.figure);
+    what = request.figure;
+  }
+  if (!request.lines.empty() && (request.figure != "head" || !request.figure_file.empty())) {
+    throw ArgumentError("--lines: only the built-in head has default animation lines");
+  }
+  ScanGrid grid = sim::ideal_scan(mesh, request.options);
+  grid.metadata().notes = "ideal scan of " + what;
+  // The lines first: if they cannot be made for this layout, nothing is written.
+  std::optional<LineSet> lines;
+  if (!request.lines.empty())
+    lines = sim::head_default_lines({}, grid.metadata(), grid.n_angle(), grid.n_height());
+  IdealScanResult r;
+  r.output = request.output;
+  r.losses = save_grid(grid, request.output);
+  r.n_angle = grid.n_angle();
+  r.n_height = grid.n_height();
+  r.valid_share = grid.valid_share();
+  if (lines) {
+    save_line_set(*lines, request.lines);
+    r.lines = request.lines;
+  }
+  return r;
+}
+
+RegionsResult decompose_lines(const fs::path& scan, const fs::path& lines, const fs::path& picture) {
+  const ScanGrid grid = load_grid(scan);
+  auto set = std::make_shared<LineSet>(load_line_set(lines));
+  require_drawn_on(*set, grid, lines, scan);
+  const GridSurface surface(grid);
+  RegionsResult r;
+  r.map = std::make_shared<meshing::RegionMap>(meshing::decompose_regions(*set, &grid, &surface));
+  r.lines = set;
+  if (!picture.empty()) {
+    write_png(render::region_picture(&grid, *r.map), picture);
+    r.picture = picture;
+  }
+  return r;
+}
+
+MeshResult mesh_scan(const MeshRequest& request, Progress& progress) {
+  formats::MeshJob job;
+  job.scan = fs::absolute(request.scan).lexically_normal();
+  job.lines = fs::absolute(request.lines).lexically_normal();
+  job.mode = request.mode;
+  job.seed = request.seed;
+  if (!request.cleanup) {
+    job.flip_edges = false;
+    job.smoothing_iterations = 0;
+  }
+  std::optional<MeshProject> project;
+  {
+    const auto stage = progress.stage("mesh", 1, 2);
+    project.emplace(MeshProject::create(job, request.output, &progress));
+  }
+  {
+    const auto stage = progress.stage("save", 2, 2);
+    project->save(&progress);
+  }
+  return result_of(*project);
+}
+
+RemeshResult remesh_region(const RemeshRequest& request, Progress& progress) {
+  std::optional<MeshProject> project;
+  {
+    const auto stage = progress.stage("open", 1, 3);
+    project.emplace(MeshProject::open(request.folder, &progress));
+  }
+  RemeshResult r;
+  {
+    const auto stage = progress.stage("remesh", 2, 3);
+    r.plan = project->remesh(request.region, request.change, &progress).plan;
+  }
+  {
+    const auto stage = progress.stage("save", 3, 3);
+    project->save(&progress);
+  }
+  r.region = request.region;
+  r.mesh = result_of(*project);
+  return r;
+}
+
+ReportResult read_report(const fs::path& folder) {
+  const fs::path file = folder / "mesh.json";
+  ReportResult r;
+  r.folder = folder;
+  r.document = formats::parse_mesh_document(read_file_text(file, formats::MeshJob::kMaxFileBytes), file);
+  return r;
+}
+
+ExportResult export_mesh(const ExportRequest& request) {
+  if (request.format != "obj" && request.format != "ply" && request.format != "glb")
+    throw ArgumentError(
+        fmt::format("unknown export format \"{}\": expected obj, ply or glb", request.format));
+  const MeshProject project = MeshProject::open(request.folder);
+  const meshing::TriangleMesh& mesh = project.mesher().mesh();
+  const std::vector<std::string> names = project.region_names();
+  ExportResult r;
+  r.file = request.file.empty() ? request.folder / fmt::format("mesh.{}", request.format) : request.file;
+  if (request.format == "obj") {
+    // The texture beside the OBJ, named after it, so the export is complete wherever it is written.
+    fs::path texture = r.file;
+    texture.replace_extension();
+    texture += "-texture.png";
+    fs::path material = r.file;
+    material.replace_extension(".mtl");
+    write_png(render::texture_image(project.grid()), texture);
+    formats::write_obj(r.file, mesh, names, texture.filename().string());
+    r.written = {r.file, material, texture};
+  } else if (request.format == "ply") {
+    formats::write_ply(r.file, mesh, names);
+    r.written = {r.file};
+  } else {
+    const Image texture = render::texture_image(project.grid());
+    formats::write_glb(r.file, mesh, names, &texture, project.line_ids());
+    r.written = {r.file};
+  }
+  std::vector<int> regions = mesh.triangle_region;
+  std::sort(regions.begin(), regions.end());
+  regions.erase(std::unique(regions.begin(), regions.end()), regions.end());
+  r.nodes = mesh.node_count();
+  r.triangles = mesh.triangle_count();
+  r.regions = regions.size();
+  for (std::size_t s = 0; s < mesh.segment_nodes.size() && s < mesh.segment_line.size(); ++s) {
+    r.line_chains += mesh.segment_line[s] >= 0 && mesh.segment_nodes[s].size() >= 2;
+  }
+  for (const auto& rep : project.mesher().reports()) {
+    if (!rep.failure.empty()) r.failures.push_back(rep.failure);
+  }
+  return r;
+}
+
+DemoResult run_demo(const fs::path& out, Progress& progress) {
+  constexpr int kSteps = 7;
+  std::error_code ec;
+  fs::create_directories(out, ec);
+  if (ec) throw FileError(out, "cannot create the results folder: " + ec.message());
+  DemoResult d;
+  {
+    const auto stage = progress.stage("devices", 1, kSteps);
+    d.devices = check_simulated_devices();
+  }
+  const sim::HeadParams params;
+  sim::FigureMesh head;
+  {
+    const auto stage = progress.stage("figure", 2, kSteps);
+    const auto t = Clock::now();
+    head = sim::make_head_figure(params);
+    d.figure_triangles = head.triangles.size();
+    d.figure_ms = ms_since(t);
+  }
+  ScanGrid grid;
+  {
+    const auto stage = progress.stage("scan", 3, kSteps);
+    const auto t = Clock::now();
+    grid = sim::ideal_scan(head);
+    grid.metadata().notes = "ideal scan of head";
+    d.n_angle = grid.n_angle();
+    d.n_height = grid.n_height();
+    d.valid_share = grid.valid_share();
+    d.scan_ms = ms_since(t);
+  }
+  LineSet lines;
+  {
+    const auto stage = progress.stage("save scan", 4, kSteps);
+    const auto t = Clock::now();
+    d.scan = out / "head.scan";
+    d.echo = out / "head.echo";
+    d.lines = out / "head.lines.json";
+    save_scan(grid, d.scan);
+    d.echo_losses = save_echo(grid, d.echo);
+    lines = sim::head_default_lines(params, grid.metadata(), grid.n_angle(), grid.n_height());
+    save_line_set(lines, d.lines);
+    d.line_count = lines.lines.size();
+    d.save_ms = ms_since(t);
+  }
+  {
+    const auto stage = progress.stage("pictures", 5, kSteps);
+    const auto t = Clock::now();
+    d.preview = out / "head-preview.png";
+    d.lines_picture = out / "head-lines.png";
+    write_png(render::side_by_side(render::depth_image(grid), render::texture_image(grid)), d.preview);
+    Image over = render::texture_image(grid);
+    render::draw_line_set(over, lines, kLineColour);
+    write_png(over, d.lines_picture);
+    d.pictures_ms = ms_since(t);
+  }
+  {
+    const auto stage = progress.stage("regions", 6, kSteps);
+    const auto t = Clock::now();
+    const GridSurface surface(grid);
+    d.regions = std::make_shared<meshing::RegionMap>(meshing::decompose_regions(lines, &grid, &surface));
+    d.regions_picture = out / "head-regions.png";
+    write_png(render::region_picture(&grid, *d.regions), d.regions_picture);
+    d.regions_ms = ms_since(t);
+  }
+  {
+    const auto stage = progress.stage("mesh", 7, kSteps);
+    MeshRequest request;
+    request.scan = d.scan;
+    request.lines = d.lines;
+    request.output = out / "mesh";
+    d.mesh = mesh_scan(request, progress);
+  }
+  return d;
+}
+
+}  // namespace scanmesh::app

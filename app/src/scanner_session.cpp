@@ -1,0 +1,160 @@
+#include "scanmesh/app/scanner_session.hpp"
+
+#include "scanmesh/protocol/device_error.hpp"
+#include "scanmesh/sim/scanner_sim.hpp"
+
+namespace scanmesh::app {
+
+const char* to_string(SessionState state) noexcept {
+  switch (state) {
+    case SessionState::connected:
+      return "connected";
+    case SessionState::homed:
+      return "homed";
+    case SessionState::calibrated:
+      return "calibrated";
+    case SessionState::scanning:
+      return "scanning";
+    case SessionState::faulted:
+      return "faulted";
+  }
+  return "faulted";
+}
+
+std::unique_ptr<ScannerSession> ScannerSession::open(const drivers::DeviceConfig& config,
+                                                     SessionOptions options) {
+  std::unique_ptr<ScannerSession> s(new ScannerSession());
+  drivers::DeviceConfig resolved = config;
+  if (config.motion.uri == "sim://" || config.head.uri == "sim://") {
+    s->simulator_ = std::make_unique<sim::ScannerSim>();
+    if (resolved.motion.uri == "sim://") resolved.motion.uri = s->simulator_->motion_uri();
+    if (resolved.head.uri == "sim://") resolved.head.uri = s->simulator_->head_uri();
+  }
+  s->connect(resolved, options);
+  return s;
+}
+
+std::unique_ptr<ScannerSession> ScannerSession::open_simulator(std::unique_ptr<sim::ScannerSim> simulator,
+                                                               const drivers::DeviceConfig& timing,
+                                                               SessionOptions options) {
+  std::unique_ptr<ScannerSession> s(new ScannerSession());
+  drivers::DeviceConfig config = timing;
+  config.motion.uri = simulator->motion_uri();
+  config.head.uri = simulator->head_uri();
+  s->simulator_ = std::move(simulator);
+  s->connect(config, options);
+  return s;
+}
+
+void ScannerSession::connect(const drivers::DeviceConfig& config, const SessionOptions& options) {
+  drivers::ModbusEndpoint endpoint = drivers::parse_modbus_uri(config.motion.uri);
+  endpoint.timeout_ms = config.motion.response_timeout_ms;
+  drivers::MotionOptions motion;
+  motion.read_attempts = 1 + config.motion.read_retries;
+  motion.heartbeat_period = std::chrono::milliseconds(config.motion.heartbeat_ms);
+  motion.watchdog_timeout_ms = options.watchdog_ms;
+  motion_ = std::make_unique<drivers::MotionController>(endpoint, motion);
+  drivers::SensorHeadOptions head;
+  head.control_timeout = std::chrono::milliseconds(config.head.timeout_ms);
+  head.frame_timeout = std::chrono::milliseconds(config.head.timeout_ms);
+  head_ = std::make_unique<drivers::SensorHead>(drivers::SensorHead::open(config.head.uri, head));
+}
+
+ScannerSession::~ScannerSession() {
+  // The clients go first (each switches the laser off and stops what it drives), the simulator last.
+  head_.reset();
+  motion_.reset();
+  simulator_.reset();
+}
+
+template <class F>
+auto ScannerSession::guarded(F&& f) -> decltype(f()) {
+  const std::lock_guard lock(mutex_);
+  try {
+    if constexpr (std::is_void_v<decltype(f())>) {
+      f();
+      faulted_ = false;
+    } else {
+      auto r = f();
+      faulted_ = false;
+      return r;
+    }
+  } catch (const DeviceError&) {
+    faulted_ = true;
+    safe_stop();
+    throw;
+  } catch (...) {
+    safe_stop();
+    throw;
+  }
+}
+
+ScannerStatus ScannerSession::status() {
+  return guarded([&] {
+    ScannerStatus s;
+    s.simulated = simulated();
+    s.motion_uri = drivers::to_uri(motion_->endpoint());
+    s.head_uri = head_->uri();
+    s.motion_identity = motion_->identity();
+    s.machine = motion_->machine_state();
+    s.turntable = motion_->status(Axis::turntable);
+    s.carriage = motion_->status(Axis::carriage);
+    s.trigger_counter = motion_->trigger_counter();
+    s.head_identity = head_->identity();
+    s.head = head_->status();
+    const bool latched =
+        s.machine.estop || s.machine.watchdog_tripped || s.turntable.fault || s.carriage.fault;
+    s.state = latched || faulted_                     ? SessionState::faulted
+              : s.turntable.homed && s.carriage.homed ? SessionState::homed
+                                                      : SessionState::connected;
+    return s;
+  });
+}
+
+SessionState ScannerSession::state() { return status().state; }
+
+void ScannerSession::home(Axis axis) {
+  guarded([&] { motion_->home(axis); });
+}
+
+void ScannerSession::move(Axis axis, double position, bool relative, const drivers::MoveProfile& profile) {
+  guarded([&] {
+    if (relative) {
+      motion_->move_relative(axis, position, profile);
+    } else {
+      motion_->move_absolute(axis, position, profile);
+    }
+  });
+}
+
+void ScannerSession::rotate(double velocity) {
+  guarded([&] { motion_->rotate_continuous(velocity); });
+}
+
+void ScannerSession::stop() {
+  guarded([&] { motion_->stop(); });
+}
+
+void ScannerSession::set_laser(bool on) {
+  guarded([&] {
+    motion_->set_laser(on);
+    head_->set_laser(on);
+  });
+}
+
+void ScannerSession::safe_stop() noexcept {
+  try {
+    if (head_) head_->set_laser(false);
+  } catch (...) {  // NOLINT(bugprone-empty-catch): the next step matters more than this failure
+  }
+  try {
+    if (motion_) motion_->set_laser(false);
+  } catch (...) {  // NOLINT(bugprone-empty-catch)
+  }
+  try {
+    if (motion_) motion_->stop();
+  } catch (...) {  // NOLINT(bugprone-empty-catch)
+  }
+}
+
+}  // namespace scanmesh::app

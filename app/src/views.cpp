@@ -1,0 +1,222 @@
+#include "scanmesh/app/views.hpp"
+
+#include <nlohmann/json.hpp>
+
+#include <algorithm>
+
+namespace scanmesh::app {
+namespace {
+
+using meshing::Diagnostic;
+using meshing::RegionMap;
+using nlohmann::json;
+
+std::size_t warnings_of(const RegionMap& m, int region) {
+  std::size_t n = 0;
+  for (const auto& d : m.diagnostics)
+    n += std::find(d.regions.begin(), d.regions.end(), region) != d.regions.end();
+  return n;
+}
+
+json files_json(const MeshFiles& f) {
+  json views = json::array();
+  for (const auto& v : f.views) views.push_back(v.string());
+  return {{"folder", f.dir.string()},        {"document", f.document.string()},
+          {"state", f.state.string()},       {"obj", f.obj.string()},
+          {"material", f.material.string()}, {"texture", f.texture.string()},
+          {"ply", f.ply.string()},           {"glb", f.glb.string()},
+          {"picture", f.picture.string()},   {"views", views}};
+}
+
+}  // namespace
+
+json to_json(const ScanInfo& i) {
+  const auto& m = i.metadata;
+  json j = {{"file", i.file.string()},
+            {"format", i.format == GridFormat::scan ? "scan" : "echo"},
+            {"n_angle", i.n_angle},
+            {"n_height", i.n_height},
+            {"angle_origin_rad", m.angle_origin_rad},
+            {"angle_step_rad", m.angle_step_rad},
+            {"height_origin_mm", m.height_origin_mm},
+            {"height_step_mm", m.height_step_mm},
+            {"height_top_mm", i.height_top_mm},
+            {"units", m.units},
+            {"device_id", m.device_id},
+            {"calibration_id", m.calibration_id},
+            {"capture_time", m.capture_time},
+            {"notes", m.notes},
+            {"valid_share", i.valid_share}};
+  j["radius_min_mm"] = i.radius_min_mm ? json(*i.radius_min_mm) : json(nullptr);
+  j["radius_max_mm"] = i.radius_max_mm ? json(*i.radius_max_mm) : json(nullptr);
+  return j;
+}
+
+json to_json(const ConvertResult& r) { return {{"output", r.output.string()}, {"not_kept", r.losses}}; }
+
+json to_json(const IdealScanResult& r) {
+  return {{"output", r.output.string()}, {"lines", r.lines.string()},    {"n_angle", r.n_angle},
+          {"n_height", r.n_height},      {"valid_share", r.valid_share}, {"not_kept", r.losses}};
+}
+
+json to_json(const std::vector<sim::FigureInfo>& figures) {
+  json j = json::array();
+  for (const auto& f : figures) j.push_back({{"name", f.name}, {"description", f.description}});
+  return j;
+}
+
+json to_json(const RegionsResult& r) {
+  const RegionMap& m = *r.map;
+  json regions = json::array(), segments = json::array(), endpoints = json::array(), diags = json::array();
+  for (const auto& reg : m.regions) {
+    json cycles = json::array();
+    for (const auto& b : reg.boundaries) {
+      json uses = json::array();
+      for (const auto& u : b.uses) uses.push_back({{"segment", u.segment}, {"forward", u.forward}});
+      cycles.push_back({{"kind", meshing::to_string(b.kind)}, {"uses", uses}});
+    }
+    regions.push_back({{"id", reg.id},
+                       {"name", reg.name},
+                       {"role", to_string(reg.role)},
+                       {"void", reg.is_void},
+                       {"target_edge_mm", reg.target_edge_mm},
+                       {"max_error_mm", reg.max_error_mm},
+                       {"seed", reg.seed},
+                       {"area_mm2", reg.area_mm2},
+                       {"boundary_length_mm", reg.boundary_length_mm},
+                       {"cells", reg.cells},
+                       {"boundaries", cycles},
+                       {"internal_segments", reg.internal_segments},
+                       {"warnings", warnings_of(m, reg.id)}});
+  }
+  for (std::size_t s = 0; s < m.segments.size(); ++s) {
+    const auto& seg = m.segments[s];
+    json ids = json::array();
+    for (int l : seg.lines) ids.push_back(r.lines->lines[std::size_t(l)].id);
+    json pts = json::array();
+    for (const auto& p : seg.points) pts.push_back({p.x(), p.y()});
+    segments.push_back({{"id", s},
+                        {"kind", meshing::to_string(seg.kind)},
+                        {"lines", ids},
+                        {"start", seg.start},
+                        {"end", seg.end},
+                        {"left_region", seg.left_region},
+                        {"right_region", seg.right_region},
+                        {"length_mm", seg.length_mm},
+                        {"points", pts}});
+  }
+  for (const auto& e : m.endpoints)
+    endpoints.push_back({{"uv", {e.uv.x(), e.uv.y()}}, {"segments", e.segments}});
+  for (const auto& d : m.diagnostics) {
+    diags.push_back({{"severity", d.severity == Diagnostic::Severity::error ? "error" : "warning"},
+                     {"code", meshing::to_string(d.code)},
+                     {"message", d.message},
+                     {"regions", d.regions},
+                     {"segments", d.segments}});
+  }
+  return {{"regions", regions}, {"segments", segments}, {"endpoints", endpoints}, {"diagnostics", diags}};
+}
+
+json to_json(const MeshResult& r) {
+  json j = {{"files", files_json(r.files)},
+            {"regions", r.regions},
+            {"lines", r.lines},
+            {"nodes", r.nodes},
+            {"triangles", r.triangles},
+            {"failed_regions", r.failed},
+            {"summary", formats::summary_to_json(r.summary)}};
+  if (!r.rebuilt_note.empty()) j["rebuilt"] = r.rebuilt_note;
+  return j;
+}
+
+json to_json(const RemeshResult& r) {
+  json j = to_json(r.mesh);
+  j["remeshed"] = {{"region", r.region},
+                   {"mode", meshing::to_string(r.plan.mode)},
+                   {"seed", r.plan.seed},
+                   {"target_edge_mm", r.plan.target_edge_mm}};
+  return j;
+}
+
+json to_json(const ReportResult& r) { return formats::summary_to_json(r.document.summary); }
+
+json to_json(const ExportResult& r) {
+  json written = json::array();
+  for (const auto& f : r.written) written.push_back(f.string());
+  return {{"file", r.file.string()},  {"written", written},   {"nodes", r.nodes},
+          {"triangles", r.triangles}, {"regions", r.regions}, {"line_chains", r.line_chains},
+          {"failures", r.failures}};
+}
+
+json to_json(const drivers::AxisStatus& a) {
+  return {{"position", a.position},
+          {"counts", a.counts},
+          {"homed", a.homed},
+          {"moving", a.moving},
+          {"homing", a.homing},
+          {"in_position", a.in_position},
+          {"at_home_switch", a.at_home_switch},
+          {"at_end_limit", a.at_end_limit},
+          {"stalled", a.stalled},
+          {"fault", a.fault},
+          {"fault_code", int(a.fault_code)}};
+}
+
+json to_json(const ScannerStatus& s) {
+  const auto& id = s.motion_identity;
+  const auto& h = s.head;
+  return {{"state", to_string(s.state)},
+          {"simulated", s.simulated},
+          {"motion",
+           {{"uri", s.motion_uri},
+            {"vendor_id", id.vendor_id},
+            {"model", id.model},
+            {"firmware_version", id.firmware_version},
+            {"protocol_version", id.protocol_version},
+            {"serial", id.serial},
+            {"trigger_counter", s.trigger_counter}}},
+          {"machine",
+           {{"estop", s.machine.estop},
+            {"door_open", s.machine.door_open},
+            {"watchdog_tripped", s.machine.watchdog_tripped},
+            {"laser_permit", s.machine.laser_permit},
+            {"laser_enable", s.machine.laser_enable}}},
+          {"turntable", to_json(s.turntable)},
+          {"carriage", to_json(s.carriage)},
+          {"head",
+           {{"uri", s.head_uri},
+            {"model", s.head_identity.model},
+            {"serial", s.head_identity.serial},
+            {"firmware", {s.head_identity.firmware_major, s.head_identity.firmware_minor}},
+            {"sensor", {s.head_identity.sensor_width, s.head_identity.sensor_height}},
+            {"streaming", (h.flags & head::DeviceStatus::streaming) != 0},
+            {"laser_emitting", s.laser_emitting()},
+            {"exposure_us", h.exposure_us},
+            {"frames_sent", h.frames_sent},
+            {"frames_dropped", h.frames_dropped},
+            {"triggers_seen", h.triggers_seen}}}};
+}
+
+json to_json(const DeviceCheck& c) {
+  return {{"motion_uri", c.motion_uri},   {"motion_serial", c.motion_serial}, {"head_uri", c.head_uri},
+          {"head_serial", c.head_serial}, {"triggers", c.triggers},           {"ms", c.ms}};
+}
+
+json to_json(const DemoResult& d) {
+  return {{"devices", to_json(d.devices)},
+          {"scan",
+           {{"file", d.scan.string()},
+            {"echo", d.echo.string()},
+            {"n_angle", d.n_angle},
+            {"n_height", d.n_height},
+            {"valid_share", d.valid_share},
+            {"not_in_echo", d.echo_losses}}},
+          {"lines", {{"file", d.lines.string()}, {"count", d.line_count}}},
+          {"pictures",
+           {{"preview", d.preview.string()},
+            {"lines", d.lines_picture.string()},
+            {"regions", d.regions_picture.string()}}},
+          {"mesh", to_json(d.mesh)}};
+}
+
+}  // namespace scanmesh::app
