@@ -38,6 +38,7 @@ bool take(std::set<std::uint32_t>& set, std::uint32_t counter) { return set.eras
 // --- HeadDevice ------------------------------------------------------------------------------------------
 
 HeadDevice::HeadDevice(HeadSimConfig config) : config_(std::move(config)) {
+  if (!config_.frames) config_.frames = std::make_shared<SyntheticFrameSource>(config_.seed);
   status_.exposure_us = 1000;
   if (config_.width == 0 || config_.height == 0 ||
       std::uint32_t(config_.width) * config_.height > head::max_payload_length) {
@@ -49,6 +50,12 @@ bool HeadDevice::permitted() const { return !config_.laser_permitted || config_.
 
 std::vector<std::uint8_t> HeadDevice::render(std::uint64_t seed, std::uint32_t counter, std::uint16_t width,
                                              std::uint16_t height, bool laser_on) {
+  return SyntheticFrameSource::render(seed, counter, width, height, laser_on);
+}
+
+std::vector<std::uint8_t> SyntheticFrameSource::render(std::uint64_t seed, std::uint32_t counter,
+                                                       std::uint16_t width, std::uint16_t height,
+                                                       bool laser_on) {
   std::vector<std::uint8_t> image(std::size_t(width) * height);
   std::uint64_t state = seed ^ (std::uint64_t(counter) << 32);
   for (std::size_t i = 0; i < image.size(); i += 8) {
@@ -178,7 +185,10 @@ std::vector<std::uint8_t> HeadDevice::make_frame(std::uint32_t counter) {
   h.laser_on = laser_requested_ && permitted();
   h.width = config_.width;
   h.height = config_.height;
-  const auto pixels = render(config_.seed, counter, h.width, h.height, h.laser_on);
+  const auto pixels = config_.frames->expose({counter, h.trigger_counter, h.laser_on, h.width, h.height});
+  if (pixels.size() != std::size_t(h.width) * h.height) {
+    throw std::logic_error("head simulator: the frame source made an image of the wrong size");
+  }
   auto bytes = head::encode_frame(h, pixels);
   if (take(config_.faults.corrupt_frames, counter))
     bytes[head::frame_header_length + pixels.size() / 2] ^= 0x5A;

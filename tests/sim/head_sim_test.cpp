@@ -47,6 +47,56 @@ TEST(HeadSim, ExternalTriggerExposesOneFramePerPulse) {
   EXPECT_EQ(d.status().triggers_seen, 2u);
 }
 
+// A frame source that records what the head asked of it and paints the request into the image.
+class RecordingSource : public sim::FrameSource {
+ public:
+  std::vector<sim::FrameRequest> requests;
+  std::vector<std::uint8_t> expose(const sim::FrameRequest& r) override {
+    requests.push_back(r);
+    std::vector<std::uint8_t> image(std::size_t(r.width) * r.height, std::uint8_t(r.frame_counter * 10));
+    image[0] = r.laser_on ? 255 : 0;
+    image[1] = std::uint8_t(r.trigger_counter);
+    return image;
+  }
+};
+
+TEST(HeadSim, FramesComeFromTheConfiguredSource) {
+  auto source = std::make_shared<RecordingSource>();
+  sim::HeadSimConfig c;
+  c.width = 4;
+  c.height = 2;
+  c.frames = source;
+  sim::HeadDevice d(c);
+  command(d, head::Request::set_trigger_mode, {1});
+  command(d, head::Request::set_laser, {1});
+  command(d, head::Request::start_stream);
+  d.trigger();
+  d.trigger();
+  for (std::uint32_t i = 0; i < 2; ++i) {
+    const auto bytes = take_frame(d);
+    head::FrameHeader h;
+    ASSERT_EQ(head::decode_frame_header(bytes, h), head::HeaderProblem::none);
+    const std::vector<std::uint8_t> pixels(bytes.begin() + head::frame_header_length, bytes.end());
+    ASSERT_EQ(pixels.size(), 8U);
+    EXPECT_EQ(pixels[0], 255);                   // the laser was on for the exposure
+    EXPECT_EQ(pixels[1], i + 1);                 // the pulse that exposed it
+    EXPECT_EQ(pixels[2], std::uint8_t(i * 10));  // frame counter i
+  }
+  ASSERT_EQ(source->requests.size(), 2U);
+  EXPECT_EQ(source->requests[1].frame_counter, 1U);
+  EXPECT_EQ(source->requests[1].width, 4);
+  // Without one the head uses the synthetic source of its seed.
+  sim::HeadSimConfig plain;
+  plain.width = 32;
+  plain.height = 16;
+  plain.seed = 5;
+  sim::HeadDevice synthetic(plain);
+  command(synthetic, head::Request::start_stream);
+  const auto bytes = take_frame(synthetic);
+  const std::vector<std::uint8_t> pixels(bytes.begin() + head::frame_header_length, bytes.end());
+  EXPECT_EQ(pixels, sim::SyntheticFrameSource::render(5, 0, 32, 16, false));
+}
+
 TEST(HeadSim, LaserEmitsOnlyWhilePermittedAndGoesOffWhenTheLinkIsLost) {
   bool permitted = false;
   sim::HeadSimConfig c;

@@ -16,6 +16,7 @@
 #include <vector>
 
 #include "scanmesh/protocol/head_protocol.hpp"
+#include "scanmesh/sim/frame_source.hpp"
 
 namespace scanmesh::sim {
 
@@ -32,7 +33,9 @@ struct HeadFaultPlan {
 };
 
 struct HeadSimConfig {
-  std::uint64_t seed = 1;  ///< synthetic frames are a function of (seed, frame counter, laser state)
+  std::uint64_t seed = 1;  ///< seeds the default frame source
+  /// What the camera sees; shared, since configurations are copied. Default: SyntheticFrameSource(seed).
+  std::shared_ptr<FrameSource> frames;
   std::uint16_t width = 64;
   std::uint16_t height = 48;
   std::string serial = "SMH-SIM-0001";
@@ -67,8 +70,8 @@ class HeadDevice {
   bool laser_emitting() const;
   const HeadSimConfig& config() const noexcept { return config_; }
 
-  /// The synthetic image of frame `counter`: noise from the seed, plus a vertical stripe when the laser is
-  /// on. width x height bytes, row-major.
+  /// The synthetic image of frame `counter` (SyntheticFrameSource::render): noise from the seed, plus a
+  /// vertical stripe when the laser is on. width x height bytes, row-major.
   static std::vector<std::uint8_t> render(std::uint64_t seed, std::uint32_t counter, std::uint16_t width,
                                           std::uint16_t height, bool laser_on);
 

@@ -1,0 +1,44 @@
+#pragma once
+// What the simulated sensor head's camera sees when it exposes a frame. The head asks a FrameSource, so
+// the same device serves synthetic frames (tests of the transports and the protocol) and, with
+// acquisition, frames rendered from the figure on the turntable.
+#include <cstdint>
+#include <memory>
+#include <vector>
+
+namespace scanmesh::sim {
+
+/// One exposure as the head makes it.
+struct FrameRequest {
+  std::uint32_t frame_counter = 0;
+  std::uint32_t trigger_counter = 0;  ///< the pulse that exposed it (external trigger), or the count so far
+  bool laser_on = false;              ///< whether the laser emitted during the exposure
+  std::uint16_t width = 0, height = 0;
+};
+
+/// Makes the image of an exposure: width x height bytes, row-major, 8-bit grey.
+/// Thread-safety: the head calls expose() from its servers' threads, one call at a time (under the
+/// device's lock); an implementation needs no locking of its own unless it is shared between heads.
+class FrameSource {
+ public:
+  virtual ~FrameSource() = default;
+  virtual std::vector<std::uint8_t> expose(const FrameRequest& request) = 0;
+};
+
+/// Noise from a seed (ambient light and sensor noise) plus, with the laser on, a vertical Gaussian stripe
+/// that wanders with the frame counter: a function of (seed, frame counter, laser state) only, so a run is
+/// repeatable.
+class SyntheticFrameSource : public FrameSource {
+ public:
+  explicit SyntheticFrameSource(std::uint64_t seed) : seed_(seed) {}
+  std::vector<std::uint8_t> expose(const FrameRequest& request) override {
+    return render(seed_, request.frame_counter, request.width, request.height, request.laser_on);
+  }
+  static std::vector<std::uint8_t> render(std::uint64_t seed, std::uint32_t counter, std::uint16_t width,
+                                          std::uint16_t height, bool laser_on);
+
+ private:
+  std::uint64_t seed_;
+};
+
+}  // namespace scanmesh::sim
