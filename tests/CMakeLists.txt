@@ -20,6 +20,8 @@ endfunction()
 scanmesh_test(base_tests
   SOURCES
     base/image_test.cpp
+    base/progress_test.cpp
+    base/atomic_file_test.cpp
   DEPS scanmesh_base)
 
 scanmesh_test(grid_tests
@@ -68,6 +70,7 @@ scanmesh_test(export_tests
     export/mesh_io_test.cpp
     export/mesh_export_test.cpp
     export/mesh_document_test.cpp
+    export/mesh_state_test.cpp
   DEPS scanmesh_export scanmesh_render scanmesh_sim TinyGLTF::TinyGLTF fmt::fmt)
 
 # The protocol definitions against docs/protocol.md.
@@ -84,6 +87,14 @@ scanmesh_test(meshing_property_tests
     meshing/regions_property_test.cpp
   DEPS scanmesh_meshing rapidcheck fmt::fmt
   ENVIRONMENT "RC_PARAMS=seed=20261214 max_success=150 verbose_progress=0")
+
+# The operations both front-ends stand on, on the in-process simulator and scratch folders.
+scanmesh_test(app_tests
+  SOURCES
+    app/mesh_project_test.cpp
+    app/scanner_session_test.cpp
+    app/head_golden_test.cpp
+  DEPS scanmesh_app nlohmann_json::nlohmann_json fmt::fmt)
 
 add_subdirectory(ui)
 

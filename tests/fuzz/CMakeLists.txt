@@ -25,6 +25,8 @@ scanmesh_fuzzer(fuzz_ply SOURCES fuzz_ply.cpp DEPS scanmesh_sim)
 scanmesh_fuzzer(fuzz_regions SOURCES fuzz_regions.cpp DEPS scanmesh_meshing fmt::fmt)
 target_include_directories(fuzz_regions PRIVATE ${PROJECT_SOURCE_DIR}/tests)
 scanmesh_fuzzer(fuzz_mesh_job SOURCES fuzz_mesh_job.cpp DEPS scanmesh_export)
+scanmesh_fuzzer(fuzz_mesh_document SOURCES fuzz_mesh_document.cpp DEPS scanmesh_export nlohmann_json::nlohmann_json)
+scanmesh_fuzzer(fuzz_mesh_state SOURCES fuzz_mesh_state.cpp DEPS scanmesh_export)
 scanmesh_fuzzer(fuzz_device_config SOURCES fuzz_device_config.cpp DEPS scanmesh_drivers)
 
 # The sensor head's URI and frame-stream parsers.

@@ -48,7 +48,10 @@ struct MeshEdit {
   RegionPlan plan;             ///< remesh: what the region was meshed with
   int node = -1;               ///< move: the node's id when it was moved
   Vec2 target = Vec2::Zero();  ///< move: where it was asked to go, grid index space
-  friend bool operator==(const MeshEdit&, const MeshEdit&) = default;
+  friend bool operator==(const MeshEdit& a, const MeshEdit& b) {
+    return a.kind == b.kind && a.region == b.region && a.plan == b.plan && a.node == b.node &&
+           a.target.x() == b.target.x() && a.target.y() == b.target.y();
+  }
 };
 
 /// One region as the summary holds it: what the mesher reported (the fields mesh.json keeps; the others

@@ -33,6 +33,7 @@ struct RegionPlan {
   ConstructionMode mode = ConstructionMode::rotative;
   std::uint64_t seed = 1;     ///< seeds the random choice of the next front edge
   double target_edge_mm = 0;  ///< inside the region; the boundary keeps the nodes it was initialized with
+  friend bool operator==(const RegionPlan&, const RegionPlan&) = default;
 };
 
 struct MesherOptions {

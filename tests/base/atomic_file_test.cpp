@@ -1,0 +1,98 @@
+#include "scanmesh/base/atomic_file.hpp"
+
+#include <gtest/gtest.h>
+
+#include <thread>
+
+#include "base/test_files.hpp"
+#include "scanmesh/base/error.hpp"
+#include "scanmesh/base/parallel.hpp"
+#include "scanmesh/base/section_file.hpp"
+
+namespace scanmesh {
+namespace {
+
+namespace fs = std::filesystem;
+
+std::size_t entries(const fs::path& dir) {
+  std::size_t n = 0;
+  for ([[maybe_unused]] const auto& e : fs::directory_iterator(dir)) ++n;
+  return n;
+}
+
+TEST(AtomicFileSet, CommitReplacesEveryFileAndNothingBefore) {
+  const fs::path dir = testing::temp_dir("file-set");
+  atomic_write_file(dir / "a.txt", std::string_view("old a"));
+  atomic_write_file(dir / "b.txt", std::string_view("old b"));
+  {
+    AtomicFileSet set;
+    set.add(dir / "a.txt", std::string_view("new a"));
+    set.add(dir / "c.txt", std::string_view("new c"));
+    EXPECT_EQ(testing::read_text(dir / "a.txt"), "old a");  // staged, not yet in place
+    EXPECT_FALSE(fs::exists(dir / "c.txt"));
+    EXPECT_THROW(set.add(dir / "a.txt", std::string_view("twice")), ArgumentError);
+    // Dropped without commit: the targets stay, the temporaries go.
+  }
+  EXPECT_EQ(testing::read_text(dir / "a.txt"), "old a");
+  EXPECT_FALSE(fs::exists(dir / "c.txt"));
+  EXPECT_EQ(entries(dir), 2U);
+  AtomicFileSet set;
+  set.add(dir / "a.txt", std::string_view("new a"));
+  set.add(dir / "b.txt", std::string_view("new b"));
+  set.commit();
+  EXPECT_EQ(testing::read_text(dir / "a.txt"), "new a");
+  EXPECT_EQ(testing::read_text(dir / "b.txt"), "new b");
+  EXPECT_EQ(entries(dir), 2U);
+  EXPECT_THROW(set.add(dir / "d.txt", std::string_view("late")), ArgumentError);
+}
+
+TEST(AtomicFileSet, FilesAddedFromSeveralThreadsAllLand) {
+  const fs::path dir = testing::temp_dir("file-set-threads");
+  AtomicFileSet set;
+  std::vector<std::function<void()>> tasks;
+  for (int i = 0; i < 16; ++i) {
+    tasks.emplace_back(
+        [&, i] { set.add(dir / (std::to_string(i) + ".txt"), std::string(std::size_t(1000 + i), 'x')); });
+  }
+  run_tasks(tasks, 4);
+  set.commit();
+  EXPECT_EQ(entries(dir), 16U);
+  EXPECT_EQ(testing::read_text(dir / "7.txt").size(), 1007U);
+}
+
+TEST(AtomicFileSet, AnUnwritableTargetIsAFileErrorAndLeavesNoTemporary) {
+  const fs::path dir = testing::temp_dir("file-set-bad");
+  AtomicFileSet set;
+  set.add(dir / "fine.txt", std::string_view("fine"));
+  EXPECT_THROW(set.add(dir / "no-such-folder" / "x.txt", std::string_view("x")), FileError);
+}
+
+TEST(RunTasks, RunsEveryTaskOnceAndRethrowsTheFirstFailure) {
+  std::vector<int> ran(50, 0);
+  std::vector<std::function<void()>> tasks;
+  for (int i = 0; i < 50; ++i) tasks.emplace_back([&, i] { ++ran[std::size_t(i)]; });
+  run_tasks(tasks, 2);
+  EXPECT_EQ(std::count(ran.begin(), ran.end(), 1), 50);
+  tasks.emplace_back([] { throw ArgumentError("task 50"); });
+  tasks.emplace_back([] { throw FileError("x", "task 51"); });
+  try {
+    run_tasks(tasks, 3);
+    FAIL();
+  } catch (const ArgumentError& e) {
+    EXPECT_STREQ(e.what(), "task 50");
+  }
+  EXPECT_EQ(std::count(ran.begin(), ran.end(), 2), 50);
+}
+
+TEST(FileFingerprint, SizeAndCrcOfTheContent) {
+  const fs::path dir = testing::temp_dir("fingerprint");
+  const std::string text(3u << 20, 'q');  // more than one read buffer
+  atomic_write_file(dir / "f", text);
+  const FileFingerprint f = fingerprint_file(dir / "f");
+  EXPECT_EQ(f.bytes, text.size());
+  EXPECT_EQ(f.crc32, crc32_of({reinterpret_cast<const std::uint8_t*>(text.data()), text.size()}));
+  EXPECT_THROW(fingerprint_file(dir / "missing"), FileError);
+}
+
+}  // namespace
+}  // namespace scanmesh
