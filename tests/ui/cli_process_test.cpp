@@ -1,0 +1,150 @@
+// The scanmesh command as an operator runs it, as its own process: Ctrl-C half-way through a mesh, a
+// remesh that loads the saved mesh, a report with the scan gone.
+#include <fcntl.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <filesystem>
+#include <map>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "base/test_files.hpp"
+#include "scanmesh/grid/line_set.hpp"
+#include "scanmesh/grid/scan_file.hpp"
+#include "scanmesh/grid/surface.hpp"
+
+namespace scanmesh {
+namespace {
+
+namespace fs = std::filesystem;
+
+struct Child {
+  pid_t pid = -1;
+  int out = -1, err = -1;
+};
+
+Child spawn(const std::vector<std::string>& args) {
+  int out[2], err[2];
+  if (::pipe(out) != 0 || ::pipe(err) != 0) return {};
+  const pid_t pid = ::fork();
+  if (pid == 0) {
+    ::dup2(out[1], STDOUT_FILENO);
+    ::dup2(err[1], STDERR_FILENO);
+    ::close(out[0]);
+    ::close(err[0]);
+    std::vector<char*> argv;
+    std::string bin = SCANMESH_CLI;
+    argv.push_back(bin.data());
+    std::vector<std::string> copy = args;
+    for (auto& a : copy) argv.push_back(a.data());
+    argv.push_back(nullptr);
+    ::execv(bin.c_str(), argv.data());
+    ::_exit(127);
+  }
+  ::close(out[1]);
+  ::close(err[1]);
+  return {pid, out[0], err[0]};
+}
+
+std::string drain(int fd) {
+  std::string s;
+  char buf[4096];
+  for (ssize_t n; (n = ::read(fd, buf, sizeof buf)) > 0;) s.append(buf, std::size_t(n));
+  ::close(fd);
+  return s;
+}
+
+// Reads `fd` until `text` appears (or the stream ends); returns what was read.
+std::string read_until(int fd, const std::string& text) {
+  std::string s;
+  char c;
+  while (s.find(text) == std::string::npos && ::read(fd, &c, 1) == 1) s.push_back(c);
+  return s;
+}
+
+int wait_exit(pid_t pid) {
+  int status = 0;
+  ::waitpid(pid, &status, 0);
+  return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+}
+
+std::map<std::string, std::string> contents(const fs::path& dir) {
+  std::map<std::string, std::string> files;
+  std::error_code ec;
+  for (const auto& e : fs::directory_iterator(dir, ec)) files[e.path().filename().string()] = testing::read_text(e.path());
+  return files;
+}
+
+// A square on a cylinder, fine enough that meshing takes a while.
+struct Inputs {
+  fs::path dir, scan, lines;
+  Inputs(const std::string& name, double edge) : dir(testing::temp_dir(name)), scan(dir / "c.scan"), lines(dir / "l.json") {
+    GridMetadata meta;
+    meta.height_step_mm = 2 * 3.141592653589793 * 100.0 / 64;
+    save_scan(AnalyticSurface::cylinder(100.0, 64, 48, meta).sample(), scan);
+    LineSet set;
+    set.n_angle = 64;
+    set.n_height = 48;
+    set.lines.push_back({"square", "", true, {{20, 14}, {40, 14}, {40, 34}, {20, 34}}, {}});
+    set.regions.push_back({Vec2(30, 24), "patch", edge, std::nullopt, std::nullopt, std::nullopt});
+    set.regions.push_back({Vec2(5, 5), "band", 8.0, std::nullopt, std::nullopt, std::nullopt});
+    save_line_set(set, lines);
+  }
+};
+
+TEST(CliProcess, CtrlCWhileMeshingStopsAndLeavesTheSavedMeshAsItWas) {
+  const Inputs in("cli-ctrl-c", 4.0);
+  const fs::path out = in.dir / "out";
+  Child first = spawn({"mesh", in.scan.string(), in.lines.string(), "-o", out.string()});
+  drain(first.err);
+  drain(first.out);
+  ASSERT_EQ(wait_exit(first.pid), 0);
+  const auto before = contents(out);
+  ASSERT_EQ(before.size(), 13U);
+
+  // Again, much finer, interrupted while the regions are meshed.
+  Inputs fine("cli-ctrl-c-fine", 0.6);
+  fs::copy_file(fine.lines, in.lines, fs::copy_options::overwrite_existing);
+  Child c = spawn({"mesh", in.scan.string(), in.lines.string(), "-o", out.string(), "--seed", "5"});
+  const std::string seen = read_until(c.out, "> mesh 3/4");
+  ASSERT_NE(seen.find("> mesh 3/4"), std::string::npos) << seen;
+  ::kill(c.pid, SIGINT);
+  const std::string rest = drain(c.out), err = drain(c.err);
+  EXPECT_EQ(wait_exit(c.pid), 130) << seen << rest << err;
+  EXPECT_EQ(err, "scanmesh: cancelled; what it was writing was left as it was before\n");
+  EXPECT_EQ(contents(out), before);
+}
+
+TEST(CliProcess, RemeshLoadsTheSavedMeshAndReportNeedsOnlyTheFolder) {
+  const Inputs in("cli-remesh-state", 4.0);
+  const fs::path out = in.dir / "out";
+  Child m = spawn({"mesh", in.scan.string(), in.lines.string(), "-o", out.string()});
+  drain(m.err);
+  drain(m.out);
+  ASSERT_EQ(wait_exit(m.pid), 0);
+  Child r = spawn({"remesh", out.string(), "--region", "patch", "--seed", "3"});
+  const std::string err = drain(r.err), text = drain(r.out);
+  ASSERT_EQ(wait_exit(r.pid), 0) << err;
+  EXPECT_EQ(text.find("note: meshed the job again"), std::string::npos) << text;
+  EXPECT_NE(text.find("> restore 3/4"), std::string::npos) << text;
+  fs::remove(in.scan);
+  Child rep = spawn({"report", out.string()});
+  const std::string table = drain(rep.out), rep_err = drain(rep.err);
+  EXPECT_EQ(wait_exit(rep.pid), 0) << rep_err;
+  EXPECT_NE(table.find("whole mesh"), std::string::npos) << table;
+  // With the scan gone, a remesh says which file is missing.
+  Child gone = spawn({"remesh", out.string(), "--region", "patch"});
+  drain(gone.out);
+  const std::string gone_err = drain(gone.err);
+  EXPECT_EQ(wait_exit(gone.pid), 3);
+  EXPECT_NE(gone_err.find(in.scan.string()), std::string::npos) << gone_err;
+}
+
+}  // namespace
+}  // namespace scanmesh
