@@ -67,7 +67,7 @@ drivers::AxisStatus rotate_for(ScannerSession& session, double speed, double sec
 
 ScannerStatus laser_for(ScannerSession& session, bool on, double seconds, const Progress& progress) {
   session.set_laser(on);
-  const ScannerStatus as_asked = session.status();
+  ScannerStatus as_asked = session.status();
   if (on) {
     wait_until(after(seconds > 0 ? seconds : 1e-9), progress);
     session.set_laser(false);

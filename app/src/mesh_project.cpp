@@ -296,7 +296,7 @@ const meshing::RegionMeshReport& MeshProject::remesh(const std::string& name, co
 
 meshing::MoveResult MeshProject::move_node(int node, const Vec2& target_uv) {
   Parts& p = *p_;
-  const meshing::MoveResult r = p.mesher->move_node(node, target_uv);
+  meshing::MoveResult r = p.mesher->move_node(node, target_uv);
   if (!r.moved) return r;
   formats::MeshEdit edit;
   edit.kind = formats::MeshEdit::Kind::move;

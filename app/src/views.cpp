@@ -11,13 +11,6 @@ using meshing::Diagnostic;
 using meshing::RegionMap;
 using nlohmann::json;
 
-std::size_t warnings_of(const RegionMap& m, int region) {
-  std::size_t n = 0;
-  for (const auto& d : m.diagnostics)
-    n += std::find(d.regions.begin(), d.regions.end(), region) != d.regions.end();
-  return n;
-}
-
 json files_json(const MeshFiles& f) {
   json views = json::array();
   for (const auto& v : f.views) views.push_back(v.string());
@@ -87,7 +80,7 @@ json to_json(const RegionsResult& r) {
                        {"cells", reg.cells},
                        {"boundaries", cycles},
                        {"internal_segments", reg.internal_segments},
-                       {"warnings", warnings_of(m, reg.id)}});
+                       {"warnings", m.diagnostics_of(reg.id)}});
   }
   for (std::size_t s = 0; s < m.segments.size(); ++s) {
     const auto& seg = m.segments[s];

@@ -82,15 +82,7 @@ namespace {
 json parse_document(std::string_view text, const std::filesystem::path& src) {
   if (text.size() > MeshJob::kMaxFileBytes)
     fail(src, "", fmt::format("larger than the {} byte limit for mesh jobs", MeshJob::kMaxFileBytes));
-  json doc;
-  try {
-    doc = json::parse(text.begin(), text.end());
-  } catch (const json::parse_error& e) {
-    fail(src, "", fmt::format("not valid JSON (byte {})", e.byte));
-  } catch (const json::exception& e) {
-    fail(src, "", fmt::format("not usable JSON ({})", e.what()));
-  }
-  if (!doc.is_object()) fail(src, "", "the top level must be a JSON object");
+  const json doc = json_fields::parse_object(text, src);
   reject_unknown_keys(doc, {"format", "version", "job", "summary"}, src, "");
   const json& format = member(doc, "format", src, "");
   if (!format.is_string() || format.get<std::string>() != kFormatName)

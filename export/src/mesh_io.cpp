@@ -21,11 +21,9 @@
 
 namespace scanmesh::formats {
 
-using meshing::MeshEdge;
 using meshing::seam_copies;
 using meshing::seam_corner_vertices;
 using meshing::SeamCopies;
-using meshing::unwrapped_corners;
 namespace {
 
 std::string group_name(int region, const std::vector<std::string>& names) {

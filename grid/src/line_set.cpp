@@ -244,15 +244,7 @@ LineSet parse_line_set(std::string_view text, const std::filesystem::path& src) 
   if (text.size() > LineSet::kMaxFileBytes) {
     fail(src, "", fmt::format("larger than the {} byte limit for line sets", LineSet::kMaxFileBytes));
   }
-  json doc;
-  try {
-    doc = json::parse(text.begin(), text.end());
-  } catch (const json::parse_error& e) {
-    fail(src, "", fmt::format("not valid JSON (byte {})", e.byte));
-  } catch (const json::exception& e) {
-    fail(src, "", fmt::format("not usable JSON ({})", e.what()));
-  }
-  if (!doc.is_object()) fail(src, "", "the top level must be a JSON object");
+  const json doc = json_fields::parse_object(text, src);
   const json& format = member(doc, "format", src, "");
   if (!format.is_string() || format.get<std::string>() != kFormatName) {
     fail(src, "format", fmt::format("must be \"{}\"", kFormatName));

@@ -75,6 +75,12 @@ bool RegionMap::has_errors() const noexcept {
                      [](const Diagnostic& d) { return d.severity == Diagnostic::Severity::error; });
 }
 
+std::size_t RegionMap::diagnostics_of(int id) const noexcept {
+  return std::size_t(std::count_if(diagnostics.begin(), diagnostics.end(), [id](const Diagnostic& d) {
+    return std::find(d.regions.begin(), d.regions.end(), id) != d.regions.end();
+  }));
+}
+
 namespace detail {
 namespace {
 

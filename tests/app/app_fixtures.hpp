@@ -15,7 +15,7 @@ namespace scanmesh::testing {
 
 struct SquareOnCylinder {
   std::filesystem::path dir, scan, lines, out;
-  explicit SquareOnCylinder(const std::string& name)
+  explicit SquareOnCylinder(const std::string& name, double patch_edge_mm = 4.0)
       : dir(temp_dir(name)), scan(dir / "c.scan"), lines(dir / "l.json"), out(dir / "out") {
     GridMetadata meta;
     meta.height_step_mm = 2 * 3.141592653589793 * 100.0 / 64;
@@ -24,7 +24,7 @@ struct SquareOnCylinder {
     set.n_angle = 64;
     set.n_height = 48;
     set.lines.push_back({"square", "", true, {{20, 14}, {40, 14}, {40, 34}, {20, 34}}, {}});
-    set.regions.push_back({Vec2(30, 24), "patch", 4.0, std::nullopt, std::nullopt, std::nullopt});
+    set.regions.push_back({Vec2(30, 24), "patch", patch_edge_mm, std::nullopt, std::nullopt, std::nullopt});
     set.regions.push_back({Vec2(5, 5), "band", 8.0, std::nullopt, std::nullopt, std::nullopt});
     save_line_set(set, lines);
   }

@@ -14,10 +14,7 @@
 #include <thread>
 #include <vector>
 
-#include "base/test_files.hpp"
-#include "scanmesh/grid/line_set.hpp"
-#include "scanmesh/grid/scan_file.hpp"
-#include "scanmesh/grid/surface.hpp"
+#include "app/app_fixtures.hpp"
 
 namespace scanmesh {
 namespace {
@@ -77,26 +74,12 @@ int wait_exit(pid_t pid) {
 std::map<std::string, std::string> contents(const fs::path& dir) {
   std::map<std::string, std::string> files;
   std::error_code ec;
-  for (const auto& e : fs::directory_iterator(dir, ec)) files[e.path().filename().string()] = testing::read_text(e.path());
+  for (const auto& e : fs::directory_iterator(dir, ec))
+    files[e.path().filename().string()] = testing::read_text(e.path());
   return files;
 }
 
-// A square on a cylinder, fine enough that meshing takes a while.
-struct Inputs {
-  fs::path dir, scan, lines;
-  Inputs(const std::string& name, double edge) : dir(testing::temp_dir(name)), scan(dir / "c.scan"), lines(dir / "l.json") {
-    GridMetadata meta;
-    meta.height_step_mm = 2 * 3.141592653589793 * 100.0 / 64;
-    save_scan(AnalyticSurface::cylinder(100.0, 64, 48, meta).sample(), scan);
-    LineSet set;
-    set.n_angle = 64;
-    set.n_height = 48;
-    set.lines.push_back({"square", "", true, {{20, 14}, {40, 14}, {40, 34}, {20, 34}}, {}});
-    set.regions.push_back({Vec2(30, 24), "patch", edge, std::nullopt, std::nullopt, std::nullopt});
-    set.regions.push_back({Vec2(5, 5), "band", 8.0, std::nullopt, std::nullopt, std::nullopt});
-    save_line_set(set, lines);
-  }
-};
+using Inputs = testing::SquareOnCylinder;
 
 TEST(CliProcess, CtrlCWhileMeshingStopsAndLeavesTheSavedMeshAsItWas) {
   const Inputs in("cli-ctrl-c", 4.0);

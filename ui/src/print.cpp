@@ -12,13 +12,6 @@ namespace {
 using meshing::Diagnostic;
 using meshing::RegionMap;
 
-std::size_t warnings_of(const RegionMap& m, int region) {
-  std::size_t n = 0;
-  for (const auto& d : m.diagnostics)
-    n += std::find(d.regions.begin(), d.regions.end(), region) != d.regions.end();
-  return n;
-}
-
 std::size_t boundary_segments(const meshing::Region& r) {
   std::size_t n = 0;
   for (const auto& b : r.boundaries) n += b.uses.size();
@@ -38,7 +31,7 @@ void print_region_table(std::ostream& out, const RegionMap& m) {
   for (const auto& r : m.regions) {
     out << fmt::format("{:>3}  {:<20} {:<9} {:>10.1f} {:>11.1f} {:>8} {:>8} {:>8}\n", r.id, r.name,
                        r.role_name(), r.area_mm2, r.boundary_length_mm, boundary_segments(r),
-                       r.internal_segments.size(), warnings_of(m, r.id));
+                       r.internal_segments.size(), m.diagnostics_of(r.id));
   }
   out << fmt::format("{} regions, {} segments, {} endpoints\n", m.regions.size(), m.segments.size(),
                      m.endpoints.size());

@@ -2,6 +2,7 @@
 
 #include <fmt/format.h>
 
+#include <cmath>
 #include <ostream>
 
 namespace scanmesh::ui {
@@ -42,7 +43,7 @@ void ProgressView::show(const ProgressState& state) {
   last_path_ = path;
   last_draw_ = now;
   constexpr int kWidth = 24;
-  const int filled = int(inner.fraction * kWidth + 0.5);
+  const int filled = int(std::lround(inner.fraction * kWidth));
   std::string line = fmt::format("{} [{}{}] {:3.0f}%{}", path, std::string(std::size_t(filled), '#'),
                                  std::string(std::size_t(kWidth - filled), '.'), 100 * inner.fraction,
                                  inner.detail.empty() ? "" : "  " + inner.detail);

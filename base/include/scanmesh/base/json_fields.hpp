@@ -19,6 +19,21 @@ namespace scanmesh::json_fields {
   throw FileError(src, where.empty() ? problem : where + ": " + problem);
 }
 
+/// Parses `text` as one JSON object. Throws FileError "not valid JSON (byte N)", "not usable JSON (...)" or
+/// "the top level must be a JSON object", naming `src`.
+inline nlohmann::json parse_object(std::string_view text, const std::filesystem::path& src) {
+  nlohmann::json doc;
+  try {
+    doc = nlohmann::json::parse(text.begin(), text.end());
+  } catch (const nlohmann::json::parse_error& e) {
+    fail(src, "", fmt::format("not valid JSON (byte {})", e.byte));
+  } catch (const nlohmann::json::exception& e) {
+    fail(src, "", fmt::format("not usable JSON ({})", e.what()));
+  }
+  if (!doc.is_object()) fail(src, "", "the top level must be a JSON object");
+  return doc;
+}
+
 /// Refuses any key of `obj` that is not in `known`.
 inline void reject_unknown_keys(const nlohmann::json& obj, std::initializer_list<std::string_view> known,
                                 const std::filesystem::path& src, const std::string& where) {

@@ -133,6 +133,8 @@ struct RegionMap {
   int region_at_cell(int iu, int iv) const noexcept;
   const Region* find_region(std::string_view name) const noexcept;
   bool has_errors() const noexcept;
+  /// How many diagnostics concern region `id`.
+  std::size_t diagnostics_of(int id) const noexcept;
 };
 
 /// Splits the lines into segments and regions. `grid` (optional) supplies the void areas and, with
