@@ -1,4 +1,7 @@
 find_package(Threads REQUIRED)
+# xxHash (Debian libxxhash-dev ships a pkg-config file): the content hash of FileFingerprint.
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(XXHASH REQUIRED IMPORTED_TARGET libxxhash)
 
 # scanmesh_base: what every module stands on and nothing else -- the error types, crash-safe files, RGB
 # images and their PNG codec, strict JSON field reading, byte order helpers, progress and cancellation.
@@ -10,4 +13,4 @@ scanmesh_library(scanmesh_base
     src/progress.cpp
     src/parallel.cpp
   PUBLIC_DEPS
-  PRIVATE_DEPS PNG::PNG ZLIB::ZLIB fmt::fmt Threads::Threads)
+  PRIVATE_DEPS PNG::PNG ZLIB::ZLIB fmt::fmt Threads::Threads PkgConfig::XXHASH)

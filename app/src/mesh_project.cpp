@@ -80,6 +80,7 @@ MeshFiles MeshFiles::in(const fs::path& dir) {
 
 struct MeshProject::Parts {
   MeshFiles files;
+  std::optional<FolderLock> lock;  // held from create / open until the project ends
   formats::MeshJob job;
   std::unique_ptr<ScanGrid> grid;
   std::unique_ptr<LineSet> lines;
@@ -138,7 +139,12 @@ void MeshProject::Parts::mesh(Progress* progress) {
   {
     std::optional<Progress::Scope> stage;
     if (progress != nullptr) stage.emplace(progress->stage("mesh", 3, 4));
-    mesher = std::make_unique<RegionMesher>(*map, *surface, o, progress);
+    try {
+      mesher = std::make_unique<RegionMesher>(*map, *surface, o, progress);
+    } catch (const ArgumentError& e) {
+      // The boundary cannot be placed on this scan (a line through a void): a problem of the inputs.
+      throw FileError(job.lines, fmt::format("{} (on {})", e.what(), job.scan.string()));
+    }
   }
   stage_ms["mesh"] = ms_since(t);
   t = Clock::now();
@@ -167,10 +173,41 @@ MeshProject::MeshProject(MeshProject&&) noexcept = default;
 MeshProject& MeshProject::operator=(MeshProject&&) noexcept = default;
 MeshProject::~MeshProject() = default;
 
+namespace {
+
+// Makes the folder (so an unusable output is found before any work) and locks it.
+FolderLock prepare_folder(const fs::path& dir) {
+  std::error_code ec;
+  if (fs::exists(dir, ec) && !fs::is_directory(dir, ec)) throw FileError(dir, "is a file, not a folder");
+  fs::create_directories(dir, ec);
+  if (ec) throw FileError(dir, "cannot create the output folder: " + ec.message());
+  return FolderLock(dir);
+}
+
+// An input that is one of the files the folder is written with would be overwritten by the save.
+void refuse_overwriting(const fs::path& input, const MeshFiles& files) {
+  std::error_code ec;
+  const fs::path in = fs::weakly_canonical(input, ec);
+  std::vector<fs::path> outputs = {files.document, files.state, files.obj, files.material,
+                                   files.texture,  files.ply,   files.glb, files.picture};
+  outputs.insert(outputs.end(), files.views.begin(), files.views.end());
+  for (const fs::path& out : outputs) {
+    if (fs::weakly_canonical(out, ec) == in)
+      throw FileError(
+          input, fmt::format("is {}, one of the files the mesh is saved as; choose another output folder",
+                             out.string()));
+  }
+}
+
+}  // namespace
+
 MeshProject MeshProject::create(formats::MeshJob job, const fs::path& dir, Progress* progress) {
   auto p = std::make_unique<Parts>();
   p->files = MeshFiles::in(dir);
   p->job = std::move(job);
+  refuse_overwriting(p->job.scan, p->files);
+  refuse_overwriting(p->job.lines, p->files);
+  p->lock.emplace(prepare_folder(dir));
   p->load_inputs(progress);
   p->mesh(progress);
   p->refresh_summary();
@@ -182,32 +219,38 @@ MeshProject MeshProject::open(const fs::path& dir, Progress* progress) {
   p->files = MeshFiles::in(dir);
   const formats::MeshDocument doc = formats::parse_mesh_document(
       read_file_text(p->files.document, formats::MeshJob::kMaxFileBytes), p->files.document);
+  p->lock.emplace(dir);
   p->job = doc.job;
   p->load_inputs(progress);
   std::optional<Progress::Scope> stage;
   if (progress != nullptr) stage.emplace(progress->stage("restore", 3, 4));
   const auto t = Clock::now();
-  // The saved state, when it is this document's and its inputs are unchanged.
+  // The saved state, when it is the one mesh.json was saved with, its inputs are unchanged and its job is
+  // mesh.json's job. Then the state's own copy of the summary is believed, not mesh.json's.
   const formats::MeshSummary& saved = doc.summary;
   std::string why;
   std::optional<formats::MeshState> state;
   std::error_code ec;
+  const fs::path state_path = dir / saved.state_file;
   if (saved.state_file.empty()) {
     why = "the folder holds no saved mesh state (it was made by an earlier version)";
-  } else if (!(saved.scan == p->scan_fp)) {
-    why = fmt::format("{} changed since the mesh was saved", p->job.scan.string());
-  } else if (!(saved.lines == p->lines_fp)) {
-    why = fmt::format("{} changed since the mesh was saved", p->job.lines.string());
-  } else if (!fs::exists(dir / saved.state_file, ec)) {
-    why = fmt::format("{} is missing", (dir / saved.state_file).string());
+  } else if (!fs::exists(state_path, ec)) {
+    why = fmt::format("{} is missing", state_path.string());
   } else {
     try {
-      const fs::path path = dir / saved.state_file;
-      const std::vector<std::uint8_t> bytes = read_file_bytes(path, formats::MeshState::kMaxFileBytes);
-      if (bytes.size() != saved.state.bytes || crc32_of(bytes) != saved.state.crc32) {
-        why = fmt::format("{} is not the one mesh.json was saved with", path.string());
+      const std::vector<std::uint8_t> bytes = read_file_bytes(state_path, formats::MeshState::kMaxFileBytes);
+      if (!(fingerprint_bytes(bytes) == saved.state)) {
+        why = fmt::format("{} is not the one mesh.json was saved with", state_path.string());
       } else {
-        state = formats::decode_mesh_state(bytes, path);
+        state = formats::decode_mesh_state(bytes, state_path);
+        if (!(state->scan == p->scan_fp)) {
+          why = fmt::format("{} changed since the mesh was saved", p->job.scan.string());
+        } else if (!(state->lines == p->lines_fp)) {
+          why = fmt::format("{} changed since the mesh was saved", p->job.lines.string());
+        } else if (formats::mesh_job_json(state->job) != formats::mesh_job_json(p->job)) {
+          why = fmt::format("the job in {} was edited since the mesh was saved", p->files.document.string());
+        }
+        if (!why.empty()) state.reset();
       }
     } catch (const FileError& e) {
       why = e.what();
@@ -217,16 +260,16 @@ MeshProject MeshProject::open(const fs::path& dir, Progress* progress) {
     try {
       p->mesher = std::make_unique<RegionMesher>(
           RegionMesher::restore(*p->map, *p->surface, p->options(), std::move(state->snapshot)));
-      p->measures = saved.measures();
+      p->measures = state->summary.measures();
       if (state->sample_spacing_mm == p->measures.spacing_mm) {
         p->measures.triangle_errors = split_errors(p->mesher->mesh(), state->triangle_errors);
       }
-      p->edits = saved.edits;
+      p->edits = state->summary.edits;
       p->summary.state_file = saved.state_file;
       p->summary.state = saved.state;
       p->stage_ms["restore"] = ms_since(t);
     } catch (const ArgumentError& e) {
-      why = fmt::format("{}: {}", (dir / saved.state_file).string(), e.what());
+      why = fmt::format("{}: {}", state_path.string(), e.what());
       p->mesher.reset();
     }
   }
@@ -246,7 +289,7 @@ MeshProject MeshProject::open(const fs::path& dir, Progress* progress) {
     p->mesh(progress);
   }
   // The texture already saved beside the mesh, when the scan is the one it was made from.
-  if (saved.scan == p->scan_fp && fs::exists(p->files.texture, ec)) {
+  if (p->rebuilt_note.find(p->job.scan.string()) == std::string::npos && fs::exists(p->files.texture, ec)) {
     try {
       p->texture_png = read_file_bytes(p->files.texture, kMaxTextureBytes);
       p->texture_saved = true;
@@ -331,17 +374,23 @@ void MeshProject::save(Progress* progress) {
   const auto views = render::standard_views();
   std::once_flag prepared_once;
   render::RenderTriangles prepared;
-  std::size_t state_bytes = 0;
-  std::uint32_t state_crc = 0;
+  FileFingerprint state_fp;
   std::vector<std::function<void()>> tasks = {
       [&] { set.add(f.picture, encode_png_bytes(render::mesh_picture(mesh, &texture, 2))); },
       [&] {
-        const formats::MeshState s{
-            p.mesher->snapshot(), ids, p.scan_fp, p.lines_fp, flat_errors(mesh, p.measures),
-            p.measures.spacing_mm};
+        formats::MeshSummary summary = p.summary;  // as mesh.json gets it, but for the state's fingerprint
+        summary.state_file.clear();
+        summary.state = {};
+        const formats::MeshState s{p.mesher->snapshot(),
+                                   p.job,
+                                   std::move(summary),
+                                   ids,
+                                   p.scan_fp,
+                                   p.lines_fp,
+                                   flat_errors(mesh, p.measures),
+                                   p.measures.spacing_mm};
         const std::vector<std::uint8_t> state = formats::encode_mesh_state(s);
-        state_bytes = state.size();
-        state_crc = crc32_of(state);
+        state_fp = fingerprint_bytes(state);
         set.add(f.state, state);
       },
       [&] {
@@ -369,7 +418,7 @@ void MeshProject::save(Progress* progress) {
 
   p.stage_ms["write"] = ms_since(t);
   p.summary.state_file = f.state.filename().string();
-  p.summary.state = {state_bytes, state_crc};
+  p.summary.state = state_fp;
   p.refresh_summary();
   check_progress(progress);
   set.add(f.document, formats::mesh_document_text({p.job, p.summary}));

@@ -179,33 +179,47 @@ ReportResult read_report(const fs::path& folder) {
   return r;
 }
 
-ExportResult export_mesh(const ExportRequest& request) {
+ExportResult export_mesh(const ExportRequest& request, Progress* progress) {
   if (request.format != "obj" && request.format != "ply" && request.format != "glb")
     throw ArgumentError(
         fmt::format("unknown export format \"{}\": expected obj, ply or glb", request.format));
-  const MeshProject project = MeshProject::open(request.folder);
-  const meshing::TriangleMesh& mesh = project.mesher().mesh();
-  const std::vector<std::string> names = project.region_names();
   ExportResult r;
   r.file = request.file.empty() ? request.folder / fmt::format("mesh.{}", request.format) : request.file;
+  if (r.file.extension() != "." + request.format)
+    throw ArgumentError(fmt::format("{}: a {} export needs a file name ending in .{}", r.file.string(),
+                                    request.format, request.format));
+  std::error_code ec;
+  if (r.file.has_parent_path()) {
+    fs::create_directories(r.file.parent_path(), ec);
+    if (ec) throw FileError(r.file.parent_path(), "cannot create the folder: " + ec.message());
+  }
+  const MeshProject project = MeshProject::open(request.folder, progress);
+  r.rebuilt_note = project.rebuilt_note();
+  const meshing::TriangleMesh& mesh = project.mesher().mesh();
+  const std::vector<std::string> names = project.region_names();
+  AtomicFileSet set;
   if (request.format == "obj") {
-    // The texture beside the OBJ, named after it, so the export is complete wherever it is written.
+    // The texture and the material beside the OBJ, named after it, so the export is complete wherever it
+    // is written; all three saved as one.
     fs::path texture = r.file;
     texture.replace_extension();
     texture += "-texture.png";
     fs::path material = r.file;
     material.replace_extension(".mtl");
-    write_png(render::texture_image(project.grid()), texture);
-    formats::write_obj(r.file, mesh, names, texture.filename().string());
+    set.add(texture, encode_png_bytes(render::texture_image(project.grid())));
+    set.add(material, formats::mtl_text(texture.filename().string()));
+    set.add(r.file, formats::obj_text(mesh, names, material.filename().string()));
     r.written = {r.file, material, texture};
   } else if (request.format == "ply") {
-    formats::write_ply(r.file, mesh, names);
+    set.add(r.file, formats::ply_bytes(mesh, names));
     r.written = {r.file};
   } else {
-    const Image texture = render::texture_image(project.grid());
-    formats::write_glb(r.file, mesh, names, &texture, project.line_ids());
+    const std::vector<std::uint8_t> png = encode_png_bytes(render::texture_image(project.grid()));
+    set.add(r.file, formats::glb_bytes(mesh, names, png, project.line_ids()));
     r.written = {r.file};
   }
+  check_progress(progress);
+  set.commit();
   std::vector<int> regions = mesh.triangle_region;
   std::sort(regions.begin(), regions.end());
   regions.erase(std::unique(regions.begin(), regions.end()), regions.end());

@@ -2,7 +2,9 @@
 
 #include <fcntl.h>
 #include <signal.h>
+#include <sys/file.h>
 #include <unistd.h>
+#include <xxhash.h>
 
 #include <fmt/format.h>
 #include <algorithm>
@@ -30,8 +32,15 @@ struct Fd {
 
 // Removes temporaries of earlier saves of `path` whose writing process no longer runs (it crashed or was
 // killed mid-save); the file itself was never touched by them.
+// The prefix of the temporaries of `name`: ".<name>.tmp-", with the name cut so that a temporary's name
+// (prefix, pid, random part) stays within the 255 bytes a file name may have.
+std::string temporary_prefix(const std::string& name) {
+  constexpr std::size_t kMaxName = 200;
+  return "." + (name.size() <= kMaxName ? name : name.substr(0, kMaxName) + "~") + ".tmp-";
+}
+
 void remove_stale_temporaries(const std::filesystem::path& dir, const std::string& name) {
-  const std::string prefix = "." + name + ".tmp-";
+  const std::string prefix = temporary_prefix(name);
   std::error_code ec;
   for (const auto& entry : std::filesystem::directory_iterator(dir, ec)) {
     const std::string f = entry.path().filename().string();
@@ -48,7 +57,8 @@ std::filesystem::path write_temporary(const std::filesystem::path& path,
   const fs::path dir = path.has_parent_path() ? path.parent_path() : fs::path(".");
   remove_stale_temporaries(dir, path.filename().string());
   std::random_device rd;
-  fs::path tmp = dir / fmt::format(".{}.tmp-{}-{:08x}", path.filename().string(), ::getpid(), rd());
+  fs::path tmp =
+      dir / fmt::format("{}{}-{:08x}", temporary_prefix(path.filename().string()), ::getpid(), rd());
   Fd f{::open(tmp.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0644)};
   if (f.fd < 0) throw FileError(path, "cannot create a temporary file beside it: " + errno_text());
   std::size_t done = 0;
@@ -126,23 +136,78 @@ void AtomicFileSet::add(const std::filesystem::path& path, std::string_view text
 }
 
 void AtomicFileSet::commit() {
+  namespace fs = std::filesystem;
   const std::lock_guard lock(mutex_);
   if (committed_) return;
   committed_ = true;
-  std::vector<std::filesystem::path> folders;
   auto pending = std::move(pending_);
   pending_.clear();
+  auto drop_temporaries = [&](std::size_t from) {
+    for (std::size_t k = from; k < pending.size(); ++k) ::unlink(pending[k].first.c_str());
+  };
+  // A target that cannot be replaced is found before anything is.
+  for (const auto& [tmp, target] : pending) {
+    std::error_code ec;
+    if (fs::is_directory(target, ec)) {
+      drop_temporaries(0);
+      throw FileError(target, "is a folder, so it cannot be replaced; nothing was changed");
+    }
+  }
+  // The previous files, kept as hard links until every rename is done, so a failed rename puts back the
+  // ones already replaced. Where the file system has no hard links the renames go without that net.
+  std::vector<fs::path> kept(pending.size());
+  for (std::size_t i = 0; i < pending.size(); ++i) {
+    std::error_code ec;
+    if (!fs::exists(pending[i].second, ec)) continue;
+    const fs::path keep = fs::path(pending[i].first).concat(".previous");
+    if (::link(pending[i].second.c_str(), keep.c_str()) == 0) kept[i] = keep;
+  }
+  auto drop_kept = [&] {
+    for (const auto& k : kept) {
+      if (!k.empty()) ::unlink(k.c_str());
+    }
+  };
+  std::vector<fs::path> folders;
   for (std::size_t i = 0; i < pending.size(); ++i) {
     try {
       replace_with(pending[i].first, pending[i].second);
-    } catch (...) {
-      for (std::size_t k = i + 1; k < pending.size(); ++k) ::unlink(pending[k].first.c_str());
-      throw;
+    } catch (const FileError& e) {
+      drop_temporaries(i + 1);
+      std::size_t restored = 0;
+      for (std::size_t k = 0; k < i; ++k) {
+        if (kept[k].empty()) continue;
+        if (::rename(kept[k].c_str(), pending[k].second.c_str()) == 0) {
+          kept[k].clear();
+          ++restored;
+        }
+      }
+      drop_kept();
+      throw FileError(e.path(), fmt::format("{}; {} of the {} files saved with it were put back as they were",
+                                            e.problem(), restored, i));
     }
     const auto folder = pending[i].second.parent_path();
     if (std::find(folders.begin(), folders.end(), folder) == folders.end()) folders.push_back(folder);
   }
+  drop_kept();
   for (const auto& folder : folders) sync_folder(folder / "x");
+}
+
+FolderLock::FolderLock(const std::filesystem::path& dir) {
+  fd_ = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+  if (fd_ < 0) throw FileError(dir, "cannot open the folder: " + errno_text());
+  if (::flock(fd_, LOCK_EX | LOCK_NB) != 0) {
+    const bool busy = errno == EWOULDBLOCK;
+    const std::string why = errno_text();
+    ::close(fd_);
+    fd_ = -1;
+    throw FileError(
+        dir, busy ? "another scanmesh is saving this folder right now; run this again when it has finished"
+                  : "cannot lock the folder: " + why);
+  }
+}
+
+FolderLock::~FolderLock() {
+  if (fd_ >= 0) ::close(fd_);  // closing releases the lock
 }
 
 FileFingerprint fingerprint_file(const std::filesystem::path& path) {
@@ -150,17 +215,42 @@ FileFingerprint fingerprint_file(const std::filesystem::path& path) {
   if (std::filesystem::is_directory(path, ec)) throw FileError(path, "is a folder, not a file");
   std::ifstream in(path, std::ios::binary);
   if (!in) throw FileError(path, "cannot open for reading: " + errno_text());
+  XXH3_state_t* state = XXH3_createState();
+  if (state == nullptr) throw Error("out of memory for a file fingerprint");
+  XXH3_128bits_reset(state);
   FileFingerprint f;
-  std::vector<std::uint8_t> buf(1u << 20);
-  f.crc32 = crc32_of({});
+  std::vector<char> buf(1u << 20);
   while (in) {
-    in.read(reinterpret_cast<char*>(buf.data()), std::streamsize(buf.size()));
+    in.read(buf.data(), std::streamsize(buf.size()));
     const auto n = std::size_t(in.gcount());
-    f.crc32 = crc32_continue(f.crc32, {buf.data(), n});
+    XXH3_128bits_update(state, buf.data(), n);
     f.bytes += n;
   }
+  const XXH128_hash_t h = XXH3_128bits_digest(state);
+  XXH3_freeState(state);
   if (in.bad()) throw FileError(path, "reading failed: " + errno_text());
+  f.xxh128 = {h.high64, h.low64};
   return f;
+}
+
+FileFingerprint fingerprint_bytes(std::span<const std::uint8_t> bytes) {
+  const XXH128_hash_t h = XXH3_128bits(bytes.data(), bytes.size());
+  return {bytes.size(), {h.high64, h.low64}};
+}
+
+std::string FileFingerprint::hash_hex() const { return fmt::format("{:016x}{:016x}", xxh128[0], xxh128[1]); }
+
+bool FileFingerprint::set_hash_hex(std::string_view hex) {
+  if (hex.size() != 32) return false;
+  std::array<std::uint64_t, 2> h{};
+  for (std::size_t i = 0; i < 32; ++i) {
+    const char c = hex[i];
+    const int d = c >= '0' && c <= '9' ? c - '0' : c >= 'a' && c <= 'f' ? c - 'a' + 10 : -1;
+    if (d < 0) return false;
+    h[i / 16] = (h[i / 16] << 4U) | std::uint64_t(d);
+  }
+  xxh128 = h;
+  return true;
 }
 
 void atomic_write_file(const std::filesystem::path& path, std::string_view text) {

@@ -161,7 +161,7 @@ json approximation_json(const meshing::ApproximationError& e) {
           {"spacing_mm", e.spacing_mm}};
 }
 
-json fingerprint_json(const FileFingerprint& f) { return {{"bytes", f.bytes}, {"crc32", f.crc32}}; }
+json fingerprint_json(const FileFingerprint& f) { return {{"bytes", f.bytes}, {"xxh128", f.hash_hex()}}; }
 
 json edit_json(const MeshEdit& e) {
   if (e.kind == MeshEdit::Kind::remesh)
@@ -244,9 +244,8 @@ FileFingerprint fingerprint_of(const SummaryReader& r, const json& obj, const ch
   if (v == nullptr) return f;
   const std::string where = w + "." + key;
   f.bytes = r.count(*v, "bytes", where);
-  const std::size_t crc = r.count(*v, "crc32", where);
-  if (crc > 0xffffffffU) fail(r.src(), where + ".crc32", "must be a 32-bit value");
-  f.crc32 = std::uint32_t(crc);
+  if (!f.set_hash_hex(r.text(*v, "xxh128", where)))
+    fail(r.src(), where + ".xxh128", "must be 32 hex digits (the content's XXH3 128-bit hash)");
   return f;
 }
 
@@ -411,6 +410,14 @@ MeshJob parse_mesh_job(std::string_view text, const std::filesystem::path& src) 
   return job_of(parse_document(text, src), src);
 }
 
+MeshJob job_from_json(const nlohmann::json& job, const std::filesystem::path& src) {
+  return job_of(json{{"job", job}}, src);
+}
+
+MeshSummary summary_from_json(const nlohmann::json& summary, const std::filesystem::path& src) {
+  return summary_of(summary, src);
+}
+
 MeshDocument parse_mesh_document(std::string_view text, const std::filesystem::path& src) {
   const json doc = parse_document(text, src);
   MeshDocument d;
@@ -434,7 +441,7 @@ json summary_to_json(const MeshSummary& s) {
               {"edits", edits},
               {"inputs", {{"scan", fingerprint_json(s.scan)}, {"lines", fingerprint_json(s.lines)}}}};
   if (!s.state_file.empty()) {
-    out["state"] = {{"file", s.state_file}, {"bytes", s.state.bytes}, {"crc32", s.state.crc32}};
+    out["state"] = {{"file", s.state_file}, {"bytes", s.state.bytes}, {"xxh128", s.state.hash_hex()}};
   }
   return out;
 }

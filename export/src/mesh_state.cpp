@@ -8,6 +8,7 @@
 #include "scanmesh/base/error.hpp"
 #include "scanmesh/base/json_fields.hpp"
 #include "scanmesh/base/section_file.hpp"
+#include "scanmesh/export/mesh_document.hpp"
 
 namespace scanmesh::formats {
 namespace {
@@ -125,11 +126,14 @@ RegionMeshReport report_of(const json& j, const std::filesystem::path& src, cons
   return r;
 }
 
-json fingerprint_json(const FileFingerprint& f) { return {{"bytes", f.bytes}, {"crc32", f.crc32}}; }
+json fingerprint_json(const FileFingerprint& f) { return {{"bytes", f.bytes}, {"xxh128", f.hash_hex()}}; }
 
 FileFingerprint fingerprint_of(const json& j, const std::filesystem::path& src, const std::string& where) {
-  return {unsigned_of(j, "bytes", src, where, std::numeric_limits<std::uint64_t>::max()),
-          std::uint32_t(unsigned_of(j, "crc32", src, where, 0xffffffffU))};
+  FileFingerprint f;
+  f.bytes = unsigned_of(j, "bytes", src, where, std::numeric_limits<std::uint64_t>::max());
+  if (!f.set_hash_hex(text_of(j, "xxh128", src, where)))
+    fail(src, where + ".xxh128", "must be 32 hex digits (the content's XXH3 128-bit hash)");
+  return f;
 }
 
 // A cursor over one section's bytes that fails naming the section when it runs out.
@@ -181,6 +185,8 @@ std::vector<std::uint8_t> encode_mesh_state(const MeshState& state) {
       {"inputs", {{"scan", fingerprint_json(state.scan)}, {"lines", fingerprint_json(state.lines)}}},
       {"plans", plans},
       {"reports", reports},
+      {"job", json::parse(mesh_job_json(state.job))},
+      {"summary", summary_to_json(state.summary)},
       {"triangle_errors", state.triangle_errors.size()},
       {"sample_spacing_mm", state.sample_spacing_mm}};
   SectionWriter out(kSignature, MeshState::kFormatVersion, header.dump(),
@@ -274,6 +280,8 @@ MeshState decode_mesh_state(std::span<const std::uint8_t> bytes, const std::file
     if (!id.is_string()) fail(src, "line_ids", "must be an array of strings");
     state.line_ids.push_back(id.get<std::string>());
   }
+  state.job = job_from_json(member(h, "job", src, ""), src);
+  state.summary = summary_from_json(member(h, "summary", src, ""), src);
   const json& inputs = member(h, "inputs", src, "");
   state.scan = fingerprint_of(member(inputs, "scan", src, "inputs"), src, "inputs.scan");
   state.lines = fingerprint_of(member(inputs, "lines", src, "inputs"), src, "inputs.lines");

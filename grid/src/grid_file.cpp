@@ -1,5 +1,7 @@
 #include "scanmesh/grid/grid_file.hpp"
 
+#include <cerrno>
+#include <cstring>
 #include <fstream>
 
 #include "scanmesh/base/error.hpp"
@@ -9,8 +11,10 @@
 namespace scanmesh {
 
 GridFormat sniff_grid_format(const std::filesystem::path& path) {
+  std::error_code ec;
+  if (std::filesystem::is_directory(path, ec)) throw FileError(path, "is a folder, not a scan file");
   std::ifstream in(path, std::ios::binary);
-  if (!in) throw FileError(path, "cannot open for reading");
+  if (!in) throw FileError(path, std::string("cannot open for reading: ") + std::strerror(errno));
   char head[24] = {};
   in.read(head, sizeof head);
   const std::string_view h(head, std::size_t(in.gcount()));

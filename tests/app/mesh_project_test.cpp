@@ -57,20 +57,26 @@ void expect_measures_near(const formats::MeshSummary& a, const meshing::MeshMeas
 
 TEST(MeshProject, AnEditedMeshReloadsAsEdited) {
   const SquareOnCylinder f("project-edit");
-  MeshProject p = MeshProject::create(job_of(f), f.out);
-  p.save();
-  const int node = interior_node_of(p, "band");
-  ASSERT_GE(node, 0);
-  const Vec2 to = p.mesher().mesh().uv[std::size_t(node)] + Vec2(0.2, 0.1);
-  const meshing::MoveResult moved = p.move_node(node, to);
-  ASSERT_TRUE(moved.moved) << moved.reason;
-  p.remesh("patch", {std::uint64_t(11), 3.0, std::nullopt});
-  p.save();
+  meshing::TriangleMesh edited;
+  int node = -1;
+  meshing::MoveResult moved;
+  {
+    MeshProject p = MeshProject::create(job_of(f), f.out);
+    p.save();
+    node = interior_node_of(p, "band");
+    ASSERT_GE(node, 0);
+    const Vec2 to = p.mesher().mesh().uv[std::size_t(node)] + Vec2(0.2, 0.1);
+    moved = p.move_node(node, to);
+    ASSERT_TRUE(moved.moved) << moved.reason;
+    p.remesh("patch", {std::uint64_t(11), 3.0, std::nullopt});
+    p.save();
+    edited = p.mesher().mesh();
+  }
 
   const MeshProject again = MeshProject::open(f.out);
   EXPECT_TRUE(again.rebuilt_note().empty()) << again.rebuilt_note();
-  EXPECT_EQ(again.mesher().mesh().uv, p.mesher().mesh().uv);
-  EXPECT_EQ(again.mesher().mesh().triangles, p.mesher().mesh().triangles);
+  EXPECT_EQ(again.mesher().mesh().uv, edited.uv);
+  EXPECT_EQ(again.mesher().mesh().triangles, edited.triangles);
   // The moved node is where it was moved to (ids of the band's nodes follow the patch's, which changed).
   bool found = false;
   for (const Vec2& uv : again.mesher().mesh().uv) found = found || uv == moved.uv;
@@ -90,7 +96,9 @@ TEST(MeshProject, RemeshAfterReopeningIsTheRemeshOfTheMeshAsMade) {
   const SquareOnCylinder f("project-remesh");
   MeshProject live = MeshProject::create(job_of(f), f.out);
   live.save();
-  MeshProject reopened = MeshProject::open(f.out);
+  // A copy of the folder: the live project holds its own folder (one writer at a time).
+  fs::copy(f.out, f.dir / "copy");
+  MeshProject reopened = MeshProject::open(f.dir / "copy");
   ASSERT_TRUE(reopened.rebuilt_note().empty()) << reopened.rebuilt_note();
   const PlanChange change{std::uint64_t(5), std::nullopt, std::nullopt};
   live.remesh("patch", change);
@@ -112,11 +120,13 @@ TEST(MeshProject, ChangedLinesOrADamagedStateMeshTheJobAgainAndSayWhy) {
     std::string bytes = testing::read_text(f.out / "mesh.state");
     bytes[bytes.size() / 2] = char(bytes[bytes.size() / 2] ^ 0x40);
     atomic_write_file(f.out / "mesh.state", bytes);
-    const MeshProject p = MeshProject::open(f.out);
+    MeshProject p = MeshProject::open(f.out);
     EXPECT_NE(p.rebuilt_note().find("mesh.state is not the one mesh.json was saved with"), std::string::npos)
         << p.rebuilt_note();
     EXPECT_EQ(p.mesher().reports().size(), p.map().regions.size());
+    p.save();  // whole again
   }
+  EXPECT_TRUE(MeshProject::open(f.out).rebuilt_note().empty());
   // Lines edited after meshing: meshed again from the job with the new lines, saying so.
   LineSet set = load_line_set(f.lines);
   set.lines[0].points[1] = Vec2(42, 14);
@@ -126,6 +136,65 @@ TEST(MeshProject, ChangedLinesOrADamagedStateMeshTheJobAgainAndSayWhy) {
       << p.rebuilt_note();
   // A missing mesh.json is an error naming it.
   EXPECT_THROW(MeshProject::open(f.dir / "nothing-here"), FileError);
+}
+
+TEST(MeshProject, OneWriterAtATimeAndInputsAreNeverOverwritten) {
+  const SquareOnCylinder f("project-lock");
+  {
+    MeshProject first = MeshProject::create(job_of(f), f.out);
+    first.save();
+    try {
+      (void)MeshProject::open(f.out);
+      FAIL() << "a second writer was let into the folder";
+    } catch (const FileError& e) {
+      EXPECT_NE(std::string(e.what()).find("another scanmesh is saving this folder right now"),
+                std::string::npos)
+          << e.what();
+    }
+  }
+  EXPECT_NO_THROW((void)MeshProject::open(f.out));  // released with the first project
+  // Lines named like an output file of the folder they would be meshed into.
+  fs::create_directories(f.dir / "into");
+  fs::copy_file(f.lines, f.dir / "into" / "mesh.json");
+  formats::MeshJob job = job_of(f);
+  job.lines = f.dir / "into" / "mesh.json";
+  try {
+    (void)MeshProject::create(job, f.dir / "into");
+    FAIL() << "the lines would have been overwritten";
+  } catch (const FileError& e) {
+    EXPECT_NE(std::string(e.what()).find("one of the files the mesh is saved as"), std::string::npos)
+        << e.what();
+  }
+  // An output folder that is a file is refused before any meshing.
+  atomic_write_file(f.dir / "a-file", std::string_view("x"));
+  EXPECT_THROW((void)MeshProject::create(job_of(f), f.dir / "a-file"), FileError);
+}
+
+TEST(MeshProject, TheJobAndSummaryInTheStateAreBelievedNotHandEdits) {
+  const SquareOnCylinder f("project-hand-edit");
+  MeshProject::create(job_of(f), f.out).save();
+  // An edited summary in mesh.json is not what a reopened folder believes.
+  std::string doc = testing::read_text(f.out / "mesh.json");
+  const std::size_t at = doc.find("\"gamma_mean\": ");
+  ASSERT_NE(at, std::string::npos);
+  doc.replace(at, std::string("\"gamma_mean\": ").size(), "\"gamma_mean\": -5, \"was\": ");
+  atomic_write_file(f.out / "mesh.json", doc);
+  {
+    const MeshProject p = MeshProject::open(f.out);
+    EXPECT_TRUE(p.rebuilt_note().empty()) << p.rebuilt_note();
+    for (const auto& r : p.summary().regions) EXPECT_GE(r.quality.gamma_mean, 0.0) << r.report.name;
+  }
+  // An edited job means the state is not this job's mesh: meshed again, saying why.
+  doc = testing::read_text(f.out / "mesh.json");
+  const std::size_t seed = doc.find("\"seed\": 0");
+  ASSERT_NE(seed, std::string::npos);
+  doc.replace(seed, 9, "\"seed\": 9");
+  atomic_write_file(f.out / "mesh.json", doc);
+  const MeshProject p = MeshProject::open(f.out);
+  EXPECT_NE(p.rebuilt_note().find("the job in " + (f.out / "mesh.json").string() + " was edited"),
+            std::string::npos)
+      << p.rebuilt_note();
+  EXPECT_EQ(p.job().seed, 9U);
 }
 
 TEST(MeshProject, TheStateFileRoundTripsBitForBit) {

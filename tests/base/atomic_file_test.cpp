@@ -46,6 +46,25 @@ TEST(AtomicFileSet, CommitReplacesEveryFileAndNothingBefore) {
   EXPECT_THROW(set.add(dir / "d.txt", std::string_view("late")), ArgumentError);
 }
 
+TEST(AtomicFileSet, ATargetThatCannotBeReplacedIsFoundBeforeAnythingIs) {
+  const fs::path dir = testing::temp_dir("file-set-blocked");
+  atomic_write_file(dir / "a.txt", std::string_view("old a"));
+  fs::create_directories(dir / "b.glb" / "inside");
+  AtomicFileSet set;
+  set.add(dir / "a.txt", std::string_view("new a"));
+  set.add(dir / "b.glb", std::string_view("new b"));
+  try {
+    set.commit();
+    FAIL() << "a folder was replaced";
+  } catch (const FileError& e) {
+    EXPECT_NE(std::string(e.what()).find("b.glb: is a folder, so it cannot be replaced; nothing was changed"),
+              std::string::npos)
+        << e.what();
+  }
+  EXPECT_EQ(testing::read_text(dir / "a.txt"), "old a");
+  EXPECT_EQ(entries(dir), 2U);  // a.txt and the folder: no temporary, no kept copy
+}
+
 TEST(AtomicFileSet, FilesAddedFromSeveralThreadsAllLand) {
   const fs::path dir = testing::temp_dir("file-set-threads");
   AtomicFileSet set;
@@ -90,7 +109,17 @@ TEST(FileFingerprint, SizeAndCrcOfTheContent) {
   atomic_write_file(dir / "f", text);
   const FileFingerprint f = fingerprint_file(dir / "f");
   EXPECT_EQ(f.bytes, text.size());
-  EXPECT_EQ(f.crc32, crc32_of({reinterpret_cast<const std::uint8_t*>(text.data()), text.size()}));
+  EXPECT_EQ(f, fingerprint_bytes({reinterpret_cast<const std::uint8_t*>(text.data()), text.size()}));
+  EXPECT_EQ(f.hash_hex().size(), 32U);
+  FileFingerprint g;
+  EXPECT_TRUE(g.set_hash_hex(f.hash_hex()));
+  EXPECT_EQ(g.xxh128, f.xxh128);
+  EXPECT_FALSE(g.set_hash_hex("xyz"));
+  // Two files of one section layout whose whole-file CRC-32 would agree differ here.
+  std::string other = text;
+  other[10] = 'r';
+  EXPECT_NE(fingerprint_bytes({reinterpret_cast<const std::uint8_t*>(other.data()), other.size()}).xxh128,
+            f.xxh128);
   EXPECT_THROW(fingerprint_file(dir / "missing"), FileError);
 }
 

@@ -39,8 +39,10 @@ struct Saved {
     const meshing::MeshMeasures m = meshing::measure_mesh(*mesher);
     state.snapshot = mesher->snapshot();
     state.line_ids = {"square"};
-    state.scan = {1234, 0xdeadbeef};
-    state.lines = {99, 7};
+    state.job.scan = "/s/c.scan";
+    state.job.lines = "/s/l.json";
+    state.scan = {1234, {0xdeadbeef, 1}};
+    state.lines = {99, {7, 8}};
     for (const auto& [region, errors] : m.triangle_errors) {
       state.triangle_errors.insert(state.triangle_errors.end(), errors.begin(), errors.end());
     }

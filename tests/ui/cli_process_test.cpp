@@ -100,7 +100,7 @@ TEST(CliProcess, CtrlCWhileMeshingStopsAndLeavesTheSavedMeshAsItWas) {
   ::kill(c.pid, SIGINT);
   const std::string rest = drain(c.out), err = drain(c.err);
   EXPECT_EQ(wait_exit(c.pid), 130) << seen << rest << err;
-  EXPECT_EQ(err, "scanmesh: cancelled; what it was writing was left as it was before\n");
+  EXPECT_EQ(err, "scanmesh: cancelled; nothing was left half-written (a file being saved stays as it was)\n");
   EXPECT_EQ(contents(out), before);
 }
 

@@ -458,4 +458,20 @@ TEST(Cli, ExportErrorsNameWhatIsWrong) {
 }
 
 }  // namespace
+TEST(Cli, JsonOutputIsJsonAndEdgesBeyondTheFormatAreRefused) {
+  const MeshFixture f("cli-json");
+  const Result made = run({"mesh", f.scan(), f.lines(), "-o", f.out(), "--json"});
+  ASSERT_EQ(made.code, kExitOk) << made.err;
+  const auto j = nlohmann::json::parse(made.out);  // nothing but the JSON on stdout
+  EXPECT_EQ(j["summary"]["regions"].size(), 2U);
+  EXPECT_EQ(j["files"]["state"], (std::filesystem::path(f.out()) / "mesh.state").string());
+  const Result again = run({"remesh", f.out(), "--region", "patch", "--seed", "4", "--json"});
+  ASSERT_EQ(again.code, kExitOk) << again.err;
+  EXPECT_EQ(nlohmann::json::parse(again.out)["remeshed"]["seed"], 4);
+  expect_one_line_error(run({"remesh", f.out(), "--region", "patch", "--edge", "200000"}), kExitUsage,
+                        "--edge");
+  expect_one_line_error(run({"export", f.out(), "--format", "obj", "-o", f.out() + "/x.mtl"}), kExitUsage,
+                        "needs a file name ending in .obj");
+}
+
 }  // namespace scanmesh::ui

@@ -55,6 +55,10 @@ std::optional<InterruptScope>* g_scope = nullptr;
 
 }  // namespace
 
+void CommandContext::keep_stdout_for_json() {
+  if (view != nullptr) view->quiet_log();
+}
+
 void CommandContext::listen_for_interrupt() {
   if (g_scope != nullptr && !g_scope->has_value()) g_scope->emplace(progress);
 }
@@ -108,7 +112,7 @@ int run_cli(const std::vector<std::string>& args, std::ostream& out, std::ostrea
   }
   ProgressView view(err, out, options.terminal);
   Progress progress([&view](const ProgressState& s) { view.show(s); });
-  CommandContext ctx{out, err, progress};
+  CommandContext ctx{out, err, progress, &view};
   std::optional<InterruptScope> scope;
   g_scope = &scope;
   auto fail = [&](const std::string& message, int code) {
@@ -122,7 +126,7 @@ int run_cli(const std::vector<std::string>& args, std::ostream& out, std::ostrea
     view.finish();
   } catch (const Cancelled&) {
     view.finish();
-    err << "scanmesh: cancelled; what it was writing was left as it was before\n";
+    err << "scanmesh: cancelled; nothing was left half-written (a file being saved stays as it was)\n";
     code = kExitCancelled;
   } catch (const app::LineSetErrors& e) {
     view.finish();

@@ -29,7 +29,10 @@ void add_export_command(CLI::App& app, Action& action) {
   cmd->add_flag("--json", o->json, "Print what was written as JSON");
   cmd->callback([&action, o] {
     action = [o](CommandContext& ctx) {
-      const app::ExportResult r = app::export_mesh({o->dir, o->format, o->file});
+      ctx.listen_for_interrupt();
+      if (o->json) ctx.keep_stdout_for_json();
+      const app::ExportResult r = app::export_mesh({o->dir, o->format, o->file}, &ctx.progress);
+      if (!r.rebuilt_note.empty() && !o->json) ctx.out << "note: " << r.rebuilt_note << "\n";
       if (o->json) {
         ctx.out << app::to_json(r).dump(1) << "\n";
         return;

@@ -53,6 +53,7 @@ void add_mesh_commands(CLI::App& app, Action& action) {
     cmd->callback([&action, o] {
       action = [o](CommandContext& ctx) {
         ctx.listen_for_interrupt();
+        if (o->json) ctx.keep_stdout_for_json();
         app::MeshRequest request;
         request.scan = o->scan;
         request.lines = o->lines;
@@ -82,14 +83,15 @@ void add_mesh_commands(CLI::App& app, Action& action) {
     cmd->add_option("OUT_DIR", o->dir, "A folder written by `scanmesh mesh`")->required();
     cmd->add_option("--region", o->region, "The region's name (as `scanmesh regions` lists it)")->required();
     cmd->add_option("--seed", o->seed, "Another seed for the region's random front-edge choice");
-    cmd->add_option("--edge", o->edge, "Another target edge length inside the region, mm")
-        ->check(CLI::PositiveNumber);
+    cmd->add_option("--edge", o->edge, "Another target edge length inside the region, mm (0.01 to 100000)")
+        ->check(CLI::Range(0.01, 100000.0));
     cmd->add_option("--mode", o->mode, "Another construction mode for the region")
         ->check(CLI::IsMember({"2d", "rotative"}));
     cmd->add_flag("--json", o->json, "Print what was written and the summary as JSON instead of the table");
     cmd->callback([&action, o] {
       action = [o](CommandContext& ctx) {
         ctx.listen_for_interrupt();
+        if (o->json) ctx.keep_stdout_for_json();
         app::RemeshRequest request;
         request.folder = o->dir;
         request.region = o->region;

@@ -26,6 +26,7 @@ void ProgressView::show(const ProgressState& state) {
   const std::string path = path_of(state);
   const auto now = std::chrono::steady_clock::now();
   if (!is_terminal_) {
+    if (quiet_) return;
     // A line per stage, and a progress line at most every two seconds within a long one.
     if (path != last_path_) {
       log_ << "  ... " << path << "\n";

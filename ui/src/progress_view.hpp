@@ -16,11 +16,14 @@ class ProgressView {
   void show(const ProgressState& state);
   /// Clears the bar (terminal only), so what follows starts on a clean line.
   void finish();
+  /// No more plain lines on the log (a terminal's bar is still drawn).
+  void quiet_log() { quiet_ = true; }
 
  private:
   std::ostream& terminal_;
   std::ostream& log_;
   bool is_terminal_;
+  bool quiet_ = false;
   std::string last_path_;
   std::size_t drawn_ = 0;
   std::chrono::steady_clock::time_point last_draw_{};

@@ -23,6 +23,10 @@ struct CommandContext {
   /// From now until the verb returns, SIGINT and SIGTERM cancel `progress` instead of killing the
   /// process (a second one still does). Only verbs whose work checks the Progress ask for it.
   void listen_for_interrupt();
+  /// Progress shows no plain lines on `out` from now on (a verb printing JSON there); a terminal's bar on
+  /// `err` stays.
+  void keep_stdout_for_json();
+  class ProgressView* view = nullptr;
 };
 
 /// The verb CLI11 selected sets this; run_cli calls it after parsing.

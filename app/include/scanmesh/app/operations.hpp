@@ -132,10 +132,13 @@ struct ExportResult {
   std::vector<std::filesystem::path> written;  ///< the file, and for OBJ its material and texture
   std::size_t nodes = 0, triangles = 0, regions = 0, line_chains = 0;
   std::vector<std::string> failures;  ///< regions that could not be meshed: holes in the export
+  std::string rebuilt_note;           ///< why the folder's job was meshed again (MeshProject::open)
 };
-/// Writes the saved mesh (mesh.state; a folder without one is meshed again from its job). Throws
-/// ArgumentError for an unknown format, FileError as the loaders and writers do.
-ExportResult export_mesh(const ExportRequest& request);
+/// Writes the saved mesh (mesh.state; a folder without a usable one is meshed again from its job), its
+/// files as one set, making the output's folder when needed. Throws ArgumentError for an unknown format or
+/// a file name that does not end in the format's extension, FileError as the loaders and writers do,
+/// Cancelled.
+ExportResult export_mesh(const ExportRequest& request, Progress* progress = nullptr);
 
 // ---- the demo -------------------------------------------------------------------------------------------
 

@@ -1,5 +1,6 @@
 #pragma once
 // Crash-safe file writing and bounded file reading shared by every saver and loader.
+#include <array>
 #include <cstdint>
 #include <filesystem>
 #include <mutex>
@@ -34,7 +35,9 @@ class AtomicFileSet {
   /// twice or after commit().
   void add(const std::filesystem::path& path, std::span<const std::uint8_t> bytes);
   void add(const std::filesystem::path& path, std::string_view text);
-  /// Throws FileError when a rename fails; the files renamed before it stay renamed.
+  /// Renames every file into place. Throws FileError, with nothing replaced, when a target is a folder;
+  /// when a rename fails half-way, the files already replaced are put back (kept as hard links meanwhile)
+  /// and the error says so.
   void commit();
 
  private:
@@ -43,15 +46,37 @@ class AtomicFileSet {
   bool committed_ = false;
 };
 
-/// What identifies a file's content: its size and CRC-32. A saved mesh records those of its scan and lines
-/// to notice when either changed.
+/// A folder held by one writer at a time (an advisory lock on the folder itself, released when the lock is
+/// destroyed or the process ends): two commands saving the same mesh folder at once would each keep only
+/// their own edit. Movable, not copyable.
+class FolderLock {
+ public:
+  /// Locks `dir` (which must exist). Throws FileError naming it when another process holds it.
+  explicit FolderLock(const std::filesystem::path& dir);
+  FolderLock(FolderLock&& other) noexcept : fd_(other.fd_) { other.fd_ = -1; }
+  FolderLock& operator=(FolderLock&&) = delete;
+  FolderLock(const FolderLock&) = delete;
+  FolderLock& operator=(const FolderLock&) = delete;
+  ~FolderLock();
+
+ private:
+  int fd_ = -1;
+};
+
+/// What identifies a file's content: its size and its XXH3 128-bit hash (a CRC would not do: the
+/// product's binary files end every section with its CRC-32, which makes the CRC of the whole file the same
+/// for any content of one layout). A saved mesh records those of its scan, its lines and its state.
 struct FileFingerprint {
   std::uint64_t bytes = 0;
-  std::uint32_t crc32 = 0;
+  std::array<std::uint64_t, 2> xxh128{};  ///< high, low
   friend bool operator==(const FileFingerprint&, const FileFingerprint&) = default;
+  std::string hash_hex() const;  ///< 32 lower-case hex digits
+  /// Reads hash_hex()'s form; false (and unchanged) for anything else.
+  bool set_hash_hex(std::string_view hex);
 };
 /// Reads the file in pieces (bounded memory). Throws FileError naming it when it cannot be read.
 FileFingerprint fingerprint_file(const std::filesystem::path& path);
+FileFingerprint fingerprint_bytes(std::span<const std::uint8_t> bytes);
 
 /// Reads a whole file, refusing (FileError) one larger than max_bytes before allocating for it.
 std::vector<std::uint8_t> read_file_bytes(const std::filesystem::path& path, std::uint64_t max_bytes);

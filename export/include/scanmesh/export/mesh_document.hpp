@@ -102,6 +102,11 @@ std::string mesh_document_text(const MeshDocument& document);
 /// builds add to it.
 MeshDocument parse_mesh_document(std::string_view text, const std::filesystem::path& source);
 
+/// The job and the summary from their JSON objects alone (as mesh.state keeps them), checked as
+/// parse_mesh_document checks them; FileError naming `source`.
+MeshJob job_from_json(const nlohmann::json& job, const std::filesystem::path& source);
+MeshSummary summary_from_json(const nlohmann::json& summary, const std::filesystem::path& source);
+
 /// The job as the "job" object of mesh.json.
 std::string mesh_job_json(const MeshJob& job);
 

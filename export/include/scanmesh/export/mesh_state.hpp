@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "scanmesh/base/atomic_file.hpp"
+#include "scanmesh/export/mesh_document.hpp"
 #include "scanmesh/meshing/mesher.hpp"
 #include "scanmesh/meshing/quality.hpp"
 
@@ -20,6 +21,10 @@ struct MeshState {
   static constexpr std::size_t kMaxNodes = 50'000'000, kMaxTriangles = 100'000'000;
 
   meshing::MesherSnapshot snapshot;
+  /// The job and the summary as they were saved with the state (the summary without the state's own
+  /// fingerprint): what a reopened folder believes, whatever mesh.json says now.
+  MeshJob job;
+  MeshSummary summary;
   std::vector<std::string> line_ids;  ///< the line set's line ids by index, for exports that name lines
   FileFingerprint scan, lines;        ///< the inputs the mesh was made from
   /// The approximation error's samples per triangle, in mesh order, at `sample_spacing_mm`
