@@ -118,7 +118,8 @@ if(SCANMESH_UMOCKDEV_WRAPPER)
 else()
   add_test(NAME head_usb_tests COMMAND head_usb_tests)
 endif()
-set_tests_properties(head_usb_tests PROPERTIES TIMEOUT 300)
+# A case that skips (umockdev missing) makes the whole test Skipped, which scripts/test refuses in CI.
+set_tests_properties(head_usb_tests PROPERTIES TIMEOUT 300 SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]")
 if(SCANMESH_SANITIZE)
   # umockdev's preload library comes before the ASan runtime in the library list; ASan works regardless.
   set_tests_properties(head_usb_tests PROPERTIES ENVIRONMENT
