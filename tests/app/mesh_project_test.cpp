@@ -269,6 +269,20 @@ TEST(Operations, CancellingHalfWayLeavesTheFolderAsItWas) {
   EXPECT_NE(folder_contents(f.out).at("mesh.obj"), before.at("mesh.obj"));
 }
 
+TEST(Operations, TheDemoOnTheSimulatorCancelledHalfWayLeavesNoHalfWrittenMesh) {
+  const fs::path dir = testing::temp_dir("demo-cancel");
+  CancelAt cancel("measure");  // the head's mesh is made, its measures are under way
+  EXPECT_THROW(run_demo(dir, cancel.progress), Cancelled);
+  EXPECT_EQ(cancel.seen(), 1);
+  // The steps that finished wrote their files whole; the mesh folder holds nothing.
+  for (const char* f :
+       {"head.scan", "head.echo", "head.lines.json", "head-preview.png", "head-regions.png"}) {
+    EXPECT_TRUE(fs::exists(dir / f)) << f;
+  }
+  EXPECT_TRUE(folder_contents(dir / "mesh").empty());
+  EXPECT_FALSE(has_temporaries(dir));
+}
+
 TEST(Operations, ProgressReportsEveryStageInOrder) {
   const SquareOnCylinder f("progress");
   std::vector<std::string> seen;
