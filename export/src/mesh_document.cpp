@@ -82,7 +82,7 @@ namespace {
 json parse_document(std::string_view text, const std::filesystem::path& src) {
   if (text.size() > MeshJob::kMaxFileBytes)
     fail(src, "", fmt::format("larger than the {} byte limit for mesh jobs", MeshJob::kMaxFileBytes));
-  const json doc = json_fields::parse_object(text, src);
+  json doc = json_fields::parse_object(text, src);
   reject_unknown_keys(doc, {"format", "version", "job", "summary"}, src, "");
   const json& format = member(doc, "format", src, "");
   if (!format.is_string() || format.get<std::string>() != kFormatName)
