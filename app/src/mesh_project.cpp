@@ -100,7 +100,20 @@ struct MeshProject::Parts {
   meshing::MesherOptions options() const;
   void mesh(Progress* progress);
   void refresh_summary();
+  // An edit's measures are taken when they are needed (the summary, a save), so a save makes them beside
+  // its pictures; at most one edit waits.
+  std::optional<meshing::MeshChange> pending;
+  void measure_pending(Progress* progress);
 };
+
+void MeshProject::Parts::measure_pending(Progress* progress) {
+  if (!pending) return;
+  const auto t = Clock::now();
+  measures = meshing::update_measures(*mesher, std::move(measures), *pending, progress);
+  pending.reset();
+  stage_ms["measure"] = ms_since(t);
+  refresh_summary();
+}
 
 void MeshProject::Parts::load_inputs(Progress* progress) {
   auto t = Clock::now();
@@ -316,6 +329,7 @@ const meshing::RegionMeshReport& MeshProject::remesh(const std::string& name, co
   if (!r->meshed())
     throw ArgumentError(
         fmt::format("region '{}' is {}: it is not meshed", r->name, r->is_void ? "a void" : "a hole"));
+  p.measure_pending(progress);
   meshing::RegionPlan plan = p.mesher->plan(r->id);
   if (change.seed) plan.seed = *change.seed;
   if (change.target_edge_mm) plan.target_edge_mm = *change.target_edge_mm;
@@ -330,15 +344,13 @@ const meshing::RegionMeshReport& MeshProject::remesh(const std::string& name, co
   edit.region = r->name;
   edit.plan = plan;
   p.edits.push_back(edit);
-  t = Clock::now();
-  p.measures = meshing::update_measures(*p.mesher, std::move(p.measures), {{r->id}, {}}, progress);
-  p.stage_ms["measure"] = ms_since(t);
-  p.refresh_summary();
+  p.pending = meshing::MeshChange{{r->id}, {}};
   return report;
 }
 
 meshing::MoveResult MeshProject::move_node(int node, const Vec2& target_uv) {
   Parts& p = *p_;
+  p.measure_pending(nullptr);
   meshing::MoveResult r = p.mesher->move_node(node, target_uv);
   if (!r.moved) return r;
   formats::MeshEdit edit;
@@ -346,8 +358,7 @@ meshing::MoveResult MeshProject::move_node(int node, const Vec2& target_uv) {
   edit.node = node;
   edit.target = target_uv;
   p.edits.push_back(edit);
-  p.measures = meshing::update_measures(*p.mesher, std::move(p.measures), {{}, {node}});
-  p.refresh_summary();
+  p.pending = meshing::MeshChange{{}, {node}};
   return r;
 }
 
@@ -378,6 +389,7 @@ void MeshProject::save(Progress* progress) {
   std::vector<std::function<void()>> tasks = {
       [&] { set.add(f.picture, encode_png_bytes(render::mesh_picture(mesh, &texture, 2))); },
       [&] {
+        p.measure_pending(progress);               // beside the pictures, which do not need the measures
         formats::MeshSummary summary = p.summary;  // as mesh.json gets it, but for the state's fingerprint
         summary.state_file.clear();
         summary.state = {};
@@ -428,7 +440,10 @@ void MeshProject::save(Progress* progress) {
 
 const MeshFiles& MeshProject::files() const noexcept { return p_->files; }
 const formats::MeshJob& MeshProject::job() const noexcept { return p_->job; }
-const formats::MeshSummary& MeshProject::summary() const noexcept { return p_->summary; }
+const formats::MeshSummary& MeshProject::summary() const {
+  p_->measure_pending(nullptr);
+  return p_->summary;
+}
 const ScanGrid& MeshProject::grid() const noexcept { return *p_->grid; }
 const LineSet& MeshProject::lines() const noexcept { return *p_->lines; }
 const Surface& MeshProject::surface() const noexcept { return *p_->surface; }

@@ -77,9 +77,9 @@ class MeshProject {
   ~MeshProject();
 
   /// Meshes the named region again with its plan changed as asked; every other region stays as it is.
-  /// Records the edit and measures again where the change shows. Throws ArgumentError naming the region and
-  /// the meshed regions for an unknown name, or saying why a hole or void is not meshed; Cancelled (the
-  /// project unchanged).
+  /// Records the edit; what the change shows in the measures is measured by summary() or save(). Throws
+  /// ArgumentError naming the region and the meshed regions for an unknown name, or saying why a hole or void
+  /// is not meshed; Cancelled (the project unchanged).
   const meshing::RegionMeshReport& remesh(const std::string& region, const PlanChange& change,
                                           Progress* progress = nullptr);
   /// Moves one node (meshing::RegionMesher::move_node) and records the move when it was made.
@@ -91,8 +91,9 @@ class MeshProject {
 
   const MeshFiles& files() const noexcept;
   const formats::MeshJob& job() const noexcept;
-  /// The summary as the next save() writes it (stage times included).
-  const formats::MeshSummary& summary() const noexcept;
+  /// The summary as the next save() writes it (stage times included). After an edit its measures are
+  /// taken here or by save(), whichever comes first.
+  const formats::MeshSummary& summary() const;
   const ScanGrid& grid() const noexcept;
   const LineSet& lines() const noexcept;
   const Surface& surface() const noexcept;
