@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <map>
 #include <optional>
 
 #include "scanmesh/base/error.hpp"
@@ -122,6 +123,22 @@ BoundaryNodes initialize_boundary(const RegionMap& map, const Surface& surface, 
           std::min(out.endpoint_size_mm[std::size_t(e)], out.segments[s].target_mm);
     }
   }
+  // The fewest edges a segment may get: a loop (one endpoint at both ends) needs three to enclose
+  // anything, and two segments between the same two endpoints need two each, or both would be the same
+  // edge, however short they are against the target.
+  std::vector<int> min_edges(map.segments.size(), 1);
+  {
+    std::map<std::pair<int, int>, int> between;
+    for (const Segment& seg : map.segments) ++between[std::minmax(seg.start, seg.end)];
+    for (std::size_t s = 0; s < map.segments.size(); ++s) {
+      const Segment& seg = map.segments[s];
+      if (seg.start == seg.end) {
+        min_edges[s] = 3;
+      } else if (between[std::minmax(seg.start, seg.end)] > 1) {
+        min_edges[s] = 2;
+      }
+    }
+  }
   std::vector<std::optional<Vec3>> endpoint_cache(map.endpoints.size());
   auto endpoint_xyz = [&](int e) {
     auto& c = endpoint_cache[std::size_t(e)];
@@ -167,7 +184,7 @@ BoundaryNodes initialize_boundary(const RegionMap& map, const Surface& surface, 
     }
     // The smallest count n with phi / n <= 1; one more while a 3D chord still exceeds the local size (the
     // sampled arc length runs a little short of the true one on steep, curved stretches).
-    const int n_min = std::max(1, int(std::ceil(phi.back() - 1e-9)));
+    const int n_min = std::max(min_edges[s], int(std::ceil(phi.back() - 1e-9)));
     for (int n = n_min; n < n_min + 16; ++n) {
       nodes.uv.assign(1, t.uv.front());
       nodes.xyz.assign(1, t.xyz.front());

@@ -43,6 +43,11 @@ class Front {
       remove(back);
       return true;
     }
+    return add_side(p, q, layer);
+  }
+  /// Adds p->q even when q->p is on the front: the two sides of an internal segment, a line that ends
+  /// inside the region, each face unmeshed area of their own. False when p->q is already on the front.
+  bool add_side(int p, int q, int layer) {
     if (has(p, q)) return false;
     int e = 0;
     if (!free_.empty()) {

@@ -537,6 +537,8 @@ void RegionMesher::State::front_mesh(int region, const SizeField& size, std::uin
     return local_of[std::size_t(g)];
   };
   std::vector<std::array<int, 2>> initial;
+  std::size_t cycle_edges = 0;  // initial[0, cycle_edges) are the boundary cycles', the rest both sides of
+                                // internal segments
   auto add_chain = [&](int segment, bool forward) {
     const auto& chain = chains[std::size_t(segment)];
     for (std::size_t i = 0; i + 1 < chain.size(); ++i) {
@@ -558,7 +560,13 @@ void RegionMesher::State::front_mesh(int region, const SizeField& size, std::uin
       add_chain(use.segment, use.forward);
     }
   }
+  cycle_edges = initial.size();
   for (int s : reg.internal_segments) {
+    if (chains[std::size_t(s)].empty()) {
+      return finish(
+          MeshFailure::boundary_without_nodes,
+          fmt::format("region '{}' (id {}): its internal segment {} has no nodes", reg.name, region, s));
+    }
     add_chain(s, true);
     add_chain(s, false);
   }
@@ -568,9 +576,20 @@ void RegionMesher::State::front_mesh(int region, const SizeField& size, std::uin
   {
     // Boundary chords that cancel (two segments with the same end nodes and nothing between them) enclose
     // no area: the region collapses at this edge length.
+    // An internal segment's two sides are on the front together, but neither may repeat a cycle's edge or
+    // another internal segment's.
     Front probe(part.nodes.size());
-    for (const auto& [p, q] : initial) probe.add(p, q, 0);
-    if (probe.size() < initial.size()) {
+    bool collapses = false;
+    for (std::size_t k = 0; k < cycle_edges; ++k) probe.add(initial[k][0], initial[k][1], 0);
+    collapses = probe.size() < cycle_edges;
+    {
+      Front sides(part.nodes.size());
+      for (std::size_t k = cycle_edges; k < initial.size() && !collapses; ++k) {
+        const auto [p, q] = initial[k];
+        collapses = probe.has(p, q) || probe.has(q, p) || !sides.add_side(p, q, 0);
+      }
+    }
+    if (collapses) {
       return finish(MeshFailure::boundary_collapses,
                     fmt::format("region '{}' (id {}): its boundary collapses at this edge length (two of its "
                                 "segments get the same nodes); give it a smaller edge length",
@@ -623,7 +642,7 @@ void RegionMesher::State::front_mesh(int region, const SizeField& size, std::uin
       }
       if (f->vertex(Cdt::ccw(i)) != vh[std::size_t(p)]) f = f->neighbor(i);
       stack.push_back(f);
-      if (!front.add(p, q, 0)) {
+      if (!front.add_side(p, q, 0)) {
         return finish(MeshFailure::boundary_edge_repeated,
                       fmt::format("region '{}' (id {}): its boundary uses one edge twice in one direction",
                                   reg.name, region));

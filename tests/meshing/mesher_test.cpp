@@ -196,9 +196,10 @@ TEST(MesherTiny, EulerHoldsForADiscOfManyTriangles) {
   }
 }
 
-TEST(MesherTiny, CollapsedRegionSaysWhyAndNamesIt) {
-  // Two strokes from the same point to the same point, a hair apart: at a coarse edge both become the
-  // same single chord, and the thin region between them has nothing to mesh.
+TEST(MesherTiny, StrokesBetweenTheSameTwoPointsKeepTheirSliver) {
+  // Two strokes from the same point to the same point, a hair apart: at a coarse edge each would be one
+  // chord, the same one, and the thin region between them would vanish. Each gets two edges instead, so
+  // the sliver is meshed between them and both stay edge chains of the mesh.
   Case c(square_cell_cylinder(1000.0, kWide, kRows),
          lines_on(kWide, kRows,
                   {{"a", "", false, {{500, 20}, {520, 20}}, {}},
@@ -206,15 +207,89 @@ TEST(MesherTiny, CollapsedRegionSaysWhyAndNamesIt) {
                   {named({510, 20.3}, "sliver")}, 200.0));
   const RegionMesher m(c.map, *c.surface, front_only());
   const auto& rep = m.reports()[std::size_t(c.region("sliver"))];
-  EXPECT_FALSE(rep.meshed);
-  EXPECT_EQ(rep.failure_code, MeshFailure::boundary_collapses);
-  EXPECT_STREQ(to_string(rep.failure_code), "boundary_collapses");
-  EXPECT_EQ(rep.failure,
-            fmt::format("region 'sliver' (id {}): its boundary collapses at this edge length (two "
-                        "of its segments get the same nodes); give it a smaller edge length",
-                        c.region("sliver")));
-  const auto problems = mesh_problems(m.mesh(), c.map, *c.surface, {c.region("sliver")});
+  EXPECT_TRUE(rep.meshed) << rep.failure;
+  EXPECT_EQ(rep.failure_code, MeshFailure::none);
+  EXPECT_EQ(triangles_of(m.mesh(), c.region("sliver")).size(), 2U);
+  for (std::size_t s = 0; s < c.map.segments.size(); ++s) {
+    const Segment& seg = c.map.segments[s];
+    if (seg.start != seg.end &&
+        (seg.left_region == c.region("sliver") || seg.right_region == c.region("sliver"))) {
+      EXPECT_EQ(m.boundary().segments[s].uv.size(), 3U) << "segment " << s;
+    }
+  }
+  const auto problems = mesh_problems(m.mesh(), c.map, *c.surface, {});
   EXPECT_TRUE(problems.empty()) << problems.front();
+}
+
+// The directed edges of a region's triangles.
+std::set<std::pair<int, int>> directed_edges(const TriangleMesh& m, int region) {
+  std::set<std::pair<int, int>> out;
+  for (int t : triangles_of(m, region)) {
+    const auto& tr = m.triangles[std::size_t(t)];
+    for (int k = 0; k < 3; ++k) out.insert({tr[std::size_t(k)], tr[std::size_t((k + 1) % 3)]});
+  }
+  return out;
+}
+
+TEST(MesherTiny, InternalSegmentsAreEdgeChainsWithTheRegionOnBothSides) {
+  // A crease drawn inside a region, touching nothing (the paper's internal segment), and a line from the
+  // region's boundary that ends inside it.
+  Case c(square_cell_cylinder(1000.0, kWide, kRows),
+         lines_on(kWide, kRows,
+                  {{"loop", "", true, {{480, 10}, {560, 10}, {560, 54}, {480, 54}}, {}},
+                   {"crease", "", false, {{500, 34}, {520, 38}, {540, 34}}, {}},
+                   {"dangling", "", false, {{480, 20}, {500, 22}}, {}}},
+                  {named({500, 5}, "outside", RegionRole::hole), named({520, 48}, "patch")}, 12.0));
+  const int patch = c.region("patch");
+  ASSERT_EQ(c.map.regions[std::size_t(patch)].internal_segments.size(), 2U);
+  for (auto mode : {ConstructionMode::planar, ConstructionMode::rotative}) {
+    MesherOptions o;
+    o.mode = mode;
+    const RegionMesher m(c.map, *c.surface, o);
+    const auto& rep = m.reports()[std::size_t(patch)];
+    ASSERT_TRUE(rep.meshed) << to_string(mode) << ": " << rep.failure;
+    EXPECT_TRUE(mesh_problems(m.mesh(), c.map, *c.surface).empty()) << to_string(mode);
+    // Still a disc: the segments are edges inside it, not cuts.
+    EXPECT_EQ(euler_characteristic(m.mesh(), patch), 1) << to_string(mode);
+    const auto edges = directed_edges(m.mesh(), patch);
+    for (int s : c.map.regions[std::size_t(patch)].internal_segments) {
+      const auto& chain = m.mesh().segment_nodes[std::size_t(s)];
+      ASSERT_GE(chain.size(), 3U) << "segment " << s;
+      for (std::size_t i = 0; i + 1 < chain.size(); ++i) {
+        EXPECT_TRUE(edges.count({chain[i], chain[i + 1]}) && edges.count({chain[i + 1], chain[i]}))
+            << to_string(mode) << ": segment " << s << " edge " << i << " lacks a triangle on one side";
+      }
+    }
+    const QualitySummary q = measure_quality(m.mesh(), patch);
+    EXPECT_GT(q.gamma_mean, 0.9) << to_string(mode);
+    EXPECT_GT(q.min_angle_deg, 10.0) << to_string(mode);
+  }
+}
+
+TEST(MesherTiny, LoopShorterThanThreeEdgesGetsThreeNodes) {
+  // A loop about 58 mm round at a 60 mm edge: one edge from its endpoint back to itself would enclose
+  // nothing (and once crashed the triangulation); it gets the three edges a triangle needs.
+  std::vector<Vec2> loop;
+  for (int k = 0; k < 8; ++k) {
+    const double t = 2 * std::numbers::pi * k / 8;
+    loop.emplace_back(500 + 1.5 * std::cos(t), 30 + 1.5 * std::sin(t));
+  }
+  for (auto role : {RegionRole::mesh, RegionRole::hole}) {
+    Case c(square_cell_cylinder(1000.0, kWide, kRows),
+           lines_on(kWide, kRows, {{"dot", "", true, loop, {}}},
+                    {named({500, 30}, "dot", role), named({200, 30}, "skin")}, 60.0));
+    const RegionMesher m(c.map, *c.surface, front_only());
+    const int dot = c.region("dot"), skin = c.region("skin");
+    ASSERT_EQ(c.map.regions[std::size_t(dot)].boundaries.size(), 1U);
+    const int s = c.map.regions[std::size_t(dot)].boundaries[0].uses[0].segment;
+    EXPECT_EQ(m.boundary().segments[std::size_t(s)].uv.size(), 4U);
+    EXPECT_TRUE(m.reports()[std::size_t(skin)].meshed) << m.reports()[std::size_t(skin)].failure;
+    if (role == RegionRole::mesh) {
+      EXPECT_TRUE(m.reports()[std::size_t(dot)].meshed) << m.reports()[std::size_t(dot)].failure;
+      EXPECT_EQ(triangles_of(m.mesh(), dot).size(), 1U);
+    }
+    EXPECT_TRUE(mesh_problems(m.mesh(), c.map, *c.surface).empty());
+  }
 }
 
 TEST(MesherTiny, InterfaceRegionIsMeshedOnItsInitializedNodes) {
