@@ -85,6 +85,7 @@ find_package(rapidcheck REQUIRED)
 scanmesh_test(meshing_property_tests
   SOURCES
     meshing/regions_property_test.cpp
+    meshing/mesher_property_test.cpp
   DEPS scanmesh_meshing rapidcheck fmt::fmt
   ENVIRONMENT "RC_PARAMS=seed=20261214 max_success=150 verbose_progress=0")
 

@@ -3,6 +3,7 @@
 // tests: what is wrong, or nothing.
 #include <fmt/format.h>
 
+#include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
 #include <map>
