@@ -6,6 +6,7 @@ scanmesh_library(scanmesh_meshing
   SOURCES
     src/regions.cpp
     src/region_prepare.cpp
+    src/crossings.cpp
     src/region_finish.cpp
     src/boundary.cpp
     src/construction.cpp

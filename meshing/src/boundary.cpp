@@ -8,8 +8,12 @@
 #include <cmath>
 #include <limits>
 #include <map>
+#include <numbers>
 #include <optional>
+#include <set>
+#include <utility>
 
+#include "crossings.hpp"
 #include "scanmesh/base/error.hpp"
 
 namespace scanmesh::meshing {
@@ -99,6 +103,28 @@ std::vector<double> sag_cap(const RegionMap& map, const Segment& seg, const ArcT
   return cap;
 }
 
+// Whether some vertex of one polyline lies farther than tol (grid units) from the other polyline, u
+// periodic with n_angle.
+bool polylines_apart(const std::vector<Vec2>& a, const std::vector<Vec2>& b, int n_angle, double tol) {
+  auto distance_to = [&](const Vec2& p, const std::vector<Vec2>& line) {
+    double best = std::numeric_limits<double>::infinity();
+    for (std::size_t i = 0; i + 1 < line.size(); ++i) {
+      const Vec2 x = line[i], d = line[i + 1] - line[i];
+      const Vec2 q(p.x() + std::round((x.x() - p.x()) / n_angle) * n_angle, p.y());
+      const double t = std::clamp((q - x).dot(d) / std::max(d.squaredNorm(), 1e-300), 0.0, 1.0);
+      best = std::min(best, (x + t * d - q).norm());
+    }
+    return best;
+  };
+  for (const Vec2& p : a) {
+    if (distance_to(p, b) > tol) return true;
+  }
+  for (const Vec2& p : b) {
+    if (distance_to(p, a) > tol) return true;
+  }
+  return false;
+}
+
 }  // namespace
 
 BoundaryNodes initialize_boundary(const RegionMap& map, const Surface& surface, const BoundaryOptions& opt) {
@@ -124,18 +150,29 @@ BoundaryNodes initialize_boundary(const RegionMap& map, const Surface& surface, 
     }
   }
   // The fewest edges a segment may get: a loop (one endpoint at both ends) needs three to enclose
-  // anything, and two segments between the same two endpoints need two each, or both would be the same
-  // edge, however short they are against the target.
+  // anything, and two segments between the same two endpoints that lie apart need two each, or both would
+  // be the same edge and the region between them would vanish, however short they are against the target.
+  // (Two that lie on each other to rounding, a sliver no one drew, keep one edge each: their regions then
+  // share it, and the sliver is refused as collapsing.)
   std::vector<int> min_edges(map.segments.size(), 1);
+  std::vector<char> sliver_side(map.segments.size(), 0);  // lies on another segment to within rounding
   {
-    std::map<std::pair<int, int>, int> between;
-    for (const Segment& seg : map.segments) ++between[std::minmax(seg.start, seg.end)];
+    std::map<std::pair<int, int>, std::vector<std::size_t>> between;
+    for (std::size_t s = 0; s < map.segments.size(); ++s)
+      between[std::minmax(map.segments[s].start, map.segments[s].end)].push_back(s);
     for (std::size_t s = 0; s < map.segments.size(); ++s) {
       const Segment& seg = map.segments[s];
       if (seg.start == seg.end) {
         min_edges[s] = 3;
-      } else if (between[std::minmax(seg.start, seg.end)] > 1) {
-        min_edges[s] = 2;
+        continue;
+      }
+      for (std::size_t o : between[std::minmax(seg.start, seg.end)]) {
+        if (o == s) continue;
+        if (polylines_apart(seg.points, map.segments[o].points, map.n_angle, 1e-6)) {
+          min_edges[s] = 2;
+        } else {
+          sliver_side[s] = 1;
+        }
       }
     }
   }
@@ -150,21 +187,19 @@ BoundaryNodes initialize_boundary(const RegionMap& map, const Surface& surface, 
     }
     return *c;
   };
-  for (std::size_t s = 0; s < map.segments.size(); ++s) {
+  // Each segment's dense arc table, its size caps, and where along it (arc length) each node sits.
+  std::vector<ArcTable> tables(map.segments.size());
+  std::vector<std::vector<double>> caps(map.segments.size());
+  std::vector<std::vector<double>> node_s(map.segments.size());
+  std::vector<double> min_piece_mm(map.segments.size(), 0.0);  // arc length of one sample step
+  auto place = [&](std::size_t s) {
     const Segment& seg = map.segments[s];
     SegmentNodes& nodes = out.segments[s];
-    if (!std::isfinite(nodes.target_mm)) continue;  // touches no meshed region
-    const ArcTable t =
-        arc_table(seg, fmt::format("segment {}", s), surface, opt.sample_step, surface.v_max());
+    const ArcTable& t = tables[s];
+    const std::vector<double>& cap = caps[s];
     const double L = t.s.back();
-    nodes.length_mm = L;
     const double h0 = out.endpoint_size_mm[std::size_t(seg.start)],
                  h1 = out.endpoint_size_mm[std::size_t(seg.end)];
-    // The sag cap: where the segment bends, a chord of length h strays about h^2 kappa / 8 from it, so
-    // the size at each sample is at most sqrt(8 E / kappa) for the smaller error bound E of the regions
-    // beside it, graded like the ends (|dh/ds| <= gradation).
-    const std::vector<double> cap = opt.follow_error_bound ? sag_cap(map, seg, t, nodes.target_mm, opt)
-                                                           : std::vector<double>(t.s.size(), kNone);
     auto size_at = [&](double s_mm) {
       const auto it = std::lower_bound(t.s.begin(), t.s.end(), s_mm);
       const std::size_t i = std::min(std::size_t(it - t.s.begin()), t.s.size() - 1);
@@ -185,10 +220,11 @@ BoundaryNodes initialize_boundary(const RegionMap& map, const Surface& surface, 
     // The smallest count n with phi / n <= 1; one more while a 3D chord still exceeds the local size (the
     // sampled arc length runs a little short of the true one on steep, curved stretches).
     const int n_min = std::max(min_edges[s], int(std::ceil(phi.back() - 1e-9)));
+    std::vector<double>& at_s = node_s[s];
     for (int n = n_min; n < n_min + 16; ++n) {
       nodes.uv.assign(1, t.uv.front());
       nodes.xyz.assign(1, t.xyz.front());
-      std::vector<double> at_s(1, 0.0);
+      at_s.assign(1, 0.0);
       std::size_t i = 1;
       for (int k = 1; k < n; ++k) {
         const double want = phi.back() * k / n;
@@ -215,6 +251,93 @@ BoundaryNodes initialize_boundary(const RegionMap& map, const Surface& surface, 
     // End nodes are the endpoints themselves, computed once for every segment that shares them.
     nodes.xyz.front() = endpoint_xyz(seg.start);
     nodes.xyz.back() = endpoint_xyz(seg.end);
+  };
+  std::vector<std::size_t> placed;
+  for (std::size_t s = 0; s < map.segments.size(); ++s) {
+    const Segment& seg = map.segments[s];
+    SegmentNodes& nodes = out.segments[s];
+    if (!std::isfinite(nodes.target_mm)) continue;  // touches no meshed region
+    tables[s] = arc_table(seg, fmt::format("segment {}", s), surface, opt.sample_step, surface.v_max());
+    nodes.length_mm = tables[s].s.back();
+    min_piece_mm[s] = nodes.length_mm / double(std::max<std::size_t>(1, tables[s].s.size() - 1));
+    // The sag cap: where the segment bends, a chord of length h strays about h^2 kappa / 8 from it, so
+    // the size at each sample is at most sqrt(8 E / kappa) for the smaller error bound E of the regions
+    // beside it, graded like the ends (|dh/ds| <= gradation).
+    caps[s] = opt.follow_error_bound ? sag_cap(map, seg, tables[s], nodes.target_mm, opt)
+                                     : std::vector<double>(tables[s].s.size(), kNone);
+    place(s);
+    placed.push_back(s);
+  }
+
+  std::vector<std::size_t> annulus_segments;
+  for (std::size_t s : placed) {
+    for (int r : {map.segments[s].left_region, map.segments[s].right_region}) {
+      if (r < 0) continue;
+      const auto& cycles = map.regions[std::size_t(r)].boundaries;
+      if (std::any_of(cycles.begin(), cycles.end(),
+                      [](const BoundaryCycle& c) { return c.kind == BoundaryCycle::Kind::wrap; })) {
+        annulus_segments.push_back(s);
+        break;
+      }
+    }
+  }
+  // Chords that cross or touch another segment's (lines close together, a void's contour winding near
+  // itself or near a line) would make the region's boundary cross itself. The polylines beneath them do
+  // not cross, so the chords that do are halved where they run, and placed again, until none does.
+  for (int round = 0; round < opt.max_crossing_rounds; ++round) {
+    std::vector<std::vector<Vec2>> chains;
+    for (std::size_t s : placed) chains.push_back(out.segments[s].uv);
+    std::vector<std::pair<std::size_t, std::size_t>> bad = detail::crossing_pieces(chains, map.n_angle);
+    for (auto& [s, k] : bad) s = placed[s];
+    // A region around the whole cylinder is triangulated in the annulus (u as the angle, v as the log of
+    // the radius: mesher.cpp's Chart), where a chord is straight from end to end, not in index space: its
+    // segments' chords are checked there as well.
+    {
+      const double k = 2.0 * std::numbers::pi / map.n_angle, v0 = 0.5 * (map.n_height - 1);
+      std::vector<std::vector<Vec2>> ring;
+      std::vector<std::size_t> ring_of;
+      for (std::size_t s : annulus_segments) {
+        std::vector<Vec2> pts;
+        for (const Vec2& p : out.segments[s].uv) {
+          const double rho = std::exp(k * (p.y() - v0)) / k;
+          pts.emplace_back(rho * std::cos(k * p.x()), -rho * std::sin(k * p.x()));
+        }
+        ring.push_back(std::move(pts));
+        ring_of.push_back(s);
+      }
+      for (auto [s, c] : detail::crossing_pieces(ring, 0)) bad.emplace_back(ring_of[s], c);
+      std::sort(bad.begin(), bad.end());
+      bad.erase(std::unique(bad.begin(), bad.end()), bad.end());
+    }
+    // Pieces already shorter than the arc samples cannot be halved usefully: the lines beneath them meet.
+    // The sides of a sliver touch all along; halving them would only make their nodes coincide.
+    std::erase_if(bad, [&](const auto& b) { return sliver_side[b.first] != 0; });
+    std::erase_if(bad, [&](const auto& b) {
+      return node_s[b.first][b.second + 1] - node_s[b.first][b.second] < 2.0 * min_piece_mm[b.first];
+    });
+    if (bad.empty()) break;
+    std::vector<char> again(map.segments.size(), 0);
+    for (const auto& [s, k] : bad) {
+      const ArcTable& t = tables[s];
+      const double a = node_s[s][k], b = node_s[s][k + 1];
+      const double chord = (out.segments[s].xyz[k + 1] - out.segments[s].xyz[k]).norm();
+      const double want = std::max(0.5 * chord, 1e-3);
+      std::vector<double>& cap = caps[s];
+      for (std::size_t i = 0; i < t.s.size(); ++i) {
+        if (t.s[i] >= a - 1e-9 && t.s[i] <= b + 1e-9) cap[i] = std::min(cap[i], want);
+      }
+      again[s] = 1;
+    }
+    for (std::size_t s = 0; s < again.size(); ++s) {
+      if (!again[s]) continue;
+      std::vector<double>& cap = caps[s];
+      const ArcTable& t = tables[s];
+      for (std::size_t i = 1; i < cap.size(); ++i)
+        cap[i] = std::min(cap[i], cap[i - 1] + opt.gradation * (t.s[i] - t.s[i - 1]));
+      for (std::size_t i = cap.size() - 1; i-- > 0;)
+        cap[i] = std::min(cap[i], cap[i + 1] + opt.gradation * (t.s[i + 1] - t.s[i]));
+      place(s);
+    }
   }
   return out;
 }

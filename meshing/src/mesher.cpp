@@ -123,6 +123,9 @@ std::uint64_t splitmix(std::uint64_t x) {
   return x ^ (x >> 31U);
 }
 
+// A region this small (mm^2) has no area to mesh: a sliver between lines that overlap to rounding.
+constexpr double kNoArea_mm2 = 1e-6;
+
 // The least gamma an S or a lowered R may give before the mesher looks for another choice.
 constexpr double kMinGamma = 0.15;
 
@@ -588,6 +591,13 @@ void RegionMesher::State::front_mesh(int region, const SizeField& size, std::uin
         const auto [p, q] = initial[k];
         collapses = probe.has(p, q) || probe.has(q, p) || !sides.add_side(p, q, 0);
       }
+    }
+    if (collapses && !(reg.area_mm2 > kNoArea_mm2)) {
+      return finish(
+          MeshFailure::boundary_collapses,
+          fmt::format("region '{}' (id {}) has no area: two of its segments lie on each other (lines "
+                      "that overlap to within rounding); there is nothing to mesh",
+                      reg.name, region));
     }
     if (collapses) {
       return finish(MeshFailure::boundary_collapses,

@@ -1,6 +1,6 @@
 // Property test: random line sets (line_gen.hpp) on a small cylinder go all the way through the region
 // decomposition and the mesher. Every result is one valid conforming mesh with every line an edge chain;
-// a refused region has a coded reason naming it, and on this smooth surface none is refused.
+// a refused region has a coded reason naming it, and on this smooth surface only a sliver of no area is.
 #include <gtest/gtest.h>
 #include <rapidcheck.h>
 #include <rapidcheck/gtest.h>
@@ -45,14 +45,14 @@ void check_mesh(const std::vector<AnimationLine>& lines, ConstructionMode mode, 
     const RegionMeshReport& rep = m.reports()[std::size_t(r.id)];
     if (rep.meshed) continue;
     failed.push_back(r.id);
-    RC_ASSERT(rep.failure_code != MeshFailure::none);
     RC_ASSERT(rep.failure.rfind(fmt::format("region '{}' (id {})", r.name, r.id), 0) == 0U);
+    // The one refusal that is true on this smooth cylinder: a sliver of no area between two lines that
+    // overlap to within rounding.
+    RC_ASSERT(rep.failure_code == MeshFailure::boundary_collapses);
+    RC_ASSERT(r.area_mm2 < 1e-6);
   }
   const auto problems = testing::mesh_problems(m.mesh(), map, cylinder(), failed);
   RC_ASSERT(problems.empty());
-  // On this smooth cylinder nothing is a reason to refuse a region: lines ending inside regions, loops
-  // smaller than an edge, strokes between the same two points and overlapping pieces all mesh.
-  RC_ASSERT(failed.empty());
 }
 
 RC_GTEST_PROP(MesherProperties, RandomLineSetsMeshValidlyInRotativeMode, ()) {
@@ -61,6 +61,46 @@ RC_GTEST_PROP(MesherProperties, RandomLineSetsMeshValidlyInRotativeMode, ()) {
 
 RC_GTEST_PROP(MesherProperties, RandomLineSetsMeshValidlyIn2dMode, ()) {
   check_mesh(*testing::lines_gen(5), ConstructionMode::planar, *rc::gen::element(4.0, 8.0, 16.0));
+}
+
+// Cases the property found, kept as fixtures.
+
+TEST(MesherCounterexamples, ALoopOfThreeLongEdgesInABandAroundTheCylinderMeshes) {
+  // At 16 mm the loop gets three edges spanning almost half a turn. The band around it is triangulated in
+  // the annulus chart, where such a chord runs straight through the middle and crossed the border's
+  // chords; they are now halved until none crosses.
+  LineSet set = testing::line_set({{"", "", true, {{-16, 3}, {-16, 3.5}, {-0.5, 0.5}}, {}}});
+  set.defaults.target_edge_mm = 16.0;
+  const RegionMap map = decompose_regions(set, &cylinder_grid(), &cylinder());
+  const RegionMesher m(map, cylinder());
+  for (const Region& r : map.regions) EXPECT_TRUE(m.reports()[std::size_t(r.id)].meshed) << r.name;
+  const auto problems = testing::mesh_problems(m.mesh(), map, cylinder());
+  EXPECT_TRUE(problems.empty()) << problems.front();
+}
+
+TEST(MesherCounterexamples, ASliverOfNoAreaIsRefusedAsSuchAndItsNeighboursShareAnEdge) {
+  // The first line's end snaps onto the second, and its last piece then runs along one of the second's to
+  // within rounding: the arrangement keeps a sliver of no area between them.
+  LineSet set = testing::line_set({{"", "", false, {{-16, 0}, {-16, 2.5}, {-12.5, 0}}, {}},
+                                   {"", "", false, {{1.5, 0}, {-12.5, 2}, {-16, 4.5}}, {}}});
+  set.defaults.target_edge_mm = 16.0;
+  const RegionMap map = decompose_regions(set, &cylinder_grid(), &cylinder());
+  const RegionMesher m(map, cylinder());
+  std::vector<int> failed;
+  for (const Region& r : map.regions) {
+    const RegionMeshReport& rep = m.reports()[std::size_t(r.id)];
+    if (rep.meshed) continue;
+    failed.push_back(r.id);
+    EXPECT_LT(r.area_mm2, 1e-6);
+    EXPECT_EQ(rep.failure_code, MeshFailure::boundary_collapses);
+    EXPECT_EQ(rep.failure,
+              fmt::format("region '{}' (id {}) has no area: two of its segments lie on each other "
+                          "(lines that overlap to within rounding); there is nothing to mesh",
+                          r.name, r.id));
+  }
+  EXPECT_EQ(failed.size(), 1U);
+  const auto problems = testing::mesh_problems(m.mesh(), map, cylinder(), failed);
+  EXPECT_TRUE(problems.empty()) << problems.front();
 }
 
 }  // namespace

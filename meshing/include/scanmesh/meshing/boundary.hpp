@@ -18,6 +18,9 @@ struct BoundaryOptions {
   /// of the target).
   bool follow_error_bound = true;
   double min_sag_edge_mm = 0.3;
+  /// Rounds of halving the chords that cross or touch another segment's chord (lines close together, a
+  /// void's contour winding near itself); 0 leaves crossings to the mesher, which refuses the region.
+  int max_crossing_rounds = 12;
 };
 
 /// The nodes of one segment, from its start endpoint to its end endpoint.

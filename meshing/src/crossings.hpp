@@ -1,0 +1,21 @@
+#pragma once
+// Which pieces of a set of polylines on the cylinder cross or touch each other: the check that keeps
+// simplified void contours and boundary chords from crossing (a crossing would make a region's boundary
+// cross itself in its triangulation).
+#include <cstddef>
+#include <utility>
+#include <vector>
+
+#include "scanmesh/grid/scan_grid.hpp"
+
+namespace scanmesh::meshing::detail {
+
+/// Pieces (polyline, index of the piece's first point) of `polylines` (index space, u unwrapped along each
+/// polyline, periodic with n_angle; n_angle 0 for a plane) that cross another piece, or touch it away from a
+/// shared end point, or overlap a piece they share an end point with. Both pieces of each such pair are
+/// listed, each once, sorted. Compared on a coarse grid of buckets, so the cost grows with the pieces, not
+/// their pairs.
+std::vector<std::pair<std::size_t, std::size_t>> crossing_pieces(
+    const std::vector<std::vector<Vec2>>& polylines, int n_angle);
+
+}  // namespace scanmesh::meshing::detail
