@@ -109,7 +109,8 @@ bool polylines_apart(const std::vector<Vec2>& a, const std::vector<Vec2>& b, int
   auto distance_to = [&](const Vec2& p, const std::vector<Vec2>& line) {
     double best = std::numeric_limits<double>::infinity();
     for (std::size_t i = 0; i + 1 < line.size(); ++i) {
-      const Vec2 x = line[i], d = line[i + 1] - line[i];
+      const Vec2& x = line[i];
+      const Vec2 d = line[i + 1] - line[i];
       const Vec2 q(p.x() + std::round((x.x() - p.x()) / n_angle) * n_angle, p.y());
       const double t = std::clamp((q - x).dot(d) / std::max(d.squaredNorm(), 1e-300), 0.0, 1.0);
       best = std::min(best, (x + t * d - q).norm());
@@ -286,6 +287,7 @@ BoundaryNodes initialize_boundary(const RegionMap& map, const Surface& surface, 
   // not cross, so the chords that do are halved where they run, and placed again, until none does.
   for (int round = 0; round < opt.max_crossing_rounds; ++round) {
     std::vector<std::vector<Vec2>> chains;
+    chains.reserve(placed.size());
     for (std::size_t s : placed) chains.push_back(out.segments[s].uv);
     std::vector<std::pair<std::size_t, std::size_t>> bad = detail::crossing_pieces(chains, map.n_angle);
     for (auto& [s, k] : bad) s = placed[s];
