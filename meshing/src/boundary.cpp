@@ -28,6 +28,7 @@ struct ArcTable {
   std::vector<Vec2> uv;
   std::vector<Vec3> xyz;
   std::vector<double> s;
+  std::vector<std::size_t> vertex;  // the sample of each of the polyline's inner vertices, in order
 };
 
 ArcTable arc_table(const Segment& seg, const std::string& what, const Surface& surface, double step,
@@ -36,6 +37,7 @@ ArcTable arc_table(const Segment& seg, const std::string& what, const Surface& s
   for (std::size_t i = 0; i + 1 < seg.points.size(); ++i) {
     const Vec2 a = seg.points[i], b = seg.points[i + 1];
     const int n = std::max(1, int(std::ceil((b - a).norm() / step)));
+    if (i > 0) t.vertex.push_back(t.uv.size());
     for (int k = 0; k < n; ++k) t.uv.push_back(a + (b - a) * (double(k) / n));
   }
   t.uv.push_back(seg.points.back());
@@ -193,6 +195,14 @@ BoundaryNodes initialize_boundary(const RegionMap& map, const Surface& surface, 
   std::vector<std::vector<double>> caps(map.segments.size());
   std::vector<std::vector<double>> node_s(map.segments.size());
   std::vector<double> min_piece_mm(map.segments.size(), 0.0);  // arc length of one sample step
+  // The polyline vertices (ordinals into ArcTable::vertex, sorted) that must be nodes.
+  std::vector<std::vector<std::size_t>> forced(map.segments.size());
+  // Sizes asked for where chords crossed: arc length from, to (mm), and the size there.
+  struct Limit {
+    double from, to, size;
+  };
+  std::vector<std::vector<Limit>> limits(map.segments.size());
+  std::vector<double> step(map.segments.size(), opt.sample_step);  // finer where halving needs it
   auto place = [&](std::size_t s) {
     const Segment& seg = map.segments[s];
     SegmentNodes& nodes = out.segments[s];
@@ -218,54 +228,81 @@ BoundaryNodes initialize_boundary(const RegionMap& map, const Surface& surface, 
       const double ds = t.s[i] - t.s[i - 1];
       phi[i] = phi[i - 1] + 0.5 * ds * (1.0 / size_at(t.s[i - 1]) + 1.0 / size_at(t.s[i]));
     }
-    // The smallest count n with phi / n <= 1; one more while a 3D chord still exceeds the local size (the
-    // sampled arc length runs a little short of the true one on steep, curved stretches).
-    const int n_min = std::max(min_edges[s], int(std::ceil(phi.back() - 1e-9)));
+    // Nodes go span by span between the samples that must be nodes (the segment's ends, and the polyline
+    // vertices a crossing chord cut across, `forced`). In each span: the smallest count n with phi / n <= 1;
+    // one more while a 3D chord still exceeds the local size (the sampled arc length runs a little short of
+    // the true one on steep, curved stretches).
+    std::vector<std::size_t> breaks{0};
+    for (std::size_t v : forced[s]) breaks.push_back(t.vertex[v]);
+    breaks.push_back(t.s.size() - 1);
     std::vector<double>& at_s = node_s[s];
-    for (int n = n_min; n < n_min + 16; ++n) {
-      nodes.uv.assign(1, t.uv.front());
-      nodes.xyz.assign(1, t.xyz.front());
-      at_s.assign(1, 0.0);
-      std::size_t i = 1;
-      for (int k = 1; k < n; ++k) {
-        const double want = phi.back() * k / n;
-        while (i + 1 < phi.size() && phi[i] < want) ++i;
-        const double f = phi[i] > phi[i - 1] ? (want - phi[i - 1]) / (phi[i] - phi[i - 1]) : 0.0;
-        const Vec2 uv = t.uv[i - 1] + f * (t.uv[i] - t.uv[i - 1]);
-        const auto x = surface.position(uv.x(), uv.y());
-        nodes.uv.push_back(uv);
-        nodes.xyz.push_back(x ? *x : Vec3(t.xyz[i - 1] + f * (t.xyz[i] - t.xyz[i - 1])));
-        at_s.push_back(t.s[i - 1] + f * (t.s[i] - t.s[i - 1]));
+    nodes.uv.assign(1, t.uv.front());
+    nodes.xyz.assign(1, t.xyz.front());
+    at_s.assign(1, 0.0);
+    for (std::size_t b = 0; b + 1 < breaks.size(); ++b) {
+      const std::size_t i0 = breaks[b], i1 = breaks[b + 1];
+      const double span = phi[i1] - phi[i0];
+      int n_min = std::max(1, int(std::ceil(span - 1e-9)));
+      if (breaks.size() == 2) n_min = std::max(n_min, min_edges[s]);
+      const std::size_t keep = nodes.uv.size();
+      for (int n = n_min; n < n_min + 16; ++n) {
+        nodes.uv.resize(keep);
+        nodes.xyz.resize(keep);
+        at_s.resize(keep);
+        std::size_t i = i0 + 1;
+        for (int k = 1; k < n; ++k) {
+          const double want = phi[i0] + span * k / n;
+          while (i < i1 && phi[i] < want) ++i;
+          const double f = phi[i] > phi[i - 1] ? (want - phi[i - 1]) / (phi[i] - phi[i - 1]) : 0.0;
+          const Vec2 uv = t.uv[i - 1] + f * (t.uv[i] - t.uv[i - 1]);
+          const auto x = surface.position(uv.x(), uv.y());
+          nodes.uv.push_back(uv);
+          nodes.xyz.push_back(x ? *x : Vec3(t.xyz[i - 1] + f * (t.xyz[i] - t.xyz[i - 1])));
+          at_s.push_back(t.s[i - 1] + f * (t.s[i] - t.s[i - 1]));
+        }
+        nodes.uv.push_back(t.uv[i1]);
+        nodes.xyz.push_back(t.xyz[i1]);
+        at_s.push_back(t.s[i1]);
+        bool fits = true;
+        for (std::size_t k = keep; k < nodes.xyz.size() && fits; ++k) {
+          const double limit = std::max(size_at(at_s[k - 1]), size_at(at_s[k]));
+          fits = (nodes.xyz[k] - nodes.xyz[k - 1]).norm() <= limit * (1.0 + 1e-9);
+        }
+        if (fits) break;
       }
-      nodes.xyz.push_back(t.xyz.back());
-      at_s.push_back(L);
-      bool fits = true;
-      for (std::size_t k = 1; k < nodes.xyz.size() && fits; ++k) {
-        const double limit = std::max(size_at(at_s[k - 1]), size_at(at_s[k]));
-        fits = (nodes.xyz[k] - nodes.xyz[k - 1]).norm() <= limit * (1.0 + 1e-9);
-      }
-      nodes.xyz.pop_back();
-      if (fits) break;
     }
-    nodes.uv.push_back(t.uv.back());
-    nodes.xyz.push_back(t.xyz.back());
     // End nodes are the endpoints themselves, computed once for every segment that shares them.
     nodes.xyz.front() = endpoint_xyz(seg.start);
     nodes.xyz.back() = endpoint_xyz(seg.end);
   };
-  std::vector<std::size_t> placed;
-  for (std::size_t s = 0; s < map.segments.size(); ++s) {
+  // The segment's arc table at its sample step, and its caps: the sag cap (where the segment bends, a chord
+  // of length h strays about h^2 kappa / 8 from it, so the size at each sample is at most sqrt(8 E / kappa)
+  // for the smaller error bound E of the regions beside it), the sizes crossing chords asked for, graded
+  // like the ends (|dh/ds| <= gradation).
+  auto build = [&](std::size_t s) {
     const Segment& seg = map.segments[s];
     SegmentNodes& nodes = out.segments[s];
-    if (!std::isfinite(nodes.target_mm)) continue;  // touches no meshed region
-    tables[s] = arc_table(seg, fmt::format("segment {}", s), surface, opt.sample_step, surface.v_max());
-    nodes.length_mm = tables[s].s.back();
-    min_piece_mm[s] = nodes.length_mm / double(std::max<std::size_t>(1, tables[s].s.size() - 1));
-    // The sag cap: where the segment bends, a chord of length h strays about h^2 kappa / 8 from it, so
-    // the size at each sample is at most sqrt(8 E / kappa) for the smaller error bound E of the regions
-    // beside it, graded like the ends (|dh/ds| <= gradation).
-    caps[s] = opt.follow_error_bound ? sag_cap(map, seg, tables[s], nodes.target_mm, opt)
-                                     : std::vector<double>(tables[s].s.size(), kNone);
+    const ArcTable& t = tables[s] =
+        arc_table(seg, fmt::format("segment {}", s), surface, step[s], surface.v_max());
+    nodes.length_mm = t.s.back();
+    min_piece_mm[s] = nodes.length_mm / double(std::max<std::size_t>(1, t.s.size() - 1));
+    std::vector<double>& cap = caps[s] = opt.follow_error_bound ? sag_cap(map, seg, t, nodes.target_mm, opt)
+                                                                : std::vector<double>(t.s.size(), kNone);
+    if (limits[s].empty()) return;
+    for (const Limit& l : limits[s]) {
+      for (std::size_t i = 0; i < t.s.size(); ++i) {
+        if (t.s[i] >= l.from - 1e-9 && t.s[i] <= l.to + 1e-9) cap[i] = std::min(cap[i], l.size);
+      }
+    }
+    for (std::size_t i = 1; i < cap.size(); ++i)
+      cap[i] = std::min(cap[i], cap[i - 1] + opt.gradation * (t.s[i] - t.s[i - 1]));
+    for (std::size_t i = cap.size() - 1; i-- > 0;)
+      cap[i] = std::min(cap[i], cap[i + 1] + opt.gradation * (t.s[i + 1] - t.s[i]));
+  };
+  std::vector<std::size_t> placed;
+  for (std::size_t s = 0; s < map.segments.size(); ++s) {
+    if (!std::isfinite(out.segments[s].target_mm)) continue;  // touches no meshed region
+    build(s);
     place(s);
     placed.push_back(s);
   }
@@ -314,30 +351,47 @@ BoundaryNodes initialize_boundary(const RegionMap& map, const Surface& surface, 
     // Pieces already shorter than the arc samples cannot be halved usefully: the lines beneath them meet.
     // The sides of a sliver touch all along; halving them would only make their nodes coincide.
     std::erase_if(bad, [&](const auto& b) { return sliver_side[b.first] != 0; });
-    std::erase_if(bad, [&](const auto& b) {
-      return node_s[b.first][b.second + 1] - node_s[b.first][b.second] < 2.0 * min_piece_mm[b.first];
-    });
-    if (bad.empty()) break;
+    // A chord that cuts across polyline vertices (a hairpin's tip, a corner beside another line) takes them
+    // as nodes: its chain then runs on the polyline, which crosses nothing. A chord on one straight piece
+    // can only meet another chain's corner-cutting chord, or (in the annulus) a curved one: it is halved.
     std::vector<char> again(map.segments.size(), 0);
-    for (const auto& [s, k] : bad) {
+    std::erase_if(bad, [&](const auto& b) {
+      const auto [s, k] = b;
       const ArcTable& t = tables[s];
-      const double a = node_s[s][k], b = node_s[s][k + 1];
-      const double chord = (out.segments[s].xyz[k + 1] - out.segments[s].xyz[k]).norm();
-      const double want = std::max(0.5 * chord, 1e-3);
-      std::vector<double>& cap = caps[s];
-      for (std::size_t i = 0; i < t.s.size(); ++i) {
-        if (t.s[i] >= a - 1e-9 && t.s[i] <= b + 1e-9) cap[i] = std::min(cap[i], want);
+      const double a = node_s[s][k], c = node_s[s][k + 1];
+      bool added = false;
+      for (std::size_t v = 0; v < t.vertex.size(); ++v) {
+        const double at = t.s[t.vertex[v]];
+        if (at > a + 1e-9 && at < c - 1e-9) {
+          forced[s].insert(std::upper_bound(forced[s].begin(), forced[s].end(), v), v);
+          added = true;
+        }
       }
+      if (added) again[s] = 1;
+      return added;
+    });
+    // A chord already shorter than two arc samples is halved on a finer table, down to 1/64 of the sample
+    // step (a hairpin's tip in the annulus, where chords bow away from their straight pieces); below that
+    // the lines beneath meet.
+    std::vector<char> finer(map.segments.size(), 0);
+    std::erase_if(bad, [&](const auto& b) {
+      const auto [s, k] = b;
+      if (node_s[s][k + 1] - node_s[s][k] >= 2.0 * min_piece_mm[s]) return false;
+      if (finer[s]) return false;
+      if (step[s] <= opt.sample_step / 64.0) return true;
+      step[s] /= 8.0;
+      finer[s] = 1;
+      return false;
+    });
+    if (bad.empty() && std::none_of(again.begin(), again.end(), [](char c) { return c != 0; })) break;
+    for (const auto& [s, k] : bad) {
+      const double chord = (out.segments[s].xyz[k + 1] - out.segments[s].xyz[k]).norm();
+      limits[s].push_back({node_s[s][k], node_s[s][k + 1], std::max(0.5 * chord, 1e-4)});
       again[s] = 1;
     }
     for (std::size_t s = 0; s < again.size(); ++s) {
       if (!again[s]) continue;
-      std::vector<double>& cap = caps[s];
-      const ArcTable& t = tables[s];
-      for (std::size_t i = 1; i < cap.size(); ++i)
-        cap[i] = std::min(cap[i], cap[i - 1] + opt.gradation * (t.s[i] - t.s[i - 1]));
-      for (std::size_t i = cap.size() - 1; i-- > 0;)
-        cap[i] = std::min(cap[i], cap[i + 1] + opt.gradation * (t.s[i + 1] - t.s[i]));
+      build(s);
       place(s);
     }
   }

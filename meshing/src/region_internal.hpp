@@ -28,8 +28,9 @@ std::vector<Polyline> prepare_lines(const LineSet& set, const DecomposeOptions& 
 /// Closed, simplified contours around every 4-connected void area of at least min_cells cells.
 std::vector<Polyline> void_contours(const ScanGrid& grid, std::size_t min_cells);
 
-/// A u at which to cut the cylinder open: no polyline vertex lies on it (mod n_angle).
-double choose_cut(const std::vector<Polyline>& lines, double n_angle);
+/// A u at which to cut the cylinder open: a multiple of `pixel` that no polyline vertex comes within a
+/// pixel of (mod n_angle), so that snap rounding to multiples of the pixel keeps every vertex off the cut.
+double choose_cut(const std::vector<Polyline>& lines, double n_angle, double pixel);
 
 /// Turns one traced face boundary, with its internal segments removed, into closed boundary cycles: where
 /// an internal chain joined an inner loop to the outer boundary, removing it leaves two cycles. Classifies

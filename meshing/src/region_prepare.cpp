@@ -327,14 +327,15 @@ std::vector<Polyline> void_contours(const ScanGrid& grid, std::size_t min_cells)
   return contours;
 }
 
-double choose_cut(const std::vector<Polyline>& lines, double n_angle) {
+double choose_cut(const std::vector<Polyline>& lines, double n_angle, double pixel) {
   for (int k = 0; k < 1000; ++k) {
-    const double cut = std::fmod(0.3183098861837907 + 0.6180339887498949 * k, 1.0);
+    const double cut =
+        std::round(std::fmod(0.3183098861837907 + 0.6180339887498949 * k, 1.0) / pixel) * pixel;
     bool clear = true;
     for (const auto& l : lines) {
       for (const Vec2& p : l.points) {
         const double r = std::fmod(std::fmod(p.x() - cut, n_angle) + n_angle, n_angle);
-        if (r < 1e-6 || r > n_angle - 1e-6) {
+        if (r < pixel || r > n_angle - pixel) {
           clear = false;
           break;
         }
@@ -343,7 +344,8 @@ double choose_cut(const std::vector<Polyline>& lines, double n_angle) {
     }
     if (clear) return cut;
   }
-  return 0.5 * (1.0 + std::sqrt(5.0)) - 1.0;  // unreachable for finite input; any cut still works exactly
+  // Vertices on every candidate: a cut they touch still works exactly, only less evenly snapped.
+  return std::round((0.5 * (1.0 + std::sqrt(5.0)) - 1.0) / pixel) * pixel;
 }
 
 }  // namespace scanmesh::meshing::detail

@@ -11,10 +11,13 @@
 #include <CGAL/Arr_segment_traits_2.h>
 #include <CGAL/Arrangement_2.h>
 #include <CGAL/Exact_predicates_exact_constructions_kernel.h>
+#include <CGAL/Snap_rounding_2.h>
+#include <CGAL/Snap_rounding_traits_2.h>
 #include <fmt/format.h>
 
 #include <algorithm>
 #include <cmath>
+#include <list>
 #include <map>
 #include <numeric>
 
@@ -32,6 +35,10 @@ using SegTraits = CGAL::Arr_segment_traits_2<K>;
 using Traits = CGAL::Arr_consolidated_curve_data_traits_2<SegTraits, int>;
 using Dcel = CGAL::Arr_extended_dcel<Traits, int, int, int>;
 using Arr = CGAL::Arrangement_2<Traits, Dcel>;
+
+// Every arrangement vertex is snapped to a multiple of this (grid units): far below what anyone draws or
+// the mesher resolves (a thousandth of a cell, about a micrometre on the head), far above rounding.
+constexpr double kPixel = 1.0 / 1024.0;
 
 // Curve data: what an arrangement edge comes from.
 constexpr int kSeamSource = 0;
@@ -96,15 +103,21 @@ RegionMap decompose_regions(const LineSet& set, const ScanGrid* grid, const Surf
     for (auto& contour : detail::void_contours(*grid, opt.min_void_cells))
       polylines.push_back(std::move(contour));
   }
-  const double cut = detail::choose_cut(polylines, N);
+  const double cut = detail::choose_cut(polylines, N, kPixel);
 
   // 2. The arrangement of the strip.
-  std::vector<Traits::Curve_2> curves;
+  // The strip's pieces and what each comes from, before snap rounding.
+  std::vector<K::Segment_2> strip_pieces;
+  std::vector<int> piece_source;
+  auto add_piece = [&](const Pt& a, const Pt& b, int source) {
+    strip_pieces.emplace_back(a, b);
+    piece_source.push_back(source);
+  };
   const FT fcut(cut), fN(N), ftop(top), fzero(0);
-  curves.emplace_back(SegTraits::Curve_2(Pt(fcut, fzero), Pt(fcut, ftop)), kSeamSource);
-  curves.emplace_back(SegTraits::Curve_2(Pt(fcut + fN, fzero), Pt(fcut + fN, ftop)), kSeamSource);
-  curves.emplace_back(SegTraits::Curve_2(Pt(fcut, fzero), Pt(fcut + fN, fzero)), kBottomSource);
-  curves.emplace_back(SegTraits::Curve_2(Pt(fcut, ftop), Pt(fcut + fN, ftop)), kTopSource);
+  add_piece(Pt(fcut, fzero), Pt(fcut, ftop), kSeamSource);
+  add_piece(Pt(fcut + fN, fzero), Pt(fcut + fN, ftop), kSeamSource);
+  add_piece(Pt(fcut, fzero), Pt(fcut + fN, fzero), kBottomSource);
+  add_piece(Pt(fcut, ftop), Pt(fcut + fN, ftop), kTopSource);
   std::vector<Pt> line_ends;  // exact strip positions of open line ends
   for (std::size_t li = 0; li < polylines.size(); ++li) {
     const auto& pl = polylines[li];
@@ -122,7 +135,7 @@ RegionMap decompose_regions(const LineSet& set, const ScanGrid* grid, const Surf
       for (int guard = 0; guard < 8; ++guard) {
         const FT lo = fcut, hi = fcut + fN;
         if (b.x() >= lo && b.x() <= hi) {
-          if (a != b) curves.emplace_back(SegTraits::Curve_2(a, b), source);
+          if (a != b) add_piece(a, b, source);
           if (!pl.closed && k + 1 == pieces) {
             line_ends.push_back(b.x() == hi ? Pt(lo, b.y()) : b);
           }
@@ -131,12 +144,41 @@ RegionMap decompose_regions(const LineSet& set, const ScanGrid* grid, const Surf
         const FT x = b.x() > hi ? hi : lo;
         const FT y = a.y() + (x - a.x()) * (b.y() - a.y()) / (b.x() - a.x());
         const Pt c(x, y);
-        if (a != c) curves.emplace_back(SegTraits::Curve_2(a, c), source);
+        if (a != c) add_piece(a, c, source);
         const FT wrap = b.x() > hi ? -fN : fN;
         a = Pt(c.x() + wrap, y);
         b = Pt(b.x() + wrap, b.y());
       }
     }
+  }
+  // Iterated snap rounding (CGAL's Snap_rounding_2) moves every vertex and every crossing to a multiple of
+  // kPixel and keeps each vertex at least half a pixel from every edge it is not on. Input that is
+  // degenerate to within rounding (an end snapped onto a line, strokes that nearly overlap) becomes exactly
+  // degenerate, so the arrangement keeps no sliver thinner than half a pixel. The rounding moves lines by
+  // at most 0.71 pixel. Snap_rounding_2 rounds to pixel centres; shifting by half a pixel before and after
+  // makes those the multiples of kPixel, so the strip's borders, cut and period stay where they are.
+  std::vector<Traits::Curve_2> curves;
+  {
+    using SrTraits = CGAL::Snap_rounding_traits_2<K>;
+    const FT pixel(kPixel), half(kPixel / 2);
+    const K::Vector_2 shift(half, half);
+    std::vector<K::Segment_2> shifted;
+    shifted.reserve(strip_pieces.size());
+    for (const auto& p : strip_pieces) shifted.emplace_back(p.source() + shift, p.target() + shift);
+    std::list<std::list<Pt>> snapped;
+    CGAL::snap_rounding_2<SrTraits>(shifted.begin(), shifted.end(), snapped, pixel, true, false);
+    std::size_t i = 0;
+    for (const auto& chain : snapped) {
+      const int source = piece_source[i++];
+      for (auto a = chain.begin(), b = std::next(a); a != chain.end() && b != chain.end(); ++a, ++b) {
+        if (*a != *b) curves.emplace_back(SegTraits::Curve_2(*a - shift, *b - shift), source);
+      }
+    }
+    auto snap = [&](const Pt& p) {
+      return Pt(FT(std::round(CGAL::to_double(p.x()) / kPixel) * kPixel),
+                FT(std::round(CGAL::to_double(p.y()) / kPixel) * kPixel));
+    };
+    for (Pt& p : line_ends) p = snap(p);
   }
   Arr arr;
   CGAL::insert(arr, curves.begin(), curves.end());

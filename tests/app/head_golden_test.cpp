@@ -1,9 +1,14 @@
 // The head's mesh, as `scanmesh mesh` writes it, is the one the product wrote before its operations moved
 // into app/: every file byte for byte (tests/app/golden/head-mesh-files.txt), every summary value
 // (golden/head-summary.json; only the times may differ, and the summary may hold keys added since).
+// A change to the mesher or the writers that is meant to change the mesh regenerates both files with
+// SCANMESH_UPDATE_GOLDEN=1 (the test then writes them and checks against what it wrote); its commit says
+// why the mesh changed.
 #include <gtest/gtest.h>
 
+#include <cstdlib>
 #include <fstream>
+#include <functional>
 #include <nlohmann/json.hpp>
 #include <sstream>
 
@@ -42,6 +47,56 @@ void expect_contains(const nlohmann::json& want, const nlohmann::json& have, con
   }
 }
 
+std::string crc_hex(const std::string& bytes) {
+  const std::vector<std::uint8_t> data(bytes.begin(), bytes.end());
+  char hex[9];
+  std::snprintf(hex, sizeof hex, "%08x", crc32_of(data));
+  return hex;
+}
+
+// Rewrites the golden files from the mesh folder just written, keeping the list's comment and its files.
+void write_golden(const fs::path& mesh) {
+  std::ifstream list(kGolden / "head-mesh-files.txt");
+  std::ostringstream out;
+  std::string line;
+  while (std::getline(list, line)) {
+    if (line.empty() || line[0] == '#') {
+      out << line << "\n";
+      continue;
+    }
+    std::istringstream in(line);
+    std::string name;
+    in >> name;
+    const std::string got = testing::read_text(mesh / name);
+    out << name << " " << got.size() << " " << crc_hex(got) << "\n";
+  }
+  list.close();
+  std::ofstream(kGolden / "head-mesh-files.txt") << out.str();
+  // The values the golden summary holds, taken from the new one (keys added since stay out of it, as do
+  // the times).
+  const nlohmann::json have = nlohmann::json::parse(testing::read_text(mesh / "mesh.json"))["summary"];
+  const std::function<nlohmann::json(const nlohmann::json&, const nlohmann::json&)> project =
+      [&](const nlohmann::json& shape, const nlohmann::json& value) -> nlohmann::json {
+    if (shape.is_object() && value.is_object()) {
+      nlohmann::json o = nlohmann::json::object();
+      for (auto it = shape.begin(); it != shape.end(); ++it) {
+        if (value.contains(it.key())) o[it.key()] = project(it.value(), value[it.key()]);
+      }
+      return o;
+    }
+    if (shape.is_array() && value.is_array() && !shape.empty()) {
+      nlohmann::json a = nlohmann::json::array();
+      // Element by element where the counts agree (holes hold fewer values than meshed regions).
+      for (std::size_t i = 0; i < value.size(); ++i)
+        a.push_back(project(shape.size() == value.size() ? shape[i] : shape[0], value[i]));
+      return a;
+    }
+    return value;
+  };
+  const nlohmann::json shape = nlohmann::json::parse(testing::read_text(kGolden / "head-summary.json"));
+  std::ofstream(kGolden / "head-summary.json") << project(shape, have).dump(1) << "\n";
+}
+
 TEST(HeadGolden, TheHeadsMeshIsTheOneMadeBeforeTheOperationsMoved) {
   const fs::path dir = testing::temp_dir("head-golden");
   const ScanGrid grid = sim::ideal_scan(sim::make_head_figure());
@@ -51,6 +106,8 @@ TEST(HeadGolden, TheHeadsMeshIsTheOneMadeBeforeTheOperationsMoved) {
   Progress quiet;
   const MeshResult r = mesh_scan({dir / "head.scan", dir / "head.lines.json", dir / "mesh"}, quiet);
   EXPECT_EQ(r.failed, 0U);
+  if (const char* update = std::getenv("SCANMESH_UPDATE_GOLDEN"); update != nullptr && *update == '1')
+    write_golden(dir / "mesh");
 
   std::ifstream list(kGolden / "head-mesh-files.txt");
   std::string line;
@@ -62,11 +119,8 @@ TEST(HeadGolden, TheHeadsMeshIsTheOneMadeBeforeTheOperationsMoved) {
     std::size_t bytes = 0;
     in >> name >> bytes >> crc;
     const std::string got = testing::read_text(dir / "mesh" / name);
-    const std::vector<std::uint8_t> data(got.begin(), got.end());
     EXPECT_EQ(got.size(), bytes) << name;
-    char hex[9];
-    std::snprintf(hex, sizeof hex, "%08x", crc32_of(data));
-    EXPECT_EQ(std::string(hex), crc) << name << " differs from the mesh written before";
+    EXPECT_EQ(crc_hex(got), crc) << name << " differs from the mesh written before";
     ++files;
   }
   EXPECT_EQ(files, 11U);

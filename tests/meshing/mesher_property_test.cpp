@@ -5,10 +5,12 @@
 #include <rapidcheck.h>
 #include <rapidcheck/gtest.h>
 
+#include <algorithm>
 #include <numbers>
 
 #include "meshing/line_gen.hpp"
 #include "meshing/mesh_checks.hpp"
+#include "meshing/region_checks.hpp"
 #include "scanmesh/meshing/mesher.hpp"
 #include "scanmesh/meshing/regions.hpp"
 
@@ -78,29 +80,72 @@ TEST(MesherCounterexamples, ALoopOfThreeLongEdgesInABandAroundTheCylinderMeshes)
   EXPECT_TRUE(problems.empty()) << problems.front();
 }
 
-TEST(MesherCounterexamples, ASliverOfNoAreaIsRefusedAsSuchAndItsNeighboursShareAnEdge) {
+TEST(MesherCounterexamples, APieceRunningAlongAnotherToWithinRoundingBecomesOneSharedEdge) {
   // The first line's end snaps onto the second, and its last piece then runs along one of the second's to
-  // within rounding: the arrangement keeps a sliver of no area between them.
+  // within rounding. The exact arrangement used to keep a sliver of no area between them; snap rounding
+  // makes the two pieces one edge of both lines, so there is no sliver and every region meshes.
   LineSet set = testing::line_set({{"", "", false, {{-16, 0}, {-16, 2.5}, {-12.5, 0}}, {}},
                                    {"", "", false, {{1.5, 0}, {-12.5, 2}, {-16, 4.5}}, {}}});
   set.defaults.target_edge_mm = 16.0;
   const RegionMap map = decompose_regions(set, &cylinder_grid(), &cylinder());
+  EXPECT_TRUE(std::any_of(map.segments.begin(), map.segments.end(), [](const Segment& s) {
+    return s.lines == std::vector<int>{0, 1};
+  }));
+  for (const Region& r : map.regions) EXPECT_GT(r.area_mm2, 1.0) << r.name;
   const RegionMesher m(map, cylinder());
-  std::vector<int> failed;
-  for (const Region& r : map.regions) {
-    const RegionMeshReport& rep = m.reports()[std::size_t(r.id)];
-    if (rep.meshed) continue;
-    failed.push_back(r.id);
-    EXPECT_LT(r.area_mm2, 1e-6);
-    EXPECT_EQ(rep.failure_code, MeshFailure::boundary_collapses);
-    EXPECT_EQ(rep.failure,
-              fmt::format("region '{}' (id {}) has no area: two of its segments lie on each other "
-                          "(lines that overlap to within rounding); there is nothing to mesh",
-                          r.name, r.id));
-  }
-  EXPECT_EQ(failed.size(), 1U);
-  const auto problems = testing::mesh_problems(m.mesh(), map, cylinder(), failed);
+  for (const Region& r : map.regions) EXPECT_TRUE(m.reports()[std::size_t(r.id)].meshed) << r.name;
+  const auto problems = testing::mesh_problems(m.mesh(), map, cylinder());
   EXPECT_TRUE(problems.empty()) << problems.front();
+}
+
+// Found after snap rounding: a line that doubles back on itself in a hairpin, ending next to its own first
+// piece. Placed independently, the nodes of the two strands cut across the tip and crossed; the chords
+// that cut across polyline vertices now take them as nodes.
+TEST(MesherCounterexamples, AHairpinWhoseEndSnapsOntoItselfMeshes) {
+  for (double edge : {4.0, 8.0, 16.0}) {
+    LineSet set =
+        testing::line_set({{"", "", false, {{-0.5, 5.5}, {-16, 0}, {5.5, 9}, {22, 9.5}, {-1, 9}}, {}}});
+    set.defaults.target_edge_mm = edge;
+    const RegionMap map = decompose_regions(set, &cylinder_grid(), &cylinder());
+    const RegionMesher m(map, cylinder());
+    for (const Region& r : map.regions)
+      EXPECT_TRUE(m.reports()[std::size_t(r.id)].meshed) << edge << " " << r.name;
+    const auto problems = testing::mesh_problems(m.mesh(), map, cylinder());
+    EXPECT_TRUE(problems.empty()) << edge << ": " << problems.front();
+  }
+}
+
+// A stroke whose end snaps onto a hairpin's returning strand leaves a wedge a few hundredths of a cell
+// wide; its two long sides' chords met before the tip was a node.
+TEST(MesherCounterexamples, AWedgeBetweenAHairpinsStrandsMeshes) {
+  for (double edge : {4.0, 8.0, 16.0}) {
+    LineSet set = testing::line_set(
+        {{"", "", false, {{-16, 7}, {-16, 0}}, {}}, {"", "", false, {{-8, 2.5}, {19.5, 10}, {7, 6.5}}, {}}});
+    set.defaults.target_edge_mm = edge;
+    const RegionMap map = decompose_regions(set, &cylinder_grid(), &cylinder());
+    const RegionMesher m(map, cylinder());
+    for (const Region& r : map.regions)
+      EXPECT_TRUE(m.reports()[std::size_t(r.id)].meshed) << edge << " " << r.name;
+    const auto problems = testing::mesh_problems(m.mesh(), map, cylinder());
+    EXPECT_TRUE(problems.empty()) << edge << ": " << problems.front();
+  }
+}
+
+// Three strokes through one point of the bottom row, one ending a tenth of a cell from another's vertex:
+// the exact arrangement made endpoints a ten-millionth of a cell apart, whose nodes coincided.
+TEST(MesherCounterexamples, EndpointsARoundingApartBecomeOne) {
+  for (double edge : {4.0, 8.0, 16.0}) {
+    LineSet set = testing::line_set({{"", "", false, {{-15.5, 0}, {-16, 0}, {-13.5, 0.5}}, {}},
+                                     {"", "", false, {{-16, 2}, {-15, 0}, {-16, 3.5}, {-16, 4.5}}, {}}});
+    set.defaults.target_edge_mm = edge;
+    const RegionMap map = decompose_regions(set, &cylinder_grid(), &cylinder());
+    EXPECT_EQ(testing::check_consistent(map), "");
+    const RegionMesher m(map, cylinder());
+    for (const Region& r : map.regions)
+      EXPECT_TRUE(m.reports()[std::size_t(r.id)].meshed) << edge << " " << r.name;
+    const auto problems = testing::mesh_problems(m.mesh(), map, cylinder());
+    EXPECT_TRUE(problems.empty()) << edge << ": " << problems.front();
+  }
 }
 
 }  // namespace
