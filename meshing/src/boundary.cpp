@@ -330,12 +330,14 @@ BoundaryNodes initialize_boundary(const RegionMap& map, const Surface& surface, 
     for (auto& [s, k] : bad) s = placed[s];
     // A region around the whole cylinder is triangulated in the annulus (u as the angle, v as the log of
     // the radius: mesher.cpp's Chart), where a chord is straight from end to end, not in index space: its
-    // segments' chords are checked there as well.
+    // segments' chords are checked there as well, and so is the order of two chords around a node they
+    // share (a spike between nearly parallel lines, which the annulus can turn inside out).
     {
       const double k = 2.0 * std::numbers::pi / map.n_angle, v0 = 0.5 * (map.n_height - 1);
-      std::vector<std::vector<Vec2>> ring;
+      std::vector<std::vector<Vec2>> ring, flat;
       std::vector<std::size_t> ring_of;
       for (std::size_t s : annulus_segments) {
+        flat.push_back(out.segments[s].uv);
         std::vector<Vec2> pts;
         for (const Vec2& p : out.segments[s].uv) {
           const double rho = std::exp(k * (p.y() - v0)) / k;
@@ -344,7 +346,8 @@ BoundaryNodes initialize_boundary(const RegionMap& map, const Surface& surface, 
         ring.push_back(std::move(pts));
         ring_of.push_back(s);
       }
-      for (auto [s, c] : detail::crossing_pieces(ring, 0)) bad.emplace_back(ring_of[s], c);
+      for (auto [s, c] : detail::crossing_pieces(ring, 0, &flat, map.n_angle))
+        bad.emplace_back(ring_of[s], c);
       std::sort(bad.begin(), bad.end());
       bad.erase(std::unique(bad.begin(), bad.end()), bad.end());
     }

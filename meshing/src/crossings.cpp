@@ -42,10 +42,34 @@ bool pieces_meet(const Vec2& p0, const Vec2& p1, const Vec2& q0, const Vec2& q1)
 }  // namespace
 
 std::vector<std::pair<std::size_t, std::size_t>> crossing_pieces(
-    const std::vector<std::vector<Vec2>>& polylines, int n_angle) {
+    const std::vector<std::vector<Vec2>>& polylines, int n_angle,
+    const std::vector<std::vector<Vec2>>* reference, int reference_period) {
   struct Piece {
     std::size_t line, index;
     Vec2 a, b;  // a.x in [0, n_angle)
+  };
+  // The turn from piece q to piece p around their shared end `o` (an end of both, in this chart) in the
+  // reference chart, with u differences taken the short way round when it is periodic: its sign.
+  auto ref_point = [&](const Piece& x, bool end) {
+    return (*reference)[x.line][end ? x.index + 1 : x.index];
+  };
+  auto ref_delta = [&](const Vec2& from, const Vec2& to) {
+    Vec2 d = to - from;
+    if (reference_period > 0) d.x() -= std::round(d.x() / reference_period) * reference_period;
+    return d;
+  };
+  auto turns_apart = [&](const Piece& p, const Piece& q, const Vec2& qa, const Vec2& qb) {
+    if (reference == nullptr) return false;
+    const bool p_at_a = same(p.a, qa) || same(p.a, qb);
+    const bool q_at_a = same(qa, p_at_a ? p.a : p.b);
+    const Vec2 o = p_at_a ? p.a : p.b;
+    const Vec2 u = (p_at_a ? p.b : p.a) - o, v = (q_at_a ? qb : qa) - o;
+    const Vec2 ro = ref_point(p, !p_at_a);
+    const Vec2 ru = ref_delta(ro, ref_point(p, p_at_a)), rv = ref_delta(ro, ref_point(q, q_at_a));
+    const double here = u.x() * v.y() - u.y() * v.x(), there = ru.x() * rv.y() - ru.y() * rv.x();
+    // Only a spike (the two leave the node to the same side) can hold a triangle that turns over; pieces
+    // that continue each other straight through the node only bend.
+    return ru.dot(rv) > 0 && here * there < 0 && std::abs(there) > 1e-12 * ru.norm() * rv.norm();
   };
   const bool periodic = n_angle > 0;
   const double period = n_angle;
@@ -84,7 +108,9 @@ std::vector<std::pair<std::size_t, std::size_t>> crossing_pieces(
     for (double extra : {0.0, period, -period}) {
       if (!periodic && extra != 0.0) continue;
       const Vec2 d(shift + extra, 0.0);
-      if (pieces_meet(p.a, p.b, q.a + d, q.b + d)) {
+      const Vec2 qa = q.a + d, qb = q.b + d;
+      const bool shared = same(p.a, qa) || same(p.a, qb) || same(p.b, qa) || same(p.b, qb);
+      if (pieces_meet(p.a, p.b, qa, qb) || (shared && turns_apart(p, q, qa, qb))) {
         bad[x] = bad[y] = 1;
         return;
       }

@@ -15,7 +15,13 @@ namespace scanmesh::meshing::detail {
 /// shared end point, or overlap a piece they share an end point with. Both pieces of each such pair are
 /// listed, each once, sorted. Compared on a coarse grid of buckets, so the cost grows with the pieces, not
 /// their pairs.
+///
+/// With `reference` (the same polylines in another chart, periodic with reference_period, 0 for none), two
+/// pieces that share an end point and leave it to the same side are also listed when they turn the other
+/// way around it there: a chart that bends straight pieces (the annulus) can swap two nearly parallel
+/// chords at their common node, and the triangle between them would be inverted in the other chart.
 std::vector<std::pair<std::size_t, std::size_t>> crossing_pieces(
-    const std::vector<std::vector<Vec2>>& polylines, int n_angle);
+    const std::vector<std::vector<Vec2>>& polylines, int n_angle,
+    const std::vector<std::vector<Vec2>>* reference = nullptr, int reference_period = 0);
 
 }  // namespace scanmesh::meshing::detail

@@ -34,3 +34,6 @@ scanmesh_fuzzer(fuzz_head_uri SOURCES fuzz_head_uri.cpp DEPS scanmesh_drivers)
 scanmesh_fuzzer(fuzz_head_frame SOURCES fuzz_head_frame.cpp DEPS scanmesh_drivers)
 scanmesh_fuzzer(fuzz_fault_plan SOURCES fuzz_fault_plan.cpp DEPS scanmesh_sim)
 scanmesh_fuzzer(fuzz_device_uri SOURCES fuzz_device_uri.cpp DEPS scanmesh_drivers)
+# The whole path from lines through regions to the mesh, on small grids.
+scanmesh_fuzzer(fuzz_mesh_lines SOURCES fuzz_mesh_lines.cpp DEPS scanmesh_meshing fmt::fmt)
+target_include_directories(fuzz_mesh_lines PRIVATE ${PROJECT_SOURCE_DIR}/tests)

@@ -148,5 +148,26 @@ TEST(MesherCounterexamples, EndpointsARoundingApartBecomeOne) {
   }
 }
 
+// A stroke ends a hundredth of a cell from another's junction, nearly along its last piece: a spike of
+// half a degree beside the bottom row. In the annulus the long chord beside it bows past the stub's end,
+// which turned the triangle between them inside out; the two chords' order around their node is now
+// checked in both charts, and the long one is halved.
+TEST(MesherCounterexamples, ASpikeBesideALongChordKeepsItsOrientationInTheAnnulus) {
+  for (double edge : {4.0, 8.0, 16.0}) {
+    for (auto mode : {ConstructionMode::rotative, ConstructionMode::planar}) {
+      LineSet set = testing::line_set({{"", "", false, {{-12, 1.5}, {-16, 2}, {-16, 0}}, {}},
+                                       {"", "", false, {{-12.5, 3.5}, {-12.5, 3}, {-3, 6}}, {}}});
+      set.defaults.target_edge_mm = edge;
+      const RegionMap map = decompose_regions(set, &cylinder_grid(), &cylinder());
+      MesherOptions o;
+      o.mode = mode;
+      const RegionMesher m(map, cylinder(), o);
+      for (const Region& r : map.regions) EXPECT_TRUE(m.reports()[std::size_t(r.id)].meshed) << edge;
+      const auto problems = testing::mesh_problems(m.mesh(), map, cylinder());
+      EXPECT_TRUE(problems.empty()) << edge << ": " << problems.front();
+    }
+  }
+}
+
 }  // namespace
 }  // namespace scanmesh::meshing
