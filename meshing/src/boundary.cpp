@@ -130,7 +130,8 @@ bool polylines_apart(const std::vector<Vec2>& a, const std::vector<Vec2>& b, int
 
 }  // namespace
 
-BoundaryNodes initialize_boundary(const RegionMap& map, const Surface& surface, const BoundaryOptions& opt) {
+BoundaryNodes initialize_boundary(const RegionMap& map, const Surface& surface, const BoundaryOptions& opt,
+                                  const Progress* progress) {
   if (!(opt.gradation > 0.0) || !(opt.sample_step > 0.0))
     throw ArgumentError("boundary gradation and sample step must be positive");
   BoundaryNodes out;
@@ -300,12 +301,21 @@ BoundaryNodes initialize_boundary(const RegionMap& map, const Surface& surface, 
       cap[i] = std::min(cap[i], cap[i + 1] + opt.gradation * (t.s[i + 1] - t.s[i]));
   };
   std::vector<std::size_t> placed;
+  std::vector<std::size_t> first_count(map.segments.size(), 0);  // nodes before any repair
   for (std::size_t s = 0; s < map.segments.size(); ++s) {
     if (!std::isfinite(out.segments[s].target_mm)) continue;  // touches no meshed region
+    check_progress(progress);
     build(s);
     place(s);
     placed.push_back(s);
+    first_count[s] = out.segments[s].uv.size();
   }
+  // Repairs may add nodes where chords crossed, but not without end: a segment that has grown to this many
+  // times its first count keeps its crossing chords, and its region is refused as crossing itself.
+  constexpr std::size_t kMaxGrowth = 8, kMaxExtraNodes = 64;
+  auto may_grow = [&](std::size_t s) {
+    return out.segments[s].uv.size() < kMaxGrowth * first_count[s] + kMaxExtraNodes;
+  };
 
   std::vector<std::size_t> annulus_segments;
   for (std::size_t s : placed) {
@@ -323,6 +333,7 @@ BoundaryNodes initialize_boundary(const RegionMap& map, const Surface& surface, 
   // itself or near a line) would make the region's boundary cross itself. The polylines beneath them do
   // not cross, so the chords that do are halved where they run, and placed again, until none does.
   for (int round = 0; round < opt.max_crossing_rounds; ++round) {
+    check_progress(progress);
     std::vector<std::vector<Vec2>> chains;
     chains.reserve(placed.size());
     for (std::size_t s : placed) chains.push_back(out.segments[s].uv);
@@ -353,7 +364,7 @@ BoundaryNodes initialize_boundary(const RegionMap& map, const Surface& surface, 
     }
     // Pieces already shorter than the arc samples cannot be halved usefully: the lines beneath them meet.
     // The sides of a sliver touch all along; halving them would only make their nodes coincide.
-    std::erase_if(bad, [&](const auto& b) { return sliver_side[b.first] != 0; });
+    std::erase_if(bad, [&](const auto& b) { return sliver_side[b.first] != 0 || !may_grow(b.first); });
     // A chord that cuts across polyline vertices (a hairpin's tip, a corner beside another line) takes them
     // as nodes: its chain then runs on the polyline, which crosses nothing. A chord on one straight piece
     // can only meet another chain's corner-cutting chord, or (in the annulus) a curved one: it is halved.

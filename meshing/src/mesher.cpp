@@ -1194,7 +1194,7 @@ RegionMesher::RegionMesher(const RegionMap& map, const Surface& surface, const M
         fmt::format("Figure 5 thresholds must satisfy 0 < L1 <= 1 and L2 > 0 (got L1 = {}, L2 = {})",
                     options.l1, options.l2));
   }
-  st.boundary = initialize_boundary(map, surface, options.boundary);
+  st.boundary = initialize_boundary(map, surface, options.boundary, progress);
   st.build_boundary_nodes();
   st.plans.resize(map.regions.size());
   for (std::size_t r = 0; r < map.regions.size(); ++r) {

@@ -3,6 +3,7 @@
 // whose end nodes are the segment's endpoints, shared by all regions that meet there.
 #include <vector>
 
+#include "scanmesh/base/progress.hpp"
 #include "scanmesh/grid/surface.hpp"
 #include "scanmesh/meshing/regions.hpp"
 
@@ -42,8 +43,9 @@ struct BoundaryNodes {
 /// equidistant in the measure ds / h(s) -- so equidistant in 3D arc length where h is constant, graded with
 /// no sudden jump where two targets meet. A segment between two regions gets the smaller of their targets (an
 /// internal segment its region's). Segments that touch no meshed region (between two holes, or along a void)
-/// get no nodes. Throws ArgumentError naming the segment when the surface is undefined along it.
+/// get no nodes. Throws ArgumentError naming the segment when the surface is undefined along it, and
+/// Cancelled (checked per segment placed and per repair round) once `progress` is cancelled.
 BoundaryNodes initialize_boundary(const RegionMap& map, const Surface& surface,
-                                  const BoundaryOptions& options = {});
+                                  const BoundaryOptions& options = {}, const Progress* progress = nullptr);
 
 }  // namespace scanmesh::meshing
