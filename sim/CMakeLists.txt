@@ -7,6 +7,7 @@ scanmesh_library(scanmesh_sim
     src/head_figure.cpp
     src/marching_tetrahedra.cpp
     src/mesh_loader.cpp
+    src/stl_loader.cpp
     src/ideal_sampler.cpp
     src/head_lines.cpp
     src/head_sim.cpp

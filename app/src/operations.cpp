@@ -84,9 +84,19 @@ IdealScanResult ideal_scan(const IdealScanRequest& request) {
   grid_format_for_name(request.output);
   sim::FigureMesh mesh;
   std::string what;
+  if (request.figure_file.empty() && (request.fit || request.up != sim::UpAxis::z))
+    throw ArgumentError("--up and --fit place a --figure-file mesh; the built-in figures stand in place");
+  if (request.fit && (request.scale != 1.0 || !request.offset.isZero()))
+    throw ArgumentError("--fit chooses the scale and offset itself; give either --fit or --scale/--offset");
+  std::optional<sim::Placement> fitted;
   if (!request.figure_file.empty()) {
     mesh = sim::load_figure_mesh(request.figure_file);
-    sim::place(mesh, sim::Placement{request.scale, request.offset});
+    sim::turn_up(mesh, request.up);
+    if (request.fit) {
+      fitted = sim::fit_placement(mesh, request.options.height_origin_mm,
+                                  (request.options.n_height - 1) * request.options.height_step_mm);
+    }
+    sim::place(mesh, fitted.value_or(sim::Placement{request.scale, request.offset}));
     what = request.figure_file.string();
   } else {
     mesh = sim::make_figure(request.figure);
@@ -103,6 +113,7 @@ IdealScanResult ideal_scan(const IdealScanRequest& request) {
     lines = sim::head_default_lines({}, grid.metadata(), grid.n_angle(), grid.n_height());
   IdealScanResult r;
   r.output = request.output;
+  r.fitted = fitted;
   r.losses = save_grid(grid, request.output);
   r.n_angle = grid.n_angle();
   r.n_height = grid.n_height();

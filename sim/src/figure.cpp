@@ -154,6 +154,33 @@ void place(FigureMesh& mesh, const Placement& placement) {
   for (auto& v : mesh.vertices) v = (placement.scale * v.cast<double>() + placement.offset).cast<float>();
 }
 
+void turn_up(FigureMesh& mesh, UpAxis up) {
+  for (auto& v : mesh.vertices) {
+    if (up == UpAxis::y) {
+      v = Eigen::Vector3f(v.x(), -v.z(), v.y());
+    } else if (up == UpAxis::x) {
+      v = Eigen::Vector3f(-v.z(), v.y(), v.x());
+    }
+  }
+}
+
+Placement fit_placement(const FigureMesh& mesh, double height_origin_mm, double height_range_mm,
+                        double fit_radius_mm) {
+  const auto [lo, hi] = mesh.bounds();
+  const double cx = 0.5 * (double(lo.x()) + hi.x()), cy = 0.5 * (double(lo.y()) + hi.y());
+  double radius = 0;
+  for (const auto& v : mesh.vertices) radius = std::max(radius, std::hypot(v.x() - cx, v.y() - cy));
+  const double height = double(hi.z()) - lo.z();
+  if (!(height > 0) || !(radius > 0) || !(height_range_mm > 0) || !(fit_radius_mm > 0)) {
+    throw ArgumentError(fmt::format(
+        "fit: the mesh is {:.3g} mm tall and {:.3g} mm wide; it has no extent to fit", height, 2 * radius));
+  }
+  Placement p;
+  p.scale = std::min(0.9 * height_range_mm / height, fit_radius_mm / radius);
+  p.offset = Vec3(-p.scale * cx, -p.scale * cy, height_origin_mm + 0.05 * height_range_mm - p.scale * lo.z());
+  return p;
+}
+
 std::vector<FigureInfo> figure_catalog() {
   return {
       {"head", "procedural cartoon head on a neck and pedestal, face towards theta = pi, painted"},

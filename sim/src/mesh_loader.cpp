@@ -726,12 +726,13 @@ FigureMesh load_figure_mesh(const std::filesystem::path& path) {
   const auto bytes = read_file(path);
   const bool looks_like_ply =
       bytes.size() >= 4 && std::memcmp(bytes.data(), "ply", 3) == 0 && (bytes[3] == '\n' || bytes[3] == '\r');
+  if (ext == ".stl") return parse_stl(bytes, path);
   if (ext == ".ply" || (ext != ".obj" && looks_like_ply)) return parse_ply(bytes, path);
   if (ext == ".obj") {
     return parse_obj(std::string_view(reinterpret_cast<const char*>(bytes.data()), bytes.size()), path,
                      path.parent_path());
   }
-  throw FileError(path, "unknown mesh format: expected a .obj or .ply file");
+  throw FileError(path, "unknown mesh format: expected a .obj, .ply or .stl file");
 }
 
 }  // namespace scanmesh::sim

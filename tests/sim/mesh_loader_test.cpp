@@ -1,4 +1,5 @@
-// OBJ and PLY loading on tiny fixtures written by the tests, and the errors for bad input.
+// OBJ, PLY and STL loading on tiny fixtures written by the tests, and the errors for bad input; turning a
+// mesh up and fitting it into the scan's rows.
 #include <gtest/gtest.h>
 
 #include <unistd.h>
@@ -8,6 +9,7 @@
 #include <cstdio>
 #include <cstring>
 #include <fstream>
+#include <limits>
 #include <map>
 #include <numbers>
 
@@ -168,7 +170,7 @@ TEST_F(MeshLoader, ObjErrorsNameTheFileTheLineAndTheProblem) {
             std::string::npos);
   EXPECT_NE(error_of(write("undef.obj", "usemtl nothing\n")).find("not defined"), std::string::npos);
   EXPECT_NE(error_of(dir_ / "absent.obj").find("cannot"), std::string::npos);
-  EXPECT_NE(error_of(write("cube.stl", "solid\n")).find("unknown mesh format"), std::string::npos);
+  EXPECT_NE(error_of(write("cube.off", "OFF\n")).find("unknown mesh format"), std::string::npos);
 }
 
 // --- PLY
@@ -331,6 +333,173 @@ TEST_F(MeshLoader, BytesLevelEntryPointsNameTheirSource) {
 }
 
 // --- placement, catalog, mesh helpers
+
+// The cube's 12 triangles as STL writes them: every corner repeated per facet, normals that nobody checks.
+std::string cube_stl_ascii() {
+  std::string s = "solid cube\n";
+  for (const auto& q : kCubeQuads) {
+    for (const auto& t :
+         {std::array<std::uint32_t, 3>{q[0], q[1], q[2]}, std::array<std::uint32_t, 3>{q[0], q[2], q[3]}}) {
+      s += "  facet normal 0 0 0\n    outer loop\n";
+      for (auto i : t) {
+        char line[96];
+        std::snprintf(line, sizeof line, "      vertex %g %g %g\n", kCubeVertices[i].x(),
+                      kCubeVertices[i].y(), kCubeVertices[i].z());
+        s += line;
+      }
+      s += "    endloop\n  endfacet\n";
+    }
+  }
+  return s + "endsolid cube\n";
+}
+
+std::string cube_stl_binary(const std::string& header = "solid but binary") {
+  std::string s = header;
+  s.resize(80, ' ');
+  auto put32 = [&](std::uint32_t x) {
+    for (int b = 0; b < 4; ++b) s.push_back(char((x >> (8 * b)) & 0xFFU));
+  };
+  put32(12);
+  for (const auto& q : kCubeQuads) {
+    for (const auto& t :
+         {std::array<std::uint32_t, 3>{q[0], q[1], q[2]}, std::array<std::uint32_t, 3>{q[0], q[2], q[3]}}) {
+      for (int k = 0; k < 3; ++k) put32(0);  // the normal
+      for (auto i : t) {
+        for (int k = 0; k < 3; ++k) put32(std::bit_cast<std::uint32_t>(kCubeVertices[i][k]));
+      }
+      s.push_back('\0');
+      s.push_back('\0');
+    }
+  }
+  return s;
+}
+
+// Welding gives 8 vertices in first-seen order; every triangle keeps its corners' positions and winding.
+void expect_stl_cube(const FigureMesh& m) {
+  ASSERT_EQ(m.vertices.size(), 8u);
+  ASSERT_EQ(m.triangles.size(), 12u);
+  std::size_t t = 0;
+  for (const auto& q : kCubeQuads) {
+    for (const auto& want :
+         {std::array<std::uint32_t, 3>{q[0], q[1], q[2]}, std::array<std::uint32_t, 3>{q[0], q[2], q[3]}}) {
+      for (int k = 0; k < 3; ++k)
+        EXPECT_EQ(m.vertices[m.triangles[t][std::size_t(k)]], kCubeVertices[want[std::size_t(k)]]) << t;
+      ++t;
+    }
+  }
+  EXPECT_TRUE(m.vertex_colors.empty());
+  EXPECT_NO_THROW(m.validate());
+}
+
+TEST_F(MeshLoader, StlAsciiAndBinaryGiveTheSameWeldedCube) {
+  expect_stl_cube(load_figure_mesh(write("cube.stl", cube_stl_ascii())));
+  // A binary file whose header begins with "solid" is still binary: its size says so.
+  expect_stl_cube(load_figure_mesh(write("cube-binary.STL", cube_stl_binary())));
+}
+
+TEST_F(MeshLoader, StlDropsTrianglesWithTwoEqualCorners) {
+  std::string s = cube_stl_ascii();
+  s.insert(s.rfind("endsolid"),
+           "facet normal 0 0 1\nouter loop\nvertex 0 0 0\nvertex 0 0 0\nvertex 1 0 0\nendloop\nendfacet\n");
+  const FigureMesh m = load_figure_mesh(write("degenerate.stl", s));
+  EXPECT_EQ(m.triangles.size(), 12u);
+}
+
+TEST_F(MeshLoader, StlErrorsNameTheFileTheLineOrTriangleAndTheProblem) {
+  const std::string good = cube_stl_ascii();
+  auto with = [&](const std::string& from, const std::string& to) {
+    std::string s = good;
+    s.replace(s.find(from), from.size(), to);
+    return s;
+  };
+  EXPECT_NE(error_of(write("nan.stl", with("vertex 0 0 0", "vertex nan 0 0")))
+                .find("line 4: 'nan' is not a finite number"),
+            std::string::npos);
+  EXPECT_NE(error_of(write("four.stl", with("    endloop", "      vertex 1 1 1\n    endloop")))
+                .find("line 7: a facet with more than 3 vertices"),
+            std::string::npos);
+  EXPECT_NE(error_of(write("words.stl", with("vertex 0 0 0", "vertex 0 0")))
+                .find("line 4: 'vertex' takes three numbers"),
+            std::string::npos);
+  EXPECT_NE(
+      error_of(write("open.stl", good.substr(0, good.find("endloop")))).find("the file ends inside a facet"),
+      std::string::npos);
+  EXPECT_NE(
+      error_of(write("noend.stl", good.substr(0, good.rfind("endsolid")))).find("ends before 'endsolid'"),
+      std::string::npos);
+  EXPECT_NE(error_of(write("word.stl", with("outer loop", "outer loop\nbogus")))
+                .find("line 4: unknown statement 'bogus'"),
+            std::string::npos);
+  EXPECT_NE(
+      error_of(write("empty.stl", "solid nothing\nendsolid nothing\n")).find("no triangle with an area"),
+      std::string::npos);
+  // Binary: a size that does not match the count, and a corner that is not a number.
+  std::string bin = cube_stl_binary("binary");
+  EXPECT_NE(error_of(write("short.stl", bin.substr(0, bin.size() - 1))).find("nor binary STL"),
+            std::string::npos);
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  std::memcpy(bin.data() + 84 + 50 * 3 + 12 + 12 + 4, &nan, 4);  // triangle 3, corner 2, y
+  EXPECT_NE(
+      error_of(write("nan-binary.stl", bin)).find("triangle 3 (byte 258): corner 2 is not a finite number"),
+      std::string::npos);
+  EXPECT_NE(error_of(write("tiny.stl", "abc")).find("too short for binary STL"), std::string::npos);
+}
+
+TEST(Figure, TurnUpMakesTheGivenAxisZAndKeepsTheWinding) {
+  FigureMesh m;
+  m.vertices = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {0, 0, 1}};
+  m.triangles = {{0, 2, 1}};
+  auto normal = [&] {
+    const Eigen::Vector3f a = m.vertices[m.triangles[0][1]] - m.vertices[m.triangles[0][0]];
+    const Eigen::Vector3f b = m.vertices[m.triangles[0][2]] - m.vertices[m.triangles[0][0]];
+    return Eigen::Vector3f(a.cross(b).normalized());
+  };
+  const Eigen::Vector3f before = normal();  // -z
+  FigureMesh y_up = m;
+  turn_up(y_up, UpAxis::y);
+  EXPECT_EQ(y_up.vertices[2], Eigen::Vector3f(0, 0, 1));   // y -> z
+  EXPECT_EQ(y_up.vertices[3], Eigen::Vector3f(0, -1, 0));  // z -> -y
+  EXPECT_EQ(y_up.vertices[1], Eigen::Vector3f(1, 0, 0));
+  FigureMesh x_up = m;
+  turn_up(x_up, UpAxis::x);
+  EXPECT_EQ(x_up.vertices[1], Eigen::Vector3f(0, 0, 1));   // x -> z
+  EXPECT_EQ(x_up.vertices[3], Eigen::Vector3f(-1, 0, 0));  // z -> -x
+  FigureMesh z_up = m;
+  turn_up(z_up, UpAxis::z);
+  EXPECT_EQ(z_up.vertices, m.vertices);
+  // A rotation: lengths and the winding (the normal turned with the mesh) are kept.
+  m = y_up;
+  EXPECT_NEAR((normal() - Eigen::Vector3f(before.x(), -before.z(), before.y())).norm(), 0.0f, 1e-6f);
+}
+
+TEST(Figure, FitCentresOnTheAxisAndScalesIntoTheRows) {
+  FigureMesh m;
+  // A box 100 wide (x 10..110), 40 deep (y -20..20), 1000 tall (z 5..1005): its height decides.
+  m.vertices = {{10, -20, 5}, {110, 20, 1005}, {110, -20, 5}};
+  m.triangles = {{0, 1, 2}};
+  Placement p = fit_placement(m, 0.0, 255.5);
+  EXPECT_NEAR(p.scale, 0.9 * 255.5 / 1000.0, 1e-12);
+  place(m, p);
+  const auto [lo, hi] = m.bounds();
+  EXPECT_NEAR(0.5 * (lo.x() + hi.x()), 0.0, 1e-4);
+  EXPECT_NEAR(0.5 * (lo.y() + hi.y()), 0.0, 1e-4);
+  EXPECT_NEAR(lo.z(), 0.05 * 255.5, 1e-3);
+  EXPECT_NEAR(hi.z(), 0.95 * 255.5, 1e-3);
+  // A flat, wide disc: its radius decides, and the rows' origin moves it up with them.
+  FigureMesh disc;
+  disc.vertices = {{-1000, 0, 0}, {1000, 0, 10}, {0, 500, 0}};
+  disc.triangles = {{0, 1, 2}};
+  p = fit_placement(disc, 40.0, 255.5);
+  place(disc, p);
+  double radius = 0;
+  for (const auto& v : disc.vertices) radius = std::max(radius, std::hypot(double(v.x()), double(v.y())));
+  EXPECT_NEAR(radius, kFitRadiusMm, 1e-3);
+  EXPECT_NEAR(disc.bounds()[0].z(), 40.0 + 0.05 * 255.5, 1e-3);
+  FigureMesh flat;
+  flat.vertices = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}};
+  flat.triangles = {{0, 1, 2}};
+  EXPECT_THROW(fit_placement(flat, 0.0, 255.5), ArgumentError);
+}
 
 TEST(Figure, PlaceScalesAboutTheOriginThenOffsets) {
   FigureMesh m;

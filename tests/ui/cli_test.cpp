@@ -4,6 +4,8 @@
 #include <gtest/gtest.h>
 #include <tiny_gltf.h>
 
+#include <array>
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -145,6 +147,55 @@ TEST(Cli, FigureListAndIdealScan) {
   const auto [lo, hi] = g.radius_range();
   EXPECT_NEAR(lo, 60.0, 0.05);
   EXPECT_NEAR(hi, 60.0, 0.05);
+}
+
+TEST(Cli, IdealScanOfAnStlTurnsItUpAndFitsIt) {
+  const auto dir = testing::temp_dir("cli-stl");
+  // A box lying along its y axis, as many public scans have their up: 400 x 2000 x 400 model units.
+  const std::array<std::array<int, 4>, 6> quads = {
+      {{0, 2, 3, 1}, {4, 5, 7, 6}, {0, 1, 5, 4}, {2, 6, 7, 3}, {0, 4, 6, 2}, {1, 3, 7, 5}}};
+  auto corner = [](int i) {
+    return fmt::format("{} {} {}", (i & 1) != 0 ? 200 : -200, (i & 2) != 0 ? 2000 : 0,
+                       (i & 4) != 0 ? 200 : -200);
+  };
+  std::string stl = "solid box\n";
+  for (const auto& q : quads) {
+    for (const auto& t : {std::array<int, 3>{q[0], q[1], q[2]}, std::array<int, 3>{q[0], q[2], q[3]}}) {
+      stl += "facet normal 0 0 0\nouter loop\n";
+      for (int i : t) stl += "vertex " + corner(i) + "\n";
+      stl += "endloop\nendfacet\n";
+    }
+  }
+  stl += "endsolid box\n";
+  std::ofstream(dir / "box.stl") << stl;
+  const std::vector<std::string> base = {
+      "sim",           "ideal-scan", "--figure-file", (dir / "box.stl").string(),
+      "--n-angle",     "64",         "--n-height",    "64",
+      "--height-step", "4"};
+  auto with = [&](std::vector<std::string> extra) {
+    std::vector<std::string> a = base;
+    a.insert(a.end(), extra.begin(), extra.end());
+    return run(a);
+  };
+  // Fitted: its 2000 units of height fill 90 % of the rows' 252 mm, so the scale is 0.1134.
+  const Result r = with({"--up", "y", "--fit", "-o", (dir / "box.scan").string()});
+  ASSERT_EQ(r.code, kExitOk) << r.err;
+  EXPECT_NE(r.out.find("fitted: scale 0.1134, then offset (0.0, 0.0, 12.6) mm"), std::string::npos) << r.out;
+  const ScanGrid g = load_scan(dir / "box.scan");
+  const auto [lo, hi] = g.radius_range();
+  const double half = 200 * 0.9 * 252 / 2000;  // half the box's width, mm
+  EXPECT_NEAR(lo, half, 0.1);                  // the middle of a face
+  EXPECT_LE(hi, half * std::sqrt(2.0) + 0.1);  // a corner
+  // Rows 3 to 60 hold the box (z from 12.6 to 239.4 mm), the rest is void.
+  for (int iv : {2, 61}) EXPECT_FALSE(g.valid(0, iv)) << iv;
+  for (int iv : {4, 59}) EXPECT_TRUE(g.valid(0, iv)) << iv;
+  // Not turned up, the same box lies on its side: 2000 units long, far beyond the sampler's reach.
+  EXPECT_EQ(with({"-o", (dir / "flat.scan").string()}).code, kExitUsage);
+  expect_one_line_error(with({"--fit", "--scale", "2", "-o", (dir / "x.scan").string()}), kExitUsage,
+                        "--fit excludes --scale");
+  expect_one_line_error(run({"sim", "ideal-scan", "--up", "y", "-o", (dir / "x.scan").string()}), kExitUsage,
+                        "--up requires --figure-file");
+  expect_one_line_error(with({"--up", "w", "-o", (dir / "x.scan").string()}), kExitUsage, "--up");
 }
 
 TEST(Cli, IdealScanOfTheHeadWritesItsLines) {

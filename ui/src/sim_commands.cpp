@@ -1,6 +1,8 @@
 // Verbs of the simulated scanner's figures: figure list, sim ideal-scan.
 #include <fmt/format.h>
 
+#include <cmath>
+
 #include <nlohmann/json.hpp>
 #include <ostream>
 
@@ -46,14 +48,24 @@ void add_sim_commands(CLI::App& app, Action& action) {
     auto* by_name = cmd->add_option("--figure", r.figure, "Built-in figure (see: scanmesh figure list)")
                         ->capture_default_str();
     auto* by_file =
-        cmd->add_option("--figure-file", o->figure_file, "OBJ or PLY mesh to scan instead (mm, z up)");
+        cmd->add_option("--figure-file", o->figure_file, "OBJ, PLY or STL mesh to scan instead (mm)");
     by_name->excludes(by_file);
-    cmd->add_option("--scale", r.scale, "Scale of the --figure-file mesh about its origin")
-        ->check(CLI::PositiveNumber)
-        ->capture_default_str();
-    cmd->add_option("--offset", o->offset, "Offset X Y Z in mm after scaling")
-        ->expected(3)
-        ->capture_default_str();
+    cmd->add_option("--up", r.up, "The --figure-file mesh's axis that points up")
+        ->transform(CLI::CheckedTransformer(std::map<std::string, sim::UpAxis>{
+            {"x", sim::UpAxis::x}, {"y", sim::UpAxis::y}, {"z", sim::UpAxis::z}}))
+        ->default_str("z")
+        ->needs(by_file);
+    auto* fit = cmd->add_flag("--fit", r.fit,
+                              "Centre the --figure-file mesh on the axis and scale it into the scan's rows "
+                              "(90 % of their height, within 150 mm of the axis)")
+                    ->needs(by_file);
+    auto* scale = cmd->add_option("--scale", r.scale, "Scale of the --figure-file mesh about its origin")
+                      ->check(CLI::PositiveNumber)
+                      ->capture_default_str();
+    auto* offset = cmd->add_option("--offset", o->offset, "Offset X Y Z in mm after scaling")
+                       ->expected(3)
+                       ->capture_default_str();
+    fit->excludes(scale)->excludes(offset);
     cmd->add_option("--n-angle", r.options.n_angle, "Angle samples per revolution")
         ->check(CLI::Range(3, ScanGrid::kMaxSize))
         ->capture_default_str();
@@ -76,6 +88,13 @@ void add_sim_commands(CLI::App& app, Action& action) {
         request.lines = o->lines;
         const app::IdealScanResult result = app::ideal_scan(request);
         for (const auto& loss : result.losses) ctx.err << "scanmesh: warning: not kept: " << loss << "\n";
+        if (result.fitted) {
+          // Printed to 0.1 mm, with no "-0.0" for what rounds to nothing.
+          const Vec3 d =
+              result.fitted->offset.unaryExpr([](double x) { return std::abs(x) < 0.05 ? 0.0 : x; });
+          ctx.out << fmt::format("fitted: scale {:.4g}, then offset ({:.1f}, {:.1f}, {:.1f}) mm\n",
+                                 result.fitted->scale, d.x(), d.y(), d.z());
+        }
         ctx.out << fmt::format("wrote {} ({} x {}, {:.1f} % valid)\n", o->output, result.n_angle,
                                result.n_height, 100.0 * result.valid_share);
         if (!result.lines.empty()) ctx.out << "wrote " << o->lines << "\n";

@@ -53,7 +53,10 @@ void write_preview(const std::filesystem::path& scan, const std::filesystem::pat
 
 struct IdealScanRequest {
   std::string figure = "head";        ///< a built-in figure (sim::figure_catalog)
-  std::filesystem::path figure_file;  ///< or an OBJ / PLY mesh, placed by scale and offset
+  std::filesystem::path figure_file;  ///< or an OBJ / PLY / STL mesh, turned up, then placed
+  sim::UpAxis up = sim::UpAxis::z;    ///< the file's axis that points up
+  /// Place the file's mesh by sim::fit_placement into the scan's rows instead of by scale and offset.
+  bool fit = false;
   double scale = 1.0;
   Vec3 offset = Vec3::Zero();
   sim::IdealScanOptions options;
@@ -62,12 +65,14 @@ struct IdealScanRequest {
 };
 struct IdealScanResult {
   std::filesystem::path output, lines;
+  std::optional<sim::Placement> fitted;  ///< the placement --fit chose
   int n_angle = 0, n_height = 0;
   double valid_share = 0;
   std::vector<std::string> losses;  ///< what the output format could not hold
 };
-/// Throws ArgumentError for lines asked of a figure that has none, FileError for a bad output name or an
-/// unreadable figure file; nothing is written then.
+/// Throws ArgumentError for lines asked of a figure that has none, for up or fit without a figure file, or
+/// fit with a scale or offset; FileError for a bad output name or an unreadable figure file; nothing is
+/// written then.
 IdealScanResult ideal_scan(const IdealScanRequest& request);
 
 // ---- regions --------------------------------------------------------------------------------------------

@@ -58,8 +58,8 @@ struct HeadParams {
 /// axis stays below 130 mm. Throws ArgumentError for parameters outside the ranges above.
 FigureMesh make_head_figure(const HeadParams& params = {});
 
-/// Loads an OBJ or PLY mesh, chosen by the extension (.obj / .ply, any case) or, failing that, by a
-/// leading "ply" line. Throws FileError naming the file, the line or element, and the problem.
+/// Loads an OBJ, PLY or STL mesh, chosen by the extension (.obj / .ply / .stl, any case) or, failing that,
+/// by a leading "ply" line. Throws FileError naming the file, the line or element, and the problem.
 FigureMesh load_figure_mesh(const std::filesystem::path& path);
 
 /// Upper bounds any loader accepts (vertices, and faces after fanning into triangles).
@@ -78,6 +78,28 @@ FigureMesh parse_obj(std::string_view text, const std::filesystem::path& source,
 /// vertex_indices (or vertex_index) of any count and index type; other properties and elements are skipped.
 /// Throws FileError naming source, element and byte offset (line for ascii) and the problem.
 FigureMesh parse_ply(std::span<const std::uint8_t> bytes, const std::filesystem::path& source);
+
+/// Parses STL: binary (when the size is 84 bytes plus 50 per triangle of the header's count) or ASCII
+/// ("solid", "facet normal", "outer loop", three "vertex x y z", "endloop", "endfacet", "endsolid").
+/// Corners that are bit-identical become one vertex; triangles with two equal corners are dropped. Normals
+/// are ignored (the sampler needs none), so is the binary attribute word. Throws FileError naming source,
+/// the line (ASCII) or the triangle and byte (binary), and the problem.
+FigureMesh parse_stl(std::span<const std::uint8_t> bytes, const std::filesystem::path& source);
+
+/// Which model axis points up. Scans and public meshes often have y up; the turntable frame has z up.
+enum class UpAxis { x, y, z };
+/// Turns the mesh rigidly so that `up` becomes +z (x up: x -> z, z -> -x; y up: y -> z, z -> -y), keeping
+/// its triangles' winding.
+void turn_up(FigureMesh& mesh, UpAxis up);
+
+/// The placement that stands the mesh on the turntable inside the scan's working volume: centred on the
+/// axis (the middle of its x and y bounds), scaled uniformly so that it spans 90 % of the rows' height
+/// range [height_origin_mm, height_origin_mm + (n_height - 1) * height_step_mm] and stays within
+/// fit_radius_mm of the axis, its lowest point 5 % of that range above row 0. Throws ArgumentError for a
+/// mesh with no extent.
+inline constexpr double kFitRadiusMm = 150.0;
+Placement fit_placement(const FigureMesh& mesh, double height_origin_mm, double height_range_mm,
+                        double fit_radius_mm = kFitRadiusMm);
 
 struct FigureInfo {
   std::string name;
