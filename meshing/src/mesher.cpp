@@ -822,8 +822,9 @@ void RegionMesher::State::front_mesh(int region, const SizeField& size, std::uin
                       part.nodes[std::size_t(a)].uv.y()));
     }
     const int s = f->vertex(i)->info();
-    const LocalNode& na = part.nodes[std::size_t(a)];
-    const LocalNode& nb = part.nodes[std::size_t(b)];
+    // Copies: placing R or S pushes onto part.nodes, which may move its elements.
+    const LocalNode na = part.nodes[std::size_t(a)];
+    const LocalNode nb = part.nodes[std::size_t(b)];
     const double base = (nb.xyz - na.xyz).norm();
     const double h = size.at(0.5 * (na.xyz + nb.xyz));
     const double side = std::clamp(h, 0.7 * base, 1.3 * base);
