@@ -6,6 +6,7 @@
 #include <rapidcheck/gtest.h>
 
 #include <algorithm>
+#include <initializer_list>
 #include <numbers>
 
 #include "meshing/line_gen.hpp"
@@ -98,54 +99,47 @@ TEST(MesherCounterexamples, APieceRunningAlongAnotherToWithinRoundingBecomesOneS
   EXPECT_TRUE(problems.empty()) << problems.front();
 }
 
+// At 4, 8 and 16 mm and in each mode given, every region of `lines` meshes into one valid conforming mesh
+// (and the decomposition is consistent).
+void expect_every_region_meshes(const std::vector<AnimationLine>& lines,
+                                std::initializer_list<ConstructionMode> modes = {
+                                    ConstructionMode::rotative}) {
+  for (double edge : {4.0, 8.0, 16.0}) {
+    for (ConstructionMode mode : modes) {
+      LineSet set = testing::line_set(lines);
+      set.defaults.target_edge_mm = edge;
+      const RegionMap map = decompose_regions(set, &cylinder_grid(), &cylinder());
+      EXPECT_EQ(testing::check_consistent(map), "") << edge;
+      MesherOptions o;
+      o.mode = mode;
+      const RegionMesher m(map, cylinder(), o);
+      for (const Region& r : map.regions)
+        EXPECT_TRUE(m.reports()[std::size_t(r.id)].meshed) << edge << " " << r.name;
+      const auto problems = testing::mesh_problems(m.mesh(), map, cylinder());
+      EXPECT_TRUE(problems.empty()) << edge << ": " << problems.front();
+    }
+  }
+}
+
 // Found after snap rounding: a line that doubles back on itself in a hairpin, ending next to its own first
 // piece. Placed independently, the nodes of the two strands cut across the tip and crossed; the chords
 // that cut across polyline vertices now take them as nodes.
 TEST(MesherCounterexamples, AHairpinWhoseEndSnapsOntoItselfMeshes) {
-  for (double edge : {4.0, 8.0, 16.0}) {
-    LineSet set =
-        testing::line_set({{"", "", false, {{-0.5, 5.5}, {-16, 0}, {5.5, 9}, {22, 9.5}, {-1, 9}}, {}}});
-    set.defaults.target_edge_mm = edge;
-    const RegionMap map = decompose_regions(set, &cylinder_grid(), &cylinder());
-    const RegionMesher m(map, cylinder());
-    for (const Region& r : map.regions)
-      EXPECT_TRUE(m.reports()[std::size_t(r.id)].meshed) << edge << " " << r.name;
-    const auto problems = testing::mesh_problems(m.mesh(), map, cylinder());
-    EXPECT_TRUE(problems.empty()) << edge << ": " << problems.front();
-  }
+  expect_every_region_meshes({{"", "", false, {{-0.5, 5.5}, {-16, 0}, {5.5, 9}, {22, 9.5}, {-1, 9}}, {}}});
 }
 
 // A stroke whose end snaps onto a hairpin's returning strand leaves a wedge a few hundredths of a cell
 // wide; its two long sides' chords met before the tip was a node.
 TEST(MesherCounterexamples, AWedgeBetweenAHairpinsStrandsMeshes) {
-  for (double edge : {4.0, 8.0, 16.0}) {
-    LineSet set = testing::line_set(
-        {{"", "", false, {{-16, 7}, {-16, 0}}, {}}, {"", "", false, {{-8, 2.5}, {19.5, 10}, {7, 6.5}}, {}}});
-    set.defaults.target_edge_mm = edge;
-    const RegionMap map = decompose_regions(set, &cylinder_grid(), &cylinder());
-    const RegionMesher m(map, cylinder());
-    for (const Region& r : map.regions)
-      EXPECT_TRUE(m.reports()[std::size_t(r.id)].meshed) << edge << " " << r.name;
-    const auto problems = testing::mesh_problems(m.mesh(), map, cylinder());
-    EXPECT_TRUE(problems.empty()) << edge << ": " << problems.front();
-  }
+  expect_every_region_meshes(
+      {{"", "", false, {{-16, 7}, {-16, 0}}, {}}, {"", "", false, {{-8, 2.5}, {19.5, 10}, {7, 6.5}}, {}}});
 }
 
 // Three strokes through one point of the bottom row, one ending a tenth of a cell from another's vertex:
 // the exact arrangement made endpoints a ten-millionth of a cell apart, whose nodes coincided.
 TEST(MesherCounterexamples, EndpointsARoundingApartBecomeOne) {
-  for (double edge : {4.0, 8.0, 16.0}) {
-    LineSet set = testing::line_set({{"", "", false, {{-15.5, 0}, {-16, 0}, {-13.5, 0.5}}, {}},
-                                     {"", "", false, {{-16, 2}, {-15, 0}, {-16, 3.5}, {-16, 4.5}}, {}}});
-    set.defaults.target_edge_mm = edge;
-    const RegionMap map = decompose_regions(set, &cylinder_grid(), &cylinder());
-    EXPECT_EQ(testing::check_consistent(map), "");
-    const RegionMesher m(map, cylinder());
-    for (const Region& r : map.regions)
-      EXPECT_TRUE(m.reports()[std::size_t(r.id)].meshed) << edge << " " << r.name;
-    const auto problems = testing::mesh_problems(m.mesh(), map, cylinder());
-    EXPECT_TRUE(problems.empty()) << edge << ": " << problems.front();
-  }
+  expect_every_region_meshes({{"", "", false, {{-15.5, 0}, {-16, 0}, {-13.5, 0.5}}, {}},
+                              {"", "", false, {{-16, 2}, {-15, 0}, {-16, 3.5}, {-16, 4.5}}, {}}});
 }
 
 // A stroke ends a hundredth of a cell from another's junction, nearly along its last piece: a spike of
@@ -153,20 +147,9 @@ TEST(MesherCounterexamples, EndpointsARoundingApartBecomeOne) {
 // which turned the triangle between them inside out; the two chords' order around their node is now
 // checked in both charts, and the long one is halved.
 TEST(MesherCounterexamples, ASpikeBesideALongChordKeepsItsOrientationInTheAnnulus) {
-  for (double edge : {4.0, 8.0, 16.0}) {
-    for (auto mode : {ConstructionMode::rotative, ConstructionMode::planar}) {
-      LineSet set = testing::line_set({{"", "", false, {{-12, 1.5}, {-16, 2}, {-16, 0}}, {}},
-                                       {"", "", false, {{-12.5, 3.5}, {-12.5, 3}, {-3, 6}}, {}}});
-      set.defaults.target_edge_mm = edge;
-      const RegionMap map = decompose_regions(set, &cylinder_grid(), &cylinder());
-      MesherOptions o;
-      o.mode = mode;
-      const RegionMesher m(map, cylinder(), o);
-      for (const Region& r : map.regions) EXPECT_TRUE(m.reports()[std::size_t(r.id)].meshed) << edge;
-      const auto problems = testing::mesh_problems(m.mesh(), map, cylinder());
-      EXPECT_TRUE(problems.empty()) << edge << ": " << problems.front();
-    }
-  }
+  expect_every_region_meshes({{"", "", false, {{-12, 1.5}, {-16, 2}, {-16, 0}}, {}},
+                              {"", "", false, {{-12.5, 3.5}, {-12.5, 3}, {-3, 6}}, {}}},
+                             {ConstructionMode::rotative, ConstructionMode::planar});
 }
 
 }  // namespace
