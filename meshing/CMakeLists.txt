@@ -12,6 +12,7 @@ scanmesh_library(scanmesh_meshing
     src/construction.cpp
     src/mesh.cpp
     src/mesher.cpp
+    src/size_field.cpp
     src/quality.cpp
     src/hausdorff.cpp
     src/mesh_measures.cpp

@@ -267,7 +267,7 @@ const std::array<std::pair<const char*, std::size_t meshing::RegionMeshReport::*
 }};
 
 meshing::MeshFailure failure_code_of(const std::string& name) {
-  for (int k = 0; k <= int(meshing::MeshFailure::internal); ++k) {
+  for (int k = 0; k <= int(meshing::MeshFailure::over_budget); ++k) {
     const auto code = meshing::MeshFailure(k);
     if (name == meshing::to_string(code)) return code;
   }

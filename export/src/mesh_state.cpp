@@ -117,7 +117,7 @@ RegionMeshReport report_of(const json& j, const std::filesystem::path& src, cons
   r.meshed = meshed.get<bool>();
   r.failure = text_of(j, "failure", src, where);
   r.failure_code = meshing::MeshFailure(
-      unsigned_of(j, "failure_code", src, where, std::uint64_t(meshing::MeshFailure::internal)));
+      unsigned_of(j, "failure_code", src, where, std::uint64_t(meshing::MeshFailure::over_budget)));
   r.error_note = text_of(j, "error_note", src, where);
   for (const auto& [key, field] : kCounts) {
     if (field != nullptr) r.*field = std::size_t(unsigned_of(j, key, src, where, std::uint64_t(1) << 62));

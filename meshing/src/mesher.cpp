@@ -20,6 +20,7 @@
 #include "scanmesh/base/error.hpp"
 #include "scanmesh/meshing/mesh_edit.hpp"
 #include "scanmesh/meshing/quality.hpp"
+#include "size_field.hpp"
 
 namespace scanmesh::meshing {
 
@@ -55,6 +56,8 @@ const char* to_string(MeshFailure failure) noexcept {
       return "boundary_open";
     case MeshFailure::step_limit:
       return "step_limit";
+    case MeshFailure::over_budget:
+      return "over_budget";
     case MeshFailure::internal:
       return "internal";
   }
@@ -116,6 +119,50 @@ double wrap_u(double u, double period) {
   return w;
 }
 
+// p with its u moved by whole periods to lie within half a period of ref's.
+Vec2 unwrapped_near(const Vec2& p, const Vec2& ref, double period) {
+  return {p.x() + std::round((ref.x() - p.x()) / period) * period, p.y()};
+}
+
+// The midpoint of a-b in index space, across the seam when that is the shorter way.
+Vec2 midpoint_uv(const Vec2& a, const Vec2& b, double period) {
+  return 0.5 * (a + unwrapped_near(b, a, period));
+}
+
+// How many triangles the size field asks for over the triangle a-b-c (index space unwrapped, with its
+// surface points): the integral of 1 / (sqrt(3)/4 h^2), halving the triangle's sides on the surface until
+// the size over each piece is nearly constant.
+double wanted_triangles(const Surface& surface, const SizeField& size, const std::array<Vec2, 3>& uv,
+                        const std::array<Vec3, 3>& xyz, int depth) {
+  const double area = 0.5 * (xyz[1] - xyz[0]).cross(xyz[2] - xyz[0]).norm();
+  const double ha = size.at(uv[0]), hb = size.at(uv[1]), hc = size.at(uv[2]);
+  const double longest =
+      std::max({(xyz[1] - xyz[0]).norm(), (xyz[2] - xyz[1]).norm(), (xyz[0] - xyz[2]).norm()});
+  // A piece is integrated whole once the size over it is nearly constant and it is short enough for its
+  // chord triangle's area to be the surface's.
+  constexpr double kFlatPieceMm = 20;
+  if (depth == 0 || (std::max({ha, hb, hc}) < 1.25 * std::min({ha, hb, hc}) && longest < kFlatPieceMm)) {
+    const double inv = (1 / (ha * ha) + 1 / (hb * hb) + 1 / (hc * hc)) / 3;
+    return area * inv / (std::sqrt(3.0) / 4);
+  }
+  std::array<Vec2, 3> mid_uv;
+  std::array<Vec3, 3> mid_xyz;
+  for (int k = 0; k < 3; ++k) {
+    const int l = (k + 1) % 3;
+    mid_uv[std::size_t(k)] = 0.5 * (uv[std::size_t(k)] + uv[std::size_t(l)]);
+    const auto p = surface.position(mid_uv[std::size_t(k)].x(), mid_uv[std::size_t(k)].y());
+    mid_xyz[std::size_t(k)] = p ? *p : Vec3(0.5 * (xyz[std::size_t(k)] + xyz[std::size_t(l)]));
+  }
+  double n = wanted_triangles(surface, size, {uv[0], mid_uv[0], mid_uv[2]}, {xyz[0], mid_xyz[0], mid_xyz[2]},
+                              depth - 1);
+  n += wanted_triangles(surface, size, {mid_uv[0], uv[1], mid_uv[1]}, {mid_xyz[0], xyz[1], mid_xyz[1]},
+                        depth - 1);
+  n += wanted_triangles(surface, size, {mid_uv[2], mid_uv[1], uv[2]}, {mid_xyz[2], mid_xyz[1], xyz[2]},
+                        depth - 1);
+  n += wanted_triangles(surface, size, mid_uv, mid_xyz, depth - 1);
+  return n;
+}
+
 std::uint64_t splitmix(std::uint64_t x) {
   x += 0x9E3779B97F4A7C15ULL;
   x = (x ^ (x >> 30U)) * 0xBF58476D1CE4E5B9ULL;
@@ -125,6 +172,14 @@ std::uint64_t splitmix(std::uint64_t x) {
 
 // A region this small (mm^2) has no area to mesh: a sliver between lines that overlap to rounding.
 constexpr double kNoArea_mm2 = 1e-6;
+
+// The curvature part of a region's first size field goes no lower than this share of its target edge:
+// where a smaller size is needed, refinement finds it from the measured error.
+constexpr double kCurvatureFloor = 0.2;
+
+// The automatic triangle budget (MesherOptions::max_triangles = 0) is never below this, so that a small
+// grid of a smooth surface can still be meshed finer than its samples.
+constexpr std::size_t kLeastTriangleBudget = 250'000;
 
 // The least gamma an S or a lowered R may give before the mesher looks for another choice.
 constexpr double kMinGamma = 0.15;
@@ -175,59 +230,6 @@ struct LocalNode {
   bool over_tolerance = false;  // a rotative R whose new edges sag more than the region allows
 };
 
-// The edge length wanted at a point of one region: its target, lowered around the points where refinement
-// to the error bound asked for smaller triangles, and graded away from each (h <= h_i + gradation * d, the
-// boundary's own grading), so refined patches blend into the rest with no sudden jump. Points are
-// bucketed in 3D cells as wide as the largest distance a point can lower the size over (target /
-// gradation), so a query looks at 27 cells.
-class SizeField {
- public:
-  SizeField(double target, double gradation)
-      : target_(target), gradation_(std::max(gradation, 0.05)), cell_(target / gradation_) {}
-
-  double at(const Vec3& p) const {
-    double h = target_;
-    if (points_.empty()) return h;
-    const auto c = cell_of(p);
-    for (int dx = -1; dx <= 1; ++dx) {
-      for (int dy = -1; dy <= 1; ++dy) {
-        for (int dz = -1; dz <= 1; ++dz) {
-          const auto it = cells_.find(key(c[0] + dx, c[1] + dy, c[2] + dz));
-          if (it == cells_.end()) continue;
-          for (const int i : it->second) {
-            h = std::min(h, sizes_[std::size_t(i)] + gradation_ * (p - points_[std::size_t(i)]).norm());
-          }
-        }
-      }
-    }
-    return h;
-  }
-  void lower(const Vec3& p, double h) {
-    const auto c = cell_of(p);
-    cells_[key(c[0], c[1], c[2])].push_back(int(points_.size()));
-    points_.push_back(p);
-    sizes_.push_back(h);
-    smallest_ = std::min(smallest_, h);
-  }
-  double target() const { return target_; }
-  double smallest() const { return std::min(smallest_, target_); }
-  std::size_t size() const { return points_.size(); }
-
- private:
-  std::array<std::int64_t, 3> cell_of(const Vec3& p) const {
-    return {std::int64_t(std::floor(p.x() / cell_)), std::int64_t(std::floor(p.y() / cell_)),
-            std::int64_t(std::floor(p.z() / cell_))};
-  }
-  static std::int64_t key(std::int64_t x, std::int64_t y, std::int64_t z) {
-    return ((x & 0x1fffff) << 42) | ((y & 0x1fffff) << 21) | (z & 0x1fffff);
-  }
-  double target_, gradation_, cell_;
-  double smallest_ = std::numeric_limits<double>::infinity();
-  std::vector<Vec3> points_;
-  std::vector<double> sizes_;
-  std::unordered_map<std::int64_t, std::vector<int>> cells_;
-};
-
 }  // namespace
 
 // One region's triangles and new nodes: what a remesh replaces.
@@ -255,7 +257,8 @@ struct RegionMesher::State {
   // Per mesh node: the region whose part holds it as a new node and its local id there; -1, -1 for
   // boundary nodes (b_uv). Rebuilt with the mesh.
   std::vector<std::array<int, 2>> node_home;
-  Progress* progress = nullptr;  // borrowed for the call under way
+  Progress* progress = nullptr;          // borrowed for the call under way
+  std::unique_ptr<SampleCache> samples;  // what every region's size field reads from the scan
 
   void build_boundary_nodes();
   void mesh_all_regions();
@@ -264,7 +267,14 @@ struct RegionMesher::State {
   void front_mesh(int region, const SizeField& size, std::uint64_t attempt = 0);
   void valid_front_mesh(int region, const SizeField& size);
   std::size_t inverted_triangles(const RegionPart& part) const;
-  void refine_to_bound(int region);
+  SizeField initial_size(int region);
+  void refine_to_bound(int region, SizeField& size);
+  std::size_t budget_left(int region) const;
+  std::size_t triangle_budget() const {
+    return options.max_triangles > 0
+               ? options.max_triangles
+               : std::max(kLeastTriangleBudget, 2 * std::size_t(map->n_angle) * std::size_t(map->n_height));
+  }
   TriangleMesh part_mesh(const RegionPart& part, int region, const std::vector<int>* local_of) const;
   void improve(RegionPart& part, int region, const std::vector<int>& local_of);
   void assemble();
@@ -491,13 +501,64 @@ Vec3 in_space(const LocalNode& p, const LocalNode& ref, ConstructionMode mode, d
 
 }  // namespace
 
+// The size field a region is first meshed with (docs/meshing.md, "The size field"): its target edge,
+// lowered where the surface curves more than an equilateral triangle of that size follows within the
+// region's error bound, and graded. The curvature is read over the samples the region's boundary spans
+// (in u the complement of the widest gap between its nodes, in v its rows), with two samples of margin.
+SizeField RegionMesher::State::initial_size(int region) {
+  if (!samples) samples = std::make_unique<SampleCache>(*surface, map->n_angle, map->n_height);
+  const RegionPlan& plan = plans[std::size_t(region)];
+  const Region& reg = map->regions[std::size_t(region)];
+  SizeField size(*samples, plan.target_edge_mm, options.boundary.gradation);
+  if (!options.curvature_sizing || !(reg.max_error_mm > 0)) return size;
+  std::vector<double> us;
+  double v0 = std::numeric_limits<double>::infinity(), v1 = -v0;
+  auto take = [&](int segment) {
+    for (const int g : chains[std::size_t(segment)]) {
+      us.push_back(b_uv[std::size_t(g)].x());
+      v0 = std::min(v0, b_uv[std::size_t(g)].y());
+      v1 = std::max(v1, b_uv[std::size_t(g)].y());
+    }
+  };
+  for (const BoundaryCycle& cycle : reg.boundaries) {
+    for (const SegmentUse& use : cycle.uses) take(use.segment);
+  }
+  for (const int s : reg.internal_segments) take(s);
+  if (us.empty()) return size;
+  const double period = map->n_angle;
+  std::sort(us.begin(), us.end());
+  double gap = us.front() + period - us.back(), start = us.front();
+  for (std::size_t i = 1; i < us.size(); ++i) {
+    if (us[i] - us[i - 1] > gap) {
+      gap = us[i] - us[i - 1];
+      start = us[i];
+    }
+  }
+  constexpr double kMargin = 2;
+  const double floor_mm = std::max(options.min_refined_edge_mm, kCurvatureFloor * plan.target_edge_mm);
+  size.lower_to_curvature(start - kMargin, period - gap + 2 * kMargin, v0 - kMargin, v1 + kMargin,
+                          reg.max_error_mm, floor_mm);
+  size.settle();
+  return size;
+}
+
+// Triangles the whole mesh may still spend on `region`: the budget less every other meshed region's.
+std::size_t RegionMesher::State::budget_left(int region) const {
+  std::size_t used = 0;
+  for (std::size_t r = 0; r < parts.size(); ++r) {
+    if (int(r) != region && parts[r].report.meshed) used += parts[r].triangles.size();
+  }
+  const std::size_t budget = triangle_budget();
+  return budget > used ? budget - used : 0;
+}
+
 void RegionMesher::State::mesh_region(int region) {
   const auto t0 = std::chrono::steady_clock::now();
-  const SizeField size(plans[std::size_t(region)].target_edge_mm, options.boundary.gradation);
+  SizeField size = initial_size(region);
   valid_front_mesh(region, size);
   RegionMeshReport& rep = parts[std::size_t(region)].report;
   rep.error_bound_mm = map->regions[std::size_t(region)].max_error_mm;
-  if (options.refine_to_error_bound && rep.meshed && rep.error_bound_mm > 0) refine_to_bound(region);
+  if (options.refine_to_error_bound && rep.meshed && rep.error_bound_mm > 0) refine_to_bound(region, size);
   parts[std::size_t(region)].report.seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
@@ -675,6 +736,32 @@ void RegionMesher::State::front_mesh(int region, const SizeField& size, std::uin
   // Faces beyond the region (outside it, inside its holes) keep domain = false; faces created later by
   // insertions inside the region are domain by default.
 
+  const std::size_t budget = budget_left(region);
+  {
+    // The triangles the size field asks for over the region: one that would pass what the mesh's budget
+    // has left is refused before its front starts, so a tiny edge or bound costs seconds, not minutes.
+    constexpr int kDepth = 8;
+    double wanted = 0;
+    for (auto f = cdt.finite_faces_begin(); f != cdt.finite_faces_end(); ++f) {
+      if (!f->info().domain) continue;
+      std::array<Vec2, 3> uv;
+      std::array<Vec3, 3> xyz;
+      for (int k = 0; k < 3; ++k) {
+        const LocalNode& n = part.nodes[std::size_t(f->vertex(k)->info())];
+        uv[std::size_t(k)] = k == 0 ? n.uv : unwrapped_near(n.uv, uv[0], period);
+        xyz[std::size_t(k)] = n.xyz;
+      }
+      wanted += wanted_triangles(*surface, size, uv, xyz, kDepth);
+    }
+    if (wanted > double(budget)) {
+      return finish(MeshFailure::over_budget,
+                    fmt::format("region '{}' (id {}) would need about {:.0f} triangles at its sizes (down to "
+                                "{:.2f} mm), more than the {} the mesh's budget of {} has left; give it a "
+                                "larger target edge or error bound",
+                                reg.name, region, wanted, size.smallest(), budget, triangle_budget()));
+    }
+  }
+
   std::mt19937_64 rng(attempt == 0 ? plan.seed : splitmix(plan.seed + attempt));
   // The rotative construction's centre tolerance is the region's own approximation bound.
   RotativeOptions rotative = options.rotative;
@@ -796,6 +883,15 @@ void RegionMesher::State::front_mesh(int region, const SizeField& size, std::uin
                       "left, one at ({:.1f}, {:.1f}))",
                       reg.name, region, step_limit, front.size(), p.x(), p.y()));
     }
+    if (part.triangles.size() >= budget) {
+      // The estimate before the front is an integral; the front's own count is what the budget bounds.
+      return finish(
+          MeshFailure::over_budget,
+          fmt::format("region '{}' (id {}) needs more than {} triangles at its sizes (down to {:.2f} "
+                      "mm), all the mesh's budget of {} has left; give it a larger target edge or "
+                      "error bound",
+                      reg.name, region, budget, size.smallest(), triangle_budget()));
+    }
     const int e = front.draw(rng);
     const auto [a, b] = front.edge(e);
     const int layer = front.layer(e);
@@ -826,7 +922,7 @@ void RegionMesher::State::front_mesh(int region, const SizeField& size, std::uin
     const LocalNode na = part.nodes[std::size_t(a)];
     const LocalNode nb = part.nodes[std::size_t(b)];
     const double base = (nb.xyz - na.xyz).norm();
-    const double h = size.at(0.5 * (na.xyz + nb.xyz));
+    const double h = size.at(midpoint_uv(na.uv, nb.uv, period));
     const double side = std::clamp(h, 0.7 * base, 1.3 * base);
 
     // R when it is built, not captured by S (Figure 5), survives and makes an acceptable triangle; else S
@@ -979,13 +1075,13 @@ TriangleMesh RegionMesher::State::part_mesh(const RegionPart& part, int region,
 // the smallest edge -- and the region is meshed again from its unchanged boundary. Stops when the bound
 // holds, or says why it does not: rounds used up, the smallest edge reached, or the worst triangle on the
 // boundary, whose nodes the neighbours share.
-void RegionMesher::State::refine_to_bound(int region) {
+void RegionMesher::State::refine_to_bound(int region, SizeField& size) {
   const Region& reg = map->regions[std::size_t(region)];
   const RegionPlan& plan = plans[std::size_t(region)];
   const double bound = reg.max_error_mm;
   const double floor_mm = std::max(options.min_refined_edge_mm, 0.05 * plan.target_edge_mm);
   const double spacing = std::max(0.5, plan.target_edge_mm / 4);
-  SizeField size(plan.target_edge_mm, options.boundary.gradation);
+  const double period = map->n_angle;
   std::size_t rounds = 0;
   double last_worst = std::numeric_limits<double>::infinity();
   int stalled = 0;
@@ -1044,7 +1140,10 @@ void RegionMesher::State::refine_to_bound(int region) {
       const auto& tri = m.triangles[t];
       const Vec3 &a = m.xyz[std::size_t(tri[0])], &b = m.xyz[std::size_t(tri[1])],
                  &c = m.xyz[std::size_t(tri[2])];
-      const Vec3 centre = (a + b + c) / 3.0;
+      const Vec2 ua = m.uv[std::size_t(tri[0])];
+      const Vec2 ub = unwrapped_near(m.uv[std::size_t(tri[1])], ua, period);
+      const Vec2 uc = unwrapped_near(m.uv[std::size_t(tri[2])], ua, period);
+      const Vec2 centre = (ua + ub + uc) / 3.0;
       const double longest = std::max({(b - a).norm(), (c - b).norm(), (a - c).norm()});
       const double now = std::min(size.at(centre), longest);
       if (error[t] > longest) {
@@ -1056,7 +1155,7 @@ void RegionMesher::State::refine_to_bound(int region) {
       const double factor = std::clamp(0.7 * std::sqrt(bound / error[t]), 0.5, 0.6);
       const double want = std::max(floor_mm, now * factor);
       // At the centre and the corners, so the smaller size covers the whole triangle and not a point.
-      for (const Vec3& p : {centre, a, b, c}) {
+      for (const Vec2& p : {centre, ua, ub, uc}) {
         if (want < 0.95 * size.at(p)) {
           size.lower(p, want);
           ++lowered;
@@ -1076,10 +1175,7 @@ void RegionMesher::State::refine_to_bound(int region) {
                        options.max_refinement_growth));
       return;
     }
-    if (size.size() > kMaxRefinementPoints) {
-      stop("the refinement would need more size points than the mesher keeps");
-      return;
-    }
+    size.settle();
     RegionPart previous = std::move(part);
     valid_front_mesh(region, size);
     ++rounds;

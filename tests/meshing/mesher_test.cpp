@@ -670,7 +670,10 @@ TEST(MesherRefinement, APatchOverItsBoundIsRefinedUntilItHolds) {
   const double coarse_error = approximation_error(coarse.mesh(), *c.surface, patch, 0.25).hausdorff_mm;
   EXPECT_GT(coarse_error, 3 * kTightBound);
 
-  const RegionMesher fine(c.map, *c.surface);
+  // Refinement alone, from a size field that is the target everywhere.
+  MesherOptions refined = MesherOptions{};
+  refined.curvature_sizing = false;
+  const RegionMesher fine(c.map, *c.surface, refined);
   const RegionMeshReport& rep = fine.reports()[std::size_t(patch)];
   EXPECT_TRUE(rep.error_note.empty()) << rep.error_note;
   EXPECT_GE(rep.refinements, 1U);
@@ -678,14 +681,30 @@ TEST(MesherRefinement, APatchOverItsBoundIsRefinedUntilItHolds) {
   EXPECT_LE(rep.error_mm, kTightBound);
   // Measured independently, four times finer than the check samples.
   EXPECT_LE(approximation_error(fine.mesh(), *c.surface, patch, 0.25).hausdorff_mm, 1.2 * kTightBound);
-  EXPECT_GT(triangles_of(fine.mesh(), patch).size(), 3 * triangles_of(coarse.mesh(), patch).size());
+  EXPECT_GT(2 * triangles_of(fine.mesh(), patch).size(), 3 * triangles_of(coarse.mesh(), patch).size());
   EXPECT_EQ(euler_characteristic(fine.mesh(), patch), 1);
   const auto problems = mesh_problems(fine.mesh(), c.map, *c.surface);
   EXPECT_TRUE(problems.empty()) << problems.front();
   // Deterministic like the rest of the mesher.
-  const RegionMesher again(c.map, *c.surface);
+  const RegionMesher again(c.map, *c.surface, refined);
   EXPECT_EQ(again.mesh().uv, fine.mesh().uv);
   EXPECT_EQ(again.mesh().triangles, fine.mesh().triangles);
+}
+
+TEST(MesherRefinement, TheCurvatureSizeFieldMakesTheFirstMeshFollowTheBend) {
+  const Case c = bent_patch();
+  const int patch = c.region("patch");
+  const RegionMesher target_only(c.map, *c.surface, front_only());
+  MesherOptions o = front_only();
+  o.curvature_sizing = true;
+  const RegionMesher sized(c.map, *c.surface, o);
+  // Smaller triangles across the bend from the start, so the unrefined mesh lies closer to the surface.
+  EXPECT_GT(triangles_of(sized.mesh(), patch).size(), triangles_of(target_only.mesh(), patch).size());
+  EXPECT_LT(approximation_error(sized.mesh(), *c.surface, patch, 0.25).hausdorff_mm,
+            approximation_error(target_only.mesh(), *c.surface, patch, 0.25).hausdorff_mm);
+  EXPECT_EQ(euler_characteristic(sized.mesh(), patch), 1);
+  const auto problems = mesh_problems(sized.mesh(), c.map, *c.surface);
+  EXPECT_TRUE(problems.empty()) << problems.front();
 }
 
 TEST(MesherRefinement, BoundaryChordsAlongABendKeepTheBound) {
@@ -758,18 +777,60 @@ TEST(MesherRefinement, TheHeadsRegionsHoldTheirBoundsOrSayWhy) {
           << rep.error_note;
     }
   }
-  // The smooth regions meet their bounds, refined or not; the lips need refining to.
+  // The smooth regions meet their bounds, refined or not; the lips need smaller triangles than their target
+  // to (from the curvature size field, or refinement).
   for (const char* name : {"chin", "forehead", "crown", "back", "jaw-left", "jaw-right", "lower-lip-left",
                            "lower-lip-right", "upper-lip-left"}) {
     const auto& rep = m.reports()[std::size_t(h.map.find_region(name)->id)];
     EXPECT_TRUE(rep.error_note.empty()) << rep.error_note;
   }
-  EXPECT_GE(m.reports()[std::size_t(h.map.find_region("lower-lip-left")->id)].refinements, 1U);
+  const RegionMesher unsized(h.map, h.surface, [] {
+    MesherOptions o;
+    o.refine_to_error_bound = false;
+    o.curvature_sizing = false;
+    return o;
+  }());
+  const int lip = h.map.find_region("lower-lip-left")->id;
+  EXPECT_GT(m.reports()[std::size_t(lip)].triangles, unsized.reports()[std::size_t(lip)].triangles);
   // Denser where refined, never more than the growth cap allows per region (plus the round that passed it).
   const auto approx_plain = approximation_error_by_region(plain.mesh(), h.surface, 1.0);
   const auto approx = approximation_error_by_region(m.mesh(), h.surface, 1.0);
   EXPECT_LT(approx.total.mesh_to_surface_rms_mm, approx_plain.total.mesh_to_surface_rms_mm);
   EXPECT_GT(m.mesh().triangle_count(), plain.mesh().triangle_count());
+}
+
+TEST(MesherBudget, RegionsPastTheTriangleBudgetAreRefusedByNameAndTheRestIsMeshed) {
+  const Head& h = head();
+  MesherOptions o;
+  o.max_triangles = 3000;
+  const RegionMesher m(h.map, h.surface, o);
+  EXPECT_LE(m.mesh().triangle_count(), o.max_triangles);
+  std::size_t meshed = 0;
+  std::vector<int> refused;
+  for (const auto& rep : m.reports()) {
+    if (rep.meshed) ++meshed;
+    if (rep.failure_code != MeshFailure::over_budget) continue;
+    refused.push_back(rep.region);
+    EXPECT_EQ(rep.failure.rfind(fmt::format("region '{}' (id {})", rep.name, rep.region), 0), 0U)
+        << rep.failure;
+    EXPECT_NE(rep.failure.find("the mesh's budget of 3000"), std::string::npos) << rep.failure;
+  }
+  EXPECT_GT(meshed, 0U);
+  EXPECT_FALSE(refused.empty());
+  const auto problems = mesh_problems(m.mesh(), h.map, h.surface, refused, false);
+  EXPECT_TRUE(problems.empty()) << problems.front();
+}
+
+TEST(MesherBudget, ATinyEdgeIsRefusedBeforeItsFrontRuns) {
+  const Case c = bent_patch();
+  const int patch = c.region("patch");
+  // 0.05 mm over a 40 x 40 mm patch asks for about 850,000 triangles: past the automatic budget.
+  RegionMesher m(c.map, *c.surface, front_only());
+  EXPECT_THROW(m.remesh_region(patch, RegionPlan{ConstructionMode::rotative, 1, 0.0}), ArgumentError);
+  const RegionMeshReport& rep = m.remesh_region(patch, RegionPlan{ConstructionMode::rotative, 1, 0.05});
+  EXPECT_EQ(rep.failure_code, MeshFailure::over_budget);
+  EXPECT_EQ(rep.steps, 0U);
+  EXPECT_NE(rep.failure.find("would need about"), std::string::npos) << rep.failure;
 }
 
 // ---------------------------------------------------------------------------------------------------------

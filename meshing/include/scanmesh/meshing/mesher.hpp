@@ -53,6 +53,19 @@ struct MesherOptions {
   /// a segment's edges or nodes. Off both, the mesh is the advancing front's own.
   bool flip_edges = true;
   int smoothing_iterations = 2;
+  /// The first size field of each region follows the surface's curvature (docs/meshing.md, "The size
+  /// field"): where an equilateral triangle of the target edge would sag more than the region's error
+  /// bound, the size is lowered to one that does not (never below a fifth of the target), and graded.
+  /// Off by default: while the boundary is placed without it, the front cannot follow it from the
+  /// boundary's longer chords, and on the head it costs 60 % more triangles for a mesh that still needs
+  /// refinement (docs/meshing.md has the measurement).
+  bool curvature_sizing = false;
+  /// The whole mesh's triangle budget: a region whose size field asks for more triangles than the budget
+  /// has left after the regions meshed before it is refused (MeshFailure::over_budget), and refinement
+  /// stops before a round that would pass it. Bounds the time and memory a tiny edge or bound can cost.
+  /// 0 (the default) is two triangles per sample of the scan's grid -- the grid's own triangulation, past
+  /// which a mesh holds no detail the scan has -- but at least 250,000.
+  std::size_t max_triangles = 0;
   /// Refinement to each region's error bound (Region::max_error_mm, docs/meshing.md): a region whose mesh
   /// lies farther from the surface than the bound is meshed again, denser where the error is and graded
   /// around it, at most `max_refinements` times and never below `min_refined_edge_mm` (or 5 % of the
@@ -81,6 +94,8 @@ enum class MeshFailure {
   boundary_open,            ///< its boundary does not close around an area
   step_limit,               ///< the front did not close within its step budget
   internal,                 ///< the front reached a state it should never reach (a bug)
+  over_budget,              ///< its size field asks for more triangles than the mesh's budget has left
+  // New kinds go last: saved meshes (export/mesh_state.hpp) keep the kind as its number.
 };
 /// A stable name for scripts: "boundary_collapses", ..., "none".
 const char* to_string(MeshFailure failure) noexcept;
@@ -117,10 +132,6 @@ struct RegionMeshReport {
   double seconds = 0;          ///< the whole region, clean-up and refinement included
   double cleanup_seconds = 0;  ///< the clean-up alone
 };
-
-/// Most size points refinement keeps per region (each is a triangle that was over the bound), so a region
-/// that cannot meet its bound costs bounded memory.
-inline constexpr std::size_t kMaxRefinementPoints = 200'000;
 
 /// The Figure 5 rule (docs/meshing.md): whether the existing node S is taken although the triangle on the
 /// new node R would survive -- when S lies where R would be: its projection on the bisector of A-B within

@@ -1,0 +1,167 @@
+#include "size_field.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+#include <queue>
+
+namespace scanmesh::meshing {
+
+namespace {
+
+constexpr std::uint8_t kValid = 1, kVoid = 2, kCurvatureKnown = 4;
+// The radius the nominal cell size of a void sample is taken at: distances through a void only grade the
+// field across it, they are never meshed.
+constexpr double kNominalRadiusMm = 100;
+
+int wrap_column(int i, int n) {
+  i %= n;
+  return i < 0 ? i + n : i;
+}
+
+}  // namespace
+
+SampleCache::SampleCache(const Surface& surface, int n_angle, int n_height)
+    : surface_(&surface),
+      n_angle_(std::max(n_angle, 1)),
+      n_height_(std::max(n_height, 1)),
+      samples_(std::size_t(n_angle_) * std::size_t(n_height_)) {
+  const GridMetadata& m = surface.layout();
+  const double step = m.angle_step_rad != 0 ? m.angle_step_rad : 2 * std::numbers::pi / n_angle_;
+  nominal_u_mm_ = std::abs(step) * kNominalRadiusMm;
+  nominal_v_mm_ = m.height_step_mm;
+}
+
+double SampleCache::cell_mm(int i, int j) const {
+  return std::max(distance(i, j, i + 1, j), distance(i, j, i, std::min(j + 1, n_height_ - 1)));
+}
+
+SampleCache::Sample& SampleCache::at(int i, int j) const {
+  Sample& s = samples_[std::size_t(j) * std::size_t(n_angle_) + std::size_t(i)];
+  if ((s.state & (kValid | kVoid)) == 0) {
+    const auto p = surface_->position(i, j);
+    s.state |= p ? kValid : kVoid;
+    if (p) s.xyz = *p;
+  }
+  return s;
+}
+
+double SampleCache::distance(int i0, int j0, int i1, int j1) const {
+  const Sample& a = at(wrap_column(i0, n_angle_), j0);
+  const Sample& b = at(wrap_column(i1, n_angle_), j1);
+  if ((a.state & kValid) != 0 && (b.state & kValid) != 0) return (a.xyz - b.xyz).norm();
+  const double du = (i1 - i0) * nominal_u_mm_, dv = (j1 - j0) * nominal_v_mm_;
+  return std::sqrt(du * du + dv * dv);
+}
+
+double SampleCache::curvature(int i, int j) const {
+  Sample& s = at(wrap_column(i, n_angle_), j);
+  if ((s.state & kCurvatureKnown) == 0) {
+    s.state |= kCurvatureKnown;
+    s.curvature = 0;
+    if ((s.state & kValid) != 0) {
+      if (const auto p = surface_->evaluate(i, j)) {
+        const double k = std::max(std::abs(p->k1), std::abs(p->k2));
+        if (std::isfinite(k)) s.curvature = float(k);
+      }
+    }
+  }
+  return s.curvature;
+}
+
+SizeField::SizeField(const SampleCache& cache, double target, double gradation)
+    : cache_(&cache),
+      target_(target),
+      gradation_(std::max(gradation, 0.05)),
+      smallest_(target),
+      n_angle_(cache.n_angle()),
+      n_height_(cache.n_height()) {}
+
+double SizeField::at(const Vec2& uv) const {
+  if (h_.empty()) return target_;
+  const double v = std::clamp(uv.y(), 0.0, double(n_height_ - 1));
+  const double fu = std::floor(uv.x()), fv = std::min(std::floor(v), double(std::max(n_height_ - 2, 0)));
+  const double s = uv.x() - fu, t = v - fv;
+  const int i0 = wrap_column(int(std::fmod(fu, double(n_angle_))), n_angle_);
+  const int i1 = wrap_column(i0 + 1, n_angle_);
+  const int j0 = int(fv), j1 = std::min(j0 + 1, n_height_ - 1);
+  auto h = [&](int i, int j) { return double(h_[std::size_t(j) * std::size_t(n_angle_) + std::size_t(i)]); };
+  return (1 - t) * ((1 - s) * h(i0, j0) + s * h(i1, j0)) + t * ((1 - s) * h(i0, j1) + s * h(i1, j1));
+}
+
+void SizeField::lower_sample(int i, int j, double h) {
+  if (!(h < target_)) return;
+  if (h_.empty()) h_.assign(std::size_t(n_angle_) * std::size_t(n_height_), float(target_));
+  const std::size_t k = std::size_t(j) * std::size_t(n_angle_) + std::size_t(i);
+  if (!(float(h) < h_[k])) return;
+  if (h_[k] >= float(target_)) ++lowered_;
+  h_[k] = float(h);
+  smallest_ = std::min(smallest_, double(float(h)));
+  pending_.push_back(std::uint32_t(k));
+}
+
+void SizeField::lower(const Vec2& uv, double h) {
+  const double v = std::clamp(uv.y(), 0.0, double(n_height_ - 1));
+  const int i0 = wrap_column(int(std::floor(std::fmod(uv.x(), double(n_angle_)))), n_angle_);
+  const int j0 = std::min(int(std::floor(v)), std::max(n_height_ - 2, 0));
+  for (int dj = 0; dj <= 1 && j0 + dj < n_height_; ++dj) {
+    for (int di = 0; di <= 1; ++di) lower_sample(wrap_column(i0 + di, n_angle_), j0 + dj, h);
+  }
+}
+
+void SizeField::lower_to_curvature(double u0, double u_span, double v0, double v1, double bound,
+                                   double floor) {
+  if (!(bound > 0)) return;
+  const int j0 = std::clamp(int(std::floor(v0)), 0, n_height_ - 1);
+  const int j1 = std::clamp(int(std::ceil(v1)), 0, n_height_ - 1);
+  const int first = int(std::floor(u0));
+  const int count = u_span >= n_angle_ ? n_angle_ : std::clamp(int(std::ceil(u_span)) + 1, 0, n_angle_);
+  // The sag of an equilateral triangle of side h on a sphere of curvature k is about k h^2 / 6.
+  const double kmin = 6 * bound / (target_ * target_);
+  for (int j = j0; j <= j1; ++j) {
+    for (int c = 0; c < count; ++c) {
+      const int i = wrap_column(first + c, n_angle_);
+      const double k = cache_->curvature(i, j);
+      // A curve tighter than the samples resolve is a step in the scan (an occluded flank): smaller
+      // triangles over it do not follow it, so it is left to refinement's own judgement.
+      if (!(k > kmin) || k * cache_->cell_mm(i, j) > 1) continue;
+      lower_sample(i, j, std::max(floor, std::sqrt(6 * bound / k)));
+    }
+  }
+}
+
+void SizeField::settle() {
+  if (pending_.empty()) return;
+  // Dijkstra in the (min, +) sense from every lowered sample over the 8-neighbourhood: each sample ends at
+  // the least h_i + gradation * distance over the lowered samples, and only samples that change are
+  // visited.
+  using Item = std::pair<float, std::uint32_t>;
+  std::priority_queue<Item, std::vector<Item>, std::greater<>> queue;
+  for (const std::uint32_t k : pending_) queue.emplace(h_[k], k);
+  pending_.clear();
+  const float top = float(target_);
+  while (!queue.empty()) {
+    const auto [h, k] = queue.top();
+    queue.pop();
+    if (h > h_[k]) continue;
+    const int i = int(k % std::uint32_t(n_angle_)), j = int(k / std::uint32_t(n_angle_));
+    for (int dj = -1; dj <= 1; ++dj) {
+      const int nj = j + dj;
+      if (nj < 0 || nj >= n_height_) continue;
+      for (int di = -1; di <= 1; ++di) {
+        if (di == 0 && dj == 0) continue;
+        const int ni = wrap_column(i + di, n_angle_);
+        const std::size_t nk = std::size_t(nj) * std::size_t(n_angle_) + std::size_t(ni);
+        if (h_[nk] <= h) continue;
+        const float nh = std::min(top, float(h + gradation_ * cache_->distance(i, j, i + di, nj)));
+        if (nh < h_[nk]) {
+          if (h_[nk] >= top) ++lowered_;
+          h_[nk] = nh;
+          queue.emplace(nh, std::uint32_t(nk));
+        }
+      }
+    }
+  }
+}
+
+}  // namespace scanmesh::meshing

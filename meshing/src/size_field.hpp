@@ -1,0 +1,76 @@
+#pragma once
+// The edge length the front wants at each point of a region (docs/meshing.md, "The size field"), kept on
+// the scan's own sample grid: one value per sample, interpolated between them, graded so that it grows by
+// at most `gradation` mm per mm of surface between neighbouring samples.
+//
+// Written here rather than taken from a library: CGAL's and gmsh's size fields live on their own meshes
+// (a background triangulation, an octree), while this one lives on the grid the surface is already sampled
+// on, so a lookup is four array reads and grading is a shortest-path sweep over the samples that change.
+#include <cstddef>
+#include <cstdint>
+#include <vector>
+
+#include "scanmesh/grid/surface.hpp"
+
+namespace scanmesh::meshing {
+
+/// What every region's size field reads from the scan, cached as it is asked for: the surface point of each
+/// sample and its largest principal curvature. Shared by all regions of one mesher; not thread-safe.
+class SampleCache {
+ public:
+  SampleCache(const Surface& surface, int n_angle, int n_height);
+  int n_angle() const noexcept { return n_angle_; }
+  int n_height() const noexcept { return n_height_; }
+  /// The 3D distance between two neighbouring samples (mm); the nominal cell size where either is void.
+  double distance(int i0, int j0, int i1, int j1) const;
+  /// The longer of the two grid edges from a sample to its next column and row (mm).
+  double cell_mm(int i, int j) const;
+  /// max(|k1|, |k2|) at a sample (1/mm); 0 in void.
+  double curvature(int i, int j) const;
+
+ private:
+  struct Sample {
+    Vec3 xyz;
+    float curvature = 0;
+    std::uint8_t state = 0;  // 0 unknown, 1 valid, 2 void; 4 curvature known (a bit)
+  };
+  Sample& at(int i, int j) const;
+  const Surface* surface_;
+  int n_angle_, n_height_;
+  double nominal_u_mm_, nominal_v_mm_;
+  mutable std::vector<Sample> samples_;
+};
+
+/// The size field of one region. `lower` asks for a smaller size at a point; `settle` grades the field out
+/// from every point lowered since the last settle. `at` reads the settled field.
+class SizeField {
+ public:
+  SizeField(const SampleCache& cache, double target, double gradation);
+
+  /// The settled size at (u, v) in index space (u wrapped, v clamped to the rows).
+  double at(const Vec2& uv) const;
+  /// Lowers the size at the four samples around (u, v) to h (never raises it).
+  void lower(const Vec2& uv, double h);
+  /// Lowers the size at every sample of rows [v0, v1] and of the columns from u0 over `u_span` (wrapped;
+  /// the whole circle when u_span >= n_angle) to what keeps an equilateral triangle on the surface within
+  /// `bound` mm of it: sqrt(6 bound / k), k the sample's largest curvature; never below `floor`.
+  void lower_to_curvature(double u0, double u_span, double v0, double v1, double bound, double floor);
+  /// Grades the field from every sample lowered since the last call: h_j <= h_i + gradation * |ij|.
+  void settle();
+
+  double target() const noexcept { return target_; }
+  double smallest() const noexcept { return smallest_; }
+  /// Samples lowered below the target so far (what refinement bounds its memory by).
+  std::size_t lowered() const noexcept { return lowered_; }
+
+ private:
+  void lower_sample(int i, int j, double h);
+  const SampleCache* cache_;
+  double target_, gradation_, smallest_;
+  int n_angle_, n_height_;
+  std::vector<float> h_;  // empty while nothing is lowered: the target everywhere
+  std::vector<std::uint32_t> pending_;
+  std::size_t lowered_ = 0;
+};
+
+}  // namespace scanmesh::meshing
