@@ -1,7 +1,8 @@
-// Issue 5 item 4: the region mesher side by side with gmsh and CGAL on the same region boundaries, in one
-// run, measured in 3D with the project's own quality measures (DESIGN.md 4.3). Prints one table and the
-// issue's targets as PASS / MISS lines; asserts nothing. Method: docs/meshing.md, "Comparison with gmsh
-// and CGAL".
+// The region mesher side by side with gmsh and CGAL on the same region boundaries, in one run, measured in
+// 3D with the project's own quality measures (DESIGN.md 4.3): the product's default path (refined to each
+// region's error bound) and its front alone beside every peer. Prints one table, the ratios per case, and
+// the targets as PASS / MISS lines on the median over cases; asserts nothing. Method: docs/meshing.md,
+// "Comparison with gmsh and CGAL".
 //
 // Usage: bench_compare [--repeats N] [--case SUBSTRING]...   (best of N runs per method, default 3)
 #include <fmt/format.h>
@@ -124,17 +125,15 @@ struct OurRun {
   double total_seconds = 0;
 };
 
-// Best of `repeats` meshings of the whole map with default options (clean-up on, no refinement to the
-// error bound) in one mode. Each
-// region's time is its RegionMeshReport::seconds (front and clean-up, from the shared boundary on), the
-// minimum over the repeats.
-OurRun run_ours(const Fixture& f, meshing::ConstructionMode mode, int repeats) {
+// Best of `repeats` meshings of the whole map in one mode: with `refine` the product's default path (what
+// `scanmesh mesh` runs: clean-up and refinement to each region's error bound), without it the front and
+// clean-up alone, meshing to a size like the peers. Each region's time is its RegionMeshReport::seconds
+// (front, clean-up and refinement, from the shared boundary on), the minimum over the repeats.
+OurRun run_ours(const Fixture& f, meshing::ConstructionMode mode, bool refine, int repeats) {
   OurRun run;
   meshing::MesherOptions o;
   o.mode = mode;
-  // The peers mesh to a size, not to an error bound, so ours does too here: refinement to max_error_mm
-  // would remesh regions the others never revisit. The boundary (with its sag cap) is the same for all.
-  o.refine_to_error_bound = false;
+  o.refine_to_error_bound = refine;
   run.region_seconds.assign(f.map.regions.size(), 1e300);
   run.total_seconds = 1e300;
   for (int k = 0; k < repeats; ++k) {
@@ -308,6 +307,7 @@ void print_row(const Row& r) {
       rms(r.err), r.note);
 }
 
+const char* kOursDefault = "ours default (refined)";
 const char* kOurs = "ours rotative";
 const char* kOurs2d = "ours 2d";
 const char* kGmshFD = "gmsh Frontal-Delaunay";
@@ -353,13 +353,17 @@ int main(int argc, char** argv) {
 
   std::vector<Row> rows;
   std::vector<std::string> cases;
+  double head_default_seconds = 0;
   for (const auto& f : fixtures) {
-    const OurRun rot = run_ours(*f, meshing::ConstructionMode::rotative, repeats);
-    const OurRun flat = run_ours(*f, meshing::ConstructionMode::planar, repeats);
+    const OurRun full = run_ours(*f, meshing::ConstructionMode::rotative, true, repeats);
+    const OurRun rot = run_ours(*f, meshing::ConstructionMode::rotative, false, repeats);
+    const OurRun flat = run_ours(*f, meshing::ConstructionMode::planar, false, repeats);
     fmt::print(
-        "{}: whole map meshed in {:.1f} ms rotative, {:.1f} ms 2d (boundary initialization and assembly "
+        "{}: whole map meshed in {:.1f} ms by the default path (rotative, refined to the error bounds), "
+        "{:.1f} ms by the rotative front alone, {:.1f} ms in 2d (boundary initialization and assembly "
         "included; the table's times are per region, without them)\n",
-        f->name, rot.total_seconds * 1e3, flat.total_seconds * 1e3);
+        f->name, full.total_seconds * 1e3, rot.total_seconds * 1e3, flat.total_seconds * 1e3);
+    if (f->name == "head") head_default_seconds = full.total_seconds;
     for (const meshing::Region& reg : f->map.regions) {
       if (!reg.meshed()) continue;
       const std::string c = fmt::format("{}/{}", f->name, reg.name);
@@ -373,6 +377,8 @@ int main(int argc, char** argv) {
         continue;
       }
       cases.push_back(c);
+      rows.push_back(
+          measure(c, kOursDefault, full.mesh, *f->surface, id, h, full.region_seconds[std::size_t(id)], ""));
       rows.push_back(
           measure(c, kOurs, rot.mesh, *f->surface, id, h, rot.region_seconds[std::size_t(id)], ""));
       rows.push_back(
@@ -398,23 +404,28 @@ int main(int argc, char** argv) {
              "time ms", "tris", "verts", "γ mean", "γ>0.9", "minang", "conform", "Hd max", "RMS mm", "notes");
   for (const Row& r : rows) print_row(r);
 
-  // --- ratios and the issue's targets ---
-  fmt::print("\nRatios (ours = rotative, default options without refinement to the error bound)\n");
-  fmt::print("{:<21} {:>10} {:>10} {:>10} {:>10} {:>10} {:>10}\n", "case", "γ/FD", "γ>.9/FD", "speed×FD",
-             "speed×M2", "Hd/decim", "γ>.9/dec");
+  // --- ratios and the issues' targets ---
+  fmt::print(
+      "\nRatios per case (ours = the rotative front without refinement, as the peers mesh to a size; "
+      "default = the product's default path, refined to the error bound)\n");
+  fmt::print("{:<21} {:>8} {:>8} {:>9} {:>10} {:>9} {:>9} {:>9}\n", "case", "γ/FD", "γ>.9/FD", "speed×FD",
+             "default×FD", "speed×M2", "Hd/decim", "γ>.9/dec");
   int quality_pass = 0, quality_n = 0, decim_pass = 0, decim_n = 0;
-  double t_ours = 0, t_fd = 0, t_ours_m2 = 0, t_m2 = 0;
+  std::vector<double> speed_fd, speed_default_fd, speed_m2;
   std::vector<std::string> misses;
   for (const std::string& c : cases) {
     const Row* o = find(rows, c, kOurs);
+    const Row* full = find(rows, c, kOursDefault);
     const Row* fd = find(rows, c, kGmshFD);
     const Row* m2 = find(rows, c, kMesh2);
     const Row* dec = find(rows, c, kDecim);
     auto ratio = [](double a, double b) { return b > 0 ? fmt::format("{:.2f}", a / b) : std::string("inf"); };
-    fmt::print("{:<21} {:>10} {:>10} {:>10} {:>10} {:>10} {:>10}\n", c,
+    fmt::print("{:<21} {:>8} {:>8} {:>9} {:>10} {:>9} {:>9} {:>9}\n", c,
                fd ? ratio(o->q.gamma_mean, fd->q.gamma_mean) : "-",
                fd ? ratio(o->q.share_gamma_above_0_9, fd->q.share_gamma_above_0_9) : "-",
-               fd ? ratio(fd->seconds, o->seconds) : "-", m2 ? ratio(m2->seconds, o->seconds) : "-",
+               fd ? ratio(fd->seconds, o->seconds) : "-",
+               fd && full ? ratio(fd->seconds, full->seconds) : "-",
+               m2 ? ratio(m2->seconds, o->seconds) : "-",
                dec ? ratio(o->err.hausdorff_mm, dec->err.hausdorff_mm) : "-",
                dec ? ratio(o->q.share_gamma_above_0_9, dec->q.share_gamma_above_0_9) : "-");
     if (fd) {
@@ -427,13 +438,10 @@ int main(int argc, char** argv) {
                         o->q.gamma_mean, fd->q.gamma_mean, 100 * o->q.share_gamma_above_0_9,
                         100 * fd->q.share_gamma_above_0_9));
       }
-      t_ours += o->seconds;
-      t_fd += fd->seconds;
+      if (o->seconds > 0) speed_fd.push_back(fd->seconds / o->seconds);
+      if (full && full->seconds > 0) speed_default_fd.push_back(fd->seconds / full->seconds);
     }
-    if (m2) {
-      t_ours_m2 += o->seconds;
-      t_m2 += m2->seconds;
-    }
+    if (m2 && o->seconds > 0) speed_m2.push_back(m2->seconds / o->seconds);
     if (dec) {
       ++decim_n;
       const bool hd = o->err.hausdorff_mm <= 1.5 * dec->err.hausdorff_mm;
@@ -450,14 +458,29 @@ int main(int argc, char** argv) {
       }
     }
   }
+  // The median over cases: a sum would be the head's nose and ears, whatever the other cases do.
+  auto median = [](std::vector<double> v) {
+    if (v.empty()) return 0.0;
+    std::sort(v.begin(), v.end());
+    const std::size_t n = v.size();
+    return n % 2 == 1 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+  };
   auto verdict = [](bool ok) { return ok ? "PASS" : "MISS"; };
-  fmt::print("\nIssue 5 targets (printed, never asserted)\n");
+  fmt::print("\nTargets (printed, never asserted)\n");
   fmt::print("{}  quality (γ mean and share γ>0.9) >= gmsh Frontal-Delaunay on every case: {} of {} cases\n",
              verdict(quality_n > 0 && quality_pass == quality_n), quality_pass, quality_n);
-  fmt::print("{}  speed >= 10x gmsh Frontal-Delaunay: {:.1f}x over all cases ({:.1f} ms vs {:.1f} ms)\n",
-             verdict(t_ours > 0 && t_fd >= 10 * t_ours), t_fd / t_ours, t_ours * 1e3, t_fd * 1e3);
-  fmt::print("{}  speed >= CGAL Mesh_2: {:.2f}x over all cases ({:.1f} ms vs {:.1f} ms)\n",
-             verdict(t_ours_m2 > 0 && t_m2 >= t_ours_m2), t_m2 / t_ours_m2, t_ours_m2 * 1e3, t_m2 * 1e3);
+  fmt::print("{}  front speed >= 10x gmsh Frontal-Delaunay: median {:.1f}x over {} cases\n",
+             verdict(median(speed_fd) >= 10), median(speed_fd), speed_fd.size());
+  fmt::print(
+      "{}  default path speed >= 5x gmsh Frontal-Delaunay: median {:.1f}x over {} cases (gmsh here meshes "
+      "index space at the region's size; gmsh on the scan surface itself is not built yet)\n",
+      verdict(median(speed_default_fd) >= 5), median(speed_default_fd), speed_default_fd.size());
+  fmt::print("{}  front speed >= CGAL Mesh_2: median {:.2f}x over {} cases\n", verdict(median(speed_m2) >= 1),
+             median(speed_m2), speed_m2.size());
+  if (head_default_seconds > 0) {
+    fmt::print("{}  the head's default mesh, refinement included, under 300 ms: {:.0f} ms\n",
+               verdict(head_default_seconds < 0.3), head_default_seconds * 1e3);
+  }
   fmt::print(
       "{}  at equal vertex count: Hausdorff <= 1.5x and share γ>0.9 >= 3x the decimation peer's: {} of {} "
       "cases\n",
