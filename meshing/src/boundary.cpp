@@ -19,8 +19,10 @@
 namespace scanmesh::meshing {
 namespace {
 
-bool meshed(const RegionMap& map, int region) {
-  return region >= 0 && map.regions[std::size_t(region)].meshed();
+bool meshed(const RegionMap& map, int region, const BoundaryOptions& opt) {
+  return region >= 0 && map.regions[std::size_t(region)].meshed() &&
+         std::find(opt.unplaced_regions.begin(), opt.unplaced_regions.end(), region) ==
+             opt.unplaced_regions.end();
 }
 
 // Dense samples of the segment with their 3D positions and cumulative 3D arc length.
@@ -75,20 +77,20 @@ ArcTable arc_table(const Segment& seg, const std::string& what, const Surface& s
 // regions beside the segment (module comment in initialize_boundary), graded; infinity where the bound
 // asks for nothing. Curvature comes from the circle through the points half a target edge behind and ahead
 // along the arc, so grid-scale noise does not count as bending.
-std::vector<double> sag_cap(const RegionMap& map, const Segment& seg, const ArcTable& t, double target,
-                            const BoundaryOptions& opt) {
+std::vector<double> sag_cap(const RegionMap& map, const Surface& surface, const Segment& seg,
+                            const ArcTable& t, double target, const BoundaryOptions& opt) {
   constexpr double kNone = std::numeric_limits<double>::infinity();
   std::vector<double> cap(t.s.size(), kNone);
   double bound = kNone;
   for (int r : {seg.left_region, seg.right_region}) {
-    if (meshed(map, r) && map.regions[std::size_t(r)].max_error_mm > 0)
+    if (meshed(map, r, opt) && map.regions[std::size_t(r)].max_error_mm > 0)
       bound = std::min(bound, map.regions[std::size_t(r)].max_error_mm);
   }
   if (!std::isfinite(bound) || t.s.size() < 3) return cap;
   const double reach = 0.5 * target;
   const double floor_mm = std::max(opt.min_sag_edge_mm, 0.1 * target);
   std::size_t lo = 0, hi = 0;
-  for (std::size_t i = 0; i < t.s.size(); ++i) {
+  for (std::size_t i = 0; i < t.s.size() && opt.follow_error_bound; ++i) {
     while (lo + 1 < i && t.s[lo + 1] <= t.s[i] - reach) ++lo;
     while (hi + 1 < t.s.size() && t.s[hi] < t.s[i] + reach) ++hi;
     if (lo >= i || hi <= i) continue;
@@ -97,6 +99,22 @@ std::vector<double> sag_cap(const RegionMap& map, const Segment& seg, const ArcT
     if (!(denom > 0)) continue;
     const double kappa = 2.0 * a.cross(b).norm() / denom;
     if (kappa > 0) cap[i] = std::max(floor_mm, std::sqrt(8.0 * bound / kappa));
+  }
+  if (opt.follow_surface_curvature) {
+    // The size field's own rule (meshing/src/size_field.hpp), so the boundary's chords and the triangles
+    // inside agree.
+    const GridMetadata& m = surface.layout();
+    const double dtheta =
+        std::abs(m.angle_step_rad != 0 ? m.angle_step_rad : 2 * std::numbers::pi / map.n_angle);
+    const double surface_floor = std::max(opt.min_sag_edge_mm, 0.2 * target);
+    for (std::size_t i = 0; i < t.s.size(); ++i) {
+      const auto p = surface.evaluate(t.uv[i].x(), t.uv[i].y());
+      if (!p) continue;
+      const double k = std::max(std::abs(p->k1), std::abs(p->k2));
+      const double cell = std::max(std::hypot(t.xyz[i].x(), t.xyz[i].y()) * dtheta, m.height_step_mm);
+      if (!(k > 0) || !std::isfinite(k) || k * cell > 1) continue;
+      cap[i] = std::min(cap[i], std::max(surface_floor, std::sqrt(6.0 * bound / k)));
+    }
   }
   for (std::size_t i = 1; i < cap.size(); ++i)
     cap[i] = std::min(cap[i], cap[i - 1] + opt.gradation * (t.s[i] - t.s[i - 1]));
@@ -141,7 +159,7 @@ BoundaryNodes initialize_boundary(const RegionMap& map, const Surface& surface, 
     const Segment& seg = map.segments[s];
     double h = kNone;
     for (int r : {seg.left_region, seg.right_region}) {
-      if (meshed(map, r)) h = std::min(h, map.regions[std::size_t(r)].target_edge_mm);
+      if (meshed(map, r, opt)) h = std::min(h, map.regions[std::size_t(r)].target_edge_mm);
     }
     out.segments[s].target_mm = h;
   }
@@ -287,8 +305,9 @@ BoundaryNodes initialize_boundary(const RegionMap& map, const Surface& surface, 
         arc_table(seg, fmt::format("segment {}", s), surface, step[s], surface.v_max());
     nodes.length_mm = t.s.back();
     min_piece_mm[s] = nodes.length_mm / double(std::max<std::size_t>(1, t.s.size() - 1));
-    std::vector<double>& cap = caps[s] = opt.follow_error_bound ? sag_cap(map, seg, t, nodes.target_mm, opt)
-                                                                : std::vector<double>(t.s.size(), kNone);
+    std::vector<double>& cap = caps[s] = opt.follow_error_bound || opt.follow_surface_curvature
+                                             ? sag_cap(map, surface, seg, t, nodes.target_mm, opt)
+                                             : std::vector<double>(t.s.size(), kNone);
     if (limits[s].empty()) return;
     for (const Limit& l : limits[s]) {
       for (std::size_t i = 0; i < t.s.size(); ++i) {

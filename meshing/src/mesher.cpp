@@ -259,6 +259,9 @@ struct RegionMesher::State {
   std::vector<std::array<int, 2>> node_home;
   Progress* progress = nullptr;          // borrowed for the call under way
   std::unique_ptr<SampleCache> samples;  // what every region's size field reads from the scan
+  // Per region: the triangles its area asks for at its target edge where that was past the budget before
+  // the boundary was placed (it has no boundary and is refused); 0 for the others.
+  std::vector<double> unplaced;
 
   void build_boundary_nodes();
   void mesh_all_regions();
@@ -270,6 +273,8 @@ struct RegionMesher::State {
   SizeField initial_size(int region);
   void refine_to_bound(int region, SizeField& size);
   std::size_t budget_left(int region) const;
+  std::string over_budget_reason(int region, double smallest, std::size_t left, bool estimate,
+                                 double count) const;
   std::size_t triangle_budget() const {
     return options.max_triangles > 0
                ? options.max_triangles
@@ -542,6 +547,30 @@ SizeField RegionMesher::State::initial_size(int region) {
   return size;
 }
 
+// Why a region is refused for the triangle budget, with the advice that helps: a larger target edge, and
+// a larger error bound where the bound (refinement, or the rotative construction's tolerance) may have made
+// the triangles smaller than the target.
+std::string RegionMesher::State::over_budget_reason(int region, double smallest, std::size_t left,
+                                                    bool estimate, double count) const {
+  const Region& reg = map->regions[std::size_t(region)];
+  const double target = plans[std::size_t(region)].target_edge_mm;
+  const std::size_t budget = triangle_budget();
+  const std::string share =
+      left == budget ? fmt::format("the mesh's triangle budget of {}", budget)
+                     : fmt::format("the {} triangles left of the mesh's budget of {}", left, budget);
+  const std::string said = estimate ? fmt::format("would need about {:.0f} triangles", count)
+                                    : fmt::format("reached {} triangles before its front closed", left);
+  const std::string against = estimate ? "more than " + share : "all of " + share;
+  const bool sized_down = smallest < 0.99 * target;
+  const bool tight_bound = reg.max_error_mm > 0 && reg.max_error_mm < 0.01 * target;
+  return fmt::format(
+      "region '{}' (id {}) {} at its target edge of {:g} mm{} and error bound of {:g} mm, {}; give it a "
+      "larger target edge{}",
+      reg.name, region, said, target,
+      sized_down ? fmt::format(" (sizes down to {:.2f} mm)", smallest) : std::string(), reg.max_error_mm,
+      against, sized_down || tight_bound ? " or error bound" : "");
+}
+
 // Triangles the whole mesh may still spend on `region`: the budget less every other meshed region's.
 std::size_t RegionMesher::State::budget_left(int region) const {
   std::size_t used = 0;
@@ -587,6 +616,12 @@ void RegionMesher::State::front_mesh(int region, const SizeField& size, std::uin
     finish(MeshFailure::none, {});
     parts[std::size_t(region)].report.meshed = false;
     return;
+  }
+  if (std::size_t(region) < unplaced.size() && unplaced[std::size_t(region)] > 0) {
+    return finish(MeshFailure::over_budget,
+                  over_budget_reason(region, plan.target_edge_mm, budget_left(region), true,
+                                     unplaced[std::size_t(region)]) +
+                      " (refused before its boundary was placed)");
   }
 
   // The initial front: every boundary cycle with the region on its left, and every internal segment in both
@@ -755,10 +790,7 @@ void RegionMesher::State::front_mesh(int region, const SizeField& size, std::uin
     }
     if (wanted > double(budget)) {
       return finish(MeshFailure::over_budget,
-                    fmt::format("region '{}' (id {}) would need about {:.0f} triangles at its sizes (down to "
-                                "{:.2f} mm), more than the {} the mesh's budget of {} has left; give it a "
-                                "larger target edge or error bound",
-                                reg.name, region, wanted, size.smallest(), budget, triangle_budget()));
+                    over_budget_reason(region, size.smallest(), budget, true, wanted));
     }
   }
 
@@ -885,12 +917,8 @@ void RegionMesher::State::front_mesh(int region, const SizeField& size, std::uin
     }
     if (part.triangles.size() >= budget) {
       // The estimate before the front is an integral; the front's own count is what the budget bounds.
-      return finish(
-          MeshFailure::over_budget,
-          fmt::format("region '{}' (id {}) needs more than {} triangles at its sizes (down to {:.2f} "
-                      "mm), all the mesh's budget of {} has left; give it a larger target edge or "
-                      "error bound",
-                      reg.name, region, budget, size.smallest(), triangle_budget()));
+      return finish(MeshFailure::over_budget,
+                    over_budget_reason(region, size.smallest(), budget, false, double(budget)));
     }
     const int e = front.draw(rng);
     const auto [a, b] = front.edge(e);
@@ -1115,7 +1143,7 @@ void RegionMesher::State::refine_to_bound(int region, SizeField& size) {
       }
       RegionPart& kept = parts[std::size_t(region)];
       kept.report.error_note = fmt::format(
-          "region '{}' (id {}): error {:.2f} mm still above its bound {:.2f} mm after {} refinement{} ({}; "
+          "region '{}' (id {}): error {:.2f} mm still above its bound {:g} mm after {} refinement{} ({}; "
           "worst triangle at ({:.1f}, {:.1f}){})",
           reg.name, region, kept.report.error_mm, bound, rounds, rounds == 1 ? "" : "s", why, at.x(), at.y(),
           on_boundary >= 2 ? ", on the region's boundary, whose nodes the neighbouring regions share" : "");
@@ -1187,7 +1215,7 @@ void RegionMesher::State::refine_to_bound(int region, SizeField& size) {
       parts[std::size_t(region)] = std::move(previous);
       parts[std::size_t(region)].report.refinements = rounds - 1;
       parts[std::size_t(region)].report.error_note = fmt::format(
-          "region '{}' (id {}): error {:.2f} mm above its bound {:.2f} mm; refining further "
+          "region '{}' (id {}): error {:.2f} mm above its bound {:g} mm; refining further "
           "failed ({}), so the mesh before that round is kept",
           reg.name, region, worst, bound, why);
       return;
@@ -1291,8 +1319,6 @@ RegionMesher::RegionMesher(const RegionMap& map, const Surface& surface, const M
         fmt::format("Figure 5 thresholds must satisfy 0 < L1 <= 1 and L2 > 0 (got L1 = {}, L2 = {})",
                     options.l1, options.l2));
   }
-  st.boundary = initialize_boundary(map, surface, options.boundary, progress);
-  st.build_boundary_nodes();
   st.plans.resize(map.regions.size());
   for (std::size_t r = 0; r < map.regions.size(); ++r) {
     const Region& reg = map.regions[r];
@@ -1307,6 +1333,27 @@ RegionMesher::RegionMesher(const RegionMap& map, const Surface& surface, const M
                                       map.regions[std::size_t(r)].name, plan.target_edge_mm));
     st.plans[std::size_t(r)] = plan;
   }
+  BoundaryOptions boundary = options.boundary;
+  boundary.follow_surface_curvature = boundary.follow_surface_curvature || options.curvature_sizing;
+  {
+    // Regions past the budget at their target edge alone (area / (sqrt(3)/4 t^2)) are refused before any
+    // boundary is placed, so a tiny edge costs neither a boundary nor a front.
+    std::size_t left = st.triangle_budget();
+    st.unplaced.assign(map.regions.size(), 0.0);
+    for (const Region& reg : map.regions) {
+      if (!reg.meshed()) continue;
+      const double t = st.plans[std::size_t(reg.id)].target_edge_mm;
+      const double wanted = reg.area_mm2 / (std::sqrt(3.0) / 4 * t * t);
+      if (wanted > double(left)) {
+        st.unplaced[std::size_t(reg.id)] = wanted;
+        boundary.unplaced_regions.push_back(reg.id);
+      } else {
+        left -= std::size_t(wanted);
+      }
+    }
+  }
+  st.boundary = initialize_boundary(map, surface, boundary, progress);
+  st.build_boundary_nodes();
   st.progress = progress;
   st.mesh_all_regions();
   st.progress = nullptr;
@@ -1342,6 +1389,12 @@ const RegionMeshReport& RegionMesher::remesh_region(int region, const RegionPlan
     throw ArgumentError(
         fmt::format("region '{}': edge length must be positive (got {})", reg.name, plan.target_edge_mm));
   }
+  if (std::size_t(region) < st.unplaced.size() && st.unplaced[std::size_t(region)] > 0) {
+    throw ArgumentError(fmt::format(
+        "region '{}' was refused for the triangle budget before its boundary was placed, so it cannot be "
+        "remeshed alone; mesh the line set again with a larger target edge for it",
+        reg.name));
+  }
   // Kept until the region is meshed, so a cancelled remesh leaves the mesher as it was.
   const RegionPlan old_plan = st.plans[std::size_t(region)];
   RegionPart old_part = st.parts[std::size_t(region)];
@@ -1357,6 +1410,13 @@ const RegionMeshReport& RegionMesher::remesh_region(int region, const RegionPlan
     throw;
   }
   st.progress = nullptr;
+  if (!st.parts[std::size_t(region)].report.meshed && old_part.report.meshed) {
+    // Nothing is lost to a plan that cannot be meshed: the region keeps the mesh it had.
+    const std::string why = st.parts[std::size_t(region)].report.failure;
+    st.plans[std::size_t(region)] = old_plan;
+    st.parts[std::size_t(region)] = std::move(old_part);
+    throw ArgumentError(fmt::format("{}; the region keeps the mesh it had", why));
+  }
   st.assemble();
   if (progress != nullptr) progress->advance(1.0, fmt::format("region '{}'", reg.name));
   return st.reports[std::size_t(region)];

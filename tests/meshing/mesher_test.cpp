@@ -705,6 +705,23 @@ TEST(MesherRefinement, TheCurvatureSizeFieldMakesTheFirstMeshFollowTheBend) {
   EXPECT_EQ(euler_characteristic(sized.mesh(), patch), 1);
   const auto problems = mesh_problems(sized.mesh(), c.map, *c.surface);
   EXPECT_TRUE(problems.empty()) << problems.front();
+  // The boundary follows the same rule: no chord is longer than the bend allows an equilateral triangle,
+  // sqrt(6 E R) = 5.5 mm (to the arc table's rounding).
+  double longest = 0;
+  for (const auto& chain : sized.mesh().segment_nodes) {
+    for (std::size_t i = 0; i + 1 < chain.size(); ++i) {
+      longest = std::max(
+          longest,
+          (sized.mesh().xyz[std::size_t(chain[i + 1])] - sized.mesh().xyz[std::size_t(chain[i])]).norm());
+    }
+  }
+  EXPECT_LE(longest, 1.05 * std::sqrt(6 * kTightBound * kBendRadius));
+  // Refined from there, it meets the bound.
+  o.refine_to_error_bound = true;
+  const RegionMesher refined(c.map, *c.surface, o);
+  const RegionMeshReport& rep = refined.reports()[std::size_t(patch)];
+  EXPECT_TRUE(rep.error_note.empty()) << rep.error_note;
+  EXPECT_LE(approximation_error(refined.mesh(), *c.surface, patch, 0.25).hausdorff_mm, 1.2 * kTightBound);
 }
 
 TEST(MesherRefinement, BoundaryChordsAlongABendKeepTheBound) {
@@ -750,7 +767,7 @@ TEST(MesherRefinement, ABoundThatCannotBeMetIsReportedNamingTheRegion) {
   EXPECT_EQ(rep.refinements, 0U);
   EXPECT_GT(rep.error_mm, kTightBound);
   EXPECT_EQ(rep.error_note.rfind(fmt::format("region 'patch' (id {}): error {:.2f} mm still above its "
-                                             "bound 0.10 mm after 0 refinements (no refinement rounds left",
+                                             "bound 0.1 mm after 0 refinements (no refinement rounds left",
                                              patch, rep.error_mm),
                                  0),
             0U)
@@ -821,16 +838,45 @@ TEST(MesherBudget, RegionsPastTheTriangleBudgetAreRefusedByNameAndTheRestIsMeshe
   EXPECT_TRUE(problems.empty()) << problems.front();
 }
 
-TEST(MesherBudget, ATinyEdgeIsRefusedBeforeItsFrontRuns) {
+TEST(MesherBudget, ATinyEdgeIsRefusedBeforeItsFrontRunsAndARemeshKeepsTheMeshItHad) {
   const Case c = bent_patch();
   const int patch = c.region("patch");
-  // 0.05 mm over a 40 x 40 mm patch asks for about 850,000 triangles: past the automatic budget.
   RegionMesher m(c.map, *c.surface, front_only());
-  EXPECT_THROW(m.remesh_region(patch, RegionPlan{ConstructionMode::rotative, 1, 0.0}), ArgumentError);
-  const RegionMeshReport& rep = m.remesh_region(patch, RegionPlan{ConstructionMode::rotative, 1, 0.05});
-  EXPECT_EQ(rep.failure_code, MeshFailure::over_budget);
-  EXPECT_EQ(rep.steps, 0U);
-  EXPECT_NE(rep.failure.find("would need about"), std::string::npos) << rep.failure;
+  const TriangleMesh before = m.mesh();
+  // 0.05 mm over a 40 x 40 mm patch asks for about 850,000 triangles: past the automatic budget.
+  try {
+    m.remesh_region(patch, RegionPlan{ConstructionMode::rotative, 1, 0.05});
+    ADD_FAILURE() << "a remesh past the budget was accepted";
+  } catch (const ArgumentError& e) {
+    const std::string what = e.what();
+    EXPECT_EQ(what.rfind("region 'patch' (id 0) would need about ", 0), 0U) << what;
+    EXPECT_NE(what.find("the region keeps the mesh it had"), std::string::npos) << what;
+  }
+  EXPECT_EQ(m.reports()[std::size_t(patch)].failure_code, MeshFailure::none);
+  EXPECT_EQ(m.plan(patch).target_edge_mm, 15.0);
+  EXPECT_EQ(m.mesh().triangles, before.triangles);
+  EXPECT_EQ(m.mesh().uv, before.uv);
+}
+
+TEST(MesherBudget, RegionsFarPastTheBudgetGetNoBoundaryAndAreRefusedAtOnce) {
+  const Head& h = head();
+  MesherOptions o;
+  for (const Region& r : h.map.regions) {
+    if (r.meshed()) o.plans[r.id] = RegionPlan{ConstructionMode::rotative, 1, 0.01};
+  }
+  // At 0.01 mm the head asks for billions of triangles; nothing is placed, nothing is meshed.
+  RegionMesher m(h.map, h.surface, o);
+  EXPECT_EQ(m.mesh().triangle_count(), 0U);
+  for (const Region& r : h.map.regions) {
+    if (!r.meshed()) continue;
+    const auto& rep = m.reports()[std::size_t(r.id)];
+    EXPECT_EQ(rep.failure_code, MeshFailure::over_budget) << r.name;
+    EXPECT_NE(rep.failure.find("refused before its boundary was placed"), std::string::npos) << rep.failure;
+    EXPECT_NE(rep.failure.find("target edge of 0.01 mm"), std::string::npos) << rep.failure;
+  }
+  for (const auto& seg : m.boundary().segments) EXPECT_TRUE(seg.uv.empty());
+  EXPECT_THROW(m.remesh_region(h.map.find_region("chin")->id, RegionPlan{ConstructionMode::rotative, 1, 4.0}),
+               ArgumentError);
 }
 
 // ---------------------------------------------------------------------------------------------------------

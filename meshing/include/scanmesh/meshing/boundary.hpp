@@ -19,6 +19,16 @@ struct BoundaryOptions {
   /// of the target).
   bool follow_error_bound = true;
   double min_sag_edge_mm = 0.3;
+  /// Also keep the size within what the surface's own curvature allows an equilateral triangle at the
+  /// smaller error bound E of the regions beside the segment: h <= sqrt(6 E / k), k the larger principal
+  /// curvature, never below min_sag_edge_mm or a fifth of the target; curves tighter than the grid's cells
+  /// resolve are steps and ask for nothing. The mesher turns it on with MesherOptions::curvature_sizing, so
+  /// the boundary agrees with the size field inside.
+  bool follow_surface_curvature = false;
+  /// Meshed regions to place no boundary for, as if they were holes: their segments get nodes only where
+  /// another meshed region borders them. The mesher lists here the regions it refuses for the triangle
+  /// budget before placing anything.
+  std::vector<int> unplaced_regions;
   /// Rounds of halving the chords that cross or touch another segment's chord (lines close together, a
   /// void's contour winding near itself); 0 leaves crossings to the mesher, which refuses the region.
   int max_crossing_rounds = 12;

@@ -56,9 +56,9 @@ struct MesherOptions {
   /// The first size field of each region follows the surface's curvature (docs/meshing.md, "The size
   /// field"): where an equilateral triangle of the target edge would sag more than the region's error
   /// bound, the size is lowered to one that does not (never below a fifth of the target), and graded.
-  /// Off by default: while the boundary is placed without it, the front cannot follow it from the
-  /// boundary's longer chords, and on the head it costs 30 % more triangles for a mesh that still needs
-  /// refinement (docs/meshing.md has the measurement).
+  /// The boundary follows the same rule (BoundaryOptions::follow_surface_curvature). Off by default: on
+  /// the head it costs 60 % more triangles and 70 % more time for a modest gain, while the occluded steps
+  /// that miss their bounds stay as they are (docs/meshing.md has the measurement).
   bool curvature_sizing = false;
   /// The whole mesh's triangle budget: a region whose size field asks for more triangles than the budget
   /// has left after the regions meshed before it is refused (MeshFailure::over_budget), and refinement
