@@ -100,10 +100,32 @@ bool GridSurface::gather(double u, double v, Patch& p) const {
   const int nh = grid_.n_height();
   if (!std::isfinite(u) || !std::isfinite(v) || v < 0.0 || v > nh - 1) return false;
   const double fu = std::floor(u);
-  p.u0 = grid_.wrap_u(int(std::fmod(fu, double(grid_.n_angle()))));
-  p.tu = u - fu;
-  p.v0 = std::min(int(std::floor(v)), nh - 2);
-  p.tv = v - p.v0;
+  const int u0 = grid_.wrap_u(int(std::fmod(fu, double(grid_.n_angle()))));
+  const double tu = u - fu;
+  const int v0 = std::min(int(std::floor(v)), nh - 2);
+  const double tv = v - v0;
+  // The cell holding (u, v); a point on a cell's edge or corner also belongs to the cells beside it, so
+  // a void edge traced along samples stays on the surface from whichever side is valid.
+  auto core = [&](int cu, int cv) {
+    return cv >= 0 && cv + 1 < nh && grid_.valid(cu, cv) && grid_.valid(cu + 1, cv) &&
+           grid_.valid(cu, cv + 1) && grid_.valid(cu + 1, cv + 1);
+  };
+  p.u0 = u0, p.tu = tu, p.v0 = v0, p.tv = tv;
+  if (!core(u0, v0)) {
+    // Within a rounding of a cell's edge (a point mapped back from 3D) counts as on it.
+    constexpr double kEdge = 1e-7;
+    const int du = tu <= kEdge ? -1 : tu >= 1.0 - kEdge ? 1 : 0;
+    const int dv = tv <= kEdge && v0 > 0 ? -1 : tv >= 1.0 - kEdge && v0 + 2 < nh ? 1 : 0;
+    bool found = false;
+    for (const auto& [su, sv] : {std::pair{du, 0}, std::pair{0, dv}, std::pair{du, dv}}) {
+      if ((su == 0 && sv == 0) || !core(u0 + su, v0 + sv)) continue;
+      p.u0 = grid_.wrap_u(u0 + su), p.tu = su < 0 ? 1.0 : su > 0 ? 0.0 : tu;
+      p.v0 = v0 + sv, p.tv = sv < 0 ? 1.0 : sv > 0 ? 0.0 : tv;
+      found = true;
+      break;
+    }
+    if (!found) return false;
+  }
   bool have[4][4];
   for (int j = 0; j < 4; ++j) {
     const int iv = p.v0 - 1 + j;
@@ -113,7 +135,6 @@ bool GridSurface::gather(double u, double v, Patch& p) const {
       if (have[j][i]) p.r[j][i] = grid_.radius(iu, iv);
     }
   }
-  if (!have[1][1] || !have[1][2] || !have[2][1] || !have[2][2]) return false;
   // Gaps in the stencil: linear extrapolation, first along u in the two core rows, then along v.
   for (int j = 1; j <= 2; ++j) {
     if (!have[j][0]) p.r[j][0] = 2 * p.r[j][1] - p.r[j][2];

@@ -47,16 +47,18 @@ ArcTable arc_table(const Segment& seg, const std::string& what, const Surface& s
   for (Vec2& p : t.uv) {
     auto x = surface.position(p.x(), p.y());
     if (!x) {
-      // Along a void edge the line runs between valid and void samples: take the nearest defined point.
+      // A line drawn across a void's edge: take the nearest defined point, searched around the point as
+      // given (moving it while searching would let it drift across a thin void).
       double best = std::numeric_limits<double>::infinity();
+      const Vec2 at = p;
       for (double du = -2.0; du <= 2.0; du += 0.25) {
         for (double dv = -2.0; dv <= 2.0; dv += 0.25) {
           const double d = du * du + dv * dv;
-          if (d >= best || p.y() + dv < 0.0 || p.y() + dv > v_max) continue;
-          if (auto y = surface.position(p.x() + du, p.y() + dv)) {
+          if (d >= best || at.y() + dv < 0.0 || at.y() + dv > v_max) continue;
+          if (auto y = surface.position(at.x() + du, at.y() + dv)) {
             best = d;
             x = y;
-            p = Vec2(p.x() + du, p.y() + dv);
+            p = Vec2(at.x() + du, at.y() + dv);
           }
         }
       }
@@ -308,6 +310,25 @@ BoundaryNodes initialize_boundary(const RegionMap& map, const Surface& surface, 
     std::vector<double>& cap = caps[s] = opt.follow_error_bound || opt.follow_surface_curvature
                                              ? sag_cap(map, surface, seg, t, nodes.target_mm, opt)
                                              : std::vector<double>(t.s.size(), kNone);
+    if (seg.kind == SegmentKind::void_edge) {
+      // A region is triangulated in index space, so where a void edge runs along cells much narrower
+      // than high (near the poles, where the surface turns towards the axis) its nodes stay no farther
+      // apart in index units than half a target edge spans in rows; sparser, the region's triangles there
+      // span a wide arc of the turn, and leave the surface by far more than the error bound.
+      const GridMetadata& m = surface.layout();
+      const double dtheta =
+          std::abs(m.angle_step_rad != 0 ? m.angle_step_rad : 2 * std::numbers::pi / map.n_angle);
+      for (std::size_t i = 0; i < t.s.size(); ++i) {
+        const double across = std::hypot(t.xyz[i].x(), t.xyz[i].y()) * dtheta;
+        if (across < m.height_step_mm)
+          cap[i] = std::min(cap[i],
+                            std::max(opt.min_sag_edge_mm, 0.5 * nodes.target_mm * across / m.height_step_mm));
+      }
+      for (std::size_t i = 1; i < cap.size(); ++i)
+        cap[i] = std::min(cap[i], cap[i - 1] + opt.gradation * (t.s[i] - t.s[i - 1]));
+      for (std::size_t i = cap.size() - 1; i-- > 0;)
+        cap[i] = std::min(cap[i], cap[i + 1] + opt.gradation * (t.s[i + 1] - t.s[i]));
+    }
     if (limits[s].empty()) return;
     for (const Limit& l : limits[s]) {
       for (std::size_t i = 0; i < t.s.size(); ++i) {

@@ -113,14 +113,18 @@ std::optional<double> area_element(const ScanGrid& g, int iu, int iv) {
   if (!g.valid(iu, iv)) return std::nullopt;
   const double r = g.radius(iu, iv);
   const auto& m = g.metadata();
+  // Central differences, one-sided at the edge of the valid area (a void's edge is often steep).
   auto diff = [&](bool ok_a, double a, bool ok_b, double b, double span) {
-    return ok_a && ok_b ? (b - a) / span : 0.0;
+    if (ok_a && ok_b) return (b - a) / span;
+    if (ok_b) return (b - r) / (0.5 * span);
+    if (ok_a) return (r - a) / (0.5 * span);
+    return 0.0;
   };
   const int up = std::min(iv + 1, g.n_height() - 1), down = std::max(iv - 1, 0);
   const double r_u =
       diff(g.valid(iu - 1, iv), g.radius(iu - 1, iv), g.valid(iu + 1, iv), g.radius(iu + 1, iv), 2.0);
-  const double r_v = up > down ? diff(g.valid(iu, down), g.radius(iu, down), g.valid(iu, up),
-                                      g.radius(iu, up), double(up - down))
+  const double r_v = up > down ? diff(g.valid(iu, down) && down < iv, g.radius(iu, down),
+                                      g.valid(iu, up) && up > iv, g.radius(iu, up), double(up - down))
                                : 0.0;
   const double E = r_u * r_u + r * r * m.angle_step_rad * m.angle_step_rad;
   const double G = r_v * r_v + m.height_step_mm * m.height_step_mm;
@@ -198,11 +202,30 @@ std::vector<BoundaryCycle> split_cycles(const RegionMap& map, const std::vector<
 
 void finish_regions(RegionMap& map, const LineSet& set, const ScanGrid* grid, const Surface* surface,
                     const DecomposeOptions& opt, const std::function<std::optional<int>(Vec2)>& locate) {
-  // Void regions: mostly void cells, bounded by a void edge.
+  // Void regions: bounded by a void edge, with more samples off the surface than inside it. Void contours
+  // run along samples (void_contours), so a sample on one may fall in either region; only samples whose
+  // cells are all undefined, or all defined, count.
   if (grid != nullptr) {
-    std::vector<std::size_t> void_cells(map.regions.size(), 0);
-    for (std::size_t c = 0; c < map.cell_region.size(); ++c) {
-      if (map.cell_region[c] >= 0 && grid->mask()[c] == 0) ++void_cells[std::size_t(map.cell_region[c])];
+    const int na = grid->n_angle(), nh = grid->n_height();
+    auto quad = [&](int qu, int qv) {
+      return grid->valid(qu, qv) && grid->valid(qu + 1, qv) && grid->valid(qu, qv + 1) &&
+             grid->valid(qu + 1, qv + 1);
+    };
+    std::vector<std::size_t> void_cells(map.regions.size(), 0), solid_cells(map.regions.size(), 0);
+    for (int iv = 0; iv < nh; ++iv) {
+      for (int iu = 0; iu < na; ++iu) {
+        const int r = map.cell_region[std::size_t(iv) * std::size_t(na) + std::size_t(iu)];
+        if (r < 0) continue;
+        int defined = 0, cells = 0;
+        for (int qv = std::max(0, iv - 1); qv <= std::min(iv, nh - 2); ++qv) {
+          for (int qu = iu - 1; qu <= iu; ++qu) {
+            ++cells;
+            defined += quad(qu, qv) ? 1 : 0;
+          }
+        }
+        if (defined == 0) ++void_cells[std::size_t(r)];
+        if (cells > 0 && defined == cells) ++solid_cells[std::size_t(r)];
+      }
     }
     for (auto& r : map.regions) {
       bool void_bounded = false;
@@ -210,7 +233,7 @@ void finish_regions(RegionMap& map, const LineSet& set, const ScanGrid* grid, co
         for (const auto& use : b.uses)
           void_bounded |= map.segments[std::size_t(use.segment)].kind == SegmentKind::void_edge;
       }
-      r.is_void = void_bounded && 2 * void_cells[std::size_t(r.id)] > r.cells;
+      r.is_void = void_bounded && void_cells[std::size_t(r.id)] > solid_cells[std::size_t(r.id)];
     }
   }
   // Labels.

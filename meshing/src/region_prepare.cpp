@@ -27,8 +27,10 @@ std::string line_name(const LineSet& set, int i) {
   return fmt::format("line \"{}\"", set.lines[std::size_t(i)].id);
 }
 
-// Douglas-Peucker on an open polyline, keeping both ends.
-void simplify(const std::vector<Vec2>& in, std::size_t lo, std::size_t hi, double tol,
+// Douglas-Peucker on an open polyline, keeping both ends, where a piece is kept only if `fits` accepts
+// it (the void contours' chords must stay on the surface).
+template <class Fits>
+void simplify(const std::vector<Vec2>& in, std::size_t lo, std::size_t hi, double tol, const Fits& fits,
               std::vector<char>& keep) {
   if (hi <= lo + 1) return;
   double worst = -1.0;
@@ -40,10 +42,11 @@ void simplify(const std::vector<Vec2>& in, std::size_t lo, std::size_t hi, doubl
       at = i;
     }
   }
-  if (worst <= tol) return;
+  if (worst <= tol && fits(in[lo], in[hi])) return;
+  if (worst <= tol) at = (lo + hi) / 2;  // close, but across the void: halve it
   keep[at] = 1;
-  simplify(in, lo, at, tol, keep);
-  simplify(in, at, hi, tol, keep);
+  simplify(in, lo, at, tol, fits, keep);
+  simplify(in, at, hi, tol, fits, keep);
 }
 
 }  // namespace
@@ -225,12 +228,43 @@ std::vector<Polyline> prepare_lines(const LineSet& set, const DecomposeOptions& 
 }
 
 std::vector<Polyline> void_contours(const ScanGrid& grid, std::size_t min_cells) {
-  const int na = grid.n_angle(), nh = grid.n_height();
-  std::vector<int> comp(grid.cell_count(), -1);
+  // The surface is defined on the cells between four valid samples (GridSurface), so the void is traced
+  // on those cells ("quads": quad (qu, qv) spans samples qu..qu+1, qv..qv+1), and its contour runs along
+  // samples, where the surface is still defined. A valid sample on no valid quad (a ribbon one sample
+  // wide) is void.
+  const int na = grid.n_angle(), nq = grid.n_height() - 1;  // quad rows
+  if (nq < 1) return {};
+  auto qindex = [&](int qu, int qv) {
+    return std::size_t(qv) * std::size_t(na) + std::size_t(grid.wrap_u(qu));
+  };
+  std::vector<char> defined(std::size_t(na) * std::size_t(nq), 0);
+  for (int qv = 0; qv < nq; ++qv) {
+    for (int qu = 0; qu < na; ++qu) {
+      defined[qindex(qu, qv)] = grid.valid(qu, qv) && grid.valid(qu + 1, qv) && grid.valid(qu, qv + 1) &&
+                                grid.valid(qu + 1, qv + 1);
+    }
+  }
+  // Traced as void: the undefined quads, plus one quad at each sample where defined quads meet only at a
+  // corner, so that no contour passes a sample twice (its nodes would coincide).
+  std::vector<char> open(defined);
+  for (bool again = true; again;) {
+    again = false;
+    for (int v = 1; v < nq; ++v) {
+      for (int u = 0; u < na; ++u) {
+        const char a = open[qindex(u - 1, v - 1)], b = open[qindex(u, v - 1)], c = open[qindex(u - 1, v)],
+                   d = open[qindex(u, v)];
+        if (a == d && b == c && a != b) {
+          open[a ? qindex(u - 1, v - 1) : qindex(u, v - 1)] = 0;
+          again = true;
+        }
+      }
+    }
+  }
+  std::vector<int> comp(open.size(), -1);
   std::vector<std::size_t> sizes;
   std::vector<std::size_t> stack;
   for (std::size_t start = 0; start < comp.size(); ++start) {
-    if (grid.mask()[start] != 0 || comp[start] >= 0) continue;
+    if (open[start] != 0 || comp[start] >= 0) continue;
     const int id = int(sizes.size());
     std::size_t count = 0;
     stack.push_back(start);
@@ -243,9 +277,9 @@ std::vector<Polyline> void_contours(const ScanGrid& grid, std::size_t min_cells)
       const int nu[4] = {iu + 1, iu - 1, iu, iu};
       const int nv[4] = {iv, iv, iv + 1, iv - 1};
       for (int k = 0; k < 4; ++k) {
-        if (nv[k] < 0 || nv[k] >= nh) continue;
-        const std::size_t d = grid.index(nu[k], nv[k]);
-        if (grid.mask()[d] == 0 && comp[d] < 0) {
+        if (nv[k] < 0 || nv[k] >= nq) continue;
+        const std::size_t d = qindex(nu[k], nv[k]);
+        if (open[d] == 0 && comp[d] < 0) {
           comp[d] = id;
           stack.push_back(d);
         }
@@ -253,14 +287,29 @@ std::vector<Polyline> void_contours(const ScanGrid& grid, std::size_t min_cells)
     }
     sizes.push_back(count);
   }
-  auto in = [&](int id, int iu, int iv) { return iv >= 0 && iv < nh && comp[grid.index(iu, iv)] == id; };
+  auto in = [&](int id, int iu, int iv) { return iv >= 0 && iv < nq && comp[qindex(iu, iv)] == id; };
+  // Whether the piece a-b stays on the surface: every point of it on or in a defined quad.
+  auto on_surface = [&](const Vec2& a, const Vec2& b) {
+    const int n = std::max(1, int(std::ceil((b - a).norm() * 8.0)));
+    for (int k = 1; k < n; ++k) {
+      const Vec2 q = a + (b - a) * (double(k) / n);
+      const int qu = int(std::floor(q.x())), qv = std::min(int(std::floor(q.y())), nq - 1);
+      const bool on_u = q.x() == std::floor(q.x()), on_v = q.y() == std::floor(q.y());
+      bool ok = qv >= 0 && defined[qindex(qu, qv)] != 0;
+      ok = ok || (on_u && qv >= 0 && defined[qindex(qu - 1, qv)] != 0);
+      ok = ok || (on_v && qv >= 1 && defined[qindex(qu, qv - 1)] != 0);
+      ok = ok || (on_u && on_v && qv >= 1 && defined[qindex(qu - 1, qv - 1)] != 0);
+      if (!ok) return false;
+    }
+    return true;
+  };
   std::vector<Polyline> contours;
   for (int id = 0; id < int(sizes.size()); ++id) {
     if (sizes[std::size_t(id)] < min_cells) continue;
-    // Crack edges between the area's cells and the rest, the area on the left. Corner (cu, cv) is the point
-    // (cu - 0.5, cv - 0.5); cu is periodic.
+    // Crack edges between the area's quads and the rest, the area on the left. Corner (cu, cv) is the
+    // sample (cu, cv); cu is periodic.
     std::multimap<std::pair<int, int>, std::pair<int, int>> cracks;
-    for (int iv = 0; iv < nh; ++iv) {
+    for (int iv = 0; iv < nq; ++iv) {
       for (int iu = 0; iu < na; ++iu) {
         if (!in(id, iu, iv)) continue;
         const int u1 = (iu + 1) % na;
@@ -294,7 +343,7 @@ std::vector<Polyline> void_contours(const ScanGrid& grid, std::size_t min_cells)
         if (du > 1) du -= na;
         if (du < -1) du += na;
         dir = {du, pick->second.second - at.second};
-        loop.emplace_back(u - 0.5, std::clamp(at.second - 0.5, 0.0, double(nh - 1)));
+        loop.emplace_back(u, double(at.second));
         u += du;
         at = pick->second;
         cracks.erase(pick);
@@ -303,10 +352,11 @@ std::vector<Polyline> void_contours(const ScanGrid& grid, std::size_t min_cells)
       if (loop.size() < 3) continue;
       const bool on_border =
           std::all_of(loop.begin(), loop.end(), [&](const Vec2& p) { return p.y() == 0.0; }) ||
-          std::all_of(loop.begin(), loop.end(), [&](const Vec2& p) { return p.y() == nh - 1; });
+          std::all_of(loop.begin(), loop.end(), [&](const Vec2& p) { return p.y() == nq; });
       if (on_border) continue;
       const double shift = (u - first.first);  // whole turns travelled: 0 or +-n_angle
-      // Simplify: split the loop at its first point and the point farthest from it.
+      // Simplify: split the loop at its first point and the point farthest from it. Chords never cut
+      // into the void, so the contour stays on the surface.
       std::size_t far = 0;
       for (std::size_t i = 0; i < loop.size(); ++i) {
         if ((loop[i] - loop[0]).norm() > (loop[far] - loop[0]).norm()) far = i;
@@ -315,8 +365,8 @@ std::vector<Polyline> void_contours(const ScanGrid& grid, std::size_t min_cells)
       closed.push_back(loop[0] + Vec2(shift, 0.0));
       std::vector<char> keep(closed.size(), 0);
       keep[0] = keep[far] = keep.back() = 1;
-      simplify(closed, 0, far, 0.75, keep);
-      simplify(closed, far, closed.size() - 1, 0.75, keep);
+      simplify(closed, 0, far, 0.75, on_surface, keep);
+      simplify(closed, far, closed.size() - 1, 0.75, on_surface, keep);
       Polyline pl{-1, true, true, {}, shift};
       for (std::size_t i = 0; i + 1 < closed.size(); ++i) {
         if (keep[i]) pl.points.push_back(closed[i]);

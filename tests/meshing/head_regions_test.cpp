@@ -261,9 +261,10 @@ TEST_F(HeadRegions, AreRealAreasThatAddUpToTheSurface) {
   }
   EXPECT_EQ(unassigned, 0u);
   EXPECT_LE(unmeasured, std::size_t(g.n_angle())) << "valid cells the surface cannot evaluate, of " << valid;
-  // Regions measure area from differences of the samples; the interpolated surface's area element agrees
-  // to O(h^2): within 0.1 % over the whole head.
-  EXPECT_NEAR(sum, surface, 1e-3 * surface);
+  // Regions measure area from differences of the samples (one-sided at a void's edge); the interpolated
+  // surface's area element agrees to O(h^2): within 0.15 % over the whole head, most of it on the steep
+  // rows at the crown's void.
+  EXPECT_NEAR(sum, surface, 1.5e-3 * surface);
   EXPECT_GT(surface, 1e5);  // mm^2: a head, not a speck
 }
 

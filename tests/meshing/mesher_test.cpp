@@ -409,14 +409,16 @@ TEST(MesherHead, BothModesGiveOneConformingMesh) {
       }
     }
     // Each triangle's region is the region its centroid lies in (but for a few along curved lines, where
-    // the chord cuts the corner).
+    // the chord cuts the corner). A void's contour runs along samples and the void holds them, so a
+    // triangle beside it whose centroid rounds onto one agrees too.
     std::size_t agree = 0;
     for (std::size_t t = 0; t < mesh.triangles.size(); ++t) {
       const auto& tr = mesh.triangles[t];
       const double ref = mesh.uv[std::size_t(tr[0])].x();
       const Vec2 c = (mesh.uv_near(tr[0], ref) + mesh.uv_near(tr[1], ref) + mesh.uv_near(tr[2], ref)) / 3.0;
       const int iu = int(std::lround(c.x())) % h.map.n_angle, iv = int(std::lround(c.y()));
-      agree += h.map.region_at_cell(iu, iv) == mesh.triangle_region[t];
+      const int at = h.map.region_at_cell(iu, iv);
+      agree += at == mesh.triangle_region[t] || (at >= 0 && h.map.regions[std::size_t(at)].is_void);
     }
     EXPECT_GT(double(agree) / double(mesh.triangle_count()), 0.97) << to_string(mode);
   }
@@ -608,6 +610,47 @@ TEST(MesherSteep, RotativeBeatsPlanarOnASteepRidge) {
   EXPECT_GT(b.gamma_mean, a.gamma_mean + 0.1);
   EXPECT_GT(b.share_gamma_above_0_9, 2 * a.share_gamma_above_0_9);
   EXPECT_GT(b.edge_conformance, a.edge_conformance + 0.2);
+}
+
+// ---------------------------------------------------------------------------------------------------------
+// A scan with no lines: one region, its voids holes. The voids are the shapes real scans have: a blob, a
+// ribbon of valid samples one sample wide between two voids, voids that touch only at a corner, and a
+// staircase void one sample thick.
+
+TEST(MesherVoids, AScanWithNoLinesMeshesAsOneRegionWithItsVoidsAsHoles) {
+  constexpr int kN = 128, kH = 96;
+  GridMetadata m;
+  m.height_step_mm = 2 * std::numbers::pi * 60.0 / kN;
+  const AnalyticSurface cylinder = AnalyticSurface::cylinder(60.0, kN, kH, m);
+  ScanGrid grid = cylinder.sample();
+  for (int v = 0; v < kH; ++v) {
+    for (int u = 0; u < kN; ++u) {
+      const bool blob = std::hypot(u - 30.0, v - 40.0) < 9.0;
+      const bool ribbon = u >= 60 && u < 75 && (v == 20 || v == 22);  // valid row 21 between them
+      const bool corners =
+          (u >= 90 && u < 100 && v >= 30 && v < 40) || (u >= 100 && u < 110 && v >= 40 && v < 50);
+      const bool stair = u >= 20 && u < 70 && v == 70 + (u - 20) / 4;
+      if (blob || ribbon || corners || stair) grid.set_void(u, v);
+    }
+  }
+  const GridSurface surface(grid);
+  const LineSet none = lines_on(kN, kH, {}, {}, 4.0);
+  const RegionMap map = decompose_regions(none, &grid, &surface);
+  int meshed = 0, voids = 0;
+  for (const Region& r : map.regions) {
+    meshed += r.meshed();
+    voids += r.is_void;
+  }
+  EXPECT_EQ(meshed, 1);
+  EXPECT_EQ(voids, 4);  // the blob, the ribbon's pair, the two corner squares, the staircase
+  const RegionMesher mesher(map, surface);
+  for (const RegionMeshReport& r : mesher.reports()) EXPECT_TRUE(r.failure.empty()) << r.failure;
+  for (const std::string& p : mesh_problems(mesher.mesh(), map, surface)) ADD_FAILURE() << p;
+  // Every node is on the surface: no void edge's node sits where the scan has nothing.
+  for (const Vec2& uv : mesher.mesh().uv) EXPECT_TRUE(surface.position(uv.x(), uv.y()).has_value());
+  const QualitySummary q = measure_quality(mesher.mesh(), -1);
+  EXPECT_GT(q.gamma_mean, 0.85);
+  EXPECT_GT(mesher.mesh().triangle_count(), 500u);
 }
 
 TEST(MesherSeam, NothingShowsAtTheSeam) {

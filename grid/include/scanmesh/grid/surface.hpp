@@ -56,7 +56,8 @@ SurfacePoint cylindrical_surface_point(double theta, double dtheta_du, double z,
 
 /// The interpolated scan: bicubic Catmull-Rom interpolation of the radius grid, periodic in u.
 /// It passes through every valid sample and is C1 across cells (C2 inside a cell).
-/// A query is answered where the four samples around (u, v) are valid; missing neighbours of the 4x4
+/// A query is answered where the four samples around (u, v) are valid, or on the edge or corner of a cell
+/// whose four samples are (a valid area's closed outline is on the surface); missing neighbours of the 4x4
 /// stencil (void or beyond the top and bottom rows) are extrapolated linearly from the valid ones, so the
 /// surface reaches up to the edge of every valid area.
 /// Accuracy on smooth shapes (tests/grid/surface_test.cpp asserts these): position error O(h^3),
