@@ -102,15 +102,19 @@ IdealScanResult ideal_scan(const IdealScanRequest& request) {
     mesh = sim::make_figure(request.figure);
     what = request.figure;
   }
-  if (!request.lines.empty() && (request.figure != "head" || !request.figure_file.empty())) {
-    throw ArgumentError("--lines: only the built-in head has default animation lines");
-  }
   ScanGrid grid = sim::ideal_scan(mesh, request.options);
   grid.metadata().notes = "ideal scan of " + what;
   // The lines first: if they cannot be made for this layout, nothing is written.
+  // The head has default lines; any other figure gets a line set with none, on this grid, which meshes
+  // the whole scan as one region with its voids as holes.
   std::optional<LineSet> lines;
-  if (!request.lines.empty())
+  if (!request.lines.empty() && request.figure == "head" && request.figure_file.empty()) {
     lines = sim::head_default_lines({}, grid.metadata(), grid.n_angle(), grid.n_height());
+  } else if (!request.lines.empty()) {
+    lines.emplace();
+    lines->n_angle = grid.n_angle();
+    lines->n_height = grid.n_height();
+  }
   IdealScanResult r;
   r.output = request.output;
   r.fitted = fitted;
@@ -121,6 +125,7 @@ IdealScanResult ideal_scan(const IdealScanRequest& request) {
   if (lines) {
     save_line_set(*lines, request.lines);
     r.lines = request.lines;
+    r.line_count = lines->lines.size();
   }
   return r;
 }

@@ -206,9 +206,22 @@ TEST(Cli, IdealScanOfTheHeadWritesItsLines) {
   const LineSet lines = load_line_set(dir / "h.json");
   EXPECT_NE(lines.find("mouth"), nullptr);
   EXPECT_EQ(lines.n_angle, 512);
-  expect_one_line_error(run({"sim", "ideal-scan", "--figure", "calibration-sphere", "-o",
-                             (dir / "s.scan").string(), "--lines", (dir / "s.json").string()}),
-                        kExitUsage, "only the built-in head has default animation lines");
+}
+
+TEST(Cli, AFigureWithoutLinesGetsNoneAndMeshesAsOneRegionWithItsVoidsAsHoles) {
+  const auto dir = testing::temp_dir("cli-no-lines");
+  const Result r = run({"sim", "ideal-scan", "--figure", "calibration-sphere", "-o",
+                        (dir / "s.scan").string(), "--lines", (dir / "s.json").string()});
+  ASSERT_EQ(r.code, kExitOk) << r.err;
+  EXPECT_NE(r.out.find("s.json (no lines: the whole scan meshes as one region)"), std::string::npos) << r.out;
+  const LineSet lines = load_line_set(dir / "s.json");
+  EXPECT_TRUE(lines.lines.empty());
+  EXPECT_EQ(lines.n_angle, 512);
+  // The sphere's scan has a void above and below it: one meshed region between two voids.
+  const Result m =
+      run({"mesh", (dir / "s.scan").string(), (dir / "s.json").string(), "-o", (dir / "m").string()});
+  ASSERT_EQ(m.code, kExitOk) << m.err;
+  EXPECT_NE(m.out.find("error bounds: 1 of 1 regions hold their max_error_mm"), std::string::npos) << m.out;
 }
 
 TEST(Cli, RegionsTableJsonAndPicture) {

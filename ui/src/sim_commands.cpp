@@ -78,7 +78,9 @@ void add_sim_commands(CLI::App& app, Action& action) {
     cmd->add_option("--height-origin", r.options.height_origin_mm, "Height of row 0 in mm")
         ->capture_default_str();
     cmd->add_option("-o,--output", o->output, "The scan to write (.scan or .echo)")->required();
-    cmd->add_option("--lines", o->lines, "Also write the figure's default animation lines (JSON) here");
+    cmd->add_option("--lines", o->lines,
+                    "Also write the figure's default animation lines (JSON) here; a figure without any gets "
+                    "a line set with none (the whole scan meshes as one region)");
     cmd->callback([&action, o] {
       action = [o](CommandContext& ctx) {
         app::IdealScanRequest request = o->request;
@@ -97,7 +99,10 @@ void add_sim_commands(CLI::App& app, Action& action) {
         }
         ctx.out << fmt::format("wrote {} ({} x {}, {:.1f} % valid)\n", o->output, result.n_angle,
                                result.n_height, 100.0 * result.valid_share);
-        if (!result.lines.empty()) ctx.out << "wrote " << o->lines << "\n";
+        if (!result.lines.empty()) {
+          ctx.out << "wrote " << o->lines
+                  << (result.line_count == 0 ? " (no lines: the whole scan meshes as one region)\n" : "\n");
+        }
       };
     });
   }

@@ -61,16 +61,17 @@ struct IdealScanRequest {
   Vec3 offset = Vec3::Zero();
   sim::IdealScanOptions options;
   std::filesystem::path output;  ///< .scan or .echo
-  std::filesystem::path lines;   ///< also write the figure's default lines here (the head only)
+  std::filesystem::path lines;   ///< also write the figure's default lines here (none but the head's)
 };
 struct IdealScanResult {
   std::filesystem::path output, lines;
+  std::size_t line_count = 0;            ///< lines written (0: the figure has no default lines)
   std::optional<sim::Placement> fitted;  ///< the placement --fit chose
   int n_angle = 0, n_height = 0;
   double valid_share = 0;
   std::vector<std::string> losses;  ///< what the output format could not hold
 };
-/// Throws ArgumentError for lines asked of a figure that has none, for up or fit without a figure file, or
+/// Throws ArgumentError for up or fit without a figure file, or
 /// fit with a scale or offset; FileError for a bad output name or an unreadable figure file; nothing is
 /// written then.
 IdealScanResult ideal_scan(const IdealScanRequest& request);
