@@ -15,6 +15,7 @@
 
 #include "crossings.hpp"
 #include "scanmesh/base/error.hpp"
+#include "size_field.hpp"
 
 namespace scanmesh::meshing {
 namespace {
@@ -108,14 +109,14 @@ std::vector<double> sag_cap(const RegionMap& map, const Surface& surface, const 
     const GridMetadata& m = surface.layout();
     const double dtheta =
         std::abs(m.angle_step_rad != 0 ? m.angle_step_rad : 2 * std::numbers::pi / map.n_angle);
-    const double surface_floor = std::max(opt.min_sag_edge_mm, 0.2 * target);
+    const double surface_floor = std::max(opt.min_sag_edge_mm, kCurvatureFloorShare * target);
     for (std::size_t i = 0; i < t.s.size(); ++i) {
       const auto p = surface.evaluate(t.uv[i].x(), t.uv[i].y());
       if (!p) continue;
       const double k = std::max(std::abs(p->k1), std::abs(p->k2));
       const double cell = std::max(std::hypot(t.xyz[i].x(), t.xyz[i].y()) * dtheta, m.height_step_mm);
-      if (!(k > 0) || !std::isfinite(k) || k * cell > 1) continue;
-      cap[i] = std::min(cap[i], std::max(surface_floor, std::sqrt(6.0 * bound / k)));
+      const double h = curvature_edge(k, cell, bound);
+      if (std::isfinite(h)) cap[i] = std::min(cap[i], std::max(surface_floor, h));
     }
   }
   for (std::size_t i = 1; i < cap.size(); ++i)

@@ -173,10 +173,6 @@ std::uint64_t splitmix(std::uint64_t x) {
 // A region this small (mm^2) has no area to mesh: a sliver between lines that overlap to rounding.
 constexpr double kNoArea_mm2 = 1e-6;
 
-// The curvature part of a region's first size field goes no lower than this share of its target edge:
-// where a smaller size is needed, refinement finds it from the measured error.
-constexpr double kCurvatureFloor = 0.2;
-
 // The automatic triangle budget (MesherOptions::max_triangles = 0) is never below this, so that a small
 // grid of a smooth surface can still be meshed finer than its samples.
 constexpr std::size_t kLeastTriangleBudget = 250'000;
@@ -540,7 +536,7 @@ SizeField RegionMesher::State::initial_size(int region) {
     }
   }
   constexpr double kMargin = 2;
-  const double floor_mm = std::max(options.min_refined_edge_mm, kCurvatureFloor * plan.target_edge_mm);
+  const double floor_mm = std::max(options.min_refined_edge_mm, kCurvatureFloorShare * plan.target_edge_mm);
   size.lower_to_curvature(start - kMargin, period - gap + 2 * kMargin, v0 - kMargin, v1 + kMargin,
                           reg.max_error_mm, floor_mm);
   size.settle();

@@ -94,7 +94,6 @@ void SizeField::lower_sample(int i, int j, double h) {
   if (h_.empty()) h_.assign(std::size_t(n_angle_) * std::size_t(n_height_), float(target_));
   const std::size_t k = std::size_t(j) * std::size_t(n_angle_) + std::size_t(i);
   if (!(float(h) < h_[k])) return;
-  if (h_[k] >= float(target_)) ++lowered_;
   h_[k] = float(h);
   smallest_ = std::min(smallest_, double(float(h)));
   pending_.push_back(std::uint32_t(k));
@@ -116,16 +115,16 @@ void SizeField::lower_to_curvature(double u0, double u_span, double v0, double v
   const int j1 = std::clamp(int(std::ceil(v1)), 0, n_height_ - 1);
   const int first = int(std::floor(u0));
   const int count = u_span >= n_angle_ ? n_angle_ : std::clamp(int(std::ceil(u_span)) + 1, 0, n_angle_);
-  // The sag of an equilateral triangle of side h on a sphere of curvature k is about k h^2 / 6.
+  // Flatter than this asks for nothing below the target (curvature_edge's rule); a step in the scan is
+  // left to refinement's own judgement.
   const double kmin = 6 * bound / (target_ * target_);
   for (int j = j0; j <= j1; ++j) {
     for (int c = 0; c < count; ++c) {
       const int i = wrap_column(first + c, n_angle_);
       const double k = cache_->curvature(i, j);
-      // A curve tighter than the samples resolve is a step in the scan (an occluded flank): smaller
-      // triangles over it do not follow it, so it is left to refinement's own judgement.
-      if (!(k > kmin) || k * cache_->cell_mm(i, j) > 1) continue;
-      lower_sample(i, j, std::max(floor, std::sqrt(6 * bound / k)));
+      if (!(k > kmin)) continue;
+      const double h = curvature_edge(k, cache_->cell_mm(i, j), bound);
+      if (std::isfinite(h)) lower_sample(i, j, std::max(floor, h));
     }
   }
 }
@@ -155,7 +154,6 @@ void SizeField::settle() {
         if (h_[nk] <= h) continue;
         const float nh = std::min(top, float(h + gradation_ * cache_->distance(i, j, i + di, nj)));
         if (nh < h_[nk]) {
-          if (h_[nk] >= top) ++lowered_;
           h_[nk] = nh;
           queue.emplace(nh, std::uint32_t(nk));
         }

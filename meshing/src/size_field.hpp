@@ -6,13 +6,29 @@
 // Written here rather than taken from a library: CGAL's and gmsh's size fields live on their own meshes
 // (a background triangulation, an octree), while this one lives on the grid the surface is already sampled
 // on, so a lookup is four array reads and grading is a shortest-path sweep over the samples that change.
+#include <cmath>
 #include <cstddef>
 #include <cstdint>
+#include <limits>
 #include <vector>
 
 #include "scanmesh/grid/surface.hpp"
 
 namespace scanmesh::meshing {
+
+/// Curvature sizing never goes below this share of the region's target edge: where a smaller size is
+/// needed, refinement finds it from the measured error.
+inline constexpr double kCurvatureFloorShare = 0.2;
+
+/// The rule curvature sizing follows, in the size field and on the boundary alike: the side of an
+/// equilateral triangle whose sag on a surface of curvature k (1/mm) is `bound` mm, sqrt(6 bound / k)
+/// (the sag is about k h^2 / 6). Infinity where k is not positive, and where the curve is tighter than
+/// the cell of `cell_mm` resolves (k cell > 1): that is a step in the scan (an occluded flank), and
+/// smaller triangles over it would not follow it.
+inline double curvature_edge(double k, double cell_mm, double bound) {
+  if (!(k > 0) || !std::isfinite(k) || k * cell_mm > 1) return std::numeric_limits<double>::infinity();
+  return std::sqrt(6 * bound / k);
+}
 
 /// What every region's size field reads from the scan, cached as it is asked for: the surface point of each
 /// sample and its largest principal curvature. Shared by all regions of one mesher; not thread-safe.
@@ -60,8 +76,6 @@ class SizeField {
 
   double target() const noexcept { return target_; }
   double smallest() const noexcept { return smallest_; }
-  /// Samples lowered below the target so far (what refinement bounds its memory by).
-  std::size_t lowered() const noexcept { return lowered_; }
 
  private:
   void lower_sample(int i, int j, double h);
@@ -70,7 +84,6 @@ class SizeField {
   int n_angle_, n_height_;
   std::vector<float> h_;  // empty while nothing is lowered: the target everywhere
   std::vector<std::uint32_t> pending_;
-  std::size_t lowered_ = 0;
 };
 
 }  // namespace scanmesh::meshing
