@@ -187,13 +187,28 @@ void sample_triangles(const TriangleMesh& mesh, const Surface& surface, const st
   }
 }
 
-// The spacing the cap allows for `region` (-1: all): `spacing_mm`, widened until the samples fit.
+// The spacing the cap allows for `region` (-1: all): `spacing_mm`, widened until the samples fit, but
+// never past half the longest edge: there every triangle is down to its fewest samples, and widening
+// further changes nothing but the spacing reported (a mesh of more triangles than the cap holds at that
+// floor is measured at it, above the cap).
 double capped_spacing(const TriangleMesh& mesh, int region, double spacing_mm) {
+  double longest = 0;
+  for (std::size_t t = 0; t < mesh.triangles.size(); ++t) {
+    if (region >= 0 && mesh.triangle_region[t] != region) continue;
+    const auto& tri = mesh.triangles[t];
+    for (int k = 0; k < 3; ++k) {
+      const double e =
+          (mesh.xyz[std::size_t(tri[std::size_t(k)])] - mesh.xyz[std::size_t(tri[std::size_t((k + 1) % 3)])])
+              .norm();
+      if (std::isfinite(e)) longest = std::max(longest, e);
+    }
+  }
+  const double widest = std::max(spacing_mm, 0.5 * longest);
   double spacing = spacing_mm;
-  for (int attempt = 0; attempt < 20; ++attempt) {
+  for (int attempt = 0; attempt < 20 && spacing < widest; ++attempt) {
     const std::size_t total = sample_count(mesh, region, spacing);
     if (total <= kMaxApproximationSamples) break;
-    spacing *= std::sqrt(double(total) / double(kMaxApproximationSamples)) * 1.05;
+    spacing = std::min(widest, spacing * std::sqrt(double(total) / double(kMaxApproximationSamples)) * 1.05);
   }
   return spacing;
 }

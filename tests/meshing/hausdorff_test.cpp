@@ -1,5 +1,6 @@
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <numbers>
 
@@ -62,6 +63,48 @@ TEST(ApproximationError, TheCapWidensTheSpacing) {
   EXPECT_LE(e.samples, kMaxApproximationSamples);
   EXPECT_GT(e.spacing_mm, 1e-4);
   EXPECT_NEAR(e.hausdorff_mm, band_sagitta(), 0.01 * band_sagitta());
+}
+
+TEST(ApproximationError, TheSpacingWidensNoFurtherThanHalfTheLongestEdge) {
+  // A ring mesh of more triangles than the cap holds at their fewest samples (14 each): 2 x 400 x 180.
+  constexpr int kAround = 400, kRows = 180;
+  GridMetadata meta;
+  meta.height_step_mm = 2.0;
+  const auto cyl = AnalyticSurface::cylinder(100.0, kAround, kRows + 1, meta);
+  TriangleMesh m;
+  m.n_angle = kAround;
+  m.n_height = kRows + 1;
+  for (int v = 0; v <= kRows; ++v) {
+    for (int u = 0; u < kAround; ++u) {
+      m.uv.emplace_back(u, v);
+      m.xyz.push_back(*cyl.position(u, v));
+      m.node_size_mm.push_back(2.0);
+      m.node_origin.push_back(NodeOrigin{});
+    }
+  }
+  for (int v = 0; v < kRows; ++v) {
+    for (int u = 0; u < kAround; ++u) {
+      const int a = v * kAround + u, b = v * kAround + (u + 1) % kAround;
+      m.triangles.push_back({a, b, a + kAround});
+      m.triangles.push_back({b, b + kAround, a + kAround});
+      m.triangle_region.push_back(0);
+      m.triangle_region.push_back(0);
+    }
+  }
+  m.rebuild_edges();
+  ASSERT_GT(14 * m.triangle_count(), kMaxApproximationSamples);
+  double longest = 0;
+  for (const auto& t : m.triangles) {
+    for (int k = 0; k < 3; ++k)
+      longest = std::max(
+          longest,
+          (m.xyz[std::size_t(t[std::size_t(k)])] - m.xyz[std::size_t(t[std::size_t((k + 1) % 3)])]).norm());
+  }
+  const auto e = approximation_error(m, cyl, -1, 0.1);
+  EXPECT_NEAR(e.spacing_mm, 0.5 * longest, 1e-9);  // not the thousands of mm it once reported
+  EXPECT_EQ(e.samples, 14 * m.triangle_count());
+  // The chords' sagitta at 400 around a 100 mm radius.
+  EXPECT_NEAR(e.hausdorff_mm, 100.0 * (1 - std::cos(std::numbers::pi / kAround)), 1e-3);
 }
 
 TEST(ApproximationError, RejectsABadSpacing) {

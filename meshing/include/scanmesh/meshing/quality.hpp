@@ -56,7 +56,9 @@ struct ApproximationError {
 };
 
 /// Most sample points one approximation_error call measures (both directions together); with more, the
-/// spacing is widened evenly until the count fits, so a report stays O(cap) on any mesh.
+/// spacing is widened evenly until the count fits, so a report stays O(cap) on any mesh. The spacing
+/// widens no further than half the longest edge, where each triangle has its fewest samples (14): a mesh
+/// of more than cap / 14 triangles is measured there, with more samples than the cap.
 inline constexpr std::size_t kMaxApproximationSamples = 2'000'000;
 
 /// Hausdorff distance, max and RMS, between the triangles of `region` (-1: all) and `surface`, sampled on
