@@ -136,6 +136,14 @@ void MeshProject::Parts::load_inputs(Progress* progress) {
   }
   stage_ms["regions"] = ms_since(t);
   if (map->has_errors()) throw LineSetErrors(job.lines, std::make_shared<meshing::RegionMap>(*map));
+  if (std::none_of(map->regions.begin(), map->regions.end(),
+                   [](const meshing::Region& r) { return r.meshed(); })) {
+    throw FileError(
+        job.scan,
+        fmt::format("nothing to mesh: every region is a void or a hole ({:.1f} % of the samples are "
+                    "valid; a mesh needs cells of four valid samples off the axis)",
+                    100.0 * grid->valid_share()));
+  }
 }
 
 meshing::MesherOptions MeshProject::Parts::options() const {

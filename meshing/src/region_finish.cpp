@@ -207,10 +207,7 @@ void finish_regions(RegionMap& map, const LineSet& set, const ScanGrid* grid, co
   // cells are all undefined, or all defined, count.
   if (grid != nullptr) {
     const int na = grid->n_angle(), nh = grid->n_height();
-    auto quad = [&](int qu, int qv) {
-      return grid->valid(qu, qv) && grid->valid(qu + 1, qv) && grid->valid(qu, qv + 1) &&
-             grid->valid(qu + 1, qv + 1);
-    };
+    auto quad = [&](int qu, int qv) { return covered_cell(*grid, qu, qv); };
     std::vector<std::size_t> void_cells(map.regions.size(), 0), solid_cells(map.regions.size(), 0);
     for (int iv = 0; iv < nh; ++iv) {
       for (int iu = 0; iu < na; ++iu) {
@@ -233,7 +230,8 @@ void finish_regions(RegionMap& map, const LineSet& set, const ScanGrid* grid, co
         for (const auto& use : b.uses)
           void_bounded |= map.segments[std::size_t(use.segment)].kind == SegmentKind::void_edge;
       }
-      r.is_void = void_bounded && void_cells[std::size_t(r.id)] > solid_cells[std::size_t(r.id)];
+      const std::size_t off = void_cells[std::size_t(r.id)], on = solid_cells[std::size_t(r.id)];
+      r.is_void = (void_bounded || on == 0) && off > on;
     }
   }
   // Labels.

@@ -227,11 +227,20 @@ std::vector<Polyline> prepare_lines(const LineSet& set, const DecomposeOptions& 
   return kept;
 }
 
+bool covered_cell(const ScanGrid& grid, int qu, int qv) {
+  if (qv < 0 || qv + 1 >= grid.n_height()) return false;
+  const double axis = std::min(kAxisRadiusMm, grid.metadata().height_step_mm);
+  for (const auto& [du, dv] : {std::pair{0, 0}, std::pair{1, 0}, std::pair{0, 1}, std::pair{1, 1}}) {
+    if (!grid.valid(qu + du, qv + dv) || !(grid.radius(qu + du, qv + dv) >= axis)) return false;
+  }
+  return true;
+}
+
 std::vector<Polyline> void_contours(const ScanGrid& grid, std::size_t min_cells) {
   // The surface is defined on the cells between four valid samples (GridSurface), so the void is traced
-  // on those cells ("quads": quad (qu, qv) spans samples qu..qu+1, qv..qv+1), and its contour runs along
-  // samples, where the surface is still defined. A valid sample on no valid quad (a ribbon one sample
-  // wide) is void.
+  // on those cells (covered_cell) ("quads": quad (qu, qv) spans samples qu..qu+1, qv..qv+1), and its contour
+  // runs along samples, where the surface is still defined. A valid sample on no valid quad (a ribbon one
+  // sample wide) is void.
   const int na = grid.n_angle(), nq = grid.n_height() - 1;  // quad rows
   if (nq < 1) return {};
   auto qindex = [&](int qu, int qv) {
@@ -240,8 +249,7 @@ std::vector<Polyline> void_contours(const ScanGrid& grid, std::size_t min_cells)
   std::vector<char> defined(std::size_t(na) * std::size_t(nq), 0);
   for (int qv = 0; qv < nq; ++qv) {
     for (int qu = 0; qu < na; ++qu) {
-      defined[qindex(qu, qv)] = grid.valid(qu, qv) && grid.valid(qu + 1, qv) && grid.valid(qu, qv + 1) &&
-                                grid.valid(qu + 1, qv + 1);
+      defined[qindex(qu, qv)] = covered_cell(grid, qu, qv);
     }
   }
   // Traced as void: the undefined quads, plus one quad at each sample where defined quads meet only at a

@@ -631,6 +631,8 @@ TEST(MesherVoids, AScanWithNoLinesMeshesAsOneRegionWithItsVoidsAsHoles) {
           (u >= 90 && u < 100 && v >= 30 && v < 40) || (u >= 100 && u < 110 && v >= 40 && v < 50);
       const bool stair = u >= 20 && u < 70 && v == 70 + (u - 20) / 4;
       if (blob || ribbon || corners || stair) grid.set_void(u, v);
+      // Valid samples on the axis (a hit where every ray meets): as good as void.
+      if (u >= 10 && u < 20 && v >= 84 && v < 92) grid.set_radius(u, v, 0.0f);
     }
   }
   const GridSurface surface(grid);
@@ -642,12 +644,13 @@ TEST(MesherVoids, AScanWithNoLinesMeshesAsOneRegionWithItsVoidsAsHoles) {
     voids += r.is_void;
   }
   EXPECT_EQ(meshed, 1);
-  EXPECT_EQ(voids, 4);  // the blob, the ribbon's pair, the two corner squares, the staircase
+  EXPECT_EQ(voids, 5);  // the blob, the ribbon's pair, the two corner squares, the staircase, the axis
   const RegionMesher mesher(map, surface);
   for (const RegionMeshReport& r : mesher.reports()) EXPECT_TRUE(r.failure.empty()) << r.failure;
   for (const std::string& p : mesh_problems(mesher.mesh(), map, surface)) ADD_FAILURE() << p;
   // Every node is on the surface: no void edge's node sits where the scan has nothing.
   for (const Vec2& uv : mesher.mesh().uv) EXPECT_TRUE(surface.position(uv.x(), uv.y()).has_value());
+  for (const Vec3& p : mesher.mesh().xyz) EXPECT_GT(std::hypot(p.x(), p.y()), 1.0);
   const QualitySummary q = measure_quality(mesher.mesh(), -1);
   EXPECT_GT(q.gamma_mean, 0.85);
   EXPECT_GT(mesher.mesh().triangle_count(), 500u);

@@ -222,6 +222,16 @@ TEST(Cli, AFigureWithoutLinesGetsNoneAndMeshesAsOneRegionWithItsVoidsAsHoles) {
       run({"mesh", (dir / "s.scan").string(), (dir / "s.json").string(), "-o", (dir / "m").string()});
   ASSERT_EQ(m.code, kExitOk) << m.err;
   EXPECT_NE(m.out.find("error bounds: 1 of 1 regions hold their max_error_mm"), std::string::npos) << m.out;
+  // A scan too coarse to hold one cell of four valid samples has nothing to mesh, and says so.
+  ASSERT_EQ(
+      run({"sim", "ideal-scan", "--figure", "calibration-sphere", "--n-angle", "3", "--n-height", "3",
+           "--height-step", "40", "-o", (dir / "c.scan").string(), "--lines", (dir / "c.json").string()})
+          .code,
+      kExitOk);
+  expect_one_line_error(
+      run({"mesh", (dir / "c.scan").string(), (dir / "c.json").string(), "-o", (dir / "c").string()}),
+      kExitInput,
+      "c.scan: nothing to mesh: every region is a void or a hole (33.3 % of the samples are valid");
 }
 
 TEST(Cli, RegionsTableJsonAndPicture) {
