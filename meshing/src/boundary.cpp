@@ -76,6 +76,20 @@ ArcTable arc_table(const Segment& seg, const std::string& what, const Surface& s
   return t;
 }
 
+// Grades a size along the arc: |dh/ds| <= gradation, by one pass each way.
+void grade(std::vector<double>& cap, const ArcTable& t, double gradation) {
+  for (std::size_t i = 1; i < cap.size(); ++i)
+    cap[i] = std::min(cap[i], cap[i - 1] + gradation * (t.s[i] - t.s[i - 1]));
+  for (std::size_t i = cap.size() - 1; i-- > 0;)
+    cap[i] = std::min(cap[i], cap[i + 1] + gradation * (t.s[i + 1] - t.s[i]));
+}
+
+// The angle one column spans (rad).
+double angle_step(const Surface& surface, const RegionMap& map) {
+  const double step = surface.layout().angle_step_rad;
+  return std::abs(step != 0 ? step : 2 * std::numbers::pi / map.n_angle);
+}
+
 // The largest chord length at each sample of `t` that keeps the chord within the error bound of the
 // regions beside the segment (module comment in initialize_boundary), graded; infinity where the bound
 // asks for nothing. Curvature comes from the circle through the points half a target edge behind and ahead
@@ -107,8 +121,7 @@ std::vector<double> sag_cap(const RegionMap& map, const Surface& surface, const 
     // The size field's own rule (meshing/src/size_field.hpp), so the boundary's chords and the triangles
     // inside agree.
     const GridMetadata& m = surface.layout();
-    const double dtheta =
-        std::abs(m.angle_step_rad != 0 ? m.angle_step_rad : 2 * std::numbers::pi / map.n_angle);
+    const double dtheta = angle_step(surface, map);
     const double surface_floor = std::max(opt.min_sag_edge_mm, kCurvatureFloorShare * target);
     for (std::size_t i = 0; i < t.s.size(); ++i) {
       const auto p = surface.evaluate(t.uv[i].x(), t.uv[i].y());
@@ -119,10 +132,7 @@ std::vector<double> sag_cap(const RegionMap& map, const Surface& surface, const 
       if (std::isfinite(h)) cap[i] = std::min(cap[i], std::max(surface_floor, h));
     }
   }
-  for (std::size_t i = 1; i < cap.size(); ++i)
-    cap[i] = std::min(cap[i], cap[i - 1] + opt.gradation * (t.s[i] - t.s[i - 1]));
-  for (std::size_t i = cap.size() - 1; i-- > 0;)
-    cap[i] = std::min(cap[i], cap[i + 1] + opt.gradation * (t.s[i + 1] - t.s[i]));
+  grade(cap, t, opt.gradation);
   return cap;
 }
 
@@ -317,18 +327,14 @@ BoundaryNodes initialize_boundary(const RegionMap& map, const Surface& surface, 
       // apart in index units than half a target edge spans in rows; sparser, the region's triangles there
       // span a wide arc of the turn, and leave the surface by far more than the error bound.
       const GridMetadata& m = surface.layout();
-      const double dtheta =
-          std::abs(m.angle_step_rad != 0 ? m.angle_step_rad : 2 * std::numbers::pi / map.n_angle);
+      const double dtheta = angle_step(surface, map);
       for (std::size_t i = 0; i < t.s.size(); ++i) {
         const double across = std::hypot(t.xyz[i].x(), t.xyz[i].y()) * dtheta;
         if (across < m.height_step_mm)
           cap[i] = std::min(cap[i],
                             std::max(opt.min_sag_edge_mm, 0.5 * nodes.target_mm * across / m.height_step_mm));
       }
-      for (std::size_t i = 1; i < cap.size(); ++i)
-        cap[i] = std::min(cap[i], cap[i - 1] + opt.gradation * (t.s[i] - t.s[i - 1]));
-      for (std::size_t i = cap.size() - 1; i-- > 0;)
-        cap[i] = std::min(cap[i], cap[i + 1] + opt.gradation * (t.s[i + 1] - t.s[i]));
+      grade(cap, t, opt.gradation);
     }
     if (limits[s].empty()) return;
     for (const Limit& l : limits[s]) {
@@ -336,10 +342,7 @@ BoundaryNodes initialize_boundary(const RegionMap& map, const Surface& surface, 
         if (t.s[i] >= l.from - 1e-9 && t.s[i] <= l.to + 1e-9) cap[i] = std::min(cap[i], l.size);
       }
     }
-    for (std::size_t i = 1; i < cap.size(); ++i)
-      cap[i] = std::min(cap[i], cap[i - 1] + opt.gradation * (t.s[i] - t.s[i - 1]));
-    for (std::size_t i = cap.size() - 1; i-- > 0;)
-      cap[i] = std::min(cap[i], cap[i + 1] + opt.gradation * (t.s[i + 1] - t.s[i]));
+    grade(cap, t, opt.gradation);
   };
   std::vector<std::size_t> placed;
   std::vector<std::size_t> first_count(map.segments.size(), 0);  // nodes before any repair

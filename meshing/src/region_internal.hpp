@@ -26,12 +26,12 @@ std::vector<Polyline> prepare_lines(const LineSet& set, const DecomposeOptions& 
                                     std::vector<Diagnostic>& out);
 
 /// Closed, simplified contours around every 4-connected void area of at least min_cells cells.
+inline constexpr double kAxisRadiusMm = 1.0;
 /// Whether the cell between samples (qu, qv) and (qu + 1, qv + 1) is part of the scanned area the regions
 /// cover: its four samples valid (the surface is defined there) and none on the axis, within
 /// kAxisRadiusMm or one row's height of it, whichever is less. There a ring of the turn collapses to a
 /// point: a mesh over it is only slivers and nodes that coincide in 3D. Such cells are traced as void.
 bool covered_cell(const ScanGrid& grid, int qu, int qv);
-inline constexpr double kAxisRadiusMm = 1.0;
 std::vector<Polyline> void_contours(const ScanGrid& grid, std::size_t min_cells);
 
 /// A u at which to cut the cylinder open: a multiple of `pixel` that no polyline vertex comes within a
