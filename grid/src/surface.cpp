@@ -1,8 +1,11 @@
 #include "scanmesh/grid/surface.hpp"
 
 #include <Eigen/Geometry>
+#include <array>
 #include <cmath>
+#include <cstdint>
 #include <numbers>
+#include <span>
 
 #include "scanmesh/base/error.hpp"
 
@@ -12,6 +15,12 @@ std::optional<Vec3> Surface::position(double u, double v) const {
   auto p = evaluate(u, v);
   if (!p) return std::nullopt;
   return p->position;
+}
+
+std::optional<SurfaceTangents> Surface::tangents(double u, double v) const {
+  auto p = evaluate(u, v);
+  if (!p) return std::nullopt;
+  return SurfaceTangents{p->position, p->du, p->dv};
 }
 
 Vec2 Surface::parameter_of(const Vec3& p) const {
@@ -94,13 +103,32 @@ struct GridSurface::Patch {
   double tu = 0, tv = 0;
 };
 
-GridSurface::GridSurface(const ScanGrid& grid) : grid_(grid) {}
+GridSurface::GridSurface(const ScanGrid& grid) : grid_(grid) {
+  // Which cells have a whole 4x4 stencil of valid samples, so that most queries read their patch with no
+  // validity checks, extrapolation or index wrapping: 4 valid columns in a row, then 4 such rows.
+  const int na = grid.n_angle(), nh = grid.n_height();
+  std::vector<std::uint8_t> across(grid.cell_count(), 0);
+  for (int iv = 0; iv < nh; ++iv) {
+    for (int iu = 0; iu < na; ++iu) {
+      across[grid.index(iu, iv)] = std::uint8_t(grid.valid(iu - 1, iv) && grid.valid(iu, iv) &&
+                                                grid.valid(iu + 1, iv) && grid.valid(iu + 2, iv));
+    }
+  }
+  full_stencil_.assign(grid.cell_count(), 0);
+  for (int iv = 1; iv + 2 < nh; ++iv) {
+    for (int iu = 0; iu < na; ++iu) {
+      full_stencil_[grid.index(iu, iv)] =
+          std::uint8_t(across[grid.index(iu, iv - 1)] && across[grid.index(iu, iv)] &&
+                       across[grid.index(iu, iv + 1)] && across[grid.index(iu, iv + 2)]);
+    }
+  }
+}
 
 bool GridSurface::gather(double u, double v, Patch& p) const {
-  const int nh = grid_.n_height();
+  const int nh = grid_.n_height(), na = grid_.n_angle();
   if (!std::isfinite(u) || !std::isfinite(v) || v < 0.0 || v > nh - 1) return false;
   const double fu = std::floor(u);
-  const int u0 = grid_.wrap_u(int(std::fmod(fu, double(grid_.n_angle()))));
+  const int u0 = grid_.wrap_u(int(std::fmod(fu, double(na))));
   const double tu = u - fu;
   const int v0 = std::min(int(std::floor(v)), nh - 2);
   const double tv = v - v0;
@@ -111,6 +139,16 @@ bool GridSurface::gather(double u, double v, Patch& p) const {
            grid_.valid(cu, cv + 1) && grid_.valid(cu + 1, cv + 1);
   };
   p.u0 = u0, p.tu = tu, p.v0 = v0, p.tv = tv;
+  if (full_stencil_[std::size_t(v0) * std::size_t(na) + std::size_t(u0)] != 0) {
+    const std::span<const float> radii = grid_.radii();
+    const std::array<int, 4> column{u0 == 0 ? na - 1 : u0 - 1, u0, u0 + 1 < na ? u0 + 1 : u0 + 1 - na,
+                                    u0 + 2 < na ? u0 + 2 : u0 + 2 - na};
+    for (int j = 0; j < 4; ++j) {
+      const std::size_t row = std::size_t(v0 - 1 + j) * std::size_t(na);
+      for (int i = 0; i < 4; ++i) p.r[j][i] = radii[row + std::size_t(column[std::size_t(i)])];
+    }
+    return true;
+  }
   if (!core(u0, v0)) {
     // Within a rounding of a cell's edge (a point mapped back from 3D) counts as on it.
     constexpr double kEdge = 1e-7;
@@ -164,6 +202,31 @@ std::optional<Vec3> GridSurface::position(double u, double v) const {
   const auto r = radius(u, v);
   if (!r) return std::nullopt;
   return grid_.point(u, v, *r);
+}
+
+std::optional<SurfaceTangents> GridSurface::tangents(double u, double v) const {
+  Patch p;
+  if (!gather(u, v, p)) return std::nullopt;
+  const CubicWeights wu(p.tu), wv(p.tv);
+  double r = 0, r_u = 0, r_v = 0;
+  for (int j = 0; j < 4; ++j) {
+    double row = 0, row_u = 0;
+    for (int i = 0; i < 4; ++i) {
+      row += wu.w[i] * p.r[j][i];
+      row_u += wu.d1[i] * p.r[j][i];
+    }
+    r += wv.w[j] * row;
+    r_v += wv.d1[j] * row;
+    r_u += wv.w[j] * row_u;
+  }
+  // As in cylindrical_surface_point, so the two agree to the bit.
+  const auto& m = grid_.metadata();
+  const double theta = grid_.angle_at(u);
+  const Vec3 er(std::cos(theta), std::sin(theta), 0.0);
+  const Vec3 et(-std::sin(theta), std::cos(theta), 0.0);
+  const Vec3 ez(0.0, 0.0, 1.0);
+  return SurfaceTangents{r * er + grid_.height_at(v) * ez, r_u * er + r * m.angle_step_rad * et,
+                         r_v * er + m.height_step_mm * ez};
 }
 
 std::optional<SurfacePoint> GridSurface::evaluate(double u, double v) const {

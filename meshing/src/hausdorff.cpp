@@ -5,14 +5,19 @@
 #include <Eigen/Geometry>
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <cstddef>
+#include <functional>
 #include <limits>
 #include <map>
 #include <optional>
+#include <thread>
 #include <vector>
 
 #include "scanmesh/base/error.hpp"
+#include "scanmesh/base/parallel.hpp"
+#include "scanmesh/base/progress.hpp"
 #include "scanmesh/meshing/quality.hpp"
 
 namespace scanmesh::meshing {
@@ -104,21 +109,23 @@ double distance_to_triangle(const Vec3& p, const Vec3& a, const Vec3& b, const V
 /// closest surface point (which matters on steep flanks, where the radial distance overstates it). Every
 /// candidate is a distance to a surface point, so the result never understates the true distance.
 std::optional<double> distance_to_surface(const Surface& surface, const Vec3& p) {
-  const auto offset = surface.radial_offset(p);
-  if (!offset) return std::nullopt;
-  double best = std::abs(*offset);
+  // The radial offset (Surface::radial_offset), with the parameter kept as the search's start.
   Vec2 q = surface.parameter_of(p);
+  const auto radial = surface.position(q.x(), q.y());
+  if (!radial) return std::nullopt;
+  double best = std::abs(std::hypot(p.x(), p.y()) - std::hypot(radial->x(), radial->y()));
   constexpr int kSteps = 5;
   constexpr double kMaxStep = 4.0;  // index units per step, so a step cannot jump across the object
   for (int step = 0; step < kSteps; ++step) {
-    const auto sp = surface.evaluate(q.x(), q.y());
+    const auto sp = surface.tangents(q.x(), q.y());
     if (!sp) break;
     const Vec3 d = p - sp->position;
     best = std::min(best, d.norm());
-    const double det = sp->E * sp->G - sp->F * sp->F;
+    const double E = sp->du.dot(sp->du), F = sp->du.dot(sp->dv), G = sp->dv.dot(sp->dv);
+    const double det = E * G - F * F;
     if (!(det > 0)) break;
     const double a = d.dot(sp->du), b = d.dot(sp->dv);
-    Vec2 delta((sp->G * a - sp->F * b) / det, (sp->E * b - sp->F * a) / det);
+    Vec2 delta((G * a - F * b) / det, (E * b - F * a) / det);
     const double len = delta.norm();
     if (!std::isfinite(len)) break;
     if (len > kMaxStep) delta *= kMaxStep / len;
@@ -141,10 +148,24 @@ std::size_t sample_count(const TriangleMesh& mesh, int region, double spacing) {
   return total;
 }
 
-// Samples the triangles `ids` of the mesh at `spacing` and hands each distance to sink(t, to_surface, d).
-template <class Sink>
-void sample_triangles(const TriangleMesh& mesh, const Surface& surface, const std::vector<std::size_t>& ids,
-                      double spacing, Sink&& sink, Progress* progress) {
+void add_to(TriangleError& e, bool to_surface, double d) {
+  if (to_surface) {
+    e.to_surface_max = std::max(e.to_surface_max, d);
+    e.to_surface_sum2 += d * d;
+    ++e.to_surface_n;
+  } else {
+    e.to_mesh_max = std::max(e.to_mesh_max, d);
+    e.to_mesh_sum2 += d * d;
+    ++e.to_mesh_n;
+  }
+}
+
+// Samples the triangles `ids` of the mesh at `spacing`: one TriangleError per id, in id order. The
+// triangles are shared out over the machine's cores in fixed chunks; each triangle's samples are summed
+// in one order by one thread, so the result does not depend on the number of threads.
+std::vector<TriangleError> sample_triangles(const TriangleMesh& mesh, const Surface& surface,
+                                            const std::vector<std::size_t>& ids, double spacing,
+                                            Progress* progress) {
   auto corners = [&](std::size_t t) {
     const auto& tri = mesh.triangles[t];
     return std::array<Vec3, 3>{mesh.xyz[std::size_t(tri[0])], mesh.xyz[std::size_t(tri[1])],
@@ -156,35 +177,60 @@ void sample_triangles(const TriangleMesh& mesh, const Surface& surface, const st
   for (std::size_t t = 0; t < mesh.triangles.size(); ++t) {
     for (const int n : mesh.triangles[t]) node_triangles[std::size_t(n)].push_back(int(t));
   }
-  std::vector<std::array<Vec3, 3>> ring;
-  for (std::size_t i = 0; i < ids.size(); ++i) {
-    if (progress != nullptr && (i & 1023U) == 0) progress->advance(double(i) / double(ids.size()));
-    const std::size_t t = ids[i];
-    const auto p = corners(t);
-    if (!p[0].allFinite() || !p[1].allFinite() || !p[2].allFinite()) continue;
-    const auto& tri = mesh.triangles[t];
-    const Vec2 q0 = mesh.uv[std::size_t(tri[0])];
-    const Vec2 q1 = mesh.uv_near(tri[1], q0.x()), q2 = mesh.uv_near(tri[2], q0.x());
-    const int k = subdivisions(p, spacing);
-    ring.clear();
-    for (const int n : tri) {
-      for (const int other : node_triangles[std::size_t(n)]) {
-        const auto q = corners(std::size_t(other));
-        if (q[0].allFinite() && q[1].allFinite() && q[2].allFinite()) ring.push_back(q);
+  std::vector<TriangleError> out(ids.size());
+  auto sample_range = [&](std::size_t begin, std::size_t end) {
+    std::vector<std::array<Vec3, 3>> ring;
+    for (std::size_t i = begin; i < end; ++i) {
+      const std::size_t t = ids[i];
+      const auto p = corners(t);
+      if (!p[0].allFinite() || !p[1].allFinite() || !p[2].allFinite()) continue;
+      const auto& tri = mesh.triangles[t];
+      const Vec2 q0 = mesh.uv[std::size_t(tri[0])];
+      const Vec2 q1 = mesh.uv_near(tri[1], q0.x()), q2 = mesh.uv_near(tri[2], q0.x());
+      const int k = subdivisions(p, spacing);
+      ring.clear();
+      for (const int n : tri) {
+        for (const int other : node_triangles[std::size_t(n)]) {
+          const auto q = corners(std::size_t(other));
+          if (q[0].allFinite() && q[1].allFinite() && q[2].allFinite()) ring.push_back(q);
+        }
       }
+      TriangleError& e = out[i];
+      for_each_sample(k, [&](double a, double b, double c) {
+        if (const auto d = distance_to_surface(surface, a * p[0] + b * p[1] + c * p[2])) add_to(e, true, *d);
+        const Vec2 q = a * q0 + b * q1 + c * q2;
+        if (const auto on = surface.position(q.x(), q.y())) {
+          double d = std::numeric_limits<double>::infinity();
+          for (const auto& r : ring) d = std::min(d, distance_to_triangle(*on, r[0], r[1], r[2]));
+          add_to(e, false, d);
+        }
+      });
     }
-    for_each_sample(k, [&](double a, double b, double c) {
-      if (const auto d = distance_to_surface(surface, a * p[0] + b * p[1] + c * p[2])) {
-        sink(t, true, *d);
-      }
-      const Vec2 q = a * q0 + b * q1 + c * q2;
-      if (const auto on = surface.position(q.x(), q.y())) {
-        double d = std::numeric_limits<double>::infinity();
-        for (const auto& r : ring) d = std::min(d, distance_to_triangle(*on, r[0], r[1], r[2]));
-        sink(t, false, d);
+  };
+  constexpr std::size_t kChunk = 256;
+  const std::size_t chunks = (ids.size() + kChunk - 1) / kChunk;
+  if (chunks <= 1) {
+    sample_range(0, ids.size());
+    return out;
+  }
+  // Progress is reported, and a cancel seen, between chunks; only the calling thread reports.
+  const std::thread::id caller = std::this_thread::get_id();
+  std::atomic<std::size_t> done{0};
+  std::vector<std::function<void()>> tasks;
+  tasks.reserve(chunks);
+  for (std::size_t c = 0; c < chunks; ++c) {
+    tasks.emplace_back([&, c] {
+      if (progress != nullptr && progress->cancelled()) return;
+      sample_range(c * kChunk, std::min(ids.size(), (c + 1) * kChunk));
+      const std::size_t finished = ++done;
+      if (progress != nullptr && std::this_thread::get_id() == caller) {
+        progress->advance(double(finished) / double(chunks));
       }
     });
   }
+  run_tasks(tasks);
+  if (progress != nullptr) progress->check();
+  return out;
 }
 
 // The spacing the cap allows for `region` (-1: all): `spacing_mm`, widened until the samples fit, but
@@ -213,29 +259,32 @@ double capped_spacing(const TriangleMesh& mesh, int region, double spacing_mm) {
   return spacing;
 }
 
-template <class Sink>
-double sample_mesh(const TriangleMesh& mesh, const Surface& surface, int region, double spacing_mm,
-                   Sink&& sink, Progress* progress = nullptr) {
-  const double spacing = capped_spacing(mesh, region, spacing_mm);
+// The triangles of `region` (-1: all) and their samples at the capped spacing.
+struct MeshSamples {
   std::vector<std::size_t> ids;
-  ids.reserve(mesh.triangles.size());
+  std::vector<TriangleError> errors;  // per id
+  double spacing = 0;
+};
+
+MeshSamples sample_mesh(const TriangleMesh& mesh, const Surface& surface, int region, double spacing_mm,
+                        Progress* progress = nullptr) {
+  MeshSamples s;
+  s.spacing = capped_spacing(mesh, region, spacing_mm);
+  s.ids.reserve(mesh.triangles.size());
   for (std::size_t t = 0; t < mesh.triangles.size(); ++t) {
-    if (region < 0 || mesh.triangle_region[t] == region) ids.push_back(t);
+    if (region < 0 || mesh.triangle_region[t] == region) s.ids.push_back(t);
   }
-  sample_triangles(mesh, surface, ids, spacing, sink, progress);
-  return spacing;
+  s.errors = sample_triangles(mesh, surface, s.ids, s.spacing, progress);
+  return s;
 }
 
-void add_to(TriangleError& e, bool to_surface, double d) {
-  if (to_surface) {
-    e.to_surface_max = std::max(e.to_surface_max, d);
-    e.to_surface_sum2 += d * d;
-    ++e.to_surface_n;
-  } else {
-    e.to_mesh_max = std::max(e.to_mesh_max, d);
-    e.to_mesh_sum2 += d * d;
-    ++e.to_mesh_n;
-  }
+void add_to(ErrorAccumulator& acc, const TriangleError& e) {
+  acc.to_surface.max = std::max(acc.to_surface.max, e.to_surface_max);
+  acc.to_surface.sum2 += e.to_surface_sum2;
+  acc.to_surface.n += e.to_surface_n;
+  acc.to_mesh.max = std::max(acc.to_mesh.max, e.to_mesh_max);
+  acc.to_mesh.sum2 += e.to_mesh_sum2;
+  acc.to_mesh.n += e.to_mesh_n;
 }
 
 /// Points along a polyline, at most `spacing` apart, the vertices included.
@@ -275,32 +324,27 @@ double one_sided(const std::vector<Vec3>& samples, const std::vector<Vec3>& poly
 ApproximationError approximation_error(const TriangleMesh& mesh, const Surface& surface, int region,
                                        double spacing_mm) {
   check_mesh(mesh, spacing_mm, "approximation_error");
+  const MeshSamples s = sample_mesh(mesh, surface, region, spacing_mm);
   ErrorAccumulator acc;
-  const double spacing = sample_mesh(
-      mesh, surface, region, spacing_mm,
-      [&](std::size_t, bool to_surface, double d) { (to_surface ? acc.to_surface : acc.to_mesh).add(d); });
-  return acc.result(spacing);
+  for (const TriangleError& e : s.errors) add_to(acc, e);
+  return acc.result(s.spacing);
 }
 
 ApproximationReport approximation_error_by_region(const TriangleMesh& mesh, const Surface& surface,
                                                   double spacing_mm, Progress* progress,
                                                   std::vector<TriangleError>* per_triangle) {
   check_mesh(mesh, spacing_mm, "approximation_error_by_region");
+  MeshSamples s = sample_mesh(mesh, surface, -1, spacing_mm, progress);
   std::map<int, ErrorAccumulator> regions;
   ErrorAccumulator total;
-  if (per_triangle != nullptr) per_triangle->assign(mesh.triangles.size(), {});
-  const double spacing = sample_mesh(
-      mesh, surface, -1, spacing_mm,
-      [&](std::size_t t, bool to_surface, double d) {
-        const int r = mesh.triangle_region[t];
-        (to_surface ? regions[r].to_surface : regions[r].to_mesh).add(d);
-        (to_surface ? total.to_surface : total.to_mesh).add(d);
-        if (per_triangle != nullptr) add_to((*per_triangle)[t], to_surface, d);
-      },
-      progress);
+  for (std::size_t i = 0; i < s.ids.size(); ++i) {
+    add_to(regions[mesh.triangle_region[s.ids[i]]], s.errors[i]);
+    add_to(total, s.errors[i]);
+  }
   ApproximationReport report;
-  for (const auto& [r, acc] : regions) report.regions[r] = acc.result(spacing);
-  report.total = total.result(spacing);
+  for (const auto& [r, acc] : regions) report.regions[r] = acc.result(s.spacing);
+  report.total = total.result(s.spacing);
+  if (per_triangle != nullptr) *per_triangle = std::move(s.errors);  // every triangle, so ids are 0, 1, ...
   return report;
 }
 
@@ -308,30 +352,17 @@ std::vector<TriangleError> triangle_error_samples(const TriangleMesh& mesh, cons
                                                   const std::vector<std::size_t>& triangles,
                                                   double spacing_mm) {
   check_mesh(mesh, spacing_mm, "triangle_error_samples");
-  std::vector<std::size_t> where(mesh.triangles.size(), std::size_t(-1));
-  for (std::size_t i = 0; i < triangles.size(); ++i) {
-    if (triangles[i] >= mesh.triangles.size())
+  for (const std::size_t t : triangles) {
+    if (t >= mesh.triangles.size())
       throw ArgumentError(fmt::format("triangle_error_samples: triangle {} is out of range, the mesh has {}",
-                                      triangles[i], mesh.triangles.size()));
-    where[triangles[i]] = i;
+                                      t, mesh.triangles.size()));
   }
-  std::vector<TriangleError> out(triangles.size());
-  sample_triangles(
-      mesh, surface, triangles, spacing_mm,
-      [&](std::size_t t, bool to_surface, double d) { add_to(out[where[t]], to_surface, d); }, nullptr);
-  return out;
+  return sample_triangles(mesh, surface, triangles, spacing_mm, nullptr);
 }
 
 ApproximationError aggregate(const std::vector<TriangleError>& triangles, double spacing_mm) {
   ErrorAccumulator acc;
-  for (const TriangleError& e : triangles) {
-    acc.to_surface.max = std::max(acc.to_surface.max, e.to_surface_max);
-    acc.to_surface.sum2 += e.to_surface_sum2;
-    acc.to_surface.n += e.to_surface_n;
-    acc.to_mesh.max = std::max(acc.to_mesh.max, e.to_mesh_max);
-    acc.to_mesh.sum2 += e.to_mesh_sum2;
-    acc.to_mesh.n += e.to_mesh_n;
-  }
+  for (const TriangleError& e : triangles) add_to(acc, e);
   return acc.result(spacing_mm);
 }
 
@@ -364,9 +395,11 @@ ApproximationError combine(const std::vector<ApproximationError>& parts) {
 std::vector<double> triangle_errors(const TriangleMesh& mesh, const Surface& surface, int region,
                                     double spacing_mm) {
   check_mesh(mesh, spacing_mm, "triangle_errors");
+  const MeshSamples s = sample_mesh(mesh, surface, region, spacing_mm);
   std::vector<double> worst(mesh.triangles.size(), 0.0);
-  sample_mesh(mesh, surface, region, spacing_mm,
-              [&](std::size_t t, bool, double d) { worst[t] = std::max(worst[t], d); });
+  for (std::size_t i = 0; i < s.ids.size(); ++i) {
+    worst[s.ids[i]] = std::max(s.errors[i].to_surface_max, s.errors[i].to_mesh_max);
+  }
   return worst;
 }
 

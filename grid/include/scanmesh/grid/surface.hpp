@@ -7,6 +7,7 @@
 #include <array>
 #include <functional>
 #include <optional>
+#include <vector>
 
 #include "scanmesh/grid/scan_grid.hpp"
 
@@ -27,6 +28,14 @@ struct SurfacePoint {
   double gaussian_curvature() const noexcept { return k1 * k2; }
 };
 
+/// Position and tangents at one parameter point: the first-order part of a SurfacePoint, which is what a
+/// closest-point search needs.
+struct SurfaceTangents {
+  Vec3 position;
+  Vec3 du;  ///< dP/du
+  Vec3 dv;  ///< dP/dv
+};
+
 /// A periodic-in-u surface over index space. u is wrapped by the implementation; v outside the domain or
 /// in a void area gives std::nullopt.
 class Surface {
@@ -35,6 +44,8 @@ class Surface {
   virtual std::optional<SurfacePoint> evaluate(double u, double v) const = 0;
   /// Position only; cheaper where an implementation can skip derivatives.
   virtual std::optional<Vec3> position(double u, double v) const;
+  /// Position and tangents only; cheaper where an implementation can skip second derivatives.
+  virtual std::optional<SurfaceTangents> tangents(double u, double v) const;
   /// How index space maps to the cylinder: angle and height origins and steps (the surface is the
   /// cylindrical map P(u, v) = (r cos theta, r sin theta, z) of its radius function).
   virtual const GridMetadata& layout() const = 0;
@@ -62,12 +73,14 @@ SurfacePoint cylindrical_surface_point(double theta, double dtheta_du, double z,
 /// surface reaches up to the edge of every valid area.
 /// Accuracy on smooth shapes (tests/grid/surface_test.cpp asserts these): position error O(h^3),
 /// normal error O(h^2), curvature error O(h), with h the sample spacing.
-/// The grid is borrowed: it must outlive the surface and not change while the surface is used.
+/// The grid is borrowed: it must outlive the surface and not change while the surface is used (the
+/// surface keeps a table of the cells whose whole stencil is valid, built when it is constructed).
 class GridSurface final : public Surface {
  public:
   explicit GridSurface(const ScanGrid& grid);
   std::optional<SurfacePoint> evaluate(double u, double v) const override;
   std::optional<Vec3> position(double u, double v) const override;
+  std::optional<SurfaceTangents> tangents(double u, double v) const override;
   /// Interpolated radius in mm, or nullopt in void.
   std::optional<double> radius(double u, double v) const;
   const GridMetadata& layout() const override { return grid_.metadata(); }
@@ -80,6 +93,7 @@ class GridSurface final : public Surface {
   struct Patch;  // the 4x4 radii around a cell, with extrapolated gaps
   bool gather(double u, double v, Patch& patch) const;
   const ScanGrid& grid_;
+  std::vector<std::uint8_t> full_stencil_;  // per cell: its 4x4 stencil is valid and inside the rows
 };
 
 /// An exact star-shaped surface r = f(theta, z), given with its partial derivatives, laid over the same
