@@ -148,6 +148,23 @@ std::size_t sample_count(const TriangleMesh& mesh, int region, double spacing) {
   return total;
 }
 
+// A triangle of the ring a surface sample is measured against, with the ball that holds it.
+struct RingTriangle {
+  std::array<Vec3, 3> p;
+  int id;
+  Vec3 centre;
+  double radius;
+  RingTriangle(const std::array<Vec3, 3>& corners, int triangle)
+      : p(corners), id(triangle), centre((corners[0] + corners[1] + corners[2]) / 3.0) {
+    radius = std::max({(p[0] - centre).norm(), (p[1] - centre).norm(), (p[2] - centre).norm()});
+  }
+  // True when every point of the triangle is farther from q than `best` (with a margin for rounding, so
+  // a triangle that could tie is still measured): the minimum is the same without it.
+  bool cannot_beat(const Vec3& q, double best) const {
+    return (q - centre).norm() - radius > best * (1.0 + 1e-9) + 1e-9;
+  }
+};
+
 void add_to(TriangleError& e, bool to_surface, double d) {
   if (to_surface) {
     e.to_surface_max = std::max(e.to_surface_max, d);
@@ -179,7 +196,7 @@ std::vector<TriangleError> sample_triangles(const TriangleMesh& mesh, const Surf
   }
   std::vector<TriangleError> out(ids.size());
   auto sample_range = [&](std::size_t begin, std::size_t end) {
-    std::vector<std::array<Vec3, 3>> ring;
+    std::vector<RingTriangle> ring;
     for (std::size_t i = begin; i < end; ++i) {
       const std::size_t t = ids[i];
       const auto p = corners(t);
@@ -188,11 +205,16 @@ std::vector<TriangleError> sample_triangles(const TriangleMesh& mesh, const Surf
       const Vec2 q0 = mesh.uv[std::size_t(tri[0])];
       const Vec2 q1 = mesh.uv_near(tri[1], q0.x()), q2 = mesh.uv_near(tri[2], q0.x());
       const int k = subdivisions(p, spacing);
+      // The triangle itself first (usually the nearest, so the bound below skips most of the others),
+      // then each neighbour once.
       ring.clear();
+      ring.push_back(RingTriangle(p, int(t)));
       for (const int n : tri) {
         for (const int other : node_triangles[std::size_t(n)]) {
+          if (std::any_of(ring.begin(), ring.end(), [&](const RingTriangle& r) { return r.id == other; }))
+            continue;
           const auto q = corners(std::size_t(other));
-          if (q[0].allFinite() && q[1].allFinite() && q[2].allFinite()) ring.push_back(q);
+          if (q[0].allFinite() && q[1].allFinite() && q[2].allFinite()) ring.emplace_back(q, other);
         }
       }
       TriangleError& e = out[i];
@@ -201,7 +223,10 @@ std::vector<TriangleError> sample_triangles(const TriangleMesh& mesh, const Surf
         const Vec2 q = a * q0 + b * q1 + c * q2;
         if (const auto on = surface.position(q.x(), q.y())) {
           double d = std::numeric_limits<double>::infinity();
-          for (const auto& r : ring) d = std::min(d, distance_to_triangle(*on, r[0], r[1], r[2]));
+          for (const RingTriangle& r : ring) {
+            if (r.cannot_beat(*on, d)) continue;
+            d = std::min(d, distance_to_triangle(*on, r.p[0], r.p[1], r.p[2]));
+          }
           add_to(e, false, d);
         }
       });

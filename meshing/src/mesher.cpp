@@ -11,13 +11,19 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <functional>
 #include <limits>
+#include <map>
+#include <mutex>
 #include <numbers>
+#include <numeric>
 #include <random>
+#include <thread>
 #include <unordered_map>
 
 #include "front.hpp"
 #include "scanmesh/base/error.hpp"
+#include "scanmesh/base/parallel.hpp"
 #include "scanmesh/meshing/mesh_edit.hpp"
 #include "scanmesh/meshing/quality.hpp"
 #include "size_field.hpp"
@@ -258,15 +264,23 @@ struct RegionMesher::State {
   // Per region: the triangles its area asks for at its target edge where that was past the budget before
   // the boundary was placed (it has no boundary and is refused); 0 for the others.
   std::vector<double> unplaced;
+  // Per region, what it asked of the triangle budget while it was meshed, over every attempt and round:
+  // the most triangles its size field wanted, and the most its front built.
+  struct BudgetDemand {
+    double wanted = 0;
+    std::size_t built = 0;
+  };
+  std::vector<BudgetDemand> demand;
+  bool whole_budget = false;  // regions meshed side by side each see the whole budget (mesh_all_regions)
 
   void build_boundary_nodes();
   void mesh_all_regions();
   void restore_parts();
-  void mesh_region(int region);
+  void mesh_region(int region, const SampleCache* cache = nullptr);
   void front_mesh(int region, const SizeField& size, std::uint64_t attempt = 0);
   void valid_front_mesh(int region, const SizeField& size);
   std::size_t inverted_triangles(const RegionPart& part) const;
-  SizeField initial_size(int region);
+  SizeField initial_size(int region, const SampleCache& cache);
   void refine_to_bound(int region, SizeField& size);
   std::size_t budget_left(int region) const;
   std::string over_budget_reason(int region, double smallest, std::size_t left, bool estimate,
@@ -506,11 +520,10 @@ Vec3 in_space(const LocalNode& p, const LocalNode& ref, ConstructionMode mode, d
 // lowered where the surface curves more than an equilateral triangle of that size follows within the
 // region's error bound, and graded. The curvature is read over the samples the region's boundary spans
 // (in u the complement of the widest gap between its nodes, in v its rows), with two samples of margin.
-SizeField RegionMesher::State::initial_size(int region) {
-  if (!samples) samples = std::make_unique<SampleCache>(*surface, map->n_angle, map->n_height);
+SizeField RegionMesher::State::initial_size(int region, const SampleCache& cache) {
   const RegionPlan& plan = plans[std::size_t(region)];
   const Region& reg = map->regions[std::size_t(region)];
-  SizeField size(*samples, plan.target_edge_mm, options.boundary.gradation);
+  SizeField size(cache, plan.target_edge_mm, options.boundary.gradation);
   if (!options.curvature_sizing || !(reg.max_error_mm > 0)) return size;
   std::vector<double> us;
   double v0 = std::numeric_limits<double>::infinity(), v1 = -v0;
@@ -569,6 +582,7 @@ std::string RegionMesher::State::over_budget_reason(int region, double smallest,
 
 // Triangles the whole mesh may still spend on `region`: the budget less every other meshed region's.
 std::size_t RegionMesher::State::budget_left(int region) const {
+  if (whole_budget) return triangle_budget();
   std::size_t used = 0;
   for (std::size_t r = 0; r < parts.size(); ++r) {
     if (int(r) != region && parts[r].report.meshed) used += parts[r].triangles.size();
@@ -577,9 +591,13 @@ std::size_t RegionMesher::State::budget_left(int region) const {
   return budget > used ? budget - used : 0;
 }
 
-void RegionMesher::State::mesh_region(int region) {
+void RegionMesher::State::mesh_region(int region, const SampleCache* cache) {
   const auto t0 = std::chrono::steady_clock::now();
-  SizeField size = initial_size(region);
+  if (cache == nullptr) {
+    if (!samples) samples = std::make_unique<SampleCache>(*surface, map->n_angle, map->n_height);
+    cache = samples.get();
+  }
+  SizeField size = initial_size(region, *cache);
   valid_front_mesh(region, size);
   RegionMeshReport& rep = parts[std::size_t(region)].report;
   rep.error_bound_mm = map->regions[std::size_t(region)].max_error_mm;
@@ -601,6 +619,9 @@ void RegionMesher::State::front_mesh(int region, const SizeField& size, std::uin
     rep.failure = std::move(failure);
     rep.failure_code = code;
     rep.meshed = rep.failure.empty();
+    if (std::size_t(region) < demand.size()) {
+      demand[std::size_t(region)].built = std::max(demand[std::size_t(region)].built, part.triangles.size());
+    }
     if (!rep.meshed) part.triangles.clear();
     rep.triangles = part.triangles.size();
     rep.nodes = 0;
@@ -783,6 +804,9 @@ void RegionMesher::State::front_mesh(int region, const SizeField& size, std::uin
         xyz[std::size_t(k)] = n.xyz;
       }
       wanted += wanted_triangles(*surface, size, uv, xyz, kDepth);
+    }
+    if (std::size_t(region) < demand.size()) {
+      demand[std::size_t(region)].wanted = std::max(demand[std::size_t(region)].wanted, wanted);
     }
     if (wanted > double(budget)) {
       return finish(MeshFailure::over_budget,
@@ -1098,7 +1122,7 @@ TriangleMesh RegionMesher::State::part_mesh(const RegionPart& part, int region,
 // asks for where it shrinks with the square of the size, at most to a quarter per round and never below
 // the smallest edge -- and the region is meshed again from its unchanged boundary. Stops when the bound
 // holds, or says why it does not: rounds used up, the smallest edge reached, or the worst triangle on the
-// boundary, whose nodes the neighbours share.
+// boundary, whose nodes refinement does not move.
 void RegionMesher::State::refine_to_bound(int region, SizeField& size) {
   const Region& reg = map->regions[std::size_t(region)];
   const RegionPlan& plan = plans[std::size_t(region)];
@@ -1132,17 +1156,49 @@ void RegionMesher::State::refine_to_bound(int region, SizeField& size) {
     const int on_boundary = int(part.nodes[std::size_t(wt[0])].global >= 0) +
                             int(part.nodes[std::size_t(wt[1])].global >= 0) +
                             int(part.nodes[std::size_t(wt[2])].global >= 0);
+    // What lies across the boundary the worst triangle sits on: the region sharing the segment that holds
+    // two of its nodes, so the note names the neighbour (or the void or hole) whose edge it is.
+    auto boundary_blame = [&](int self) -> std::string {
+      std::vector<int> ids;
+      for (const int n : wt) {
+        if (part.nodes[std::size_t(n)].global >= 0) ids.push_back(part.nodes[std::size_t(n)].global);
+      }
+      for (std::size_t sg = 0; sg < chains.size(); ++sg) {
+        const Segment& seg = map->segments[sg];
+        if (seg.left_region != self && seg.right_region != self) continue;
+        const int held = int(std::count_if(ids.begin(), ids.end(), [&](int id) {
+          return std::find(chains[sg].begin(), chains[sg].end(), id) != chains[sg].end();
+        }));
+        if (held < 2) continue;
+        const int other = seg.left_region == self ? seg.right_region : seg.left_region;
+        if (other < 0 || other == self) break;
+        const Region& o = map->regions[std::size_t(other)];
+        if (o.meshed()) {
+          return fmt::format(
+              ", on its boundary with region '{}', whose nodes both regions share and "
+              "refinement does not move",
+              o.name);
+        }
+        return fmt::format(", on the edge of the {} '{}', whose nodes refinement does not move",
+                           o.role_name(), o.name);
+      }
+      return ", on the region's boundary, whose nodes refinement does not move";
+    };
     auto stop = [&](const std::string& why) {
       if (best_worst < worst) {
         // An earlier round came closer to the bound: that mesh is kept.
         parts[std::size_t(region)] = std::move(best);
       }
       RegionPart& kept = parts[std::size_t(region)];
+      const std::size_t kept_rounds = kept.report.refinements;
       kept.report.error_note = fmt::format(
           "region '{}' (id {}): error {:.2f} mm still above its bound {:g} mm after {} refinement{} ({}; "
-          "worst triangle at ({:.1f}, {:.1f}){})",
+          "worst triangle at ({:.1f}, {:.1f}){}){}",
           reg.name, region, kept.report.error_mm, bound, rounds, rounds == 1 ? "" : "s", why, at.x(), at.y(),
-          on_boundary >= 2 ? ", on the region's boundary, whose nodes the neighbouring regions share" : "");
+          on_boundary >= 2 ? boundary_blame(region) : std::string(),
+          kept_rounds == rounds ? ""
+                                : fmt::format("; the mesh after {} refinement{} came closest and is kept",
+                                              kept_rounds, kept_rounds == 1 ? "" : "s"));
     };
     if (rounds >= std::size_t(std::max(0, options.max_refinements))) {
       stop("no refinement rounds left");
@@ -1288,15 +1344,94 @@ RegionPlan default_plan(const Region& region, const MesherOptions& options) {
   return {options.mode, splitmix(region.seed ^ splitmix(options.seed)), region.target_edge_mm};
 }
 
+// Every region, on the machine's cores: the regions share only their boundary nodes, which are fixed
+// before any is meshed, so each is meshed alone. The one thing that couples them is the triangle budget,
+// which the regions spend in id order. So each is first meshed seeing the whole budget, with what it asked
+// of it recorded; then the budget is replayed in id order, and from the first region the order would
+// have refused or held to less, the regions are meshed again one by one as the order has it. The mesh is
+// therefore the one the regions meshed one by one in id order give, bit for bit, whatever the threads.
 void RegionMesher::State::mesh_all_regions() {
-  parts.resize(map->regions.size());
   const std::size_t n = map->regions.size();
-  for (std::size_t r = 0; r < n; ++r) {
-    if (progress != nullptr) {
-      progress->advance(double(r) / double(n),
-                        fmt::format("region '{}' ({} of {})", map->regions[r].name, r + 1, n));
+  parts.assign(n, {});
+  demand.assign(n, {});
+  if (!samples) samples = std::make_unique<SampleCache>(*surface, map->n_angle, map->n_height);
+  if (options.threads == 1) {
+    for (std::size_t r = 0; r < n; ++r) {
+      if (progress != nullptr) {
+        progress->advance(double(r) / double(n),
+                          fmt::format("region '{}' ({} of {})", map->regions[r].name, r + 1, n));
+      }
+      mesh_region(int(r));
     }
-    mesh_region(int(r));
+    if (progress != nullptr) progress->advance(1.0);
+    return;
+  }
+  // Largest first (by the triangles the target edge asks for), so one large region does not end the run
+  // alone on one core.
+  std::vector<std::size_t> order(n);
+  std::iota(order.begin(), order.end(), std::size_t(0));
+  auto cost = [&](std::size_t r) {
+    const Region& reg = map->regions[r];
+    const double t = plans[r].target_edge_mm;
+    return reg.meshed() ? reg.area_mm2 / (t * t) : 0.0;
+  };
+  std::stable_sort(order.begin(), order.end(),
+                   [&](std::size_t a, std::size_t b) { return cost(a) > cost(b); });
+  // Each thread reads the scan through its own cache of samples (the cache fills as it is read).
+  const std::thread::id caller = std::this_thread::get_id();
+  std::mutex caches_mutex;
+  std::map<std::thread::id, std::unique_ptr<SampleCache>> caches;
+  auto cache_here = [&]() -> const SampleCache* {
+    if (std::this_thread::get_id() == caller) return samples.get();
+    const std::lock_guard lock(caches_mutex);
+    auto& c = caches[std::this_thread::get_id()];
+    if (!c) c = std::make_unique<SampleCache>(*surface, map->n_angle, map->n_height);
+    return c.get();
+  };
+  // Each region is reported as it is done, from the thread that meshed it, in the order they finish.
+  std::mutex done_mutex;
+  std::size_t done = 0;
+  std::vector<std::function<void()>> tasks;
+  tasks.reserve(n);
+  for (const std::size_t r : order) {
+    tasks.emplace_back([&, r] {
+      if (progress != nullptr && progress->cancelled()) return;
+      mesh_region(int(r), cache_here());
+      const std::lock_guard lock(done_mutex);
+      ++done;
+      if (progress != nullptr) {
+        progress->advance(double(done) / double(n),
+                          fmt::format("region '{}' ({} of {})", map->regions[r].name, done, n));
+      }
+    });
+  }
+  whole_budget = true;
+  try {
+    run_tasks(tasks, options.threads);
+  } catch (...) {
+    whole_budget = false;
+    throw;
+  }
+  whole_budget = false;
+  check_progress(progress);
+  // The budget replayed in id order.
+  const std::size_t budget = triangle_budget();
+  std::size_t used = 0;
+  for (std::size_t r = 0; r < n; ++r) {
+    const std::size_t left = budget > used ? budget - used : 0;
+    const bool refused = parts[r].report.failure_code == MeshFailure::over_budget;
+    if (refused || demand[r].wanted > double(left) || demand[r].built >= left) {
+      for (std::size_t q = r; q < n; ++q) parts[q] = RegionPart{};
+      for (std::size_t q = r; q < n; ++q) {
+        if (progress != nullptr) {
+          progress->advance(double(q) / double(n), fmt::format("region '{}' ({} of {}, within the budget)",
+                                                               map->regions[q].name, q + 1, n));
+        }
+        mesh_region(int(q));
+      }
+      break;
+    }
+    if (parts[r].report.meshed) used += parts[r].triangles.size();
   }
   if (progress != nullptr) progress->advance(1.0);
 }

@@ -838,6 +838,21 @@ TEST(MesherRefinement, TheHeadsRegionsHoldTheirBoundsOrSayWhy) {
     } else {
       EXPECT_EQ(rep.error_note.rfind(fmt::format("region '{}' (id {}): error ", rep.name, rep.region), 0), 0U)
           << rep.error_note;
+      // The note's rounds are the rounds tried; where an earlier round's mesh is kept, it says which, and
+      // that is the count the report gives.
+      const std::string kept = fmt::format("; the mesh after {} refinement{} came closest and is kept",
+                                           rep.refinements, rep.refinements == 1 ? "" : "s");
+      const bool earlier = rep.error_note.find("came closest and is kept") != std::string::npos;
+      if (earlier) {
+        EXPECT_NE(rep.error_note.find(kept), std::string::npos) << rep.error_note;
+      } else {
+        EXPECT_NE(rep.error_note.find(fmt::format(" after {} refinement", rep.refinements)),
+                  std::string::npos)
+            << rep.error_note;
+      }
+      // A boundary is blamed by what lies across it.
+      EXPECT_EQ(rep.error_note.find("whose nodes the neighbouring regions share"), std::string::npos)
+          << rep.error_note;
     }
   }
   // The smooth regions meet their bounds, refined or not; the lips need smaller triangles than their target
@@ -882,6 +897,60 @@ TEST(MesherBudget, RegionsPastTheTriangleBudgetAreRefusedByNameAndTheRestIsMeshe
   EXPECT_FALSE(refused.empty());
   const auto problems = mesh_problems(m.mesh(), h.map, h.surface, refused, false);
   EXPECT_TRUE(problems.empty()) << problems.front();
+}
+
+// The same mesh, node for node and report for report, whether the regions are meshed side by side or one
+// after another in id order.
+void expect_same_meshing(const RegionMesher& a, const RegionMesher& b) {
+  const TriangleMesh &ma = a.mesh(), &mb = b.mesh();
+  EXPECT_EQ(ma.triangles, mb.triangles);
+  EXPECT_EQ(ma.triangle_region, mb.triangle_region);
+  ASSERT_EQ(ma.xyz.size(), mb.xyz.size());
+  for (std::size_t i = 0; i < ma.xyz.size(); ++i) {
+    ASSERT_EQ(ma.xyz[i], mb.xyz[i]) << "node " << i;
+    ASSERT_EQ(ma.uv[i], mb.uv[i]) << "node " << i;
+  }
+  ASSERT_EQ(a.reports().size(), b.reports().size());
+  for (std::size_t r = 0; r < a.reports().size(); ++r) {
+    const auto &ra = a.reports()[r], &rb = b.reports()[r];
+    EXPECT_EQ(ra.meshed, rb.meshed) << ra.name;
+    EXPECT_EQ(ra.failure, rb.failure) << ra.name;
+    EXPECT_EQ(ra.triangles, rb.triangles) << ra.name;
+    EXPECT_EQ(ra.refinements, rb.refinements) << ra.name;
+    EXPECT_EQ(ra.error_mm, rb.error_mm) << ra.name;
+    EXPECT_EQ(ra.error_note, rb.error_note) << ra.name;
+  }
+}
+
+TEST(MesherThreads, TheHeadMeshesTheSameSideBySideAsOneRegionAfterAnother) {
+  const Head& h = head();
+  MesherOptions one, two;
+  one.threads = 1;
+  two.threads = 2;
+  const RegionMesher a(h.map, h.surface, one), b(h.map, h.surface, two);
+  EXPECT_GT(a.mesh().triangle_count(), 20000U);
+  expect_same_meshing(a, b);
+}
+
+TEST(MesherThreads, ABudgetThatBindsRefusesTheRegionsTheIdOrderRefuses) {
+  // Past what the first regions in id order take, so side by side every region fits the whole budget
+  // alone, but the order refuses some: the replay must mesh those again one by one.
+  const Head& h = head();
+  MesherOptions one, two;
+  one.threads = 1;
+  one.max_triangles = 12000;
+  two = one;
+  two.threads = 2;
+  const RegionMesher a(h.map, h.surface, one), b(h.map, h.surface, two);
+  std::size_t refused = 0, meshed = 0;
+  for (const auto& rep : a.reports()) {
+    refused += rep.failure_code == MeshFailure::over_budget;
+    meshed += rep.meshed;
+  }
+  EXPECT_GT(refused, 0U);
+  EXPECT_GT(meshed, 3U);
+  EXPECT_LE(a.mesh().triangle_count(), one.max_triangles);
+  expect_same_meshing(a, b);
 }
 
 TEST(MesherBudget, ATinyEdgeIsRefusedBeforeItsFrontRunsAndARemeshKeepsTheMeshItHad) {

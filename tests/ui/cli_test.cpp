@@ -222,6 +222,8 @@ TEST(Cli, AFigureWithoutLinesGetsNoneAndMeshesAsOneRegionWithItsVoidsAsHoles) {
       run({"mesh", (dir / "s.scan").string(), (dir / "s.json").string(), "-o", (dir / "m").string()});
   ASSERT_EQ(m.code, kExitOk) << m.err;
   EXPECT_NE(m.out.find("error bounds: 1 of 1 regions hold their max_error_mm"), std::string::npos) << m.out;
+  // The regions are counted by role, so the voids do not read as meshes.
+  EXPECT_NE(m.out.find("[1/3] 3 regions (1 to mesh, 2 voids) from 0 lines"), std::string::npos) << m.out;
   // A scan too coarse to hold one cell of four valid samples has nothing to mesh, and says so.
   ASSERT_EQ(
       run({"sim", "ideal-scan", "--figure", "calibration-sphere", "--n-angle", "3", "--n-height", "3",

@@ -2,6 +2,7 @@
 #include <fmt/format.h>
 
 #include <algorithm>
+#include <map>
 #include <ostream>
 
 #include "verbs.hpp"
@@ -93,7 +94,19 @@ void print_mesh_table(std::ostream& out, const formats::MeshSummary& s) {
 void print_mesh_result(std::ostream& out, const app::MeshResult& r) {
   const formats::MeshSummary& s = r.summary;
   if (!r.rebuilt_note.empty()) out << "note: " << r.rebuilt_note << "\n";
-  out << fmt::format("[1/3] {} regions from {} lines ({:.0f} ms)\n", r.regions, r.lines,
+  // The regions by role, so "3 regions" with one to mesh and two voids does not read as three meshes.
+  std::map<std::string, std::size_t> roles;
+  for (const formats::RegionSummary& region : s.regions) ++roles[region.role];
+  std::string kinds;
+  for (const auto& [role, count] : roles) {
+    kinds += fmt::format("{}{} {}", kinds.empty() ? "" : ", ", count,
+                         role == "mesh"   ? "to mesh"
+                         : count == 1     ? role
+                         : role == "hole" ? "holes"
+                                          : role + "s");
+  }
+  out << fmt::format("[1/3] {} region{} ({}) from {} line{} ({:.0f} ms)\n", r.regions,
+                     r.regions == 1 ? "" : "s", kinds, r.lines, r.lines == 1 ? "" : "s",
                      stage(s, "load") + stage(s, "regions"));
   out << fmt::format("[2/3] meshed in {} mode: {} nodes, {} triangles ({:.0f} ms)\n", to_string(r.job.mode),
                      r.nodes, r.triangles, stage(s, "mesh") + stage(s, "restore"));

@@ -76,6 +76,9 @@ struct MesherOptions {
   double min_refined_edge_mm = 0.3;
   /// Refinement stops once a region has this many times the triangles it had before it.
   double max_refinement_growth = 4;
+  /// Threads the regions are meshed on: 0 (the default) as many as the machine has, 1 one region after
+  /// another in id order. The mesh does not depend on it (docs/meshing.md, "Regions side by side").
+  unsigned threads = 0;
   /// Plans for single regions (by region id) instead of the defaults above: how a saved mesh with
   /// remeshed regions is rebuilt exactly.
   std::map<int, RegionPlan> plans;
