@@ -115,7 +115,8 @@ std::optional<double> distance_to_surface(const Surface& surface, const Vec3& p)
   if (!radial) return std::nullopt;
   double best = std::abs(std::hypot(p.x(), p.y()) - std::hypot(radial->x(), radial->y()));
   constexpr int kSteps = 5;
-  constexpr double kMaxStep = 4.0;  // index units per step, so a step cannot jump across the object
+  constexpr double kMaxStep = 4.0;      // index units per step, so a step cannot jump across the object
+  constexpr double kConverged2 = 1e-8;  // mm^2
   for (int step = 0; step < kSteps; ++step) {
     const auto sp = surface.tangents(q.x(), q.y());
     if (!sp) break;
@@ -130,7 +131,10 @@ std::optional<double> distance_to_surface(const Surface& surface, const Vec3& p)
     if (!std::isfinite(len)) break;
     if (len > kMaxStep) delta *= kMaxStep / len;
     q += delta;
-    if (len < 1e-6) break;
+    // Converged once the step moves the point by less than 0.1 micrometre on the tangent plane.
+    const double moved2 =
+        E * delta.x() * delta.x() + 2 * F * delta.x() * delta.y() + G * delta.y() * delta.y();
+    if (moved2 < kConverged2) break;
   }
   if (const auto last = surface.position(q.x(), q.y())) best = std::min(best, (p - *last).norm());
   return best;
