@@ -6,11 +6,13 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <limits>
 #include <map>
 #include <numbers>
 #include <optional>
 #include <set>
+#include <unordered_map>
 #include <utility>
 
 #include "crossings.hpp"
@@ -226,7 +228,8 @@ BoundaryNodes initialize_boundary(const RegionMap& map, const Surface& surface, 
   std::vector<ArcTable> tables(map.segments.size());
   std::vector<std::vector<double>> caps(map.segments.size());
   std::vector<std::vector<double>> node_s(map.segments.size());
-  std::vector<double> min_piece_mm(map.segments.size(), 0.0);  // arc length of one sample step
+  std::vector<std::vector<double>> node_allow(map.segments.size());  // longest chord at each node, mm
+  std::vector<double> min_piece_mm(map.segments.size(), 0.0);        // arc length of one sample step
   // The polyline vertices (ordinals into ArcTable::vertex, sorted) that must be nodes.
   std::vector<std::vector<std::size_t>> forced(map.segments.size());
   // Sizes asked for where chords crossed: arc length from, to (mm), and the size there.
@@ -268,6 +271,7 @@ BoundaryNodes initialize_boundary(const RegionMap& map, const Surface& surface, 
     for (std::size_t v : forced[s]) breaks.push_back(t.vertex[v]);
     breaks.push_back(t.s.size() - 1);
     std::vector<double>& at_s = node_s[s];
+    std::vector<double>& allow = node_allow[s];
     nodes.uv.assign(1, t.uv.front());
     nodes.xyz.assign(1, t.xyz.front());
     at_s.assign(1, 0.0);
@@ -302,6 +306,16 @@ BoundaryNodes initialize_boundary(const RegionMap& map, const Surface& surface, 
         }
         if (fits) break;
       }
+    }
+    // How long a chord at each node may grow when neighbouring segments relax (relax_neighbours): a quarter
+    // past the local size where the target or the grading sets it, no more where a cap does (the sag within
+    // the error bound, or a crossing's repair).
+    allow.resize(at_s.size());
+    for (std::size_t k = 0; k < at_s.size(); ++k) {
+      const double h = size_at(at_s[k]);
+      const double free =
+          std::min({nodes.target_mm, h0 + opt.gradation * at_s[k], h1 + opt.gradation * (L - at_s[k])});
+      allow[k] = h < free * (1.0 - 1e-9) ? h : 1.25 * h;
     }
     // End nodes are the endpoints themselves, computed once for every segment that shares them.
     nodes.xyz.front() = endpoint_xyz(seg.start);
@@ -362,6 +376,7 @@ BoundaryNodes initialize_boundary(const RegionMap& map, const Surface& surface, 
   };
 
   std::vector<std::size_t> annulus_segments;
+
   for (std::size_t s : placed) {
     for (int r : {map.segments[s].left_region, map.segments[s].right_region}) {
       if (r < 0) continue;
@@ -376,8 +391,8 @@ BoundaryNodes initialize_boundary(const RegionMap& map, const Surface& surface, 
   // Chords that cross or touch another segment's (lines close together, a void's contour winding near
   // itself or near a line) would make the region's boundary cross itself. The polylines beneath them do
   // not cross, so the chords that do are halved where they run, and placed again, until none does.
-  for (int round = 0; round < opt.max_crossing_rounds; ++round) {
-    check_progress(progress);
+  // The chords that cross or touch another (segment, first node of the chord), sorted, each once.
+  auto crossing_chords = [&]() {
     std::vector<std::vector<Vec2>> chains;
     chains.reserve(placed.size());
     for (std::size_t s : placed) chains.push_back(out.segments[s].uv);
@@ -406,6 +421,207 @@ BoundaryNodes initialize_boundary(const RegionMap& map, const Surface& surface, 
       std::sort(bad.begin(), bad.end());
       bad.erase(std::unique(bad.begin(), bad.end()), bad.end());
     }
+    return bad;
+  };
+  // Interdependent initialization (the paper's future work (1); docs/meshing.md, "Boundary
+  // initialization"): where two segments run close and nearly parallel across a meshed region, each inner
+  // node slides along its own curve towards the point across from the middle of the other segment's
+  // nearest chord, so the nodes of the two sides alternate and the strip between them fills with
+  // near-equilateral triangles instead of right-angled ones, at the same edge length. Of two sides, one
+  // holds and the other moves (so they cannot chase each other), in a few Gauss-Seidel sweeps of this
+  // constrained Laplace step: a node stays between the middles of its own chords, a chord grows at most to
+  // its `node_allow`, and a segment whose moved chords cross another chord is put back as it was placed.
+  auto relax_neighbours = [&](const std::vector<std::size_t>& segments) {
+    constexpr int kSweeps = 3;
+    constexpr double kReach = 1.5;       // across, in local chord lengths
+    constexpr double kParallel = 0.866;  // |cos| of the angle between the two chords: within 30 degrees
+    auto shares_region = [&](std::size_t a, std::size_t b) {
+      for (const int r : {map.segments[a].left_region, map.segments[a].right_region}) {
+        if (meshed(map, r, opt) && (r == map.segments[b].left_region || r == map.segments[b].right_region))
+          return true;
+      }
+      return false;
+    };
+    // Nodes that stay: the ends, and the polyline vertices a crossing's repair made nodes.
+    std::vector<std::vector<char>> fixed(map.segments.size());
+    std::vector<double> targets;
+    for (const std::size_t s : segments) {
+      const std::size_t n = out.segments[s].uv.size();
+      fixed[s].assign(n, 0);
+      fixed[s].front() = fixed[s].back() = 1;
+      // Nodes on a corner of the drawn line (placed there by a crossing's repair, or by the spacing).
+      for (const std::size_t v : tables[s].vertex) {
+        const double at = tables[s].s[v];
+        for (std::size_t k = 0; k < n; ++k) {
+          if (std::abs(node_s[s][k] - at) < 1e-6) fixed[s][k] = 1;
+        }
+      }
+      targets.push_back(out.segments[s].target_mm);
+    }
+    if (targets.empty()) return;
+    // Buckets sized for the median target (a chord may have grown by a quarter); a coarser node looks a
+    // few buckets further, at most kSpan, so a few very coarse segments cannot make every lookup scan
+    // every node.
+    std::nth_element(targets.begin(), targets.begin() + std::ptrdiff_t(targets.size() / 2), targets.end());
+    const double cell = 1.25 * kReach * targets[targets.size() / 2];
+    if (!(cell > 0) || !std::isfinite(cell)) return;
+    constexpr int kSpan = 3;
+    struct Ref {
+      std::size_t segment, node;
+    };
+    std::unordered_map<std::uint64_t, std::vector<Ref>> buckets;
+    auto key = [&](const Vec3& x, int dx, int dy, int dz) {
+      const auto c = [&](double v, int d) {
+        return std::uint64_t(std::int64_t(std::clamp(std::floor(v / cell), -1e15, 1e15)) + d + (1 << 20)) &
+               0x1FFFFF;
+      };
+      return (c(x.x(), dx) << 42) | (c(x.y(), dy) << 21) | c(x.z(), dz);
+    };
+    // The arc position along `s` between `lo` and `hi` closest to x, on the segment's arc table.
+    auto nearest_on = [&](std::size_t s, double lo, double hi, const Vec3& x) {
+      const ArcTable& t = tables[s];
+      double best = std::numeric_limits<double>::infinity(), at = 0.5 * (lo + hi);
+      auto i = std::size_t(std::lower_bound(t.s.begin(), t.s.end(), lo) - t.s.begin());
+      for (i = i > 0 ? i - 1 : 0; i + 1 < t.s.size() && t.s[i] <= hi; ++i) {
+        const Vec3 d = t.xyz[i + 1] - t.xyz[i];
+        const double len2 = d.squaredNorm();
+        const double f = len2 > 0 ? std::clamp((x - t.xyz[i]).dot(d) / len2, 0.0, 1.0) : 0.0;
+        const double dist = (x - (t.xyz[i] + f * d)).squaredNorm();
+        if (dist < best) {
+          best = dist;
+          at = t.s[i] + f * (t.s[i + 1] - t.s[i]);
+        }
+      }
+      return std::clamp(at, lo, hi);
+    };
+    // The node at arc position `a` along s: its (u, v) on the arc table, on the surface.
+    auto node_at = [&](std::size_t s, double a) {
+      const ArcTable& t = tables[s];
+      const auto it = std::lower_bound(t.s.begin(), t.s.end(), a);
+      const std::size_t i = std::clamp(std::size_t(it - t.s.begin()), std::size_t(1), t.s.size() - 1);
+      const double f =
+          t.s[i] > t.s[i - 1] ? std::clamp((a - t.s[i - 1]) / (t.s[i] - t.s[i - 1]), 0.0, 1.0) : 0.0;
+      const Vec2 uv = t.uv[i - 1] + f * (t.uv[i] - t.uv[i - 1]);
+      const auto x = surface.position(uv.x(), uv.y());
+      return std::pair{uv, x ? *x : Vec3(t.xyz[i - 1] + f * (t.xyz[i] - t.xyz[i - 1]))};
+    };
+    const BoundaryNodes placed_nodes = out;
+    const std::vector<std::vector<double>> placed_s = node_s;
+    std::vector<char> moved(map.segments.size(), 0);
+    for (int sweep = 0; sweep < kSweeps; ++sweep) {
+      check_progress(progress);
+      buckets.clear();
+      for (const std::size_t s : segments) {
+        for (std::size_t k = 0; k < out.segments[s].xyz.size(); ++k)
+          buckets[key(out.segments[s].xyz[k], 0, 0, 0)].push_back({s, k});
+      }
+      for (const std::size_t s : segments) {
+        SegmentNodes& nodes = out.segments[s];
+        std::vector<double>& at = node_s[s];
+        // The nodes next to a node that holds (an end, a corner) hold too: a short side's end triangles
+        // need its nodes where they are.
+        for (std::size_t k = 1; k + 1 < nodes.xyz.size(); ++k) {
+          if (fixed[s][k] || fixed[s][k - 1] || fixed[s][k + 1]) continue;
+          const Vec3 p = nodes.xyz[k];
+          const Vec3 along = nodes.xyz[k + 1] - nodes.xyz[k - 1];
+          const double reach = kReach * 0.5 * along.norm();
+          if (!(reach > 0)) continue;
+          // The nearest node across: on another segment that borders a meshed region with this one, running
+          // nearly parallel to it here.
+          double nearest = reach;
+          Ref across{0, 0};
+          bool found = false;
+          Vec3 other_mid = Vec3::Zero();
+          const int span = int(std::clamp(std::ceil(reach / cell), 1.0, double(kSpan)));
+          for (int dx = -span; dx <= span; ++dx) {
+            for (int dy = -span; dy <= span; ++dy) {
+              for (int dz = -span; dz <= span; ++dz) {
+                const auto b = buckets.find(key(p, dx, dy, dz));
+                if (b == buckets.end()) continue;
+                for (const Ref& r : b->second) {
+                  // Each pair of sides staggers one against the other: the side with the higher segment id
+                  // (or, on one segment such as a thin loop, the later nodes) moves, the other holds.
+                  if (r.segment > s) continue;
+                  const std::vector<Vec3>& q = out.segments[r.segment].xyz;
+                  if (r.segment == s) {
+                    // On one segment, only nodes well along the chain (around a loop, either way).
+                    const std::size_t apart = k - std::min(k, r.node), n = q.size() - 1;
+                    if (r.node >= k || std::min(apart, n - apart) < 3) continue;
+                  }
+                  const double d = (q[r.node] - p).norm();
+                  if (!(d < nearest) || q.size() < 2 || !shares_region(s, r.segment)) continue;
+                  // Across, not ahead: a node further along the same line (the next segment after a
+                  // crossing) is a neighbour on the chain, not a side of a strip.
+                  if (std::abs((q[r.node] - p).dot(along.normalized())) > 0.7 * d) continue;
+                  // Its chord on this node's side: the neighbour whose chord middle is nearer p.
+                  Vec3 mid = q[r.node];
+                  double mid_d = std::numeric_limits<double>::infinity();
+                  Vec3 dir = Vec3::Zero();
+                  for (const std::size_t c : {r.node - 1, r.node + 1}) {
+                    if (c >= q.size()) continue;  // r.node - 1 wraps to a huge index at 0
+                    const Vec3 m = 0.5 * (q[r.node] + q[c]);
+                    // A tie (p right across the node) goes the way this segment runs, so that a run of
+                    // nodes all right across theirs moves as one.
+                    const double md = (m - p).norm();
+                    const bool tie = std::abs(md - mid_d) < 1e-3 * reach;
+                    if (tie ? (q[c] - q[r.node]).dot(along) > 0 : md < mid_d) {
+                      mid_d = std::min(md, mid_d);
+                      mid = m;
+                      dir = q[c] - q[r.node];
+                    }
+                  }
+                  const double cosine = std::abs(dir.normalized().dot(along.normalized()));
+                  if (!(cosine >= kParallel)) continue;
+                  nearest = d;
+                  across = r;
+                  other_mid = mid;
+                  found = true;
+                }
+              }
+            }
+          }
+          if (!found) continue;
+          // Half-way to the point across from the other chord's middle, kept between the middles of its own
+          // chords, and backed off while a chord would pass what its nodes allow.
+          // Nor past a corner of the drawn line, which would cut it.
+          double lo = 0.5 * (at[k - 1] + at[k]), hi = 0.5 * (at[k] + at[k + 1]);
+          for (const std::size_t v : tables[s].vertex) {
+            const double corner = tables[s].s[v];
+            if (corner <= at[k]) lo = std::max(lo, corner);
+            if (corner >= at[k]) hi = std::min(hi, corner);
+          }
+          if (!(hi > lo)) continue;
+          double slide = nearest_on(s, lo, hi, other_mid) - at[k];
+          for (int tries = 0; tries < 4 && std::abs(slide) > 1e-6; ++tries, slide *= 0.5) {
+            const auto [uv, x] = node_at(s, at[k] + slide);
+            if ((x - nodes.xyz[k - 1]).norm() > std::max(node_allow[s][k - 1], node_allow[s][k]) ||
+                (nodes.xyz[k + 1] - x).norm() > std::max(node_allow[s][k], node_allow[s][k + 1]))
+              continue;
+            at[k] += slide;
+            nodes.uv[k] = uv;
+            nodes.xyz[k] = x;
+            moved[s] = 1;
+            break;
+          }
+        }
+      }
+    }
+    // Moved chords that cross or touch another chord: the segment goes back to its placed nodes.
+    for (int round = 0; round < 4; ++round) {
+      bool reverted = false;
+      for (const auto& [s, k] : crossing_chords()) {
+        if (!moved[s]) continue;
+        out.segments[s] = placed_nodes.segments[s];
+        node_s[s] = placed_s[s];
+        moved[s] = 0;
+        reverted = true;
+      }
+      if (!reverted) break;
+    }
+  };
+  for (int round = 0; round < opt.max_crossing_rounds; ++round) {
+    check_progress(progress);
+    std::vector<std::pair<std::size_t, std::size_t>> bad = crossing_chords();
     // Pieces already shorter than the arc samples cannot be halved usefully: the lines beneath them meet.
     // The sides of a sliver touch all along; halving them would only make their nodes coincide.
     std::erase_if(bad, [&](const auto& b) { return sliver_side[b.first] != 0 || !may_grow(b.first); });
@@ -453,6 +669,7 @@ BoundaryNodes initialize_boundary(const RegionMap& map, const Surface& surface, 
       place(s);
     }
   }
+  if (opt.relax_neighbours) relax_neighbours(placed);
   return out;
 }
 

@@ -146,12 +146,21 @@ TEST(Boundary, TheHeadsSegmentsShareTheirEndNodes) {
   const LineSet lines = sim::head_default_lines(p, g.metadata(), g.n_angle(), g.n_height());
   const RegionMap m = decompose_regions(lines, &g, &surface);
   const BoundaryNodes b = initialize_boundary(m, surface);
-  std::size_t with_nodes = 0;
+  // As placed, every chord is within its target; relaxed beside a nearly parallel segment, within a
+  // quarter more, with the same count of nodes.
+  BoundaryOptions placed_only;
+  placed_only.relax_neighbours = false;
+  const BoundaryNodes placed = initialize_boundary(m, surface, placed_only);
+  std::size_t with_nodes = 0, relaxed = 0;
   for (std::size_t i = 0; i < m.segments.size(); ++i) {
     const SegmentNodes& n = b.segments[i];
     if (n.xyz.empty()) continue;
     ++with_nodes;
-    for (double e : edge_lengths(n)) EXPECT_LE(e, n.target_mm * (1 + 1e-9)) << "segment " << i;
+    for (double e : edge_lengths(n)) EXPECT_LE(e, 1.25 * n.target_mm * (1 + 1e-9)) << "segment " << i;
+    for (double e : edge_lengths(placed.segments[i]))
+      EXPECT_LE(e, n.target_mm * (1 + 1e-9)) << "segment " << i;
+    EXPECT_EQ(n.uv.size(), placed.segments[i].uv.size()) << "segment " << i;
+    relaxed += n.uv != placed.segments[i].uv;
     // Every segment meeting at an endpoint has the very same end node there.
     for (int e : {m.segments[i].start, m.segments[i].end}) {
       const Vec3& mine = e == m.segments[i].start ? n.xyz.front() : n.xyz.back();
@@ -164,6 +173,9 @@ TEST(Boundary, TheHeadsSegmentsShareTheirEndNodes) {
     }
   }
   EXPECT_GT(with_nodes, 40u);
+  // The lips and the lines that run close beside each other near the nose are relaxed; most are not.
+  EXPECT_GT(relaxed, 0u);
+  EXPECT_LT(relaxed, with_nodes / 2);
 }
 
 }  // namespace

@@ -877,6 +877,60 @@ TEST(MesherRefinement, TheHeadsRegionsHoldTheirBoundsOrSayWhy) {
   EXPECT_GT(m.mesh().triangle_count(), plain.mesh().triangle_count());
 }
 
+// A strip between two nearly parallel lines about one equilateral triangle's height apart (0.87 of the
+// target edge): the paper's case for interdependent initialization. Drawn as four lines (a long side each,
+// and the two short ends), or as one thin closed loop, whose two long sides are one segment. Everything
+// outside the strip is a hole.
+Case strip_between_lines(double width_edges, double tilt_cells, bool one_loop) {
+  constexpr int n_angle = 512, n_height = 128;
+  const double cell = 2 * std::numbers::pi * 400.0 / n_angle;  // square cells, mm
+  const double edge = 20.0;  // about four cells: lines closer than two grid units meet (docs/regions.md)
+  const double w = width_edges * edge / cell;
+  const Vec2 a(100, 60), b(300, 60), c(300, 60 + w + tilt_cells), d(100, 60 + w);
+  std::vector<AnimationLine> lines;
+  if (one_loop) {
+    lines.push_back({"strip", "", true, {a, b, c, d}, {}});
+  } else {
+    lines = {{"bottom", "", false, {a, b}, {}},
+             {"top", "", false, {d, c}, {}},
+             {"left", "", false, {a, d}, {}},
+             {"right", "", false, {b, c}, {}}};
+  }
+  return Case(
+      square_cell_cylinder(400.0, n_angle, n_height),
+      lines_on(n_angle, n_height, std::move(lines),
+               {named(Vec2(200, 60 + 0.5 * w), "strip"), named(Vec2(20, 20), "outside", RegionRole::hole)},
+               edge));
+}
+
+TEST(MesherBoundary, NodesOfNearlyParallelLinesAlternateSoTheStripBetweenIsWellShaped) {
+  for (const bool one_loop : {false, true}) {
+    for (const double tilt : {0.0, 0.4}) {
+      const Case c = strip_between_lines(0.87, tilt, one_loop);
+      const std::string what = fmt::format("{}, tilted {} cells", one_loop ? "one loop" : "four lines", tilt);
+      const int strip = c.region("strip");
+      MesherOptions on = front_only(), off = front_only();
+      off.boundary.relax_neighbours = false;
+      const RegionMesher relaxed(c.map, *c.surface, on), placed(c.map, *c.surface, off);
+      const QualitySummary q_on = measure_quality(relaxed.mesh(), strip);
+      const QualitySummary q_off = measure_quality(placed.mesh(), strip);
+      // Placed on their own, the two sides' nodes face each other and the strip is cut into right
+      // triangles; relaxed, they alternate and the triangles are nearly equilateral, at the same edge.
+      EXPECT_LT(q_off.share_gamma_above_0_9, 0.1) << what;
+      EXPECT_GT(q_on.gamma_mean, 0.97) << what;
+      EXPECT_GT(q_on.share_gamma_above_0_9, 0.9) << what;
+      EXPECT_GT(q_on.min_angle_deg, 20.0) << what;
+      EXPECT_LE(q_on.triangles, q_off.triangles + 4) << what;
+      for (std::size_t sg = 0; sg < c.map.segments.size(); ++sg) {
+        EXPECT_EQ(relaxed.boundary().segments[sg].uv.size(), placed.boundary().segments[sg].uv.size())
+            << what;
+      }
+      const auto problems = mesh_problems(relaxed.mesh(), c.map, *c.surface, {}, false);
+      EXPECT_TRUE(problems.empty()) << what << ": " << problems.front();
+    }
+  }
+}
+
 TEST(MesherBudget, RegionsPastTheTriangleBudgetAreRefusedByNameAndTheRestIsMeshed) {
   const Head& h = head();
   MesherOptions o;
