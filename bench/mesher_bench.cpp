@@ -7,6 +7,8 @@
 #include <CGAL/Exact_predicates_inexact_constructions_kernel.h>
 #include <benchmark/benchmark.h>
 
+#include <string>
+
 #include <numbers>
 
 #include "bench_main.hpp"
@@ -22,7 +24,7 @@ using namespace scanmesh;
 using K = CGAL::Exact_predicates_inexact_constructions_kernel;
 
 // One square region of 400 x 400 cells on a cylinder of radius 400 mm with square cells (about 4.9 mm),
-// meshed at 4 mm: about 1.2 million triangles; the rest of the cylinder is a hole.
+// meshed at 4 mm: about 557,000 triangles; the rest of the cylinder is a hole.
 struct LargeRegion {
   AnalyticSurface surface;
   ScanGrid grid;
@@ -85,6 +87,14 @@ meshing::MesherOptions raw(meshing::ConstructionMode mode) {
   return o;
 }
 
+// 2d mode on the large region, whose 557,000 triangles are past the automatic budget of a 512 x 512
+// grid (524,288): the budget is raised for it.
+meshing::MesherOptions large_region_options() {
+  meshing::MesherOptions o = raw(meshing::ConstructionMode::planar);
+  o.max_triangles = 2'000'000;
+  return o;
+}
+
 void delaunay_of(const meshing::TriangleMesh& mesh, benchmark::State& state) {
   std::vector<K::Point_2> points;
   points.reserve(mesh.node_count());
@@ -101,8 +111,14 @@ void BM_Mesh2d_LargeRegion(benchmark::State& state) {
   const auto& r = large_region();
   std::size_t triangles = 0;
   for (auto _ : state) {
-    const meshing::RegionMesher m(r.map, r.surface, raw(meshing::ConstructionMode::planar));
+    const meshing::RegionMesher m(r.map, r.surface, large_region_options());
     triangles = m.mesh().triangle_count();
+    if (triangles == 0) {
+      std::string why;
+      for (const auto& rep : m.reports()) why += rep.failure;
+      state.SkipWithError(("the region was not meshed: " + why).c_str());
+      return;
+    }
     benchmark::DoNotOptimize(triangles);
   }
   state.counters["triangles"] = double(triangles);
@@ -113,7 +129,7 @@ BENCHMARK(BM_Mesh2d_LargeRegion)->Unit(benchmark::kMillisecond)->Iterations(3);
 
 void BM_DelaunayOfItsNodes_LargeRegion(benchmark::State& state) {
   const auto& r = large_region();
-  const meshing::RegionMesher m(r.map, r.surface, raw(meshing::ConstructionMode::planar));
+  const meshing::RegionMesher m(r.map, r.surface, large_region_options());
   delaunay_of(m.mesh(), state);
 }
 BENCHMARK(BM_DelaunayOfItsNodes_LargeRegion)->Unit(benchmark::kMillisecond);
