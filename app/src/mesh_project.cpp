@@ -80,6 +80,20 @@ MeshFiles MeshFiles::in(const fs::path& dir) {
 
 struct MeshProject::Parts {
   MeshFiles files;
+  // A folder create made: removed again when the project ends and it is still empty (a cancelled or
+  // failed run, or a project never saved), so such a run leaves nothing behind. Declared before the lock,
+  // so it is removed after the lock is released.
+  struct MadeFolder {
+    fs::path dir;
+    MadeFolder() = default;
+    MadeFolder(const MadeFolder&) = delete;
+    MadeFolder& operator=(const MadeFolder&) = delete;
+    ~MadeFolder() {
+      if (dir.empty()) return;
+      std::error_code ec;
+      if (fs::is_empty(dir, ec) && !ec) fs::remove(dir, ec);
+    }
+  } made_folder;
   std::optional<FolderLock> lock;  // held from create / open until the project ends
   formats::MeshJob job;
   std::unique_ptr<ScanGrid> grid;
@@ -228,7 +242,10 @@ MeshProject MeshProject::create(formats::MeshJob job, const fs::path& dir, Progr
   p->job = std::move(job);
   refuse_overwriting(p->job.scan, p->files);
   refuse_overwriting(p->job.lines, p->files);
+  std::error_code ec;
+  const bool existed = fs::exists(dir, ec);
   p->lock.emplace(prepare_folder(dir));
+  if (!existed) p->made_folder.dir = dir;
   p->load_inputs(progress);
   p->mesh(progress);
   p->refresh_summary();

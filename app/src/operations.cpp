@@ -40,6 +40,7 @@ MeshResult result_of(const MeshProject& project) {
   r.triangles = project.mesher().mesh().triangle_count();
   for (const auto& rep : project.mesher().reports()) r.failed += !rep.failure.empty();
   r.rebuilt_note = project.rebuilt_note();
+  r.diagnostics = project.map().diagnostics;
   return r;
 }
 

@@ -119,6 +119,13 @@ json to_json(const MeshResult& r) {
             {"failed_regions", r.failed},
             {"summary", formats::summary_to_json(r.summary)}};
   if (!r.rebuilt_note.empty()) j["rebuilt"] = r.rebuilt_note;
+  json diags = json::array();
+  for (const auto& d : r.diagnostics) {
+    diags.push_back({{"severity", d.severity == meshing::Diagnostic::Severity::error ? "error" : "warning"},
+                     {"code", meshing::to_string(d.code)},
+                     {"message", d.message}});
+  }
+  j["diagnostics"] = diags;
   return j;
 }
 

@@ -432,8 +432,10 @@ BoundaryNodes initialize_boundary(const RegionMap& map, const Surface& surface, 
   // constrained Laplace step: a node stays between the middles of its own chords, a chord grows at most to
   // its `node_allow`, and a segment whose moved chords cross another chord is put back as it was placed.
   auto relax_neighbours = [&](const std::vector<std::size_t>& segments) {
-    constexpr int kSweeps = 3;
-    constexpr double kReach = 1.5;       // across, in local chord lengths
+    constexpr int kSweeps = 8;
+    // Across, in local chord lengths: a strip up to a little over one edge wide, which the front fills
+    // with no node inside; a wider one gets nodes inside, which the front places well by itself.
+    constexpr double kReach = 1.1;
     constexpr double kParallel = 0.866;  // |cos| of the angle between the two chords: within 30 degrees
     auto shares_region = [&](std::size_t a, std::size_t b) {
       for (const int r : {map.segments[a].left_region, map.segments[a].right_region}) {
@@ -442,16 +444,24 @@ BoundaryNodes initialize_boundary(const RegionMap& map, const Surface& surface, 
       }
       return false;
     };
-    // Nodes that stay: the ends, and the polyline vertices a crossing's repair made nodes.
+    // Nodes that stay: the ends, and the nodes on a corner of the drawn line (placed there by a crossing's
+    // repair, or by the spacing). A corner is a polyline vertex where the line turns by more than 15
+    // degrees; the points of a finely drawn smooth line are not corners.
     std::vector<std::vector<char>> fixed(map.segments.size());
+    std::vector<std::vector<double>> corners(map.segments.size());  // arc positions
     std::vector<double> targets;
     for (const std::size_t s : segments) {
+      const ArcTable& t = tables[s];
+      for (const std::size_t v : t.vertex) {
+        if (v == 0 || v + 1 >= t.xyz.size()) continue;
+        const Vec3 in = t.xyz[v] - t.xyz[v - 1], out_dir = t.xyz[v + 1] - t.xyz[v];
+        if (!(in.norm() > 0) || !(out_dir.norm() > 0) || in.normalized().dot(out_dir.normalized()) < 0.966)
+          corners[s].push_back(t.s[v]);
+      }
       const std::size_t n = out.segments[s].uv.size();
       fixed[s].assign(n, 0);
       fixed[s].front() = fixed[s].back() = 1;
-      // Nodes on a corner of the drawn line (placed there by a crossing's repair, or by the spacing).
-      for (const std::size_t v : tables[s].vertex) {
-        const double at = tables[s].s[v];
+      for (const double at : corners[s]) {
         for (std::size_t k = 0; k < n; ++k) {
           if (std::abs(node_s[s][k] - at) < 1e-6) fixed[s][k] = 1;
         }
@@ -520,7 +530,11 @@ BoundaryNodes initialize_boundary(const RegionMap& map, const Surface& surface, 
         std::vector<double>& at = node_s[s];
         // The nodes next to a node that holds (an end, a corner) hold too: a short side's end triangles
         // need its nodes where they are.
-        for (std::size_t k = 1; k + 1 < nodes.xyz.size(); ++k) {
+        // Sweeps go forwards and backwards in turn: a node may slide at most to the middle of its chords, so
+        // a run of nodes that must all move one way gets there only when the sweep runs the same way.
+        const std::size_t count = nodes.xyz.size();
+        for (std::size_t i = 1; i + 1 < count; ++i) {
+          const std::size_t k = sweep % 2 == 0 ? i : count - 1 - i;
           if (fixed[s][k] || fixed[s][k - 1] || fixed[s][k + 1]) continue;
           const Vec3 p = nodes.xyz[k];
           const Vec3 along = nodes.xyz[k + 1] - nodes.xyz[k - 1];
@@ -581,12 +595,11 @@ BoundaryNodes initialize_boundary(const RegionMap& map, const Surface& surface, 
             }
           }
           if (!found) continue;
-          // Half-way to the point across from the other chord's middle, kept between the middles of its own
-          // chords, and backed off while a chord would pass what its nodes allow.
-          // Nor past a corner of the drawn line, which would cut it.
+          // To the point across from the other chord's middle, kept between the middles of its own chords
+          // and short of the corners of the drawn line (which it would cut), and backed off while a chord
+          // would pass what its nodes allow.
           double lo = 0.5 * (at[k - 1] + at[k]), hi = 0.5 * (at[k] + at[k + 1]);
-          for (const std::size_t v : tables[s].vertex) {
-            const double corner = tables[s].s[v];
+          for (const double corner : corners[s]) {
             if (corner <= at[k]) lo = std::max(lo, corner);
             if (corner >= at[k]) hi = std::min(hi, corner);
           }

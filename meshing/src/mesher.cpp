@@ -1196,9 +1196,11 @@ void RegionMesher::State::refine_to_bound(int region, SizeField& size) {
           "worst triangle at ({:.1f}, {:.1f}){}){}",
           reg.name, region, kept.report.error_mm, bound, rounds, rounds == 1 ? "" : "s", why, at.x(), at.y(),
           on_boundary >= 2 ? boundary_blame(region) : std::string(),
-          kept_rounds == rounds ? ""
-                                : fmt::format("; the mesh after {} refinement{} came closest and is kept",
-                                              kept_rounds, kept_rounds == 1 ? "" : "s"));
+          kept_rounds == rounds ? std::string()
+          : kept_rounds == 0
+              ? std::string("; the unrefined mesh, whose error this is, came closest and is kept")
+              : fmt::format("; the mesh after {} refinement{}, whose error this is, came closest and is kept",
+                            kept_rounds, kept_rounds == 1 ? "" : "s"));
     };
     if (rounds >= std::size_t(std::max(0, options.max_refinements))) {
       stop("no refinement rounds left");
@@ -1251,8 +1253,12 @@ void RegionMesher::State::refine_to_bound(int region, SizeField& size) {
       return;
     }
     if (double(m.triangles.size()) > options.max_refinement_growth * double(first_triangles)) {
-      stop(fmt::format("refining further would pass {:g} times the region's unrefined triangle count",
-                       options.max_refinement_growth));
+      // One round can take a region far past the cap (the lowered sizes compound around a step), so the
+      // note says how far it went.
+      stop(
+          fmt::format("the last round took it to {:.1f} times its unrefined triangle count, past the cap of "
+                      "{:g}",
+                      double(m.triangles.size()) / double(first_triangles), options.max_refinement_growth));
       return;
     }
     size.settle();

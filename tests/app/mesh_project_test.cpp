@@ -244,6 +244,8 @@ TEST(Operations, CancellingHalfWayLeavesTheFolderAsItWas) {
     EXPECT_THROW(mesh_scan(request, cancel.progress), Cancelled) << stage;
     EXPECT_GE(cancel.seen(), 1) << stage;
     EXPECT_TRUE(folder_contents(f.out).empty()) << stage;
+    // Not even the folder, when the run made it.
+    EXPECT_FALSE(fs::exists(f.out)) << stage;
   }
   Progress quiet;
   mesh_scan(request, quiet);

@@ -840,8 +840,11 @@ TEST(MesherRefinement, TheHeadsRegionsHoldTheirBoundsOrSayWhy) {
           << rep.error_note;
       // The note's rounds are the rounds tried; where an earlier round's mesh is kept, it says which, and
       // that is the count the report gives.
-      const std::string kept = fmt::format("; the mesh after {} refinement{} came closest and is kept",
-                                           rep.refinements, rep.refinements == 1 ? "" : "s");
+      const std::string kept =
+          rep.refinements == 0
+              ? std::string("; the unrefined mesh, whose error this is, came closest and is kept")
+              : fmt::format("; the mesh after {} refinement{}, whose error this is, came closest and is kept",
+                            rep.refinements, rep.refinements == 1 ? "" : "s");
       const bool earlier = rep.error_note.find("came closest and is kept") != std::string::npos;
       if (earlier) {
         EXPECT_NE(rep.error_note.find(kept), std::string::npos) << rep.error_note;
@@ -928,6 +931,44 @@ TEST(MesherBoundary, NodesOfNearlyParallelLinesAlternateSoTheStripBetweenIsWellS
       const auto problems = mesh_problems(relaxed.mesh(), c.map, *c.surface, {}, false);
       EXPECT_TRUE(problems.empty()) << what << ": " << problems.front();
     }
+  }
+}
+
+TEST(MesherBoundary, TwoLinesAroundTheWholeTurnAlternateAllTheWayRound) {
+  // Two lines around the whole turn, 0.87 of the edge apart, both starting at u = 0 and drawn as many
+  // points in a row (as a pen gives them: none of them a corner): their nodes face each other at the
+  // shared start and must alternate everywhere else, in both directions from it.
+  constexpr int n_angle = 512, n_height = 128;
+  const double cell = 2 * std::numbers::pi * 400.0 / n_angle;
+  const double edge = 20.0, w = 0.87 * edge / cell;
+  std::vector<Vec2> low, high;
+  for (int u = 0; u < n_angle; u += 3) {
+    low.emplace_back(u, 60);
+    high.emplace_back(u, 60 + w);
+  }
+  low.emplace_back(n_angle, 60);
+  high.emplace_back(n_angle, 60 + w);
+  const Case c(
+      square_cell_cylinder(400.0, n_angle, n_height),
+      lines_on(n_angle, n_height, {{"low", "", false, low, {}}, {"high", "", false, high, {}}},
+               {named(Vec2(100, 60 + 0.5 * w), "strip"), named(Vec2(100, 20), "below", RegionRole::hole),
+                named(Vec2(100, 100), "above", RegionRole::hole)},
+               edge));
+  const int strip = c.region("strip");
+  const RegionMesher m(c.map, *c.surface, front_only());
+  const QualitySummary q = measure_quality(m.mesh(), strip);
+  EXPECT_GT(q.gamma_mean, 0.97);
+  EXPECT_GT(q.share_gamma_above_0_9, 0.9);
+  // Measured per quarter of the turn, so a stretch where the sides fall back into line shows.
+  for (int quarter = 0; quarter < 4; ++quarter) {
+    std::vector<int> ids;
+    for (const int t : triangles_of(m.mesh(), strip)) {
+      const auto& tri = m.mesh().triangles[std::size_t(t)];
+      const double u = m.mesh().uv[std::size_t(tri[0])].x();
+      if (int(u / (n_angle / 4)) == quarter) ids.push_back(t);
+    }
+    ASSERT_FALSE(ids.empty());
+    EXPECT_GT(measure_quality(m.mesh(), ids).share_gamma_above_0_9, 0.8) << "quarter " << quarter;
   }
 }
 

@@ -272,6 +272,37 @@ TEST(Cli, RegionsTableJsonAndPicture) {
   EXPECT_TRUE(j["diagnostics"].empty());
 }
 
+TEST(Cli, MeshShowsTheWarningsTheRegionsCommandShows) {
+  // Two lines of different regions closer than their edge lengths allow: `regions` warns of it, and so does
+  // `mesh`, in its table and in its JSON.
+  const auto dir = testing::temp_dir("cli-mesh-warnings");
+  GridMetadata meta;
+  meta.height_step_mm = 1.0;
+  save_scan(AnalyticSurface::cylinder(100.0, 64, 64, meta).sample(), dir / "c.scan");
+  LineSet lines;
+  lines.n_angle = lines.n_height = 64;
+  lines.defaults.target_edge_mm = 6.0;
+  lines.lines.push_back({"low", "", false, {{0, 30}, {32, 30}, {64, 30}}, {}});
+  lines.lines.push_back({"near", "", false, {{10, 31}, {20, 31}, {20, 40}, {10, 40}, {10, 31}}, {}});
+  save_line_set(lines, dir / "l.json");
+  const Result regions = run({"regions", (dir / "c.scan").string(), (dir / "l.json").string()});
+  ASSERT_EQ(regions.code, kExitOk) << regions.err;
+  const auto warning = regions.out.find("warning: ");
+  ASSERT_NE(warning, std::string::npos) << regions.out;
+  const std::string line = regions.out.substr(warning, regions.out.find('\n', warning) - warning);
+  const Result mesh =
+      run({"mesh", (dir / "c.scan").string(), (dir / "l.json").string(), "-o", (dir / "m").string()});
+  ASSERT_EQ(mesh.code, kExitOk) << mesh.err;
+  EXPECT_NE(mesh.out.find(line), std::string::npos) << line << "\n" << mesh.out;
+  const Result json = run(
+      {"mesh", (dir / "c.scan").string(), (dir / "l.json").string(), "-o", (dir / "j").string(), "--json"});
+  ASSERT_EQ(json.code, kExitOk) << json.err;
+  const auto j = nlohmann::json::parse(json.out);
+  ASSERT_FALSE(j["diagnostics"].empty());
+  EXPECT_EQ(j["diagnostics"][0]["severity"], "warning");
+  EXPECT_NE(line.find(j["diagnostics"][0]["message"].get<std::string>()), std::string::npos) << line;
+}
+
 TEST(Cli, RegionsRefusesBadLineSets) {
   const auto dir = testing::temp_dir("cli-regions-bad");
   save_scan(AnalyticSurface::cylinder(100.0, 64, 64, GridMetadata{}).sample(), dir / "c.scan");

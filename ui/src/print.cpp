@@ -83,8 +83,8 @@ void print_mesh_table(std::ostream& out, const formats::MeshSummary& s) {
     held += rep.error_note.empty();
   }
   if (checked > 0) {
-    out << fmt::format("error bounds: {} of {} regions hold their max_error_mm, {} refined to it\n", held,
-                       checked, refined);
+    out << fmt::format("error bounds: {} of {} regions hold their max_error_mm; {} {} refined\n", held,
+                       checked, refined, refined == 1 ? "was" : "were");
   }
   for (const formats::RegionSummary& r : s.regions) {
     if (r.report.meshed && !r.report.error_note.empty()) out << fmt::format("  {}\n", r.report.error_note);
@@ -108,6 +108,10 @@ void print_mesh_result(std::ostream& out, const app::MeshResult& r) {
   out << fmt::format("[1/3] {} region{} ({}) from {} line{} ({:.0f} ms)\n", r.regions,
                      r.regions == 1 ? "" : "s", kinds, r.lines, r.lines == 1 ? "" : "s",
                      stage(s, "load") + stage(s, "regions"));
+  for (const auto& d : r.diagnostics) {
+    out << (d.severity == meshing::Diagnostic::Severity::error ? "      error: " : "      warning: ")
+        << d.message << " [" << meshing::to_string(d.code) << "]\n";
+  }
   out << fmt::format("[2/3] meshed in {} mode: {} nodes, {} triangles ({:.0f} ms)\n", to_string(r.job.mode),
                      r.nodes, r.triangles, stage(s, "mesh") + stage(s, "restore"));
   out << fmt::format(

@@ -104,6 +104,8 @@ struct MeshResult {
   std::size_t regions = 0, lines = 0, nodes = 0, triangles = 0;
   std::size_t failed = 0;    ///< regions that could not be meshed
   std::string rebuilt_note;  ///< remesh: why the job was meshed again instead of loaded (MeshProject)
+  /// What the line set's decomposition warned of (docs/regions.md), as `scanmesh regions` shows it.
+  std::vector<meshing::Diagnostic> diagnostics;
 };
 /// Meshes and saves (stages "mesh" and "save"). Throws as MeshProject::create and save do.
 MeshResult mesh_scan(const MeshRequest& request, Progress& progress);

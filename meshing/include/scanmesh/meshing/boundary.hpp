@@ -32,7 +32,7 @@ struct BoundaryOptions {
   /// Rounds of halving the chords that cross or touch another segment's chord (lines close together, a
   /// void's contour winding near itself); 0 leaves crossings to the mesher, which refuses the region.
   int max_crossing_rounds = 12;
-  /// Interdependent initialization: where two segments run close (within 1.5 chords) and nearly parallel
+  /// Interdependent initialization: where two segments run close (within 1.1 chords) and nearly parallel
   /// (within 30 degrees) across a meshed region, their inner nodes slide along their curves until the two
   /// sides' nodes alternate, so the strip between fills with near-equilateral triangles at the same edge
   /// length. A chord may grow to 1.25 times the local size where the target or the grading sets it, not
