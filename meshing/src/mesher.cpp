@@ -1185,6 +1185,9 @@ void RegionMesher::State::refine_to_bound(int region, SizeField& size) {
       return ", on the region's boundary, whose nodes refinement does not move";
     };
     auto stop = [&](const std::string& why) {
+      // Named from this round's part, whose nodes the worst triangle indexes, before an earlier one
+      // replaces it.
+      const std::string blame = on_boundary >= 2 ? boundary_blame(region) : std::string();
       if (best_worst < worst) {
         // An earlier round came closer to the bound: that mesh is kept.
         parts[std::size_t(region)] = std::move(best);
@@ -1195,7 +1198,7 @@ void RegionMesher::State::refine_to_bound(int region, SizeField& size) {
           "region '{}' (id {}): error {:.2f} mm still above its bound {:g} mm after {} refinement{} ({}; "
           "worst triangle at ({:.1f}, {:.1f}){}){}",
           reg.name, region, kept.report.error_mm, bound, rounds, rounds == 1 ? "" : "s", why, at.x(), at.y(),
-          on_boundary >= 2 ? boundary_blame(region) : std::string(),
+          blame,
           kept_rounds == rounds ? std::string()
           : kept_rounds == 0
               ? std::string("; the unrefined mesh, whose error this is, came closest and is kept")
