@@ -23,15 +23,10 @@
 namespace scanmesh::meshing {
 namespace {
 
-/// Running max and sum of squares of one direction.
+/// Max and sum of squares of one direction, summed from the triangles' own (add_to below).
 struct Accumulator {
   double max = 0, sum2 = 0;
   std::size_t n = 0;
-  void add(double d) {
-    max = std::max(max, d);
-    sum2 += d * d;
-    ++n;
-  }
   double rms() const { return n > 0 ? std::sqrt(sum2 / double(n)) : 0.0; }
 };
 
