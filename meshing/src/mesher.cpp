@@ -98,11 +98,12 @@ using FaceHandle = Cdt::Face_handle;
 struct Chart {
   bool annulus = true;
   double k = 0, v0 = 0, u0 = 0, period = 0;
-  Chart(int n_angle, int n_height)
-      : k(2.0 * std::numbers::pi / n_angle), v0(0.5 * (n_height - 1)), period(n_angle) {}
+  double stretch = 1;  // v's scale against u: the region's typical mm per v step over mm per u step
+  Chart(int n_angle, int n_height, double v_stretch)
+      : k(2.0 * std::numbers::pi / n_angle), v0(0.5 * (n_height - 1)), period(n_angle), stretch(v_stretch) {}
   /// Index space cut open at u = cut (u unwrapped into [cut, cut + P)).
-  static Chart cut_at(int n_angle, int n_height, double cut) {
-    Chart c(n_angle, n_height);
+  static Chart cut_at(int n_angle, int n_height, double v_stretch, double cut) {
+    Chart c(n_angle, n_height, v_stretch);
     c.annulus = false;
     c.u0 = cut;
     return c;
@@ -111,9 +112,9 @@ struct Chart {
     if (!annulus) {
       double u = std::fmod(uv.x() - u0, period);
       if (u < 0) u += period;
-      return {u0 + u, uv.y()};
+      return {u0 + u, stretch * uv.y()};
     }
-    const double rho = std::exp(k * (uv.y() - v0));
+    const double rho = std::exp(k * stretch * (uv.y() - v0));
     return {rho * std::cos(k * uv.x()), -rho * std::sin(k * uv.x())};
   }
 };
@@ -186,14 +187,37 @@ constexpr std::size_t kLeastTriangleBudget = 250'000;
 // The least gamma an S or a lowered R may give before the mesher looks for another choice.
 constexpr double kMinGamma = 0.15;
 
+// How much longer a v step is than a u step on the region's surface, from the first fundamental form at its
+// boundary nodes: the median of sqrt(G / E). Scaling the chart's v by it makes the chart's circles the
+// surface's on average over the region, so the CDT's empty-circle test (and with it S) is the surface's
+// rather than index space's, whose cells on a scan are often 2 : 1. The median keeps steep flanks, where
+// G grows without bound, from setting it.
+template <class Nodes>
+double v_stretch(const Surface& surface, const Nodes& nodes) {
+  std::vector<double> ratio;
+  ratio.reserve(nodes.size());
+  for (const auto& n : nodes) {
+    const auto t = surface.tangents(n.uv.x(), std::clamp(n.uv.y(), surface.v_min(), surface.v_max()));
+    if (!t) continue;
+    const double su = t->du.norm(), sv = t->dv.norm();
+    if (su > 0 && sv > 0 && std::isfinite(sv / su)) ratio.push_back(sv / su);
+  }
+  if (ratio.empty()) return 1.0;
+  const auto mid = ratio.begin() + std::ptrdiff_t(ratio.size() / 2);
+  std::nth_element(ratio.begin(), mid, ratio.end());
+  constexpr double kMaxStretch = 8;
+  return std::clamp(*mid, 1 / kMaxStretch, kMaxStretch);
+}
+
 // The chart a region is meshed in (see Chart): cut open in the middle of the widest stretch of angle its
 // boundary nodes leave free, where no boundary chord crosses; the annulus when the region wraps around the
 // cylinder or no such cut exists.
 template <class Nodes>
-Chart chart_for(const RegionMap& map, const Region& reg, const Nodes& nodes,
-                const std::vector<std::array<int, 2>>& chords) {
+Chart chart_for(const Surface& surface, const RegionMap& map, const Region& reg, const Nodes& nodes,
+                const std::vector<std::array<int, 2>>& chords, bool metric) {
   const double period = map.n_angle;
-  const Chart annulus(map.n_angle, map.n_height);
+  const double stretch = metric ? v_stretch(surface, nodes) : 1.0;
+  const Chart annulus(map.n_angle, map.n_height, stretch);
   for (const BoundaryCycle& cycle : reg.boundaries) {
     if (cycle.kind == BoundaryCycle::Kind::wrap) return annulus;
   }
@@ -220,7 +244,7 @@ Chart chart_for(const RegionMap& map, const Region& reg, const Nodes& nodes,
         cut + std::ceil((lo - cut) / period) * period;  // the first copy of the cut at or above lo
     if (c <= hi) return annulus;
   }
-  return Chart::cut_at(map.n_angle, map.n_height, cut);
+  return Chart::cut_at(map.n_angle, map.n_height, stretch, cut);
 }
 
 // A node of the region being meshed: the boundary's own (global id >= 0) or one the front placed.
@@ -721,7 +745,8 @@ void RegionMesher::State::front_mesh(int region, const SizeField& size, std::uin
   }
 
   const double period = map->n_angle;
-  const Chart chart = chart_for(*map, reg, part.nodes, initial);
+  const Chart chart = chart_for(*surface, *map, reg, part.nodes, initial,
+                                options.metric_chart && plan.mode == ConstructionMode::rotative);
   Cdt cdt;
   std::vector<VertexHandle> vh;
   vh.reserve(part.nodes.size() * 4);

@@ -4,6 +4,7 @@
 
 #include <Eigen/Geometry>
 #include <cmath>
+#include <iostream>
 #include <map>
 #include <numbers>
 #include <set>
@@ -610,6 +611,34 @@ TEST(MesherSteep, RotativeBeatsPlanarOnASteepRidge) {
   EXPECT_GT(b.gamma_mean, a.gamma_mean + 0.1);
   EXPECT_GT(b.share_gamma_above_0_9, 2 * a.share_gamma_above_0_9);
   EXPECT_GT(b.edge_conformance, a.edge_conformance + 0.2);
+}
+
+// Index cells 2.5 : 1 on the surface (a u step of 2.45 mm, a v step of 1 mm), as a scan's often are: with
+// the chart's v scaled by the surface's metric the CDT's S are the surface's Delaunay neighbours, and the
+// front's triangles are better shaped than in the index-space chart.
+TEST(MesherChart, TheMetricChartShapesTrianglesBetterOnOblongCells) {
+  constexpr int kN = 256, kH = 160;
+  GridMetadata m;
+  m.height_step_mm = 1.0;
+  Case c(std::make_unique<AnalyticSurface>(AnalyticSurface::cylinder(100.0, kN, kH, m)),
+         lines_on(kN, kH, {{"box", "", true, {{60, 20}, {160, 20}, {160, 140}, {60, 140}}, {}}},
+                  {named({100, 80}, "patch"), named({10, 80}, "rest", RegionRole::hole)}, 6.0));
+  MesherOptions o = front_only();
+  o.flip_edges = false;
+  o.smoothing_iterations = 0;
+  o.metric_chart = false;
+  const RegionMesher index_chart(c.map, *c.surface, o);
+  o.metric_chart = true;
+  const RegionMesher metric_chart(c.map, *c.surface, o);
+  const int id = c.region("patch");
+  const QualitySummary a = measure_quality(index_chart.mesh(), id);
+  const QualitySummary b = measure_quality(metric_chart.mesh(), id);
+  EXPECT_TRUE(mesh_problems(index_chart.mesh(), c.map, *c.surface).empty());
+  EXPECT_TRUE(mesh_problems(metric_chart.mesh(), c.map, *c.surface).empty());
+  std::cout << "index chart: gamma " << a.gamma_mean << ", " << a.share_gamma_above_0_9
+            << " above 0.9; metric: " << b.gamma_mean << ", " << b.share_gamma_above_0_9 << "\n";
+  EXPECT_GT(b.gamma_mean, a.gamma_mean + 0.01);
+  EXPECT_GT(b.share_gamma_above_0_9, a.share_gamma_above_0_9 + 0.02);
 }
 
 // ---------------------------------------------------------------------------------------------------------

@@ -48,6 +48,11 @@ struct MesherOptions {
   /// Counts the front's components after every join (RegionMeshReport::max_front_parts); costs a walk of
   /// the front each time, so it is off by default.
   bool trace_front = false;
+  /// In rotative mode, the region's CDT lives in a chart whose v is scaled by the surface's typical ratio
+  /// of mm per v step to mm per u step over the region (docs/meshing.md, "The advancing front", Chart), so
+  /// its empty-circle test, and with it the candidate S, follow the surface's first fundamental form
+  /// rather than index space. 2d mode stays the paper's index-space method.
+  bool metric_chart = true;
   /// The clean-up after each region's front closes (docs/meshing.md): edge flips that raise the smaller
   /// gamma of a pair, then smoothing sweeps over the region's new nodes, then flips again. Neither touches
   /// a segment's edges or nodes. Off both, the mesh is the advancing front's own.
