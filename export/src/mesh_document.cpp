@@ -249,7 +249,7 @@ FileFingerprint fingerprint_of(const SummaryReader& r, const json& obj, const ch
   return f;
 }
 
-const std::array<std::pair<const char*, std::size_t meshing::RegionMeshReport::*>, 14> kFrontCounters = {{
+const std::array<std::pair<const char*, std::size_t meshing::RegionMeshReport::*>, 15> kFrontCounters = {{
     {"steps", &meshing::RegionMeshReport::steps},
     {"chose_r", &meshing::RegionMeshReport::chose_r},
     {"chose_s", &meshing::RegionMeshReport::chose_s},
@@ -257,6 +257,7 @@ const std::array<std::pair<const char*, std::size_t meshing::RegionMeshReport::*
     {"r_died", &meshing::RegionMeshReport::r_died},
     {"r_too_close", &meshing::RegionMeshReport::r_too_close},
     {"r_captured", &meshing::RegionMeshReport::r_captured},
+    {"r_circumcentre", &meshing::RegionMeshReport::r_circumcentre},
     {"r_over_tolerance", &meshing::RegionMeshReport::r_over_tolerance},
     {"r_lowered", &meshing::RegionMeshReport::r_lowered},
     {"r_planar", &meshing::RegionMeshReport::r_planar},

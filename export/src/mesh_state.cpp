@@ -65,6 +65,7 @@ json report_json(const RegionMeshReport& r) {
   for (const auto& [key, field] : kCounts) {
     if (field != nullptr) j[key] = r.*field;
   }
+  j["r_circumcentre"] = r.r_circumcentre;
   for (const auto& [key, field] : kReals) j[key] = r.*field;
   return j;
 }
@@ -123,6 +124,10 @@ RegionMeshReport report_of(const json& j, const std::filesystem::path& src, cons
     if (field != nullptr) r.*field = std::size_t(unsigned_of(j, key, src, where, std::uint64_t(1) << 62));
   }
   for (const auto& [key, field] : kReals) r.*field = real_of(j, key, src, where);
+  // Counted since the Figure 5 rule's third outcome: states saved before it have none.
+  if (j.contains("r_circumcentre")) {
+    r.r_circumcentre = std::size_t(unsigned_of(j, "r_circumcentre", src, where, std::uint64_t(1) << 62));
+  }
   return r;
 }
 

@@ -405,6 +405,26 @@ bool figure5_prefers_s(const Vec3& a, const Vec3& b, const Vec3& r, const Vec3& 
   return h_s >= l1 * h_r && h_s <= h_r / l1 && off <= l2 * base;
 }
 
+std::optional<Vec3> figure5_circumcentre(const Vec3& a, const Vec3& b, const Vec3& r, const Vec3& s,
+                                         double l1) {
+  const Vec3 m = 0.5 * (a + b);
+  const Vec3 ab = b - a, as = s - a;
+  const Vec3 nrm = ab.cross(as);
+  const double n2 = nrm.squaredNorm();
+  const double base = ab.norm();
+  if (!(n2 > 1e-18 * ab.squaredNorm() * as.squaredNorm()) || !(base > 0)) return std::nullopt;
+  const Vec3 t = ab / base;
+  Vec3 up = (r - m) - (r - m).dot(t) * t;
+  const double h_r = up.norm();
+  if (!(h_r > 0)) return std::nullopt;
+  up /= h_r;
+  const Vec3 c = a + (as.squaredNorm() * nrm.cross(ab) + ab.squaredNorm() * as.cross(nrm)) / (2.0 * n2);
+  const double rho = (c - a).norm(), side = (r - a).norm();
+  const double h_c = (c - m).dot(up);
+  if (h_c >= l1 * h_r && rho >= l1 * side && rho <= side / l1) return c;
+  return std::nullopt;
+}
+
 namespace {
 
 // Whether a surviving R would still crowd the front: a node of its future link closer than half the side,
@@ -530,6 +550,21 @@ SurfaceConflict surface_conflict(const Cdt& cdt, const std::vector<LocalNode>& n
     }
   }
   return SurfaceConflict::none;
+}
+
+// The node on the surface at a point of the mode's space (in_space): rotative, where the radial ray through
+// it meets the surface; 2d, at that point of index space. Its size is its mean 3D distance to A and B.
+bool node_at(const Surface& surface, ConstructionMode mode, const Vec3& p, const LocalNode& a,
+             const LocalNode& b, LocalNode& out) {
+  const double period = surface.period_u();
+  const Vec2 uv = mode == ConstructionMode::rotative ? surface.parameter_of(p) : Vec2(p.x(), p.y());
+  if (!(uv.y() >= surface.v_min() && uv.y() <= surface.v_max())) return false;
+  const auto q = surface.position(uv.x(), uv.y());
+  if (!q) return false;
+  out.uv = {wrap_u(uv.x(), period), uv.y()};
+  out.xyz = *q;
+  out.size = 0.5 * ((*q - a.xyz).norm() + (*q - b.xyz).norm());
+  return out.size > 0;
 }
 
 Vec3 in_space(const LocalNode& p, const LocalNode& ref, ConstructionMode mode, double period) {
@@ -1011,7 +1046,19 @@ void RegionMesher::State::front_mesh(int region, const SizeField& size, std::uin
                                  options.l2)) {
       ++rep.r_captured;
     } else {
-      x = place_r(r, f, a, b, side, plan.mode, kMinGamma);
+      if (options.figure5_circumcentre) {
+        const Vec3 sa = in_space(na, na, plan.mode, period);
+        const Vec3 sb = in_space(nb, na, plan.mode, period);
+        const auto c =
+            figure5_circumcentre(sa, sb, in_space(r, na, plan.mode, period),
+                                 in_space(part.nodes[std::size_t(s)], na, plan.mode, period), options.l1);
+        LocalNode cn;
+        if (c && node_at(*surface, plan.mode, *c, na, nb, cn)) {
+          x = place_r(cn, f, a, b, cn.size, plan.mode, kMinGamma);
+          if (x >= 0) ++rep.r_circumcentre;
+        }
+      }
+      if (x < 0) x = place_r(r, f, a, b, side, plan.mode, kMinGamma);
     }
     if (x < 0 && acceptable(a, b, s)) x = s;
     if (x < 0) {

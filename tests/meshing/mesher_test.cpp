@@ -331,6 +331,26 @@ TEST(Figure5, TakesSOnlyWhereRWouldBe) {
   EXPECT_TRUE(figure5_prefers_s(a, b, r, Vec3(0.5, h, 0.39), 0.8, 0.4));
 }
 
+// The third outcome, S_c: on the bisector, S at height h gives S_c at (h^2 - 1/4) / 2h with circumradius
+// (h^2 + 1/4) / 2h. It is taken from h = 1.547 (S_c's height reaches 0.8 of R's) to h = 2.396 (its radius
+// reaches 1.25 of R's side), and never for S on the line through A-B.
+TEST(Figure5, TakesTheCircumcentreWhereItsTriangleIsNearlyTheIdealOne) {
+  const Vec3 a(0, 0, 0), b(1, 0, 0), r(0.5, std::sqrt(3.0) / 2, 0);
+  auto above = [&](double height) { return Vec3(0.5, height, 0); };
+  const auto c = figure5_circumcentre(a, b, r, above(1.6), 0.8);
+  ASSERT_TRUE(c.has_value());
+  EXPECT_NEAR(c->x(), 0.5, 1e-12);
+  EXPECT_NEAR(c->y(), (1.6 * 1.6 - 0.25) / 3.2, 1e-12);
+  EXPECT_NEAR((*c - a).norm(), (*c - above(1.6)).norm(), 1e-12);
+  EXPECT_FALSE(figure5_circumcentre(a, b, r, above(1.54), 0.8));  // S_c too low: a flat triangle
+  EXPECT_TRUE(figure5_circumcentre(a, b, r, above(1.55), 0.8));
+  EXPECT_TRUE(figure5_circumcentre(a, b, r, above(2.39), 0.8));
+  EXPECT_FALSE(figure5_circumcentre(a, b, r, above(2.40), 0.8));       // too large a triangle
+  EXPECT_TRUE(figure5_circumcentre(a, b, r, Vec3(1.5, 0.5, 0), 0.8));  // off to the side: S_c at (0.5, 1)
+  EXPECT_FALSE(figure5_circumcentre(a, b, r, Vec3(2.0, 0.5, 0), 0.8));
+  EXPECT_FALSE(figure5_circumcentre(a, b, r, Vec3(2.0, 0, 0), 0.8));  // collinear with A-B
+}
+
 // ---------------------------------------------------------------------------------------------------------
 // The head: every region meshed into one conforming mesh.
 
@@ -639,6 +659,29 @@ TEST(MesherChart, TheMetricChartShapesTrianglesBetterOnOblongCells) {
             << " above 0.9; metric: " << b.gamma_mean << ", " << b.share_gamma_above_0_9 << "\n";
   EXPECT_GT(b.gamma_mean, a.gamma_mean + 0.01);
   EXPECT_GT(b.share_gamma_above_0_9, a.share_gamma_above_0_9 + 0.02);
+}
+
+// With the third outcome on, the front places nodes at circumcentres and the mesh stays conforming.
+TEST(MesherChart, TheFigure5CircumcentreOutcomeMeshesConforming) {
+  constexpr int kN = 256, kH = 160;
+  GridMetadata m;
+  m.height_step_mm = 1.0;
+  Case c(std::make_unique<AnalyticSurface>(AnalyticSurface::cylinder(100.0, kN, kH, m)),
+         lines_on(kN, kH, {{"box", "", true, {{60, 20}, {160, 20}, {160, 140}, {60, 140}}, {}}},
+                  {named({100, 80}, "patch"), named({10, 80}, "rest", RegionRole::hole)}, 6.0));
+  for (const ConstructionMode mode : {ConstructionMode::planar, ConstructionMode::rotative}) {
+    MesherOptions o = front_only();
+    o.mode = mode;
+    o.figure5_circumcentre = true;
+    const RegionMesher mesher(c.map, *c.surface, o);
+    const RegionMeshReport& rep = mesher.reports()[std::size_t(c.region("patch"))];
+    EXPECT_TRUE(rep.meshed) << rep.failure;
+    EXPECT_GT(rep.r_circumcentre, 0U) << to_string(mode);
+    EXPECT_TRUE(mesh_problems(mesher.mesh(), c.map, *c.surface).empty()) << to_string(mode);
+    o.figure5_circumcentre = false;
+    EXPECT_EQ(RegionMesher(c.map, *c.surface, o).reports()[std::size_t(c.region("patch"))].r_circumcentre,
+              0U);
+  }
 }
 
 // ---------------------------------------------------------------------------------------------------------

@@ -45,6 +45,10 @@ struct MesherOptions {
   /// The Figure 5 rule (docs/meshing.md): S replaces a surviving R when S's projection on the edge's
   /// bisector reaches l1 of R's height and S lies within l2 of the edge length of the bisector.
   double l1 = 0.8, l2 = 0.4;
+  /// The rule's third outcome: a new node at S_c, the circumcentre of A-B-S, where the triangle on it is
+  /// close to the ideal one (figure5_circumcentre). Off by default: it measures worse than the two-outcome
+  /// rule on the head and on a plain patch (docs/meshing.md, "The Figure 5 rule").
+  bool figure5_circumcentre = false;
   /// Counts the front's components after every join (RegionMeshReport::max_front_parts); costs a walk of
   /// the front each time, so it is off by default.
   bool trace_front = false;
@@ -126,6 +130,7 @@ struct RegionMeshReport {
   std::size_t r_too_close = 0;       ///< R would survive but lie too close to another front node or edge
   std::size_t r_over_tolerance = 0;  ///< rotative R kept though no shorter side met the region's error bound
   std::size_t r_captured = 0;        ///< R survived but the Figure 5 rule preferred S
+  std::size_t r_circumcentre = 0;    ///< new nodes at S_c, Figure 5's third outcome, instead of at R
   std::size_t r_lowered = 0;    ///< R built lower over the edge where neither R nor S made a good triangle
   std::size_t r_planar = 0;     ///< rotative mode: the planar R where no rotative R or S would do
   std::size_t s_forced = 0;     ///< S taken though its triangle is invalid: nothing else was possible
@@ -146,6 +151,13 @@ struct RegionMeshReport {
 /// [l1, 1 / l1] of R's height above A-B, and at most l2 |AB| away from the bisector. Points in any
 /// Euclidean space (index space with z = 0 for 2d, 3D for rotative).
 bool figure5_prefers_s(const Vec3& a, const Vec3& b, const Vec3& r, const Vec3& s, double l1, double l2);
+
+/// The Figure 5 rule's third outcome (docs/meshing.md): S_c, the circumcentre of A-B-S, where a new node
+/// there makes a triangle on A-B close to the ideal one -- its height above A-B at least l1 of R's, its
+/// distance to A and B (and S) within [l1, 1 / l1] of R's -- so the sizes grade evenly towards S. nullopt
+/// when the rule does not pick it (or A, B, S are collinear). Same spaces as figure5_prefers_s.
+std::optional<Vec3> figure5_circumcentre(const Vec3& a, const Vec3& b, const Vec3& r, const Vec3& s,
+                                         double l1);
 
 /// The plan a region gets unless told otherwise: the options' mode, the region's seed mixed with the
 /// options' seed, the region's target edge length.
