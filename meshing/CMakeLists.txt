@@ -12,6 +12,11 @@ scanmesh_library(scanmesh_meshing
     src/construction.cpp
     src/mesh.cpp
     src/mesher.cpp
+    src/region_cdt.cpp
+    src/construction_modes.cpp
+    src/front_mesh.cpp
+    src/refine.cpp
+    src/assemble.cpp
     src/size_field.cpp
     src/quality.cpp
     src/hausdorff.cpp

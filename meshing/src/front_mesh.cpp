@@ -1,0 +1,513 @@
+#include "region_cdt.hpp"
+
+#include <fmt/format.h>
+
+#include <Eigen/Geometry>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <optional>
+#include <random>
+
+#include "front.hpp"
+#include "scanmesh/base/error.hpp"
+#include "scanmesh/meshing/quality.hpp"
+
+// One region's advancing front (docs/meshing.md, "The advancing front").
+namespace scanmesh::meshing {
+
+namespace {
+
+// How many triangles the size field asks for over the triangle a-b-c (index space unwrapped, with its
+// surface points): the integral of 1 / (sqrt(3)/4 h^2), halving the triangle's sides on the surface until
+// the size over each piece is nearly constant.
+double wanted_triangles(const Surface& surface, const SizeField& size, const std::array<Vec2, 3>& uv,
+                        const std::array<Vec3, 3>& xyz, int depth) {
+  const double area = 0.5 * (xyz[1] - xyz[0]).cross(xyz[2] - xyz[0]).norm();
+  const double ha = size.at(uv[0]), hb = size.at(uv[1]), hc = size.at(uv[2]);
+  const double longest =
+      std::max({(xyz[1] - xyz[0]).norm(), (xyz[2] - xyz[1]).norm(), (xyz[0] - xyz[2]).norm()});
+  // A piece is integrated whole once the size over it is nearly constant and it is short enough for its
+  // chord triangle's area to be the surface's.
+  constexpr double kFlatPieceMm = 20;
+  if (depth == 0 || (std::max({ha, hb, hc}) < 1.25 * std::min({ha, hb, hc}) && longest < kFlatPieceMm)) {
+    const double inv = (1 / (ha * ha) + 1 / (hb * hb) + 1 / (hc * hc)) / 3;
+    return area * inv / (std::sqrt(3.0) / 4);
+  }
+  std::array<Vec2, 3> mid_uv;
+  std::array<Vec3, 3> mid_xyz;
+  for (int k = 0; k < 3; ++k) {
+    const int l = (k + 1) % 3;
+    mid_uv[std::size_t(k)] = 0.5 * (uv[std::size_t(k)] + uv[std::size_t(l)]);
+    const auto p = surface.position(mid_uv[std::size_t(k)].x(), mid_uv[std::size_t(k)].y());
+    mid_xyz[std::size_t(k)] = p ? *p : Vec3(0.5 * (xyz[std::size_t(k)] + xyz[std::size_t(l)]));
+  }
+  double n = wanted_triangles(surface, size, {uv[0], mid_uv[0], mid_uv[2]}, {xyz[0], mid_xyz[0], mid_xyz[2]},
+                              depth - 1);
+  n += wanted_triangles(surface, size, {mid_uv[0], uv[1], mid_uv[1]}, {mid_xyz[0], xyz[1], mid_xyz[1]},
+                        depth - 1);
+  n += wanted_triangles(surface, size, {mid_uv[2], mid_uv[1], uv[2]}, {mid_xyz[2], mid_xyz[1], xyz[2]},
+                        depth - 1);
+  n += wanted_triangles(surface, size, mid_uv, mid_xyz, depth - 1);
+  return n;
+}
+
+}  // namespace
+
+void RegionMesher::State::front_mesh(int region, const SizeField& size, std::uint64_t attempt) {
+  const auto t0 = std::chrono::steady_clock::now();
+  const Region& reg = map->regions[std::size_t(region)];
+  const RegionPlan& plan = plans[std::size_t(region)];
+  RegionPart part;
+  RegionMeshReport& rep = part.report;
+  rep.region = region;
+  rep.name = reg.name;
+  rep.plan = plan;
+  auto finish = [&](MeshFailure code, std::string failure) {
+    rep.failure = std::move(failure);
+    rep.failure_code = code;
+    rep.meshed = rep.failure.empty();
+    if (std::size_t(region) < demand.size()) {
+      demand[std::size_t(region)].built = std::max(demand[std::size_t(region)].built, part.triangles.size());
+    }
+    if (!rep.meshed) part.triangles.clear();
+    rep.triangles = part.triangles.size();
+    rep.nodes = 0;
+    for (const LocalNode& n : part.nodes) rep.nodes += n.global < 0 ? 1 : 0;
+    rep.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    parts[std::size_t(region)] = std::move(part);
+  };
+  if (!reg.meshed()) {
+    finish(MeshFailure::none, {});
+    parts[std::size_t(region)].report.meshed = false;
+    return;
+  }
+  if (std::size_t(region) < unplaced.size() && unplaced[std::size_t(region)] > 0) {
+    return finish(MeshFailure::over_budget,
+                  over_budget_reason(region, plan.target_edge_mm, budget_left(region), true,
+                                     unplaced[std::size_t(region)]) +
+                      " (refused before its boundary was placed)");
+  }
+
+  // The initial front: every boundary cycle with the region on its left, and every internal segment in both
+  // directions.
+  std::vector<int> local_of;  // boundary node id -> local id
+  local_of.assign(b_uv.size(), -1);
+  auto local = [&](int g) {
+    if (local_of[std::size_t(g)] < 0) {
+      local_of[std::size_t(g)] = int(part.nodes.size());
+      part.nodes.push_back({b_uv[std::size_t(g)], b_xyz[std::size_t(g)], b_size[std::size_t(g)], g});
+    }
+    return local_of[std::size_t(g)];
+  };
+  std::vector<std::array<int, 2>> initial;
+  std::size_t cycle_edges = 0;  // initial[0, cycle_edges) are the boundary cycles', the rest both sides of
+                                // internal segments
+  auto add_chain = [&](int segment, bool forward) {
+    const auto& chain = chains[std::size_t(segment)];
+    for (std::size_t i = 0; i + 1 < chain.size(); ++i) {
+      const int p = local(chain[i]), q = local(chain[i + 1]);
+      if (forward) {
+        initial.push_back({p, q});
+      } else {
+        initial.push_back({q, p});
+      }
+    }
+  };
+  for (const BoundaryCycle& cycle : reg.boundaries) {
+    for (const SegmentUse& use : cycle.uses) {
+      if (chains[std::size_t(use.segment)].empty()) {
+        return finish(MeshFailure::boundary_without_nodes,
+                      fmt::format("region '{}' (id {}): its boundary segment {} has no nodes", reg.name,
+                                  region, use.segment));
+      }
+      add_chain(use.segment, use.forward);
+    }
+  }
+  cycle_edges = initial.size();
+  for (int s : reg.internal_segments) {
+    if (chains[std::size_t(s)].empty()) {
+      return finish(
+          MeshFailure::boundary_without_nodes,
+          fmt::format("region '{}' (id {}): its internal segment {} has no nodes", reg.name, region, s));
+    }
+    add_chain(s, true);
+    add_chain(s, false);
+  }
+  if (initial.empty())
+    return finish(MeshFailure::no_boundary,
+                  fmt::format("region '{}' (id {}) has no boundary", reg.name, region));
+  {
+    // Boundary chords that cancel (two segments with the same end nodes and nothing between them) enclose
+    // no area: the region collapses at this edge length.
+    // An internal segment's two sides are on the front together, but neither may repeat a cycle's edge or
+    // another internal segment's.
+    Front probe(part.nodes.size());
+    bool collapses = false;
+    for (std::size_t k = 0; k < cycle_edges; ++k) probe.add(initial[k][0], initial[k][1], 0);
+    collapses = probe.size() < cycle_edges;
+    {
+      Front sides(part.nodes.size());
+      for (std::size_t k = cycle_edges; k < initial.size() && !collapses; ++k) {
+        const auto [p, q] = initial[k];
+        collapses = probe.has(p, q) || probe.has(q, p) || !sides.add_side(p, q, 0);
+      }
+    }
+    if (collapses && !(reg.area_mm2 > kNoArea_mm2)) {
+      return finish(
+          MeshFailure::boundary_collapses,
+          fmt::format("region '{}' (id {}) has no area: two of its segments lie on each other (lines "
+                      "that overlap to within rounding); there is nothing to mesh",
+                      reg.name, region));
+    }
+    if (collapses) {
+      return finish(MeshFailure::boundary_collapses,
+                    fmt::format("region '{}' (id {}): its boundary collapses at this edge length (two of its "
+                                "segments get the same nodes); give it a smaller edge length",
+                                reg.name, region));
+    }
+  }
+
+  const double period = map->n_angle;
+  const Chart chart = chart_for(*surface, *map, reg, part.nodes, initial,
+                                options.metric_chart && plan.mode == ConstructionMode::rotative);
+  Cdt cdt;
+  std::vector<VertexHandle> vh;
+  vh.reserve(part.nodes.size() * 4);
+  try {
+    FaceHandle hint;
+    for (std::size_t i = 0; i < part.nodes.size(); ++i) {
+      const std::size_t before = cdt.number_of_vertices();
+      const VertexHandle v = cdt.insert(chart(part.nodes[i].uv), hint);
+      if (cdt.number_of_vertices() == before) {
+        const Vec2& p = part.nodes[i].uv;
+        return finish(MeshFailure::nodes_coincide,
+                      fmt::format("region '{}' (id {}): two boundary nodes coincide at ({:.2f}, {:.2f})",
+                                  reg.name, region, p.x(), p.y()));
+      }
+      v->info() = int(i);
+      vh.push_back(v);
+      hint = v->face();
+    }
+    for (const auto& [p, q] : initial) cdt.insert_constraint(vh[std::size_t(p)], vh[std::size_t(q)]);
+  } catch (const std::exception&) {
+    return finish(MeshFailure::boundary_crosses_itself,
+                  fmt::format("region '{}' (id {}): its boundary crosses itself (two boundary chords "
+                              "intersect); move the lines apart or give the region a smaller edge",
+                              reg.name, region));
+  }
+  for (auto f = cdt.all_faces_begin(); f != cdt.all_faces_end(); ++f) f->info().domain = false;
+
+  // The unmeshed region: every face reached from the left of a front edge without crossing a constraint.
+  Front front(part.nodes.size());
+  {
+    std::vector<FaceHandle> stack;
+    for (const auto& [p, q] : initial) {
+      FaceHandle f;
+      int i = 0;
+      if (!cdt.is_edge(vh[std::size_t(p)], vh[std::size_t(q)], f, i)) {
+        return finish(
+            MeshFailure::boundary_edge_lost,
+            fmt::format("region '{}' (id {}): a boundary edge is lost in the triangulation (a boundary "
+                        "node lies on another boundary edge)",
+                        reg.name, region));
+      }
+      if (f->vertex(Cdt::ccw(i)) != vh[std::size_t(p)]) f = f->neighbor(i);
+      stack.push_back(f);
+      if (!front.add_side(p, q, 0)) {
+        return finish(MeshFailure::boundary_edge_repeated,
+                      fmt::format("region '{}' (id {}): its boundary uses one edge twice in one direction",
+                                  reg.name, region));
+      }
+    }
+    while (!stack.empty()) {
+      const FaceHandle f = stack.back();
+      stack.pop_back();
+      if (f->info().domain) continue;
+      if (cdt.is_infinite(f)) {
+        return finish(MeshFailure::boundary_open,
+                      fmt::format("region '{}' (id {}): its boundary does not close", reg.name, region));
+      }
+      f->info().domain = true;
+      for (int i = 0; i < 3; ++i) {
+        if (!f->is_constrained(i) && !f->neighbor(i)->info().domain) stack.push_back(f->neighbor(i));
+      }
+    }
+  }
+  // Faces beyond the region (outside it, inside its holes) keep domain = false; faces created later by
+  // insertions inside the region are domain by default.
+
+  const std::size_t budget = budget_left(region);
+  {
+    // The triangles the size field asks for over the region: one that would pass what the mesh's budget
+    // has left is refused before its front starts, so a tiny edge or bound costs seconds, not minutes.
+    constexpr int kDepth = 8;
+    double wanted = 0;
+    for (auto f = cdt.finite_faces_begin(); f != cdt.finite_faces_end(); ++f) {
+      if (!f->info().domain) continue;
+      std::array<Vec2, 3> uv;
+      std::array<Vec3, 3> xyz;
+      for (int k = 0; k < 3; ++k) {
+        const LocalNode& n = part.nodes[std::size_t(f->vertex(k)->info())];
+        uv[std::size_t(k)] = k == 0 ? n.uv : unwrapped_near(n.uv, uv[0], period);
+        xyz[std::size_t(k)] = n.xyz;
+      }
+      wanted += wanted_triangles(*surface, size, uv, xyz, kDepth);
+    }
+    if (std::size_t(region) < demand.size()) {
+      demand[std::size_t(region)].wanted = std::max(demand[std::size_t(region)].wanted, wanted);
+    }
+    if (wanted > double(budget)) {
+      return finish(MeshFailure::over_budget,
+                    over_budget_reason(region, size.smallest(), budget, true, wanted));
+    }
+  }
+
+  std::mt19937_64 rng(attempt == 0 ? plan.seed : splitmix(plan.seed + attempt));
+  // The rotative construction's centre tolerance is the region's own approximation bound.
+  RotativeOptions rotative = options.rotative;
+  rotative.centre_tolerance_mm = reg.max_error_mm;
+  rotative.keep_nearest = true;
+  // A generous bound that normal use never reaches: several times the triangles the area can hold at the
+  // smallest size on the boundary or in the size field.
+  double min_size = size.smallest();
+  for (const LocalNode& n : part.nodes) min_size = std::min(min_size, n.size);
+  const double expected = reg.area_mm2 / (0.433 * min_size * min_size);
+  const std::size_t step_limit =
+      std::size_t(std::min(1e9, 20.0 * expected + 20.0 * double(initial.size()) + 1000));
+  const bool trace = options.trace_front;
+  std::vector<FaceHandle> conflicts;
+  std::vector<Cdt::Edge> link;
+  if (trace) rep.max_front_parts = front.parts(part.nodes, period);
+
+  // Whether the triangle a-b-x is acceptable: counter-clockwise in unwrapped index space and, measured in
+  // the mode's own space (index space for 2d, 3D for rotative), not a sliver; in rotative mode it must
+  // also face out of the surface.
+  auto acceptable = [&](int ia, int ib, int ix, double min_gamma = kMinGamma) {
+    const LocalNode& A = part.nodes[std::size_t(ia)];
+    const Vec3 pa = in_space(A, A, ConstructionMode::planar, period);
+    const Vec3 pb = in_space(part.nodes[std::size_t(ib)], A, ConstructionMode::planar, period);
+    const Vec3 px = in_space(part.nodes[std::size_t(ix)], A, ConstructionMode::planar, period);
+    const double cross = (pb - pa).x() * (px - pa).y() - (pb - pa).y() * (px - pa).x();
+    const double longest2 =
+        std::max({(pb - pa).squaredNorm(), (px - pa).squaredNorm(), (px - pb).squaredNorm()});
+    if (!(cross > 1e-9 * longest2)) return false;
+    if (plan.mode == ConstructionMode::planar) return triangle_gamma(pa, pb, px) >= min_gamma;
+    const Vec3& qa = A.xyz;
+    const Vec3& qb = part.nodes[std::size_t(ib)].xyz;
+    const Vec3& qx = part.nodes[std::size_t(ix)].xyz;
+    if (triangle_gamma(qa, qb, qx) < min_gamma) return false;
+    const Vec2 c = (pa + pb + px).head<2>() / 3.0;
+    const auto sp = surface->evaluate(c.x(), std::clamp(c.y(), surface->v_min(), surface->v_max()));
+    return !sp || (qb - qa).cross(qx - qa).dot(sp->normal) > 0;
+  };
+  // Inserts R when it survives (module comment) and its triangle is acceptable; returns its node, or -1.
+  auto place_r = [&](const LocalNode& rn, const FaceHandle& f, int ia, int ib, double side,
+                     ConstructionMode test, double min_gamma) -> int {
+    const VertexHandle va = vh[std::size_t(ia)], vb = vh[std::size_t(ib)];
+    const LocalNode& na = part.nodes[std::size_t(ia)];
+    const LocalNode& nb = part.nodes[std::size_t(ib)];
+    const double base = (nb.xyz - na.xyz).norm();
+    const Point pr = chart(rn.uv);
+    Cdt::Locate_type lt;
+    int li = 0;
+    const FaceHandle lf = cdt.locate(pr, lt, li, f);
+    bool survives = lt == Cdt::FACE || (lt == Cdt::EDGE && !lf->is_constrained(li));
+    survives = survives && !cdt.is_infinite(lf) && lf->info().domain && !lf->info().meshed;
+    if (!survives) {
+      ++rep.r_died;
+      return -1;
+    }
+    if (test == ConstructionMode::planar) {
+      // 2d: R survives when the face A-B-S is in R's conflict zone: inserting R then makes A-B-R a face of
+      // the chart's Delaunay triangulation, which is index space's up to second order.
+      survives = lf == f || cdt.test_conflict(pr, f);
+      if (survives) {
+        conflicts.clear();
+        link.clear();
+        cdt.get_conflicts_and_boundary(pr, std::back_inserter(conflicts), std::back_inserter(link), lf);
+        survives = std::find(conflicts.begin(), conflicts.end(), f) != conflicts.end();
+        if (survives && crowds_front(pr, link, va, vb, side / base)) {
+          ++rep.r_too_close;
+          return -1;
+        }
+      }
+    } else {
+      // Rotative: the Delaunay test on the surface itself (docs/meshing.md): R survives when no node near it
+      // lies inside the 3D circumsphere of A-B-R; the chart then only has to hold A-B-R as a face, which
+      // constraining A-R and R-B gives when neither crosses the front.
+      const SurfaceConflict c = surface_conflict(cdt, part.nodes, f, lf, ia, ib, rn.xyz, side);
+      if (c == SurfaceConflict::crowded) {
+        ++rep.r_too_close;
+        return -1;
+      }
+      survives = c == SurfaceConflict::none && segment_clear(cdt, va, pr) && segment_clear(cdt, vb, pr);
+    }
+    if (!survives) {
+      ++rep.r_died;
+      return -1;
+    }
+    const int x = int(part.nodes.size());
+    part.nodes.push_back(rn);
+    if (!acceptable(ia, ib, x, min_gamma)) {
+      part.nodes.pop_back();
+      ++rep.r_died;
+      return -1;
+    }
+    const VertexHandle v = cdt.insert(pr, lt, lf, li);
+    v->info() = x;
+    vh.push_back(v);
+    front.grow(part.nodes.size());
+    if (test == ConstructionMode::rotative) {
+      cdt.insert_constraint(va, v);
+      cdt.insert_constraint(v, vb);
+      if (!cdt.is_face(va, vb, v)) {  // a whole front part inside A-B-R: not this R
+        cdt.remove_incident_constraints(v);
+        cdt.remove(v);
+        vh.pop_back();
+        part.nodes.pop_back();
+        ++rep.r_died;
+        return -1;
+      }
+    }
+    if (rn.over_tolerance) ++rep.r_over_tolerance;
+    return x;
+  };
+
+  while (!front.empty()) {
+    if ((rep.steps & 511U) == 0) check_progress(progress);
+    if (++rep.steps > step_limit) {
+      const Vec2& p = part.nodes[std::size_t(front.edges().front()[0])].uv;
+      return finish(
+          MeshFailure::step_limit,
+          fmt::format("region '{}' (id {}): the front did not close within {} steps ({} front edges "
+                      "left, one at ({:.1f}, {:.1f}))",
+                      reg.name, region, step_limit, front.size(), p.x(), p.y()));
+    }
+    if (part.triangles.size() >= budget) {
+      // The estimate before the front is an integral; the front's own count is what the budget bounds.
+      return finish(MeshFailure::over_budget,
+                    over_budget_reason(region, size.smallest(), budget, false, double(budget)));
+    }
+    const int e = front.draw(rng);
+    const auto [a, b] = front.edge(e);
+    const int layer = front.layer(e);
+    const VertexHandle va = vh[std::size_t(a)], vb = vh[std::size_t(b)];
+    FaceHandle f;
+    int i = 0;
+    if (!cdt.is_edge(va, vb, f, i)) {
+      return finish(
+          MeshFailure::internal,
+          fmt::format("region '{}' (id {}): internal error, front edge {}-{} left the triangulation",
+                      reg.name, region, a, b));
+    }
+    if (f->vertex(Cdt::ccw(i)) != va) {
+      const FaceHandle g = f->neighbor(i);
+      i = g->index(f);
+      f = g;
+    }
+    if (cdt.is_infinite(f) || !f->info().domain || f->info().meshed) {
+      return finish(
+          MeshFailure::internal,
+          fmt::format("region '{}' (id {}): internal error, the front edge at ({:.1f}, {:.1f}) faces "
+                      "no unmeshed area",
+                      reg.name, region, part.nodes[std::size_t(a)].uv.x(),
+                      part.nodes[std::size_t(a)].uv.y()));
+    }
+    const int s = f->vertex(i)->info();
+    // Copies: placing R or S pushes onto part.nodes, which may move its elements.
+    const LocalNode na = part.nodes[std::size_t(a)];
+    const LocalNode nb = part.nodes[std::size_t(b)];
+    const double base = (nb.xyz - na.xyz).norm();
+    const double h = size.at(midpoint_uv(na.uv, nb.uv, period));
+    const double side = std::clamp(h, 0.7 * base, 1.3 * base);
+
+    // R when it is built, not captured by S (Figure 5), survives and makes an acceptable triangle; else S
+    // when its triangle is acceptable; else R lower over the edge; else S as it is.
+    int x = -1;
+    LocalNode r;
+    const bool built = ideal_node(*surface, plan.mode, rotative, na, nb, side, r);
+    if (!built) {
+      ++rep.r_not_built;
+    } else if (figure5_prefers_s(in_space(na, na, plan.mode, period), in_space(nb, na, plan.mode, period),
+                                 in_space(r, na, plan.mode, period),
+                                 in_space(part.nodes[std::size_t(s)], na, plan.mode, period), options.l1,
+                                 options.l2)) {
+      ++rep.r_captured;
+    } else {
+      if (options.figure5_circumcentre) {
+        const Vec3 sa = in_space(na, na, plan.mode, period);
+        const Vec3 sb = in_space(nb, na, plan.mode, period);
+        const auto c =
+            figure5_circumcentre(sa, sb, in_space(r, na, plan.mode, period),
+                                 in_space(part.nodes[std::size_t(s)], na, plan.mode, period), options.l1);
+        LocalNode cn;
+        if (c && node_at(*surface, plan.mode, *c, na, nb, cn)) {
+          x = place_r(cn, f, a, b, cn.size, plan.mode, kMinGamma);
+          if (x >= 0) ++rep.r_circumcentre;
+        }
+      }
+      if (x < 0) x = place_r(r, f, a, b, side, plan.mode, kMinGamma);
+    }
+    if (x < 0 && acceptable(a, b, s)) x = s;
+    if (x < 0) {
+      const double height = std::sqrt(std::max(0.0, side * side - 0.25 * base * base));
+      for (double share : {0.6, 0.35}) {
+        const double low_side = std::sqrt(share * share * height * height + 0.25 * base * base);
+        LocalNode low;
+        if (!ideal_node(*surface, plan.mode, rotative, na, nb, low_side, low)) continue;
+        x = place_r(low, f, a, b, low_side, plan.mode, kMinGamma);
+        if (x >= 0) {
+          ++rep.r_lowered;
+          break;
+        }
+      }
+    }
+    if (x < 0 && plan.mode == ConstructionMode::rotative) {
+      // Where the surface defeats the rotative construction (occluded steps behind an ear, the underside
+      // of a chin), the planar R keeps the front going with a valid if poorer triangle.
+      LocalNode flat;
+      if (ideal_node(*surface, ConstructionMode::planar, rotative, na, nb, side, flat)) {
+        x = place_r(flat, f, a, b, side, ConstructionMode::planar, 0.0);
+        if (x >= 0) ++rep.r_planar;
+      }
+    }
+    if (x < 0) {
+      x = s;
+      if (!acceptable(a, b, s, 0.0)) ++rep.s_forced;
+    }
+    const VertexHandle vx = vh[std::size_t(x)];
+    FaceHandle tri;
+    if (!cdt.is_face(va, vb, vx, tri)) {
+      return finish(MeshFailure::internal,
+                    fmt::format("region '{}' (id {}): internal error, triangle on the front edge at ({:.1f}, "
+                                "{:.1f}) is not a face",
+                                reg.name, region, na.uv.x(), na.uv.y()));
+    }
+    cdt.insert_constraint(va, vx);
+    cdt.insert_constraint(vx, vb);
+    tri->info().meshed = true;
+    part.triangles.push_back({a, b, x});
+    if (x == s) {
+      ++rep.chose_s;
+    } else {
+      ++rep.chose_r;
+    }
+    const bool joins = x == s && !front.has(x, a) && !front.has(b, x);
+    front.remove(e);
+    front.add(a, x, layer + 1);
+    front.add(x, b, layer + 1);
+    if (joins) {
+      ++rep.front_joins;
+      if (trace) rep.max_front_parts = std::max(rep.max_front_parts, front.parts(part.nodes, period));
+    }
+  }
+  const auto t_clean = std::chrono::steady_clock::now();
+  improve(part, region, local_of);
+  rep.cleanup_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_clean).count();
+  finish(MeshFailure::none, {});
+}
+
+}  // namespace scanmesh::meshing

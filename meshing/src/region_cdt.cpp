@@ -1,0 +1,193 @@
+#include "region_cdt.hpp"
+
+#include <Eigen/Geometry>
+
+#include <algorithm>
+#include <cmath>
+
+namespace scanmesh::meshing {
+
+namespace {
+
+// How much longer a v step is than a u step on the region's surface, from the first fundamental form at its
+// boundary nodes: the median of sqrt(G / E). Scaling the chart's v by it makes the chart's circles the
+// surface's on average over the region, so the CDT's empty-circle test (and with it S) is the surface's
+// rather than index space's, whose cells on a scan are often 2 : 1. The median keeps steep flanks, where
+// G grows without bound, from setting it.
+double v_stretch(const Surface& surface, const std::vector<LocalNode>& nodes) {
+  std::vector<double> ratio;
+  ratio.reserve(nodes.size());
+  for (const auto& n : nodes) {
+    const auto t = surface.tangents(n.uv.x(), std::clamp(n.uv.y(), surface.v_min(), surface.v_max()));
+    if (!t) continue;
+    const double su = t->du.norm(), sv = t->dv.norm();
+    if (su > 0 && sv > 0 && std::isfinite(sv / su)) ratio.push_back(sv / su);
+  }
+  if (ratio.empty()) return 1.0;
+  const auto mid = ratio.begin() + std::ptrdiff_t(ratio.size() / 2);
+  std::nth_element(ratio.begin(), mid, ratio.end());
+  constexpr double kMaxStretch = 8;
+  return std::clamp(*mid, 1 / kMaxStretch, kMaxStretch);
+}
+
+}  // namespace
+
+Chart chart_for(const Surface& surface, const RegionMap& map, const Region& reg,
+                const std::vector<LocalNode>& nodes, const std::vector<std::array<int, 2>>& chords,
+                bool metric) {
+  const double period = map.n_angle;
+  const double stretch = metric ? v_stretch(surface, nodes) : 1.0;
+  const Chart annulus(map.n_angle, map.n_height, stretch);
+  for (const BoundaryCycle& cycle : reg.boundaries) {
+    if (cycle.kind == BoundaryCycle::Kind::wrap) return annulus;
+  }
+  std::vector<double> us;
+  us.reserve(nodes.size());
+  for (const auto& n : nodes) us.push_back(wrap_u(n.uv.x(), period));
+  if (us.empty()) return annulus;
+  std::sort(us.begin(), us.end());
+  double gap = us.front() + period - us.back(), cut = us.back() + 0.5 * gap;
+  for (std::size_t i = 1; i < us.size(); ++i) {
+    if (us[i] - us[i - 1] > gap) {
+      gap = us[i] - us[i - 1];
+      cut = us[i - 1] + 0.5 * gap;
+    }
+  }
+  cut = wrap_u(cut, period);
+  if (gap < 1.0) return annulus;
+  for (const auto& [p, q] : chords) {
+    const double up = nodes[std::size_t(p)].uv.x();
+    double uq = nodes[std::size_t(q)].uv.x();
+    uq += std::round((up - uq) / period) * period;
+    const double lo = std::min(up, uq), hi = std::max(up, uq);
+    const double c =
+        cut + std::ceil((lo - cut) / period) * period;  // the first copy of the cut at or above lo
+    if (c <= hi) return annulus;
+  }
+  return Chart::cut_at(map.n_angle, map.n_height, stretch, cut);
+}
+
+// Whether a surviving R would still crowd the front: a node of its future link closer than half the side,
+// or a front edge of the link nearer than 0.4 of the side (R would make a sliver with it later, which no
+// choice could then avoid). Measured in the chart, relative to the edge A-B there.
+bool crowds_front(const Point& r, const std::vector<Cdt::Edge>& link, const VertexHandle& a,
+                  const VertexHandle& b, double side_share) {
+  const double side2 = side_share * side_share * CGAL::squared_distance(a->point(), b->point());
+  for (const auto& [f, i] : link) {
+    const VertexHandle p = f->vertex(Cdt::ccw(i)), q = f->vertex(Cdt::cw(i));
+    if ((p == a && q == b) || (p == b && q == a)) continue;
+    for (const VertexHandle& v : {p, q}) {
+      if (v != a && v != b && CGAL::squared_distance(r, v->point()) < 0.25 * side2) return true;
+    }
+    if (f->is_constrained(i) && p != a && p != b && q != a && q != b &&
+        CGAL::squared_distance(r, Kernel::Segment_2(p->point(), q->point())) < 0.16 * side2) {
+      return true;
+    }
+  }
+  return false;
+}
+
+// Whether the chart segment from vertex `from` to point `to` stays clear of the front: it crosses no
+// constrained edge and passes through no vertex. Walks the triangulation from `from` face by face.
+bool segment_clear(const Cdt& cdt, const VertexHandle& from, const Point& to) {
+  const Point& p = from->point();
+  // The face of from's star that the segment enters.
+  FaceHandle g;
+  {
+    auto fc = cdt.incident_faces(from);
+    const auto done = fc;
+    bool found = false;
+    do {
+      if (!cdt.is_infinite(fc)) {
+        const int i = fc->index(from);
+        const Point& x = fc->vertex(Cdt::ccw(i))->point();
+        const Point& y = fc->vertex(Cdt::cw(i))->point();
+        const auto ox = CGAL::orientation(p, x, to), oy = CGAL::orientation(p, y, to);
+        if (ox == CGAL::COLLINEAR && CGAL::collinear_are_ordered_along_line(p, x, to) && x != to)
+          return false;
+        if (ox == CGAL::LEFT_TURN && oy == CGAL::RIGHT_TURN) {
+          g = fc;
+          found = true;
+          break;
+        }
+      }
+    } while (++fc != done);
+    if (!found) return false;
+  }
+  // Step through the faces the segment crosses until one holds `to`.
+  int entry = g->index(from);  // the edge opposite `from` is where the segment leaves g
+  for (int steps = 0; steps < 4096; ++steps) {
+    const Point& x = g->vertex(Cdt::ccw(entry))->point();
+    const Point& y = g->vertex(Cdt::cw(entry))->point();
+    if (CGAL::orientation(x, y, to) != CGAL::RIGHT_TURN) return true;  // `to` lies in g (or on its far edge)
+    if (g->is_constrained(entry)) return false;
+    const FaceHandle h = g->neighbor(entry);
+    if (cdt.is_infinite(h)) return false;
+    const int back = h->index(g);
+    const Point& o = h->vertex(back)->point();
+    const auto side = CGAL::orientation(p, to, o);
+    if (side == CGAL::COLLINEAR) {
+      if (o == to) return true;
+      return false;  // through a vertex
+    }
+    // The segment leaves h through the edge between o and the entry vertex on o's other side.
+    entry = side == CGAL::LEFT_TURN ? Cdt::ccw(back) : Cdt::cw(back);
+    g = h;
+  }
+  return false;
+}
+
+// The surface Delaunay test of a rotative R: nodes near R reached from the faces A-B-S and R's chart face
+// without crossing the front; one inside the 3D circumsphere of A-B-R kills R, one closer than half the
+// side to R, or a front edge closer than 0.4 of it, crowds it.
+SurfaceConflict surface_conflict(const Cdt& cdt, const std::vector<LocalNode>& nodes, const FaceHandle& f,
+                                 const FaceHandle& lf, int a, int b, const Vec3& r, double side) {
+  const Vec3& pa = nodes[std::size_t(a)].xyz;
+  const Vec3& pb = nodes[std::size_t(b)].xyz;
+  const Vec3 ab = pb - pa, ar = r - pa;
+  const Vec3 nrm = ab.cross(ar);
+  const double n2 = nrm.squaredNorm();
+  if (!(n2 > 0)) return SurfaceConflict::inside;
+  const Vec3 centre = pa + (ar.squaredNorm() * nrm.cross(ab) + ab.squaredNorm() * ar.cross(nrm)) / (2.0 * n2);
+  const double rho2 = (centre - pa).squaredNorm() * (1.0 - 1e-9);
+  const double reach = std::sqrt(rho2) + side;
+  std::array<FaceHandle, 64> queue;
+  std::size_t head = 0, tail = 0;
+  queue[tail++] = f;
+  if (lf != f) queue[tail++] = lf;
+  auto near_point = [&](const Vec3& p) { return (p - centre).norm() < reach; };
+  while (head < tail) {
+    const FaceHandle g = queue[head++];
+    for (int i = 0; i < 3; ++i) {
+      const int v = g->vertex(i)->info();
+      if (v == a || v == b) continue;
+      const Vec3& p = nodes[std::size_t(v)].xyz;
+      if ((p - r).squaredNorm() < 0.25 * side * side) return SurfaceConflict::crowded;
+      if ((p - centre).squaredNorm() < rho2) return SurfaceConflict::inside;
+    }
+    for (int i = 0; i < 3; ++i) {
+      const int p = g->vertex(Cdt::ccw(i))->info(), q = g->vertex(Cdt::cw(i))->info();
+      if (g->is_constrained(i)) {
+        if (p == a || p == b || q == a || q == b) continue;
+        const Vec3& x = nodes[std::size_t(p)].xyz;
+        const Vec3& y = nodes[std::size_t(q)].xyz;
+        const Vec3 d = y - x;
+        const double t = std::clamp((r - x).dot(d) / std::max(d.squaredNorm(), 1e-300), 0.0, 1.0);
+        if ((x + t * d - r).squaredNorm() < 0.16 * side * side) return SurfaceConflict::crowded;
+        continue;
+      }
+      const FaceHandle h = g->neighbor(i);
+      if (cdt.is_infinite(h) || !h->info().domain || h->info().meshed || tail == queue.size()) continue;
+      if (std::find(queue.begin(), queue.begin() + std::ptrdiff_t(tail), h) !=
+          queue.begin() + std::ptrdiff_t(tail))
+        continue;
+      if (!near_point(nodes[std::size_t(h->vertex(h->index(g))->info())].xyz) &&
+          !near_point(nodes[std::size_t(p)].xyz) && !near_point(nodes[std::size_t(q)].xyz))
+        continue;
+      queue[tail++] = h;
+    }
+  }
+  return SurfaceConflict::none;
+}
+
+}  // namespace scanmesh::meshing
