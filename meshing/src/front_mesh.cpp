@@ -56,16 +56,63 @@ double wanted_triangles(const Surface& surface, const SizeField& size, const std
 
 }  // namespace
 
-void RegionMesher::State::front_mesh(int region, const SizeField& size, std::uint64_t attempt) {
-  const auto t0 = std::chrono::steady_clock::now();
-  const Region& reg = map->regions[std::size_t(region)];
-  const RegionPlan& plan = plans[std::size_t(region)];
-  RegionPart part;
-  RegionMeshReport& rep = part.report;
-  rep.region = region;
-  rep.name = reg.name;
-  rep.plan = plan;
-  auto finish = [&](MeshFailure code, std::string failure) {
+// One run of a region's advancing front (docs/meshing.md, "The advancing front"), a method per stage: the
+// initial front and its checks, the CDT of the unmeshed region, the triangle budget, the steps (one
+// triangle each: edge, candidates, choice), then the clean-up. Each stage returns false once the run has
+// ended with the region's failure recorded (finish).
+struct RegionMesher::State::FrontRun {
+  FrontRun(State& state, int region_id, const SizeField& field, std::uint64_t attempt_no)
+      : st(state),
+        map(state.map),
+        surface(state.surface),
+        options(state.options),
+        b_uv(state.b_uv),
+        b_xyz(state.b_xyz),
+        b_size(state.b_size),
+        chains(state.chains),
+        unplaced(state.unplaced),
+        demand(state.demand),
+        parts(state.parts),
+        region(region_id),
+        size(field),
+        attempt(attempt_no),
+        t0(std::chrono::steady_clock::now()),
+        reg(state.map->regions[std::size_t(region_id)]),
+        plan(state.plans[std::size_t(region_id)]),
+        rep(part.report),
+        period(state.map->n_angle) {
+    rep.region = region;
+    rep.name = reg.name;
+    rep.plan = plan;
+  }
+
+  void run() {
+    if (!reg.meshed()) {
+      finish(MeshFailure::none, {});
+      parts[std::size_t(region)].report.meshed = false;
+      return;
+    }
+    if (std::size_t(region) < unplaced.size() && unplaced[std::size_t(region)] > 0) {
+      finish(MeshFailure::over_budget,
+             st.over_budget_reason(region, plan.target_edge_mm, st.budget_left(region), true,
+                                   unplaced[std::size_t(region)]) +
+                 " (refused before its boundary was placed)");
+      return;
+    }
+    if (!open_front() || !check_boundary() || !triangulate() || !mark_unmeshed() || !within_budget()) return;
+    prepare_steps();
+    while (!front.empty()) {
+      if (!step()) return;
+    }
+    const auto t_clean = std::chrono::steady_clock::now();
+    st.improve(part, region, local_of);
+    rep.cleanup_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_clean).count();
+    finish(MeshFailure::none, {});
+  }
+
+  // Records the run's end in the region's part: the failure (empty when meshed), counts and time. Returns
+  // false, so a stage can end the run with `return finish(...)`.
+  bool finish(MeshFailure code, std::string failure) {
     rep.failure = std::move(failure);
     rep.failure_code = code;
     rep.meshed = rep.failure.empty();
@@ -78,34 +125,19 @@ void RegionMesher::State::front_mesh(int region, const SizeField& size, std::uin
     for (const LocalNode& n : part.nodes) rep.nodes += n.global < 0 ? 1 : 0;
     rep.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     parts[std::size_t(region)] = std::move(part);
-  };
-  if (!reg.meshed()) {
-    finish(MeshFailure::none, {});
-    parts[std::size_t(region)].report.meshed = false;
-    return;
-  }
-  if (std::size_t(region) < unplaced.size() && unplaced[std::size_t(region)] > 0) {
-    return finish(MeshFailure::over_budget,
-                  over_budget_reason(region, plan.target_edge_mm, budget_left(region), true,
-                                     unplaced[std::size_t(region)]) +
-                      " (refused before its boundary was placed)");
+    return false;
   }
 
-  // The initial front: every boundary cycle with the region on its left, and every internal segment in both
-  // directions.
-  std::vector<int> local_of;  // boundary node id -> local id
-  local_of.assign(b_uv.size(), -1);
-  auto local = [&](int g) {
+  // A boundary node's local id, added to the part on first use.
+  int local(int g) {
     if (local_of[std::size_t(g)] < 0) {
       local_of[std::size_t(g)] = int(part.nodes.size());
       part.nodes.push_back({b_uv[std::size_t(g)], b_xyz[std::size_t(g)], b_size[std::size_t(g)], g});
     }
     return local_of[std::size_t(g)];
-  };
-  std::vector<std::array<int, 2>> initial;
-  std::size_t cycle_edges = 0;  // initial[0, cycle_edges) are the boundary cycles', the rest both sides of
-                                // internal segments
-  auto add_chain = [&](int segment, bool forward) {
+  }
+
+  void add_chain(int segment, bool forward) {
     const auto& chain = chains[std::size_t(segment)];
     for (std::size_t i = 0; i + 1 < chain.size(); ++i) {
       const int p = local(chain[i]), q = local(chain[i + 1]);
@@ -115,135 +147,150 @@ void RegionMesher::State::front_mesh(int region, const SizeField& size, std::uin
         initial.push_back({q, p});
       }
     }
-  };
-  for (const BoundaryCycle& cycle : reg.boundaries) {
-    for (const SegmentUse& use : cycle.uses) {
-      if (chains[std::size_t(use.segment)].empty()) {
-        return finish(MeshFailure::boundary_without_nodes,
-                      fmt::format("region '{}' (id {}): its boundary segment {} has no nodes", reg.name,
-                                  region, use.segment));
-      }
-      add_chain(use.segment, use.forward);
-    }
-  }
-  cycle_edges = initial.size();
-  for (int s : reg.internal_segments) {
-    if (chains[std::size_t(s)].empty()) {
-      return finish(
-          MeshFailure::boundary_without_nodes,
-          fmt::format("region '{}' (id {}): its internal segment {} has no nodes", reg.name, region, s));
-    }
-    add_chain(s, true);
-    add_chain(s, false);
-  }
-  if (initial.empty())
-    return finish(MeshFailure::no_boundary,
-                  fmt::format("region '{}' (id {}) has no boundary", reg.name, region));
-  {
-    // Boundary chords that cancel (two segments with the same end nodes and nothing between them) enclose
-    // no area: the region collapses at this edge length.
-    // An internal segment's two sides are on the front together, but neither may repeat a cycle's edge or
-    // another internal segment's.
-    Front probe(part.nodes.size());
-    bool collapses = false;
-    for (std::size_t k = 0; k < cycle_edges; ++k) probe.add(initial[k][0], initial[k][1], 0);
-    collapses = probe.size() < cycle_edges;
-    {
-      Front sides(part.nodes.size());
-      for (std::size_t k = cycle_edges; k < initial.size() && !collapses; ++k) {
-        const auto [p, q] = initial[k];
-        collapses = probe.has(p, q) || probe.has(q, p) || !sides.add_side(p, q, 0);
-      }
-    }
-    if (collapses && !(reg.area_mm2 > kNoArea_mm2)) {
-      return finish(
-          MeshFailure::boundary_collapses,
-          fmt::format("region '{}' (id {}) has no area: two of its segments lie on each other (lines "
-                      "that overlap to within rounding); there is nothing to mesh",
-                      reg.name, region));
-    }
-    if (collapses) {
-      return finish(MeshFailure::boundary_collapses,
-                    fmt::format("region '{}' (id {}): its boundary collapses at this edge length (two of its "
-                                "segments get the same nodes); give it a smaller edge length",
-                                reg.name, region));
-    }
   }
 
-  const double period = map->n_angle;
-  const Chart chart = chart_for(*surface, *map, reg, part.nodes, initial,
-                                options.metric_chart && plan.mode == ConstructionMode::rotative);
-  Cdt cdt;
-  std::vector<VertexHandle> vh;
-  vh.reserve(part.nodes.size() * 4);
-  try {
-    FaceHandle hint;
-    for (std::size_t i = 0; i < part.nodes.size(); ++i) {
-      const std::size_t before = cdt.number_of_vertices();
-      const VertexHandle v = cdt.insert(chart(part.nodes[i].uv), hint);
-      if (cdt.number_of_vertices() == before) {
-        const Vec2& p = part.nodes[i].uv;
-        return finish(MeshFailure::nodes_coincide,
-                      fmt::format("region '{}' (id {}): two boundary nodes coincide at ({:.2f}, {:.2f})",
-                                  reg.name, region, p.x(), p.y()));
+  // The initial front: every boundary cycle with the region on its left, and every internal segment in
+  // both directions.
+  bool open_front() {
+    local_of.assign(b_uv.size(), -1);
+    for (const BoundaryCycle& cycle : reg.boundaries) {
+      for (const SegmentUse& use : cycle.uses) {
+        if (chains[std::size_t(use.segment)].empty()) {
+          return finish(MeshFailure::boundary_without_nodes,
+                        fmt::format("region '{}' (id {}): its boundary segment {} has no nodes", reg.name,
+                                    region, use.segment));
+        }
+        add_chain(use.segment, use.forward);
       }
-      v->info() = int(i);
-      vh.push_back(v);
-      hint = v->face();
     }
-    for (const auto& [p, q] : initial) cdt.insert_constraint(vh[std::size_t(p)], vh[std::size_t(q)]);
-  } catch (const std::exception&) {
-    return finish(MeshFailure::boundary_crosses_itself,
-                  fmt::format("region '{}' (id {}): its boundary crosses itself (two boundary chords "
-                              "intersect); move the lines apart or give the region a smaller edge",
-                              reg.name, region));
-  }
-  for (auto f = cdt.all_faces_begin(); f != cdt.all_faces_end(); ++f) f->info().domain = false;
-
-  // The unmeshed region: every face reached from the left of a front edge without crossing a constraint.
-  Front front(part.nodes.size());
-  {
-    std::vector<FaceHandle> stack;
-    for (const auto& [p, q] : initial) {
-      FaceHandle f;
-      int i = 0;
-      if (!cdt.is_edge(vh[std::size_t(p)], vh[std::size_t(q)], f, i)) {
+    cycle_edges = initial.size();
+    for (int s : reg.internal_segments) {
+      if (chains[std::size_t(s)].empty()) {
         return finish(
-            MeshFailure::boundary_edge_lost,
-            fmt::format("region '{}' (id {}): a boundary edge is lost in the triangulation (a boundary "
-                        "node lies on another boundary edge)",
+            MeshFailure::boundary_without_nodes,
+            fmt::format("region '{}' (id {}): its internal segment {} has no nodes", reg.name, region, s));
+      }
+      add_chain(s, true);
+      add_chain(s, false);
+    }
+    return true;
+  }
+
+  // A front that encloses nothing, or repeats an edge, is refused with the reason.
+  bool check_boundary() {
+    if (initial.empty())
+      return finish(MeshFailure::no_boundary,
+                    fmt::format("region '{}' (id {}) has no boundary", reg.name, region));
+    {
+      // Boundary chords that cancel (two segments with the same end nodes and nothing between them) enclose
+      // no area: the region collapses at this edge length.
+      // An internal segment's two sides are on the front together, but neither may repeat a cycle's edge or
+      // another internal segment's.
+      Front probe(part.nodes.size());
+      bool collapses = false;
+      for (std::size_t k = 0; k < cycle_edges; ++k) probe.add(initial[k][0], initial[k][1], 0);
+      collapses = probe.size() < cycle_edges;
+      {
+        Front sides(part.nodes.size());
+        for (std::size_t k = cycle_edges; k < initial.size() && !collapses; ++k) {
+          const auto [p, q] = initial[k];
+          collapses = probe.has(p, q) || probe.has(q, p) || !sides.add_side(p, q, 0);
+        }
+      }
+      if (collapses && !(reg.area_mm2 > kNoArea_mm2)) {
+        return finish(
+            MeshFailure::boundary_collapses,
+            fmt::format("region '{}' (id {}) has no area: two of its segments lie on each other (lines "
+                        "that overlap to within rounding); there is nothing to mesh",
                         reg.name, region));
       }
-      if (f->vertex(Cdt::ccw(i)) != vh[std::size_t(p)]) f = f->neighbor(i);
-      stack.push_back(f);
-      if (!front.add_side(p, q, 0)) {
-        return finish(MeshFailure::boundary_edge_repeated,
-                      fmt::format("region '{}' (id {}): its boundary uses one edge twice in one direction",
-                                  reg.name, region));
+      if (collapses) {
+        return finish(
+            MeshFailure::boundary_collapses,
+            fmt::format("region '{}' (id {}): its boundary collapses at this edge length (two of its "
+                        "segments get the same nodes); give it a smaller edge length",
+                        reg.name, region));
       }
     }
-    while (!stack.empty()) {
-      const FaceHandle f = stack.back();
-      stack.pop_back();
-      if (f->info().domain) continue;
-      if (cdt.is_infinite(f)) {
-        return finish(MeshFailure::boundary_open,
-                      fmt::format("region '{}' (id {}): its boundary does not close", reg.name, region));
-      }
-      f->info().domain = true;
-      for (int i = 0; i < 3; ++i) {
-        if (!f->is_constrained(i) && !f->neighbor(i)->info().domain) stack.push_back(f->neighbor(i));
-      }
-    }
+    return true;
   }
-  // Faces beyond the region (outside it, inside its holes) keep domain = false; faces created later by
-  // insertions inside the region are domain by default.
 
-  const std::size_t budget = budget_left(region);
-  {
-    // The triangles the size field asks for over the region: one that would pass what the mesh's budget
-    // has left is refused before its front starts, so a tiny edge or bound costs seconds, not minutes.
-    constexpr int kDepth = 8;
+  // The CDT of the region's boundary nodes in its chart, the front's edges constrained.
+  bool triangulate() {
+    chart = chart_for(*surface, *map, reg, part.nodes, initial,
+                      options.metric_chart && plan.mode == ConstructionMode::rotative);
+    try {
+      FaceHandle hint;
+      for (std::size_t i = 0; i < part.nodes.size(); ++i) {
+        const std::size_t before = cdt.number_of_vertices();
+        const VertexHandle v = cdt.insert(chart(part.nodes[i].uv), hint);
+        if (cdt.number_of_vertices() == before) {
+          const Vec2& p = part.nodes[i].uv;
+          return finish(MeshFailure::nodes_coincide,
+                        fmt::format("region '{}' (id {}): two boundary nodes coincide at ({:.2f}, {:.2f})",
+                                    reg.name, region, p.x(), p.y()));
+        }
+        v->info() = int(i);
+        vh.push_back(v);
+        hint = v->face();
+      }
+      for (const auto& [p, q] : initial) cdt.insert_constraint(vh[std::size_t(p)], vh[std::size_t(q)]);
+    } catch (const std::exception&) {
+      return finish(MeshFailure::boundary_crosses_itself,
+                    fmt::format("region '{}' (id {}): its boundary crosses itself (two boundary chords "
+                                "intersect); move the lines apart or give the region a smaller edge",
+                                reg.name, region));
+    }
+    for (auto f = cdt.all_faces_begin(); f != cdt.all_faces_end(); ++f) f->info().domain = false;
+    return true;
+  }
+
+  // The unmeshed region: every face reached from the left of a front edge without crossing a constraint.
+  bool mark_unmeshed() {
+    front = Front(part.nodes.size());
+    {
+      std::vector<FaceHandle> stack;
+      for (const auto& [p, q] : initial) {
+        FaceHandle f;
+        int i = 0;
+        if (!cdt.is_edge(vh[std::size_t(p)], vh[std::size_t(q)], f, i)) {
+          return finish(
+              MeshFailure::boundary_edge_lost,
+              fmt::format("region '{}' (id {}): a boundary edge is lost in the triangulation (a boundary "
+                          "node lies on another boundary edge)",
+                          reg.name, region));
+        }
+        if (f->vertex(Cdt::ccw(i)) != vh[std::size_t(p)]) f = f->neighbor(i);
+        stack.push_back(f);
+        if (!front.add_side(p, q, 0)) {
+          return finish(MeshFailure::boundary_edge_repeated,
+                        fmt::format("region '{}' (id {}): its boundary uses one edge twice in one direction",
+                                    reg.name, region));
+        }
+      }
+      while (!stack.empty()) {
+        const FaceHandle f = stack.back();
+        stack.pop_back();
+        if (f->info().domain) continue;
+        if (cdt.is_infinite(f)) {
+          return finish(MeshFailure::boundary_open,
+                        fmt::format("region '{}' (id {}): its boundary does not close", reg.name, region));
+        }
+        f->info().domain = true;
+        for (int i = 0; i < 3; ++i) {
+          if (!f->is_constrained(i) && !f->neighbor(i)->info().domain) stack.push_back(f->neighbor(i));
+        }
+      }
+    }
+    // Faces beyond the region (outside it, inside its holes) keep domain = false; faces created later by
+    // insertions inside the region are domain by default.
+    return true;
+  }
+
+  // The triangles the size field asks for over the region: one that would pass what the mesh's budget has
+  // left is refused before its front starts, so a tiny edge or bound costs seconds, not minutes.
+  bool within_budget() {
+    budget = st.budget_left(region);
     double wanted = 0;
     for (auto f = cdt.finite_faces_begin(); f != cdt.finite_faces_end(); ++f) {
       if (!f->info().domain) continue;
@@ -254,38 +301,39 @@ void RegionMesher::State::front_mesh(int region, const SizeField& size, std::uin
         uv[std::size_t(k)] = k == 0 ? n.uv : unwrapped_near(n.uv, uv[0], period);
         xyz[std::size_t(k)] = n.xyz;
       }
-      wanted += wanted_triangles(*surface, size, uv, xyz, kDepth);
+      wanted += wanted_triangles(*surface, size, uv, xyz, kWantedDepth);
     }
     if (std::size_t(region) < demand.size()) {
       demand[std::size_t(region)].wanted = std::max(demand[std::size_t(region)].wanted, wanted);
     }
     if (wanted > double(budget)) {
       return finish(MeshFailure::over_budget,
-                    over_budget_reason(region, size.smallest(), budget, true, wanted));
+                    st.over_budget_reason(region, size.smallest(), budget, true, wanted));
     }
+    return true;
   }
 
-  std::mt19937_64 rng(attempt == 0 ? plan.seed : splitmix(plan.seed + attempt));
-  // The rotative construction's centre tolerance is the region's own approximation bound.
-  RotativeOptions rotative = options.rotative;
-  rotative.centre_tolerance_mm = reg.max_error_mm;
-  rotative.keep_nearest = true;
-  // A generous bound that normal use never reaches: several times the triangles the area can hold at the
-  // smallest size on the boundary or in the size field.
-  double min_size = size.smallest();
-  for (const LocalNode& n : part.nodes) min_size = std::min(min_size, n.size);
-  const double expected = reg.area_mm2 / (0.433 * min_size * min_size);
-  const std::size_t step_limit =
-      std::size_t(std::min(1e9, 20.0 * expected + 20.0 * double(initial.size()) + 1000));
-  const bool trace = options.trace_front;
-  std::vector<FaceHandle> conflicts;
-  std::vector<Cdt::Edge> link;
-  if (trace) rep.max_front_parts = front.parts(part.nodes, period);
+  // The random generator, the rotative construction's options and the step limit.
+  void prepare_steps() {
+    rng.seed(attempt == 0 ? plan.seed : splitmix(plan.seed + attempt));
+    // The rotative construction's centre tolerance is the region's own approximation bound.
+    rotative = options.rotative;
+    rotative.centre_tolerance_mm = reg.max_error_mm;
+    rotative.keep_nearest = true;
+    // A generous bound that normal use never reaches: several times the triangles the area can hold at the
+    // smallest size on the boundary or in the size field.
+    double min_size = size.smallest();
+    for (const LocalNode& n : part.nodes) min_size = std::min(min_size, n.size);
+    const double expected = reg.area_mm2 / (0.433 * min_size * min_size);
+    step_limit = std::size_t(std::min(1e9, 20.0 * expected + 20.0 * double(initial.size()) + 1000));
+    trace = options.trace_front;
+    if (trace) rep.max_front_parts = front.parts(part.nodes, period);
+  }
 
   // Whether the triangle a-b-x is acceptable: counter-clockwise in unwrapped index space and, measured in
   // the mode's own space (index space for 2d, 3D for rotative), not a sliver; in rotative mode it must
   // also face out of the surface.
-  auto acceptable = [&](int ia, int ib, int ix, double min_gamma = kMinGamma) {
+  bool acceptable(int ia, int ib, int ix, double min_gamma = kMinGamma) const {
     const LocalNode& A = part.nodes[std::size_t(ia)];
     const Vec3 pa = in_space(A, A, ConstructionMode::planar, period);
     const Vec3 pb = in_space(part.nodes[std::size_t(ib)], A, ConstructionMode::planar, period);
@@ -302,10 +350,11 @@ void RegionMesher::State::front_mesh(int region, const SizeField& size, std::uin
     const Vec2 c = (pa + pb + px).head<2>() / 3.0;
     const auto sp = surface->evaluate(c.x(), std::clamp(c.y(), surface->v_min(), surface->v_max()));
     return !sp || (qb - qa).cross(qx - qa).dot(sp->normal) > 0;
-  };
+  }
+
   // Inserts R when it survives (module comment) and its triangle is acceptable; returns its node, or -1.
-  auto place_r = [&](const LocalNode& rn, const FaceHandle& f, int ia, int ib, double side,
-                     ConstructionMode test, double min_gamma) -> int {
+  int place_r(const LocalNode& rn, const FaceHandle& f, int ia, int ib, double side, ConstructionMode test,
+              double min_gamma) {
     const VertexHandle va = vh[std::size_t(ia)], vb = vh[std::size_t(ib)];
     const LocalNode& na = part.nodes[std::size_t(ia)];
     const LocalNode& nb = part.nodes[std::size_t(ib)];
@@ -374,49 +423,12 @@ void RegionMesher::State::front_mesh(int region, const SizeField& size, std::uin
     }
     if (rn.over_tolerance) ++rep.r_over_tolerance;
     return x;
-  };
+  }
 
-  while (!front.empty()) {
-    if ((rep.steps & 511U) == 0) check_progress(progress);
-    if (++rep.steps > step_limit) {
-      const Vec2& p = part.nodes[std::size_t(front.edges().front()[0])].uv;
-      return finish(
-          MeshFailure::step_limit,
-          fmt::format("region '{}' (id {}): the front did not close within {} steps ({} front edges "
-                      "left, one at ({:.1f}, {:.1f}))",
-                      reg.name, region, step_limit, front.size(), p.x(), p.y()));
-    }
-    if (part.triangles.size() >= budget) {
-      // The estimate before the front is an integral; the front's own count is what the budget bounds.
-      return finish(MeshFailure::over_budget,
-                    over_budget_reason(region, size.smallest(), budget, false, double(budget)));
-    }
-    const int e = front.draw(rng);
-    const auto [a, b] = front.edge(e);
-    const int layer = front.layer(e);
-    const VertexHandle va = vh[std::size_t(a)], vb = vh[std::size_t(b)];
-    FaceHandle f;
-    int i = 0;
-    if (!cdt.is_edge(va, vb, f, i)) {
-      return finish(
-          MeshFailure::internal,
-          fmt::format("region '{}' (id {}): internal error, front edge {}-{} left the triangulation",
-                      reg.name, region, a, b));
-    }
-    if (f->vertex(Cdt::ccw(i)) != va) {
-      const FaceHandle g = f->neighbor(i);
-      i = g->index(f);
-      f = g;
-    }
-    if (cdt.is_infinite(f) || !f->info().domain || f->info().meshed) {
-      return finish(
-          MeshFailure::internal,
-          fmt::format("region '{}' (id {}): internal error, the front edge at ({:.1f}, {:.1f}) faces "
-                      "no unmeshed area",
-                      reg.name, region, part.nodes[std::size_t(a)].uv.x(),
-                      part.nodes[std::size_t(a)].uv.y()));
-    }
-    const int s = f->vertex(i)->info();
+  // The node the triangle on the front edge a->b (left face f, S opposite) is built on: R when it is
+  // built, not captured by S (Figure 5), survives and makes an acceptable triangle; else S when its
+  // triangle is acceptable; else R lower over the edge; else (rotative) the planar R; else S as it is.
+  int choose(const FaceHandle& f, int a, int b, int s) {
     // Copies: placing R or S pushes onto part.nodes, which may move its elements.
     const LocalNode na = part.nodes[std::size_t(a)];
     const LocalNode nb = part.nodes[std::size_t(b)];
@@ -424,8 +436,6 @@ void RegionMesher::State::front_mesh(int region, const SizeField& size, std::uin
     const double h = size.at(midpoint_uv(na.uv, nb.uv, period));
     const double side = std::clamp(h, 0.7 * base, 1.3 * base);
 
-    // R when it is built, not captured by S (Figure 5), survives and makes an acceptable triangle; else S
-    // when its triangle is acceptable; else R lower over the edge; else S as it is.
     int x = -1;
     LocalNode r;
     const bool built = ideal_node(*surface, plan.mode, rotative, na, nb, side, r);
@@ -478,6 +488,53 @@ void RegionMesher::State::front_mesh(int region, const SizeField& size, std::uin
       x = s;
       if (!acceptable(a, b, s, 0.0)) ++rep.s_forced;
     }
+    return x;
+  }
+
+  // One step: the front edge drawn, its candidates, the choice among them, the triangle, the front updated.
+  bool step() {
+    if ((rep.steps & 511U) == 0) check_progress(st.progress);
+    if (++rep.steps > step_limit) {
+      const Vec2& p = part.nodes[std::size_t(front.edges().front()[0])].uv;
+      return finish(
+          MeshFailure::step_limit,
+          fmt::format("region '{}' (id {}): the front did not close within {} steps ({} front edges "
+                      "left, one at ({:.1f}, {:.1f}))",
+                      reg.name, region, step_limit, front.size(), p.x(), p.y()));
+    }
+    if (part.triangles.size() >= budget) {
+      // The estimate before the front is an integral; the front's own count is what the budget bounds.
+      return finish(MeshFailure::over_budget,
+                    st.over_budget_reason(region, size.smallest(), budget, false, double(budget)));
+    }
+    const int e = front.draw(rng);
+    const auto [a, b] = front.edge(e);
+    const int layer = front.layer(e);
+    const VertexHandle va = vh[std::size_t(a)], vb = vh[std::size_t(b)];
+    FaceHandle f;
+    int i = 0;
+    if (!cdt.is_edge(va, vb, f, i)) {
+      return finish(
+          MeshFailure::internal,
+          fmt::format("region '{}' (id {}): internal error, front edge {}-{} left the triangulation",
+                      reg.name, region, a, b));
+    }
+    if (f->vertex(Cdt::ccw(i)) != va) {
+      const FaceHandle g = f->neighbor(i);
+      i = g->index(f);
+      f = g;
+    }
+    if (cdt.is_infinite(f) || !f->info().domain || f->info().meshed) {
+      return finish(
+          MeshFailure::internal,
+          fmt::format("region '{}' (id {}): internal error, the front edge at ({:.1f}, {:.1f}) faces "
+                      "no unmeshed area",
+                      reg.name, region, part.nodes[std::size_t(a)].uv.x(),
+                      part.nodes[std::size_t(a)].uv.y()));
+    }
+    const int s = f->vertex(i)->info();
+    const int x = choose(f, a, b, s);
+    const LocalNode& na = part.nodes[std::size_t(a)];
     const VertexHandle vx = vh[std::size_t(x)];
     FaceHandle tri;
     if (!cdt.is_face(va, vb, vx, tri)) {
@@ -503,11 +560,48 @@ void RegionMesher::State::front_mesh(int region, const SizeField& size, std::uin
       ++rep.front_joins;
       if (trace) rep.max_front_parts = std::max(rep.max_front_parts, front.parts(part.nodes, period));
     }
+    return true;
   }
-  const auto t_clean = std::chrono::steady_clock::now();
-  improve(part, region, local_of);
-  rep.cleanup_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_clean).count();
-  finish(MeshFailure::none, {});
+
+  State& st;
+  const RegionMap* map;
+  const Surface* surface;
+  const MesherOptions& options;
+  const std::vector<Vec2>& b_uv;
+  const std::vector<Vec3>& b_xyz;
+  const std::vector<double>& b_size;
+  const std::vector<std::vector<int>>& chains;
+  const std::vector<double>& unplaced;
+  std::vector<BudgetDemand>& demand;
+  std::vector<RegionPart>& parts;
+  const int region;
+  const SizeField& size;
+  const std::uint64_t attempt;
+  const std::chrono::steady_clock::time_point t0;
+  const Region& reg;
+  const RegionPlan& plan;
+  RegionPart part;
+  RegionMeshReport& rep;
+  const double period;
+  std::vector<int> local_of;  // boundary node id -> local id
+  std::vector<std::array<int, 2>> initial;
+  std::size_t cycle_edges = 0;  // initial[0, cycle_edges) are the boundary cycles', the rest both sides of
+                                // internal segments
+  Chart chart;
+  Cdt cdt;
+  std::vector<VertexHandle> vh;
+  Front front{0};
+  std::size_t budget = 0;
+  std::mt19937_64 rng;
+  RotativeOptions rotative;
+  std::size_t step_limit = 0;
+  bool trace = false;
+  std::vector<FaceHandle> conflicts;
+  std::vector<Cdt::Edge> link;
+};
+
+void RegionMesher::State::front_mesh(int region, const SizeField& size, std::uint64_t attempt) {
+  FrontRun(*this, region, size, attempt).run();
 }
 
 }  // namespace scanmesh::meshing

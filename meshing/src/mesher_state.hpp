@@ -63,6 +63,9 @@ struct LocalNode {
   bool over_tolerance = false;  // a rotative R whose new edges sag more than the region allows
 };
 
+// The subdivision depth of the triangle counts the budget uses.
+inline constexpr int kWantedDepth = 8;
+
 // The apex of the ideal triangle on A->B in the construction mode's own space. Returns false when there is
 // none on the surface (construction_modes.cpp).
 bool ideal_node(const Surface& surface, ConstructionMode mode, const RotativeOptions& rot, const LocalNode& a,
@@ -118,6 +121,7 @@ struct RegionMesher::State {
   void restore_parts();
   void mesh_region(int region, const SampleCache* cache = nullptr);
   void front_mesh(int region, const SizeField& size, std::uint64_t attempt = 0);
+  struct FrontRun;  // front_mesh.cpp
   void valid_front_mesh(int region, const SizeField& size);
   std::size_t inverted_triangles(const RegionPart& part) const;
   SizeField initial_size(int region, const SampleCache& cache);

@@ -42,6 +42,7 @@ struct Chart {
   bool annulus = true;
   double k = 0, v0 = 0, u0 = 0, period = 0;
   double stretch = 1;  // v's scale against u: the region's typical mm per v step over mm per u step
+  Chart() = default;
   Chart(int n_angle, int n_height, double v_stretch)
       : k(2.0 * std::numbers::pi / n_angle), v0(0.5 * (n_height - 1)), period(n_angle), stretch(v_stretch) {}
   /// Index space cut open at u = cut (u unwrapped into [cut, cut + P)).
