@@ -39,7 +39,8 @@ double v_stretch(const Surface& surface, const RegionMap& map, const Region& reg
     std::size_t seen = 0;
     for (std::size_t c = 0; c < grid_cells; ++c) {
       if (map.cell_region[c] != reg.id || seen++ % stride != 0) continue;
-      add(double(c % std::size_t(map.n_angle)), double(c / std::size_t(map.n_angle)), true);
+      const std::size_t row = c / std::size_t(map.n_angle), column = c % std::size_t(map.n_angle);
+      add(double(column), double(row), true);
     }
   }
   if (samples.empty()) {
