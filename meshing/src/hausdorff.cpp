@@ -463,8 +463,11 @@ double line_conformance_mm(const TriangleMesh& mesh, const RegionMap& map, const
       const auto pa = surface.position(a.x(), a.y());
       const auto pb = surface.position(b.x(), b.y());
       if (!pa) continue;
+      // Pieces at most one spacing long in 3D and one index unit long in (u, v): a piece's chord says
+      // nothing of its length when it runs all the way round (its ends are one point).
       const double len = pb ? (*pb - *pa).norm() : 0.0;
-      const int k = std::isfinite(len) ? int(std::clamp(std::ceil(len / spacing_mm), 1.0, 1e4)) : 1;
+      const double pieces = std::max(len / spacing_mm, (b - a).norm());
+      const int k = std::isfinite(pieces) ? int(std::clamp(std::ceil(pieces), 1.0, 1e4)) : 1;
       for (int j = 0; j < (i + 1 < points.size() ? k : 1); ++j) {
         const Vec2 q = a + (double(j) / k) * (b - a);
         if (const auto p = surface.position(q.x(), q.y())) curve.push_back(*p);

@@ -293,6 +293,16 @@ TEST(MesherTiny, LoopShorterThanThreeEdgesGetsThreeNodes) {
   }
 }
 
+// A line drawn once round the cylinder from two points, u 0 and u = the period: both ends are one point on
+// the surface, so the sketched curve is measured along its (u, v) length, not its chord.
+TEST(MesherTiny, AFullTurnLineOfTwoPointsConformsToItsEdges) {
+  Case c(square_cell_cylinder(1000.0, kWide, kRows),
+         lines_on(kWide, kRows, {{"round", "", false, {{0, 32}, {double(kWide), 32}}, {}}}, {}, 60.0));
+  const RegionMesher m(c.map, *c.surface, front_only());
+  EXPECT_TRUE(mesh_problems(m.mesh(), c.map, *c.surface).empty());
+  EXPECT_LT(line_conformance_mm(m.mesh(), c.map, *c.surface, 1.0), 1.0);
+}
+
 TEST(MesherTiny, InterfaceRegionIsMeshedOnItsInitializedNodes) {
   Case c(square_cell_cylinder(1000.0, kWide, kRows),
          lines_on(kWide, kRows, {{"loop", "", true, {{480, 10}, {520, 10}, {520, 50}, {480, 50}}, {}}},
