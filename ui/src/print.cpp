@@ -83,8 +83,10 @@ void print_mesh_table(std::ostream& out, const formats::MeshSummary& s) {
     held += rep.error_note.empty();
   }
   if (checked > 0) {
-    out << fmt::format("error bounds: {} of {} regions hold their max_error_mm; {} {} refined\n", held,
-                       checked, refined, refined == 1 ? "was" : "were");
+    // Counted by the mesh each region keeps: a region whose refined rounds came out worse keeps its
+    // unrefined mesh, and its note says how many rounds were tried.
+    out << fmt::format("error bounds: {} of {} regions hold their max_error_mm; {} {} a refined mesh\n", held,
+                       checked, refined, refined == 1 ? "keeps" : "keep");
   }
   for (const formats::RegionSummary& r : s.regions) {
     if (r.report.meshed && !r.report.error_note.empty()) out << fmt::format("  {}\n", r.report.error_note);
