@@ -643,16 +643,22 @@ TEST(MesherSteep, RotativeBeatsPlanarOnASteepRidge) {
   EXPECT_GT(b.edge_conformance, a.edge_conformance + 0.2);
 }
 
-// Index cells 2.5 : 1 on the surface (a u step of 2.45 mm, a v step of 1 mm), as a scan's often are: with
-// the chart's v scaled by the surface's metric the CDT's S are the surface's Delaunay neighbours, and the
-// front's triangles are better shaped than in the index-space chart.
-TEST(MesherChart, TheMetricChartShapesTrianglesBetterOnOblongCells) {
+// A box region on a cylinder of radius 100 mm whose index cells are 2.5 : 1 on the surface (a u step of
+// 2.45 mm, a v step of 1 mm), as a scan's often are.
+Case oblong_cell_patch() {
   constexpr int kN = 256, kH = 160;
   GridMetadata m;
   m.height_step_mm = 1.0;
-  Case c(std::make_unique<AnalyticSurface>(AnalyticSurface::cylinder(100.0, kN, kH, m)),
-         lines_on(kN, kH, {{"box", "", true, {{60, 20}, {160, 20}, {160, 140}, {60, 140}}, {}}},
-                  {named({100, 80}, "patch"), named({10, 80}, "rest", RegionRole::hole)}, 6.0));
+  return Case(std::make_unique<AnalyticSurface>(AnalyticSurface::cylinder(100.0, kN, kH, m)),
+              lines_on(kN, kH, {{"box", "", true, {{60, 20}, {160, 20}, {160, 140}, {60, 140}}, {}}},
+                       {named({100, 80}, "patch"), named({10, 80}, "rest", RegionRole::hole)}, 6.0));
+}
+
+// On oblong cells, with
+// the chart's v scaled by the surface's metric the CDT's S are the surface's Delaunay neighbours, and the
+// front's triangles are better shaped than in the index-space chart.
+TEST(MesherChart, TheMetricChartShapesTrianglesBetterOnOblongCells) {
+  const Case c = oblong_cell_patch();
   MesherOptions o = front_only();
   o.flip_edges = false;
   o.smoothing_iterations = 0;
@@ -673,12 +679,7 @@ TEST(MesherChart, TheMetricChartShapesTrianglesBetterOnOblongCells) {
 
 // With the third outcome on, the front places nodes at circumcentres and the mesh stays conforming.
 TEST(MesherChart, TheFigure5CircumcentreOutcomeMeshesConforming) {
-  constexpr int kN = 256, kH = 160;
-  GridMetadata m;
-  m.height_step_mm = 1.0;
-  Case c(std::make_unique<AnalyticSurface>(AnalyticSurface::cylinder(100.0, kN, kH, m)),
-         lines_on(kN, kH, {{"box", "", true, {{60, 20}, {160, 20}, {160, 140}, {60, 140}}, {}}},
-                  {named({100, 80}, "patch"), named({10, 80}, "rest", RegionRole::hole)}, 6.0));
+  const Case c = oblong_cell_patch();
   for (const ConstructionMode mode : {ConstructionMode::planar, ConstructionMode::rotative}) {
     MesherOptions o = front_only();
     o.mode = mode;
