@@ -654,9 +654,8 @@ Case oblong_cell_patch() {
                        {named({100, 80}, "patch"), named({10, 80}, "rest", RegionRole::hole)}, 6.0));
 }
 
-// On oblong cells, with
-// the chart's v scaled by the surface's metric the CDT's S are the surface's Delaunay neighbours, and the
-// front's triangles are better shaped than in the index-space chart.
+// On oblong cells, with the chart's v scaled by the surface's metric the CDT's S are the surface's Delaunay
+// neighbours, and the front's triangles are better shaped than in the index-space chart.
 TEST(MesherChart, TheMetricChartShapesTrianglesBetterOnOblongCells) {
   const Case c = oblong_cell_patch();
   MesherOptions o = front_only();
