@@ -11,6 +11,7 @@
 #include <optional>
 #include <random>
 
+#include "construction_modes.hpp"
 #include "front.hpp"
 #include "scanmesh/base/error.hpp"
 #include "scanmesh/meshing/quality.hpp"
@@ -80,7 +81,8 @@ struct RegionMesher::State::FrontRun {
         reg(state.map->regions[std::size_t(region_id)]),
         plan(state.plans[std::size_t(region_id)]),
         rep(part.report),
-        period(state.map->n_angle) {
+        period(state.map->n_angle),
+        construction(make_construction(plan.mode, options.metric_chart, *surface, rotative_options())) {
     rep.region = region;
     rep.name = reg.name;
     rep.plan = plan;
@@ -126,6 +128,15 @@ struct RegionMesher::State::FrontRun {
     rep.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     parts[std::size_t(region)] = std::move(part);
     return false;
+  }
+
+  // The rotative construction's options for this region: its centre tolerance is the region's own
+  // approximation bound.
+  RotativeOptions rotative_options() const {
+    RotativeOptions r = options.rotative;
+    r.centre_tolerance_mm = reg.max_error_mm;
+    r.keep_nearest = true;
+    return r;
   }
 
   // A boundary node's local id, added to the part on first use.
@@ -217,8 +228,7 @@ struct RegionMesher::State::FrontRun {
 
   // The CDT of the region's boundary nodes in its chart, the front's edges constrained.
   bool triangulate() {
-    chart = chart_for(*surface, *map, reg, part.nodes, initial,
-                      options.metric_chart && plan.mode == ConstructionMode::rotative);
+    chart = chart_for(*map, reg, part.nodes, initial, construction->chart_stretch(*map, reg, part.nodes));
     try {
       FaceHandle hint;
       for (std::size_t i = 0; i < part.nodes.size(); ++i) {
@@ -313,13 +323,9 @@ struct RegionMesher::State::FrontRun {
     return true;
   }
 
-  // The random generator, the rotative construction's options and the step limit.
+  // The random generator and the step limit.
   void prepare_steps() {
     rng.seed(attempt == 0 ? plan.seed : splitmix(plan.seed + attempt));
-    // The rotative construction's centre tolerance is the region's own approximation bound.
-    rotative = options.rotative;
-    rotative.centre_tolerance_mm = reg.max_error_mm;
-    rotative.keep_nearest = true;
     // A generous bound that normal use never reaches: several times the triangles the area can hold at the
     // smallest size on the boundary or in the size field.
     double min_size = size.smallest();
@@ -330,30 +336,24 @@ struct RegionMesher::State::FrontRun {
     if (trace) rep.max_front_parts = front.parts(part.nodes, period);
   }
 
-  // Whether the triangle a-b-x is acceptable: counter-clockwise in unwrapped index space and, measured in
-  // the mode's own space (index space for 2d, 3D for rotative), not a sliver; in rotative mode it must
-  // also face out of the surface.
+  // Whether the triangle a-b-x is acceptable: counter-clockwise in unwrapped index space (so the mesh
+  // never folds in the parameter domain) and of a shape the region's construction accepts
+  // (Construction::shaped).
   bool acceptable(int ia, int ib, int ix, double min_gamma = kMinGamma) const {
     const LocalNode& A = part.nodes[std::size_t(ia)];
-    const Vec3 pa = in_space(A, A, ConstructionMode::planar, period);
-    const Vec3 pb = in_space(part.nodes[std::size_t(ib)], A, ConstructionMode::planar, period);
-    const Vec3 px = in_space(part.nodes[std::size_t(ix)], A, ConstructionMode::planar, period);
-    const double cross = (pb - pa).x() * (px - pa).y() - (pb - pa).y() * (px - pa).x();
-    const double longest2 =
-        std::max({(pb - pa).squaredNorm(), (px - pa).squaredNorm(), (px - pb).squaredNorm()});
+    const LocalNode& B = part.nodes[std::size_t(ib)];
+    const LocalNode& X = part.nodes[std::size_t(ix)];
+    const Vec2 pb = unwrapped_near(B.uv, A.uv, period) - A.uv;
+    const Vec2 px = unwrapped_near(X.uv, A.uv, period) - A.uv;
+    const double cross = pb.x() * px.y() - pb.y() * px.x();
+    const double longest2 = std::max({pb.squaredNorm(), px.squaredNorm(), (px - pb).squaredNorm()});
     if (!(cross > 1e-9 * longest2)) return false;
-    if (plan.mode == ConstructionMode::planar) return triangle_gamma(pa, pb, px) >= min_gamma;
-    const Vec3& qa = A.xyz;
-    const Vec3& qb = part.nodes[std::size_t(ib)].xyz;
-    const Vec3& qx = part.nodes[std::size_t(ix)].xyz;
-    if (triangle_gamma(qa, qb, qx) < min_gamma) return false;
-    const Vec2 c = (pa + pb + px).head<2>() / 3.0;
-    const auto sp = surface->evaluate(c.x(), std::clamp(c.y(), surface->v_min(), surface->v_max()));
-    return !sp || (qb - qa).cross(qx - qa).dot(sp->normal) > 0;
+    return construction->shaped(A, B, X, min_gamma);
   }
 
-  // Inserts R when it survives (module comment) and its triangle is acceptable; returns its node, or -1.
-  int place_r(const LocalNode& rn, const FaceHandle& f, int ia, int ib, double side, ConstructionMode test,
+  // Inserts R when it survives, by the survival test of the construction `by` that built it, and its
+  // triangle is acceptable; returns its node, or -1.
+  int place_r(const LocalNode& rn, const FaceHandle& f, int ia, int ib, double side, const Construction& by,
               double min_gamma) {
     const VertexHandle va = vh[std::size_t(ia)], vb = vh[std::size_t(ib)];
     const LocalNode& na = part.nodes[std::size_t(ia)];
@@ -369,7 +369,7 @@ struct RegionMesher::State::FrontRun {
       ++rep.r_died;
       return -1;
     }
-    if (test == ConstructionMode::planar) {
+    if (!by.survival_on_surface()) {
       // 2d: R survives when the face A-B-S is in R's conflict zone: inserting R then makes A-B-R a face of
       // the chart's Delaunay triangulation, which is index space's up to second order.
       survives = lf == f || cdt.test_conflict(pr, f);
@@ -409,7 +409,7 @@ struct RegionMesher::State::FrontRun {
     v->info() = x;
     vh.push_back(v);
     front.grow(part.nodes.size());
-    if (test == ConstructionMode::rotative) {
+    if (by.survival_on_surface()) {
       cdt.insert_constraint(va, v);
       cdt.insert_constraint(v, vb);
       if (!cdt.is_face(va, vb, v)) {  // a whole front part inside A-B-R: not this R
@@ -427,39 +427,37 @@ struct RegionMesher::State::FrontRun {
 
   // The node the triangle on the front edge a->b (left face f, S opposite) is built on: R when it is
   // built, not captured by S (Figure 5), survives and makes an acceptable triangle; else S when its
-  // triangle is acceptable; else R lower over the edge; else (rotative) the planar R; else S as it is.
+  // triangle is acceptable; else R lower over the edge; else the fallback construction's R (the planar R
+  // for the surface modes); else S as it is.
   int choose(const FaceHandle& f, int a, int b, int s) {
     // Copies: placing R or S pushes onto part.nodes, which may move its elements.
     const LocalNode na = part.nodes[std::size_t(a)];
     const LocalNode nb = part.nodes[std::size_t(b)];
+    const LocalNode ns = part.nodes[std::size_t(s)];
     const double base = (nb.xyz - na.xyz).norm();
     const double h = size.at(midpoint_uv(na.uv, nb.uv, period));
     const double side = std::clamp(h, 0.7 * base, 1.3 * base);
+    const Construction& mode = *construction;
 
     int x = -1;
     LocalNode r;
-    const bool built = ideal_node(*surface, plan.mode, rotative, na, nb, side, r);
+    const bool built = mode.ideal(na, nb, side, r);
     if (!built) {
       ++rep.r_not_built;
-    } else if (figure5_prefers_s(in_space(na, na, plan.mode, period), in_space(nb, na, plan.mode, period),
-                                 in_space(r, na, plan.mode, period),
-                                 in_space(part.nodes[std::size_t(s)], na, plan.mode, period), options.l1,
-                                 options.l2)) {
+    } else if (figure5_prefers_s(mode.space(na, na), mode.space(nb, na), mode.space(r, na),
+                                 mode.space(ns, na), options.l1, options.l2)) {
       ++rep.r_captured;
     } else {
       if (options.figure5_circumcentre) {
-        const Vec3 sa = in_space(na, na, plan.mode, period);
-        const Vec3 sb = in_space(nb, na, plan.mode, period);
-        const auto c =
-            figure5_circumcentre(sa, sb, in_space(r, na, plan.mode, period),
-                                 in_space(part.nodes[std::size_t(s)], na, plan.mode, period), options.l1);
+        const auto c = figure5_circumcentre(mode.space(na, na), mode.space(nb, na), mode.space(r, na),
+                                            mode.space(ns, na), options.l1);
         LocalNode cn;
-        if (c && node_at(*surface, plan.mode, *c, na, nb, cn)) {
-          x = place_r(cn, f, a, b, cn.size, plan.mode, kMinGamma);
+        if (c && mode.node_at(*c, na, nb, cn)) {
+          x = place_r(cn, f, a, b, cn.size, mode, kMinGamma);
           if (x >= 0) ++rep.r_circumcentre;
         }
       }
-      if (x < 0) x = place_r(r, f, a, b, side, plan.mode, kMinGamma);
+      if (x < 0) x = place_r(r, f, a, b, side, mode, kMinGamma);
     }
     if (x < 0 && acceptable(a, b, s)) x = s;
     if (x < 0) {
@@ -467,20 +465,20 @@ struct RegionMesher::State::FrontRun {
       for (double share : {0.6, 0.35}) {
         const double low_side = std::sqrt(share * share * height * height + 0.25 * base * base);
         LocalNode low;
-        if (!ideal_node(*surface, plan.mode, rotative, na, nb, low_side, low)) continue;
-        x = place_r(low, f, a, b, low_side, plan.mode, kMinGamma);
+        if (!mode.ideal(na, nb, low_side, low)) continue;
+        x = place_r(low, f, a, b, low_side, mode, kMinGamma);
         if (x >= 0) {
           ++rep.r_lowered;
           break;
         }
       }
     }
-    if (x < 0 && plan.mode == ConstructionMode::rotative) {
+    if (const Construction* other = mode.fallback(); x < 0 && other != nullptr) {
       // Where the surface defeats the rotative construction (occluded steps behind an ear, the underside
       // of a chin), the planar R keeps the front going with a valid if poorer triangle.
       LocalNode flat;
-      if (ideal_node(*surface, ConstructionMode::planar, rotative, na, nb, side, flat)) {
-        x = place_r(flat, f, a, b, side, ConstructionMode::planar, 0.0);
+      if (other->ideal(na, nb, side, flat)) {
+        x = place_r(flat, f, a, b, side, *other, 0.0);
         if (x >= 0) ++rep.r_planar;
       }
     }
@@ -583,7 +581,8 @@ struct RegionMesher::State::FrontRun {
   RegionPart part;
   RegionMeshReport& rep;
   const double period;
-  std::vector<int> local_of;  // boundary node id -> local id
+  const std::unique_ptr<Construction> construction;  // the region's mode (construction_modes.hpp)
+  std::vector<int> local_of;                         // boundary node id -> local id
   std::vector<std::array<int, 2>> initial;
   std::size_t cycle_edges = 0;  // initial[0, cycle_edges) are the boundary cycles', the rest both sides of
                                 // internal segments
@@ -593,7 +592,6 @@ struct RegionMesher::State::FrontRun {
   Front front{0};
   std::size_t budget = 0;
   std::mt19937_64 rng;
-  RotativeOptions rotative;
   std::size_t step_limit = 0;
   bool trace = false;
   std::vector<FaceHandle> conflicts;

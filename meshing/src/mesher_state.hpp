@@ -2,7 +2,7 @@
 // The region mesher's shared state (docs/meshing.md, "The region mesher"): what the front, refinement,
 // clean-up and assembly read and write, split by those stages into their own sources
 //   front_mesh.cpp   one region's advancing front on its CDT (region_cdt.hpp)
-//   construction_modes.cpp  how each construction mode builds and measures a candidate
+//   construction_modes.{hpp,cpp}  the construction modes, one class each, and the Figure 5 rule
 //   refine.cpp       the size field, the triangle budget, retries and refinement to the error bound
 //   assemble.cpp     the shared boundary nodes, clean-up and the one conforming mesh
 //   mesher.cpp       the public RegionMesher: every region side by side, remeshing, editing, restoring
@@ -65,17 +65,6 @@ struct LocalNode {
 
 // The subdivision depth of the triangle counts the budget uses.
 inline constexpr int kWantedDepth = 8;
-
-// The apex of the ideal triangle on A->B in the construction mode's own space. Returns false when there is
-// none on the surface (construction_modes.cpp).
-bool ideal_node(const Surface& surface, ConstructionMode mode, const RotativeOptions& rot, const LocalNode& a,
-                const LocalNode& b_in, double side_mm, LocalNode& out);
-// The node on the surface at a point of the mode's space (in_space); its size is its mean 3D distance to
-// A and B.
-bool node_at(const Surface& surface, ConstructionMode mode, const Vec3& p, const LocalNode& a,
-             const LocalNode& b, LocalNode& out);
-// p in the space the mode measures in: 3D for rotative, index space (z = 0) unwrapped next to ref for 2d.
-Vec3 in_space(const LocalNode& p, const LocalNode& ref, ConstructionMode mode, double period);
 
 // One region's triangles and new nodes: what a remesh replaces.
 struct RegionPart {

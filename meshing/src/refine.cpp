@@ -113,11 +113,10 @@ std::size_t RegionMesher::State::inverted_triangles(const RegionPart& part) cons
   const double period = map->n_angle;
   std::size_t n = 0;
   for (const auto& t : part.triangles) {
-    const LocalNode& a = part.nodes[std::size_t(t[0])];
-    const Vec3 pa = in_space(a, a, ConstructionMode::planar, period);
-    const Vec3 pb = in_space(part.nodes[std::size_t(t[1])], a, ConstructionMode::planar, period);
-    const Vec3 pc = in_space(part.nodes[std::size_t(t[2])], a, ConstructionMode::planar, period);
-    n += !((pb - pa).x() * (pc - pa).y() - (pb - pa).y() * (pc - pa).x() > 0);
+    const Vec2& a = part.nodes[std::size_t(t[0])].uv;
+    const Vec2 ab = unwrapped_near(part.nodes[std::size_t(t[1])].uv, a, period) - a;
+    const Vec2 ac = unwrapped_near(part.nodes[std::size_t(t[2])].uv, a, period) - a;
+    n += !(ab.x() * ac.y() - ab.y() * ac.x() > 0);
   }
   return n;
 }

@@ -9,72 +9,9 @@
 
 namespace scanmesh::meshing {
 
-namespace {
-
-// How much longer a v step is than a u step on the region's surface, from the first fundamental form over
-// the region: the area-weighted median of sqrt(G / E), clamped to [1/4, 4]; 1 where it varies more than
-// 2 : 1 between the quartiles. Scaling the chart's v by it
-// makes the chart's circles the surface's on average over the region, so the CDT's empty-circle test (and
-// with it S) is the surface's rather than index space's, whose cells on a scan are often 2 : 1. The median
-// keeps steep flanks, where G grows without bound, from setting it; the area weights keep the rows near a
-// pole, where E vanishes, from setting it.
-double v_stretch(const Surface& surface, const RegionMap& map, const Region& reg,
-                 const std::vector<LocalNode>& nodes) {
-  // (ratio, weight) pairs: at a spread of the region's own sample points, weighted by the surface area a
-  // cell holds there, so that rows near a pole (where a u step shrinks to nothing and the ratio grows
-  // without bound) count for the little area they have; the boundary nodes, equally weighted, where the
-  // map has no cells for the region.
-  std::vector<std::pair<double, double>> samples;
-  auto add = [&](double u, double v, bool by_area) {
-    const auto t = surface.tangents(u, std::clamp(v, surface.v_min(), surface.v_max()));
-    if (!t) return;
-    const double su = t->du.norm(), sv = t->dv.norm();
-    const double w = by_area ? t->du.cross(t->dv).norm() : 1.0;
-    if (su > 0 && sv > 0 && std::isfinite(sv / su) && w > 0) samples.emplace_back(sv / su, w);
-  };
-  const std::size_t grid_cells = std::size_t(map.n_angle) * std::size_t(map.n_height);
-  if (map.cell_region.size() == grid_cells && reg.cells > 0) {
-    constexpr std::size_t kSamples = 2048;
-    const std::size_t stride = std::max<std::size_t>(1, reg.cells / kSamples);
-    std::size_t seen = 0;
-    for (std::size_t c = 0; c < grid_cells; ++c) {
-      if (map.cell_region[c] != reg.id || seen++ % stride != 0) continue;
-      const std::size_t row = c / std::size_t(map.n_angle), column = c % std::size_t(map.n_angle);
-      add(double(column), double(row), true);
-    }
-  }
-  if (samples.empty()) {
-    for (const auto& n : nodes) add(n.uv.x(), n.uv.y(), false);
-  }
-  if (samples.empty()) return 1.0;
-  std::sort(samples.begin(), samples.end());
-  double total = 0;
-  for (const auto& [ratio, w] : samples) total += w;
-  // The weighted quartiles and median.
-  std::array<double, 3> q{samples.back().first, samples.back().first, samples.back().first};
-  double below = 0;
-  std::size_t k = 0;
-  for (const auto& [ratio, w] : samples) {
-    below += w;
-    while (k < 3 && below >= 0.25 * double(k + 1) * total) q[k++] = ratio;
-  }
-  // One scale stands for the region's metric only where the ratio is nearly the same over it: a region
-  // around a body far from round, over a nose's flanks or reaching a pole keeps index space, where one
-  // scale would make the chart's circles wrong by more than they were (on a thin ellipsoid its S joined
-  // the two sides of the body).
-  constexpr double kMaxSpread = 2;
-  if (!(q[2] <= kMaxSpread * q[0])) return 1.0;
-  constexpr double kMaxStretch = 4;
-  return std::clamp(q[1], 1 / kMaxStretch, kMaxStretch);
-}
-
-}  // namespace
-
-Chart chart_for(const Surface& surface, const RegionMap& map, const Region& reg,
-                const std::vector<LocalNode>& nodes, const std::vector<std::array<int, 2>>& chords,
-                bool metric) {
+Chart chart_for(const RegionMap& map, const Region& reg, const std::vector<LocalNode>& nodes,
+                const std::vector<std::array<int, 2>>& chords, double stretch) {
   const double period = map.n_angle;
-  const double stretch = metric ? v_stretch(surface, map, reg, nodes) : 1.0;
   const Chart annulus(map.n_angle, map.n_height, stretch);
   for (const BoundaryCycle& cycle : reg.boundaries) {
     if (cycle.kind == BoundaryCycle::Kind::wrap) return annulus;

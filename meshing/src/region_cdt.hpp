@@ -65,10 +65,9 @@ struct Chart {
 
 // The chart a region is meshed in (see Chart): cut open in the middle of the widest stretch of angle its
 // boundary nodes leave free, where no boundary chord crosses; the annulus when the region wraps around the
-// cylinder or no such cut exists. With `metric`, v is scaled by v_stretch.
-Chart chart_for(const Surface& surface, const RegionMap& map, const Region& reg,
-                const std::vector<LocalNode>& nodes, const std::vector<std::array<int, 2>>& chords,
-                bool metric);
+// cylinder or no such cut exists. v is scaled by `stretch` (Construction::chart_stretch).
+Chart chart_for(const RegionMap& map, const Region& reg, const std::vector<LocalNode>& nodes,
+                const std::vector<std::array<int, 2>>& chords, double stretch);
 
 // Whether a surviving R would still crowd the front: a node of its future link closer than half the side,
 // or a front edge of the link nearer than 0.4 of the side. Measured in the chart, relative to A-B there.

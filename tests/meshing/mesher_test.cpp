@@ -9,6 +9,7 @@
 #include <numbers>
 #include <set>
 
+#include "construction_modes.hpp"
 #include "meshing/mesh_checks.hpp"
 #include "scanmesh/base/error.hpp"
 #include "scanmesh/meshing/mesh_edit.hpp"
@@ -674,6 +675,76 @@ TEST(MesherChart, TheMetricChartShapesTrianglesBetterOnOblongCells) {
             << " above 0.9; metric: " << b.gamma_mean << ", " << b.share_gamma_above_0_9 << "\n";
   EXPECT_GT(b.gamma_mean, a.gamma_mean + 0.01);
   EXPECT_GT(b.share_gamma_above_0_9, a.share_gamma_above_0_9 + 0.02);
+}
+
+// The three construction modes behind their one interface, on the oblong-cell patch: 2d builds R
+// equilateral in index space, rotative equilateral on the surface, and the metric mode differs from
+// rotative only by its chart, scaled to the cells' 1 : 2.45.
+TEST(ConstructionModes, EachModeBuildsAndMeasuresInItsOwnSpace) {
+  const Case c = oblong_cell_patch();
+  const Surface& surface = *c.surface;
+  RotativeOptions rot;
+  rot.centre_tolerance_mm = 0.5;
+  const auto planar = make_construction(ConstructionMode::planar, true, surface, rot);
+  const auto rotative = make_construction(ConstructionMode::rotative, false, surface, rot);
+  const auto metric = make_construction(ConstructionMode::rotative, true, surface, rot);
+  EXPECT_EQ(planar->mode(), ConstructionMode::planar);
+  EXPECT_EQ(rotative->mode(), ConstructionMode::rotative);
+  EXPECT_EQ(metric->mode(), ConstructionMode::rotative);
+  EXPECT_FALSE(planar->survival_on_surface());
+  EXPECT_TRUE(rotative->survival_on_surface());
+  EXPECT_TRUE(metric->survival_on_surface());
+  // The surface modes fall back on the planar R; 2d has nothing to fall back on.
+  EXPECT_EQ(planar->fallback(), nullptr);
+  ASSERT_NE(rotative->fallback(), nullptr);
+  EXPECT_EQ(rotative->fallback()->mode(), ConstructionMode::planar);
+
+  auto node = [&](double u, double v) {
+    LocalNode n;
+    n.uv = {u, v};
+    n.xyz = *surface.position(u, v);
+    return n;
+  };
+  // An edge along u, 2 columns (4.9 mm) long, across the seam.
+  const LocalNode a = node(255, 80), b = node(1, 80);
+  const double side = (b.xyz - a.xyz).norm();
+  LocalNode r2, r3;
+  ASSERT_TRUE(planar->ideal(a, b, side, r2));
+  ASSERT_TRUE(rotative->ideal(a, b, side, r3));
+  // 2d: equilateral in index space (the apex sqrt(3) columns up), so 2.45 times too short in v on the
+  // surface.
+  const Vec3 pa = planar->space(a, a), pb = planar->space(b, a), p2 = planar->space(r2, a);
+  EXPECT_NEAR((p2 - pa).norm(), 2.0, 1e-9);
+  EXPECT_NEAR((p2 - pb).norm(), 2.0, 1e-9);
+  EXPECT_NEAR(r2.uv.x(), 0.0, 1e-9);
+  EXPECT_NEAR(r2.uv.y(), 80 + std::sqrt(3.0), 1e-9);
+  EXPECT_LT(triangle_gamma(a.xyz, b.xyz, r2.xyz), 0.6);
+  // Rotative: equilateral on the surface, on the same side of A-B, and measured there.
+  EXPECT_NEAR((r3.xyz - a.xyz).norm(), side, 0.01 * side);
+  EXPECT_NEAR((r3.xyz - b.xyz).norm(), side, 0.01 * side);
+  EXPECT_GT(triangle_gamma(a.xyz, b.xyz, r3.xyz), 0.99);
+  EXPECT_GT(r3.uv.y(), 80 + 3.5);
+  EXPECT_EQ(rotative->space(r3, a), r3.xyz);
+  // Each accepts the shape its own R makes and refuses the other's sliver; a surface mode also refuses a
+  // triangle facing into the surface, which 2d cannot see.
+  EXPECT_TRUE(planar->shaped(a, b, r2, 0.9));
+  EXPECT_FALSE(rotative->shaped(a, b, r2, 0.9));
+  EXPECT_TRUE(rotative->shaped(a, b, r3, 0.9));
+  EXPECT_FALSE(planar->shaped(a, b, r3, 0.9));
+  EXPECT_FALSE(rotative->shaped(b, a, r3, 0.0));
+  // A point of each space back on the surface: 2d reads it as (u, v), the surface modes along the radial ray.
+  LocalNode back;
+  ASSERT_TRUE(planar->node_at(Vec3(10.5, 30.25, 0.0), a, b, back));
+  EXPECT_NEAR(back.uv.x(), 10.5, 1e-9);
+  EXPECT_NEAR(back.uv.y(), 30.25, 1e-9);
+  ASSERT_TRUE(rotative->node_at(1.2 * r3.xyz - Vec3(0, 0, 0.2 * r3.xyz.z()), a, b, back));
+  EXPECT_NEAR((back.xyz - r3.xyz).norm(), 0.0, 1e-6);
+  EXPECT_NEAR(back.size, side, 0.01 * side);
+  // The chart: index space for 2d and plain rotative, v scaled to the cells for the metric mode.
+  const Region& patch = c.map.regions[std::size_t(c.region("patch"))];
+  EXPECT_EQ(planar->chart_stretch(c.map, patch, {a, b}), 1.0);
+  EXPECT_EQ(rotative->chart_stretch(c.map, patch, {a, b}), 1.0);
+  EXPECT_NEAR(metric->chart_stretch(c.map, patch, {a, b}), 1.0 / (2 * std::numbers::pi * 100 / 256), 1e-3);
 }
 
 // With the third outcome on, the front places nodes at circumcentres and the mesh stays conforming.
