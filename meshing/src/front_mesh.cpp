@@ -405,6 +405,10 @@ struct RegionMesher::State::FrontRun {
       ++rep.r_died;
       return -1;
     }
+    // The node's size is what the size field asks for where it stands, not the side the construction
+    // chose (shortened where the surface bends away, clamped to the edge it stands on): edge conformance
+    // measures the mesh against the size it was meant to have.
+    part.nodes.back().size = size.at(rn.uv);
     const VertexHandle v = cdt.insert(pr, lt, lf, li);
     v->info() = x;
     vh.push_back(v);

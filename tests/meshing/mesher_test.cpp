@@ -747,6 +747,29 @@ TEST(ConstructionModes, EachModeBuildsAndMeasuresInItsOwnSpace) {
   EXPECT_NEAR(metric->chart_stretch(c.map, patch, {a, b}), 1.0 / (2 * std::numbers::pi * 100 / 256), 1e-3);
 }
 
+// Edge conformance is measured against the size the mesh was meant to have: a node the front placed
+// carries the size field's value where it stands (here, with no curvature sizing and no refinement, the
+// region's target everywhere), not the side the construction built it with (clamped to the edge it
+// stood on, shortened where the surface bends).
+TEST(MesherSizes, ANewNodeCarriesTheSizeFieldsSizeNotItsConstructionSide) {
+  const Case c = oblong_cell_patch();
+  for (const ConstructionMode mode : {ConstructionMode::planar, ConstructionMode::rotative}) {
+    MesherOptions o = front_only();
+    o.mode = mode;
+    o.curvature_sizing = false;
+    const RegionMesher mesher(c.map, *c.surface, o);
+    const TriangleMesh& m = mesher.mesh();
+    const double target = c.map.regions[std::size_t(c.region("patch"))].target_edge_mm;
+    std::size_t interior = 0;
+    for (std::size_t n = 0; n < m.node_count(); ++n) {
+      if (m.node_origin[n].kind != NodeOrigin::Kind::interior) continue;
+      ++interior;
+      ASSERT_EQ(m.node_size_mm[n], target) << to_string(mode) << " node " << n;
+    }
+    EXPECT_GT(interior, 100U) << to_string(mode);
+  }
+}
+
 // With the third outcome on, the front places nodes at circumcentres and the mesh stays conforming.
 TEST(MesherChart, TheFigure5CircumcentreOutcomeMeshesConforming) {
   const Case c = oblong_cell_patch();

@@ -32,7 +32,8 @@ struct TriangleMesh {
   int n_angle = 0, n_height = 0;  ///< the index space: u periodic with period n_angle, v in [0, n_height-1]
   std::vector<Vec2> uv;           ///< per node: grid index coordinates, u in [0, n_angle)
   std::vector<Vec3> xyz;          ///< per node: turntable frame, mm, on the surface
-  std::vector<double> node_size_mm;     ///< per node: the local target edge length h there (mm)
+  std::vector<double> node_size_mm;     ///< per node: the local target edge length h there (mm): the
+                                        ///< boundary's size, or the size field's where a new node stands
   std::vector<NodeOrigin> node_origin;  ///< per node
   /// Counter-clockwise in (u, v) with u unwrapped across the seam, so normals point away from the axis.
   std::vector<std::array<int, 3>> triangles;
