@@ -172,6 +172,7 @@ std::optional<RegionInput> region_input(const Fixture& f, const meshing::Triangl
   in.n_height = f.map.n_height;
   in.region = region;
   in.target_mm = reg.target_edge_mm;
+  in.bound_mm = reg.max_error_mm;
   std::vector<int> local(mesh.node_count(), -1);
   // Appends node `g` at u nearest `ref_u`; returns its local index.
   auto add = [&](int g, double ref_u) {
@@ -312,7 +313,10 @@ const char* kOurs = "ours rotative";
 const char* kOurs2d = "ours 2d";
 const char* kGmshFD = "gmsh Frontal-Delaunay";
 const char* kGmshDel = "gmsh Delaunay";
+const char* kGmshSurface = "gmsh FD on the surface";
 const char* kMesh2 = "CGAL Mesh_2";
+const char* kGmshSquare = "gmsh FD, square cells";
+const char* kMesh2Square = "CGAL Mesh_2, sq. cells";
 const char* kMesh2Lloyd = "CGAL Mesh_2 + Lloyd";
 const char* kIso = "CGAL isotropic remesh";
 const char* kDecim = "CGAL GH decimation";
@@ -385,8 +389,24 @@ int main(int argc, char** argv) {
           measure(c, kOurs2d, flat.mesh, *f->surface, id, h, flat.region_seconds[std::size_t(id)], ""));
       rows.push_back(peer_row(c, kGmshFD, *in, repeats, [&] { return bench::gmsh_mesh(*in, 6); }));
       rows.push_back(peer_row(c, kGmshDel, *in, repeats, [&] { return bench::gmsh_mesh(*in, 5); }));
+      rows.push_back(
+          peer_row(c, kGmshSurface, *in, repeats, [&] { return bench::gmsh_surface_mesh(*in, 6); }));
       rows.push_back(peer_row(c, kMesh2, *in, repeats, [&] { return bench::cgal_mesh2(*in, false); }));
       rows.push_back(peer_row(c, kMesh2Lloyd, *in, repeats, [&] { return bench::cgal_mesh2(*in, true); }));
+      {
+        // gmsh and Mesh_2 again in a chart scaled to square cells (their isotropic size then fits the
+        // surface wherever the cells are as oblong as the region's median).
+        const bench::ScaledSurface scaled(*f->surface, bench::square_cell_scale(*in));
+        const RegionInput sq = bench::scaled_input(*in, scaled);
+        const std::string scale_note = fmt::format("v scaled by {:.2f}; ", scaled.scale());
+        auto noted = [&](PeerResult r) {
+          r.note = scale_note + r.note;
+          return r;
+        };
+        rows.push_back(peer_row(c, kGmshSquare, sq, repeats, [&] { return noted(bench::gmsh_mesh(sq, 6)); }));
+        rows.push_back(
+            peer_row(c, kMesh2Square, sq, repeats, [&] { return noted(bench::cgal_mesh2(sq, false)); }));
+      }
       rows.push_back(peer_row(c, kIso, *in, repeats, [&] { return bench::cgal_isotropic(*in); }));
       const std::size_t vertices = find(rows, c, kOurs)->q.nodes;
       rows.push_back(
@@ -408,26 +428,30 @@ int main(int argc, char** argv) {
   fmt::print(
       "\nRatios per case (ours = the rotative front without refinement, as the peers mesh to a size; "
       "default = the product's default path, refined to the error bound)\n");
-  fmt::print("{:<21} {:>8} {:>8} {:>9} {:>10} {:>9} {:>9} {:>9}\n", "case", "γ/FD", "γ>.9/FD", "speed×FD",
-             "default×FD", "speed×M2", "Hd/decim", "γ>.9/dec");
-  int quality_pass = 0, quality_n = 0, decim_pass = 0, decim_n = 0;
-  std::vector<double> speed_fd, speed_default_fd, speed_m2;
+  fmt::print("{:<21} {:>8} {:>8} {:>9} {:>10} {:>8} {:>9} {:>10} {:>9} {:>9} {:>9}\n", "case", "γ/FD",
+             "γ>.9/FD", "speed×FD", "default×FD", "γdef/GS", "γ>.9d/GS", "default×GS", "speed×M2", "Hd/decim",
+             "γ>.9/dec");
+  int quality_pass = 0, quality_n = 0, decim_pass = 0, decim_n = 0, surface_pass = 0, surface_n = 0;
+  std::vector<double> speed_fd, speed_default_fd, speed_m2, speed_default_gs;
   std::vector<std::string> misses;
   for (const std::string& c : cases) {
     const Row* o = find(rows, c, kOurs);
     const Row* full = find(rows, c, kOursDefault);
     const Row* fd = find(rows, c, kGmshFD);
+    const Row* gs = find(rows, c, kGmshSurface);
     const Row* m2 = find(rows, c, kMesh2);
     const Row* dec = find(rows, c, kDecim);
     auto ratio = [](double a, double b) { return b > 0 ? fmt::format("{:.2f}", a / b) : std::string("inf"); };
-    fmt::print("{:<21} {:>8} {:>8} {:>9} {:>10} {:>9} {:>9} {:>9}\n", c,
-               fd ? ratio(o->q.gamma_mean, fd->q.gamma_mean) : "-",
-               fd ? ratio(o->q.share_gamma_above_0_9, fd->q.share_gamma_above_0_9) : "-",
-               fd ? ratio(fd->seconds, o->seconds) : "-",
-               fd && full ? ratio(fd->seconds, full->seconds) : "-",
-               m2 ? ratio(m2->seconds, o->seconds) : "-",
-               dec ? ratio(o->err.hausdorff_mm, dec->err.hausdorff_mm) : "-",
-               dec ? ratio(o->q.share_gamma_above_0_9, dec->q.share_gamma_above_0_9) : "-");
+    fmt::print(
+        "{:<21} {:>8} {:>8} {:>9} {:>10} {:>8} {:>9} {:>10} {:>9} {:>9} {:>9}\n", c,
+        fd ? ratio(o->q.gamma_mean, fd->q.gamma_mean) : "-",
+        fd ? ratio(o->q.share_gamma_above_0_9, fd->q.share_gamma_above_0_9) : "-",
+        fd ? ratio(fd->seconds, o->seconds) : "-", fd && full ? ratio(fd->seconds, full->seconds) : "-",
+        gs && full ? ratio(full->q.gamma_mean, gs->q.gamma_mean) : "-",
+        gs && full ? ratio(full->q.share_gamma_above_0_9, gs->q.share_gamma_above_0_9) : "-",
+        gs && full ? ratio(gs->seconds, full->seconds) : "-", m2 ? ratio(m2->seconds, o->seconds) : "-",
+        dec ? ratio(o->err.hausdorff_mm, dec->err.hausdorff_mm) : "-",
+        dec ? ratio(o->q.share_gamma_above_0_9, dec->q.share_gamma_above_0_9) : "-");
     if (fd) {
       ++quality_n;
       if (o->q.gamma_mean >= fd->q.gamma_mean && o->q.share_gamma_above_0_9 >= fd->q.share_gamma_above_0_9) {
@@ -440,6 +464,21 @@ int main(int argc, char** argv) {
       }
       if (o->seconds > 0) speed_fd.push_back(fd->seconds / o->seconds);
       if (full && full->seconds > 0) speed_default_fd.push_back(fd->seconds / full->seconds);
+    }
+    if (gs && full) {
+      // The product's default path against gmsh meshing the same surface: the target pairs.
+      ++surface_n;
+      if (full->q.gamma_mean >= gs->q.gamma_mean &&
+          full->q.share_gamma_above_0_9 >= gs->q.share_gamma_above_0_9) {
+        ++surface_pass;
+      } else {
+        misses.push_back(fmt::format(
+            "default path's quality below gmsh FD on the surface on {} (γ mean {:.3f} vs {:.3f}, γ>0.9 "
+            "{:.1f}% vs {:.1f}%)",
+            c, full->q.gamma_mean, gs->q.gamma_mean, 100 * full->q.share_gamma_above_0_9,
+            100 * gs->q.share_gamma_above_0_9));
+      }
+      if (full->seconds > 0) speed_default_gs.push_back(gs->seconds / full->seconds);
     }
     if (m2 && o->seconds > 0) speed_m2.push_back(m2->seconds / o->seconds);
     if (dec) {
@@ -472,9 +511,16 @@ int main(int argc, char** argv) {
   fmt::print("{}  front speed >= 10x gmsh Frontal-Delaunay: median {:.1f}x over {} cases\n",
              verdict(median(speed_fd) >= 10), median(speed_fd), speed_fd.size());
   fmt::print(
-      "{}  default path speed >= 5x gmsh Frontal-Delaunay: median {:.1f}x over {} cases (gmsh here meshes "
-      "index space at the region's size; gmsh on the scan surface itself is not built yet)\n",
+      "{}  default path speed >= 5x gmsh Frontal-Delaunay in index space: median {:.1f}x over {} cases\n",
       verdict(median(speed_default_fd) >= 5), median(speed_default_fd), speed_default_fd.size());
+  fmt::print(
+      "{}  default path speed >= 5x gmsh Frontal-Delaunay on the scan surface: median {:.1f}x over {} "
+      "cases\n",
+      verdict(median(speed_default_gs) >= 5), median(speed_default_gs), speed_default_gs.size());
+  fmt::print(
+      "{}  default path quality (γ mean and share γ>0.9) >= gmsh FD on the scan surface on every case: {} of "
+      "{} cases\n",
+      verdict(surface_n > 0 && surface_pass == surface_n), surface_pass, surface_n);
   fmt::print("{}  front speed >= CGAL Mesh_2: median {:.2f}x over {} cases\n", verdict(median(speed_m2) >= 1),
              median(speed_m2), speed_m2.size());
   if (head_default_seconds > 0) {

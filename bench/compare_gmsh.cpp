@@ -1,4 +1,5 @@
-// gmsh 4.8 as a peer: the region's boundary polygon meshed in the chart's plane, nodes mapped to the surface.
+// gmsh 4.8 as a peer: the region's boundary polygon meshed in the chart's plane, nodes mapped to the surface;
+// and on the scan surface itself, as a discrete surface gmsh reparametrizes.
 #include <gmsh.h>
 
 #include <fmt/format.h>
@@ -138,6 +139,179 @@ PeerResult gmsh_mesh(const RegionInput& in, int algorithm) {
     gmsh::logger::getLastError(last);
     out.failure = fmt::format("gmsh failed: {}", last.empty() ? "unknown error" : last);
   }
+  return out;
+}
+
+}  // namespace scanmesh::bench
+
+namespace scanmesh::bench {
+
+PeerResult gmsh_surface_mesh(const RegionInput& in, int algorithm) {
+  ensure_gmsh();
+  PeerResult out;
+  if (!in.lines.empty()) {
+    out.failure = "the region has internal lines, which a discrete surface would need splitting along";
+    return out;
+  }
+  const auto t_setup = Clock::now();
+  const detail::GridTriangulation fine = detail::grid_triangulation(in);
+  // gmsh node tags: fine node k is tag k + 1.
+  std::vector<std::size_t> tag_of_boundary(in.uv.size(), 0);
+  for (std::size_t k = 0; k < fine.xyz.size(); ++k) {
+    if (fine.boundary[k] >= 0) tag_of_boundary[std::size_t(fine.boundary[k])] = k + 1;
+  }
+  for (std::size_t b = 0; b < in.uv.size(); ++b) {
+    if (tag_of_boundary[b] == 0) {
+      out.failure = fmt::format("boundary node {} is not in the grid mesh", b);
+      return out;
+    }
+  }
+  auto coords = [&](const std::vector<std::size_t>& tags) {
+    std::vector<double> c;
+    for (const std::size_t t : tags) {
+      const Vec3& p = fine.xyz[t - 1];
+      c.insert(c.end(), {p.x(), p.y(), p.z()});
+    }
+    return c;
+  };
+  try {
+    gmsh::clear();
+    gmsh::model::add("surface");
+    // One closed discrete curve per boundary loop, its first node a discrete point, carrying our nodes and
+    // edges; then the discrete surface they bound, carrying the grid points and the grid triangles.
+    std::vector<int> curves;
+    std::size_t element = 1;
+    for (std::size_t l = 0; l < in.loops.size(); ++l) {
+      const auto& loop = in.loops[l];
+      const int tag = int(l) + 1;
+      const std::vector<std::size_t> first{tag_of_boundary[std::size_t(loop.front())]};
+      gmsh::model::addDiscreteEntity(0, tag);
+      gmsh::model::mesh::addNodes(0, tag, first, coords(first));
+      gmsh::model::addDiscreteEntity(1, tag, {tag, tag});
+      std::vector<std::size_t> inner, lines, line_nodes;
+      for (std::size_t i = 0; i < loop.size(); ++i) {
+        const std::size_t a = tag_of_boundary[std::size_t(loop[i])];
+        const std::size_t b = tag_of_boundary[std::size_t(loop[(i + 1) % loop.size()])];
+        if (i > 0) inner.push_back(a);
+        lines.push_back(element++);
+        line_nodes.insert(line_nodes.end(), {a, b});
+      }
+      gmsh::model::mesh::addNodes(1, tag, inner, coords(inner));
+      gmsh::model::mesh::addElementsByType(tag, 1, lines, line_nodes);
+      curves.push_back(tag);
+    }
+    gmsh::model::addDiscreteEntity(2, 1, curves);
+    std::vector<std::size_t> grid, triangles, triangle_nodes;
+    for (std::size_t k = 0; k < fine.xyz.size(); ++k) {
+      if (fine.boundary[k] < 0) grid.push_back(k + 1);
+    }
+    for (const auto& t : fine.triangles) {
+      triangles.push_back(element++);
+      for (const int n : t) triangle_nodes.push_back(std::size_t(n) + 1);
+    }
+    gmsh::model::mesh::addNodes(2, 1, grid, coords(grid));
+    gmsh::model::mesh::addElementsByType(1, 2, triangles, triangle_nodes);
+    // The model's size, which caps every mesh size, is only recomputed by a synchronize.
+    gmsh::model::geo::synchronize();
+    gmsh::option::setNumber("Mesh.Algorithm", algorithm);
+    gmsh::option::setNumber("Mesh.MeshSizeFromPoints", 0);
+    gmsh::option::setNumber("Mesh.MeshSizeFromCurvature", 0);
+    gmsh::option::setNumber("Mesh.MeshSizeExtendFromBoundary", 0);
+    gmsh::option::setNumber("Mesh.MeshOnlyEmpty", 1);  // the curves keep our nodes
+    gmsh::option::setNumber("Mesh.Renumber", 0);       // and their tags
+    // Its best input: the product's own first size rule from the curvature and the error bound, in mm on
+    // the surface (RegionInput::surface_size_mm), looked up where gmsh asks.
+    const double period = in.n_angle;
+    const double ref_u = in.min_u + 0.5 * in.table_w;
+    gmsh::model::mesh::setSizeCallback([&in, period, ref_u](int, int, double x, double y, double z) {
+      Vec2 p = in.surface->parameter_of(Vec3(x, y, z));
+      p.x() += std::round((ref_u - p.x()) / period) * period;
+      return in.surface_size_mm(p.x(), p.y());
+    });
+    out.setup_seconds = since(t_setup);
+
+    // gmsh's own reparametrization of the discrete surface is part of meshing it.
+    const auto t_mesh = Clock::now();
+    gmsh::model::mesh::createGeometry({{2, 1}});
+    const double reparametrize = since(t_mesh);
+    gmsh::model::mesh::generate(2);
+    out.seconds = since(t_mesh);
+    gmsh::model::mesh::removeSizeCallback();
+    gmsh::option::setNumber("Mesh.MeshOnlyEmpty", 0);
+    gmsh::option::setNumber("Mesh.Renumber", 1);
+
+    std::vector<std::size_t> tags;
+    std::vector<double> coord, param;
+    gmsh::model::mesh::getNodes(tags, coord, param, -1, -1, false, false);
+    std::vector<std::size_t> elem_tags, elem_nodes;
+    gmsh::model::mesh::getElementsByType(2, elem_tags, elem_nodes, 1);
+    std::unordered_map<std::size_t, int> index_of;
+    std::vector<Vec2> uv;
+    std::vector<Vec3> xyz;
+    std::vector<int> boundary;
+    std::size_t moved = 0;
+    for (std::size_t i = 0; i < tags.size(); ++i) {
+      const Vec3 q(coord[3 * i], coord[3 * i + 1], coord[3 * i + 2]);
+      const std::size_t t = tags[i];
+      const int b = t >= 1 && t <= fine.xyz.size() ? fine.boundary[t - 1] : -1;
+      if (b >= 0 && (q - in.xyz[std::size_t(b)]).norm() > 1e-9) ++moved;
+      Vec2 p = b >= 0 ? in.uv[std::size_t(b)] : in.surface->parameter_of(q);
+      p.x() += std::round((ref_u - p.x()) / period) * period;
+      index_of[t] = int(uv.size());
+      uv.push_back(p);
+      xyz.push_back(b >= 0 ? in.xyz[std::size_t(b)] : q);
+      boundary.push_back(b);
+    }
+    std::vector<std::array<int, 3>> result;
+    std::vector<bool> used(uv.size(), false);
+    for (std::size_t e = 0; e + 2 < elem_nodes.size(); e += 3) {
+      std::array<int, 3> t{};
+      bool ok = true;
+      for (std::size_t k = 0; k < 3; ++k) {
+        auto it = index_of.find(elem_nodes[e + k]);
+        ok = ok && it != index_of.end();
+        if (ok) t[k] = it->second;
+      }
+      if (!ok) continue;
+      for (const int n : t) used[std::size_t(n)] = true;
+      result.push_back(t);
+    }
+    std::size_t kept = 0;
+    for (std::size_t n = 0; n < uv.size(); ++n) kept += used[n] && boundary[n] >= 0 ? 1 : 0;
+    if (kept != in.uv.size()) out.note += fmt::format("{} boundary nodes not used; ", in.uv.size() - kept);
+    if (moved > 0) out.note += fmt::format("{} boundary nodes moved; ", moved);
+    out.note += fmt::format("grid mesh of {} grid points, reparametrized in {:.1f} ms; ", fine.grid_points,
+                            reparametrize * 1e3);
+    if (result.empty()) {
+      out.failure = "gmsh made no triangles on the surface";
+    } else {
+      // Only the nodes the triangles use: the grid points of the discrete surface are gone after meshing,
+      // but anything gmsh left unused must not count as a mesh node.
+      std::vector<int> renumber(uv.size(), -1);
+      std::vector<Vec2> uv2;
+      std::vector<Vec3> xyz2;
+      std::vector<int> b2;
+      for (std::size_t n = 0; n < uv.size(); ++n) {
+        if (!used[n]) continue;
+        renumber[n] = int(uv2.size());
+        uv2.push_back(uv[n]);
+        xyz2.push_back(xyz[n]);
+        b2.push_back(boundary[n]);
+      }
+      for (auto& t : result) {
+        for (int& n : t) n = renumber[std::size_t(n)];
+      }
+      out.mesh = detail::region_mesh(in, uv2, xyz2, b2, std::move(result));
+    }
+  } catch (const std::exception& e) {
+    out.failure = fmt::format("gmsh on the surface failed: {}", e.what());
+  } catch (...) {
+    std::string last;
+    gmsh::logger::getLastError(last);
+    out.failure = fmt::format("gmsh on the surface failed: {}", last.empty() ? "unknown error" : last);
+  }
+  gmsh::option::setNumber("Mesh.MeshOnlyEmpty", 0);
+  gmsh::option::setNumber("Mesh.Renumber", 1);
   return out;
 }
 

@@ -205,6 +205,35 @@ PeerResult to_result(const RegionInput& in, const Mesh& mesh, PeerResult out) {
 
 }  // namespace
 
+namespace detail {
+
+GridTriangulation grid_triangulation(const RegionInput& in) {
+  const GridMesh g = grid_mesh(in);
+  const BoundaryLookup lookup(in);
+  GridTriangulation t;
+  t.grid_points = g.grid_points;
+  std::map<Mesh::Vertex_index, int> index_of;
+  for (const auto v : g.mesh.vertices()) {
+    const Point3& p = g.mesh.point(v);
+    const Vec3 q(p.x(), p.y(), p.z());
+    index_of[v] = int(t.xyz.size());
+    t.xyz.push_back(q);
+    t.boundary.push_back(lookup.find(q));
+  }
+  for (const auto f : g.mesh.faces()) {
+    std::array<int, 3> tri{};
+    std::size_t k = 0;
+    for (const auto v : g.mesh.vertices_around_face(g.mesh.halfedge(f))) {
+      if (k < 3) tri[k] = index_of[v];
+      ++k;
+    }
+    if (k == 3) t.triangles.push_back(tri);
+  }
+  return t;
+}
+
+}  // namespace detail
+
 PeerResult cgal_isotropic(const RegionInput& in) {
   PeerResult out;
   const auto t_setup = Clock::now();

@@ -19,6 +19,7 @@ void RegionInput::set_up_size_table() {
   table_w = int(std::ceil(hi_u) - min_u) + 2;
   table_h = int(std::ceil(hi_v) - min_v) + 2;
   table.assign(std::size_t(table_w) * std::size_t(table_h), -1.0);
+  table_mm.assign(table.size(), target_mm);
   double sum = 0;
   std::size_t n = 0;
   for (int j = 0; j < table_h; ++j) {
@@ -30,6 +31,12 @@ void RegionInput::set_up_size_table() {
       if (!(det > 0)) continue;
       const double s = target_mm / std::pow(det, 0.25);
       table[std::size_t(j) * std::size_t(table_w) + std::size_t(i)] = s;
+      const double k = std::max(std::abs(sp->k1), std::abs(sp->k2));
+      const double cell = std::sqrt(std::max(sp->E, sp->G));
+      if (bound_mm > 0 && k > 0 && std::isfinite(k) && k * cell <= 1) {
+        table_mm[std::size_t(j) * std::size_t(table_w) + std::size_t(i)] =
+            std::clamp(std::sqrt(6 * bound_mm / k), 0.2 * target_mm, target_mm);
+      }
       sum += s;
       ++n;
     }
@@ -41,6 +48,16 @@ void RegionInput::set_up_size_table() {
   }
 }
 
+double RegionInput::surface_size_mm(double u, double v) const {
+  const double x = std::clamp(u - min_u, 0.0, double(table_w - 1) - 1e-9);
+  const double y = std::clamp(v - min_v, 0.0, double(table_h - 1) - 1e-9);
+  const int i = int(x), j = int(y);
+  const double fx = x - i, fy = y - j;
+  auto at = [&](int a, int b) { return table_mm[std::size_t(b) * std::size_t(table_w) + std::size_t(a)]; };
+  return (1 - fy) * ((1 - fx) * at(i, j) + fx * at(i + 1, j)) +
+         fy * ((1 - fx) * at(i, j + 1) + fx * at(i + 1, j + 1));
+}
+
 double RegionInput::size_uv(double u, double v) const {
   const double x = std::clamp(u - min_u, 0.0, double(table_w - 1) - 1e-9);
   const double y = std::clamp(v - min_v, 0.0, double(table_h - 1) - 1e-9);
@@ -49,6 +66,51 @@ double RegionInput::size_uv(double u, double v) const {
   auto at = [&](int a, int b) { return table[std::size_t(b) * std::size_t(table_w) + std::size_t(a)]; };
   return (1 - fy) * ((1 - fx) * at(i, j) + fx * at(i + 1, j)) +
          fy * ((1 - fx) * at(i, j + 1) + fx * at(i + 1, j + 1));
+}
+
+ScaledSurface::ScaledSurface(const Surface& inner, double scale)
+    : inner_(&inner), scale_(scale), layout_(inner.layout()) {
+  layout_.height_step_mm /= scale;
+}
+
+std::optional<SurfacePoint> ScaledSurface::evaluate(double u, double v) const {
+  auto p = inner_->evaluate(u, v / scale_);
+  if (!p) return std::nullopt;
+  p->dv /= scale_;
+  p->F /= scale_;
+  p->G /= scale_ * scale_;
+  p->M /= scale_;
+  p->N /= scale_ * scale_;
+  return p;
+}
+
+std::optional<Vec3> ScaledSurface::position(double u, double v) const {
+  return inner_->position(u, v / scale_);
+}
+
+double square_cell_scale(const RegionInput& in) {
+  std::vector<double> ratios;
+  for (int j = 0; j < in.table_h; ++j) {
+    for (int i = 0; i < in.table_w; ++i) {
+      const double v = in.min_v + j;
+      if (v < in.surface->v_min() || v > in.surface->v_max()) continue;
+      const auto t = in.surface->tangents(in.min_u + i, v);
+      if (!t) continue;
+      const double su = t->du.norm(), sv = t->dv.norm();
+      if (su > 0 && sv > 0 && std::isfinite(sv / su)) ratios.push_back(sv / su);
+    }
+  }
+  if (ratios.empty()) return 1.0;
+  std::nth_element(ratios.begin(), ratios.begin() + std::ptrdiff_t(ratios.size() / 2), ratios.end());
+  return std::clamp(ratios[ratios.size() / 2], 0.25, 4.0);
+}
+
+RegionInput scaled_input(const RegionInput& in, const ScaledSurface& scaled) {
+  RegionInput out = in;
+  out.surface = &scaled;
+  for (Vec2& p : out.uv) p.y() *= scaled.scale();
+  out.set_up_size_table();
+  return out;
 }
 
 namespace detail {

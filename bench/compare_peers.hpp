@@ -21,6 +21,7 @@ struct RegionInput {
   int n_angle = 0, n_height = 0;
   int region = -1;              ///< RegionMap region id, kept as every output triangle's region
   double target_mm = 0;         ///< the region's target edge length
+  double bound_mm = 0;          ///< the region's error bound (0: none)
   std::vector<Vec2> uv;         ///< boundary nodes, u unwrapped into the chart
   std::vector<Vec3> xyz;        ///< the same nodes on the surface, as the mesher placed them
   std::vector<double> size_mm;  ///< the boundary initialization's local size at each node
@@ -37,12 +38,48 @@ struct RegionInput {
   /// bilinearly from a table sampled at every grid point of the chart's bounding box (set_up_size_table),
   /// so a peer calling it pays no surface evaluation.
   double size_uv(double u, double v) const;
+  /// The size in mm a mesher working on the surface itself gets at (u, v): the target, lowered where the
+  /// surface curves more than an equilateral triangle of the target follows within bound_mm -- the
+  /// product's own first size rule (docs/meshing.md, "The size field"): sqrt(6 bound / k), k the largest
+  /// principal curvature, never below a fifth of the target, and not lowered over a step in the scan
+  /// (k x cell > 1). Read from the same table layout as size_uv.
+  double surface_size_mm(double u, double v) const;
   void set_up_size_table();
 
   double min_u = 0, min_v = 0;  ///< the table's origin (whole index units)
   int table_w = 0, table_h = 0;
-  std::vector<double> table;  ///< size_uv at (min_u + i, min_v + j), row-major by j
+  std::vector<double> table;     ///< size_uv at (min_u + i, min_v + j), row-major by j
+  std::vector<double> table_mm;  ///< surface_size_mm at the same points
 };
+
+/// A surface seen through a chart whose v is scaled by `scale` (v' = scale v), so that a peer meshing
+/// index space can be given cells that are square on the surface on average: every answer is the inner
+/// surface's at (u, v' / scale), with the v derivatives and the fundamental forms' v terms scaled to match.
+class ScaledSurface final : public Surface {
+ public:
+  ScaledSurface(const Surface& inner, double scale);
+  std::optional<SurfacePoint> evaluate(double u, double v) const override;
+  std::optional<Vec3> position(double u, double v) const override;
+  const GridMetadata& layout() const override { return layout_; }
+  double period_u() const override { return inner_->period_u(); }
+  double v_min() const override { return scale_ * inner_->v_min(); }
+  double v_max() const override { return scale_ * inner_->v_max(); }
+  double scale() const noexcept { return scale_; }
+
+ private:
+  const Surface* inner_;
+  double scale_;
+  GridMetadata layout_;
+};
+
+/// The v scale that makes a region's cells square on average: the median of sqrt(G / E) over the grid
+/// points of its chart's bounding box where the surface is defined (as the metric construction's chart
+/// does over the region's own cells), clamped to [1/4, 4].
+double square_cell_scale(const RegionInput& in);
+
+/// `in` in the chart scaled by `scaled.scale()`: its nodes' v scaled, its surface `scaled` (borrowed), its
+/// size table computed again in the scaled chart.
+RegionInput scaled_input(const RegionInput& in, const ScaledSurface& scaled);
 
 /// What a peer made of one region: a mesh of that region alone, positioned on (or, for the grid-mesh
 /// peers, near) the surface, with node_size_mm = the boundary's size at boundary nodes and the region's
@@ -59,6 +96,13 @@ struct PeerResult {
 /// line kept as one mesh edge (transfinite, 2 nodes), the size from RegionInput::size_uv through a size
 /// callback. `algorithm`: 6 Frontal-Delaunay, 5 Delaunay.
 PeerResult gmsh_mesh(const RegionInput& in, int algorithm);
+
+/// gmsh 4.8 on the scan surface itself: the region's full-resolution grid mesh (grid_triangulation) given
+/// to gmsh as a discrete surface bounded by discrete curves that carry exactly our boundary nodes and
+/// edges, reparametrized by gmsh (createGeometry, on the surface only, so the curves keep their mesh), then
+/// remeshed by `algorithm` (6 Frontal-Delaunay) to the region's target in 3D. A region with internal lines
+/// is not run (a curve inside a discrete surface would need the surface split along it).
+PeerResult gmsh_surface_mesh(const RegionInput& in, int algorithm);
 
 /// CGAL Mesh_2: a CDT of the boundary refined with Delaunay_mesh_size_criteria_2's rule (shape bound 0.125,
 /// i.e. a smallest angle of 20.7 degrees; longest edge at most size_uv at the triangle's centroid), then
@@ -83,6 +127,17 @@ namespace detail {
 meshing::TriangleMesh region_mesh(const RegionInput& in, const std::vector<Vec2>& uv,
                                   const std::vector<Vec3>& xyz, const std::vector<int>& boundary,
                                   std::vector<std::array<int, 3>> triangles);
+
+/// The region's full-resolution grid mesh (as cgal_isotropic starts from): every grid point inside the
+/// region joined to the boundary nodes by a CDT in the chart. Per node its 3D point and its boundary index
+/// (into in.uv, or -1 for a grid point), and its triangles, counter-clockwise in the chart.
+struct GridTriangulation {
+  std::vector<Vec3> xyz;
+  std::vector<int> boundary;
+  std::vector<std::array<int, 3>> triangles;
+  std::size_t grid_points = 0;
+};
+GridTriangulation grid_triangulation(const RegionInput& in);
 
 /// The boundary node at exactly this chart position, or -1 (peers copy the coordinates they were given).
 class BoundaryLookup {
