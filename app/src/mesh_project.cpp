@@ -111,6 +111,8 @@ struct MeshProject::Parts {
   std::string rebuilt_note;
 
   void load_inputs(Progress* progress);
+  // What the regions come from, for an error to name: the lines file, or the scan when the job has none.
+  const fs::path& lines_source() const { return job.lines.empty() ? job.scan : job.lines; }
   meshing::MesherOptions options() const;
   void mesh(Progress* progress);
   void refresh_summary();
@@ -135,10 +137,17 @@ void MeshProject::Parts::load_inputs(Progress* progress) {
     std::optional<Progress::Scope> stage;
     if (progress != nullptr) stage.emplace(progress->stage("load", 1, 4));
     grid = std::make_unique<ScanGrid>(load_grid(job.scan));
-    lines = std::make_unique<LineSet>(load_line_set(job.lines));
-    require_drawn_on(*lines, *grid, job.lines, job.scan);
     scan_fp = fingerprint_file(job.scan);
-    lines_fp = fingerprint_file(job.lines);
+    if (job.lines.empty()) {
+      // No lines: one region, the whole scan, with its voids as holes.
+      lines = std::make_unique<LineSet>();
+      lines->n_angle = grid->n_angle();
+      lines->n_height = grid->n_height();
+    } else {
+      lines = std::make_unique<LineSet>(load_line_set(job.lines));
+      require_drawn_on(*lines, *grid, job.lines, job.scan);
+      lines_fp = fingerprint_file(job.lines);
+    }
     surface = std::make_unique<GridSurface>(*grid);
   }
   stage_ms["load"] = ms_since(t);
@@ -149,7 +158,7 @@ void MeshProject::Parts::load_inputs(Progress* progress) {
     map = std::make_unique<meshing::RegionMap>(meshing::decompose_regions(*lines, grid.get(), surface.get()));
   }
   stage_ms["regions"] = ms_since(t);
-  if (map->has_errors()) throw LineSetErrors(job.lines, std::make_shared<meshing::RegionMap>(*map));
+  if (map->has_errors()) throw LineSetErrors(lines_source(), std::make_shared<meshing::RegionMap>(*map));
   if (std::none_of(map->regions.begin(), map->regions.end(),
                    [](const meshing::Region& r) { return r.meshed(); })) {
     throw FileError(
@@ -178,7 +187,7 @@ void MeshProject::Parts::mesh(Progress* progress) {
       mesher = std::make_unique<RegionMesher>(*map, *surface, o, progress);
     } catch (const ArgumentError& e) {
       // The boundary cannot be placed on this scan (a line through a void): a problem of the inputs.
-      throw FileError(job.lines, fmt::format("{} (on {})", e.what(), job.scan.string()));
+      throw FileError(lines_source(), fmt::format("{} (on {})", e.what(), job.scan.string()));
     }
   }
   stage_ms["mesh"] = ms_since(t);
@@ -241,7 +250,7 @@ MeshProject MeshProject::create(formats::MeshJob job, const fs::path& dir, Progr
   p->files = MeshFiles::in(dir);
   p->job = std::move(job);
   refuse_overwriting(p->job.scan, p->files);
-  refuse_overwriting(p->job.lines, p->files);
+  if (!p->job.lines.empty()) refuse_overwriting(p->job.lines, p->files);
   std::error_code ec;
   const bool existed = fs::exists(dir, ec);
   p->lock.emplace(prepare_folder(dir));
@@ -349,7 +358,7 @@ const meshing::RegionMeshReport& MeshProject::remesh(const std::string& name, co
       if (x.meshed()) known += (known.empty() ? "" : ", ") + x.name;
     }
     throw ArgumentError(
-        fmt::format("no region '{}' in {} (meshed regions: {})", name, p.job.lines.string(), known));
+        fmt::format("no region '{}' in {} (meshed regions: {})", name, p.lines_source().string(), known));
   }
   if (!r->meshed())
     throw ArgumentError(

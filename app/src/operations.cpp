@@ -149,7 +149,7 @@ RegionsResult decompose_lines(const fs::path& scan, const fs::path& lines, const
 MeshResult mesh_scan(const MeshRequest& request, Progress& progress) {
   formats::MeshJob job;
   job.scan = fs::absolute(request.scan).lexically_normal();
-  job.lines = fs::absolute(request.lines).lexically_normal();
+  if (!request.lines.empty()) job.lines = fs::absolute(request.lines).lexically_normal();
   job.mode = request.mode;
   job.seed = request.seed;
   if (!request.cleanup) {

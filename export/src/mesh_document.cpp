@@ -68,7 +68,7 @@ std::string mesh_job_json(const MeshJob& job) {
   json plans = json::object();
   for (const auto& [name, plan] : job.plans) plans[name] = plan_json(plan);
   const json j = {{"scan", job.scan.string()},
-                  {"lines", job.lines.string()},
+                  {"lines", job.lines.empty() ? json(nullptr) : json(job.lines.string())},
                   {"mode", to_string(job.mode)},
                   {"seed", job.seed},
                   {"flip_edges", job.flip_edges},
@@ -115,7 +115,10 @@ MeshJob job_of(const json& doc, const std::filesystem::path& src) {
                       src, "job");
   MeshJob job;
   job.scan = path_of(member(j, "scan", src, "job"), src, "job.scan");
-  job.lines = path_of(member(j, "lines", src, "job"), src, "job.lines");
+  // null: the job has no lines, and the scan meshes as one region.
+  if (const json& lines = member(j, "lines", src, "job"); !lines.is_null()) {
+    job.lines = path_of(lines, src, "job.lines");
+  }
   job.mode = mode_of(member(j, "mode", src, "job"), src, "job.mode");
   job.seed = seed_of(member(j, "seed", src, "job"), src, "job.seed");
   const json& flips = member(j, "flip_edges", src, "job");
@@ -435,12 +438,11 @@ json summary_to_json(const MeshSummary& s) {
   total["line_conformance_mm"] = s.total_line_conformance_mm;
   json edits = json::array();
   for (const MeshEdit& e : s.edits) edits.push_back(edit_json(e));
-  json out = {{"regions", regions},
-              {"total", total},
-              {"stages_ms", s.stages_ms},
-              {"sample_spacing_mm", s.sample_spacing_mm},
-              {"edits", edits},
-              {"inputs", {{"scan", fingerprint_json(s.scan)}, {"lines", fingerprint_json(s.lines)}}}};
+  json out = {{"regions", regions},       {"total", total},
+              {"stages_ms", s.stages_ms}, {"sample_spacing_mm", s.sample_spacing_mm},
+              {"edits", edits},           {"inputs", {{"scan", fingerprint_json(s.scan)}}}};
+  // A job with no lines has no lines file to fingerprint.
+  if (!(s.lines == FileFingerprint{})) out["inputs"]["lines"] = fingerprint_json(s.lines);
   if (!s.state_file.empty()) {
     out["state"] = {{"file", s.state_file}, {"bytes", s.state.bytes}, {"xxh128", s.state.hash_hex()}};
   }

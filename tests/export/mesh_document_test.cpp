@@ -73,6 +73,19 @@ TEST(MeshJob, BadInputNamesTheFileAndThePlace) {
   expect_error(doc(job_with("3,", "1000,")), "job.smoothing_iterations: must be an integer in 0..100");
 }
 
+// A job with no lines (the scan meshes as one region) writes "lines": null and reads it back as none; an
+// empty string is still refused, so a path is never read as "no lines" by accident.
+TEST(MeshJob, AJobWithNoLinesIsNullAndComesBackEmpty) {
+  const MeshJob job = parse_mesh_job(doc(job_with("\"/s/head.lines.json\"", "null")), "mesh.json");
+  EXPECT_TRUE(job.lines.empty());
+  EXPECT_NE(mesh_job_json(job).find("\"lines\": null"), std::string::npos) << mesh_job_json(job);
+  EXPECT_TRUE(parse_mesh_job(doc(mesh_job_json(job)), "again.json").lines.empty());
+  expect_error(doc(job_with("\"/s/head.lines.json\"", "\"\"")),
+               "job.lines: must be a file path (a non-empty string of at most 4096 bytes)");
+  expect_error(doc(job_with("\"/s/head.lines.json\"", "3")),
+               "job.lines: must be a file path (a non-empty string of at most 4096 bytes)");
+}
+
 TEST(MeshJob, PlansForRegionsTheLinesNoLongerMakeAreRefused) {
   MeshJob job = parse_mesh_job(doc(kJob), "mesh.json");
   RegionMap map;

@@ -13,6 +13,7 @@
 #include <sstream>
 
 #include "grid/test_grids.hpp"
+#include "scanmesh/base/atomic_file.hpp"
 #include "scanmesh/base/image.hpp"
 #include "scanmesh/grid/echo_file.hpp"
 #include "scanmesh/grid/line_set.hpp"
@@ -234,6 +235,36 @@ TEST(Cli, AFigureWithoutLinesGetsNoneAndMeshesAsOneRegionWithItsVoidsAsHoles) {
       run({"mesh", (dir / "c.scan").string(), (dir / "c.json").string(), "-o", (dir / "c").string()}),
       kExitInput,
       "c.scan: nothing to mesh: every region is a void or a hole (33.3 % of the samples are valid");
+}
+
+// Without LINES the scan meshes as one region, exactly as with a line set that has none; the folder
+// records a job with no lines and reloads, reports and remeshes from it.
+TEST(Cli, MeshWithoutLinesMeshesTheWholeScanAndTheFolderWorksAsAnyOther) {
+  const auto dir = testing::temp_dir("cli-mesh-no-lines");
+  ASSERT_EQ(
+      run({"sim", "ideal-scan", "--figure", "calibration-sphere", "--n-angle", "128", "--n-height", "128",
+           "--height-step", "2", "-o", (dir / "s.scan").string(), "--lines", (dir / "s.json").string()})
+          .code,
+      kExitOk);
+  const Result with =
+      run({"mesh", (dir / "s.scan").string(), (dir / "s.json").string(), "-o", (dir / "with").string()});
+  ASSERT_EQ(with.code, kExitOk) << with.err;
+  const Result without = run({"mesh", (dir / "s.scan").string(), "-o", (dir / "without").string()});
+  ASSERT_EQ(without.code, kExitOk) << without.err;
+  EXPECT_NE(without.out.find("from 0 lines"), std::string::npos) << without.out;
+  EXPECT_EQ(read_file_text(dir / "with" / "mesh.obj", 1u << 26),
+            read_file_text(dir / "without" / "mesh.obj", 1u << 26));
+  const auto doc = nlohmann::json::parse(read_file_text(dir / "without" / "mesh.json", 1u << 26));
+  EXPECT_TRUE(doc["job"]["lines"].is_null()) << doc["job"].dump();
+  EXPECT_FALSE(doc["summary"]["inputs"].contains("lines")) << doc["summary"]["inputs"].dump();
+  const Result report = run({"report", (dir / "without").string()});
+  ASSERT_EQ(report.code, kExitOk) << report.err;
+  EXPECT_NE(report.out.find("s.scan with no lines (rotative mode, seed 0)"), std::string::npos) << report.out;
+  const Result remesh = run({"remesh", (dir / "without").string(), "--region", "region-1", "--seed", "7"});
+  ASSERT_EQ(remesh.code, kExitOk) << remesh.err;
+  // A region the scan does not make is named against the scan, the regions' source.
+  expect_one_line_error(run({"remesh", (dir / "without").string(), "--region", "nose"}), kExitUsage,
+                        "no region 'nose' in " + (dir / "s.scan").string());
 }
 
 TEST(Cli, RegionsTableJsonAndPicture) {

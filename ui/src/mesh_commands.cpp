@@ -35,11 +35,15 @@ void print_paths(std::ostream& out, const app::MeshResult& r) {
 
 void add_mesh_commands(CLI::App& app, Action& action) {
   {
-    auto* cmd =
-        app.add_subcommand("mesh", "Mesh a scan along its animation lines: OBJ with UVs, summary, picture");
+    auto* cmd = app.add_subcommand("mesh",
+                                   "Mesh a scan along its animation lines (or, with none, as one region): "
+                                   "OBJ with UVs, summary, picture");
     auto o = std::make_shared<MeshOptions>();
     cmd->add_option("SCAN", o->scan, "The scan (.scan or Echo)")->required();
-    cmd->add_option("LINES", o->lines, "Its animation lines (JSON line set)")->required();
+    cmd->add_option(
+        "LINES", o->lines,
+        "Its animation lines (JSON line set); without it the whole scan meshes as one region with "
+        "its voids as holes");
     cmd->add_option("-o,--output", o->dir, "Folder for mesh.obj, mesh.json and mesh-quality.png")->required();
     cmd->add_option("--mode", o->mode,
                     "Construction of new nodes: 2d (index space) or rotative (on the surface)")
@@ -70,7 +74,7 @@ void add_mesh_commands(CLI::App& app, Action& action) {
         }
         if (r.failed > 0)
           throw FileError(
-              o->lines,
+              o->lines.empty() ? o->scan : o->lines,
               fmt::format("{} region(s) could not be meshed (listed above); the mesh has holes there",
                           r.failed));
       };
@@ -109,7 +113,8 @@ void add_mesh_commands(CLI::App& app, Action& action) {
           print_paths(ctx.out, r.mesh);
         }
         if (r.mesh.failed > 0)
-          throw FileError(r.mesh.job.lines, fmt::format("{} region(s) could not be meshed", r.mesh.failed));
+          throw FileError(r.mesh.job.lines.empty() ? r.mesh.job.scan : r.mesh.job.lines,
+                          fmt::format("{} region(s) could not be meshed", r.mesh.failed));
       };
     });
   }

@@ -33,9 +33,10 @@ void add_report_command(CLI::App& app, Action& action) {
       }
       const formats::MeshJob& job = r.document.job;
       const auto& total = r.document.summary.total_quality;
-      ctx.out << fmt::format("mesh of {} along {} ({} mode, seed {}): {} nodes, {} triangles\n\n",
-                             job.scan.string(), job.lines.string(), to_string(job.mode), job.seed,
-                             total.nodes, total.triangles);
+      ctx.out << fmt::format("mesh of {} {} ({} mode, seed {}): {} nodes, {} triangles\n\n",
+                             job.scan.string(),
+                             job.lines.empty() ? std::string("with no lines") : "along " + job.lines.string(),
+                             to_string(job.mode), job.seed, total.nodes, total.triangles);
       print_mesh_table(ctx.out, r.document.summary);
     };
   });

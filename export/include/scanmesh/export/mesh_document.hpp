@@ -28,7 +28,7 @@ struct MeshJob {
   static constexpr std::size_t kMaxPlans = 100000;
 
   std::filesystem::path scan;   ///< the scan the mesh was made from
-  std::filesystem::path lines;  ///< its animation lines
+  std::filesystem::path lines;  ///< its animation lines; empty for none (the scan meshes as one region)
   ConstructionMode mode = ConstructionMode::rotative;
   std::uint64_t seed = 0;
   bool flip_edges = true;
