@@ -133,8 +133,15 @@ IdealScanResult ideal_scan(const IdealScanRequest& request) {
 
 RegionsResult decompose_lines(const fs::path& scan, const fs::path& lines, const fs::path& picture) {
   const ScanGrid grid = load_grid(scan);
-  auto set = std::make_shared<LineSet>(load_line_set(lines));
-  require_drawn_on(*set, grid, lines, scan);
+  auto set = std::make_shared<LineSet>();
+  if (lines.empty()) {
+    // No lines: the whole scan is one region, with its voids.
+    set->n_angle = grid.n_angle();
+    set->n_height = grid.n_height();
+  } else {
+    *set = load_line_set(lines);
+    require_drawn_on(*set, grid, lines, scan);
+  }
   const GridSurface surface(grid);
   RegionsResult r;
   r.map = std::make_shared<meshing::RegionMap>(meshing::decompose_regions(*set, &grid, &surface));

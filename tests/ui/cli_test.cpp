@@ -252,6 +252,9 @@ TEST(Cli, MeshWithoutLinesMeshesTheWholeScanAndTheFolderWorksAsAnyOther) {
   const Result without = run({"mesh", (dir / "s.scan").string(), "-o", (dir / "without").string()});
   ASSERT_EQ(without.code, kExitOk) << without.err;
   EXPECT_NE(without.out.find("from 0 lines"), std::string::npos) << without.out;
+  const Result regions = run({"regions", (dir / "s.scan").string()});
+  ASSERT_EQ(regions.code, kExitOk) << regions.err;
+  EXPECT_NE(regions.out.find("3 regions"), std::string::npos) << regions.out;
   EXPECT_EQ(read_file_text(dir / "with" / "mesh.obj", 1u << 26),
             read_file_text(dir / "without" / "mesh.obj", 1u << 26));
   const auto doc = nlohmann::json::parse(read_file_text(dir / "without" / "mesh.json", 1u << 26));

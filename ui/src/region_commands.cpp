@@ -21,7 +21,8 @@ void add_region_commands(CLI::App& app, Action& action) {
                                  "Split animation lines into segments and regions; print the region table");
   auto o = std::make_shared<RegionsOptions>();
   cmd->add_option("SCAN", o->scan, "The scan the lines were drawn on (.scan or Echo)")->required();
-  cmd->add_option("LINES", o->lines, "Animation lines (JSON line set)")->required();
+  cmd->add_option("LINES", o->lines,
+                  "Animation lines (JSON line set); without it the whole scan is one region with its voids");
   cmd->add_flag("--json", o->json, "Print regions, segments, endpoints and diagnostics as JSON");
   cmd->add_option("-o,--output", o->png, "Also write a picture of the regions over the texture (PNG)");
   cmd->callback([&action, o] {

@@ -83,7 +83,8 @@ struct RegionsResult {
   std::shared_ptr<const LineSet> lines;
   std::filesystem::path picture;  ///< written when asked for, errors or not (it shows where they are)
 };
-/// Decomposes the lines on the scan; a line set with errors is returned (map->has_errors()), not thrown.
+/// Decomposes the lines on the scan (an empty `lines` path: no lines, the whole scan one region); a line set
+/// with errors is returned (map->has_errors()), not thrown.
 /// Throws FileError for unreadable inputs or lines drawn on another grid.
 RegionsResult decompose_lines(const std::filesystem::path& scan, const std::filesystem::path& lines,
                               const std::filesystem::path& picture = {});
