@@ -540,6 +540,32 @@ TEST(Cli, MeshAndRemeshErrorsNameWhatIsWrong) {
                         "job: missing key \"scan\"");
 }
 
+// A mesh with a region that could not be meshed has a hole. `mesh` says so with its exit code, and so do
+// `report` and `export`, which still print and write what there is.
+TEST(Cli, ReportAndExportOfAMeshWithHolesSayItByTheExitCode) {
+  const MeshFixture f("cli-holes");
+  LineSet lines = load_line_set(f.lines());
+  lines.regions[0].target_edge_mm = 0.01;  // the patch: far past the triangle budget
+  save_line_set(lines, f.lines());
+  const Result m = run({"mesh", f.scan(), f.lines(), "-o", f.out()});
+  ASSERT_EQ(m.code, kExitInput) << m.err;
+  const Result report = run({"report", f.out()});
+  expect_one_line_error(report, kExitInput, "1 region(s) could not be meshed: the mesh has holes there");
+  EXPECT_NE(report.out.find("patch"), std::string::npos) << report.out;
+  const Result json = run({"report", f.out(), "--json"});
+  EXPECT_EQ(json.code, kExitInput);
+  EXPECT_TRUE(nlohmann::json::accept(json.out)) << json.out;
+  const Result glb = run({"export", f.out(), "--format", "glb"});
+  expect_one_line_error(glb, kExitInput, "written with 1 region(s) not meshed: the mesh has holes there");
+  EXPECT_TRUE(std::filesystem::exists(std::filesystem::path(f.out()) / "mesh.glb"));
+  // Meshed whole again, both are quiet.
+  lines.regions[0].target_edge_mm = 4.0;
+  save_line_set(lines, f.lines());
+  ASSERT_EQ(run({"mesh", f.scan(), f.lines(), "-o", f.out()}).code, kExitOk);
+  EXPECT_EQ(run({"report", f.out()}).code, kExitOk);
+  EXPECT_EQ(run({"export", f.out(), "--format", "glb"}).code, kExitOk);
+}
+
 TEST(Cli, ExportWritesGlbAndPlyOfTheSavedMesh) {
   const MeshFixture f("cli-export");
   ASSERT_EQ(run({"mesh", f.scan(), f.lines(), "-o", f.out()}).code, kExitOk);

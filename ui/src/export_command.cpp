@@ -35,12 +35,16 @@ void add_export_command(CLI::App& app, Action& action) {
       if (!r.rebuilt_note.empty() && !o->json) ctx.out << "note: " << r.rebuilt_note << "\n";
       if (o->json) {
         ctx.out << app::to_json(r).dump(1) << "\n";
-        return;
+      } else {
+        ctx.out << fmt::format("{}\n{} nodes, {} triangles, {} regions, {} animation line chains\n",
+                               r.file.string(), r.nodes, r.triangles, r.regions, r.line_chains);
+        for (const auto& failure : r.failures)
+          ctx.out << fmt::format("note: {}; the export has a hole there\n", failure);
       }
-      ctx.out << fmt::format("{}\n{} nodes, {} triangles, {} regions, {} animation line chains\n",
-                             r.file.string(), r.nodes, r.triangles, r.regions, r.line_chains);
-      for (const auto& failure : r.failures)
-        ctx.out << fmt::format("note: {}; the export has a hole there\n", failure);
+      // Written, but not whole: a script sees it as `scanmesh mesh` reports it, by the exit code.
+      if (!r.failures.empty())
+        throw FileError(r.file, fmt::format("written with {} region(s) not meshed: the mesh has holes there",
+                                            r.failures.size()));
     };
   });
 }

@@ -27,8 +27,18 @@ void add_report_command(CLI::App& app, Action& action) {
   cmd->callback([&action, o] {
     action = [o](CommandContext& ctx) {
       const app::ReportResult r = app::read_report(o->dir);
+      // A mesh with regions that could not be meshed has holes: reported, and said by the exit code as
+      // `scanmesh mesh` says it.
+      std::size_t failed = 0;
+      for (const auto& region : r.document.summary.regions) failed += !region.report.failure.empty();
+      auto check_whole = [&] {
+        if (failed > 0)
+          throw FileError(r.folder / "mesh.json",
+                          fmt::format("{} region(s) could not be meshed: the mesh has holes there", failed));
+      };
       if (o->json) {
         ctx.out << app::to_json(r).dump(1) << "\n";
+        check_whole();
         return;
       }
       const formats::MeshJob& job = r.document.job;
@@ -38,6 +48,7 @@ void add_report_command(CLI::App& app, Action& action) {
                              job.lines.empty() ? std::string("with no lines") : "along " + job.lines.string(),
                              to_string(job.mode), job.seed, total.nodes, total.triangles);
       print_mesh_table(ctx.out, r.document.summary);
+      check_whole();
     };
   });
 }
