@@ -104,6 +104,28 @@ TEST(CliProcess, CtrlCWhileMeshingStopsAndLeavesTheSavedMeshAsItWas) {
   EXPECT_EQ(contents(out), before);
 }
 
+// A second signal while the first one's cancellation winds down ends the process at once, saying so.
+// SIGTERM and SIGINT together, as a session manager and an impatient operator send them: two different
+// signals are never merged into one.
+TEST(CliProcess, ASecondSignalQuitsAtOnceAndSaysSo) {
+  const Inputs in("cli-ctrl-c-twice", 0.6);
+  const fs::path out = in.dir / "out";
+  Child c = spawn({"mesh", in.scan.string(), in.lines.string(), "-o", out.string()});
+  const std::string seen = read_until(c.out, "> mesh 3/4");
+  ASSERT_NE(seen.find("> mesh 3/4"), std::string::npos) << seen;
+  ::kill(c.pid, SIGTERM);
+  ::kill(c.pid, SIGINT);
+  drain(c.out);
+  const std::string err = drain(c.err);
+  int status = 0;
+  ::waitpid(c.pid, &status, 0);
+  ASSERT_TRUE(WIFSIGNALED(status)) << "exit " << WEXITSTATUS(status) << ": " << err;
+  EXPECT_TRUE(WTERMSIG(status) == SIGINT || WTERMSIG(status) == SIGTERM) << WTERMSIG(status);
+  EXPECT_NE(err.find("scanmesh: interrupted again: quitting at once (a file being saved is left as it was)"),
+            std::string::npos)
+      << err;
+}
+
 TEST(CliProcess, RemeshLoadsTheSavedMeshAndReportNeedsOnlyTheFolder) {
   const Inputs in("cli-remesh-state", 4.0);
   const fs::path out = in.dir / "out";

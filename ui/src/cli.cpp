@@ -1,5 +1,7 @@
 #include "scanmesh/ui/cli.hpp"
 
+#include <unistd.h>
+
 #include <csignal>
 
 #include <fmt/format.h>
@@ -22,8 +24,22 @@ namespace {
 // The Progress a listening verb's SIGINT / SIGTERM cancels. cancel() is a lock-free atomic store, safe in
 // a signal handler.
 std::atomic<Progress*> g_interruptible{nullptr};
-extern "C" void on_interrupt(int /*signal*/) {
-  if (Progress* p = g_interruptible.load()) p->cancel();
+std::atomic<int> g_interrupts{0};
+extern "C" void on_interrupt(int signal) {
+  if (g_interrupts.fetch_add(1) == 0) {
+    if (Progress* p = g_interruptible.load()) p->cancel();
+    return;
+  }
+  // A second signal before the verb has wound down: say so, then end the way the signal ends a process.
+  // Only async-signal-safe calls here. Saves are atomic, so a file being saved is left as it was.
+  static constexpr char kMessage[] =
+      "\nscanmesh: interrupted again: quitting at once (a file being saved is left as it was)\n";
+  (void)!write(STDERR_FILENO, kMessage, sizeof kMessage - 1);
+  struct sigaction fallback {};
+  fallback.sa_handler = SIG_DFL;
+  sigemptyset(&fallback.sa_mask);
+  sigaction(signal, &fallback, nullptr);
+  raise(signal);
 }
 
 // Restores the previous handlers when the verb returns.
@@ -31,10 +47,11 @@ class InterruptScope {
  public:
   explicit InterruptScope(Progress& progress) {
     g_interruptible = &progress;
+    g_interrupts = 0;
     struct sigaction action {};
     action.sa_handler = on_interrupt;
     sigemptyset(&action.sa_mask);
-    action.sa_flags = SA_RESETHAND;  // a second Ctrl-C ends the process the usual way
+    action.sa_flags = 0;  // a second Ctrl-C ends the process the usual way, after saying so (on_interrupt)
     sigaction(SIGINT, &action, &previous_int_);
     sigaction(SIGTERM, &action, &previous_term_);
   }
