@@ -290,12 +290,13 @@ MeshProject MeshProject::open(const fs::path& dir, Progress* progress) {
         why = fmt::format("{} is not the one mesh.json was saved with", state_path.string());
       } else {
         state = formats::decode_mesh_state(bytes, state_path);
-        if (!(state->scan == p->scan_fp)) {
+        // The job first: a hand-edited job (lines added or taken away) is what changed, not its files.
+        if (formats::mesh_job_json(state->job) != formats::mesh_job_json(p->job)) {
+          why = fmt::format("the job in {} was edited since the mesh was saved", p->files.document.string());
+        } else if (!(state->scan == p->scan_fp)) {
           why = fmt::format("{} changed since the mesh was saved", p->job.scan.string());
         } else if (!(state->lines == p->lines_fp)) {
           why = fmt::format("{} changed since the mesh was saved", p->job.lines.string());
-        } else if (formats::mesh_job_json(state->job) != formats::mesh_job_json(p->job)) {
-          why = fmt::format("the job in {} was edited since the mesh was saved", p->files.document.string());
         }
         if (!why.empty()) state.reset();
       }

@@ -247,10 +247,17 @@ const RegionMeshReport& RegionMesher::remesh_region(int region, const RegionPlan
     throw ArgumentError(
         fmt::format("region '{}': edge length must be positive (got {})", reg.name, plan.target_edge_mm));
   }
-  if (std::size_t(region) < st.unplaced.size() && st.unplaced[std::size_t(region)] > 0) {
+  // A region refused before its boundary was placed has no nodes on its segments. `unplaced` says so while
+  // the mesher that refused it lives; a restored one sees it in the empty chains.
+  bool boundary_missing = std::size_t(region) < st.unplaced.size() && st.unplaced[std::size_t(region)] > 0;
+  for (const BoundaryCycle& cycle : reg.boundaries) {
+    for (const SegmentUse& use : cycle.uses) boundary_missing |= st.chains[std::size_t(use.segment)].empty();
+  }
+  for (const int s : reg.internal_segments) boundary_missing |= st.chains[std::size_t(s)].empty();
+  if (boundary_missing) {
     throw ArgumentError(fmt::format(
         "region '{}' was refused for the triangle budget before its boundary was placed, so it cannot be "
-        "remeshed alone; mesh the line set again with a larger target edge for it",
+        "remeshed alone; mesh the scan again with a larger target edge for it in its line set",
         reg.name));
   }
   // Kept until the region is meshed, so a cancelled remesh leaves the mesher as it was.

@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <nlohmann/json.hpp>
 
 #include "app/app_fixtures.hpp"
 #include "scanmesh/app/operations.hpp"
@@ -131,9 +132,26 @@ TEST(MeshProject, ChangedLinesOrADamagedStateMeshTheJobAgainAndSayWhy) {
   LineSet set = load_line_set(f.lines);
   set.lines[0].points[1] = Vec2(42, 14);
   save_line_set(set, f.lines);
-  const MeshProject p = MeshProject::open(f.out);
-  EXPECT_NE(p.rebuilt_note().find(f.lines.string() + " changed since the mesh was saved"), std::string::npos)
-      << p.rebuilt_note();
+  {
+    MeshProject p = MeshProject::open(f.out);
+    EXPECT_NE(p.rebuilt_note().find(f.lines.string() + " changed since the mesh was saved"),
+              std::string::npos)
+        << p.rebuilt_note();
+    p.save();
+  }
+  // A job whose lines were taken away by hand ("lines": null) says the job was edited, not that a file
+  // with no name changed.
+  {
+    const fs::path doc = f.out / "mesh.json";
+    auto j = nlohmann::json::parse(testing::read_text(doc));
+    j["job"]["lines"] = nullptr;
+    atomic_write_file(doc, j.dump());
+    const MeshProject edited = MeshProject::open(f.out);
+    EXPECT_NE(
+        edited.rebuilt_note().find("the job in " + doc.string() + " was edited since the mesh was saved"),
+        std::string::npos)
+        << edited.rebuilt_note();
+  }
   // A missing mesh.json is an error naming it.
   EXPECT_THROW(MeshProject::open(f.dir / "nothing-here"), FileError);
 }

@@ -1263,6 +1263,18 @@ TEST(MesherBudget, RegionsFarPastTheBudgetGetNoBoundaryAndAreRefusedAtOnce) {
   for (const auto& seg : m.boundary().segments) EXPECT_TRUE(seg.uv.empty());
   EXPECT_THROW(m.remesh_region(h.map.find_region("chin")->id, RegionPlan{ConstructionMode::rotative, 1, 4.0}),
                ArgumentError);
+  // Restored from its snapshot (a saved mesh folder reloaded), the mesher refuses the same way, from the
+  // empty chains, instead of meshing a region with no boundary.
+  RegionMesher restored = RegionMesher::restore(h.map, h.surface, o, m.snapshot());
+  try {
+    (void)restored.remesh_region(h.map.find_region("chin")->id,
+                                 RegionPlan{ConstructionMode::rotative, 1, 4.0});
+    ADD_FAILURE() << "a region with no boundary was remeshed";
+  } catch (const ArgumentError& e) {
+    EXPECT_NE(std::string(e.what()).find("refused for the triangle budget before its boundary was placed"),
+              std::string::npos)
+        << e.what();
+  }
 }
 
 // ---------------------------------------------------------------------------------------------------------

@@ -252,6 +252,12 @@ TEST(Cli, MeshWithoutLinesMeshesTheWholeScanAndTheFolderWorksAsAnyOther) {
   const Result without = run({"mesh", (dir / "s.scan").string(), "-o", (dir / "without").string()});
   ASSERT_EQ(without.code, kExitOk) << without.err;
   EXPECT_NE(without.out.find("from 0 lines"), std::string::npos) << without.out;
+  // An empty LINES (an unset variable in a script) is refused, not read as "no lines".
+  expect_one_line_error(run({"mesh", (dir / "s.scan").string(), "", "-o", (dir / "empty").string()}),
+                        kExitUsage, "LINES is an empty path; leave it out to mesh the scan without lines");
+  EXPECT_FALSE(std::filesystem::exists(dir / "empty"));
+  expect_one_line_error(run({"regions", (dir / "s.scan").string(), ""}), kExitUsage,
+                        "LINES is an empty path");
   const Result regions = run({"regions", (dir / "s.scan").string()});
   ASSERT_EQ(regions.code, kExitOk) << regions.err;
   EXPECT_NE(regions.out.find("3 regions"), std::string::npos) << regions.out;

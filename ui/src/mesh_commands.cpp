@@ -40,7 +40,7 @@ void add_mesh_commands(CLI::App& app, Action& action) {
                                    "OBJ with UVs, summary, picture");
     auto o = std::make_shared<MeshOptions>();
     cmd->add_option("SCAN", o->scan, "The scan (.scan or Echo)")->required();
-    cmd->add_option(
+    CLI::Option* lines_given = cmd->add_option(
         "LINES", o->lines,
         "Its animation lines (JSON line set); without it the whole scan meshes as one region with "
         "its voids as holes");
@@ -54,8 +54,12 @@ void add_mesh_commands(CLI::App& app, Action& action) {
     cmd->add_flag("--no-cleanup", o->raw,
                   "Keep the advancing front's triangles as they are (no flips, no smoothing)");
     cmd->add_flag("--json", o->json, "Print what was written and the summary as JSON instead of the table");
-    cmd->callback([&action, o] {
-      action = [o](CommandContext& ctx) {
+    cmd->callback([&action, o, lines_given] {
+      // An empty LINES (an unset shell variable) is not taken for "no lines".
+      const bool empty_lines = lines_given->count() > 0 && o->lines.empty();
+      action = [o, empty_lines](CommandContext& ctx) {
+        if (empty_lines)
+          throw ArgumentError("LINES is an empty path; leave it out to mesh the scan without lines");
         ctx.listen_for_interrupt();
         if (o->json) ctx.keep_stdout_for_json();
         app::MeshRequest request;

@@ -21,12 +21,16 @@ void add_region_commands(CLI::App& app, Action& action) {
                                  "Split animation lines into segments and regions; print the region table");
   auto o = std::make_shared<RegionsOptions>();
   cmd->add_option("SCAN", o->scan, "The scan the lines were drawn on (.scan or Echo)")->required();
-  cmd->add_option("LINES", o->lines,
-                  "Animation lines (JSON line set); without it the whole scan is one region with its voids");
+  CLI::Option* lines_given = cmd->add_option(
+      "LINES", o->lines,
+      "Animation lines (JSON line set); without it the whole scan is one region with its voids");
   cmd->add_flag("--json", o->json, "Print regions, segments, endpoints and diagnostics as JSON");
   cmd->add_option("-o,--output", o->png, "Also write a picture of the regions over the texture (PNG)");
-  cmd->callback([&action, o] {
-    action = [o](CommandContext& ctx) {
+  cmd->callback([&action, o, lines_given] {
+    const bool empty_lines = lines_given->count() > 0 && o->lines.empty();
+    action = [o, empty_lines](CommandContext& ctx) {
+      if (empty_lines)
+        throw ArgumentError("LINES is an empty path; leave it out to see the scan's regions without lines");
       const app::RegionsResult r = app::decompose_lines(o->scan, o->lines, o->png);
       if (o->json) {
         ctx.out << app::to_json(r).dump(1) << "\n";
