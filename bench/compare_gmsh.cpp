@@ -26,13 +26,45 @@ void ensure_gmsh() {
   (void)done;
 }
 
+// gmsh's triangles (its node tags, three per triangle) as the caller's node indices; a triangle with a node
+// `index_of` does not hold is left out.
+std::vector<std::array<int, 3>> triangles_of(const std::vector<std::size_t>& elem_nodes,
+                                             const std::unordered_map<std::size_t, int>& index_of) {
+  std::vector<std::array<int, 3>> triangles;
+  for (std::size_t e = 0; e + 2 < elem_nodes.size(); e += 3) {
+    std::array<int, 3> t{};
+    bool ok = true;
+    for (std::size_t k = 0; k < 3 && ok; ++k) {
+      auto it = index_of.find(elem_nodes[e + k]);
+      ok = it != index_of.end();
+      if (ok) t[k] = it->second;
+    }
+    if (ok) triangles.push_back(t);
+  }
+  return triangles;
+}
+
+// Runs one gmsh peer, turning what gmsh throws (or leaves in its logger) into the result's failure.
+template <typename Body>
+void guarded(PeerResult& out, const char* who, Body body) {
+  try {
+    body();
+  } catch (const std::exception& e) {
+    out.failure = fmt::format("{} failed: {}", who, e.what());
+  } catch (...) {
+    std::string last;
+    gmsh::logger::getLastError(last);
+    out.failure = fmt::format("{} failed: {}", who, last.empty() ? "unknown error" : last);
+  }
+}
+
 }  // namespace
 
 PeerResult gmsh_mesh(const RegionInput& in, int algorithm) {
   ensure_gmsh();
   PeerResult out;
   const auto t_setup = Clock::now();
-  try {
+  guarded(out, "gmsh", [&] {
     gmsh::clear();
     gmsh::model::add("region");
     gmsh::option::setNumber("Mesh.Algorithm", algorithm);
@@ -110,17 +142,7 @@ PeerResult gmsh_mesh(const RegionInput& in, int algorithm) {
       xyz.push_back(*q);
       boundary.push_back(b);
     }
-    std::vector<std::array<int, 3>> triangles;
-    for (std::size_t e = 0; e + 2 < elem_nodes.size(); e += 3) {
-      std::array<int, 3> t{};
-      bool ok = true;
-      for (std::size_t k = 0; k < 3; ++k) {
-        auto it = index_of.find(elem_nodes[e + k]);
-        ok = ok && it != index_of.end();
-        if (ok) t[k] = it->second;
-      }
-      if (ok) triangles.push_back(t);
-    }
+    std::vector<std::array<int, 3>> triangles = triangles_of(elem_nodes, index_of);
     std::size_t added = 0;
     for (int b : boundary) added += b < 0 ? 0 : 1;
     added = in.uv.size() - added;  // boundary nodes gmsh did not keep (should be 0 with 2-node curves)
@@ -132,13 +154,7 @@ PeerResult gmsh_mesh(const RegionInput& in, int algorithm) {
     } else {
       out.mesh = detail::region_mesh(in, uv, xyz, boundary, std::move(triangles));
     }
-  } catch (const std::exception& e) {
-    out.failure = fmt::format("gmsh failed: {}", e.what());
-  } catch (...) {
-    std::string last;
-    gmsh::logger::getLastError(last);
-    out.failure = fmt::format("gmsh failed: {}", last.empty() ? "unknown error" : last);
-  }
+  });
   return out;
 }
 
@@ -174,7 +190,7 @@ PeerResult gmsh_surface_mesh(const RegionInput& in, int algorithm) {
     }
     return c;
   };
-  try {
+  guarded(out, "gmsh on the surface", [&] {
     gmsh::clear();
     gmsh::model::add("surface");
     // One closed discrete curve per boundary loop, its first node a discrete point, carrying our nodes and
@@ -237,8 +253,6 @@ PeerResult gmsh_surface_mesh(const RegionInput& in, int algorithm) {
     gmsh::model::mesh::generate(2);
     out.seconds = since(t_mesh);
     gmsh::model::mesh::removeSizeCallback();
-    gmsh::option::setNumber("Mesh.MeshOnlyEmpty", 0);
-    gmsh::option::setNumber("Mesh.Renumber", 1);
 
     std::vector<std::size_t> tags;
     std::vector<double> coord, param;
@@ -262,19 +276,10 @@ PeerResult gmsh_surface_mesh(const RegionInput& in, int algorithm) {
       xyz.push_back(b >= 0 ? in.xyz[std::size_t(b)] : q);
       boundary.push_back(b);
     }
-    std::vector<std::array<int, 3>> result;
+    std::vector<std::array<int, 3>> result = triangles_of(elem_nodes, index_of);
     std::vector<bool> used(uv.size(), false);
-    for (std::size_t e = 0; e + 2 < elem_nodes.size(); e += 3) {
-      std::array<int, 3> t{};
-      bool ok = true;
-      for (std::size_t k = 0; k < 3; ++k) {
-        auto it = index_of.find(elem_nodes[e + k]);
-        ok = ok && it != index_of.end();
-        if (ok) t[k] = it->second;
-      }
-      if (!ok) continue;
+    for (const auto& t : result) {
       for (const int n : t) used[std::size_t(n)] = true;
-      result.push_back(t);
     }
     std::size_t kept = 0;
     for (std::size_t n = 0; n < uv.size(); ++n) kept += used[n] && boundary[n] >= 0 ? 1 : 0;
@@ -303,13 +308,8 @@ PeerResult gmsh_surface_mesh(const RegionInput& in, int algorithm) {
       }
       out.mesh = detail::region_mesh(in, uv2, xyz2, b2, std::move(result));
     }
-  } catch (const std::exception& e) {
-    out.failure = fmt::format("gmsh on the surface failed: {}", e.what());
-  } catch (...) {
-    std::string last;
-    gmsh::logger::getLastError(last);
-    out.failure = fmt::format("gmsh on the surface failed: {}", last.empty() ? "unknown error" : last);
-  }
+  });
+  // Back to gmsh's defaults for the plane peer, which shares gmsh's one global state.
   gmsh::option::setNumber("Mesh.MeshOnlyEmpty", 0);
   gmsh::option::setNumber("Mesh.Renumber", 1);
   return out;

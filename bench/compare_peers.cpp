@@ -48,25 +48,19 @@ void RegionInput::set_up_size_table() {
   }
 }
 
-double RegionInput::surface_size_mm(double u, double v) const {
+double RegionInput::bilinear(const std::vector<double>& values, double u, double v) const {
   const double x = std::clamp(u - min_u, 0.0, double(table_w - 1) - 1e-9);
   const double y = std::clamp(v - min_v, 0.0, double(table_h - 1) - 1e-9);
   const int i = int(x), j = int(y);
   const double fx = x - i, fy = y - j;
-  auto at = [&](int a, int b) { return table_mm[std::size_t(b) * std::size_t(table_w) + std::size_t(a)]; };
+  auto at = [&](int a, int b) { return values[std::size_t(b) * std::size_t(table_w) + std::size_t(a)]; };
   return (1 - fy) * ((1 - fx) * at(i, j) + fx * at(i + 1, j)) +
          fy * ((1 - fx) * at(i, j + 1) + fx * at(i + 1, j + 1));
 }
 
-double RegionInput::size_uv(double u, double v) const {
-  const double x = std::clamp(u - min_u, 0.0, double(table_w - 1) - 1e-9);
-  const double y = std::clamp(v - min_v, 0.0, double(table_h - 1) - 1e-9);
-  const int i = int(x), j = int(y);
-  const double fx = x - i, fy = y - j;
-  auto at = [&](int a, int b) { return table[std::size_t(b) * std::size_t(table_w) + std::size_t(a)]; };
-  return (1 - fy) * ((1 - fx) * at(i, j) + fx * at(i + 1, j)) +
-         fy * ((1 - fx) * at(i, j + 1) + fx * at(i + 1, j + 1));
-}
+double RegionInput::surface_size_mm(double u, double v) const { return bilinear(table_mm, u, v); }
+
+double RegionInput::size_uv(double u, double v) const { return bilinear(table, u, v); }
 
 ScaledSurface::ScaledSurface(const Surface& inner, double scale)
     : inner_(&inner), scale_(scale), layout_(inner.layout()) {

@@ -50,6 +50,8 @@ struct RegionInput {
   int table_w = 0, table_h = 0;
   std::vector<double> table;     ///< size_uv at (min_u + i, min_v + j), row-major by j
   std::vector<double> table_mm;  ///< surface_size_mm at the same points
+  /// One of the tables read bilinearly at (u, v), clamped to the table.
+  double bilinear(const std::vector<double>& values, double u, double v) const;
 };
 
 /// A surface seen through a chart whose v is scaled by `scale` (v' = scale v), so that a peer meshing
