@@ -1,4 +1,5 @@
 #include "scanmesh/meshing/construction.hpp"
+#include "scanmesh/meshing/quality.hpp"
 
 #include <Eigen/Geometry>
 #include <cmath>
@@ -108,6 +109,14 @@ std::optional<RotativeResult> rotative_apex(const Surface& surface, const Surfac
     result.node = {uv, *on};
     result.side_mm = side;
     result.centre_distance_mm = std::max(std::abs(*off_a), std::abs(*off_b));
+    if (result.centre_distance_mm > opt.centre_tolerance_mm) {
+      // The radial offset overstates the distance many times on a steep flank or an occluded step, where the
+      // radial ray runs along the surface: measured there to the closest surface point instead, so a
+      // triangle that lies on a wall is not shortened for a sag it does not have.
+      const auto da = distance_to_surface(surface, 0.5 * (a.xyz + *on));
+      const auto db = distance_to_surface(surface, 0.5 * (b.xyz + *on));
+      if (da && db) result.centre_distance_mm = std::max(*da, *db);
+    }
     if (result.centre_distance_mm <= opt.centre_tolerance_mm) return result;
     if (!best || result.centre_distance_mm < best->centre_distance_mm) best = result;
     ++result.shortenings;

@@ -19,44 +19,6 @@
 // One region's advancing front (docs/meshing.md, "The advancing front").
 namespace scanmesh::meshing {
 
-namespace {
-
-// How many triangles the size field asks for over the triangle a-b-c (index space unwrapped, with its
-// surface points): the integral of 1 / (sqrt(3)/4 h^2), halving the triangle's sides on the surface until
-// the size over each piece is nearly constant.
-double wanted_triangles(const Surface& surface, const SizeField& size, const std::array<Vec2, 3>& uv,
-                        const std::array<Vec3, 3>& xyz, int depth) {
-  const double area = 0.5 * (xyz[1] - xyz[0]).cross(xyz[2] - xyz[0]).norm();
-  const double ha = size.at(uv[0]), hb = size.at(uv[1]), hc = size.at(uv[2]);
-  const double longest =
-      std::max({(xyz[1] - xyz[0]).norm(), (xyz[2] - xyz[1]).norm(), (xyz[0] - xyz[2]).norm()});
-  // A piece is integrated whole once the size over it is nearly constant and it is short enough for its
-  // chord triangle's area to be the surface's.
-  constexpr double kFlatPieceMm = 20;
-  if (depth == 0 || (std::max({ha, hb, hc}) < 1.25 * std::min({ha, hb, hc}) && longest < kFlatPieceMm)) {
-    const double inv = (1 / (ha * ha) + 1 / (hb * hb) + 1 / (hc * hc)) / 3;
-    return area * inv / (std::sqrt(3.0) / 4);
-  }
-  std::array<Vec2, 3> mid_uv;
-  std::array<Vec3, 3> mid_xyz;
-  for (int k = 0; k < 3; ++k) {
-    const int l = (k + 1) % 3;
-    mid_uv[std::size_t(k)] = 0.5 * (uv[std::size_t(k)] + uv[std::size_t(l)]);
-    const auto p = surface.position(mid_uv[std::size_t(k)].x(), mid_uv[std::size_t(k)].y());
-    mid_xyz[std::size_t(k)] = p ? *p : Vec3(0.5 * (xyz[std::size_t(k)] + xyz[std::size_t(l)]));
-  }
-  double n = wanted_triangles(surface, size, {uv[0], mid_uv[0], mid_uv[2]}, {xyz[0], mid_xyz[0], mid_xyz[2]},
-                              depth - 1);
-  n += wanted_triangles(surface, size, {mid_uv[0], uv[1], mid_uv[1]}, {mid_xyz[0], xyz[1], mid_xyz[1]},
-                        depth - 1);
-  n += wanted_triangles(surface, size, {mid_uv[2], mid_uv[1], uv[2]}, {mid_xyz[2], mid_xyz[1], xyz[2]},
-                        depth - 1);
-  n += wanted_triangles(surface, size, mid_uv, mid_xyz, depth - 1);
-  return n;
-}
-
-}  // namespace
-
 // One run of a region's advancing front (docs/meshing.md, "The advancing front"), a method per stage: the
 // initial front and its checks, the CDT of the unmeshed region, the triangle budget, the steps (one
 // triangle each: edge, candidates, choice), then the clean-up. Each stage returns false once the run has

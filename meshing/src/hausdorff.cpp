@@ -100,9 +100,8 @@ double distance_to_triangle(const Vec3& p, const Vec3& a, const Vec3& b, const V
   return (p - (a + (vb / sum) * ab + (vc / sum) * ac)).norm();
 }
 
-/// Distance from p to the surface: the radial offset, improved by a few Gauss-Newton steps towards the
-/// closest surface point (which matters on steep flanks, where the radial distance overstates it). Every
-/// candidate is a distance to a surface point, so the result never understates the true distance.
+}  // namespace
+
 std::optional<double> distance_to_surface(const Surface& surface, const Vec3& p) {
   // The radial offset (Surface::radial_offset), with the parameter kept as the search's start.
   Vec2 q = surface.parameter_of(p);
@@ -134,6 +133,8 @@ std::optional<double> distance_to_surface(const Surface& surface, const Vec3& p)
   if (const auto last = surface.position(q.x(), q.y())) best = std::min(best, (p - *last).norm());
   return best;
 }
+
+namespace {
 
 std::size_t sample_count(const TriangleMesh& mesh, int region, double spacing) {
   std::size_t total = 0;

@@ -18,6 +18,15 @@
 // error bound (docs/meshing.md, "Refinement to the error bound", "The size field").
 namespace scanmesh::meshing {
 
+namespace {
+
+// The share of the triangles a size field asks for (wanted_triangles) that the front builds from it: fewer,
+// since sizes grade up by 30 % a layer and the graded field is an upper bound of what the front follows.
+// On the head's refinement rounds the front built 0.45-1.05 of the integral; half is the cap's test.
+constexpr double kFrontShareOfWanted = 0.5;
+
+}  // namespace
+
 // The size field a region is first meshed with (docs/meshing.md, "The size field"): its target edge,
 // lowered where the surface curves more than an equilateral triangle of that size follows within the
 // region's error bound, and graded. The curvature is read over the samples the region's boundary spans
@@ -290,6 +299,24 @@ void RegionMesher::State::refine_to_bound(int region, SizeField& size) {
       return;
     }
     size.settle();
+    // The round's triangle count, predicted from the lowered size field over this round's mesh: a round
+    // past the cap is not run, since it would be refused after it had cost the most of all rounds.
+    double predicted = 0;
+    for (const auto& tri : m.triangles) {
+      const Vec2 ua = m.uv[std::size_t(tri[0])];
+      predicted += wanted_triangles(
+          *surface, size,
+          {ua, unwrapped_near(m.uv[std::size_t(tri[1])], ua, period),
+           unwrapped_near(m.uv[std::size_t(tri[2])], ua, period)},
+          {m.xyz[std::size_t(tri[0])], m.xyz[std::size_t(tri[1])], m.xyz[std::size_t(tri[2])]}, kWantedDepth);
+    }
+    if (kFrontShareOfWanted * predicted > options.max_refinement_growth * double(first_triangles)) {
+      stop(fmt::format(
+          "the next round would take it to about {:.1f} times its unrefined triangle count, past "
+          "the cap of {:g}",
+          kFrontShareOfWanted * predicted / double(first_triangles), options.max_refinement_growth));
+      return;
+    }
     RegionPart previous = std::move(part);
     valid_front_mesh(region, size);
     ++rounds;

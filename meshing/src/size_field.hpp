@@ -6,6 +6,7 @@
 // Written here rather than taken from a library: CGAL's and gmsh's size fields live on their own meshes
 // (a background triangulation, an octree), while this one lives on the grid the surface is already sampled
 // on, so a lookup is four array reads and grading is a shortest-path sweep over the samples that change.
+#include <array>
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
@@ -85,5 +86,11 @@ class SizeField {
   std::vector<float> h_;  // empty while nothing is lowered: the target everywhere
   std::vector<std::uint32_t> pending_;
 };
+
+/// How many triangles `size` asks for over the triangle uv[0]-uv[1]-uv[2] (index space unwrapped, with
+/// its surface points): the integral of 1 / (sqrt(3)/4 h^2), halving the triangle's sides on the surface,
+/// at most `depth` times, until the size over each piece is nearly constant.
+double wanted_triangles(const Surface& surface, const SizeField& size, const std::array<Vec2, 3>& uv,
+                        const std::array<Vec3, 3>& xyz, int depth);
 
 }  // namespace scanmesh::meshing

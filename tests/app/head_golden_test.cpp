@@ -6,9 +6,16 @@
 // why the mesh changed.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <array>
+#include <cmath>
 #include <cstdlib>
 #include <fstream>
 #include <functional>
+#include <map>
+#include <numbers>
+
+#include <Eigen/Geometry>
 #include <nlohmann/json.hpp>
 #include <sstream>
 
@@ -129,6 +136,96 @@ TEST(HeadGolden, TheHeadsMeshIsTheOneMadeBeforeTheOperationsMoved) {
   const nlohmann::json have =
       nlohmann::json::parse(testing::read_text(dir / "mesh" / "mesh.json"))["summary"];
   expect_contains(want, have, "summary");
+}
+
+// The qualities of the head's mesh as `scanmesh mesh` writes it, measured from mesh.obj itself (3D gamma
+// and angles per OBJ group, as ../shared/tools/meshq.py measures them), not from the mesher's own report.
+// The regions the scan gives no occluded step (docs/meshing.md, "Refinement to the error bound") hold the
+// per-region targets: gamma mean >= 0.93, share gamma > 0.9 >= 85 %, smallest angle >= 15 degrees. The
+// whole mesh, whose nose, ears, cheeks, throat and neck hold the scan's steps, holds the floors it holds
+// today; every region is within its error bound or its summary says why not.
+struct GroupQuality {
+  std::size_t triangles = 0, above = 0;
+  double gamma_sum = 0, min_angle_deg = 180;
+};
+
+std::map<std::string, GroupQuality> obj_quality(const fs::path& obj) {
+  std::vector<Vec3> v;
+  std::map<std::string, GroupQuality> q;
+  std::ifstream in(obj);
+  std::string line, group;
+  while (std::getline(in, line)) {
+    std::istringstream ls(line);
+    std::string tag;
+    ls >> tag;
+    if (tag == "v") {
+      Vec3 p;
+      ls >> p.x() >> p.y() >> p.z();
+      v.push_back(p);
+    } else if (tag == "g") {
+      ls >> group;
+    } else if (tag == "f") {
+      std::array<Vec3, 3> c;
+      for (Vec3& p : c) {
+        std::string ref;
+        ls >> ref;
+        p = v.at(std::size_t(std::stoi(ref.substr(0, ref.find('/'))) - 1));
+      }
+      const double a = (c[1] - c[2]).norm(), b = (c[2] - c[0]).norm(), e = (c[0] - c[1]).norm();
+      const double area = 0.5 * (c[1] - c[0]).cross(c[2] - c[0]).norm();
+      const double gamma = 4 * std::sqrt(3.0) * area / (a * a + b * b + e * e);
+      for (GroupQuality* g : {&q[group], &q["(whole)"]}) {
+        ++g->triangles;
+        g->gamma_sum += gamma;
+        g->above += gamma > 0.9;
+        for (const auto& [x, y, z] : {std::array{a, b, e}, std::array{b, e, a}, std::array{e, a, b}}) {
+          const double cosine = std::clamp((y * y + z * z - x * x) / (2 * y * z), -1.0, 1.0);
+          g->min_angle_deg = std::min(g->min_angle_deg, std::acos(cosine) * 180 / std::numbers::pi);
+        }
+      }
+    }
+  }
+  return q;
+}
+
+TEST(HeadQuality, TheMeshAsWrittenHoldsItsTargetsWhereTheScanHasNoStep) {
+  const fs::path dir = testing::temp_dir("head-quality");
+  const ScanGrid grid = sim::ideal_scan(sim::make_head_figure());
+  save_scan(grid, dir / "head.scan");
+  save_line_set(sim::head_default_lines({}, grid.metadata(), grid.n_angle(), grid.n_height()),
+                dir / "head.lines.json");
+  Progress quiet;
+  ASSERT_EQ(mesh_scan({dir / "head.scan", dir / "head.lines.json", dir / "mesh"}, quiet).failed, 0U);
+  const auto q = obj_quality(dir / "mesh" / "mesh.obj");
+  for (const char* name :
+       {"back", "forehead", "chin", "jaw-left", "jaw-right", "lower-lip-left", "lower-lip-right"}) {
+    ASSERT_TRUE(q.contains(name)) << name;
+    const GroupQuality& g = q.at(name);
+    EXPECT_GE(g.gamma_sum / double(g.triangles), 0.93) << name;
+    EXPECT_GE(double(g.above) / double(g.triangles), 0.85) << name;
+    EXPECT_GE(g.min_angle_deg, 15.0) << name;
+  }
+  const GroupQuality& whole = q.at("(whole)");
+  EXPECT_GE(whole.gamma_sum / double(whole.triangles), 0.885);
+  EXPECT_GE(double(whole.above) / double(whole.triangles), 0.73);
+
+  const nlohmann::json summary =
+      nlohmann::json::parse(testing::read_text(dir / "mesh" / "mesh.json"))["summary"];
+  std::size_t holding = 0;
+  for (const auto& region : summary["regions"]) {
+    if (!region.contains("error_bound")) continue;
+    const auto& bound = region["error_bound"];
+    if (bound["holds"].get<bool>()) {
+      ++holding;
+      EXPECT_LE(region["approximation_error"]["hausdorff_mm"].get<double>(),
+                bound["max_error_mm"].get<double>() * (1 + 1e-9))
+          << region["name"];
+    } else {
+      EXPECT_NE(bound.value("note", std::string()).find("still above its bound"), std::string::npos)
+          << region["name"];
+    }
+  }
+  EXPECT_GE(holding, 9U);
 }
 
 }  // namespace

@@ -1049,11 +1049,33 @@ TEST(MesherRefinement, TheHeadsRegionsHoldTheirBoundsOrSayWhy) {
   }());
   const int lip = h.map.find_region("lower-lip-left")->id;
   EXPECT_GT(m.reports()[std::size_t(lip)].triangles, unsized.reports()[std::size_t(lip)].triangles);
-  // Denser where refined, never more than the growth cap allows per region (plus the round that passed it).
+  // Denser where refined.
   const auto approx_plain = approximation_error_by_region(plain.mesh(), h.surface, 1.0);
   const auto approx = approximation_error_by_region(m.mesh(), h.surface, 1.0);
   EXPECT_LT(approx.total.mesh_to_surface_rms_mm, approx_plain.total.mesh_to_surface_rms_mm);
   EXPECT_GT(m.mesh().triangle_count(), plain.mesh().triangle_count());
+  // The cap is checked before a round from the size field's integral: a region stopped by it keeps a mesh
+  // within the cap of its unrefined one, and the note says how far the round would have gone. The nose's
+  // occluded steps would take it far past it.
+  const double cap = MesherOptions{}.max_refinement_growth;
+  std::size_t predicted = 0;
+  for (const auto& rep : m.reports()) {
+    if (!rep.meshed) continue;
+    const std::size_t unrefined = plain.reports()[std::size_t(rep.region)].triangles;
+    if (rep.error_note.find("the last round took it to") == std::string::npos) {
+      EXPECT_LE(double(rep.triangles), cap * double(unrefined)) << rep.name << ": " << rep.error_note;
+    }
+    const std::size_t at = rep.error_note.find("the next round would take it to about ");
+    if (at == std::string::npos) continue;
+    ++predicted;
+    const double times =
+        std::stod(rep.error_note.substr(at + std::string("the next round would take it to about ").size()));
+    EXPECT_GT(times, cap) << rep.error_note;
+  }
+  const auto& nose = m.reports()[std::size_t(h.map.find_region("nose")->id)];
+  EXPECT_NE(nose.error_note.find("the next round would take it to about "), std::string::npos)
+      << nose.error_note;
+  EXPECT_GE(predicted, 1U);
 }
 
 // A strip between two nearly parallel lines about one equilateral triangle's height apart (0.87 of the
@@ -1199,7 +1221,7 @@ TEST(MesherThreads, TheHeadMeshesTheSameSideBySideAsOneRegionAfterAnother) {
   one.threads = 1;
   two.threads = 2;
   const RegionMesher a(h.map, h.surface, one), b(h.map, h.surface, two);
-  EXPECT_GT(a.mesh().triangle_count(), 20000U);
+  EXPECT_GT(a.mesh().triangle_count(), 10000U);
   expect_same_meshing(a, b);
 }
 

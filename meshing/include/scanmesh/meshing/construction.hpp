@@ -15,9 +15,11 @@ struct SurfaceNode {
 };
 
 struct RotativeOptions {
-  /// The new edges' centres (A-R and B-R) may be at most this far from the surface, measured along the
-  /// radial ray (mm); farther, the side is shortened. The base A-B is already part of the front, so its own
-  /// sag is not the construction's to correct: this is the reading of the paper's "triangle centre" test.
+  /// The new edges' centres (A-R and B-R) may be at most this far from the surface (mm): along the radial
+  /// ray, and where that is farther, to the closest surface point (distance_to_surface, since on a steep
+  /// flank the radial ray overstates it); farther still, the side is shortened. The base A-B is already part
+  /// of the front, so its own sag is not the construction's to correct: this is the reading of the paper's
+  /// "triangle centre" test.
   double centre_tolerance_mm = 0.1;
   /// Each retry shortens the side by this factor...
   double shrink = 0.8;
@@ -31,7 +33,7 @@ struct RotativeOptions {
 struct RotativeResult {
   SurfaceNode node;
   double side_mm = 0;             ///< |RA| = |RB| actually used
-  double centre_distance_mm = 0;  ///< the larger radial distance of the new edges' centres from the surface
+  double centre_distance_mm = 0;  ///< the larger distance of the new edges' centres from the surface
   int shortenings = 0;            ///< how often the side was shortened
   bool within_tolerance = true;   ///< false only for a keep_nearest answer
 };

@@ -113,6 +113,12 @@ std::size_t approximation_samples(const TriangleMesh& mesh, int region, double s
 /// The error of the union of the measured selections: maxima of maxima, RMS over all their points.
 ApproximationError combine(const std::vector<ApproximationError>& parts);
 
+/// Distance from p to the surface: the radial offset, improved by a few Gauss-Newton steps towards the
+/// closest surface point (which matters on steep flanks and occluded steps, where the radial distance
+/// overstates it many times). Every candidate is a distance to a surface point, so the result never
+/// understates the true distance. nullopt where p's radial ray meets no surface (void).
+std::optional<double> distance_to_surface(const Surface& surface, const Vec3& p);
+
 /// The largest distance, either direction, sampled on each triangle as approximation_error samples it: one
 /// entry per triangle of the mesh, 0 for triangles outside `region` (-1: all). What refinement to a
 /// region's error bound looks at (MesherOptions::refine_to_error_bound). Throws as approximation_error.
