@@ -219,6 +219,15 @@ ExportResult export_mesh(const ExportRequest& request, Progress* progress) {
   }
   const MeshProject project = MeshProject::open(request.folder, progress);
   r.rebuilt_note = project.rebuilt_note();
+  if (!r.rebuilt_note.empty() && request.file.empty()) {
+    // The folder's own export would then be of another mesh than its mesh.json and mesh.state describe:
+    // the folder is brought up to date by meshing it, and the export of the job meshed again goes elsewhere.
+    throw ArgumentError(fmt::format(
+        "{}: the saved mesh cannot be exported ({}), and exporting the job meshed again to {} would leave "
+        "it unlike the folder's mesh.json; run `scanmesh mesh` again to update the folder, or give -o to "
+        "write the export elsewhere",
+        request.folder.string(), r.rebuilt_note.substr(r.rebuilt_note.find(':') + 2), r.file.string()));
+  }
   const meshing::TriangleMesh& mesh = project.mesher().mesh();
   const std::vector<std::string> names = project.region_names();
   AtomicFileSet set;

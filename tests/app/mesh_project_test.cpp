@@ -4,6 +4,8 @@
 
 #include <gtest/gtest.h>
 
+#include <fmt/format.h>
+
 #include <cmath>
 #include <nlohmann/json.hpp>
 
@@ -339,6 +341,34 @@ TEST(Operations, ReportReadsWhatTheMeshSaved) {
   }
   EXPECT_EQ(r.document.summary.total_quality.triangles, made.triangles);
   EXPECT_THROW(export_mesh({f.out, "obj", {}}), FileError);  // an export does need the scan
+}
+
+TEST(Operations, AnExportOfAFolderWhoseInputsChangedLeavesItsFilesAsTheyWere) {
+  const SquareOnCylinder f("export-stale");
+  Progress quiet;
+  mesh_scan({f.scan, f.lines, f.out}, quiet);
+  const std::string obj = testing::read_text(f.out / "mesh.obj");
+  LineSet set = load_line_set(f.lines);
+  set.lines[0].points[1] = Vec2(42, 14);
+  save_line_set(set, f.lines);
+  try {
+    export_mesh({f.out, "obj", {}});
+    ADD_FAILURE() << "exported into the folder a mesh its mesh.json does not describe";
+  } catch (const ArgumentError& e) {
+    EXPECT_EQ(
+        std::string(e.what()),
+        fmt::format("{}: the saved mesh cannot be exported ({} changed since the mesh was saved), and "
+                    "exporting the job meshed again to {} would leave it unlike the folder's mesh.json; "
+                    "run `scanmesh mesh` again to update the folder, or give -o to write the export "
+                    "elsewhere",
+                    f.out.string(), f.lines.string(), (f.out / "mesh.obj").string()));
+  }
+  EXPECT_EQ(testing::read_text(f.out / "mesh.obj"), obj);
+  // Elsewhere, the job meshed again is exported, and says so.
+  const ExportResult r = export_mesh({f.out, "obj", f.dir / "new" / "mesh.obj"});
+  EXPECT_NE(r.rebuilt_note.find(f.lines.string() + " changed since the mesh was saved"), std::string::npos);
+  EXPECT_NE(testing::read_text(f.dir / "new" / "mesh.obj"), obj);
+  EXPECT_EQ(testing::read_text(f.out / "mesh.obj"), obj);
 }
 
 }  // namespace

@@ -144,9 +144,10 @@ struct ExportResult {
   std::string rebuilt_note;           ///< why the folder's job was meshed again (MeshProject::open)
 };
 /// Writes the saved mesh (mesh.state; a folder without a usable one is meshed again from its job), its
-/// files as one set, making the output's folder when needed. Throws ArgumentError for an unknown format or
-/// a file name that does not end in the format's extension, FileError as the loaders and writers do,
-/// Cancelled.
+/// files as one set, making the output's folder when needed. Throws ArgumentError for an unknown format, a
+/// file name that does not end in the format's extension, or a folder whose saved mesh had to be meshed
+/// again (its inputs changed) with no file given, whose own export would then differ from its mesh.json;
+/// FileError as the loaders and writers do; Cancelled.
 ExportResult export_mesh(const ExportRequest& request, Progress* progress = nullptr);
 
 // ---- the demo -------------------------------------------------------------------------------------------
