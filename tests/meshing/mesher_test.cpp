@@ -638,7 +638,7 @@ TEST(MesherSteep, RotativeBeatsPlanarOnASteepRidge) {
   const int id = c.region("ridge");
   const QualitySummary a = measure_quality(flat.mesh(), id), b = measure_quality(rot.mesh(), id);
   EXPECT_TRUE(mesh_problems(flat.mesh(), c.map, *c.surface, {}, false).empty());
-  EXPECT_TRUE(mesh_problems(rot.mesh(), c.map, *c.surface).empty());
+  for (const auto& pr : mesh_problems(rot.mesh(), c.map, *c.surface)) ADD_FAILURE() << pr;
   EXPECT_GT(b.gamma_mean, a.gamma_mean + 0.1);
   EXPECT_GT(b.share_gamma_above_0_9, 2 * a.share_gamma_above_0_9);
   EXPECT_GT(b.edge_conformance, a.edge_conformance + 0.2);
