@@ -112,7 +112,7 @@ struct RegionMesher::State {
   void front_mesh(int region, const SizeField& size, std::uint64_t attempt = 0);
   struct FrontRun;  // front_mesh.cpp
   void valid_front_mesh(int region, const SizeField& size);
-  std::size_t inverted_triangles(const RegionPart& part) const;
+  std::size_t misshapen_triangles(const RegionPart& part, int region) const;
   SizeField initial_size(int region, const SampleCache& cache);
   void refine_to_bound(int region, SizeField& size);
   std::size_t budget_left(int region) const;

@@ -117,34 +117,48 @@ void RegionMesher::State::mesh_region(int region, const SampleCache* cache) {
       std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
 
-// Triangles of a part that are clockwise or flat in unwrapped index space.
-std::size_t RegionMesher::State::inverted_triangles(const RegionPart& part) const {
+// Triangles of a part that are clockwise or flat in unwrapped index space, and for the surface modes the
+// ones that face into the surface or have no area in 3D.
+std::size_t RegionMesher::State::misshapen_triangles(const RegionPart& part, int region) const {
   const double period = map->n_angle;
+  const bool outward = plans[std::size_t(region)].mode != ConstructionMode::planar;
   std::size_t n = 0;
   for (const auto& t : part.triangles) {
-    const Vec2& a = part.nodes[std::size_t(t[0])].uv;
-    const Vec2 ab = unwrapped_near(part.nodes[std::size_t(t[1])].uv, a, period) - a;
-    const Vec2 ac = unwrapped_near(part.nodes[std::size_t(t[2])].uv, a, period) - a;
-    n += !(ab.x() * ac.y() - ab.y() * ac.x() > 0);
+    const LocalNode &na = part.nodes[std::size_t(t[0])], &nb = part.nodes[std::size_t(t[1])],
+                    &nc = part.nodes[std::size_t(t[2])];
+    const Vec2& a = na.uv;
+    const Vec2 ab = unwrapped_near(nb.uv, a, period) - a;
+    const Vec2 ac = unwrapped_near(nc.uv, a, period) - a;
+    bool bad = !(ab.x() * ac.y() - ab.y() * ac.x() > 0);
+    if (!bad && outward) {
+      const Vec2 mid = a + (ab + ac) / 3.0;
+      const Vec3 n3 = (nb.xyz - na.xyz).cross(nc.xyz - na.xyz);
+      const auto sp =
+          surface->evaluate(wrap_u(mid.x(), period), std::clamp(mid.y(), surface->v_min(), surface->v_max()));
+      bad = !(n3.norm() > 0) || (sp && !(n3.dot(sp->normal) > 0));
+    }
+    n += bad;
   }
   return n;
 }
 
-// The front, run again from other seeds derived from the plan's when it had to close with a triangle that
-// is inverted in index space (an S forced where nothing valid was left); the first valid run is kept, or
-// the one with the fewest inverted triangles. Deterministic: the same plan gives the same attempts.
+// The front, run again from other seeds derived from the plan's when it had to close with a misshapen
+// triangle (an S forced where nothing valid was left, or a planar R on a steep flank): inverted in index
+// space, or facing into the surface. The first run with none is kept, or the one with the fewest.
+// Deterministic: the same plan gives the same attempts.
 void RegionMesher::State::valid_front_mesh(int region, const SizeField& size) {
   constexpr std::uint64_t kAttempts = 4;
   std::optional<RegionPart> best;
-  std::size_t best_inverted = 0;
+  std::size_t best_misshapen = 0;
   for (std::uint64_t attempt = 0; attempt < kAttempts; ++attempt) {
     front_mesh(region, size, attempt);
     RegionPart& part = parts[std::size_t(region)];
     if (!part.report.meshed) return;
-    const std::size_t inverted = part.report.s_forced > 0 ? inverted_triangles(part) : 0;
-    if (inverted == 0) return;
-    if (!best || inverted < best_inverted) {
-      best_inverted = inverted;
+    const bool fallbacks = part.report.s_forced > 0 || part.report.r_planar > 0;
+    const std::size_t misshapen = fallbacks ? misshapen_triangles(part, region) : 0;
+    if (misshapen == 0) return;
+    if (!best || misshapen < best_misshapen) {
+      best_misshapen = misshapen;
       best = std::move(part);
     }
   }
