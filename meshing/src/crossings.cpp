@@ -81,16 +81,22 @@ std::vector<std::pair<std::size_t, std::size_t>> crossing_pieces(
       pieces.push_back({l, k, pts[k] - shift, pts[k + 1] - shift});
     }
   }
+  // Pieces are bucketed by the cells their bounding boxes cover, widened by a margin beyond the tolerance
+  // of pieces_meet (1e-6 of the longer piece's length), so that pieces which only touch within it still
+  // share a cell. (A margin of a whole cell made every pair be tested in up to nine cells.)
   constexpr double kCell = 8.0;
+  double longest = 0;
+  for (const Piece& p : pieces) longest = std::max(longest, (p.b - p.a).norm());
+  const double margin = 1e-9 + 2e-6 * longest;
   const long cols = periodic ? std::max(1L, long(std::ceil(period / kCell))) : 0;
   std::unordered_map<long long, std::vector<std::size_t>> buckets;
   std::vector<std::size_t> unbucketed;  // pieces longer than the whole circumference, compared with all
   for (std::size_t c = 0; c < pieces.size(); ++c) {
     const Piece& p = pieces[c];
-    const long u0 = long(std::floor(std::min(p.a.x(), p.b.x()) / kCell)) - 1;
-    const long u1 = long(std::floor(std::max(p.a.x(), p.b.x()) / kCell)) + 1;
-    const long v0 = long(std::floor(std::min(p.a.y(), p.b.y()) / kCell)) - 1;
-    const long v1 = long(std::floor(std::max(p.a.y(), p.b.y()) / kCell)) + 1;
+    const long u0 = long(std::floor((std::min(p.a.x(), p.b.x()) - margin) / kCell));
+    const long u1 = long(std::floor((std::max(p.a.x(), p.b.x()) + margin) / kCell));
+    const long v0 = long(std::floor((std::min(p.a.y(), p.b.y()) - margin) / kCell));
+    const long v1 = long(std::floor((std::max(p.a.y(), p.b.y()) + margin) / kCell));
     if ((periodic && u1 - u0 > cols + 2) || u1 - u0 > 64 || v1 - v0 > 64) {
       unbucketed.push_back(c);
       continue;

@@ -64,16 +64,35 @@ void TriangleMesh::rebuild_edges() {
       chain_edges.emplace_back(a, b);
     }
   }
+  // Every edge (a < b) once, ordered by (a, b): bucketed by a (a counting sort over the nodes), then each
+  // node's few neighbours sorted, which on a large mesh is several times faster than sorting all pairs.
   std::vector<std::pair<int, int>> all;
-  all.reserve(triangles.size() * 3);
+  all.reserve(triangles.size() * 3 + chain_edges.size());
   for (const auto& t : triangles) {
     for (int k = 0; k < 3; ++k) all.push_back(std::minmax(t[std::size_t(k)], t[std::size_t((k + 1) % 3)]));
   }
   all.insert(all.end(), chain_edges.begin(), chain_edges.end());  // a chain between two holes has no triangle
-  std::sort(all.begin(), all.end());
-  all.erase(std::unique(all.begin(), all.end()), all.end());
+  int nodes = 0;
+  for (const auto& [a, b] : all) nodes = std::max(nodes, b + 1);
+  std::vector<std::size_t> start(std::size_t(nodes) + 1, 0);
+  for (const auto& [a, b] : all) ++start[std::size_t(a) + 1];
+  for (std::size_t n = 0; n < std::size_t(nodes); ++n) start[n + 1] += start[n];
+  std::vector<int> to(all.size());
+  {
+    std::vector<std::size_t> at(start.begin(), start.end() - 1);
+    for (const auto& [a, b] : all) to[at[std::size_t(a)]++] = b;
+  }
   edges.clear();
-  edges.reserve(all.size());
+  edges.reserve(all.size() / 2 + chain_edges.size());
+  all.clear();
+  for (std::size_t n = 0; n < std::size_t(nodes); ++n) {
+    const auto first = to.begin() + std::ptrdiff_t(start[n]),
+               last = to.begin() + std::ptrdiff_t(start[n + 1]);
+    std::sort(first, last);
+    for (auto it = first; it != last; ++it) {
+      if (it == first || *it != *(it - 1)) all.emplace_back(int(n), *it);
+    }
+  }
   for (const auto& [a, b] : all) {
     MeshEdge e{a, b, -1, -1};
     if (auto it = on_segment.find(key(a, b)); it != on_segment.end()) {
