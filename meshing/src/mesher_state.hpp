@@ -112,7 +112,11 @@ struct RegionMesher::State {
   void front_mesh(int region, const SizeField& size, std::uint64_t attempt = 0);
   struct FrontRun;  // front_mesh.cpp
   void valid_front_mesh(int region, const SizeField& size);
-  std::size_t misshapen_triangles(const RegionPart& part, int region) const;
+  struct Misshapen {
+    std::size_t inverted = 0;  // clockwise or flat in index space
+    std::size_t inward = 0;    // facing into the surface (the surface modes), of the others
+  };
+  Misshapen misshapen_triangles(const RegionPart& part, int region) const;
   SizeField initial_size(int region, const SampleCache& cache);
   void refine_to_bound(int region, SizeField& size);
   std::size_t budget_left(int region) const;

@@ -117,50 +117,56 @@ void RegionMesher::State::mesh_region(int region, const SampleCache* cache) {
       std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
 
-// Triangles of a part that are clockwise or flat in unwrapped index space, and for the surface modes the
-// ones that face into the surface or have no area in 3D.
-std::size_t RegionMesher::State::misshapen_triangles(const RegionPart& part, int region) const {
+// A part's triangles that are clockwise or flat in unwrapped index space, and for the surface modes the
+// others that face into the surface or have no area in 3D.
+RegionMesher::State::Misshapen RegionMesher::State::misshapen_triangles(const RegionPart& part,
+                                                                        int region) const {
   const double period = map->n_angle;
   const bool outward = plans[std::size_t(region)].mode != ConstructionMode::planar;
-  std::size_t n = 0;
+  Misshapen n;
   for (const auto& t : part.triangles) {
     const LocalNode &na = part.nodes[std::size_t(t[0])], &nb = part.nodes[std::size_t(t[1])],
                     &nc = part.nodes[std::size_t(t[2])];
     const Vec2& a = na.uv;
     const Vec2 ab = unwrapped_near(nb.uv, a, period) - a;
     const Vec2 ac = unwrapped_near(nc.uv, a, period) - a;
-    bool bad = !(ab.x() * ac.y() - ab.y() * ac.x() > 0);
-    if (!bad && outward) {
+    if (!(ab.x() * ac.y() - ab.y() * ac.x() > 0)) {
+      ++n.inverted;
+    } else if (outward) {
       const Vec2 mid = a + (ab + ac) / 3.0;
       const Vec3 n3 = (nb.xyz - na.xyz).cross(nc.xyz - na.xyz);
       const auto sp =
           surface->evaluate(wrap_u(mid.x(), period), std::clamp(mid.y(), surface->v_min(), surface->v_max()));
-      bad = !(n3.norm() > 0) || (sp && !(n3.dot(sp->normal) > 0));
+      n.inward += !(n3.norm() > 0) || (sp && !(n3.dot(sp->normal) > 0));
     }
-    n += bad;
   }
   return n;
 }
 
 // The front, run again from other seeds derived from the plan's when it had to close with a misshapen
-// triangle (an S forced where nothing valid was left, or a planar R on a steep flank): inverted in index
-// space, or facing into the surface. The first run with none is kept, or the one with the fewest.
-// Deterministic: the same plan gives the same attempts.
+// triangle (an S forced where nothing valid was left, or a planar R on a steep flank). One inverted in index
+// space is always tried again; triangles facing into the surface only while they are a few
+// (kFewInward): many come from the scan's own steps (the nose's underside), which every seed meets, and
+// trying them again only costs time. The first run with none is kept, or the one with the fewest, inverted
+// ones counting first. Deterministic: the same plan gives the same attempts.
 void RegionMesher::State::valid_front_mesh(int region, const SizeField& size) {
   constexpr std::uint64_t kAttempts = 4;
+  constexpr std::size_t kFewInward = 3;
   std::optional<RegionPart> best;
-  std::size_t best_misshapen = 0;
+  Misshapen best_misshapen;
   for (std::uint64_t attempt = 0; attempt < kAttempts; ++attempt) {
     front_mesh(region, size, attempt);
     RegionPart& part = parts[std::size_t(region)];
     if (!part.report.meshed) return;
     const bool fallbacks = part.report.s_forced > 0 || part.report.r_planar > 0;
-    const std::size_t misshapen = fallbacks ? misshapen_triangles(part, region) : 0;
-    if (misshapen == 0) return;
-    if (!best || misshapen < best_misshapen) {
+    const Misshapen misshapen = fallbacks ? misshapen_triangles(part, region) : Misshapen{};
+    if (misshapen.inverted == 0 && misshapen.inward == 0) return;
+    if (!best || std::pair(misshapen.inverted, misshapen.inward) <
+                     std::pair(best_misshapen.inverted, best_misshapen.inward)) {
       best_misshapen = misshapen;
       best = std::move(part);
     }
+    if (best_misshapen.inverted == 0 && best_misshapen.inward > kFewInward) break;
   }
   parts[std::size_t(region)] = std::move(*best);
 }

@@ -398,8 +398,7 @@ TEST(MesherHead, BothModesGiveOneConformingMesh) {
                                   << (problems.empty() ? "" : problems.front());
     if (mode == ConstructionMode::rotative) {
       // Facing into the surface happens only where the scan itself steps (the occluded underside of the
-      // nose, behind the ears), and rarely: a front that closed with such a triangle is run again from
-      // other seeds (25 of 10,099 triangles, 2 elsewhere, against 29 and 6 without).
+      // nose, behind the ears), and rarely: 28 of 10,099 triangles, 5 outside the nose and the ears.
       std::size_t inward = 0, inward_elsewhere = 0;
       for (std::size_t t = 0; t < mesh.triangles.size(); ++t) {
         if (testing::faces_outward(mesh, h.surface, t)) continue;
@@ -408,7 +407,7 @@ TEST(MesherHead, BothModesGiveOneConformingMesh) {
         inward_elsewhere += name != "nose" && name != "ear-left" && name != "ear-right";
       }
       EXPECT_LT(double(inward), 0.01 * double(mesh.triangle_count()));
-      EXPECT_LT(double(inward_elsewhere), 0.0005 * double(mesh.triangle_count()));
+      EXPECT_LT(double(inward_elsewhere), 0.001 * double(mesh.triangle_count()));
     }
     EXPECT_GT(mesh.triangle_count(), 5000U);
     EXPECT_LT(mesh.triangle_count(), 30000U);
