@@ -316,6 +316,7 @@ const char* kGmshDel = "gmsh Delaunay";
 const char* kGmshSurface = "gmsh FD on the surface";
 const char* kMesh2 = "CGAL Mesh_2";
 const char* kGmshSquare = "gmsh FD, square cells";
+const char* kGmshBamg = "gmsh BAMG, metric";
 const char* kMesh2Square = "CGAL Mesh_2, sq. cells";
 const char* kMesh2Lloyd = "CGAL Mesh_2 + Lloyd";
 const char* kIso = "CGAL isotropic remesh";
@@ -391,6 +392,8 @@ int main(int argc, char** argv) {
       rows.push_back(peer_row(c, kGmshDel, *in, repeats, [&] { return bench::gmsh_mesh(*in, 5); }));
       rows.push_back(
           peer_row(c, kGmshSurface, *in, repeats, [&] { return bench::gmsh_surface_mesh(*in, 6); }));
+      rows.push_back(
+          peer_row(c, kGmshBamg, *in, repeats, [&] { return bench::gmsh_mesh(*in, bench::kBamg); }));
       rows.push_back(peer_row(c, kMesh2, *in, repeats, [&] { return bench::cgal_mesh2(*in, false); }));
       rows.push_back(peer_row(c, kMesh2Lloyd, *in, repeats, [&] { return bench::cgal_mesh2(*in, true); }));
       {

@@ -3,7 +3,9 @@
 #include <gmsh.h>
 
 #include <fmt/format.h>
+#include <array>
 #include <chrono>
+#include <cmath>
 #include <exception>
 #include <unordered_map>
 
@@ -60,10 +62,62 @@ void guarded(PeerResult& out, const char* who, Body body) {
 
 }  // namespace
 
+namespace {
+
+// The background view BAMG meshes to: the surface's metric in index space, M = I / h^2 with I the first
+// fundamental form (mm^2 per index unit^2) and h the size in mm a mesher on the surface gets
+// (RegionInput::surface_size_mm), so that an edge d of index space has length 1 in M exactly when its 3D
+// length is h. Given on triangles over the size table's box, at most about 20,000 of them; where the
+// surface has no point (a void), the isotropic size_uv stands in.
+int metric_view(const RegionInput& in) {
+  const int stride = std::max(1, int(std::ceil(std::sqrt(double(in.table_w) * in.table_h / 10'000.0))));
+  const int nu = std::max(1, (in.table_w - 1 + stride - 1) / stride);
+  const int nv = std::max(1, (in.table_h - 1 + stride - 1) / stride);
+  auto metric = [&](double u, double v) {
+    std::array<double, 9> m{};
+    m[8] = 1.0;
+    const auto t = in.surface->tangents(u, v);
+    const double h = in.surface_size_mm(u, v);
+    if (t && h > 0) {
+      m[0] = t->du.dot(t->du) / (h * h);
+      m[1] = m[3] = t->du.dot(t->dv) / (h * h);
+      m[4] = t->dv.dot(t->dv) / (h * h);
+    } else {
+      const double s = in.size_uv(u, v);
+      m[0] = m[4] = 1.0 / (s * s);
+    }
+    return m;
+  };
+  std::vector<double> data;
+  data.reserve(std::size_t(nu) * std::size_t(nv) * 2 * 36);
+  for (int j = 0; j < nv; ++j) {
+    for (int i = 0; i < nu; ++i) {
+      const double u0 = in.min_u + i * stride, v0 = in.min_v + j * stride;
+      const std::array<Vec2, 4> c{Vec2(u0, v0), Vec2(u0 + stride, v0), Vec2(u0 + stride, v0 + stride),
+                                  Vec2(u0, v0 + stride)};
+      for (const std::array<int, 3>& tri : {std::array{0, 1, 2}, std::array{0, 2, 3}}) {
+        for (int k : tri) data.push_back(c[std::size_t(k)].x());
+        for (int k : tri) data.push_back(c[std::size_t(k)].y());
+        for (int k = 0; k < 3; ++k) data.push_back(0.0);
+        for (int k : tri) {
+          const auto m = metric(c[std::size_t(k)].x(), c[std::size_t(k)].y());
+          data.insert(data.end(), m.begin(), m.end());
+        }
+      }
+    }
+  }
+  const int view = gmsh::view::add("metric");
+  gmsh::view::addListData(view, "TT", 2 * nu * nv, data);
+  return view;
+}
+
+}  // namespace
+
 PeerResult gmsh_mesh(const RegionInput& in, int algorithm) {
   ensure_gmsh();
   PeerResult out;
   const auto t_setup = Clock::now();
+  const bool bamg = algorithm == kBamg;
   guarded(out, "gmsh", [&] {
     gmsh::clear();
     gmsh::model::add("region");
@@ -103,8 +157,18 @@ PeerResult gmsh_mesh(const RegionInput& in, int algorithm) {
     for (int tag : all_lines) gmsh::model::geo::mesh::setTransfiniteCurve(tag, 2);
     gmsh::model::geo::synchronize();
     if (!inner.empty()) gmsh::model::mesh::embed(1, inner, 2, surface);
-    gmsh::model::mesh::setSizeCallback(
-        [&in](int, int, double x, double y, double) { return in.size_uv(x, y); });
+    int field = -1;
+    if (bamg) {
+      // BAMG's anisotropic size: a metric tensor view as the background mesh (gmsh's tutorial 17), with
+      // the anisotropy gmsh allows raised from its default of 100 to 1000 as the tutorial does.
+      field = gmsh::model::mesh::field::add("PostView");
+      gmsh::model::mesh::field::setNumber(field, "ViewTag", metric_view(in));
+      gmsh::model::mesh::field::setAsBackgroundMesh(field);
+      gmsh::option::setNumber("Mesh.AnisoMax", 1000);
+    } else {
+      gmsh::model::mesh::setSizeCallback(
+          [&in](int, int, double x, double y, double) { return in.size_uv(x, y); });
+    }
     out.setup_seconds = since(t_setup);
 
     const auto t_mesh = Clock::now();
@@ -116,7 +180,14 @@ PeerResult gmsh_mesh(const RegionInput& in, int algorithm) {
     gmsh::model::mesh::getNodes(tags, coord, param, -1, -1, false, false);
     std::vector<std::size_t> elem_tags, elem_nodes;
     gmsh::model::mesh::getElementsByType(2, elem_tags, elem_nodes);
-    gmsh::model::mesh::removeSizeCallback();
+    if (bamg) {
+      std::vector<int> views;
+      gmsh::view::getTags(views);
+      for (const int v : views) gmsh::view::remove(v);
+      gmsh::option::setNumber("Mesh.AnisoMax", 100);
+    } else {
+      gmsh::model::mesh::removeSizeCallback();
+    }
     // Nodes inside a curve: gmsh split a boundary edge after all (none expected with 2-node curves).
     std::vector<std::size_t> curve_tags;
     std::vector<double> curve_coord, curve_param;

@@ -94,9 +94,14 @@ struct PeerResult {
   std::string note;  ///< anything the reader of the table must know (boundary nodes added, ...)
 };
 
+/// gmsh's 2D algorithm number for BAMG, its anisotropic mesher.
+inline constexpr int kBamg = 7;
+
 /// gmsh 4.8 (built-in kernel) in the chart's plane: every boundary node a point, every boundary edge a
-/// line kept as one mesh edge (transfinite, 2 nodes), the size from RegionInput::size_uv through a size
-/// callback. `algorithm`: 6 Frontal-Delaunay, 5 Delaunay.
+/// line kept as one mesh edge (transfinite, 2 nodes). `algorithm`: 6 Frontal-Delaunay or 5 Delaunay, the
+/// size from RegionInput::size_uv through a size callback; or kBamg, the size the surface's own metric in
+/// index space (its first fundamental form over the squared surface size, surface_size_mm), given as a
+/// tensor background view: the anisotropic input the plane's best mesher takes.
 PeerResult gmsh_mesh(const RegionInput& in, int algorithm);
 
 /// gmsh 4.8 on the scan surface itself: the region's full-resolution grid mesh (grid_triangulation) given
