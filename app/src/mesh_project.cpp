@@ -407,6 +407,8 @@ void MeshProject::save(Progress* progress) {
   std::error_code ec;
   fs::create_directories(f.dir, ec);
   if (ec) throw FileError(f.dir, "cannot create the output folder: " + ec.message());
+  // What a save killed mid-way left (a second Ctrl-C), also beside the files this save keeps as they are.
+  remove_stale_temporaries(f.dir);
   const meshing::TriangleMesh& mesh = p.mesher->mesh();
   const std::vector<std::string> names = region_names();
   const std::vector<std::string> ids = line_ids();

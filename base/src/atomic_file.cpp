@@ -30,8 +30,6 @@ struct Fd {
   }
 };
 
-// Removes temporaries of earlier saves of `path` whose writing process no longer runs (it crashed or was
-// killed mid-save); the file itself was never touched by them.
 // The prefix of the temporaries of `name`: ".<name>.tmp-", with the name cut so that a temporary's name
 // (prefix, pid, random part) stays within the 255 bytes a file name may have.
 std::string temporary_prefix(const std::string& name) {
@@ -39,14 +37,31 @@ std::string temporary_prefix(const std::string& name) {
   return "." + (name.size() <= kMaxName ? name : name.substr(0, kMaxName) + "~") + ".tmp-";
 }
 
+// Whether `file` is a temporary (with the prefix `prefix`, or any temporary's when it is empty) of a
+// writing process that no longer runs.
+bool stale_temporary(const std::string& file, const std::string& prefix) {
+  std::size_t digits = 0;
+  if (!prefix.empty()) {
+    if (file.rfind(prefix, 0) != 0) return false;
+    digits = prefix.size();
+  } else {
+    const std::size_t at = file.rfind(".tmp-");
+    if (file.empty() || file[0] != '.' || at == std::string::npos) return false;
+    digits = at + 5;
+  }
+  char* end = nullptr;
+  const long pid = std::strtol(file.c_str() + digits, &end, 10);
+  if (end == nullptr || *end != '-') return false;
+  return pid > 0 && ::kill(pid_t(pid), 0) != 0 && errno == ESRCH;
+}
+
+// Removes temporaries of earlier saves of `name` in `dir` whose writing process no longer runs (it crashed
+// or was killed mid-save); the file itself was never touched by them.
 void remove_stale_temporaries(const std::filesystem::path& dir, const std::string& name) {
   const std::string prefix = temporary_prefix(name);
   std::error_code ec;
   for (const auto& entry : std::filesystem::directory_iterator(dir, ec)) {
-    const std::string f = entry.path().filename().string();
-    if (f.rfind(prefix, 0) != 0) continue;
-    const long pid = std::strtol(f.c_str() + prefix.size(), nullptr, 10);
-    if (pid > 0 && ::kill(pid_t(pid), 0) != 0 && errno == ESRCH) std::filesystem::remove(entry.path(), ec);
+    if (stale_temporary(entry.path().filename().string(), prefix)) std::filesystem::remove(entry.path(), ec);
   }
 }
 
@@ -96,6 +111,17 @@ void sync_folder(const std::filesystem::path& path) {
 }
 
 }  // namespace
+
+std::size_t remove_stale_temporaries(const std::filesystem::path& dir) {
+  std::size_t removed = 0;
+  std::error_code ec;
+  for (const auto& entry : std::filesystem::directory_iterator(dir, ec)) {
+    if (stale_temporary(entry.path().filename().string(), std::string())) {
+      removed += std::filesystem::remove(entry.path(), ec) ? 1 : 0;
+    }
+  }
+  return removed;
+}
 
 void atomic_write_file(const std::filesystem::path& path, std::span<const std::uint8_t> bytes) {
   replace_with(write_temporary(path, bytes), path);

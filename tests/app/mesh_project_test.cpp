@@ -5,8 +5,11 @@
 #include <gtest/gtest.h>
 
 #include <fmt/format.h>
+#include <sys/wait.h>
+#include <unistd.h>
 
 #include <cmath>
+#include <fstream>
 #include <nlohmann/json.hpp>
 
 #include "app/app_fixtures.hpp"
@@ -341,6 +344,23 @@ TEST(Operations, ReportReadsWhatTheMeshSaved) {
   }
   EXPECT_EQ(r.document.summary.total_quality.triangles, made.triangles);
   EXPECT_THROW(export_mesh({f.out, "obj", {}}), FileError);  // an export does need the scan
+}
+
+TEST(MeshProject, ASaveRemovesWhatASaveKilledMidWayLeftEvenBesideFilesItKeeps) {
+  const SquareOnCylinder f("project-stale-temporary");
+  MeshProject::create(job_of(f), f.out).save();
+  // A save killed by a second Ctrl-C while the texture was staged: its temporary, of a process that ended.
+  const pid_t child = ::fork();
+  if (child == 0) ::_exit(0);
+  int status = 0;
+  ::waitpid(child, &status, 0);
+  const fs::path left = f.out / fmt::format(".mesh-texture.png.tmp-{}-0badf00d", long(child));
+  std::ofstream(left) << "half a png";
+  MeshProject p = MeshProject::open(f.out);
+  ASSERT_TRUE(p.rebuilt_note().empty()) << p.rebuilt_note();
+  p.remesh("patch", PlanChange{std::uint64_t(9), std::nullopt, std::nullopt});
+  p.save();  // the texture is kept as it was, not written again
+  EXPECT_FALSE(fs::exists(left));
 }
 
 TEST(Operations, AnExportOfAFolderWhoseInputsChangedLeavesItsFilesAsTheyWere) {

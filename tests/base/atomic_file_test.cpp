@@ -2,6 +2,11 @@
 
 #include <gtest/gtest.h>
 
+#include <fmt/format.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <fstream>
 #include <thread>
 
 #include "base/test_files.hpp"
@@ -84,6 +89,34 @@ TEST(AtomicFileSet, AnUnwritableTargetIsAFileErrorAndLeavesNoTemporary) {
   AtomicFileSet set;
   set.add(dir / "fine.txt", std::string_view("fine"));
   EXPECT_THROW(set.add(dir / "no-such-folder" / "x.txt", std::string_view("x")), FileError);
+}
+
+// The pid of a process that has ended (a child reaped): what a save killed mid-way leaves in its names.
+long ended_pid() {
+  const pid_t child = ::fork();
+  if (child == 0) ::_exit(0);
+  int status = 0;
+  ::waitpid(child, &status, 0);
+  return long(child);
+}
+
+TEST(AtomicFile, TemporariesOfEndedSavesAreRemovedForEveryFileOfTheFolder) {
+  const fs::path dir = testing::temp_dir("stale-temporaries");
+  const long dead = ended_pid(), alive = long(::getpid());
+  const std::string stale_texture = fmt::format(".mesh-texture.png.tmp-{}-0badf00d", dead);
+  const std::string stale_other = fmt::format(".notes.txt.tmp-{}-00000001", dead);
+  const std::string live = fmt::format(".mesh.obj.tmp-{}-12345678", alive);
+  for (const std::string& name : {stale_texture, stale_other, live, std::string(".tmp-not-a-pid"),
+                                  std::string("mesh-texture.png"), std::string(".hidden")}) {
+    std::ofstream(dir / name) << "x";
+  }
+  EXPECT_EQ(remove_stale_temporaries(dir), 2U);
+  EXPECT_FALSE(fs::exists(dir / stale_texture));
+  EXPECT_FALSE(fs::exists(dir / stale_other));
+  for (const char* kept : {".tmp-not-a-pid", "mesh-texture.png", ".hidden"})
+    EXPECT_TRUE(fs::exists(dir / kept));
+  EXPECT_TRUE(fs::exists(dir / live));  // a save under way (here: this process) keeps its temporary
+  EXPECT_EQ(remove_stale_temporaries(dir / "missing"), 0U);
 }
 
 TEST(RunTasks, RunsEveryTaskOnceAndRethrowsTheFirstFailure) {

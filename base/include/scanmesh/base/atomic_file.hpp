@@ -1,6 +1,7 @@
 #pragma once
 // Crash-safe file writing and bounded file reading shared by every saver and loader.
 #include <array>
+#include <cstddef>
 #include <cstdint>
 #include <filesystem>
 #include <mutex>
@@ -19,6 +20,12 @@ namespace scanmesh {
 /// next save of the same file.
 void atomic_write_file(const std::filesystem::path& path, std::span<const std::uint8_t> bytes);
 void atomic_write_file(const std::filesystem::path& path, std::string_view text);
+
+/// Removes every temporary in `dir` left by a save whose process no longer runs (killed mid-save: a second
+/// Ctrl-C, a power cut), whichever file it was for; a save under way in another process keeps its own.
+/// Returns how many it removed. A folder a project saves into calls this, so that a file the next save
+/// does not write again (a texture kept as it was) leaves no temporary behind either.
+std::size_t remove_stale_temporaries(const std::filesystem::path& dir);
 
 /// Several files saved as one: each is written to a flushed temporary beside its target when added, and
 /// commit() renames them all into place in the order added, then flushes their folders. Destroyed without
