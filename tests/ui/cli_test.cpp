@@ -496,6 +496,21 @@ TEST(Cli, ReportRefusesAFolderWithoutAMesh) {
   expect_one_line_error(run({"report", dir.string()}), kExitInput, "mesh.json");
 }
 
+TEST(Cli, RemeshAfterTheLinesChangedSaysEveryRegionWasMeshedAgain) {
+  const MeshFixture f("cli-remesh-changed");
+  ASSERT_EQ(run({"mesh", f.scan(), f.lines(), "-o", f.out()}).code, kExitOk);
+  LineSet lines = load_line_set(f.lines());
+  lines.lines[0].points[1] = Vec2(42, 14);
+  save_line_set(lines, f.lines());
+  const Result r = run({"remesh", f.out(), "--region", "patch", "--seed", "4"});
+  ASSERT_EQ(r.code, kExitOk) << r.err;
+  EXPECT_NE(r.out.find("edge 4.00 mm); every other region was meshed again too\n"), std::string::npos)
+      << r.out;
+  EXPECT_NE(r.out.find("note: meshed the job again: " + f.lines() + " changed since the mesh was saved"),
+            std::string::npos)
+      << r.out;
+}
+
 TEST(Cli, RemeshChangesOnlyTheNamedRegion) {
   const MeshFixture f("cli-remesh");
   ASSERT_EQ(run({"mesh", f.scan(), f.lines(), "-o", f.out()}).code, kExitOk);
@@ -520,7 +535,8 @@ TEST(Cli, RemeshChangesOnlyTheNamedRegion) {
   const auto band_before = region_lines("band");
   const Result r = run({"remesh", f.out(), "--region", "patch", "--edge", "2"});
   ASSERT_EQ(r.code, kExitOk) << r.err;
-  EXPECT_NE(r.out.find("remeshing 'patch'"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("remeshing 'patch' (rotative mode, seed "), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("edge 2.00 mm); every other region stays as it is\n"), std::string::npos) << r.out;
   const auto after = groups_of(std::filesystem::path(f.out()) / "mesh.obj");
   EXPECT_GT(after.at("patch"), 3 * before.at("patch"));
   EXPECT_EQ(region_lines("band"), band_before);

@@ -110,9 +110,12 @@ void add_mesh_commands(CLI::App& app, Action& action) {
         if (o->json) {
           ctx.out << app::to_json(r).dump(1) << "\n";
         } else {
-          ctx.out << fmt::format(
-              "remeshing '{}' ({} mode, seed {}, edge {:.2f} mm); every other region stays as it is\n",
-              r.region, to_string(r.plan.mode), r.plan.seed, r.plan.target_edge_mm);
+          // Where the saved mesh could not be loaded (its inputs changed), every region was meshed again:
+          // the note below says why, and the headline does not claim the others stayed.
+          ctx.out << fmt::format("remeshing '{}' ({} mode, seed {}, edge {:.2f} mm); {}\n", r.region,
+                                 to_string(r.plan.mode), r.plan.seed, r.plan.target_edge_mm,
+                                 r.mesh.rebuilt_note.empty() ? "every other region stays as it is"
+                                                             : "every other region was meshed again too");
           print_mesh_result(ctx.out, r.mesh);
           print_paths(ctx.out, r.mesh);
         }
