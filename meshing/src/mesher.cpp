@@ -257,7 +257,8 @@ const RegionMeshReport& RegionMesher::remesh_region(int region, const RegionPlan
   if (boundary_missing) {
     throw ArgumentError(fmt::format(
         "region '{}' was refused for the triangle budget before its boundary was placed, so it cannot be "
-        "remeshed alone; mesh the scan again with a larger target edge for it in its line set",
+        "remeshed alone; mesh the scan again with a larger target edge for it in its line set (for a scan "
+        "meshed without lines, a line set with no lines whose \"defaults\" give the target_edge_mm)",
         reg.name));
   }
   // Kept until the region is meshed, so a cancelled remesh leaves the mesher as it was.
