@@ -408,7 +408,13 @@ void MeshProject::save(Progress* progress) {
   fs::create_directories(f.dir, ec);
   if (ec) throw FileError(f.dir, "cannot create the output folder: " + ec.message());
   // What a save killed mid-way left (a second Ctrl-C), also beside the files this save keeps as they are.
-  remove_stale_temporaries(f.dir);
+  {
+    std::vector<std::string> own;
+    for (const fs::path& file : {f.document, f.state, f.obj, f.material, f.texture, f.ply, f.glb, f.picture})
+      own.push_back(file.filename().string());
+    for (const fs::path& view : f.views) own.push_back(view.filename().string());
+    remove_stale_temporaries(f.dir, own);
+  }
   const meshing::TriangleMesh& mesh = p.mesher->mesh();
   const std::vector<std::string> names = region_names();
   const std::vector<std::string> ids = line_ids();

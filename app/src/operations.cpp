@@ -210,7 +210,7 @@ ExportResult export_mesh(const ExportRequest& request, Progress* progress) {
   ExportResult r;
   r.file = request.file.empty() ? request.folder / fmt::format("mesh.{}", request.format) : request.file;
   if (r.file.extension() != "." + request.format)
-    throw ArgumentError(fmt::format("{}: a {} export needs a file name ending in .{}", r.file.string(),
+    throw ArgumentError(fmt::format("{}: an {} export needs a file name ending in .{}", r.file.string(),
                                     request.format, request.format));
   std::error_code ec;
   if (r.file.has_parent_path()) {
@@ -219,7 +219,12 @@ ExportResult export_mesh(const ExportRequest& request, Progress* progress) {
   }
   const MeshProject project = MeshProject::open(request.folder, progress);
   r.rebuilt_note = project.rebuilt_note();
-  if (!r.rebuilt_note.empty() && request.file.empty()) {
+  // The folder's own file, named by -o or not (any spelling of the path).
+  const fs::path own = request.folder / fmt::format("mesh.{}", request.format);
+  std::error_code same_ec;
+  const bool into_own =
+      request.file.empty() || fs::weakly_canonical(r.file, same_ec) == fs::weakly_canonical(own, same_ec);
+  if (!r.rebuilt_note.empty() && into_own) {
     // The folder's own export would then be of another mesh than its mesh.json and mesh.state describe:
     // the folder is brought up to date by meshing it, and the export of the job meshed again goes elsewhere.
     throw ArgumentError(fmt::format(

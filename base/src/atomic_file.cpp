@@ -5,6 +5,7 @@
 #include <sys/file.h>
 #include <unistd.h>
 #include <xxhash.h>
+#include <cctype>
 
 #include <fmt/format.h>
 #include <algorithm>
@@ -37,32 +38,33 @@ std::string temporary_prefix(const std::string& name) {
   return "." + (name.size() <= kMaxName ? name : name.substr(0, kMaxName) + "~") + ".tmp-";
 }
 
-// Whether `file` is a temporary (with the prefix `prefix`, or any temporary's when it is empty) of a
-// writing process that no longer runs.
-bool stale_temporary(const std::string& file, const std::string& prefix) {
-  std::size_t digits = 0;
-  if (!prefix.empty()) {
-    if (file.rfind(prefix, 0) != 0) return false;
-    digits = prefix.size();
-  } else {
-    const std::size_t at = file.rfind(".tmp-");
-    if (file.empty() || file[0] != '.' || at == std::string::npos) return false;
-    digits = at + 5;
-  }
+// Whether `entry` is a temporary of a file (its name starting with `prefix`) as write_temporary names them,
+// "<prefix><pid>-<8 hex digits>", a regular file, written by a process that no longer runs.
+bool stale_temporary(const std::filesystem::directory_entry& entry, const std::string& prefix) {
+  const std::string file = entry.path().filename().string();
+  if (file.rfind(prefix, 0) != 0) return false;
+  std::error_code ec;
+  if (!entry.is_regular_file(ec) || entry.is_symlink(ec)) return false;
   char* end = nullptr;
-  const long pid = std::strtol(file.c_str() + digits, &end, 10);
-  if (end == nullptr || *end != '-') return false;
+  const long pid = std::strtol(file.c_str() + prefix.size(), &end, 10);
+  if (end == file.c_str() + prefix.size() || *end != '-') return false;
+  const std::string tail(end + 1);
+  if (tail.size() != 8 ||
+      !std::all_of(tail.begin(), tail.end(), [](char c) { return std::isxdigit(c) != 0; }))
+    return false;
   return pid > 0 && ::kill(pid_t(pid), 0) != 0 && errno == ESRCH;
 }
 
-// Removes temporaries of earlier saves of `name` in `dir` whose writing process no longer runs (it crashed
-// or was killed mid-save); the file itself was never touched by them.
-void remove_stale_temporaries(const std::filesystem::path& dir, const std::string& name) {
+// Removes the temporaries of earlier saves of `name` in `dir` whose writing process no longer runs (it
+// crashed or was killed mid-save); the file itself was never touched by them. Returns how many.
+std::size_t remove_stale_temporaries_of(const std::filesystem::path& dir, const std::string& name) {
   const std::string prefix = temporary_prefix(name);
+  std::size_t removed = 0;
   std::error_code ec;
   for (const auto& entry : std::filesystem::directory_iterator(dir, ec)) {
-    if (stale_temporary(entry.path().filename().string(), prefix)) std::filesystem::remove(entry.path(), ec);
+    if (stale_temporary(entry, prefix)) removed += std::filesystem::remove(entry.path(), ec) ? 1 : 0;
   }
+  return removed;
 }
 
 // Writes `bytes` to a new temporary beside `path` and flushes it to disk; returns its path.
@@ -70,7 +72,7 @@ std::filesystem::path write_temporary(const std::filesystem::path& path,
                                       std::span<const std::uint8_t> bytes) {
   namespace fs = std::filesystem;
   const fs::path dir = path.has_parent_path() ? path.parent_path() : fs::path(".");
-  remove_stale_temporaries(dir, path.filename().string());
+  remove_stale_temporaries_of(dir, path.filename().string());
   std::random_device rd;
   fs::path tmp =
       dir / fmt::format("{}{}-{:08x}", temporary_prefix(path.filename().string()), ::getpid(), rd());
@@ -112,14 +114,10 @@ void sync_folder(const std::filesystem::path& path) {
 
 }  // namespace
 
-std::size_t remove_stale_temporaries(const std::filesystem::path& dir) {
+std::size_t remove_stale_temporaries(const std::filesystem::path& dir,
+                                     const std::vector<std::string>& names) {
   std::size_t removed = 0;
-  std::error_code ec;
-  for (const auto& entry : std::filesystem::directory_iterator(dir, ec)) {
-    if (stale_temporary(entry.path().filename().string(), std::string())) {
-      removed += std::filesystem::remove(entry.path(), ec) ? 1 : 0;
-    }
-  }
+  for (const std::string& name : names) removed += remove_stale_temporaries_of(dir, name);
   return removed;
 }
 

@@ -13,7 +13,7 @@ double measure_spacing(const std::vector<RegionMeshReport>& reports) {
   for (const auto& rep : reports) {
     if (rep.meshed && rep.plan.target_edge_mm > 0) smallest = std::min(smallest, rep.plan.target_edge_mm);
   }
-  return std::isfinite(smallest) ? smallest / 4 : 1.0;
+  return std::isfinite(smallest) ? std::min(smallest / 4, kCoarsestSpacing_mm) : 1.0;
 }
 
 MeshMeasures measure_mesh(const RegionMesher& m, Progress* progress) {

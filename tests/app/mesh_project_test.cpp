@@ -14,6 +14,7 @@
 
 #include "app/app_fixtures.hpp"
 #include "scanmesh/app/operations.hpp"
+#include "scanmesh/app/views.hpp"
 #include "scanmesh/export/mesh_state.hpp"
 #include "scanmesh/meshing/mesh_measures.hpp"
 
@@ -384,9 +385,14 @@ TEST(Operations, AnExportOfAFolderWhoseInputsChangedLeavesItsFilesAsTheyWere) {
                     f.out.string(), f.lines.string(), (f.out / "mesh.obj").string()));
   }
   EXPECT_EQ(testing::read_text(f.out / "mesh.obj"), obj);
+  // Named as a file, in any spelling, the folder's own file is refused the same way.
+  EXPECT_THROW(export_mesh({f.out, "obj", f.out / "." / "mesh.obj"}), ArgumentError);
+  EXPECT_THROW(export_mesh({f.out, "ply", fs::absolute(f.out) / "mesh.ply"}), ArgumentError);
+  EXPECT_EQ(testing::read_text(f.out / "mesh.obj"), obj);
   // Elsewhere, the job meshed again is exported, and says so.
   const ExportResult r = export_mesh({f.out, "obj", f.dir / "new" / "mesh.obj"});
   EXPECT_NE(r.rebuilt_note.find(f.lines.string() + " changed since the mesh was saved"), std::string::npos);
+  EXPECT_EQ(to_json(r)["rebuilt"], r.rebuilt_note);  // --json says it too
   EXPECT_NE(testing::read_text(f.dir / "new" / "mesh.obj"), obj);
   EXPECT_EQ(testing::read_text(f.out / "mesh.obj"), obj);
 }

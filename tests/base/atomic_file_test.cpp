@@ -100,23 +100,31 @@ long ended_pid() {
   return long(child);
 }
 
-TEST(AtomicFile, TemporariesOfEndedSavesAreRemovedForEveryFileOfTheFolder) {
+TEST(AtomicFile, OnlyTheNamedFilesTemporariesOfEndedSavesAreRemoved) {
   const fs::path dir = testing::temp_dir("stale-temporaries");
   const long dead = ended_pid(), alive = long(::getpid());
   const std::string stale_texture = fmt::format(".mesh-texture.png.tmp-{}-0badf00d", dead);
-  const std::string stale_other = fmt::format(".notes.txt.tmp-{}-00000001", dead);
-  const std::string live = fmt::format(".mesh.obj.tmp-{}-12345678", alive);
-  for (const std::string& name : {stale_texture, stale_other, live, std::string(".tmp-not-a-pid"),
-                                  std::string("mesh-texture.png"), std::string(".hidden")}) {
-    std::ofstream(dir / name) << "x";
-  }
-  EXPECT_EQ(remove_stale_temporaries(dir), 2U);
+  const std::string stale_obj = fmt::format(".mesh.obj.tmp-{}-00000001", dead);
+  const std::vector<std::string> kept = {
+      fmt::format(".mesh.obj.tmp-{}-12345678", alive),  // a save under way (here: this process)
+      fmt::format(".notes.txt.tmp-{}-00000001", dead),  // not one of the named files
+      fmt::format(".mesh.obj.tmp-{}-XYZ", dead),        // not named as the savers name temporaries
+      fmt::format(".mesh.obj.tmp-{}-", dead),
+      ".mesh.obj.tmp-abc-00000001",
+      "mesh-texture.png",
+      ".hidden"};
+  for (const std::string& name : kept) std::ofstream(dir / name) << "x";
+  std::ofstream(dir / stale_texture) << "x";
+  std::ofstream(dir / stale_obj) << "x";
+  const fs::path folder = dir / fmt::format(".mesh.json.tmp-{}-abcdef01", dead);  // a folder, never removed
+  fs::create_directory(folder);
+  const std::vector<std::string> names = {"mesh.obj", "mesh-texture.png", "mesh.json"};
+  EXPECT_EQ(remove_stale_temporaries(dir, names), 2U);
   EXPECT_FALSE(fs::exists(dir / stale_texture));
-  EXPECT_FALSE(fs::exists(dir / stale_other));
-  for (const char* kept : {".tmp-not-a-pid", "mesh-texture.png", ".hidden"})
-    EXPECT_TRUE(fs::exists(dir / kept));
-  EXPECT_TRUE(fs::exists(dir / live));  // a save under way (here: this process) keeps its temporary
-  EXPECT_EQ(remove_stale_temporaries(dir / "missing"), 0U);
+  EXPECT_FALSE(fs::exists(dir / stale_obj));
+  for (const std::string& name : kept) EXPECT_TRUE(fs::exists(dir / name)) << name;
+  EXPECT_TRUE(fs::is_directory(folder));
+  EXPECT_EQ(remove_stale_temporaries(dir / "missing", names), 0U);
 }
 
 TEST(RunTasks, RunsEveryTaskOnceAndRethrowsTheFirstFailure) {

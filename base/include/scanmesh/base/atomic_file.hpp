@@ -21,11 +21,12 @@ namespace scanmesh {
 void atomic_write_file(const std::filesystem::path& path, std::span<const std::uint8_t> bytes);
 void atomic_write_file(const std::filesystem::path& path, std::string_view text);
 
-/// Removes every temporary in `dir` left by a save whose process no longer runs (killed mid-save: a second
-/// Ctrl-C, a power cut), whichever file it was for; a save under way in another process keeps its own.
-/// Returns how many it removed. A folder a project saves into calls this, so that a file the next save
-/// does not write again (a texture kept as it was) leaves no temporary behind either.
-std::size_t remove_stale_temporaries(const std::filesystem::path& dir);
+/// Removes the temporaries in `dir` of the files named `names` left by a save whose process no longer runs
+/// (killed mid-save: a second Ctrl-C, a power cut): regular files named as the savers here name them, and
+/// nothing else; a save under way in another process keeps its own. Returns how many it removed. A project
+/// calls this for all of its files on save, so that a file the save does not write again (a texture kept
+/// as it was) leaves no temporary behind either.
+std::size_t remove_stale_temporaries(const std::filesystem::path& dir, const std::vector<std::string>& names);
 
 /// Several files saved as one: each is written to a flushed temporary beside its target when added, and
 /// commit() renames them all into place in the order added, then flushes their folders. Destroyed without

@@ -25,7 +25,12 @@ struct MeshMeasures {
   std::map<int, std::vector<TriangleError>> triangle_errors;
 };
 
-/// A quarter of the smallest target edge of a meshed region, mm; 1 mm when no region is meshed.
+/// The coarsest spacing the measures sample at, mm: a region of a huge target edge is still measured at
+/// about the scan's own resolution, not at a quarter of its edge.
+inline constexpr double kCoarsestSpacing_mm = 2.0;
+
+/// A quarter of the smallest target edge of a meshed region, at most kCoarsestSpacing_mm; 1 mm when no
+/// region is meshed.
 double measure_spacing(const std::vector<RegionMeshReport>& reports);
 
 /// Measures every meshed region and the whole mesh. With a `progress`, its running stage's fraction
