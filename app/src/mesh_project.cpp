@@ -161,6 +161,19 @@ void MeshProject::Parts::load_inputs(Progress* progress) {
   if (map->has_errors()) throw LineSetErrors(lines_source(), std::make_shared<meshing::RegionMap>(*map));
   if (std::none_of(map->regions.begin(), map->regions.end(),
                    [](const meshing::Region& r) { return r.meshed(); })) {
+    const auto holes = std::count_if(map->regions.begin(), map->regions.end(),
+                                     [](const meshing::Region& r) { return !r.is_void; });
+    if (holes > 0) {
+      // The line set made every region of the scan a hole (its labels' or its defaults' role).
+      const auto voids = std::ptrdiff_t(map->regions.size()) - holes;
+      throw FileError(
+          lines_source(),
+          fmt::format(
+              "nothing to mesh: the line set makes every region a hole ({} hole{}{}); give "
+              "a region the role \"mesh\"",
+              holes, holes == 1 ? "" : "s",
+              voids > 0 ? fmt::format(" and {} void{}", voids, voids == 1 ? "" : "s") : std::string()));
+    }
     throw FileError(
         job.scan,
         fmt::format("nothing to mesh: every region is a void or a hole ({:.1f} % of the samples are "

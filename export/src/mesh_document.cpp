@@ -57,8 +57,10 @@ MesherOptions MeshJob::options(const RegionMap& map) const {
   for (const auto& [name, plan] : plans) {
     const Region* r = map.find_region(name);
     if (r == nullptr)
-      throw ArgumentError(
-          fmt::format("the mesh job has a plan for region '{}', which the lines no longer make", name));
+      throw ArgumentError(fmt::format(
+          "the mesh job has a plan for region '{}', which the lines no longer make; mesh the scan "
+          "again with `scanmesh mesh` to start from the lines as they are now",
+          name));
     o.plans[r->id] = plan;
   }
   return o;

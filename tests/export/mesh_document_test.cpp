@@ -93,7 +93,10 @@ TEST(MeshJob, PlansForRegionsTheLinesNoLongerMakeAreRefused) {
     (void)job.options(map);
     FAIL();
   } catch (const ArgumentError& e) {
-    EXPECT_STREQ(e.what(), "the mesh job has a plan for region 'nose', which the lines no longer make");
+    EXPECT_STREQ(
+        e.what(),
+        "the mesh job has a plan for region 'nose', which the lines no longer make; mesh the scan again "
+        "with `scanmesh mesh` to start from the lines as they are now");
   }
 }
 

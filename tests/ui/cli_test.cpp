@@ -235,6 +235,24 @@ TEST(Cli, AFigureWithoutLinesGetsNoneAndMeshesAsOneRegionWithItsVoidsAsHoles) {
       run({"mesh", (dir / "c.scan").string(), (dir / "c.json").string(), "-o", (dir / "c").string()}),
       kExitInput,
       "c.scan: nothing to mesh: every region is a void or a hole (33.3 % of the samples are valid");
+  // A line set whose defaults make the whole scan a hole: the line set is named, not the scan.
+  {
+    LineSet holes;
+    holes.n_angle = 64;
+    holes.n_height = 48;
+    holes.defaults.role = RegionRole::hole;
+    save_line_set(holes, dir / "holes.json");
+    save_scan(AnalyticSurface::cylinder(100.0, 64, 48, GridMetadata{}).sample(), dir / "cyl.scan");
+    expect_one_line_error(
+        run({"mesh", (dir / "cyl.scan").string(), (dir / "holes.json").string(), "-o", (dir / "h").string()}),
+        kExitInput,
+        "holes.json: nothing to mesh: the line set makes every region a hole (1 hole); give a region "
+        "the role \"mesh\"");
+  }
+  // A negative seed is refused, not wrapped round to 2^64 - 1.
+  expect_one_line_error(
+      run({"mesh", (dir / "cyl.scan").string(), "-o", (dir / "n").string(), "--seed", "-1"}), kExitUsage,
+      "--seed");
 }
 
 // Without LINES the scan meshes as one region, exactly as with a line set that has none; the folder

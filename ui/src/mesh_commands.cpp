@@ -50,6 +50,7 @@ void add_mesh_commands(CLI::App& app, Action& action) {
         ->check(CLI::IsMember({"2d", "rotative"}))
         ->capture_default_str();
     cmd->add_option("--seed", o->seed, "Mixed into every region's seed; the same seed gives the same mesh")
+        ->check(CLI::NonNegativeNumber)
         ->capture_default_str();
     cmd->add_flag("--no-cleanup", o->raw,
                   "Keep the advancing front's triangles as they are (no flips, no smoothing)");
@@ -90,7 +91,8 @@ void add_mesh_commands(CLI::App& app, Action& action) {
     auto o = std::make_shared<RemeshOptions>();
     cmd->add_option("OUT_DIR", o->dir, "A folder written by `scanmesh mesh`")->required();
     cmd->add_option("--region", o->region, "The region's name (as `scanmesh regions` lists it)")->required();
-    cmd->add_option("--seed", o->seed, "Another seed for the region's random front-edge choice");
+    cmd->add_option("--seed", o->seed, "Another seed for the region's random front-edge choice")
+        ->check(CLI::NonNegativeNumber);
     cmd->add_option("--edge", o->edge, "Another target edge length inside the region, mm (0.01 to 100000)")
         ->check(CLI::Range(0.01, 100000.0));
     cmd->add_option("--mode", o->mode, "Another construction mode for the region")
