@@ -78,6 +78,12 @@ MeshFiles MeshFiles::in(const fs::path& dir) {
   return f;
 }
 
+std::vector<fs::path> MeshFiles::all() const {
+  std::vector<fs::path> files = {document, state, obj, material, texture, ply, glb, picture};
+  files.insert(files.end(), views.begin(), views.end());
+  return files;
+}
+
 struct MeshProject::Parts {
   MeshFiles files;
   // A folder create made: removed again when the project ends and it is still empty (a cancelled or
@@ -245,10 +251,7 @@ FolderLock prepare_folder(const fs::path& dir) {
 void refuse_overwriting(const fs::path& input, const MeshFiles& files) {
   std::error_code ec;
   const fs::path in = fs::weakly_canonical(input, ec);
-  std::vector<fs::path> outputs = {files.document, files.state, files.obj, files.material,
-                                   files.texture,  files.ply,   files.glb, files.picture};
-  outputs.insert(outputs.end(), files.views.begin(), files.views.end());
-  for (const fs::path& out : outputs) {
+  for (const fs::path& out : files.all()) {
     if (fs::weakly_canonical(out, ec) == in)
       throw FileError(
           input, fmt::format("is {}, one of the files the mesh is saved as; choose another output folder",
@@ -423,9 +426,7 @@ void MeshProject::save(Progress* progress) {
   // What a save killed mid-way left (a second Ctrl-C), also beside the files this save keeps as they are.
   {
     std::vector<std::string> own;
-    for (const fs::path& file : {f.document, f.state, f.obj, f.material, f.texture, f.ply, f.glb, f.picture})
-      own.push_back(file.filename().string());
-    for (const fs::path& view : f.views) own.push_back(view.filename().string());
+    for (const fs::path& file : f.all()) own.push_back(file.filename().string());
     remove_stale_temporaries(f.dir, own);
   }
   const meshing::TriangleMesh& mesh = p.mesher->mesh();

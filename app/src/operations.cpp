@@ -208,7 +208,8 @@ ExportResult export_mesh(const ExportRequest& request, Progress* progress) {
     throw ArgumentError(
         fmt::format("unknown export format \"{}\": expected obj, ply or glb", request.format));
   ExportResult r;
-  r.file = request.file.empty() ? request.folder / fmt::format("mesh.{}", request.format) : request.file;
+  const fs::path own = request.folder / fmt::format("mesh.{}", request.format);  // the folder's own file
+  r.file = request.file.empty() ? own : request.file;
   if (r.file.extension() != "." + request.format)
     throw ArgumentError(fmt::format("{}: an {} export needs a file name ending in .{}", r.file.string(),
                                     request.format, request.format));
@@ -220,7 +221,6 @@ ExportResult export_mesh(const ExportRequest& request, Progress* progress) {
   const MeshProject project = MeshProject::open(request.folder, progress);
   r.rebuilt_note = project.rebuilt_note();
   // The folder's own file, named by -o or not (any spelling of the path).
-  const fs::path own = request.folder / fmt::format("mesh.{}", request.format);
   std::error_code same_ec;
   const bool into_own =
       request.file.empty() || fs::weakly_canonical(r.file, same_ec) == fs::weakly_canonical(own, same_ec);

@@ -143,11 +143,11 @@ json to_json(const ReportResult& r) { return formats::summary_to_json(r.document
 json to_json(const ExportResult& r) {
   json written = json::array();
   for (const auto& f : r.written) written.push_back(f.string());
-  return {
-      {"file", r.file.string()}, {"written", written},
-      {"nodes", r.nodes},        {"triangles", r.triangles},
-      {"regions", r.regions},    {"line_chains", r.line_chains},
-      {"failures", r.failures},  {"rebuilt", r.rebuilt_note.empty() ? json(nullptr) : json(r.rebuilt_note)}};
+  json j = {{"file", r.file.string()},  {"written", written},   {"nodes", r.nodes},
+            {"triangles", r.triangles}, {"regions", r.regions}, {"line_chains", r.line_chains},
+            {"failures", r.failures}};
+  if (!r.rebuilt_note.empty()) j["rebuilt"] = r.rebuilt_note;  // as a remesh's view gives it
+  return j;
 }
 
 json to_json(const drivers::AxisStatus& a) {

@@ -320,7 +320,7 @@ void RegionMesher::State::refine_to_bound(int region, SizeField& size) {
     }
     size.settle();
     // The round's triangle count, predicted from the lowered size field over this round's mesh: a round
-    // past the cap is not run, since it would be refused after it had cost the most of all rounds.
+    // past the cap is not run, since checked after it, it would have cost the most of all rounds first.
     double predicted = 0;
     for (const auto& tri : m.triangles) {
       const Vec2 ua = m.uv[std::size_t(tri[0])];

@@ -104,12 +104,17 @@ void write_golden(const fs::path& mesh) {
   std::ofstream(kGolden / "head-summary.json") << project(shape, have).dump(1) << "\n";
 }
 
-TEST(HeadGolden, TheHeadsMeshIsTheOneMadeBeforeTheOperationsMoved) {
-  const fs::path dir = testing::temp_dir("head-golden");
+// The head's scan and default lines, as `scanmesh sim ideal-scan --lines` writes them, in `dir`.
+void write_head_inputs(const fs::path& dir) {
   const ScanGrid grid = sim::ideal_scan(sim::make_head_figure());
   save_scan(grid, dir / "head.scan");
   save_line_set(sim::head_default_lines({}, grid.metadata(), grid.n_angle(), grid.n_height()),
                 dir / "head.lines.json");
+}
+
+TEST(HeadGolden, TheHeadsMeshIsTheOneMadeBeforeTheOperationsMoved) {
+  const fs::path dir = testing::temp_dir("head-golden");
+  write_head_inputs(dir);
   Progress quiet;
   const MeshResult r = mesh_scan({dir / "head.scan", dir / "head.lines.json", dir / "mesh"}, quiet);
   EXPECT_EQ(r.failed, 0U);
@@ -190,10 +195,7 @@ std::map<std::string, GroupQuality> obj_quality(const fs::path& obj) {
 
 TEST(HeadQuality, TheMeshAsWrittenHoldsItsTargetsWhereTheScanHasNoStep) {
   const fs::path dir = testing::temp_dir("head-quality");
-  const ScanGrid grid = sim::ideal_scan(sim::make_head_figure());
-  save_scan(grid, dir / "head.scan");
-  save_line_set(sim::head_default_lines({}, grid.metadata(), grid.n_angle(), grid.n_height()),
-                dir / "head.lines.json");
+  write_head_inputs(dir);
   Progress quiet;
   ASSERT_EQ(mesh_scan({dir / "head.scan", dir / "head.lines.json", dir / "mesh"}, quiet).failed, 0U);
   const auto q = obj_quality(dir / "mesh" / "mesh.obj");

@@ -42,6 +42,8 @@ struct MeshFiles {
   std::filesystem::path picture;                 ///< mesh-quality.png
   std::vector<std::filesystem::path> views;      ///< mesh-view-<name>.png, render::standard_views()
   static MeshFiles in(const std::filesystem::path& dir);
+  /// Every file above, mesh.json first.
+  std::vector<std::filesystem::path> all() const;
 };
 
 /// What one region was remeshed with, or how a plan changes.
