@@ -13,6 +13,7 @@
 #include <map>
 #include <optional>
 #include <thread>
+#include <utility>
 #include <vector>
 
 #include "scanmesh/base/error.hpp"
@@ -76,38 +77,44 @@ void for_each_sample(int k, F&& f) {
   f(1.0 / 3, 1.0 / 3, 1.0 / 3);
 }
 
-/// Distance from p to the triangle (a, b, c) (closest point by Voronoi regions, Ericson 5.1.5).
-double distance_to_triangle(const Vec3& p, const Vec3& a, const Vec3& b, const Vec3& c) {
+/// The point of triangle (a, b, c) closest to p (by Voronoi regions, Ericson 5.1.5), as the weights (v, w)
+/// of b and c: the point is a + v (b - a) + w (c - a).
+Vec2 closest_on_triangle(const Vec3& p, const Vec3& a, const Vec3& b, const Vec3& c) {
   const Vec3 ab = b - a, ac = c - a, ap = p - a;
   const double d1 = ab.dot(ap), d2 = ac.dot(ap);
-  if (d1 <= 0 && d2 <= 0) return ap.norm();
+  if (d1 <= 0 && d2 <= 0) return {0, 0};
   const Vec3 bp = p - b;
   const double d3 = ab.dot(bp), d4 = ac.dot(bp);
-  if (d3 >= 0 && d4 <= d3) return bp.norm();
+  if (d3 >= 0 && d4 <= d3) return {1, 0};
   const double vc = d1 * d4 - d3 * d2;
-  if (vc <= 0 && d1 >= 0 && d3 <= 0) return (p - (a + (d1 / (d1 - d3)) * ab)).norm();
+  if (vc <= 0 && d1 >= 0 && d3 <= 0) return {d1 / (d1 - d3), 0};
   const Vec3 cp = p - c;
   const double d5 = ab.dot(cp), d6 = ac.dot(cp);
-  if (d6 >= 0 && d5 <= d6) return cp.norm();
+  if (d6 >= 0 && d5 <= d6) return {0, 1};
   const double vb = d5 * d2 - d1 * d6;
-  if (vb <= 0 && d2 >= 0 && d6 <= 0) return (p - (a + (d2 / (d2 - d6)) * ac)).norm();
+  if (vb <= 0 && d2 >= 0 && d6 <= 0) return {0, d2 / (d2 - d6)};
   const double va = d3 * d6 - d5 * d4;
   if (va <= 0 && (d4 - d3) >= 0 && (d5 - d6) >= 0) {
-    return (p - (b + ((d4 - d3) / ((d4 - d3) + (d5 - d6))) * (c - b))).norm();
+    const double w = (d4 - d3) / ((d4 - d3) + (d5 - d6));
+    return {1 - w, w};
   }
   const double sum = va + vb + vc;
-  if (!(std::abs(sum) > 0)) return std::min({ap.norm(), bp.norm(), cp.norm()});
-  return (p - (a + (vb / sum) * ab + (vc / sum) * ac)).norm();
+  if (!(std::abs(sum) > 0)) {  // degenerate: the nearest corner
+    const double na = ap.norm(), nb = bp.norm(), nc = cp.norm();
+    return na <= nb && na <= nc ? Vec2(0, 0) : (nb <= nc ? Vec2(1, 0) : Vec2(0, 1));
+  }
+  return {vb / sum, vc / sum};
 }
 
-}  // namespace
+/// Distance from p to the triangle (a, b, c).
+double distance_to_triangle(const Vec3& p, const Vec3& a, const Vec3& b, const Vec3& c) {
+  const Vec2 w = closest_on_triangle(p, a, b, c);
+  return (p - (a + w.x() * (b - a) + w.y() * (c - a))).norm();
+}
 
-std::optional<double> distance_to_surface(const Surface& surface, const Vec3& p) {
-  // The radial offset (Surface::radial_offset), with the parameter kept as the search's start.
-  Vec2 q = surface.parameter_of(p);
-  const auto radial = surface.position(q.x(), q.y());
-  if (!radial) return std::nullopt;
-  double best = std::abs(std::hypot(p.x(), p.y()) - std::hypot(radial->x(), radial->y()));
+/// Gauss-Newton steps from parameter q towards the surface point closest to p; the smaller of `best` and
+/// every distance to a surface point met on the way.
+double closest_from(const Surface& surface, const Vec3& p, Vec2 q, double best) {
   constexpr int kSteps = 5;
   constexpr double kMaxStep = 4.0;      // index units per step, so a step cannot jump across the object
   constexpr double kConverged2 = 1e-8;  // mm^2
@@ -132,6 +139,17 @@ std::optional<double> distance_to_surface(const Surface& surface, const Vec3& p)
   }
   if (const auto last = surface.position(q.x(), q.y())) best = std::min(best, (p - *last).norm());
   return best;
+}
+
+}  // namespace
+
+std::optional<double> distance_to_surface(const Surface& surface, const Vec3& p) {
+  // The radial offset (Surface::radial_offset), with the parameter kept as the search's start.
+  const Vec2 q = surface.parameter_of(p);
+  const auto radial = surface.position(q.x(), q.y());
+  if (!radial) return std::nullopt;
+  return closest_from(surface, p, q,
+                      std::abs(std::hypot(p.x(), p.y()) - std::hypot(radial->x(), radial->y())));
 }
 
 namespace {
@@ -165,6 +183,105 @@ struct RingTriangle {
   }
 };
 
+// The surface around one mesh triangle as the scan's cells see it: the surface points at the whole (u, v)
+// of a window over the triangle's (u, v) box and a margin, each cell as its two planar triangles with the
+// ball that holds them. The cell triangle nearest a point gives the (u, v) where Gauss-Newton starts
+// towards the closest surface point; every distance taken is to a true surface point, so it never
+// understates. It is what finds the closest surface point where a triangle spans an occluded step or a
+// cavity: there the radial ray and the search from it stop on the wrong side of the step, several times
+// too far (27.8 mm against at most 7.1 mm on the worst triangle of the head's nose).
+class SurfaceWindow {
+ public:
+  // The window is built only for triangles whose box holds at most this many cells; a larger triangle
+  // keeps the radial and Gauss-Newton distance.
+  static constexpr int kMaxCells = 4096;
+  static constexpr int kMargin = 2;  // cells around the triangle's (u, v) box
+
+  // Builds the window over (u, v) box [u0, u1] x [v0, v1] (u unwrapped). False when it is too large.
+  bool build(const Surface& surface, double u0, double u1, double v0, double v1) {
+    cells_.clear();
+    surface_ = &surface;
+    const double vmin = surface.v_min(), vmax = surface.v_max();
+    const int i0 = int(std::floor(u0)) - kMargin, i1 = int(std::ceil(u1)) + kMargin;
+    const int j0 = int(std::max(std::floor(vmin), std::floor(v0) - kMargin));
+    const int j1 = int(std::min(std::ceil(vmax), std::ceil(v1) + kMargin));
+    const int w = i1 - i0, h = j1 - j0;
+    if (w <= 0 || h <= 0 || double(w) * double(h) > kMaxCells) return false;
+    const double period = surface.period_u();
+    points_.assign(std::size_t(w + 1) * std::size_t(h + 1), std::nullopt);
+    for (int j = 0; j <= h; ++j) {
+      for (int i = 0; i <= w; ++i) {
+        double u = std::fmod(double(i0 + i), period);
+        if (u < 0) u += period;
+        points_[std::size_t(j) * std::size_t(w + 1) + std::size_t(i)] =
+            surface.position(u, std::min(vmax, double(j0 + j)));
+      }
+    }
+    for (int j = 0; j < h; ++j) {
+      for (int i = 0; i < w; ++i) {
+        const auto& p00 = points_[std::size_t(j) * std::size_t(w + 1) + std::size_t(i)];
+        const auto& p10 = points_[std::size_t(j) * std::size_t(w + 1) + std::size_t(i + 1)];
+        const auto& p01 = points_[std::size_t(j + 1) * std::size_t(w + 1) + std::size_t(i)];
+        const auto& p11 = points_[std::size_t(j + 1) * std::size_t(w + 1) + std::size_t(i + 1)];
+        if (!p00 || !p10 || !p01 || !p11) continue;
+        Cell c{{*p00, *p10, *p11, *p01}, Vec2(double(i0 + i), double(j0 + j)), Vec3::Zero(), 0};
+        c.centre = 0.25 * (c.p[0] + c.p[1] + c.p[2] + c.p[3]);
+        for (const Vec3& q : c.p) c.radius = std::max(c.radius, (q - c.centre).norm());
+        cells_.push_back(c);
+      }
+    }
+    return true;
+  }
+
+  // The smaller of `best` and the distance from p to the surface found from the nearest cell triangles:
+  // Gauss-Newton starts at the closest point of each of the kStarts nearest, since on a cell twisted by a
+  // step the planar triangles and the surface part ways and the nearest alone can lead it off.
+  double distance(const Vec3& p, double best) const {
+    static constexpr std::size_t kStarts = 3;
+    std::array<std::pair<double, Vec2>, kStarts> starts;
+    starts.fill({best, Vec2::Zero()});
+    for (const Cell& c : cells_) {
+      if ((p - c.centre).norm() - c.radius >= starts.back().first) continue;
+      // Triangles (p00, p10, p11) and (p00, p11, p01), their (u, v) the cell's corners likewise.
+      const Vec2 w1 = closest_on_triangle(p, c.p[0], c.p[1], c.p[2]);
+      const Vec2 w2 = closest_on_triangle(p, c.p[0], c.p[2], c.p[3]);
+      const double d1 = (p - (c.p[0] + w1.x() * (c.p[1] - c.p[0]) + w1.y() * (c.p[2] - c.p[0]))).norm();
+      const double d2 = (p - (c.p[0] + w2.x() * (c.p[2] - c.p[0]) + w2.y() * (c.p[3] - c.p[0]))).norm();
+      const double d = std::min(d1, d2);
+      if (d >= starts.back().first) continue;
+      starts.back() = {
+          d, d1 <= d2 ? c.corner + Vec2(w1.x() + w1.y(), w1.y()) : c.corner + Vec2(w2.x(), w2.x() + w2.y())};
+      std::sort(starts.begin(), starts.end(), [](const auto& l, const auto& r) { return l.first < r.first; });
+    }
+    const double period = surface_->period_u();
+    const double cheap = best;
+    for (const auto& [d, start] : starts) {
+      if (!(d < cheap)) break;
+      double u = std::fmod(start.x(), period);
+      if (u < 0) u += period;
+      best = closest_from(*surface_, p, Vec2(u, start.y()), best);
+    }
+    return best;
+  }
+
+ private:
+  struct Cell {
+    std::array<Vec3, 4> p;  // (i, j), (i+1, j), (i+1, j+1), (i, j+1)
+    Vec2 corner;            // (i, j), u unwrapped
+    Vec3 centre;
+    double radius;
+  };
+  const Surface* surface_ = nullptr;
+  std::vector<std::optional<Vec3>> points_;
+  std::vector<Cell> cells_;
+};
+
+// Above this distance (mm) from the surface, as the radial ray and Gauss-Newton measure it, a mesh sample
+// is also measured against the surface window of its triangle. Below it the cheaper bound is kept: it
+// still never understates, and searching every sample would cost the head's default mesh about a fifth
+// more time for distances that no bound the head uses (0.2 mm and up) depends on.
+constexpr double kWindowSearchAbove_mm = 0.15;
+
 void add_to(TriangleError& e, bool to_surface, double d) {
   if (to_surface) {
     e.to_surface_max = std::max(e.to_surface_max, d);
@@ -197,6 +314,7 @@ std::vector<TriangleError> sample_triangles(const TriangleMesh& mesh, const Surf
   std::vector<TriangleError> out(ids.size());
   auto sample_range = [&](std::size_t begin, std::size_t end) {
     std::vector<RingTriangle> ring;
+    SurfaceWindow window;
     for (std::size_t i = begin; i < end; ++i) {
       const std::size_t t = ids[i];
       const auto p = corners(t);
@@ -218,8 +336,23 @@ std::vector<TriangleError> sample_triangles(const TriangleMesh& mesh, const Surf
         }
       }
       TriangleError& e = out[i];
+      int window_state = 0;  // 0 not built, 1 built, -1 too large
       for_each_sample(k, [&](double a, double b, double c) {
-        if (const auto d = distance_to_surface(surface, a * p[0] + b * p[1] + c * p[2])) add_to(e, true, *d);
+        const Vec3 x = a * p[0] + b * p[1] + c * p[2];
+        if (auto d = distance_to_surface(surface, x)) {
+          if (*d > kWindowSearchAbove_mm) {
+            if (window_state == 0) {
+              window_state =
+                  window.build(surface, std::min({q0.x(), q1.x(), q2.x()}),
+                               std::max({q0.x(), q1.x(), q2.x()}), std::min({q0.y(), q1.y(), q2.y()}),
+                               std::max({q0.y(), q1.y(), q2.y()}))
+                      ? 1
+                      : -1;
+            }
+            if (window_state == 1) d = window.distance(x, *d);
+          }
+          add_to(e, true, *d);
+        }
         const Vec2 q = a * q0 + b * q1 + c * q2;
         if (const auto on = surface.position(q.x(), q.y())) {
           double d = std::numeric_limits<double>::infinity();

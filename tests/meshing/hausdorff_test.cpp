@@ -6,6 +6,8 @@
 
 #include "meshing/test_meshes.hpp"
 #include "scanmesh/base/error.hpp"
+#include "scanmesh/grid/scan_grid.hpp"
+#include "scanmesh/grid/surface.hpp"
 #include "scanmesh/meshing/quality.hpp"
 
 namespace scanmesh::meshing {
@@ -55,6 +57,57 @@ TEST(ApproximationError, ARegionAloneAndAnEmptySelection) {
   EXPECT_EQ(none.samples, 0U);
   EXPECT_EQ(none.hausdorff_mm, 0.0);
   EXPECT_EQ(none.mesh_to_surface_rms_mm, 0.0);
+}
+
+// A scan with an occluded step: radius 40 mm on columns [0, 32), 25 mm on [32, 64), so the surface has a
+// 15 mm wall between columns 31 and 32 (and another across the seam). A triangle bridging the first wall
+// from its rim to its foot hangs in front of the wall: the radial ray from a point of it meets the lower
+// side far off, while the wall itself is close.
+TEST(ApproximationError, ATriangleOverAnOccludedStepIsMeasuredToTheWallNotAlongTheRay) {
+  GridMetadata meta;
+  meta.height_step_mm = 1.0;
+  ScanGrid grid(64, 32, meta);
+  for (int iv = 0; iv < 32; ++iv) {
+    for (int iu = 0; iu < 64; ++iu) grid.set_radius(iu, iv, iu < 32 ? 40.0F : 25.0F);
+  }
+  const GridSurface surface(grid);
+  TriangleMesh mesh;
+  mesh.n_angle = 64;
+  mesh.n_height = 32;
+  for (const Vec2& uv : {Vec2(28, 10), Vec2(36, 10), Vec2(32, 20)}) {
+    mesh.uv.push_back(uv);
+    mesh.xyz.push_back(*surface.position(uv.x(), uv.y()));
+    mesh.node_size_mm.push_back(5.0);
+    mesh.node_origin.push_back({NodeOrigin::Kind::interior, 0});
+  }
+  mesh.triangles = {{0, 1, 2}};
+  mesh.triangle_region = {0};
+
+  // The truth, from the surface sampled 8 times finer than its cells around the triangle, at the points
+  // of a barycentric grid over it.
+  const auto truth = [&](const Vec3& p) {
+    double best = HUGE_VAL;
+    for (double u = 24; u <= 40; u += 1.0 / 8) {
+      for (double v = 0; v <= 31; v += 1.0 / 8) best = std::min(best, (p - *surface.position(u, v)).norm());
+    }
+    return best;
+  };
+  double true_max = 0, ray_max = 0;
+  constexpr int kSteps = 10;
+  for (int i = 0; i <= kSteps; ++i) {
+    for (int j = 0; i + j <= kSteps; ++j) {
+      const double a = double(i) / kSteps, b = double(j) / kSteps;
+      const Vec3 p = (1 - a - b) * mesh.xyz[0] + a * mesh.xyz[1] + b * mesh.xyz[2];
+      true_max = std::max(true_max, truth(p));
+      ray_max = std::max(ray_max, *distance_to_surface(surface, p));
+    }
+  }
+  const auto e = approximation_error(mesh, surface, -1, 0.25);
+  // The radial ray and the search from it overstate the distance by more than half here ...
+  EXPECT_GT(ray_max, 1.5 * true_max) << true_max;
+  // ... while the measure is within a tenth of the truth, and never below it.
+  EXPECT_GE(e.mesh_to_surface_max_mm, true_max - 0.05);
+  EXPECT_LE(e.mesh_to_surface_max_mm, 1.1 * true_max) << true_max;
 }
 
 TEST(ApproximationError, TheCapWidensTheSpacing) {
