@@ -117,7 +117,7 @@ double distance_to_triangle(const Vec3& p, const Vec3& a, const Vec3& b, const V
 double closest_from(const Surface& surface, const Vec3& p, Vec2 q, double best) {
   constexpr int kSteps = 5;
   constexpr double kMaxStep = 4.0;      // index units per step, so a step cannot jump across the object
-  constexpr double kConverged2 = 1e-8;  // mm^2
+  constexpr double kConverged2 = 1e-6;  // mm^2
   for (int step = 0; step < kSteps; ++step) {
     const auto sp = surface.tangents(q.x(), q.y());
     if (!sp) break;
@@ -132,7 +132,8 @@ double closest_from(const Surface& surface, const Vec3& p, Vec2 q, double best) 
     if (!std::isfinite(len)) break;
     if (len > kMaxStep) delta *= kMaxStep / len;
     q += delta;
-    // Converged once the step moves the point by less than 0.1 micrometre on the tangent plane.
+    // Converged once the step moves the point by less than a micrometre on the tangent plane: the
+    // distance is then off by far less than that.
     const double moved2 =
         E * delta.x() * delta.x() + 2 * F * delta.x() * delta.y() + G * delta.y() * delta.y();
     if (moved2 < kConverged2) break;
@@ -254,9 +255,8 @@ class SurfaceWindow {
       std::sort(starts.begin(), starts.end(), [](const auto& l, const auto& r) { return l.first < r.first; });
     }
     const double period = surface_->period_u();
-    const double cheap = best;
     for (const auto& [d, start] : starts) {
-      if (!(d < cheap)) break;
+      if (!(d < best)) break;  // no nearer than what is found already
       double u = std::fmod(start.x(), period);
       if (u < 0) u += period;
       best = closest_from(*surface_, p, Vec2(u, start.y()), best);
@@ -339,28 +339,33 @@ std::vector<TriangleError> sample_triangles(const TriangleMesh& mesh, const Surf
       int window_state = 0;  // 0 not built, 1 built, -1 too large
       for_each_sample(k, [&](double a, double b, double c) {
         const Vec3 x = a * p[0] + b * p[1] + c * p[2];
-        if (auto d = distance_to_surface(surface, x)) {
-          if (*d > kWindowSearchAbove_mm) {
-            if (window_state == 0) {
-              window_state =
-                  window.build(surface, std::min({q0.x(), q1.x(), q2.x()}),
-                               std::max({q0.x(), q1.x(), q2.x()}), std::min({q0.y(), q1.y(), q2.y()}),
-                               std::max({q0.y(), q1.y(), q2.y()}))
-                      ? 1
-                      : -1;
-            }
-            if (window_state == 1) d = window.distance(x, *d);
-          }
-          add_to(e, true, *d);
-        }
         const Vec2 q = a * q0 + b * q1 + c * q2;
-        if (const auto on = surface.position(q.x(), q.y())) {
-          double d = std::numeric_limits<double>::infinity();
-          for (const RingTriangle& r : ring) {
-            if (r.cannot_beat(*on, d)) continue;
-            d = std::min(d, distance_to_triangle(*on, r.p[0], r.p[1], r.p[2]));
+        const auto on = surface.position(q.x(), q.y());
+        // Mesh -> surface: Gauss-Newton from the sample's own (u, v), whose surface point is the first
+        // candidate; where that is still far, from the radial ray's foot too, and then the window.
+        std::optional<double> d;
+        if (on) d = closest_from(surface, x, q, (x - *on).norm());
+        if (!d || *d > kWindowSearchAbove_mm) {
+          if (const auto radial = distance_to_surface(surface, x)) d = d ? std::min(*d, *radial) : *radial;
+        }
+        if (d && *d > kWindowSearchAbove_mm) {
+          if (window_state == 0) {
+            window_state =
+                window.build(surface, std::min({q0.x(), q1.x(), q2.x()}), std::max({q0.x(), q1.x(), q2.x()}),
+                             std::min({q0.y(), q1.y(), q2.y()}), std::max({q0.y(), q1.y(), q2.y()}))
+                    ? 1
+                    : -1;
           }
-          add_to(e, false, d);
+          if (window_state == 1) d = window.distance(x, *d);
+        }
+        if (d) add_to(e, true, *d);
+        if (on) {
+          double to_mesh = std::numeric_limits<double>::infinity();
+          for (const RingTriangle& r : ring) {
+            if (r.cannot_beat(*on, to_mesh)) continue;
+            to_mesh = std::min(to_mesh, distance_to_triangle(*on, r.p[0], r.p[1], r.p[2]));
+          }
+          add_to(e, false, to_mesh);
         }
       });
     }
