@@ -85,7 +85,8 @@ TriangleMesh RegionMesher::State::part_mesh(const RegionPart& part, int region,
   return m;
 }
 
-// The optional clean-up of a closed front: edge flips, smoothing of the new nodes, flips again -- inside
+// The optional clean-up of a closed front: folded triangles repaired, edge flips, smoothing of the new
+// nodes, flips again -- inside
 // the region only (segment edges never flip, boundary nodes never move), so it changes nothing any other
 // region sees and stays deterministic.
 void RegionMesher::State::improve(RegionPart& part, int region, const std::vector<int>& local_of) {
@@ -98,6 +99,11 @@ void RegionMesher::State::improve(RegionPart& part, int region, const std::vecto
   smooth.iterations = options.smoothing_iterations;
   smooth.regions = {region};
   RegionMeshReport& rep = part.report;
+  // First the triangles that fold: the arc chart's front can leave some inverted in (u, v), the surface
+  // modes' fallbacks some facing into the surface.
+  const UntangleCount untangled = untangle(m, *surface, {region});
+  rep.flips += untangled.flips;
+  rep.smoothing_moves += untangled.moves;
   if (options.flip_edges) rep.flips += flip_edges(m, *surface, flips);
   if (options.smoothing_iterations > 0) rep.smoothing_moves += smooth_mesh(m, *map, *surface, smooth);
   if (options.flip_edges) rep.flips += flip_edges(m, *surface, flips);

@@ -125,6 +125,8 @@ class MetricConstruction final : public RotativeConstruction {
  public:
   using RotativeConstruction::RotativeConstruction;
 
+  bool arc_chart() const override { return true; }
+
   // How much longer a v step is than a u step on the region's surface, from the first fundamental form
   // over the region: the area-weighted median of sqrt(G / E), clamped to [1/4, 4]; 1 where it varies more
   // than 2 : 1 between the quartiles. The median keeps steep flanks, where G grows without bound, from

@@ -39,6 +39,8 @@ class Construction {
   /// own conflict zone.
   virtual bool survival_on_surface() const noexcept = 0;
 
+  /// Whether the region's chart takes v to the surface's arc length down each column (ArcGrid).
+  virtual bool arc_chart() const { return false; }
   /// The chart's scale of v against u for a region (Chart::stretch): 1 keeps index space.
   virtual double chart_stretch(const RegionMap& map, const Region& reg,
                                const std::vector<LocalNode>& boundary) const;

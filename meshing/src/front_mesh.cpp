@@ -24,7 +24,7 @@ namespace scanmesh::meshing {
 // triangle each: edge, candidates, choice), then the clean-up. Each stage returns false once the run has
 // ended with the region's failure recorded (finish).
 struct RegionMesher::State::FrontRun {
-  FrontRun(State& state, int region_id, const SizeField& field, std::uint64_t attempt_no)
+  FrontRun(State& state, int region_id, const SizeField& field, std::uint64_t attempt_no, bool arc)
       : st(state),
         map(state.map),
         surface(state.surface),
@@ -39,6 +39,7 @@ struct RegionMesher::State::FrontRun {
         region(region_id),
         size(field),
         attempt(attempt_no),
+        arc_allowed(arc && state.options.arc_chart),
         t0(std::chrono::steady_clock::now()),
         reg(state.map->regions[std::size_t(region_id)]),
         plan(state.plans[std::size_t(region_id)]),
@@ -188,19 +189,50 @@ struct RegionMesher::State::FrontRun {
     return true;
   }
 
-  // The CDT of the region's boundary nodes in its chart, the front's edges constrained.
+  // The CDT of the region's boundary nodes in its chart, the front's edges constrained. The arc chart first
+  // where the construction asks for it; where the boundary does not go into it as it is (its straight
+  // chords cross there, or a node falls on another's chord), the plain chart.
   bool triangulate() {
     chart = chart_for(*map, reg, part.nodes, initial, construction->chart_stretch(*map, reg, part.nodes));
+    if (arc_allowed && construction->arc_chart()) {
+      chart.arc = arc_grid_for(*map, reg, size.cache(), chart, part.nodes);
+      if (chart.arc && insert_boundary(true) == Inserted::ok) {
+        rep.arc_chart = true;
+        return true;
+      }
+      chart.arc.reset();
+      cdt.clear();
+      vh.clear();
+    }
+    switch (insert_boundary(false)) {
+      case Inserted::ok:
+        return true;
+      case Inserted::coincide:
+        return finish(MeshFailure::nodes_coincide,
+                      fmt::format("region '{}' (id {}): two boundary nodes coincide at ({:.2f}, {:.2f})",
+                                  reg.name, region, coincide_at.x(), coincide_at.y()));
+      case Inserted::crossed:
+        break;
+    }
+    return finish(MeshFailure::boundary_crosses_itself,
+                  fmt::format("region '{}' (id {}): its boundary crosses itself (two boundary chords "
+                              "intersect); move the lines apart or give the region a smaller edge",
+                              reg.name, region));
+  }
+
+  enum class Inserted { ok, crossed, coincide };
+
+  // Inserts the boundary nodes into the CDT and constrains the front's edges. `whole`: also every front
+  // edge must be an edge of the CDT (none split by a node on it).
+  Inserted insert_boundary(bool whole) {
     try {
       FaceHandle hint;
       for (std::size_t i = 0; i < part.nodes.size(); ++i) {
         const std::size_t before = cdt.number_of_vertices();
         const VertexHandle v = cdt.insert(chart(part.nodes[i].uv), hint);
         if (cdt.number_of_vertices() == before) {
-          const Vec2& p = part.nodes[i].uv;
-          return finish(MeshFailure::nodes_coincide,
-                        fmt::format("region '{}' (id {}): two boundary nodes coincide at ({:.2f}, {:.2f})",
-                                    reg.name, region, p.x(), p.y()));
+          coincide_at = part.nodes[i].uv;
+          return Inserted::coincide;
         }
         v->info() = int(i);
         vh.push_back(v);
@@ -208,13 +240,15 @@ struct RegionMesher::State::FrontRun {
       }
       for (const auto& [p, q] : initial) cdt.insert_constraint(vh[std::size_t(p)], vh[std::size_t(q)]);
     } catch (const std::exception&) {
-      return finish(MeshFailure::boundary_crosses_itself,
-                    fmt::format("region '{}' (id {}): its boundary crosses itself (two boundary chords "
-                                "intersect); move the lines apart or give the region a smaller edge",
-                                reg.name, region));
+      return Inserted::crossed;
+    }
+    if (whole) {
+      for (const auto& [p, q] : initial) {
+        if (!cdt.is_edge(vh[std::size_t(p)], vh[std::size_t(q)])) return Inserted::crossed;
+      }
     }
     for (auto f = cdt.all_faces_begin(); f != cdt.all_faces_end(); ++f) f->info().domain = false;
-    return true;
+    return Inserted::ok;
   }
 
   // The unmeshed region: every face reached from the left of a front edge without crossing a constraint.
@@ -541,6 +575,7 @@ struct RegionMesher::State::FrontRun {
   const int region;
   const SizeField& size;
   const std::uint64_t attempt;
+  const bool arc_allowed;  // the arc chart may be tried (MesherOptions::arc_chart and the attempt's own say)
   const std::chrono::steady_clock::time_point t0;
   const Region& reg;
   const RegionPlan& plan;
@@ -553,6 +588,7 @@ struct RegionMesher::State::FrontRun {
   std::size_t cycle_edges = 0;  // initial[0, cycle_edges) are the boundary cycles', the rest both sides of
                                 // internal segments
   Chart chart;
+  Vec2 coincide_at = Vec2::Zero();  // where insert_boundary found two boundary nodes on one point
   Cdt cdt;
   std::vector<VertexHandle> vh;
   Front front{0};
@@ -564,8 +600,9 @@ struct RegionMesher::State::FrontRun {
   std::vector<Cdt::Edge> link;
 };
 
-void RegionMesher::State::front_mesh(int region, const SizeField& size, std::uint64_t attempt) {
-  FrontRun(*this, region, size, attempt).run();
+void RegionMesher::State::front_mesh(int region, const SizeField& size, std::uint64_t attempt,
+                                     bool arc_chart) {
+  FrontRun(*this, region, size, attempt, arc_chart).run();
 }
 
 }  // namespace scanmesh::meshing

@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstdint>
 #include <map>
 #include <optional>
 #include <set>
@@ -444,6 +445,140 @@ std::size_t flip_edges(TriangleMesh& mesh, const Surface& surface, const FlipOpt
   }
   if (options.rebuild_edges) mesh.rebuild_edges();
   return flips;
+}
+
+namespace {
+
+using EdgeKey = std::pair<int, int>;
+struct EdgeKeyHash {
+  std::size_t operator()(const EdgeKey& k) const noexcept {
+    return std::hash<std::uint64_t>()((std::uint64_t(std::uint32_t(k.first)) << 32U) |
+                                      std::uint32_t(k.second));
+  }
+};
+using EdgeSet = std::unordered_set<EdgeKey, EdgeKeyHash>;
+
+// Each edge's triangles (the first two) and how many triangles use it.
+struct EdgeUse {
+  std::array<int, 2> tri{-1, -1};
+  int uses = 0;
+};
+using EdgeUses = std::unordered_map<EdgeKey, EdgeUse, EdgeKeyHash>;
+
+EdgeUses edge_uses(const TriangleMesh& mesh) {
+  EdgeUses uses;
+  uses.reserve(mesh.triangles.size() * 2);
+  for (std::size_t t = 0; t < mesh.triangles.size(); ++t) {
+    const auto& tri = mesh.triangles[t];
+    for (std::size_t k = 0; k < 3; ++k) {
+      EdgeUse& e = uses[std::minmax(tri[k], tri[(k + 1) % 3])];
+      if (e.uses < 2) e.tri[std::size_t(e.uses)] = int(t);
+      ++e.uses;
+    }
+  }
+  return uses;
+}
+
+EdgeSet segment_edges(const TriangleMesh& mesh) {
+  EdgeSet out;
+  for (const auto& chain : mesh.segment_nodes) {
+    for (std::size_t i = 0; i + 1 < chain.size(); ++i) out.insert(std::minmax(chain[i], chain[i + 1]));
+  }
+  return out;
+}
+
+}  // namespace
+
+UntangleCount untangle(TriangleMesh& mesh, const Surface& surface, const std::vector<int>& regions) {
+  mesh.validate("mesh edit");
+  const auto in_regions = [&](int r) {
+    return regions.empty() || std::find(regions.begin(), regions.end(), r) != regions.end();
+  };
+  const auto fault_of = [&](const std::array<int, 3>& tri) {
+    const double ref = mesh.uv[std::size_t(tri[0])].x();
+    return triangle_fault(
+        surface, {mesh.uv_near(tri[0], ref), mesh.uv_near(tri[1], ref), mesh.uv_near(tri[2], ref)},
+        {mesh.xyz[std::size_t(tri[0])], mesh.xyz[std::size_t(tri[1])], mesh.xyz[std::size_t(tri[2])]});
+  };
+  const EdgeSet on_segment = segment_edges(mesh);
+  constexpr int kPasses = 4;
+  UntangleCount count;
+  for (int pass = 0; pass < kPasses; ++pass) {
+    std::size_t this_pass = 0;
+    const auto incident = node_triangles(mesh);
+    EdgeUses uses = edge_uses(mesh);
+    std::vector<bool> changed(mesh.triangles.size(), false);
+    for (std::size_t t = 0; t < mesh.triangles.size(); ++t) {
+      if (changed[t] || !in_regions(mesh.triangle_region[t]) || fault_of(mesh.triangles[t]) == Fault::none) {
+        continue;
+      }
+      bool fixed = false;
+      // A flip of one of its edges, where both new triangles have no fault.
+      for (std::size_t k = 0; k < 3 && !fixed; ++k) {
+        const auto tri = mesh.triangles[t];
+        const int a = tri[k], b = tri[(k + 1) % 3], c = tri[(k + 2) % 3];
+        const EdgeKey key = std::minmax(a, b);
+        if (on_segment.contains(key)) continue;
+        const auto found = uses.find(key);
+        if (found == uses.end() || found->second.uses != 2) continue;
+        const int t2 = found->second.tri[0] == int(t) ? found->second.tri[1] : found->second.tri[0];
+        if (changed[std::size_t(t2)] || mesh.triangle_region[std::size_t(t2)] != mesh.triangle_region[t])
+          continue;
+        const auto& tri2 = mesh.triangles[std::size_t(t2)];
+        std::size_t k2 = 0;
+        while (k2 < 3 && !(tri2[k2] == b && tri2[(k2 + 1) % 3] == a)) ++k2;
+        if (k2 == 3) continue;
+        const int d = tri2[(k2 + 2) % 3];
+        if (c == d || uses.contains(std::minmax(c, d))) continue;
+        const std::array<int, 3> n1{c, a, d}, n2{d, b, c};
+        if (fault_of(n1) != Fault::none || fault_of(n2) != Fault::none) continue;
+        mesh.triangles[t] = n1;
+        mesh.triangles[std::size_t(t2)] = n2;
+        changed[t] = changed[std::size_t(t2)] = true;
+        fixed = true;
+        ++count.flips;
+      }
+      // Else an interior node moved towards the (u, v) centroid of its neighbours.
+      for (std::size_t k = 0; k < 3 && !fixed; ++k) {
+        const int n = mesh.triangles[t][k];
+        const NodeOrigin& o = mesh.node_origin[std::size_t(n)];
+        if (o.kind != NodeOrigin::Kind::interior || !in_regions(o.id)) continue;
+        if (std::any_of(incident[std::size_t(n)].begin(), incident[std::size_t(n)].end(),
+                        [&](int s) { return changed[std::size_t(s)]; })) {
+          continue;
+        }
+        const Vec2 here = mesh.uv[std::size_t(n)];
+        Vec2 centroid = Vec2::Zero();
+        std::size_t neighbours = 0;
+        for (const int s : incident[std::size_t(n)]) {
+          for (const int q : mesh.triangles[std::size_t(s)]) {
+            if (q == n) continue;
+            centroid += mesh.uv_near(q, here.x());
+            ++neighbours;
+          }
+        }
+        if (neighbours == 0) continue;
+        centroid /= double(neighbours);
+        const Star star{mesh, incident[std::size_t(n)], n};
+        for (const double step : {1.0, 0.5, 0.25, 0.75}) {
+          const Vec2 to = here + step * (centroid - here);
+          const Vec2 stored(wrap_u(to.x(), mesh.n_angle), to.y());
+          const auto xyz = surface.position(stored.x(), stored.y());
+          if (!xyz || star.fault(surface, to, *xyz).first >= 0) continue;
+          mesh.uv[std::size_t(n)] = stored;
+          mesh.xyz[std::size_t(n)] = *xyz;
+          for (const int s : incident[std::size_t(n)]) changed[std::size_t(s)] = true;
+          fixed = true;
+          ++count.moves;
+          break;
+        }
+      }
+      this_pass += fixed ? 1 : 0;
+      if (fixed) uses = edge_uses(mesh);
+    }
+    if (this_pass == 0) break;
+  }
+  return count;
 }
 
 }  // namespace scanmesh::meshing

@@ -109,7 +109,7 @@ struct RegionMesher::State {
   void mesh_all_regions();
   void restore_parts();
   void mesh_region(int region, const SampleCache* cache = nullptr);
-  void front_mesh(int region, const SizeField& size, std::uint64_t attempt = 0);
+  void front_mesh(int region, const SizeField& size, std::uint64_t attempt = 0, bool arc_chart = true);
   struct FrontRun;  // front_mesh.cpp
   void valid_front_mesh(int region, const SizeField& size);
   struct Misshapen {

@@ -12,6 +12,7 @@
 #include <random>
 
 #include "scanmesh/base/error.hpp"
+#include "scanmesh/meshing/mesh_measures.hpp"
 #include "scanmesh/meshing/quality.hpp"
 
 // The size field a region starts from, the triangle budget, the front's retries and refinement to the
@@ -154,19 +155,25 @@ void RegionMesher::State::valid_front_mesh(int region, const SizeField& size) {
   constexpr std::size_t kFewInward = 3;
   std::optional<RegionPart> best;
   Misshapen best_misshapen;
-  for (std::uint64_t attempt = 0; attempt < kAttempts; ++attempt) {
-    front_mesh(region, size, attempt);
-    RegionPart& part = parts[std::size_t(region)];
-    if (!part.report.meshed) return;
-    const bool fallbacks = part.report.s_forced > 0 || part.report.r_planar > 0;
-    const Misshapen misshapen = fallbacks ? misshapen_triangles(part, region) : Misshapen{};
-    if (misshapen.inverted == 0 && misshapen.inward == 0) return;
-    if (!best || std::pair(misshapen.inverted, misshapen.inward) <
-                     std::pair(best_misshapen.inverted, best_misshapen.inward)) {
-      best_misshapen = misshapen;
-      best = std::move(part);
+  // The arc chart's straight chart edges are curves in index space, and where its front has to force S
+  // a triangle can come out inverted there. Where every attempt leaves one, the scaled chart is tried
+  // too, and the best of all is kept.
+  for (const bool arc : {true, false}) {
+    for (std::uint64_t attempt = 0; attempt < kAttempts; ++attempt) {
+      front_mesh(region, size, attempt, arc);
+      RegionPart& part = parts[std::size_t(region)];
+      if (!part.report.meshed) return;
+      const bool fallbacks = part.report.s_forced > 0 || part.report.r_planar > 0;
+      const Misshapen misshapen = fallbacks ? misshapen_triangles(part, region) : Misshapen{};
+      if (misshapen.inverted == 0 && misshapen.inward == 0) return;
+      if (!best || std::pair(misshapen.inverted, misshapen.inward) <
+                       std::pair(best_misshapen.inverted, best_misshapen.inward)) {
+        best_misshapen = misshapen;
+        best = std::move(part);
+      }
+      if (best_misshapen.inverted == 0 && best_misshapen.inward > kFewInward) break;
     }
-    if (best_misshapen.inverted == 0 && best_misshapen.inward > kFewInward) break;
+    if (best_misshapen.inverted == 0 || !best->report.arc_chart) break;
   }
   parts[std::size_t(region)] = std::move(*best);
 }
@@ -182,7 +189,18 @@ void RegionMesher::State::refine_to_bound(int region, SizeField& size) {
   const RegionPlan& plan = plans[std::size_t(region)];
   const double bound = reg.max_error_mm;
   const double floor_mm = std::max(options.min_refined_edge_mm, 0.05 * plan.target_edge_mm);
-  const double spacing = std::max(0.5, plan.target_edge_mm / 4);
+  // Each round measures at a quarter of the region's own target edge (at least 0.5 mm). A region that
+  // holds there is measured once more at the spacing the mesh's summary samples at (measure_spacing: a
+  // quarter of the smallest meshed region's target edge, at most 2 mm), the same samples of its
+  // triangles, so that what holds here holds in the summary too; where it does not, the rounds go on at
+  // that spacing.
+  double smallest = std::numeric_limits<double>::infinity();
+  for (std::size_t r = 0; r < plans.size(); ++r) {
+    if (map->regions[r].meshed() && plans[r].target_edge_mm > 0)
+      smallest = std::min(smallest, plans[r].target_edge_mm);
+  }
+  const double summary_spacing = std::isfinite(smallest) ? std::min(smallest / 4, kCoarsestSpacing_mm) : 1.0;
+  double spacing = std::max(summary_spacing, std::max(0.5, plan.target_edge_mm / 4));
   const double period = map->n_angle;
   std::size_t rounds = 0;
   double last_worst = std::numeric_limits<double>::infinity();
@@ -194,8 +212,13 @@ void RegionMesher::State::refine_to_bound(int region, SizeField& size) {
     check_progress(progress);
     RegionPart& part = parts[std::size_t(region)];
     const TriangleMesh m = part_mesh(part, region, nullptr);
-    const std::vector<double> error = triangle_errors(m, *surface, -1, spacing);
-    const auto worst_it = std::max_element(error.begin(), error.end());
+    std::vector<double> error = triangle_errors(m, *surface, -1, spacing);
+    auto worst_it = std::max_element(error.begin(), error.end());
+    if ((worst_it == error.end() || *worst_it <= bound) && spacing > summary_spacing) {
+      spacing = summary_spacing;
+      error = triangle_errors(m, *surface, -1, spacing);
+      worst_it = std::max_element(error.begin(), error.end());
+    }
     const double worst = worst_it == error.end() ? 0.0 : *worst_it;
     part.report.error_mm = worst;
     part.report.refinements = rounds;

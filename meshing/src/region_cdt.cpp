@@ -12,7 +12,7 @@ namespace scanmesh::meshing {
 Chart chart_for(const RegionMap& map, const Region& reg, const std::vector<LocalNode>& nodes,
                 const std::vector<std::array<int, 2>>& chords, double stretch) {
   const double period = map.n_angle;
-  const Chart annulus(map.n_angle, map.n_height, stretch);
+  Chart annulus(map.n_angle, map.n_height, stretch);  // not const: returned by move
   for (const BoundaryCycle& cycle : reg.boundaries) {
     if (cycle.kind == BoundaryCycle::Kind::wrap) return annulus;
   }
@@ -40,6 +40,97 @@ Chart chart_for(const RegionMap& map, const Region& reg, const std::vector<Local
     if (c <= hi) return annulus;
   }
   return Chart::cut_at(map.n_angle, map.n_height, stretch, cut);
+}
+
+std::shared_ptr<const ArcGrid> arc_grid_for(const RegionMap& map, const Region& reg, const SampleCache& cache,
+                                            const Chart& chart, const std::vector<LocalNode>& nodes) {
+  if (nodes.empty()) return nullptr;
+  const int period = map.n_angle;
+  // The u step unit: the median over a spread of the region's cells of the 3D distance to the next column.
+  std::vector<double> steps;
+  std::vector<std::pair<int, int>> cells;  // (column, row) of the spread
+  const std::size_t grid_cells = std::size_t(map.n_angle) * std::size_t(map.n_height);
+  if (map.cell_region.size() == grid_cells && reg.cells > 0) {
+    constexpr std::size_t kSamples = 2048;
+    const std::size_t stride = std::max<std::size_t>(1, reg.cells / kSamples);
+    std::size_t seen = 0;
+    for (std::size_t c = 0; c < grid_cells; ++c) {
+      if (map.cell_region[c] != reg.id || seen++ % stride != 0) continue;
+      const int row = int(c / std::size_t(map.n_angle)), column = int(c % std::size_t(map.n_angle));
+      const double d = cache.distance(column, row, column + 1, row);
+      if (d > 0 && std::isfinite(d)) steps.push_back(d);
+      cells.emplace_back(column, row);
+    }
+  }
+  if (steps.empty()) return nullptr;
+  std::nth_element(steps.begin(), steps.begin() + std::ptrdiff_t(steps.size() / 2), steps.end());
+  const double unit = steps[steps.size() / 2];
+
+  auto grid = std::make_shared<ArcGrid>();
+  double ulo = HUGE_VAL, uhi = -HUGE_VAL, vlo = HUGE_VAL, vhi = -HUGE_VAL;
+  for (const LocalNode& n : nodes) {
+    const double u = chart.unwrapped_u(n.uv.x());
+    ulo = std::min(ulo, u);
+    uhi = std::max(uhi, u);
+    vlo = std::min(vlo, n.uv.y());
+    vhi = std::max(vhi, n.uv.y());
+  }
+  constexpr int kMargin = 2;
+  if (chart.annulus) {
+    grid->i0 = 0;
+    grid->w = period;
+  } else {
+    grid->i0 = int(std::floor(ulo)) - kMargin;
+    grid->w = std::min(int(std::ceil(uhi)) + kMargin - grid->i0, period + 2 * kMargin);
+  }
+  grid->j0 = std::max(0, int(std::floor(vlo)) - kMargin);
+  const int last_row = std::min(map.n_height - 1, int(std::ceil(vhi)) + kMargin);
+  grid->h = std::max(1, last_row - grid->j0);
+  if (grid->j0 + grid->h > map.n_height - 1) grid->j0 = std::max(0, map.n_height - 1 - grid->h);
+  grid->v.resize(std::size_t(grid->w + 1) * std::size_t(grid->h + 1));
+  for (int i = 0; i <= grid->w; ++i) {
+    double v = chart.stretch * grid->j0;
+    for (int j = 0; j <= grid->h; ++j) {
+      if (j > 0) v += cache.distance(grid->i0 + i, grid->j0 + j - 1, grid->i0 + i, grid->j0 + j) / unit;
+      grid->v[std::size_t(j) * std::size_t(grid->w + 1) + std::size_t(i)] = v;
+    }
+  }
+  // The annulus's unit circle in the middle of the region's rows, on the mean column.
+  double mid = 0;
+  const int jm = std::clamp(int(std::lround(0.5 * (vlo + vhi))) - grid->j0, 0, grid->h);
+  for (int i = 0; i <= grid->w; ++i)
+    mid += grid->v[std::size_t(jm) * std::size_t(grid->w + 1) + std::size_t(i)];
+  grid->centre = mid / double(grid->w + 1);
+  // The chart the region gets is the one nearer the surface: over the same cells, the mean squared log
+  // ratio of chart length to surface length (both in u steps) of each cell's four edges and diagonals.
+  // The arc chart follows a ledge that runs along the rows (under a jaw, round a neck); where a ledge or a
+  // cavity's rim crosses the columns at a slant (a chin's round underside, a mouth), it shears the cells
+  // and the plain chart is nearer.
+  double plain = 0, arc = 0;
+  std::size_t counted = 0;
+  for (const auto& [column, row] : cells) {
+    const int i = int(std::lround(chart.unwrapped_u(column))) - grid->i0, j = row - grid->j0;
+    if (i < 0 || i + 1 > grid->w || j < 0 || j + 1 > grid->h) continue;
+    const auto v = [&](int a, int b) {
+      return grid->v[std::size_t(j + b) * std::size_t(grid->w + 1) + std::size_t(i + a)];
+    };
+    const std::array<double, 4> surface{cache.distance(column, row, column + 1, row) / unit,
+                                        cache.distance(column, row, column, row + 1) / unit,
+                                        cache.distance(column, row, column + 1, row + 1) / unit,
+                                        cache.distance(column + 1, row, column, row + 1) / unit};
+    const double s = chart.stretch;
+    const std::array<double, 4> flat{1.0, s, std::hypot(1.0, s), std::hypot(1.0, s)};
+    const std::array<double, 4> arced{std::hypot(1.0, v(1, 0) - v(0, 0)), v(0, 1) - v(0, 0),
+                                      std::hypot(1.0, v(1, 1) - v(0, 0)), std::hypot(1.0, v(0, 1) - v(1, 0))};
+    for (std::size_t k = 0; k < 4; ++k) {
+      const double lp = std::log(flat[k] / surface[k]), la = std::log(arced[k] / surface[k]);
+      plain += lp * lp;
+      arc += la * la;
+    }
+    ++counted;
+  }
+  if (counted == 0 || !(arc < plain)) return nullptr;
+  return grid;
 }
 
 // Whether a surviving R would still crowd the front: a node of its future link closer than half the side,

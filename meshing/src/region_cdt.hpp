@@ -7,7 +7,9 @@
 #include <CGAL/Triangulation_face_base_with_info_2.h>
 #include <CGAL/Triangulation_vertex_base_with_info_2.h>
 
+#include <algorithm>
 #include <array>
+#include <memory>
 #include <numbers>
 #include <vector>
 
@@ -38,10 +40,37 @@ using Cdt =
 using VertexHandle = Cdt::Vertex_handle;
 using FaceHandle = Cdt::Face_handle;
 
+// The arc chart's v (ArcGrid, docs/meshing.md "The chart's metric"): at every whole (u, v) of a box over the
+// region, the surface's arc length down its column from the box's first row, in units of the region's
+// typical u step in mm. Between whole (u, v) it is bilinear. Increasing in v along every column, so the map
+// (u, v) -> (u, v') folds nowhere: each cell goes to a trapezoid with vertical sides. Where a column steps
+// over an occluded ledge (under a jaw, a nose or an ear), v' grows by the ledge's depth, so the chart holds
+// the ledge as the surface does instead of as one row's sliver.
+struct ArcGrid {
+  int i0 = 0, j0 = 0;     // the first column (unwrapped as the chart unwraps u) and row
+  int w = 0, h = 0;       // columns i0 .. i0 + w and rows j0 .. j0 + h
+  std::vector<double> v;  // per whole (u, v), row-major: the chart's v there
+  double centre = 0;      // the v' the annulus chart puts on its unit circle
+
+  double at(double u, double vv) const {
+    const double fu = std::clamp(u - i0, 0.0, double(w));
+    const int i = std::min(int(fu), w - 1);
+    const double su = fu - i;
+    const double fv = vv - j0;
+    const int j = std::clamp(int(std::floor(fv)), 0, h - 1);
+    const double sv = fv - j;  // beyond the box: extended along its first or last row's slope
+    const auto node = [&](int a, int b) { return v[std::size_t(b) * std::size_t(w + 1) + std::size_t(a)]; };
+    const double lo = (1 - su) * node(i, j) + su * node(i + 1, j);
+    const double hi = (1 - su) * node(i, j + 1) + su * node(i + 1, j + 1);
+    return lo + sv * (hi - lo);
+  }
+};
+
 struct Chart {
   bool annulus = true;
   double k = 0, v0 = 0, u0 = 0, period = 0;
   double stretch = 1;  // v's scale against u: the region's typical mm per v step over mm per u step
+  std::shared_ptr<const ArcGrid> arc;  // when set, v' comes from it instead of stretch * v
   Chart() = default;
   Chart(int n_angle, int n_height, double v_stretch)
       : k(2.0 * std::numbers::pi / n_angle), v0(0.5 * (n_height - 1)), period(n_angle), stretch(v_stretch) {}
@@ -52,13 +81,16 @@ struct Chart {
     c.u0 = cut;
     return c;
   }
+  /// u as the chart unwraps it: into [u0, u0 + P) for a cut chart, [0, P) for the annulus.
+  double unwrapped_u(double u) const {
+    double w = std::fmod(u - u0, period);
+    if (w < 0) w += period;
+    return u0 + w;
+  }
   Point operator()(const Vec2& uv) const {
-    if (!annulus) {
-      double u = std::fmod(uv.x() - u0, period);
-      if (u < 0) u += period;
-      return {u0 + u, stretch * uv.y()};
-    }
-    const double rho = std::exp(k * stretch * (uv.y() - v0));
+    const double u = unwrapped_u(uv.x());
+    if (!annulus) return {u, arc ? arc->at(u, uv.y()) : stretch * uv.y()};
+    const double rho = std::exp(k * (arc ? arc->at(u, uv.y()) - arc->centre : stretch * (uv.y() - v0)));
     return {rho * std::cos(k * uv.x()), -rho * std::sin(k * uv.x())};
   }
 };
@@ -68,6 +100,12 @@ struct Chart {
 // cylinder or no such cut exists. v is scaled by `stretch` (Construction::chart_stretch).
 Chart chart_for(const RegionMap& map, const Region& reg, const std::vector<LocalNode>& nodes,
                 const std::vector<std::array<int, 2>>& chords, double stretch);
+
+// The arc chart's grid for a region (see ArcGrid) in `chart` (cut or annulus): over the columns and rows its
+// nodes span, two cells more each way; the u step unit the region's median of its cells' u steps in mm.
+// Null where the region has no cells in the map.
+std::shared_ptr<const ArcGrid> arc_grid_for(const RegionMap& map, const Region& reg, const SampleCache& cache,
+                                            const Chart& chart, const std::vector<LocalNode>& nodes);
 
 // Whether a surviving R would still crowd the front: a node of its future link closer than half the side,
 // or a front edge of the link nearer than 0.4 of the side. Measured in the chart, relative to A-B there.

@@ -76,6 +76,8 @@ class SizeField {
   void settle();
 
   double target() const noexcept { return target_; }
+  /// The samples the field reads (the calling thread's).
+  const SampleCache& cache() const noexcept { return *cache_; }
   double smallest() const noexcept { return smallest_; }
 
  private:

@@ -208,8 +208,8 @@ TEST(HeadQuality, TheMeshAsWrittenHoldsItsTargetsWhereTheScanHasNoStep) {
     EXPECT_GE(g.min_angle_deg, 15.0) << name;
   }
   const GroupQuality& whole = q.at("(whole)");
-  EXPECT_GE(whole.gamma_sum / double(whole.triangles), 0.885);
-  EXPECT_GE(double(whole.above) / double(whole.triangles), 0.74);
+  EXPECT_GE(whole.gamma_sum / double(whole.triangles), 0.89);
+  EXPECT_GE(double(whole.above) / double(whole.triangles), 0.745);
 
   const nlohmann::json summary =
       nlohmann::json::parse(testing::read_text(dir / "mesh" / "mesh.json"))["summary"];

@@ -574,6 +574,39 @@ TEST(MeshEdit, FlipsTurnBadDiagonalsIntoGoodOnes) {
   EXPECT_EQ(flip_edges(b.mesh, b.surface), 0u);  // converged
 }
 
+// An interior node put past its right neighbour (as a front's forced triangle can leave one) folds its
+// star in (u, v); the repair moves it back among its neighbours, and changes nothing else.
+TEST(MeshEdit, UntangleRepairsAFoldedStarAndLeavesTheRest) {
+  BandSpec spec;
+  spec.lines = {std::vector<int>(9, 10)};
+  Band b = make_band(spec);
+  const int n = node_at(spec, 40, 4);
+  const int right = node_at(spec, 41, 4);
+  b.mesh.uv[std::size_t(n)] = Vec2(41.4, 4.0);
+  b.mesh.xyz[std::size_t(n)] = *b.surface.position(41.4, 4.0);
+  ASSERT_GT(inverted_triangles(b.mesh, b.surface), 0);
+  const TriangleMesh folded = b.mesh;
+  const UntangleCount count = untangle(b.mesh, b.surface);
+  EXPECT_EQ(inverted_triangles(b.mesh, b.surface), 0);
+  EXPECT_GE(count.flips + count.moves, 1U);
+  EXPECT_TRUE(orientation_consistent(b.mesh));
+  expect_chains_are_edges(b.mesh);
+  // Only nodes of the folded star moved, and no segment node did.
+  for (std::size_t k = 0; k < b.mesh.node_count(); ++k) {
+    if (b.mesh.uv[k] == folded.uv[k]) continue;
+    EXPECT_EQ(b.mesh.node_origin[k].kind, NodeOrigin::Kind::interior) << k;
+    EXPECT_LT((b.mesh.uv[k] - folded.uv[std::size_t(n)]).norm(), 2.5) << k;
+  }
+  EXPECT_LT(b.mesh.uv[std::size_t(n)].x(), b.mesh.uv[std::size_t(right)].x());
+  EXPECT_EQ(b.mesh.triangle_count(), folded.triangle_count());
+  // A mesh with nothing folded is left as it is.
+  const TriangleMesh repaired = b.mesh;
+  const UntangleCount again = untangle(b.mesh, b.surface);
+  EXPECT_EQ(again.flips + again.moves, 0U);
+  EXPECT_EQ(b.mesh.uv, repaired.uv);
+  EXPECT_EQ(b.mesh.triangles, repaired.triangles);
+}
+
 TEST(MeshEdit, FlipsNeverTakeALineEdgeEvenWhereItWouldHelp) {
   // The line zigzags along the long diagonals themselves: the triangles on it stay bad, all others improve.
   BandSpec spec;

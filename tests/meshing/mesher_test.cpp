@@ -677,6 +677,47 @@ TEST(MesherChart, TheMetricChartShapesTrianglesBetterOnOblongCells) {
   EXPECT_GT(b.share_gamma_above_0_9, a.share_gamma_above_0_9 + 0.02);
 }
 
+// A ledge along the rows, as under a jaw: a cylinder of 60 mm whose radius steps to 30 mm between rows 47
+// and 48, so one row's sliver of index space holds 30 mm of surface. Meshed with no lines, as one band. In
+// the scaled chart the ledge is that sliver, the front's R over it die and its triangles span it; in the
+// arc chart it is as deep as on the surface, the front puts nodes on it and its triangles are shaped as
+// elsewhere.
+TEST(MesherChart, TheArcChartPutsNodesOnALedgeAlongTheRows) {
+  constexpr int kN = 128, kH = 96;
+  GridMetadata m;
+  m.height_step_mm = 2 * std::numbers::pi * 60.0 / kN;
+  ScanGrid grid(kN, kH, m);
+  for (int v = 0; v < kH; ++v) {
+    for (int u = 0; u < kN; ++u) grid.set_radius(u, v, v < 48 ? 60.0F : 30.0F);
+  }
+  const GridSurface surface(grid);
+  const RegionMap map = decompose_regions(lines_on(kN, kH, {}, {}, 6.0), &grid, &surface);
+  MesherOptions o = front_only();
+  o.arc_chart = false;
+  const RegionMesher scaled(map, surface, o);
+  o.arc_chart = true;
+  const RegionMesher arc(map, surface, o);
+  const auto on_ledge = [](const TriangleMesh& mesh) {
+    std::size_t n = 0;
+    for (const Vec2& uv : mesh.uv) n += uv.y() > 47.1 && uv.y() < 47.9 ? 1 : 0;
+    return n;
+  };
+  for (const RegionMeshReport& rep : arc.reports()) EXPECT_TRUE(rep.failure.empty()) << rep.failure;
+  for (const std::string& p : mesh_problems(arc.mesh(), map, surface)) ADD_FAILURE() << p;
+  // The scaled chart's front also leaves triangles facing into the surface over the ledge (4 on this
+  // fixture), which the clean-up does not undo.
+  const std::size_t scaled_problems = mesh_problems(scaled.mesh(), map, surface).size();
+  const QualitySummary a = measure_quality(scaled.mesh(), -1);
+  const QualitySummary b = measure_quality(arc.mesh(), -1);
+  std::cout << "scaled chart: gamma " << a.gamma_mean << ", " << a.share_gamma_above_0_9 << " above 0.9, "
+            << on_ledge(scaled.mesh()) << " nodes on the ledge; arc chart: " << b.gamma_mean << ", "
+            << b.share_gamma_above_0_9 << ", " << on_ledge(arc.mesh())
+            << "; problems of the scaled chart's mesh: " << scaled_problems << "\n";
+  EXPECT_GT(on_ledge(arc.mesh()), on_ledge(scaled.mesh()) * 5 / 4);
+  EXPECT_GT(b.gamma_mean, a.gamma_mean + 0.05);
+  EXPECT_GT(b.share_gamma_above_0_9, a.share_gamma_above_0_9 + 0.05);
+}
+
 // The three construction modes behind their one interface, on the oblong-cell patch: 2d builds R
 // equilateral in index space, rotative equilateral on the surface, and the metric mode differs from
 // rotative only by its chart, scaled to the cells' 1 : 2.45.

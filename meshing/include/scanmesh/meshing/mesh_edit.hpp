@@ -1,5 +1,6 @@
 #pragma once
-// Edits of a finished mesh (DESIGN.md 4.1, "User interaction"): moving one node, smoothing, edge flips.
+// Edits of a finished mesh (DESIGN.md 4.1, "User interaction"): moving one node, smoothing, edge flips,
+// and the repair of triangles that fold.
 // Every edit keeps nodes on the surface, segment nodes on their segment's polyline, endpoints where they are,
 // and every animation line an edge chain; an edit that would invert a triangle is not made.
 // Quality is gamma = 2 r_in / r_circ of the triangle in 3D (1 equilateral, 0 degenerate).
@@ -59,5 +60,18 @@ struct FlipOptions {
 /// so lines and region boundaries stay; node positions and the triangle count do not change. Rebuilds
 /// mesh.edges. Returns the number of flips. Throws ArgumentError for negative passes or tolerance.
 std::size_t flip_edges(TriangleMesh& mesh, const Surface& surface, const FlipOptions& options = {});
+
+struct UntangleCount {
+  std::size_t flips = 0, moves = 0;
+};
+
+/// Repairs triangles of `regions` (empty: every region) that are inverted or flat in (u, v) or face into the
+/// surface: each such triangle has one of its edges flipped where both new triangles are free of faults
+/// (segment edges never flip), or else one of its interior nodes moved to the (u, v) centroid of its
+/// neighbours, or a half, a quarter or three quarters of the way there, on the surface, where none of its
+/// triangles has a fault. Up to four passes, until one repairs nothing; a triangle whose neighbourhood
+/// changed in a pass waits for the next. Endpoint and segment nodes never move. Does not rebuild
+/// mesh.edges. Returns the flips and moves made.
+UntangleCount untangle(TriangleMesh& mesh, const Surface& surface, const std::vector<int>& regions = {});
 
 }  // namespace scanmesh::meshing

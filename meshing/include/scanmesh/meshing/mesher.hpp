@@ -57,6 +57,13 @@ struct MesherOptions {
   /// its empty-circle test, and with it the candidate S, follow the surface's first fundamental form
   /// rather than index space. 2d mode stays the paper's index-space method.
   bool metric_chart = true;
+  /// With the metric chart, a region whose surface steps over ledges along its rows (under a jaw, round a
+  /// neck, an ear's rim) takes its chart's v from the surface's arc length down each column instead, so
+  /// the chart holds the ledge at its depth and the front puts nodes on it (docs/meshing.md, "The arc
+  /// chart"). Chosen per region where it is nearer the surface than the scaled chart. Off by default: on
+  /// a clean ledge it is far better, but on the head's default mesh it measured no better over seeds and
+  /// a fifth slower.
+  bool arc_chart = false;
   /// The clean-up after each region's front closes (docs/meshing.md): edge flips that raise the smaller
   /// gamma of a pair, then smoothing sweeps over the region's new nodes, then flips again. Neither touches
   /// a segment's edges or nodes. Off both, the mesh is the advancing front's own.
@@ -121,6 +128,7 @@ struct RegionMeshReport {
   std::string failure;  ///< why a region to be meshed was not, naming it; empty when it was
   MeshFailure failure_code = MeshFailure::none;  ///< the kind of failure; none when `failure` is empty
   std::size_t nodes = 0;                         ///< interior nodes placed by the front
+  bool arc_chart = false;  ///< the front ran in the arc chart (MesherOptions::arc_chart); not saved
   std::size_t triangles = 0;
   std::size_t steps = 0;             ///< front steps (one triangle each)
   std::size_t chose_r = 0;           ///< triangles on a new node R
@@ -137,7 +145,7 @@ struct RegionMeshReport {
   std::size_t front_joins = 0;  ///< steps that joined two front parts at S (a split or a merge)
   std::size_t max_front_parts = 0;  ///< most front components seen at once
   std::size_t flips = 0;            ///< edges flipped by the clean-up
-  std::size_t smoothing_moves = 0;  ///< node moves made by the clean-up's smoothing
+  std::size_t smoothing_moves = 0;  ///< node moves made by the clean-up's repair of folds and smoothing
   std::size_t refinements = 0;      ///< rounds of refinement to the error bound that remeshed the region
   double error_mm = 0;         ///< largest triangle error the refinement check measured (0 when not checked)
   double error_bound_mm = 0;   ///< the region's max_error_mm
