@@ -190,10 +190,14 @@ void RegionMesher::State::refine_to_bound(int region, SizeField& size) {
   const double bound = reg.max_error_mm;
   const double floor_mm = std::max(options.min_refined_edge_mm, 0.05 * plan.target_edge_mm);
   // Each round measures at a quarter of the region's own target edge (at least 0.5 mm). A region that
-  // holds there is measured once more at the spacing the mesh's summary samples at (measure_spacing: a
-  // quarter of the smallest meshed region's target edge, at most 2 mm), the same samples of its
-  // triangles, so that what holds here holds in the summary too; where it does not, the rounds go on at
-  // that spacing.
+  // holds there with less than half its bound to spare is measured once more at the spacing the mesh's
+  // summary samples at (measure_spacing: a quarter of the smallest meshed region's target edge, at most
+  // 2 mm), the same samples of its triangles, so that what holds here holds in the summary too; where it
+  // does not, the rounds go on at that spacing. A region at half its bound or less is not: between
+  // samples a quarter of its edge apart, a chord's error does not double (a step in the scan would, but
+  // there the error is far over the bound at every spacing), and measuring a large region at the
+  // smallest region's spacing took the back of the head from 7 ms to 53 ms.
+  constexpr double kConfirmAbove = 0.5;
   double smallest = std::numeric_limits<double>::infinity();
   for (std::size_t r = 0; r < plans.size(); ++r) {
     if (map->regions[r].meshed() && plans[r].target_edge_mm > 0)
@@ -214,7 +218,8 @@ void RegionMesher::State::refine_to_bound(int region, SizeField& size) {
     const TriangleMesh m = part_mesh(part, region, nullptr);
     std::vector<double> error = triangle_errors(m, *surface, -1, spacing);
     auto worst_it = std::max_element(error.begin(), error.end());
-    if ((worst_it == error.end() || *worst_it <= bound) && spacing > summary_spacing) {
+    if (worst_it != error.end() && *worst_it <= bound && *worst_it > kConfirmAbove * bound &&
+        spacing > summary_spacing) {
       spacing = summary_spacing;
       error = triangle_errors(m, *surface, -1, spacing);
       worst_it = std::max_element(error.begin(), error.end());
