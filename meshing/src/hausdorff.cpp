@@ -315,6 +315,7 @@ std::vector<TriangleError> sample_triangles(const TriangleMesh& mesh, const Surf
   auto sample_range = [&](std::size_t begin, std::size_t end) {
     std::vector<RingTriangle> ring;
     SurfaceWindow window;
+    std::vector<std::pair<double, Vec3>> far;  // a triangle's samples over kWindowSearchAbove_mm
     for (std::size_t i = begin; i < end; ++i) {
       const std::size_t t = ids[i];
       const auto p = corners(t);
@@ -336,29 +337,25 @@ std::vector<TriangleError> sample_triangles(const TriangleMesh& mesh, const Surf
         }
       }
       TriangleError& e = out[i];
-      int window_state = 0;  // 0 not built, 1 built, -1 too large
+      // Mesh -> surface: Gauss-Newton from each sample's own (u, v), whose surface point is the first
+      // candidate; where that is still far, from the radial ray's foot too. The samples still far are
+      // measured against the triangle's surface window farthest first, and only while they could raise the
+      // triangle's largest distance: the rest keep their bound, which never understates.
+      far.clear();
       for_each_sample(k, [&](double a, double b, double c) {
         const Vec3 x = a * p[0] + b * p[1] + c * p[2];
         const Vec2 q = a * q0 + b * q1 + c * q2;
         const auto on = surface.position(q.x(), q.y());
-        // Mesh -> surface: Gauss-Newton from the sample's own (u, v), whose surface point is the first
-        // candidate; where that is still far, from the radial ray's foot too, and then the window.
         std::optional<double> d;
         if (on) d = closest_from(surface, x, q, (x - *on).norm());
         if (!d || *d > kWindowSearchAbove_mm) {
           if (const auto radial = distance_to_surface(surface, x)) d = d ? std::min(*d, *radial) : *radial;
         }
         if (d && *d > kWindowSearchAbove_mm) {
-          if (window_state == 0) {
-            window_state =
-                window.build(surface, std::min({q0.x(), q1.x(), q2.x()}), std::max({q0.x(), q1.x(), q2.x()}),
-                             std::min({q0.y(), q1.y(), q2.y()}), std::max({q0.y(), q1.y(), q2.y()}))
-                    ? 1
-                    : -1;
-          }
-          if (window_state == 1) d = window.distance(x, *d);
+          far.emplace_back(*d, x);
+        } else if (d) {
+          add_to(e, true, *d);
         }
-        if (d) add_to(e, true, *d);
         if (on) {
           double to_mesh = std::numeric_limits<double>::infinity();
           for (const RingTriangle& r : ring) {
@@ -368,6 +365,23 @@ std::vector<TriangleError> sample_triangles(const TriangleMesh& mesh, const Surf
           add_to(e, false, to_mesh);
         }
       });
+      std::stable_sort(far.begin(), far.end(),
+                       [](const auto& l, const auto& r) { return l.first > r.first; });
+      int window_state = 0;  // 0 not built, 1 built, -1 too large
+      for (const auto& [d, x] : far) {
+        if (d <= e.to_surface_max) {
+          add_to(e, true, d);
+          continue;
+        }
+        if (window_state == 0) {
+          window_state =
+              window.build(surface, std::min({q0.x(), q1.x(), q2.x()}), std::max({q0.x(), q1.x(), q2.x()}),
+                           std::min({q0.y(), q1.y(), q2.y()}), std::max({q0.y(), q1.y(), q2.y()}))
+                  ? 1
+                  : -1;
+        }
+        add_to(e, true, window_state == 1 ? window.distance(x, d) : d);
+      }
     }
   };
   constexpr std::size_t kChunk = 256;

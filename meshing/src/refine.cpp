@@ -212,6 +212,12 @@ void RegionMesher::State::refine_to_bound(int region, SizeField& size) {
   std::size_t first_triangles = 0;
   double best_worst = std::numeric_limits<double>::infinity();
   RegionPart best;
+  // A region that does not reach its bound keeps its unrefined mesh where that came within this factor
+  // of the lowest error: on a step no size follows, a round can take a cheek from 731 to 3,079 triangles
+  // and its gamma mean from 0.935 to 0.920 for 5 % less error, and the bound is missed either way.
+  constexpr double kKeepUnrefinedWithin = 1.25;
+  double unrefined_worst = std::numeric_limits<double>::infinity();
+  RegionPart unrefined;
   for (;;) {
     check_progress(progress);
     RegionPart& part = parts[std::size_t(region)];
@@ -229,6 +235,10 @@ void RegionMesher::State::refine_to_bound(int region, SizeField& size) {
     part.report.refinements = rounds;
     if (worst <= bound) return;
     if (rounds == 0) first_triangles = m.triangles.size();
+    if (rounds == 0) {
+      unrefined_worst = worst;
+      unrefined = part;
+    }
     if (worst < best_worst) {
       best_worst = worst;
       best = part;
@@ -270,7 +280,13 @@ void RegionMesher::State::refine_to_bound(int region, SizeField& size) {
       // Named from this round's part, whose nodes the worst triangle indexes, before an earlier one
       // replaces it.
       const std::string blame = on_boundary >= 2 ? boundary_blame(region) : std::string();
-      if (best_worst < worst) {
+      const double lowest = std::min(best_worst, worst);
+      const bool within =
+          rounds > 0 && unrefined_worst <= kKeepUnrefinedWithin * lowest && unrefined_worst > lowest;
+      if (within) {
+        // The unrefined mesh came nearly as close: it is kept, with its fewer and better shaped triangles.
+        parts[std::size_t(region)] = std::move(unrefined);
+      } else if (best_worst < worst) {
         // An earlier round came closer to the bound: that mesh is kept.
         parts[std::size_t(region)] = std::move(best);
       }
@@ -282,6 +298,10 @@ void RegionMesher::State::refine_to_bound(int region, SizeField& size) {
           reg.name, region, kept.report.error_mm, bound, rounds, rounds == 1 ? "" : "s", why, at.x(), at.y(),
           blame,
           kept_rounds == rounds ? std::string()
+          : within
+              ? fmt::format("; the unrefined mesh, whose error this is, came within {:g} % of the lowest "
+                            "({:.2f} mm) and is kept",
+                            std::round((kKeepUnrefinedWithin - 1) * 100), lowest)
           : kept_rounds == 0
               ? std::string("; the unrefined mesh, whose error this is, came closest and is kept")
               : fmt::format("; the mesh after {} refinement{}, whose error this is, came closest and is kept",

@@ -1063,8 +1063,14 @@ TEST(MesherRefinement, TheHeadsRegionsHoldTheirBoundsOrSayWhy) {
               : fmt::format("; the mesh after {} refinement{}, whose error this is, came closest and is kept",
                             rep.refinements, rep.refinements == 1 ? "" : "s");
       const bool earlier = rep.error_note.find("came closest and is kept") != std::string::npos;
+      const bool nearly = rep.error_note.find("came within 25 % of the lowest") != std::string::npos;
       if (earlier) {
         EXPECT_NE(rep.error_note.find(kept), std::string::npos) << rep.error_note;
+      } else if (nearly) {
+        // The unrefined mesh kept for coming nearly as close: the report gives its own round and error.
+        EXPECT_EQ(rep.refinements, 0U) << rep.error_note;
+        EXPECT_NE(rep.error_note.find(fmt::format("error {:.2f} mm", rep.error_mm)), std::string::npos)
+            << rep.error_note;
       } else {
         EXPECT_NE(rep.error_note.find(fmt::format(" after {} refinement", rep.refinements)),
                   std::string::npos)
