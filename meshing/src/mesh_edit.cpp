@@ -506,7 +506,7 @@ UntangleCount untangle(TriangleMesh& mesh, const Surface& surface, const std::ve
   for (int pass = 0; pass < kPasses; ++pass) {
     std::size_t this_pass = 0;
     const auto incident = node_triangles(mesh);
-    EdgeUses uses = edge_uses(mesh);
+    EdgeUses uses = edge_uses(mesh);  // kept up to date with every flip
     std::vector<bool> changed(mesh.triangles.size(), false);
     for (std::size_t t = 0; t < mesh.triangles.size(); ++t) {
       if (changed[t] || !in_regions(mesh.triangle_region[t]) || fault_of(mesh.triangles[t]) == Fault::none) {
@@ -534,6 +534,16 @@ UntangleCount untangle(TriangleMesh& mesh, const Surface& surface, const std::ve
         if (fault_of(n1) != Fault::none || fault_of(n2) != Fault::none) continue;
         mesh.triangles[t] = n1;
         mesh.triangles[std::size_t(t2)] = n2;
+        // The edge map follows the flip: a-b becomes c-d, b-c moves to t2 and a-d to t.
+        uses.erase(found);
+        uses[std::minmax(c, d)] = EdgeUse{{int(t), t2}, 2};
+        const auto move_edge = [&](const EdgeKey& e, int from, int to) {
+          for (int& u : uses.at(e).tri) {
+            if (u == from) u = to;
+          }
+        };
+        move_edge(std::minmax(b, c), int(t), t2);
+        move_edge(std::minmax(a, d), t2, int(t));
         changed[t] = changed[std::size_t(t2)] = true;
         fixed = true;
         ++count.flips;
@@ -574,7 +584,6 @@ UntangleCount untangle(TriangleMesh& mesh, const Surface& surface, const std::ve
         }
       }
       this_pass += fixed ? 1 : 0;
-      if (fixed) uses = edge_uses(mesh);
     }
     if (this_pass == 0) break;
   }
