@@ -143,17 +143,7 @@ class MetricConstruction final : public RotativeConstruction {
       const double w = by_area ? t->du.cross(t->dv).norm() : 1.0;
       if (su > 0 && sv > 0 && std::isfinite(sv / su) && w > 0) samples.emplace_back(sv / su, w);
     };
-    const std::size_t grid_cells = std::size_t(map.n_angle) * std::size_t(map.n_height);
-    if (map.cell_region.size() == grid_cells && reg.cells > 0) {
-      constexpr std::size_t kSamples = 2048;
-      const std::size_t stride = std::max<std::size_t>(1, reg.cells / kSamples);
-      std::size_t seen = 0;
-      for (std::size_t c = 0; c < grid_cells; ++c) {
-        if (map.cell_region[c] != reg.id || seen++ % stride != 0) continue;
-        const std::size_t row = c / std::size_t(map.n_angle), column = c % std::size_t(map.n_angle);
-        add(double(column), double(row), true);
-      }
-    }
+    for (const auto& [column, row] : region_cell_spread(map, reg)) add(double(column), double(row), true);
     if (samples.empty()) {
       for (const auto& n : boundary) add(n.uv.x(), n.uv.y(), false);
     }

@@ -354,37 +354,57 @@ std::size_t smooth_mesh(TriangleMesh& mesh, const RegionMap& map, const Surface&
   return moves;
 }
 
+namespace {
+
+using EdgeKey = std::pair<int, int>;
+struct EdgeKeyHash {
+  std::size_t operator()(const EdgeKey& k) const noexcept {
+    return std::hash<std::uint64_t>()((std::uint64_t(std::uint32_t(k.first)) << 32U) |
+                                      std::uint32_t(k.second));
+  }
+};
+using EdgeSet = std::unordered_set<EdgeKey, EdgeKeyHash>;
+
+// Each edge's triangles (the first two) and how many triangles use it.
+struct EdgeUse {
+  std::array<int, 2> tri{-1, -1};
+  int uses = 0;
+};
+using EdgeUses = std::unordered_map<EdgeKey, EdgeUse, EdgeKeyHash>;
+
+EdgeUses edge_uses(const TriangleMesh& mesh) {
+  EdgeUses uses;
+  uses.reserve(mesh.triangles.size() * 2);
+  for (std::size_t t = 0; t < mesh.triangles.size(); ++t) {
+    const auto& tri = mesh.triangles[t];
+    for (std::size_t k = 0; k < 3; ++k) {
+      EdgeUse& e = uses[std::minmax(tri[k], tri[(k + 1) % 3])];
+      if (e.uses < 2) e.tri[std::size_t(e.uses)] = int(t);
+      ++e.uses;
+    }
+  }
+  return uses;
+}
+
+EdgeSet segment_edges(const TriangleMesh& mesh) {
+  EdgeSet out;
+  for (const auto& chain : mesh.segment_nodes) {
+    for (std::size_t i = 0; i + 1 < chain.size(); ++i) out.insert(std::minmax(chain[i], chain[i + 1]));
+  }
+  return out;
+}
+
+}  // namespace
+
 std::size_t flip_edges(TriangleMesh& mesh, const Surface& surface, const FlipOptions& options) {
   mesh.validate("mesh edit");
   if (options.max_passes < 0) throw ArgumentError("flip_edges: max_passes must not be negative");
   if (!(options.surface_tolerance_mm >= 0.0)) {
     throw ArgumentError("flip_edges: surface_tolerance_mm must not be negative");
   }
-  using Key = std::pair<int, int>;
-  struct KeyHash {
-    std::size_t operator()(const Key& k) const noexcept {
-      return std::hash<std::uint64_t>()((std::uint64_t(std::uint32_t(k.first)) << 32U) |
-                                        std::uint32_t(k.second));
-    }
-  };
-  std::unordered_set<Key, KeyHash> on_segment;
-  for (const auto& chain : mesh.segment_nodes) {
-    for (std::size_t i = 0; i + 1 < chain.size(); ++i) on_segment.insert(std::minmax(chain[i], chain[i + 1]));
-  }
-  struct Pair {
-    std::array<int, 2> tri{-1, -1};
-    int uses = 0;  // more than 2: a non-manifold edge, never flipped
-  };
-  std::unordered_map<Key, Pair, KeyHash> pairs;
-  pairs.reserve(mesh.triangles.size() * 2);
-  for (std::size_t t = 0; t < mesh.triangles.size(); ++t) {
-    const auto& tri = mesh.triangles[t];
-    for (std::size_t k = 0; k < 3; ++k) {
-      Pair& p = pairs[std::minmax(tri[k], tri[(k + 1) % 3])];
-      if (p.uses < 2) p.tri[std::size_t(p.uses)] = int(t);
-      ++p.uses;
-    }
-  }
+  using Key = EdgeKey;
+  const EdgeSet on_segment = segment_edges(mesh);
+  EdgeUses pairs = edge_uses(mesh);  // uses > 2: a non-manifold edge, never flipped
   const auto replace = [&](const Key& key, int from, int to) {
     auto& tri = pairs.at(key).tri;
     for (int& t : tri) {
@@ -435,7 +455,7 @@ std::size_t flip_edges(TriangleMesh& mesh, const Surface& surface, const FlipOpt
       mesh.triangles[std::size_t(t1)] = {c, a, d};
       mesh.triangles[std::size_t(t2)] = {d, b, c};
       pairs.erase(found);
-      pairs[std::minmax(c, d)] = Pair{{t1, t2}, 2};
+      pairs[std::minmax(c, d)] = EdgeUse{{t1, t2}, 2};
       replace(std::minmax(b, c), t1, t2);
       replace(std::minmax(a, d), t2, t1);
       ++this_pass;
@@ -446,48 +466,6 @@ std::size_t flip_edges(TriangleMesh& mesh, const Surface& surface, const FlipOpt
   if (options.rebuild_edges) mesh.rebuild_edges();
   return flips;
 }
-
-namespace {
-
-using EdgeKey = std::pair<int, int>;
-struct EdgeKeyHash {
-  std::size_t operator()(const EdgeKey& k) const noexcept {
-    return std::hash<std::uint64_t>()((std::uint64_t(std::uint32_t(k.first)) << 32U) |
-                                      std::uint32_t(k.second));
-  }
-};
-using EdgeSet = std::unordered_set<EdgeKey, EdgeKeyHash>;
-
-// Each edge's triangles (the first two) and how many triangles use it.
-struct EdgeUse {
-  std::array<int, 2> tri{-1, -1};
-  int uses = 0;
-};
-using EdgeUses = std::unordered_map<EdgeKey, EdgeUse, EdgeKeyHash>;
-
-EdgeUses edge_uses(const TriangleMesh& mesh) {
-  EdgeUses uses;
-  uses.reserve(mesh.triangles.size() * 2);
-  for (std::size_t t = 0; t < mesh.triangles.size(); ++t) {
-    const auto& tri = mesh.triangles[t];
-    for (std::size_t k = 0; k < 3; ++k) {
-      EdgeUse& e = uses[std::minmax(tri[k], tri[(k + 1) % 3])];
-      if (e.uses < 2) e.tri[std::size_t(e.uses)] = int(t);
-      ++e.uses;
-    }
-  }
-  return uses;
-}
-
-EdgeSet segment_edges(const TriangleMesh& mesh) {
-  EdgeSet out;
-  for (const auto& chain : mesh.segment_nodes) {
-    for (std::size_t i = 0; i + 1 < chain.size(); ++i) out.insert(std::minmax(chain[i], chain[i + 1]));
-  }
-  return out;
-}
-
-}  // namespace
 
 UntangleCount untangle(TriangleMesh& mesh, const Surface& surface, const std::vector<int>& regions) {
   mesh.validate("mesh edit");

@@ -7,12 +7,14 @@
 //   assemble.cpp     the shared boundary nodes, clean-up and the one conforming mesh
 //   mesher.cpp       the public RegionMesher: every region side by side, remeshing, editing, restoring
 // Internal to the module: no CGAL here, so every stage but the front compiles without it.
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
 #include <memory>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "scanmesh/meshing/mesher.hpp"
@@ -42,6 +44,22 @@ inline std::uint64_t splitmix(std::uint64_t x) {
   x = (x ^ (x >> 30U)) * 0xBF58476D1CE4E5B9ULL;
   x = (x ^ (x >> 27U)) * 0x94D049BB133111EBULL;
   return x ^ (x >> 31U);
+}
+
+// A spread of at most about 2,048 of a region's cells, (column, row) in grid order: every k-th cell the
+// map gives the region. Empty where the map has no cells for it.
+inline std::vector<std::pair<int, int>> region_cell_spread(const RegionMap& map, const Region& reg) {
+  std::vector<std::pair<int, int>> out;
+  const std::size_t grid_cells = std::size_t(map.n_angle) * std::size_t(map.n_height);
+  if (map.cell_region.size() != grid_cells || reg.cells == 0) return out;
+  constexpr std::size_t kSamples = 2048;
+  const std::size_t stride = std::max<std::size_t>(1, reg.cells / kSamples);
+  std::size_t seen = 0;
+  for (std::size_t c = 0; c < grid_cells; ++c) {
+    if (map.cell_region[c] != reg.id || seen++ % stride != 0) continue;
+    out.emplace_back(int(c % std::size_t(map.n_angle)), int(c / std::size_t(map.n_angle)));
+  }
+  return out;
 }
 
 // A region this small (mm^2) has no area to mesh: a sliver between lines that overlap to rounding.

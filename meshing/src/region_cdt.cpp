@@ -48,19 +48,10 @@ std::shared_ptr<const ArcGrid> arc_grid_for(const RegionMap& map, const Region& 
   const int period = map.n_angle;
   // The u step unit: the median over a spread of the region's cells of the 3D distance to the next column.
   std::vector<double> steps;
-  std::vector<std::pair<int, int>> cells;  // (column, row) of the spread
-  const std::size_t grid_cells = std::size_t(map.n_angle) * std::size_t(map.n_height);
-  if (map.cell_region.size() == grid_cells && reg.cells > 0) {
-    constexpr std::size_t kSamples = 2048;
-    const std::size_t stride = std::max<std::size_t>(1, reg.cells / kSamples);
-    std::size_t seen = 0;
-    for (std::size_t c = 0; c < grid_cells; ++c) {
-      if (map.cell_region[c] != reg.id || seen++ % stride != 0) continue;
-      const int row = int(c / std::size_t(map.n_angle)), column = int(c % std::size_t(map.n_angle));
-      const double d = cache.distance(column, row, column + 1, row);
-      if (d > 0 && std::isfinite(d)) steps.push_back(d);
-      cells.emplace_back(column, row);
-    }
+  const std::vector<std::pair<int, int>> cells = region_cell_spread(map, reg);
+  for (const auto& [column, row] : cells) {
+    const double d = cache.distance(column, row, column + 1, row);
+    if (d > 0 && std::isfinite(d)) steps.push_back(d);
   }
   if (steps.empty()) return nullptr;
   std::nth_element(steps.begin(), steps.begin() + std::ptrdiff_t(steps.size() / 2), steps.end());
