@@ -2,6 +2,10 @@
 
 #include <fmt/format.h>
 
+#include <CGAL/Constrained_Delaunay_triangulation_2.h>
+#include <CGAL/Exact_predicates_inexact_constructions_kernel.h>
+#include <CGAL/Triangulation_vertex_base_with_info_2.h>
+
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <array>
@@ -16,8 +20,9 @@
 
 #include "scanmesh/base/error.hpp"
 
-// Adjacency is built by hand (node -> triangles, edge -> triangles in a std::map): these edits touch one
-// node's star or one edge's pair at a time, so no half-edge structure (and no CGAL) is needed here.
+// Adjacency is built by hand (node -> triangles, edge -> triangles in a hash map): these edits touch one
+// node's star or one edge's pair at a time, so no half-edge structure is needed here. CGAL's constrained
+// Delaunay triangulation fills the cavities refill_folds opens.
 
 namespace scanmesh::meshing {
 namespace {
@@ -334,8 +339,26 @@ std::size_t smooth_mesh(TriangleMesh& mesh, const RegionMap& map, const Surface&
       const double b1 = at->du.dot(d), b2 = at->dv.dot(d);
       const double det = a11 * a22 - a12 * a12;
       if (!(det > 1e-12 * a11 * a22)) continue;
-      const Vec2 pulled = here + Vec2(a22 * b1 - a12 * b2, a11 * b2 - a12 * b1) / det;
+      Vec2 pulled = here + Vec2(a22 * b1 - a12 * b2, a11 * b2 - a12 * b1) / det;
       if (pulled == here || !pulled.allFinite()) continue;
+      // Two Gauss-Newton steps more towards the surface point nearest the mean: across an occluded step
+      // the tangent plane at the node is far from the surface one cell away, and the first step alone
+      // lands well short of the mean or beyond it. Each step is at most as long as the first (or a cell).
+      for (int g = 0; g < 2; ++g) {
+        const auto at2 = surface.evaluate(wrap_u(pulled.x(), mesh.n_angle), pulled.y());
+        if (!at2) break;
+        const Vec3 d2 = mean - at2->position;
+        const double c11 = at2->du.dot(at2->du), c12 = at2->du.dot(at2->dv), c22 = at2->dv.dot(at2->dv);
+        const double e1 = at2->du.dot(d2), e2 = at2->dv.dot(d2);
+        const double dt = c11 * c22 - c12 * c12;
+        if (!(dt > 1e-12 * c11 * c22)) break;
+        Vec2 stepv = Vec2(c22 * e1 - c12 * e2, c11 * e2 - c12 * e1) / dt;
+        const double lim = std::max(1.0, (pulled - here).norm());
+        if (stepv.norm() > lim) stepv *= lim / stepv.norm();
+        pulled += stepv;
+        if (!pulled.allFinite()) break;
+      }
+      if (!pulled.allFinite()) continue;
       const Star star{mesh, incident[n], int(n)};
       const double before = star.min_gamma(here, mesh.xyz[n]);
       for (const double step : {1.0, 0.5, 0.25}) {
@@ -566,6 +589,164 @@ UntangleCount untangle(TriangleMesh& mesh, const Surface& surface, const std::ve
     if (this_pass == 0) break;
   }
   return count;
+}
+
+namespace {
+
+using RefillKernel = CGAL::Exact_predicates_inexact_constructions_kernel;
+using RefillCdt = CGAL::Constrained_Delaunay_triangulation_2<
+    RefillKernel,
+    CGAL::Triangulation_data_structure_2<CGAL::Triangulation_vertex_base_with_info_2<int, RefillKernel>,
+                                         CGAL::Constrained_triangulation_face_base_2<RefillKernel>>,
+    CGAL::No_constraint_intersection_tag>;
+
+// Even-odd test of p against the closed polygon `loop`.
+bool inside_loop(const std::vector<Vec2>& loop, const Vec2& p) {
+  bool in = false;
+  for (std::size_t i = 0, j = loop.size() - 1; i < loop.size(); j = i++) {
+    const Vec2 &a = loop[i], &b = loop[j];
+    if ((a.y() > p.y()) != (b.y() > p.y()) &&
+        p.x() < (b.x() - a.x()) * (p.y() - a.y()) / (b.y() - a.y()) + a.x()) {
+      in = !in;
+    }
+  }
+  return in;
+}
+
+// The triangles of `cavity` (a disk of one region) replaced by the constrained Delaunay triangulation of
+// their nodes in unwrapped (u, v), every boundary and segment edge kept; nullopt where the cavity is no
+// disk, its boundary crosses itself in (u, v), or the result would not use the same nodes and edges.
+std::optional<std::vector<std::array<int, 3>>> refill(const TriangleMesh& mesh,
+                                                      const std::vector<int>& cavity,
+                                                      const EdgeSet& on_segment, double ref_u) {
+  std::map<EdgeKey, int> uses;  // directed edge -> count
+  std::set<int> nodes;
+  for (const int t : cavity) {
+    const auto& tri = mesh.triangles[std::size_t(t)];
+    for (std::size_t k = 0; k < 3; ++k) {
+      ++uses[{tri[k], tri[(k + 1) % 3]}];
+      nodes.insert(tri[k]);
+    }
+  }
+  std::map<int, int> next;  // boundary: a directed edge whose reverse is not in the cavity
+  std::vector<EdgeKey> kept;
+  for (const auto& [e, n] : uses) {
+    if (uses.contains({e.second, e.first})) {
+      if (e.first < e.second && on_segment.contains(e)) kept.push_back(e);
+      continue;
+    }
+    if (next.contains(e.first)) return std::nullopt;  // the boundary touches itself: no disk
+    next[e.first] = e.second;
+  }
+  if (next.size() < 3) return std::nullopt;
+  std::vector<int> loop_nodes;
+  for (int n = next.begin()->first;;) {
+    loop_nodes.push_back(n);
+    n = next.at(n);
+    if (n == loop_nodes.front()) break;
+    if (loop_nodes.size() > next.size()) return std::nullopt;
+  }
+  if (loop_nodes.size() != next.size()) return std::nullopt;  // more than one boundary loop
+  std::vector<Vec2> loop;
+  loop.reserve(loop_nodes.size());
+  for (const int n : loop_nodes) loop.push_back(mesh.uv_near(n, ref_u));
+  RefillCdt cdt;
+  std::map<int, RefillCdt::Vertex_handle> vh;
+  try {
+    for (const int n : nodes) {
+      const Vec2 p = mesh.uv_near(n, ref_u);
+      const std::size_t before = cdt.number_of_vertices();
+      const auto v = cdt.insert(RefillCdt::Point(p.x(), p.y()));
+      if (cdt.number_of_vertices() == before) return std::nullopt;  // two nodes at one (u, v)
+      v->info() = n;
+      vh[n] = v;
+    }
+    for (std::size_t i = 0; i < loop_nodes.size(); ++i) {
+      cdt.insert_constraint(vh.at(loop_nodes[i]), vh.at(loop_nodes[(i + 1) % loop_nodes.size()]));
+    }
+    for (const auto& e : kept) cdt.insert_constraint(vh.at(e.first), vh.at(e.second));
+  } catch (const RefillCdt::Intersection_of_constraints_exception&) {
+    return std::nullopt;  // the boundary crosses itself in (u, v)
+  }
+  if (cdt.number_of_vertices() != nodes.size()) return std::nullopt;  // a constraint ran through a node
+  std::vector<std::array<int, 3>> out;
+  for (auto f = cdt.finite_faces_begin(); f != cdt.finite_faces_end(); ++f) {
+    const auto p0 = f->vertex(0)->point(), p1 = f->vertex(1)->point(), p2 = f->vertex(2)->point();
+    const Vec2 c((p0.x() + p1.x() + p2.x()) / 3, (p0.y() + p1.y() + p2.y()) / 3);
+    if (!inside_loop(loop, c)) continue;
+    out.push_back({f->vertex(0)->info(), f->vertex(1)->info(), f->vertex(2)->info()});
+  }
+  if (out.size() != cavity.size()) return std::nullopt;
+  // Every boundary edge again, in its direction, and every segment edge: the rest of the mesh is untouched.
+  std::set<EdgeKey> made;
+  for (const auto& tri : out) {
+    for (std::size_t k = 0; k < 3; ++k) made.insert({tri[k], tri[(k + 1) % 3]});
+  }
+  for (const auto& [a, b] : next) {
+    if (!made.contains({a, b})) return std::nullopt;
+  }
+  for (const auto& e : kept) {
+    if (!made.contains(e) || !made.contains({e.second, e.first})) return std::nullopt;
+  }
+  return out;
+}
+
+}  // namespace
+
+std::size_t refill_folds(TriangleMesh& mesh, const Surface& surface, const std::vector<int>& regions) {
+  mesh.validate("mesh edit");
+  const auto in_regions = [&](int r) {
+    return regions.empty() || std::find(regions.begin(), regions.end(), r) != regions.end();
+  };
+  const auto fault_of = [&](const std::array<int, 3>& tri) {
+    const double ref = mesh.uv[std::size_t(tri[0])].x();
+    return triangle_fault(
+        surface, {mesh.uv_near(tri[0], ref), mesh.uv_near(tri[1], ref), mesh.uv_near(tri[2], ref)},
+        {mesh.xyz[std::size_t(tri[0])], mesh.xyz[std::size_t(tri[1])], mesh.xyz[std::size_t(tri[2])]});
+  };
+  const auto severity = [&](const std::vector<std::array<int, 3>>& tris) {
+    std::pair<int, int> n{0, 0};
+    for (const auto& tri : tris) {
+      const Fault x = fault_of(tri);
+      if (x == Fault::flat_3d)
+        ++n.second;
+      else if (x != Fault::none)
+        ++n.first;
+    }
+    return n;
+  };
+  const EdgeSet on_segment = segment_edges(mesh);
+  constexpr int kRings = 3;
+  std::size_t refilled = 0;
+  for (std::size_t t = 0; t < mesh.triangles.size(); ++t) {
+    const int region = mesh.triangle_region[t];
+    if (!in_regions(region)) continue;
+    const Fault f = fault_of(mesh.triangles[t]);
+    if (f == Fault::none || f == Fault::flat_3d) continue;
+    const auto incident = node_triangles(mesh);
+    std::vector<int> cavity{int(t)};
+    std::set<int> in_cavity{int(t)};
+    for (int ring = 0; ring < kRings; ++ring) {
+      const std::vector<int> grown = cavity;
+      for (const int c : grown) {
+        for (const int n : mesh.triangles[std::size_t(c)]) {
+          for (const int s : incident[std::size_t(n)]) {
+            if (mesh.triangle_region[std::size_t(s)] == region && in_cavity.insert(s).second)
+              cavity.push_back(s);
+          }
+        }
+      }
+      std::vector<std::array<int, 3>> old;
+      old.reserve(cavity.size());
+      for (const int c : cavity) old.push_back(mesh.triangles[std::size_t(c)]);
+      const auto made = refill(mesh, cavity, on_segment, mesh.uv[std::size_t(mesh.triangles[t][0])].x());
+      if (!made || !(severity(*made) < severity(old))) continue;
+      for (std::size_t i = 0; i < cavity.size(); ++i) mesh.triangles[std::size_t(cavity[i])] = (*made)[i];
+      ++refilled;
+      break;
+    }
+  }
+  return refilled;
 }
 
 }  // namespace scanmesh::meshing

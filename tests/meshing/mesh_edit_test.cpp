@@ -607,6 +607,49 @@ TEST(MeshEdit, UntangleRepairsAFoldedStarAndLeavesTheRest) {
   EXPECT_EQ(b.mesh.triangles, repaired.triangles);
 }
 
+// The same fold refilled instead of untangled: no node moves, the star's triangles are redrawn in (u, v)
+// around the node where it now is, and nothing outside the neighbourhood, nor the line beside it, changes.
+TEST(MeshEdit, RefillRedrawsAFoldAroundTheNodesAsTheyAre) {
+  BandSpec spec;
+  spec.lines = {std::vector<int>(9, 43)};
+  Band b = make_band(spec);
+  const int n = node_at(spec, 40, 4);
+  b.mesh.uv[std::size_t(n)] = Vec2(41.4, 4.0);
+  b.mesh.xyz[std::size_t(n)] = *b.surface.position(41.4, 4.0);
+  const int folded_count = inverted_triangles(b.mesh, b.surface);
+  ASSERT_GT(folded_count, 0);
+  const TriangleMesh folded = b.mesh;
+  EXPECT_EQ(refill_folds(b.mesh, b.surface), 1U);
+  EXPECT_EQ(inverted_triangles(b.mesh, b.surface), 0);
+  EXPECT_EQ(b.mesh.uv, folded.uv);
+  EXPECT_EQ(b.mesh.xyz, folded.xyz);
+  EXPECT_EQ(b.mesh.triangle_count(), folded.triangle_count());
+  EXPECT_EQ(b.mesh.triangle_region, folded.triangle_region);
+  EXPECT_TRUE(orientation_consistent(b.mesh));
+  expect_chains_are_edges(b.mesh);
+  // Only triangles within three node rings of the fold were redrawn, none of them on the line.
+  std::size_t changed = 0;
+  for (std::size_t t = 0; t < b.mesh.triangle_count(); ++t) {
+    if (b.mesh.triangles[t] == folded.triangles[t]) continue;
+    ++changed;
+    for (const int k : folded.triangles[t]) {
+      EXPECT_LT((folded.uv[std::size_t(k)] - Vec2(40.0, 4.0)).norm(), 4.5) << t;
+      EXPECT_NE(b.mesh.node_origin[std::size_t(k)].kind, NodeOrigin::Kind::segment) << t;
+    }
+  }
+  EXPECT_GE(changed, std::size_t(folded_count));
+  // Every node still has triangles: the redrawn neighbourhood uses the nodes it had.
+  std::vector<int> uses(b.mesh.node_count(), 0);
+  for (const auto& tri : b.mesh.triangles) {
+    for (const int k : tri) ++uses[std::size_t(k)];
+  }
+  EXPECT_EQ(std::count(uses.begin(), uses.end(), 0), 0);
+  // A mesh with nothing folded is left as it is.
+  const TriangleMesh repaired = b.mesh;
+  EXPECT_EQ(refill_folds(b.mesh, b.surface), 0U);
+  EXPECT_EQ(b.mesh.triangles, repaired.triangles);
+}
+
 TEST(MeshEdit, FlipsNeverTakeALineEdgeEvenWhereItWouldHelp) {
   // The line zigzags along the long diagonals themselves: the triangles on it stay bad, all others improve.
   BandSpec spec;
