@@ -100,13 +100,20 @@ void RegionMesher::State::improve(RegionPart& part, int region, const std::vecto
   smooth.regions = {region};
   RegionMeshReport& rep = part.report;
   // First the triangles that fold: the arc chart's front can leave some inverted in (u, v), the surface
-  // modes' fallbacks some facing into the surface.
+  // modes' fallbacks some facing into the surface. What a flip or a move does not repair, a refill of its
+  // neighbourhood in (u, v) does where it can (it counts as one flip).
   const UntangleCount untangled = untangle(m, *surface, {region});
-  rep.flips += untangled.flips;
+  rep.flips += untangled.flips + refill_folds(m, *surface, {region});
   rep.smoothing_moves += untangled.moves;
+  // Then flips, and two rounds of smoothing each followed by flips: a smoothed node often makes a flip
+  // worth it that was not, and the flip frees the next round's moves (over eight seeds of the head, two
+  // rounds raised gamma mean by about 0.003 and a third added nothing).
+  constexpr int kRounds = 2;
   if (options.flip_edges) rep.flips += flip_edges(m, *surface, flips);
-  if (options.smoothing_iterations > 0) rep.smoothing_moves += smooth_mesh(m, *map, *surface, smooth);
-  if (options.flip_edges) rep.flips += flip_edges(m, *surface, flips);
+  for (int round = 0; round < kRounds && options.smoothing_iterations > 0; ++round) {
+    rep.smoothing_moves += smooth_mesh(m, *map, *surface, smooth);
+    if (options.flip_edges) rep.flips += flip_edges(m, *surface, flips);
+  }
   for (std::size_t i = 0; i < part.nodes.size(); ++i) {
     part.nodes[i].uv = m.uv[i];
     part.nodes[i].xyz = m.xyz[i];

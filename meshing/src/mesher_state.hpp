@@ -129,7 +129,7 @@ struct RegionMesher::State {
   void mesh_region(int region, const SampleCache* cache = nullptr);
   void front_mesh(int region, const SizeField& size, std::uint64_t attempt = 0, bool arc_chart = true);
   struct FrontRun;  // front_mesh.cpp
-  void valid_front_mesh(int region, const SizeField& size);
+  void valid_front_mesh(int region, const SizeField& size, bool arc_chart = true);
   struct Misshapen {
     std::size_t inverted = 0;  // clockwise or flat in index space
     std::size_t inward = 0;    // facing into the surface (the surface modes), of the others

@@ -10,6 +10,7 @@
 #include <limits>
 #include <optional>
 #include <random>
+#include <utility>
 
 #include "scanmesh/base/error.hpp"
 #include "scanmesh/meshing/mesh_measures.hpp"
@@ -150,7 +151,7 @@ RegionMesher::State::Misshapen RegionMesher::State::misshapen_triangles(const Re
 // (kFewInward): many come from the scan's own steps (the nose's underside), which every seed meets, and
 // trying them again only costs time. The first run with none is kept, or the one with the fewest, inverted
 // ones counting first. Deterministic: the same plan gives the same attempts.
-void RegionMesher::State::valid_front_mesh(int region, const SizeField& size) {
+void RegionMesher::State::valid_front_mesh(int region, const SizeField& size, bool arc_chart) {
   constexpr std::uint64_t kAttempts = 4;
   constexpr std::size_t kFewInward = 3;
   std::optional<RegionPart> best;
@@ -159,6 +160,7 @@ void RegionMesher::State::valid_front_mesh(int region, const SizeField& size) {
   // a triangle can come out inverted there. Where every attempt leaves one, the scaled chart is tried
   // too, and the best of all is kept.
   for (const bool arc : {true, false}) {
+    if (arc && !arc_chart) continue;
     for (std::uint64_t attempt = 0; attempt < kAttempts; ++attempt) {
       front_mesh(region, size, attempt, arc);
       RegionPart& part = parts[std::size_t(region)];
@@ -218,6 +220,10 @@ void RegionMesher::State::refine_to_bound(int region, SizeField& size) {
   constexpr double kKeepUnrefinedWithin = 1.25;
   double unrefined_worst = std::numeric_limits<double>::infinity();
   RegionPart unrefined;
+  bool arc = true;  // the rounds may mesh in the arc chart (until one of them stalls there)
+  // An unrefined mesh in the arc chart this many times over its bound is compared with the scaled chart's.
+  constexpr double kCompareAbove = 2.0, kClearlyLower = 0.75;
+  bool compared = false;
   for (;;) {
     check_progress(progress);
     RegionPart& part = parts[std::size_t(region)];
@@ -234,6 +240,29 @@ void RegionMesher::State::refine_to_bound(int region, SizeField& size) {
     part.report.error_mm = worst;
     part.report.refinements = rounds;
     if (worst <= bound) return;
+    if (rounds == 0 && !compared && part.report.arc_chart && worst > kCompareAbove * bound) {
+      // The arc chart's unrefined mesh far over the bound: the scaled chart's is built too, and goes on
+      // instead where its error is clearly lower (measured again as the loop begins). Where a ledge's step
+      // crosses the columns (the nose's flanks and underside), the arc chart can leave a wider triangle
+      // over it than the scaled chart does, which no round then repairs; where both are about as far (an
+      // ear's bowl), the arc chart's better shaped triangles stay.
+      compared = true;
+      RegionPart arced;
+      std::swap(arced, part);  // `part` stays this region's slot, which the scaled chart's run fills
+      valid_front_mesh(region, size, false);
+      RegionPart& plain = parts[std::size_t(region)];
+      plain.report.error_bound_mm = bound;
+      if (plain.report.meshed) {
+        const std::vector<double> plain_error =
+            triangle_errors(part_mesh(plain, region, nullptr), *surface, -1, spacing);
+        const auto plain_worst = std::max_element(plain_error.begin(), plain_error.end());
+        if (plain_worst != plain_error.end() && *plain_worst < kClearlyLower * worst) {
+          arc = false;
+          continue;
+        }
+      }
+      parts[std::size_t(region)] = std::move(arced);  // `m` and `error` are still this mesh's
+    }
     if (rounds == 0) first_triangles = m.triangles.size();
     if (rounds == 0) {
       unrefined_worst = worst;
@@ -312,7 +341,13 @@ void RegionMesher::State::refine_to_bound(int region, SizeField& size) {
       return;
     }
     stalled = worst > 0.9 * last_worst ? stalled + 1 : 0;
-    if (stalled >= 2) {
+    if (stalled >= 1 && arc && part.report.arc_chart) {
+      // A round in the arc chart that did not lower the worst error: the step it sits on crosses the
+      // columns (a corner where a ledge changes rows), which the arc chart does not hold. The next rounds
+      // are meshed in the scaled chart, which refinement can fill there.
+      arc = false;
+      stalled = 0;
+    } else if (stalled >= 2) {
       // Two rounds of smaller triangles did not bring the worst error down: a step in the scan (an occluded
       // flank) that no size follows, so further rounds would only add triangles.
       stop(
@@ -386,7 +421,7 @@ void RegionMesher::State::refine_to_bound(int region, SizeField& size) {
       return;
     }
     RegionPart previous = std::move(part);
-    valid_front_mesh(region, size);
+    valid_front_mesh(region, size, arc);
     ++rounds;
     RegionPart& next = parts[std::size_t(region)];
     next.report.error_bound_mm = bound;

@@ -200,7 +200,7 @@ TEST(HeadQuality, TheMeshAsWrittenHoldsItsTargetsWhereTheScanHasNoStep) {
   ASSERT_EQ(mesh_scan({dir / "head.scan", dir / "head.lines.json", dir / "mesh"}, quiet).failed, 0U);
   const auto q = obj_quality(dir / "mesh" / "mesh.obj");
   for (const char* name :
-       {"back", "forehead", "chin", "jaw-left", "jaw-right", "lower-lip-left", "lower-lip-right"}) {
+       {"back", "crown", "forehead", "chin", "jaw-left", "jaw-right", "lower-lip-left", "lower-lip-right"}) {
     ASSERT_TRUE(q.contains(name)) << name;
     const GroupQuality& g = q.at(name);
     EXPECT_GE(g.gamma_sum / double(g.triangles), 0.93) << name;
@@ -208,8 +208,11 @@ TEST(HeadQuality, TheMeshAsWrittenHoldsItsTargetsWhereTheScanHasNoStep) {
     EXPECT_GE(g.min_angle_deg, 15.0) << name;
   }
   const GroupQuality& whole = q.at("(whole)");
-  EXPECT_GE(whole.gamma_sum / double(whole.triangles), 0.89);
-  EXPECT_GE(double(whole.above) / double(whole.triangles), 0.745);
+  EXPECT_GE(whole.gamma_sum / double(whole.triangles), 0.91);
+  EXPECT_GE(double(whole.above) / double(whole.triangles), 0.79);
+  // The neck's ledge at the base, which the arc chart holds (docs/meshing.md, "The arc chart"): 0.83 in
+  // the scaled chart.
+  EXPECT_GE(q.at("neck").gamma_sum / double(q.at("neck").triangles), 0.88);
 
   const nlohmann::json summary =
       nlohmann::json::parse(testing::read_text(dir / "mesh" / "mesh.json"))["summary"];

@@ -60,13 +60,14 @@ struct MesherOptions {
   /// With the metric chart, a region whose surface steps over ledges along its rows (under a jaw, round a
   /// neck, an ear's rim) takes its chart's v from the surface's arc length down each column instead, so
   /// the chart holds the ledge at its depth and the front puts nodes on it (docs/meshing.md, "The arc
-  /// chart"). Chosen per region where it is nearer the surface than the scaled chart. Off by default: on
-  /// a clean ledge it is far better, but on the head's default mesh it measured no better over seeds and
-  /// a fifth slower.
-  bool arc_chart = false;
-  /// The clean-up after each region's front closes (docs/meshing.md): edge flips that raise the smaller
-  /// gamma of a pair, then smoothing sweeps over the region's new nodes, then flips again. Neither touches
-  /// a segment's edges or nodes. Off both, the mesh is the advancing front's own.
+  /// chart"). Chosen per region where it is nearer the surface than the scaled chart. The few triangles
+  /// its front leaves inverted in (u, v) are repaired by the clean-up (refill_folds); a region where some
+  /// remain is meshed in the scaled chart instead.
+  bool arc_chart = true;
+  /// The clean-up after each region's front closes (docs/meshing.md): the repair of folds, edge flips that
+  /// raise the smaller gamma of a pair, then twice `smoothing_iterations` sweeps over the region's new
+  /// nodes followed by flips. Neither touches a segment's edges or nodes. Off both, the mesh is the
+  /// advancing front's own.
   bool flip_edges = true;
   int smoothing_iterations = 2;
   /// The first size field of each region follows the surface's curvature (docs/meshing.md, "The size
@@ -144,7 +145,7 @@ struct RegionMeshReport {
   std::size_t s_forced = 0;     ///< S taken though its triangle is invalid: nothing else was possible
   std::size_t front_joins = 0;  ///< steps that joined two front parts at S (a split or a merge)
   std::size_t max_front_parts = 0;  ///< most front components seen at once
-  std::size_t flips = 0;            ///< edges flipped by the clean-up
+  std::size_t flips = 0;  ///< edges flipped by the clean-up (a fold's neighbourhood refilled counts as one)
   std::size_t smoothing_moves = 0;  ///< node moves made by the clean-up's repair of folds and smoothing
   std::size_t refinements = 0;      ///< rounds of refinement to the error bound that remeshed the region
   double error_mm = 0;         ///< largest triangle error the refinement check measured (0 when not checked)
