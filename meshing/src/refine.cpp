@@ -253,8 +253,10 @@ void RegionMesher::State::refine_to_bound(int region, SizeField& size) {
       RegionPart& plain = parts[std::size_t(region)];
       plain.report.error_bound_mm = bound;
       if (plain.report.meshed) {
+        // At twice the spacing: a quarter of the samples, enough to tell a step left open from one that
+        // is not (the nose's 31 mm against 14 mm); the loop measures the one that goes on at its spacing.
         const std::vector<double> plain_error =
-            triangle_errors(part_mesh(plain, region, nullptr), *surface, -1, spacing);
+            triangle_errors(part_mesh(plain, region, nullptr), *surface, -1, 2 * spacing);
         const auto plain_worst = std::max_element(plain_error.begin(), plain_error.end());
         if (plain_worst != plain_error.end() && *plain_worst < kClearlyLower * worst) {
           arc = false;
