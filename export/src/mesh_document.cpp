@@ -7,6 +7,7 @@
 
 #include "scanmesh/base/error.hpp"
 #include "scanmesh/base/json_fields.hpp"
+#include "scanmesh/grid/line_set.hpp"
 
 namespace scanmesh::formats {
 
@@ -102,9 +103,10 @@ RegionPlan plan_of(const json& p, const std::filesystem::path& src, const std::s
   plan.mode = mode_of(member(p, "mode", src, where), src, where + ".mode");
   plan.seed = seed_of(member(p, "seed", src, where), src, where + ".seed");
   const json& edge = member(p, "target_edge_mm", src, where);
-  if (!edge.is_number() || !std::isfinite(edge.get<double>()) || !(edge.get<double>() > 0) ||
-      edge.get<double>() > 1e5) {
-    fail(src, where + ".target_edge_mm", "must be a length in mm, > 0 and at most 100000");
+  if (!edge.is_number() || !(edge.get<double>() >= kFinestEdge_mm) ||
+      !(edge.get<double>() <= kCoarsestEdge_mm)) {
+    fail(src, where + ".target_edge_mm",
+         fmt::format("must be a length from {:g} to {:g} mm", kFinestEdge_mm, kCoarsestEdge_mm));
   }
   plan.target_edge_mm = edge.get<double>();
   return plan;

@@ -68,6 +68,18 @@ double positive(const json& v, const std::filesystem::path& src, const std::stri
   return v.get<double>();
 }
 
+// A target edge within kFinestEdge_mm .. kCoarsestEdge_mm: outside them sizes, counts and reports stop
+// meaning anything (a 1e300 mm edge printed as a 300-digit number and took 19 s of refinement to say so).
+
+double edge_length(const json& v, const std::filesystem::path& src, const std::string& where) {
+  const double e = positive(v, src, where);
+  if (e < kFinestEdge_mm || e > kCoarsestEdge_mm) {
+    fail(src, where,
+         fmt::format("must be from {:g} to {:g} mm, got {:g}", kFinestEdge_mm, kCoarsestEdge_mm, e));
+  }
+  return e;
+}
+
 RegionRole parse_role(const json& v, const std::filesystem::path& src, const std::string& where) {
   if (v.is_string()) {
     for (RegionRole r : {RegionRole::mesh, RegionRole::hole, RegionRole::interface}) {
@@ -154,7 +166,7 @@ RegionSettings parse_region(const json& r, const LineSet& set, const std::filesy
     s.name = it->get<std::string>();
   }
   if (auto it = r.find("target_edge_mm"); it != r.end())
-    s.target_edge_mm = positive(*it, src, where + ".target_edge_mm");
+    s.target_edge_mm = edge_length(*it, src, where + ".target_edge_mm");
   if (auto it = r.find("max_error_mm"); it != r.end())
     s.max_error_mm = positive(*it, src, where + ".max_error_mm");
   if (auto it = r.find("role"); it != r.end()) s.role = parse_role(*it, src, where + ".role");
@@ -302,7 +314,7 @@ LineSet parse_line_set(std::string_view text, const std::filesystem::path& src) 
     if (!it->is_object()) fail(src, "defaults", "must be an object");
     reject_unknown_keys(*it, {"target_edge_mm", "max_error_mm", "role", "seed"}, src, "defaults");
     if (auto f = it->find("target_edge_mm"); f != it->end())
-      set.defaults.target_edge_mm = positive(*f, src, "defaults.target_edge_mm");
+      set.defaults.target_edge_mm = edge_length(*f, src, "defaults.target_edge_mm");
     if (auto f = it->find("max_error_mm"); f != it->end())
       set.defaults.max_error_mm = positive(*f, src, "defaults.max_error_mm");
     if (auto f = it->find("role"); f != it->end()) set.defaults.role = parse_role(*f, src, "defaults.role");

@@ -94,10 +94,15 @@ struct RegionMesher::State::FrontRun {
   }
 
   // The rotative construction's options for this region: its centre tolerance is the region's own
-  // approximation bound.
+  // approximation bound, but not below kToleranceFloorShare of its target edge. Each shortened side makes
+  // the next front edges shorter, so a bound no chord meets (1e-4 mm, and less) would take the whole front
+  // down to its smallest side: on the head's forehead 464,000 triangles in 19 s, and at 1e-300 mm the
+  // mesh's whole budget and a refused region. Refinement still measures against the bound itself, within
+  // its growth cap, and says how far the mesh is from it.
   RotativeOptions rotative_options() const {
+    constexpr double kToleranceFloorShare = 0.002;
     RotativeOptions r = options.rotative;
-    r.centre_tolerance_mm = reg.max_error_mm;
+    r.centre_tolerance_mm = std::max(reg.max_error_mm, kToleranceFloorShare * plan.target_edge_mm);
     r.keep_nearest = true;
     return r;
   }

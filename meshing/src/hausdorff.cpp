@@ -427,7 +427,19 @@ double capped_spacing(const TriangleMesh& mesh, int region, double spacing_mm) {
     }
   }
   const double widest = std::max(spacing_mm, 0.5 * longest);
-  double spacing = spacing_mm;
+  // Start no finer than the samples the cap holds over the region's area: a spacing asked for far below it
+  // (a quarter of a 1e-300 mm edge) would otherwise need more widening steps than the loop takes, and a
+  // count of samples past any integer.
+  double area = 0;
+  for (std::size_t t = 0; t < mesh.triangles.size(); ++t) {
+    if (region >= 0 && mesh.triangle_region[t] != region) continue;
+    const auto& tri = mesh.triangles[t];
+    const Vec3& a = mesh.xyz[std::size_t(tri[0])];
+    const double doubled =
+        (mesh.xyz[std::size_t(tri[1])] - a).cross(mesh.xyz[std::size_t(tri[2])] - a).norm();
+    if (std::isfinite(doubled)) area += 0.5 * doubled;
+  }
+  double spacing = std::min(widest, std::max(spacing_mm, std::sqrt(area / double(kMaxApproximationSamples))));
   for (int attempt = 0; attempt < 20 && spacing < widest; ++attempt) {
     const std::size_t total = sample_count(mesh, region, spacing);
     if (total <= kMaxApproximationSamples) break;

@@ -13,7 +13,11 @@ double measure_spacing(const std::vector<RegionMeshReport>& reports) {
   for (const auto& rep : reports) {
     if (rep.meshed && rep.plan.target_edge_mm > 0) smallest = std::min(smallest, rep.plan.target_edge_mm);
   }
-  return std::isfinite(smallest) ? std::min(smallest / 4, kCoarsestSpacing_mm) : 1.0;
+  return spacing_for_smallest_edge(smallest);
+}
+
+double spacing_for_smallest_edge(double smallest_target_mm) {
+  return std::isfinite(smallest_target_mm) ? std::min(smallest_target_mm / 4, kCoarsestSpacing_mm) : 1.0;
 }
 
 MeshMeasures measure_mesh(const RegionMesher& m, Progress* progress) {

@@ -205,7 +205,7 @@ void RegionMesher::State::refine_to_bound(int region, SizeField& size) {
     if (map->regions[r].meshed() && plans[r].target_edge_mm > 0)
       smallest = std::min(smallest, plans[r].target_edge_mm);
   }
-  const double summary_spacing = std::isfinite(smallest) ? std::min(smallest / 4, kCoarsestSpacing_mm) : 1.0;
+  const double summary_spacing = spacing_for_smallest_edge(smallest);
   double spacing = std::max(summary_spacing, std::max(0.5, plan.target_edge_mm / 4));
   const double period = map->n_angle;
   std::size_t rounds = 0;

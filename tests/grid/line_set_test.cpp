@@ -204,6 +204,12 @@ TEST(LineSetV2, ErrorsNameTheLocation) {
   EXPECT_NE(error_of(doc("", R"({"label":[1,2],"target_edge_mm":-3})"))
                 .find("regions[0].target_edge_mm: must be a positive"),
             std::string::npos);
+  EXPECT_NE(error_of(doc("", R"({"label":[1,2],"target_edge_mm":1e300})"))
+                .find("regions[0].target_edge_mm: must be from 0.001 to 1000 mm, got 1e+300"),
+            std::string::npos);
+  EXPECT_NE(error_of(doc("", R"({"label":[1,2],"target_edge_mm":1e-300})"))
+                .find("regions[0].target_edge_mm: must be from 0.001 to 1000 mm, got 1e-300"),
+            std::string::npos);
   EXPECT_NE(error_of(doc("", R"({"label":[1,900]})")).find("regions[0].label: v = 900 is outside"),
             std::string::npos);
   EXPECT_NE(error_of(doc("", R"({"name":"x"})")).find("regions[0]: missing key \"label\""),

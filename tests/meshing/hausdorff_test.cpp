@@ -118,6 +118,21 @@ TEST(ApproximationError, TheCapWidensTheSpacing) {
   EXPECT_NEAR(e.hausdorff_mm, band_sagitta(), 0.01 * band_sagitta());
 }
 
+// A spacing asked for far below what the cap allows (a quarter of a 1e-300 mm edge) starts from the cap's
+// own spacing over the mesh's area, rather than widening step by step from 1e-300 mm and never getting
+// there, and measures what the capped spacing measures.
+TEST(ApproximationError, AVanishingSpacingStartsAtTheCap) {
+  const auto band = testing::cylinder_band();
+  const auto capped = approximation_error(band.mesh, band_cylinder(), -1, 1e-4);
+  const auto e = approximation_error(band.mesh, band_cylinder(), -1, 1e-300);
+  EXPECT_LE(e.samples, kMaxApproximationSamples);
+  EXPECT_GT(e.spacing_mm, 1e-4);
+  EXPECT_NEAR(e.hausdorff_mm, capped.hausdorff_mm, 0.01 * band_sagitta());
+  const std::vector<double> worst = triangle_errors(band.mesh, band_cylinder(), -1, 1e-300);
+  ASSERT_EQ(worst.size(), band.mesh.triangles.size());
+  EXPECT_NEAR(*std::max_element(worst.begin(), worst.end()), band_sagitta(), 0.01 * band_sagitta());
+}
+
 TEST(ApproximationError, TheSpacingWidensNoFurtherThanHalfTheLongestEdge) {
   // A ring mesh of more triangles than the cap holds at their fewest samples (14 each): 2 x 400 x 180.
   constexpr int kAround = 400, kRows = 180;

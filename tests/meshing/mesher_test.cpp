@@ -1037,6 +1037,39 @@ TEST(MesherRefinement, ABoundThatCannotBeMetIsReportedNamingTheRegion) {
       << rep.error_note;
 }
 
+// A bound no chord meets (1e-4 mm, or 1e-300 mm) is no reason to take the whole front down to its smallest
+// side: the construction's tolerance stops at 0.2 % of the target edge, so the unrefined front is the one
+// its boundary (at its sag floor, a tenth of the target) asks for; refinement stops at its growth cap; and
+// the note says how far the mesh is from the bound. Before, the front shortened every side to its floor and
+// a 1e-300 mm bound spent the mesh's whole triangle budget and refused the region.
+TEST(MesherRefinement, AnUnreachableBoundStopsAtTheGrowthCapAndSaysSo) {
+  Case c = bent_patch();
+  const int patch = c.region("patch");
+  for (const double bound : {1e-4, 1e-300}) {
+    c.map.regions[std::size_t(patch)].max_error_mm = bound;
+    MesherOptions unrefined_options;
+    unrefined_options.refine_to_error_bound = false;
+    const RegionMesher unrefined(c.map, *c.surface, unrefined_options);
+    const std::size_t first = triangles_of(unrefined.mesh(), patch).size();
+    EXPECT_LT(first, 2000U) << bound;  // the boundary's 1.5 mm floor graded to 15 mm over a 40 x 40 mm patch
+    const RegionMesher m(c.map, *c.surface);
+    const RegionMeshReport& rep = m.reports()[std::size_t(patch)];
+    ASSERT_TRUE(rep.meshed) << rep.failure;
+    const std::size_t n = triangles_of(m.mesh(), patch).size();
+    EXPECT_GT(n, first) << bound;
+    EXPECT_LT(n, 10 * first) << bound;  // the cap of 4, and the round that passes it
+    EXPECT_EQ(
+        rep.error_note.rfind(fmt::format("region 'patch' (id {}): error {:.2f} mm still above its bound "
+                                         "{:g} mm",
+                                         patch, rep.error_mm, bound),
+                             0),
+        0U)
+        << rep.error_note;
+    const auto problems = mesh_problems(m.mesh(), c.map, *c.surface);
+    EXPECT_TRUE(problems.empty()) << problems.front();
+  }
+}
+
 TEST(MesherRefinement, TheHeadsRegionsHoldTheirBoundsOrSayWhy) {
   const Head& h = head();
   const RegionMesher plain(h.map, h.surface, [] {

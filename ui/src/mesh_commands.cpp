@@ -7,6 +7,7 @@
 
 #include "scanmesh/app/views.hpp"
 #include "scanmesh/base/error.hpp"
+#include "scanmesh/grid/line_set.hpp"
 #include "verbs.hpp"
 
 namespace scanmesh::ui {
@@ -93,8 +94,10 @@ void add_mesh_commands(CLI::App& app, Action& action) {
     cmd->add_option("--region", o->region, "The region's name (as `scanmesh regions` lists it)")->required();
     cmd->add_option("--seed", o->seed, "Another seed for the region's random front-edge choice")
         ->check(CLI::NonNegativeNumber);
-    cmd->add_option("--edge", o->edge, "Another target edge length inside the region, mm (0.01 to 100000)")
-        ->check(CLI::Range(0.01, 100000.0));
+    cmd->add_option("--edge", o->edge,
+                    fmt::format("Another target edge length inside the region, mm ({:g} to {:g})",
+                                kFinestEdge_mm, kCoarsestEdge_mm))
+        ->check(CLI::Range(kFinestEdge_mm, kCoarsestEdge_mm));
     cmd->add_option("--mode", o->mode, "Another construction mode for the region")
         ->check(CLI::IsMember({"2d", "rotative"}));
     cmd->add_flag("--json", o->json, "Print what was written and the summary as JSON instead of the table");

@@ -37,6 +37,11 @@ struct AnimationLine {
 std::vector<Vec2> sample_bspline(const std::vector<Vec2>& control_points, bool closed, double max_step = 0.5,
                                  std::size_t max_points = 100000);
 
+/// The target edges a region may ask for, mm: from a micrometre (far below the scan's rows) to a metre
+/// (past its whole circumference). Line sets, saved mesh jobs and the CLI refuse others by these bounds.
+inline constexpr double kFinestEdge_mm = 1e-3;
+inline constexpr double kCoarsestEdge_mm = 1e3;
+
 /// What the mesher does with a region.
 enum class RegionRole { mesh, hole, interface };
 const char* to_string(RegionRole role) noexcept;

@@ -29,8 +29,12 @@ struct MeshMeasures {
 /// about the scan's own resolution, not at a quarter of its edge.
 inline constexpr double kCoarsestSpacing_mm = 2.0;
 
-/// A quarter of the smallest target edge of a meshed region, at most kCoarsestSpacing_mm; 1 mm when no
-/// region is meshed.
+/// The spacing the measures sample a mesh at whose smallest target edge is `smallest_target_mm`: a quarter
+/// of it, at most kCoarsestSpacing_mm; 1 mm when it is not finite (no region meshed). Refinement confirms a
+/// region's bound at the same spacing, so a bound that holds there holds in the summary.
+double spacing_for_smallest_edge(double smallest_target_mm);
+
+/// spacing_for_smallest_edge of the smallest target edge of a meshed region.
 double measure_spacing(const std::vector<RegionMeshReport>& reports);
 
 /// Measures every meshed region and the whole mesh. With a `progress`, its running stage's fraction
