@@ -85,12 +85,11 @@ TriangleMesh RegionMesher::State::part_mesh(const RegionPart& part, int region,
   return m;
 }
 
-// The optional clean-up of a closed front: folded triangles repaired, edge flips, smoothing of the new
-// nodes, flips again -- inside
+// The clean-up of a closed front: folded triangles repaired (always), then, as the options ask, edge flips,
+// smoothing of the new nodes, flips again -- inside
 // the region only (segment edges never flip, boundary nodes never move), so it changes nothing any other
 // region sees and stays deterministic.
 void RegionMesher::State::improve(RegionPart& part, int region, const std::vector<int>& local_of) {
-  if (!options.flip_edges && options.smoothing_iterations == 0) return;
   TriangleMesh m = part_mesh(part, region, &local_of);
   FlipOptions flips;
   flips.surface_tolerance_mm = map->regions[std::size_t(region)].max_error_mm;
@@ -101,7 +100,8 @@ void RegionMesher::State::improve(RegionPart& part, int region, const std::vecto
   RegionMeshReport& rep = part.report;
   // First the triangles that fold: the arc chart's front can leave some inverted in (u, v), the surface
   // modes' fallbacks some facing into the surface. What a flip or a move does not repair, a refill of its
-  // neighbourhood in (u, v) does where it can (it counts as one flip).
+  // neighbourhood in (u, v) does where it can (it counts as one flip). This runs without the clean-up too
+  // (--no-cleanup): a folded triangle is a broken mesh, not an unpolished one.
   const UntangleCount untangled = untangle(m, *surface, {region});
   rep.flips += untangled.flips + refill_folds(m, *surface, {region});
   rep.smoothing_moves += untangled.moves;

@@ -718,6 +718,38 @@ TEST(MesherChart, TheArcChartPutsNodesOnALedgeAlongTheRows) {
   EXPECT_GT(b.share_gamma_above_0_9, a.share_gamma_above_0_9 + 0.05);
 }
 
+// Ledges that step in and out again, meshed without the clean-up (--no-cleanup): the front's folds are still
+// repaired, so no triangle is inverted in (u, v) whatever the seed. Before, this mesh had clockwise
+// triangles.
+TEST(MesherChart, WithoutTheCleanUpTheFrontsFoldsAreStillRepaired) {
+  constexpr int kN = 128, kH = 96;
+  GridMetadata m;
+  m.height_step_mm = 2 * std::numbers::pi * 60.0 / kN;
+  ScanGrid grid(kN, kH, m);
+  for (int v = 0; v < kH; ++v) {
+    const float r = v < 24 ? 60.0F : v < 48 ? 30.0F : v < 72 ? 60.0F : 40.0F;
+    for (int u = 0; u < kN; ++u) grid.set_radius(u, v, r);
+  }
+  const GridSurface surface(grid);
+  const RegionMap map = decompose_regions(lines_on(kN, kH, {}, {}, 6.0), &grid, &surface);
+  MesherOptions o;
+  o.flip_edges = false;
+  o.smoothing_iterations = 0;
+  std::size_t inverted = 0;
+  for (const std::uint64_t seed : {0, 1, 2, 3}) {
+    o.seed = seed;
+    const RegionMesher raw(map, surface, o);
+    for (const RegionMeshReport& rep : raw.reports()) EXPECT_TRUE(rep.failure.empty()) << rep.failure;
+    for (const std::string& p : mesh_problems(raw.mesh(), map, surface)) {
+      if (p.find("inverted") != std::string::npos) {
+        ++inverted;
+        ADD_FAILURE() << "seed " << seed << ": " << p;
+      }
+    }
+  }
+  EXPECT_EQ(inverted, 0U);
+}
+
 // The three construction modes behind their one interface, on the oblong-cell patch: 2d builds R
 // equilateral in index space, rotative equilateral on the surface, and the metric mode differs from
 // rotative only by its chart, scaled to the cells' 1 : 2.45.

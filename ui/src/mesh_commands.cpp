@@ -53,8 +53,10 @@ void add_mesh_commands(CLI::App& app, Action& action) {
     cmd->add_option("--seed", o->seed, "Mixed into every region's seed; the same seed gives the same mesh")
         ->check(CLI::NonNegativeNumber)
         ->capture_default_str();
-    cmd->add_flag("--no-cleanup", o->raw,
-                  "Keep the advancing front's triangles as they are (no flips, no smoothing)");
+    cmd->add_flag(
+        "--no-cleanup", o->raw,
+        "Keep the advancing front's triangles as they are (no flips, no smoothing; folded triangles are "
+        "still repaired)");
     cmd->add_flag("--json", o->json, "Print what was written and the summary as JSON instead of the table");
     cmd->callback([&action, o, lines_given] {
       // An empty LINES (an unset shell variable) is not taken for "no lines".
