@@ -51,6 +51,8 @@ const char* to_string(Diagnostic::Code code) noexcept {
       return "duplicate-label";
     case Diagnostic::Code::line_outside:
       return "line-outside";
+    case Diagnostic::Code::line_in_void:
+      return "line-in-void";
     case Diagnostic::Code::snapped_endpoint:
       return "snapped-endpoint";
   }
@@ -233,6 +235,32 @@ void finish_regions(RegionMap& map, const LineSet& set, const ScanGrid* grid, co
       const std::size_t off = void_cells[std::size_t(r.id)], on = solid_cells[std::size_t(r.id)];
       r.is_void = (void_bounded || on == 0) && off > on;
     }
+  }
+  // Lines drawn where the scan has no surface: every segment of the line between two voids (above the top
+  // of a head, say), so it shapes no edge of the mesh. Said once per line, since nothing else would.
+  for (int l = 0; l < int(set.lines.size()); ++l) {
+    std::vector<int> held;
+    bool shapes = false;
+    for (int sg = 0; sg < int(map.segments.size()); ++sg) {
+      const Segment& seg = map.segments[std::size_t(sg)];
+      if (seg.kind != SegmentKind::line ||
+          std::find(seg.lines.begin(), seg.lines.end(), l) == seg.lines.end())
+        continue;
+      held.push_back(sg);
+      for (const int side : {seg.left_region, seg.right_region}) {
+        shapes = shapes || (side >= 0 && !map.regions[std::size_t(side)].is_void);
+      }
+    }
+    if (held.empty() || shapes) continue;
+    map.diagnostics.push_back(
+        {Diagnostic::Severity::warning,
+         Diagnostic::Code::line_in_void,
+         fmt::format("line \"{}\" lies in a void area of the scan over its whole length, "
+                     "where there is no surface: it shapes no edge of the mesh",
+                     set.lines[std::size_t(l)].id),
+         {},
+         held,
+         {l}});
   }
   // Labels.
   for (int k = 0; k < int(set.regions.size()); ++k) {

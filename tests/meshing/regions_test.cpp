@@ -310,6 +310,36 @@ TEST(Regions, VoidAreasBecomeRegions) {
   EXPECT_GE(count_kind(m, SegmentKind::void_edge), 2u);
 }
 
+// A line drawn where the scan has no surface (the top rows above a head) shapes no edge: it is said, naming
+// the line. A line across the surface, or one that only crosses the void, is not.
+TEST(Regions, ALineWhollyInAVoidIsReported) {
+  GridMetadata meta;
+  ScanGrid g = AnalyticSurface::cylinder(80.0, 64, 64, meta).sample();
+  for (int iv = 50; iv < 64; ++iv) {
+    for (int iu = 0; iu < 64; ++iu) g.set_void(iu, iv);
+  }
+  const GridSurface surf(g);
+  const RegionMap m = decompose_regions(
+      lines_on_grid({open_line("top", {{10, 60}, {40, 60}}), open_line("across", {{20, 10}, {20, 63}}),
+                     open_line("low", {{5, 20}, {50, 20}})}),
+      &g, &surf);
+  expect_consistent(m);
+  std::vector<std::string> said;
+  for (const auto& d : m.diagnostics) {
+    if (d.code != Diagnostic::Code::line_in_void) continue;
+    said.push_back(d.message);
+    EXPECT_EQ(d.severity, Diagnostic::Severity::warning);
+    EXPECT_EQ(d.lines, std::vector<int>{0});
+    EXPECT_FALSE(d.segments.empty());
+  }
+  ASSERT_EQ(said.size(), 1U);
+  EXPECT_EQ(
+      said[0],
+      "line \"top\" lies in a void area of the scan over its whole length, where there is no surface: it "
+      "shapes no edge of the mesh");
+  EXPECT_STREQ(to_string(Diagnostic::Code::line_in_void), "line-in-void");
+}
+
 TEST(Regions, DeterministicAndIndependentOfLineOrder) {
   const auto a =
       decompose_regions(lines_on_grid({square("s", 10, 10, 50, 50), open_line("v", {{30, 0}, {30, 63}})}));
