@@ -90,6 +90,19 @@ TriangleMesh RegionMesher::State::part_mesh(const RegionPart& part, int region,
 // the region only (segment edges never flip, boundary nodes never move), so it changes nothing any other
 // region sees and stays deterministic.
 void RegionMesher::State::improve(RegionPart& part, int region, const std::vector<int>& local_of) {
+  if (!options.flip_edges && options.smoothing_iterations == 0) {
+    // Without the clean-up only a fold inverted in (u, v) is repaired; finding none is a cheap test in
+    // (u, v) alone, where the repair's own search evaluates the surface at every triangle (a quarter of
+    // 2d mode's triangles per second).
+    const double period = map->n_angle;
+    const bool folded = std::any_of(part.triangles.begin(), part.triangles.end(), [&](const auto& t) {
+      const Vec2& a = part.nodes[std::size_t(t[0])].uv;
+      const Vec2 ab = unwrapped_near(part.nodes[std::size_t(t[1])].uv, a, period) - a;
+      const Vec2 ac = unwrapped_near(part.nodes[std::size_t(t[2])].uv, a, period) - a;
+      return !(ab.x() * ac.y() - ab.y() * ac.x() > 0);
+    });
+    if (!folded) return;
+  }
   TriangleMesh m = part_mesh(part, region, &local_of);
   FlipOptions flips;
   flips.surface_tolerance_mm = map->regions[std::size_t(region)].max_error_mm;
