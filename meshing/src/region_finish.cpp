@@ -53,6 +53,8 @@ const char* to_string(Diagnostic::Code code) noexcept {
       return "line-outside";
     case Diagnostic::Code::line_in_void:
       return "line-in-void";
+    case Diagnostic::Code::long_way_round:
+      return "long-way-round";
     case Diagnostic::Code::snapped_endpoint:
       return "snapped-endpoint";
   }

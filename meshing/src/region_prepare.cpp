@@ -93,6 +93,28 @@ std::vector<Polyline> prepare_lines(const LineSet& set, const DecomposeOptions& 
            {},
            {i}});
     }
+    // A piece more than half a turn long in u from near one side of the seam to near the other: drawn as
+    // the short way across it (511 -> 5), it runs the long way round instead, since a line crosses the seam
+    // by going on past n_angle (docs/formats.md). Kept as drawn, but said, with the u that crosses. A long
+    // piece drawn on purpose (0 -> 300) does not end next to the seam on both sides.
+    for (std::size_t k = 0; k + 1 < pl.points.size() || (pl.closed && k + 1 == pl.points.size()); ++k) {
+      const Vec2& a = pl.points[k];
+      const Vec2& b = pl.points[(k + 1) % pl.points.size()];
+      const double lo = std::min(a.x(), b.x()), hi = std::max(a.x(), b.x());
+      if (!(hi - lo > 0.5 * n) || lo > 0.125 * n || hi < 0.875 * n) continue;
+      const double crossing = b.x() + (b.x() < a.x() ? n : -n);
+      out.push_back(
+          {Diagnostic::Severity::warning,
+           Diagnostic::Code::long_way_round,
+           fmt::format("{}: its piece from u = {:g} to u = {:g} (v = {:g}) runs {:g} columns, the long way "
+                       "round the scan; to cross the seam there instead, write the second point as "
+                       "u = {:g}",
+                       line_name(set, i), a.x(), b.x(), b.y(), std::abs(b.x() - a.x()), crossing),
+           {},
+           {},
+           {i}});
+      break;
+    }
     if (pl.points.size() < (pl.closed ? 3u : 2u)) {
       out.push_back({Diagnostic::Severity::error,
                      Diagnostic::Code::zero_length_piece,

@@ -340,6 +340,27 @@ TEST(Regions, ALineWhollyInAVoidIsReported) {
   EXPECT_STREQ(to_string(Diagnostic::Code::line_in_void), "line-in-void");
 }
 
+// A piece drawn across the seam the short way (60 -> 3 on 64 columns) runs the long way round, as the line
+// format says; it is kept as drawn and said, with the u that crosses. A long piece drawn on purpose, and a
+// seam crossing written past n_angle, are not.
+TEST(Regions, APieceDrawnTheWrongWayAcrossTheSeamIsReported) {
+  const RegionMap m = decompose_regions(
+      lines_on_grid({open_line("wrong", {{50, 10}, {60, 10}, {3, 10}}),
+                     open_line("long", {{2, 30}, {40, 30}}), open_line("right", {{58, 50}, {70, 50}})}));
+  expect_consistent(m);
+  std::vector<Diagnostic> said;
+  for (const auto& d : m.diagnostics) {
+    if (d.code == Diagnostic::Code::long_way_round) said.push_back(d);
+  }
+  ASSERT_EQ(said.size(), 1U);
+  EXPECT_EQ(said[0].severity, Diagnostic::Severity::warning);
+  EXPECT_EQ(said[0].lines, std::vector<int>{0});
+  EXPECT_EQ(said[0].message,
+            "line \"wrong\": its piece from u = 60 to u = 3 (v = 10) runs 57 columns, the long way round the "
+            "scan; to cross the seam there instead, write the second point as u = 67");
+  EXPECT_STREQ(to_string(Diagnostic::Code::long_way_round), "long-way-round");
+}
+
 TEST(Regions, DeterministicAndIndependentOfLineOrder) {
   const auto a =
       decompose_regions(lines_on_grid({square("s", 10, 10, 50, 50), open_line("v", {{30, 0}, {30, 63}})}));

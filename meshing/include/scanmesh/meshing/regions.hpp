@@ -99,6 +99,7 @@ struct Diagnostic {
     line_outside,       ///< a line leaves the grid's height range or holds a non-finite point (dropped)
     snapped_endpoint,   ///< a line end moved onto a nearby line or end (a T-junction as drawn by hand)
     line_in_void,       ///< a line whose every segment lies between voids of the scan: it shapes no edge
+    long_way_round,     ///< a line piece over half a turn in u (drawn across the seam the wrong way)
   };
   Severity severity = Severity::warning;
   Code code = Code::close_segments;
