@@ -7,7 +7,6 @@
 
 #include "scanmesh/base/error.hpp"
 #include "scanmesh/base/json_fields.hpp"
-#include "scanmesh/grid/line_set.hpp"
 
 namespace scanmesh::formats {
 
@@ -103,10 +102,11 @@ RegionPlan plan_of(const json& p, const std::filesystem::path& src, const std::s
   plan.mode = mode_of(member(p, "mode", src, where), src, where + ".mode");
   plan.seed = seed_of(member(p, "seed", src, where), src, where + ".seed");
   const json& edge = member(p, "target_edge_mm", src, where);
-  if (!edge.is_number() || !(edge.get<double>() >= kFinestEdge_mm) ||
-      !(edge.get<double>() <= kCoarsestEdge_mm)) {
-    fail(src, where + ".target_edge_mm",
-         fmt::format("must be a length from {:g} to {:g} mm", kFinestEdge_mm, kCoarsestEdge_mm));
+  // Wider than a new plan may ask for (kFinestEdge_mm .. kCoarsestEdge_mm): a mesh folder saved before that
+  // range, with a region remeshed at up to 100000 mm, still loads.
+  if (!edge.is_number() || !std::isfinite(edge.get<double>()) || !(edge.get<double>() > 0) ||
+      edge.get<double>() > 1e5) {
+    fail(src, where + ".target_edge_mm", "must be a length in mm, > 0 and at most 100000");
   }
   plan.target_edge_mm = edge.get<double>();
   return plan;

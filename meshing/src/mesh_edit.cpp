@@ -343,7 +343,8 @@ std::size_t smooth_mesh(TriangleMesh& mesh, const RegionMap& map, const Surface&
       if (pulled == here || !pulled.allFinite()) continue;
       // Two Gauss-Newton steps more towards the surface point nearest the mean: across an occluded step
       // the tangent plane at the node is far from the surface one cell away, and the first step alone
-      // lands well short of the mean or beyond it. Each step is at most as long as the first (or a cell).
+      // lands well short of the mean or beyond it. Each step is at most as long as the way gone so far (or
+      // a cell); the move is still only kept where the star's tests below pass.
       for (int g = 0; g < 2; ++g) {
         const auto at2 = surface.evaluate(wrap_u(pulled.x(), mesh.n_angle), pulled.y());
         if (!at2) break;
@@ -618,6 +619,8 @@ bool inside_loop(const std::vector<Vec2>& loop, const Vec2& p) {
 // disk, its boundary crosses itself in (u, v), or the result would not use the same nodes and edges.
 std::optional<std::vector<std::array<int, 3>>> refill(const TriangleMesh& mesh,
                                                       const std::vector<int>& cavity,
+                                                      const std::set<int>& in_cavity,
+                                                      const std::vector<std::vector<int>>& incident,
                                                       const EdgeSet& on_segment, double ref_u) {
   std::map<EdgeKey, int> uses;  // directed edge -> count
   std::set<int> nodes;
@@ -668,7 +671,6 @@ std::optional<std::vector<std::array<int, 3>>> refill(const TriangleMesh& mesh,
   } catch (const RefillCdt::Intersection_of_constraints_exception&) {
     return std::nullopt;  // the boundary crosses itself in (u, v)
   }
-  if (cdt.number_of_vertices() != nodes.size()) return std::nullopt;  // a constraint ran through a node
   std::vector<std::array<int, 3>> out;
   for (auto f = cdt.finite_faces_begin(); f != cdt.finite_faces_end(); ++f) {
     const auto p0 = f->vertex(0)->point(), p1 = f->vertex(1)->point(), p2 = f->vertex(2)->point();
@@ -687,6 +689,16 @@ std::optional<std::vector<std::array<int, 3>>> refill(const TriangleMesh& mesh,
   }
   for (const auto& e : kept) {
     if (!made.contains(e) || !made.contains({e.second, e.first})) return std::nullopt;
+  }
+  // No new edge inside the cavity may already be an edge outside it: a diagonal between two loop nodes that
+  // an outside triangle also joins (its ear turned over) would be used three times.
+  for (const auto& [a, b] : made) {
+    if (next.contains(a) && next.at(a) == b) continue;  // a boundary edge, outside on its other side
+    for (const int t : incident[std::size_t(a)]) {
+      if (in_cavity.contains(t)) continue;
+      const auto& tri = mesh.triangles[std::size_t(t)];
+      if (std::find(tri.begin(), tri.end(), b) != tri.end()) return std::nullopt;
+    }
   }
   return out;
 }
@@ -739,7 +751,8 @@ std::size_t refill_folds(TriangleMesh& mesh, const Surface& surface, const std::
       std::vector<std::array<int, 3>> old;
       old.reserve(cavity.size());
       for (const int c : cavity) old.push_back(mesh.triangles[std::size_t(c)]);
-      const auto made = refill(mesh, cavity, on_segment, mesh.uv[std::size_t(mesh.triangles[t][0])].x());
+      const auto made = refill(mesh, cavity, in_cavity, incident, on_segment,
+                               mesh.uv[std::size_t(mesh.triangles[t][0])].x());
       if (!made || !(severity(*made) < severity(old))) continue;
       for (std::size_t i = 0; i < cavity.size(); ++i) mesh.triangles[std::size_t(cavity[i])] = (*made)[i];
       ++refilled;

@@ -100,8 +100,10 @@ std::vector<Polyline> prepare_lines(const LineSet& set, const DecomposeOptions& 
     for (std::size_t k = 0; k + 1 < pl.points.size() || (pl.closed && k + 1 == pl.points.size()); ++k) {
       const Vec2& a = pl.points[k];
       const Vec2& b = pl.points[(k + 1) % pl.points.size()];
+      // Both ends within [0, n_angle): a piece that already runs past it is written to cross (a ring's
+      // last point is its first plus n_angle).
       const double lo = std::min(a.x(), b.x()), hi = std::max(a.x(), b.x());
-      if (!(hi - lo > 0.5 * n) || lo > 0.125 * n || hi < 0.875 * n) continue;
+      if (lo < 0 || hi >= n || !(hi - lo > 0.5 * n) || lo > 0.125 * n || hi < 0.875 * n) continue;
       const double crossing = b.x() + (b.x() < a.x() ? n : -n);
       out.push_back(
           {Diagnostic::Severity::warning,

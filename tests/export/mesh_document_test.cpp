@@ -68,7 +68,7 @@ TEST(MeshJob, BadInputNamesTheFileAndThePlace) {
                "job.mode: unknown construction mode '3d': expected 2d or rotative");
   expect_error(doc(job_with("18446744073709551615", "-1")), "job.seed: must be a non-negative integer");
   expect_error(doc(job_with("2.5", "0")),
-               "job.plans.nose.target_edge_mm: must be a length from 0.001 to 1000 mm");
+               "job.plans.nose.target_edge_mm: must be a length in mm, > 0 and at most 100000");
   expect_error(doc(job_with("\"seed\":7", "\"sead\":7")), "job.plans.nose: unknown key \"sead\"");
   expect_error(doc(job_with("3,", "1000,")), "job.smoothing_iterations: must be an integer in 0..100");
 }

@@ -12,6 +12,7 @@
 #include <random>
 #include <set>
 
+#include "meshing/mesh_checks.hpp"
 #include "scanmesh/base/error.hpp"
 
 namespace scanmesh::meshing {
@@ -607,11 +608,12 @@ TEST(MeshEdit, UntangleRepairsAFoldedStarAndLeavesTheRest) {
   EXPECT_EQ(b.mesh.triangles, repaired.triangles);
 }
 
-// The same fold refilled instead of untangled: no node moves, the star's triangles are redrawn in (u, v)
-// around the node where it now is, and nothing outside the neighbourhood, nor the line beside it, changes.
+// The same fold refilled instead of untangled, with a line one column beyond the node's old place: no node
+// moves, the neighbourhood's triangles are redrawn in (u, v) around the node where it now is, the line's
+// edges stay edges, and nothing outside the neighbourhood changes.
 TEST(MeshEdit, RefillRedrawsAFoldAroundTheNodesAsTheyAre) {
   BandSpec spec;
-  spec.lines = {std::vector<int>(9, 43)};
+  spec.lines = {std::vector<int>(9, 42)};
   Band b = make_band(spec);
   const int n = node_at(spec, 40, 4);
   b.mesh.uv[std::size_t(n)] = Vec2(41.4, 4.0);
@@ -626,15 +628,16 @@ TEST(MeshEdit, RefillRedrawsAFoldAroundTheNodesAsTheyAre) {
   EXPECT_EQ(b.mesh.triangle_count(), folded.triangle_count());
   EXPECT_EQ(b.mesh.triangle_region, folded.triangle_region);
   EXPECT_TRUE(orientation_consistent(b.mesh));
+  b.mesh.rebuild_edges();  // refill_folds leaves mesh.edges to its caller
   expect_chains_are_edges(b.mesh);
-  // Only triangles within three node rings of the fold were redrawn, none of them on the line.
+  for (const std::string& p : testing::mesh_problems(b.mesh, b.map, b.surface)) ADD_FAILURE() << p;
+  // Only triangles within three node rings of the fold were redrawn.
   std::size_t changed = 0;
   for (std::size_t t = 0; t < b.mesh.triangle_count(); ++t) {
     if (b.mesh.triangles[t] == folded.triangles[t]) continue;
     ++changed;
     for (const int k : folded.triangles[t]) {
       EXPECT_LT((folded.uv[std::size_t(k)] - Vec2(40.0, 4.0)).norm(), 4.5) << t;
-      EXPECT_NE(b.mesh.node_origin[std::size_t(k)].kind, NodeOrigin::Kind::segment) << t;
     }
   }
   EXPECT_GE(changed, std::size_t(folded_count));

@@ -1097,6 +1097,8 @@ TEST(MesherRefinement, AnUnreachableBoundStopsAtTheGrowthCapAndSaysSo) {
                              0),
         0U)
         << rep.error_note;
+    EXPECT_NE(rep.error_note.find("times its unrefined triangle count, past the cap of 4"), std::string::npos)
+        << rep.error_note;
     const auto problems = mesh_problems(m.mesh(), c.map, *c.surface);
     EXPECT_TRUE(problems.empty()) << problems.front();
   }

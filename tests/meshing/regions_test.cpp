@@ -344,9 +344,9 @@ TEST(Regions, ALineWhollyInAVoidIsReported) {
 // format says; it is kept as drawn and said, with the u that crosses. A long piece drawn on purpose, and a
 // seam crossing written past n_angle, are not.
 TEST(Regions, APieceDrawnTheWrongWayAcrossTheSeamIsReported) {
-  const RegionMap m = decompose_regions(
-      lines_on_grid({open_line("wrong", {{50, 10}, {60, 10}, {3, 10}}),
-                     open_line("long", {{2, 30}, {40, 30}}), open_line("right", {{58, 50}, {70, 50}})}));
+  const RegionMap m = decompose_regions(lines_on_grid(
+      {open_line("wrong", {{50, 10}, {60, 10}, {3, 10}}), open_line("long", {{2, 30}, {40, 30}}),
+       open_line("right", {{58, 50}, {70, 50}}), open_line("ring", {{0, 40}, {64, 40}})}));
   expect_consistent(m);
   std::vector<Diagnostic> said;
   for (const auto& d : m.diagnostics) {

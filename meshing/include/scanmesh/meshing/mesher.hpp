@@ -67,7 +67,7 @@ struct MesherOptions {
   /// The clean-up after each region's front closes (docs/meshing.md): the repair of folds, edge flips that
   /// raise the smaller gamma of a pair, then twice `smoothing_iterations` sweeps over the region's new
   /// nodes followed by flips. Neither touches a segment's edges or nodes. Off both, the mesh is the
-  /// advancing front's own.
+  /// advancing front's own with only its folds repaired.
   bool flip_edges = true;
   int smoothing_iterations = 2;
   /// The first size field of each region follows the surface's curvature (docs/meshing.md, "The size
