@@ -75,11 +75,11 @@ struct UntangleCount {
 UntangleCount untangle(TriangleMesh& mesh, const Surface& surface, const std::vector<int>& regions = {});
 
 /// Refills the neighbourhood of each triangle of `regions` (empty: every region) that is still inverted in
-/// (u, v) after untangle (or has its centroid where the surface is undefined): its triangles within one, two or three node rings (of its own region) are
-/// replaced by the constrained Delaunay triangulation of the same nodes in unwrapped (u, v), every boundary
-/// and segment edge kept, where that leaves fewer inverted triangles (and then fewer facing into the
-/// surface). Nodes do not move and the triangle count does not change. Does not rebuild mesh.edges.
-/// Returns the number of neighbourhoods refilled.
+/// (u, v) after untangle (or has its centroid where the surface is undefined): its triangles within one, two
+/// or three node rings (of its own region) are replaced by the constrained Delaunay triangulation of the same
+/// nodes in unwrapped (u, v), every boundary and segment edge kept, where that leaves fewer inverted
+/// triangles (and then fewer facing into the surface). Nodes do not move and the triangle count does not
+/// change. Does not rebuild mesh.edges. Returns the number of neighbourhoods refilled.
 std::size_t refill_folds(TriangleMesh& mesh, const Surface& surface, const std::vector<int>& regions = {});
 
 }  // namespace scanmesh::meshing
