@@ -410,6 +410,19 @@ EdgeUses edge_uses(const TriangleMesh& mesh) {
   return uses;
 }
 
+// Whether `region` is one of `regions`, an empty list naming every region.
+bool in_region_list(const std::vector<int>& regions, int region) {
+  return regions.empty() || std::find(regions.begin(), regions.end(), region) != regions.end();
+}
+
+// triangle_fault of the mesh triangle `tri`, its (u, v) unwrapped next to its first node.
+Fault mesh_triangle_fault(const TriangleMesh& mesh, const Surface& surface, const std::array<int, 3>& tri) {
+  const double ref = mesh.uv[std::size_t(tri[0])].x();
+  return triangle_fault(
+      surface, {mesh.uv_near(tri[0], ref), mesh.uv_near(tri[1], ref), mesh.uv_near(tri[2], ref)},
+      {mesh.xyz[std::size_t(tri[0])], mesh.xyz[std::size_t(tri[1])], mesh.xyz[std::size_t(tri[2])]});
+}
+
 EdgeSet segment_edges(const TriangleMesh& mesh) {
   EdgeSet out;
   for (const auto& chain : mesh.segment_nodes) {
@@ -493,14 +506,9 @@ std::size_t flip_edges(TriangleMesh& mesh, const Surface& surface, const FlipOpt
 
 UntangleCount untangle(TriangleMesh& mesh, const Surface& surface, const std::vector<int>& regions) {
   mesh.validate("mesh edit");
-  const auto in_regions = [&](int r) {
-    return regions.empty() || std::find(regions.begin(), regions.end(), r) != regions.end();
-  };
+  const auto in_regions = [&](int r) { return in_region_list(regions, r); };
   const auto fault_of = [&](const std::array<int, 3>& tri) {
-    const double ref = mesh.uv[std::size_t(tri[0])].x();
-    return triangle_fault(
-        surface, {mesh.uv_near(tri[0], ref), mesh.uv_near(tri[1], ref), mesh.uv_near(tri[2], ref)},
-        {mesh.xyz[std::size_t(tri[0])], mesh.xyz[std::size_t(tri[1])], mesh.xyz[std::size_t(tri[2])]});
+    return mesh_triangle_fault(mesh, surface, tri);
   };
   const EdgeSet on_segment = segment_edges(mesh);
   constexpr int kPasses = 4;
@@ -707,14 +715,9 @@ std::optional<std::vector<std::array<int, 3>>> refill(const TriangleMesh& mesh,
 
 std::size_t refill_folds(TriangleMesh& mesh, const Surface& surface, const std::vector<int>& regions) {
   mesh.validate("mesh edit");
-  const auto in_regions = [&](int r) {
-    return regions.empty() || std::find(regions.begin(), regions.end(), r) != regions.end();
-  };
+  const auto in_regions = [&](int r) { return in_region_list(regions, r); };
   const auto fault_of = [&](const std::array<int, 3>& tri) {
-    const double ref = mesh.uv[std::size_t(tri[0])].x();
-    return triangle_fault(
-        surface, {mesh.uv_near(tri[0], ref), mesh.uv_near(tri[1], ref), mesh.uv_near(tri[2], ref)},
-        {mesh.xyz[std::size_t(tri[0])], mesh.xyz[std::size_t(tri[1])], mesh.xyz[std::size_t(tri[2])]});
+    return mesh_triangle_fault(mesh, surface, tri);
   };
   const auto severity = [&](const std::vector<std::array<int, 3>>& tris) {
     std::pair<int, int> n{0, 0};

@@ -4,6 +4,7 @@
 
 #include <Eigen/Geometry>
 #include <cmath>
+#include <functional>
 #include <iostream>
 #include <map>
 #include <numbers>
@@ -677,6 +678,19 @@ TEST(MesherChart, TheMetricChartShapesTrianglesBetterOnOblongCells) {
   EXPECT_GT(b.share_gamma_above_0_9, a.share_gamma_above_0_9 + 0.02);
 }
 
+// A 128 x 96 grid of rings stacked along the axis, each row's radius given by `radius_of_row`, with cells
+// square on a 60 mm ring: the ledges of the chart tests.
+ScanGrid ledge_grid(const std::function<float(int)>& radius_of_row) {
+  constexpr int kN = 128, kH = 96;
+  GridMetadata m;
+  m.height_step_mm = 2 * std::numbers::pi * 60.0 / kN;
+  ScanGrid grid(kN, kH, m);
+  for (int v = 0; v < kH; ++v) {
+    for (int u = 0; u < kN; ++u) grid.set_radius(u, v, radius_of_row(v));
+  }
+  return grid;
+}
+
 // A ledge along the rows, as under a jaw: a cylinder of 60 mm whose radius steps to 30 mm between rows 47
 // and 48, so one row's sliver of index space holds 30 mm of surface. Meshed with no lines, as one band. In
 // the scaled chart the ledge is that sliver, the front's R over it die and its triangles span it; in the
@@ -684,12 +698,7 @@ TEST(MesherChart, TheMetricChartShapesTrianglesBetterOnOblongCells) {
 // elsewhere.
 TEST(MesherChart, TheArcChartPutsNodesOnALedgeAlongTheRows) {
   constexpr int kN = 128, kH = 96;
-  GridMetadata m;
-  m.height_step_mm = 2 * std::numbers::pi * 60.0 / kN;
-  ScanGrid grid(kN, kH, m);
-  for (int v = 0; v < kH; ++v) {
-    for (int u = 0; u < kN; ++u) grid.set_radius(u, v, v < 48 ? 60.0F : 30.0F);
-  }
+  const ScanGrid grid = ledge_grid([](int v) { return v < 48 ? 60.0F : 30.0F; });
   const GridSurface surface(grid);
   const RegionMap map = decompose_regions(lines_on(kN, kH, {}, {}, 6.0), &grid, &surface);
   MesherOptions o = front_only();
@@ -723,13 +732,9 @@ TEST(MesherChart, TheArcChartPutsNodesOnALedgeAlongTheRows) {
 // triangles.
 TEST(MesherChart, WithoutTheCleanUpTheFrontsFoldsAreStillRepaired) {
   constexpr int kN = 128, kH = 96;
-  GridMetadata m;
-  m.height_step_mm = 2 * std::numbers::pi * 60.0 / kN;
-  ScanGrid grid(kN, kH, m);
-  for (int v = 0; v < kH; ++v) {
-    const float r = v < 24 ? 60.0F : v < 48 ? 30.0F : v < 72 ? 60.0F : 40.0F;
-    for (int u = 0; u < kN; ++u) grid.set_radius(u, v, r);
-  }
+  const ScanGrid grid = ledge_grid([](int v) {
+    return v < 24 ? 60.0F : v < 48 ? 30.0F : v < 72 ? 60.0F : 40.0F;
+  });
   const GridSurface surface(grid);
   const RegionMap map = decompose_regions(lines_on(kN, kH, {}, {}, 6.0), &grid, &surface);
   MesherOptions o;
