@@ -38,10 +38,11 @@ std::optional<double> Surface::radial_offset(const Vec3& p) const {
   return std::hypot(p.x(), p.y()) - std::hypot(on->x(), on->y());
 }
 
-SurfacePoint cylindrical_surface_point(double theta, double a, double z, double b, double r, double r_u,
-                                       double r_v, double r_uu, double r_uv, double r_vv) {
-  const Vec3 er(std::cos(theta), std::sin(theta), 0.0);
-  const Vec3 et(-std::sin(theta), std::cos(theta), 0.0);
+namespace {
+
+SurfacePoint surface_point_along(const Vec3& er, double a, double z, double b, double r, double r_u,
+                                 double r_v, double r_uu, double r_uv, double r_vv) {
+  const Vec3 et(-er.y(), er.x(), 0.0);
   const Vec3 ez(0.0, 0.0, 1.0);
   SurfacePoint s;
   s.position = r * er + z * ez;
@@ -68,6 +69,14 @@ SurfacePoint cylindrical_surface_point(double theta, double a, double z, double 
     s.k2 = H - d;
   }
   return s;
+}
+
+}  // namespace
+
+SurfacePoint cylindrical_surface_point(double theta, double a, double z, double b, double r, double r_u,
+                                       double r_v, double r_uu, double r_uv, double r_vv) {
+  return surface_point_along(Vec3(std::cos(theta), std::sin(theta), 0.0), a, z, b, r, r_u, r_v, r_uu, r_uv,
+                             r_vv);
 }
 
 // ---------------------------------------------------------------------------------------------------
@@ -101,9 +110,17 @@ struct GridSurface::Patch {
   double r[4][4];  // r[j][i]: row v0 - 1 + j, column u0 - 1 + i
   int u0 = 0, v0 = 0;
   double tu = 0, tv = 0;
+  int column = 0;       // the column of the cell holding u, before an edge moves the patch to its neighbour
+  double fraction = 0;  // u's place in that column's cell, in [0, 1)
 };
 
 GridSurface::GridSurface(const ScanGrid& grid) : grid_(grid) {
+  column_cos_.resize(std::size_t(grid.n_angle()));
+  column_sin_.resize(std::size_t(grid.n_angle()));
+  for (int iu = 0; iu < grid.n_angle(); ++iu) {
+    column_cos_[std::size_t(iu)] = std::cos(grid.angle_at(iu));
+    column_sin_[std::size_t(iu)] = std::sin(grid.angle_at(iu));
+  }
   // Which cells have a whole 4x4 stencil of valid samples, so that most queries read their patch with no
   // validity checks, extrapolation or index wrapping: 4 valid columns in a row, then 4 such rows.
   const int na = grid.n_angle(), nh = grid.n_height();
@@ -128,7 +145,8 @@ bool GridSurface::gather(double u, double v, Patch& p) const {
   const int nh = grid_.n_height(), na = grid_.n_angle();
   if (!std::isfinite(u) || !std::isfinite(v) || v < 0.0 || v > nh - 1) return false;
   const double fu = std::floor(u);
-  const int u0 = grid_.wrap_u(int(std::fmod(fu, double(na))));
+  // Most queries are already in [0, n_angle): those skip the floating-point and integer remainders.
+  const int u0 = fu >= 0.0 && fu < double(na) ? int(fu) : grid_.wrap_u(int(std::fmod(fu, double(na))));
   const double tu = u - fu;
   const int v0 = std::min(int(std::floor(v)), nh - 2);
   const double tv = v - v0;
@@ -139,6 +157,7 @@ bool GridSurface::gather(double u, double v, Patch& p) const {
            grid_.valid(cu, cv + 1) && grid_.valid(cu + 1, cv + 1);
   };
   p.u0 = u0, p.tu = tu, p.v0 = v0, p.tv = tv;
+  p.column = u0, p.fraction = tu;
   if (full_stencil_[std::size_t(v0) * std::size_t(na) + std::size_t(u0)] != 0) {
     const std::span<const float> radii = grid_.radii();
     const std::array<int, 4> column{u0 == 0 ? na - 1 : u0 - 1, u0, u0 + 1 < na ? u0 + 1 : u0 + 1 - na,
@@ -185,6 +204,27 @@ bool GridSurface::gather(double u, double v, Patch& p) const {
   return true;
 }
 
+// The angle is the column's plus the fraction's share of a step: from the column's table entry by the
+// angle-sum identities, with the short rotation's sine and cosine as Taylor polynomials. Those are exact to
+// rounding for a step up to 0.05 rad (a grid of 126 columns or more; the first term left out is below
+// 1e-17 of the result), and took less than half the time of the library's sincos, which was a tenth of the
+// head's default mesh.
+std::pair<double, double> GridSurface::direction(const Patch& p) const {
+  const double step = grid_.metadata().angle_step_rad;
+  const double c0 = column_cos_[std::size_t(p.column)], s0 = column_sin_[std::size_t(p.column)];
+  constexpr double kSeriesStep = 0.05;
+  if (!(std::abs(step) <= kSeriesStep)) {
+    const double t = grid_.angle_at(p.column + p.fraction);
+    return {std::cos(t), std::sin(t)};
+  }
+  constexpr double s3 = -1.0 / 6, s5 = 1.0 / 120, s7 = -1.0 / 5040, s9 = 1.0 / 362880;
+  constexpr double c2 = -1.0 / 2, c4 = 1.0 / 24, c6 = -1.0 / 720, c8 = 1.0 / 40320, c10 = -1.0 / 3628800;
+  const double d = p.fraction * step, d2 = d * d;
+  const double sd = d + d * d2 * (s3 + d2 * (s5 + d2 * (s7 + d2 * s9)));
+  const double cd = 1 + d2 * (c2 + d2 * (c4 + d2 * (c6 + d2 * (c8 + d2 * c10))));
+  return {c0 * cd - s0 * sd, s0 * cd + c0 * sd};
+}
+
 std::optional<double> GridSurface::radius(double u, double v) const {
   Patch p;
   if (!gather(u, v, p)) return std::nullopt;
@@ -199,9 +239,17 @@ std::optional<double> GridSurface::radius(double u, double v) const {
 }
 
 std::optional<Vec3> GridSurface::position(double u, double v) const {
-  const auto r = radius(u, v);
-  if (!r) return std::nullopt;
-  return grid_.point(u, v, *r);
+  Patch p;
+  if (!gather(u, v, p)) return std::nullopt;
+  const CubicWeights wu(p.tu), wv(p.tv);
+  double r = 0;
+  for (int j = 0; j < 4; ++j) {
+    double row = 0;
+    for (int i = 0; i < 4; ++i) row += wu.w[i] * p.r[j][i];
+    r += wv.w[j] * row;
+  }
+  const auto [c, s] = direction(p);
+  return Vec3(r * c, r * s, grid_.height_at(v));
 }
 
 std::optional<SurfaceTangents> GridSurface::tangents(double u, double v) const {
@@ -219,11 +267,11 @@ std::optional<SurfaceTangents> GridSurface::tangents(double u, double v) const {
     r_v += wv.d1[j] * row;
     r_u += wv.w[j] * row_u;
   }
-  // As in cylindrical_surface_point, so the two agree to the bit.
+  // As in surface_point_along, so the two agree to the bit.
   const auto& m = grid_.metadata();
-  const double theta = grid_.angle_at(u);
-  const Vec3 er(std::cos(theta), std::sin(theta), 0.0);
-  const Vec3 et(-std::sin(theta), std::cos(theta), 0.0);
+  const auto [c, s] = direction(p);
+  const Vec3 er(c, s, 0.0);
+  const Vec3 et(-er.y(), er.x(), 0.0);
   const Vec3 ez(0.0, 0.0, 1.0);
   return SurfaceTangents{r * er + grid_.height_at(v) * ez, r_u * er + r * m.angle_step_rad * et,
                          r_v * er + m.height_step_mm * ez};
@@ -249,8 +297,9 @@ std::optional<SurfacePoint> GridSurface::evaluate(double u, double v) const {
     r_uu += wv.w[j] * row_uu;
   }
   const auto& m = grid_.metadata();
-  return cylindrical_surface_point(grid_.angle_at(u), m.angle_step_rad, grid_.height_at(v), m.height_step_mm,
-                                   r, r_u, r_v, r_uu, r_uv, r_vv);
+  const auto [c, s] = direction(p);
+  return surface_point_along(Vec3(c, s, 0.0), m.angle_step_rad, grid_.height_at(v), m.height_step_mm, r, r_u,
+                             r_v, r_uu, r_uv, r_vv);
 }
 
 // ---------------------------------------------------------------------------------------------------

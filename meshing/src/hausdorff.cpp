@@ -113,13 +113,15 @@ double distance_to_triangle(const Vec3& p, const Vec3& a, const Vec3& b, const V
 }
 
 /// Gauss-Newton steps from parameter q towards the surface point closest to p; the smaller of `best` and
-/// every distance to a surface point met on the way.
-double closest_from(const Surface& surface, const Vec3& p, Vec2 q, double best) {
+/// every distance to a surface point met on the way. `first`, when given, is the surface's tangents at q,
+/// which the caller has computed anyway.
+double closest_from(const Surface& surface, const Vec3& p, Vec2 q, double best,
+                    const std::optional<SurfaceTangents>& first = std::nullopt) {
   constexpr int kSteps = 5;
   constexpr double kMaxStep = 4.0;      // index units per step, so a step cannot jump across the object
   constexpr double kConverged2 = 1e-6;  // mm^2
   for (int step = 0; step < kSteps; ++step) {
-    const auto sp = surface.tangents(q.x(), q.y());
+    const auto sp = step == 0 && first ? first : surface.tangents(q.x(), q.y());
     if (!sp) break;
     const Vec3 d = p - sp->position;
     best = std::min(best, d.norm());
@@ -131,12 +133,12 @@ double closest_from(const Surface& surface, const Vec3& p, Vec2 q, double best) 
     const double len = delta.norm();
     if (!std::isfinite(len)) break;
     if (len > kMaxStep) delta *= kMaxStep / len;
-    q += delta;
-    // Converged once the step moves the point by less than a micrometre on the tangent plane: the
-    // distance is then off by far less than that.
+    // Converged once the step would move the point by less than a micrometre on the tangent plane: the
+    // point reached is then no more than that nearer than the one just measured, so it is not evaluated.
     const double moved2 =
         E * delta.x() * delta.x() + 2 * F * delta.x() * delta.y() + G * delta.y() * delta.y();
-    if (moved2 < kConverged2) break;
+    if (moved2 < kConverged2) return best;
+    q += delta;
   }
   if (const auto last = surface.position(q.x(), q.y())) best = std::min(best, (p - *last).norm());
   return best;
@@ -345,9 +347,10 @@ std::vector<TriangleError> sample_triangles(const TriangleMesh& mesh, const Surf
       for_each_sample(k, [&](double a, double b, double c) {
         const Vec3 x = a * p[0] + b * p[1] + c * p[2];
         const Vec2 q = a * q0 + b * q1 + c * q2;
-        const auto on = surface.position(q.x(), q.y());
+        const auto at = surface.tangents(q.x(), q.y());
+        const std::optional<Vec3> on = at ? std::optional<Vec3>(at->position) : std::nullopt;
         std::optional<double> d;
-        if (on) d = closest_from(surface, x, q, (x - *on).norm());
+        if (on) d = closest_from(surface, x, q, (x - *on).norm(), at);
         if (!d || *d > kWindowSearchAbove_mm) {
           if (const auto radial = distance_to_surface(surface, x)) d = d ? std::min(*d, *radial) : *radial;
         }

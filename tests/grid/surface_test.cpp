@@ -62,6 +62,31 @@ TEST(GridSurface, CylinderIsExact) {
   EXPECT_NEAR(p->normal.dot(Vec3(p->position.x(), p->position.y(), 0).normalized()), 1.0, 1e-12);
 }
 
+// The angle of a point inside a cell is taken from its column's table entry and a short rotation: it agrees
+// with the angle's own cosine and sine to rounding, on the default 512 columns (the series), on 64 (whose
+// step is past the series' range, so the library's) and across the seam, where u is given unwrapped.
+TEST(GridSurface, AnglesInsideACellAreExactToRounding) {
+  for (const int n : {512, 64}) {
+    const auto cyl = AnalyticSurface::cylinder(80.0, n, 64, layout(64, 63.0));
+    const ScanGrid g = cyl.sample();
+    const GridSurface s(g);
+    std::mt19937 rng(3);
+    std::uniform_real_distribution<double> du(-1.0, n + 1.0), dv(1.0, 62.0);
+    double worst = 0;
+    for (int i = 0; i < 2000; ++i) {
+      const double u = du(rng), v = dv(rng);
+      const auto p = s.position(u, v);
+      ASSERT_TRUE(p) << u << ", " << v;
+      const double t = g.angle_at(u);
+      worst = std::max(worst, (*p - Vec3(80.0 * std::cos(t), 80.0 * std::sin(t), g.height_at(v))).norm());
+      const auto full = s.evaluate(u, v);
+      ASSERT_TRUE(full);
+      EXPECT_EQ(full->position, *p);
+    }
+    EXPECT_LT(worst, 1e-12 * 80.0) << n << " columns";
+  }
+}
+
 // Documented accuracy at the default layout (512 x 512, 0.5 mm rows): sphere of radius 100 mm away from
 // the poles and the bumpy surface of revolution.
 TEST(GridSurface, SphereWithinDocumentedBounds) {

@@ -210,10 +210,11 @@ TEST(ApproximationError, AMeshOnAPlaneHasNoError) {
   for (const Vec3& p : m.xyz) EXPECT_NEAR(p.x(), -80.0, 1e-9);
   const auto e = approximation_error(m, plane, -1, 0.5);
   EXPECT_GT(e.samples, 1000U);
-  // Zero up to the closest-point search's convergence (it stops once a step moves less than a micrometre).
-  EXPECT_LT(e.mesh_to_surface_max_mm, 1e-6);
+  // Zero up to the closest-point search's convergence: it stops once its next step would move the point by
+  // less than a micrometre, and keeps the distance it has.
+  EXPECT_LT(e.mesh_to_surface_max_mm, 1e-3);
   EXPECT_LT(e.surface_to_mesh_max_mm, 1e-6);
-  EXPECT_LT(e.hausdorff_mm, 1e-6);
+  EXPECT_LT(e.hausdorff_mm, 1e-3);
 }
 
 TEST(ApproximationError, AMeshOffAPlaneIsMeasuredAlongTheNormalNotTheRay) {

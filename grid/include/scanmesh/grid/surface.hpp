@@ -92,8 +92,11 @@ class GridSurface final : public Surface {
  private:
   struct Patch;  // the 4x4 radii around a cell, with extrapolated gaps
   bool gather(double u, double v, Patch& patch) const;
+  // (cos t, sin t) of the angle at the patch's (u, v).
+  std::pair<double, double> direction(const Patch& patch) const;
   const ScanGrid& grid_;
-  std::vector<std::uint8_t> full_stencil_;  // per cell: its 4x4 stencil is valid and inside the rows
+  std::vector<std::uint8_t> full_stencil_;       // per cell: its 4x4 stencil is valid and inside the rows
+  std::vector<double> column_cos_, column_sin_;  // of each column's angle
 };
 
 /// An exact star-shaped surface r = f(theta, z), given with its partial derivatives, laid over the same
