@@ -1,8 +1,9 @@
 #include "crossings.hpp"
 
+#include <CGAL/box_intersection_d.h>
+
 #include <algorithm>
 #include <cmath>
-#include <unordered_map>
 
 namespace scanmesh::meshing::detail {
 namespace {
@@ -81,31 +82,6 @@ std::vector<std::pair<std::size_t, std::size_t>> crossing_pieces(
       pieces.push_back({l, k, pts[k] - shift, pts[k + 1] - shift});
     }
   }
-  // Pieces are bucketed by the cells their bounding boxes cover, widened by a margin beyond the tolerance
-  // of pieces_meet (1e-6 of the longer piece's length), so that pieces which only touch within it still
-  // share a cell. (A margin of a whole cell made every pair be tested in up to nine cells.)
-  constexpr double kCell = 8.0;
-  double longest = 0;
-  for (const Piece& p : pieces) longest = std::max(longest, (p.b - p.a).norm());
-  const double margin = 1e-9 + 2e-6 * longest;
-  const long cols = periodic ? std::max(1L, long(std::ceil(period / kCell))) : 0;
-  std::unordered_map<long long, std::vector<std::size_t>> buckets;
-  std::vector<std::size_t> unbucketed;  // pieces longer than the whole circumference, compared with all
-  for (std::size_t c = 0; c < pieces.size(); ++c) {
-    const Piece& p = pieces[c];
-    const long u0 = long(std::floor((std::min(p.a.x(), p.b.x()) - margin) / kCell));
-    const long u1 = long(std::floor((std::max(p.a.x(), p.b.x()) + margin) / kCell));
-    const long v0 = long(std::floor((std::min(p.a.y(), p.b.y()) - margin) / kCell));
-    const long v1 = long(std::floor((std::max(p.a.y(), p.b.y()) + margin) / kCell));
-    if ((periodic && u1 - u0 > cols + 2) || u1 - u0 > 64 || v1 - v0 > 64) {
-      unbucketed.push_back(c);
-      continue;
-    }
-    for (long u = u0; u <= u1; ++u) {
-      const long bu = periodic ? ((u % cols) + cols) % cols : u;
-      for (long v = v0; v <= v1; ++v) buckets[bu * 1'000'000'007LL + v].push_back(c);
-    }
-  }
   std::vector<char> bad(pieces.size(), 0);
   auto test = [&](std::size_t x, std::size_t y) {
     const Piece& p = pieces[x];
@@ -122,18 +98,36 @@ std::vector<std::pair<std::size_t, std::size_t>> crossing_pieces(
       }
     }
   };
-  for (const auto& [key, list] : buckets) {
-    for (std::size_t i = 0; i < list.size(); ++i) {
-      for (std::size_t j = i + 1; j < list.size(); ++j) {
-        if (!bad[list[i]] || !bad[list[j]]) test(list[i], list[j]);
-      }
+  // Candidate pairs from CGAL's box intersection (a sweep over the pieces' bounding boxes, widened by a
+  // margin beyond the tolerance of pieces_meet, 1e-6 of the longer piece's length, so that pieces which
+  // only touch within it still overlap). Around the cylinder each box is also offered one period to either
+  // side. Fixed cells of index space served where pieces are about a cell long, but in the annulus chart
+  // pieces near the top rows are thousands of units long and near the bottom rows a fraction of one, and
+  // there every long piece was compared with all the others.
+  double longest = 0;
+  for (const Piece& p : pieces) longest = std::max(longest, (p.b - p.a).norm());
+  const double margin = 1e-9 + 2e-6 * longest;
+  using Box = CGAL::Box_intersection_d::Box_with_info_d<double, 2, std::size_t>;
+  auto box_of = [&](const Piece& p, double shift, std::size_t id) {
+    double lo[2] = {std::min(p.a.x(), p.b.x()) - margin + shift, std::min(p.a.y(), p.b.y()) - margin};
+    double hi[2] = {std::max(p.a.x(), p.b.x()) + margin + shift, std::max(p.a.y(), p.b.y()) + margin};
+    return Box(lo, hi, id);
+  };
+  std::vector<Box> boxes, offered;
+  boxes.reserve(pieces.size());
+  offered.reserve(pieces.size() * (periodic ? 3 : 1));
+  for (std::size_t c = 0; c < pieces.size(); ++c) {
+    if (!pieces[c].a.allFinite() || !pieces[c].b.allFinite()) continue;
+    boxes.push_back(box_of(pieces[c], 0.0, c));
+    for (const double shift : {0.0, period, -period}) {
+      if (shift == 0.0 || periodic) offered.push_back(box_of(pieces[c], shift, c));
     }
   }
-  for (std::size_t x : unbucketed) {
-    for (std::size_t y = 0; y < pieces.size(); ++y) {
-      if (y != x) test(x, y);
-    }
-  }
+  CGAL::box_intersection_d(boxes.begin(), boxes.end(), offered.begin(), offered.end(),
+                           [&](const Box& x, const Box& y) {
+                             if (x.info() != y.info() && (!bad[x.info()] || !bad[y.info()]))
+                               test(x.info(), y.info());
+                           });
   std::vector<std::pair<std::size_t, std::size_t>> out;
   for (std::size_t c = 0; c < pieces.size(); ++c) {
     if (bad[c]) out.emplace_back(pieces[c].line, pieces[c].index);

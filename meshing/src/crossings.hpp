@@ -13,8 +13,8 @@ namespace scanmesh::meshing::detail {
 /// Pieces (polyline, index of the piece's first point) of `polylines` (index space, u unwrapped along each
 /// polyline, periodic with n_angle; n_angle 0 for a plane) that cross another piece, or touch it away from a
 /// shared end point, or overlap a piece they share an end point with. Both pieces of each such pair are
-/// listed, each once, sorted. Compared on a coarse grid of buckets, so the cost grows with the pieces, not
-/// their pairs.
+/// listed, each once, sorted. Only pieces whose bounding boxes overlap are compared (CGAL's box
+/// intersection), so the cost grows with the pieces and the pairs that are close, not with all pairs.
 ///
 /// With `reference` (the same polylines in another chart, periodic with reference_period, 0 for none), two
 /// pieces that share an end point and leave it to the same side are also listed when they turn the other

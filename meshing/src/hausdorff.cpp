@@ -301,7 +301,7 @@ void add_to(TriangleError& e, bool to_surface, double d) {
 // in one order by one thread, so the result does not depend on the number of threads.
 std::vector<TriangleError> sample_triangles(const TriangleMesh& mesh, const Surface& surface,
                                             const std::vector<std::size_t>& ids, double spacing,
-                                            Progress* progress) {
+                                            Progress* progress, unsigned threads = 0) {
   auto corners = [&](std::size_t t) {
     const auto& tri = mesh.triangles[t];
     return std::array<Vec3, 3>{mesh.xyz[std::size_t(tri[0])], mesh.xyz[std::size_t(tri[1])],
@@ -408,7 +408,7 @@ std::vector<TriangleError> sample_triangles(const TriangleMesh& mesh, const Surf
       }
     });
   }
-  run_tasks(tasks);
+  run_tasks(tasks, threads);
   if (progress != nullptr) progress->check();
   return out;
 }
@@ -459,14 +459,14 @@ struct MeshSamples {
 };
 
 MeshSamples sample_mesh(const TriangleMesh& mesh, const Surface& surface, int region, double spacing_mm,
-                        Progress* progress = nullptr) {
+                        Progress* progress = nullptr, unsigned threads = 0) {
   MeshSamples s;
   s.spacing = capped_spacing(mesh, region, spacing_mm);
   s.ids.reserve(mesh.triangles.size());
   for (std::size_t t = 0; t < mesh.triangles.size(); ++t) {
     if (region < 0 || mesh.triangle_region[t] == region) s.ids.push_back(t);
   }
-  s.errors = sample_triangles(mesh, surface, s.ids, s.spacing, progress);
+  s.errors = sample_triangles(mesh, surface, s.ids, s.spacing, progress, threads);
   return s;
 }
 
@@ -585,9 +585,9 @@ ApproximationError combine(const std::vector<ApproximationError>& parts) {
 }
 
 std::vector<double> triangle_errors(const TriangleMesh& mesh, const Surface& surface, int region,
-                                    double spacing_mm) {
+                                    double spacing_mm, unsigned threads) {
   check_mesh(mesh, spacing_mm, "triangle_errors");
-  const MeshSamples s = sample_mesh(mesh, surface, region, spacing_mm);
+  const MeshSamples s = sample_mesh(mesh, surface, region, spacing_mm, nullptr, threads);
   std::vector<double> worst(mesh.triangles.size(), 0.0);
   for (std::size_t i = 0; i < s.ids.size(); ++i) {
     worst[s.ids[i]] = std::max(s.errors[i].to_surface_max, s.errors[i].to_mesh_max);

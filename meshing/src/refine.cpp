@@ -228,12 +228,12 @@ void RegionMesher::State::refine_to_bound(int region, SizeField& size) {
     check_progress(progress);
     RegionPart& part = parts[std::size_t(region)];
     const TriangleMesh m = part_mesh(part, region, nullptr);
-    std::vector<double> error = triangle_errors(m, *surface, -1, spacing);
+    std::vector<double> error = triangle_errors(m, *surface, -1, spacing, options.threads);
     auto worst_it = std::max_element(error.begin(), error.end());
     if (worst_it != error.end() && *worst_it <= bound && *worst_it > kConfirmAbove * bound &&
         spacing > summary_spacing) {
       spacing = summary_spacing;
-      error = triangle_errors(m, *surface, -1, spacing);
+      error = triangle_errors(m, *surface, -1, spacing, options.threads);
       worst_it = std::max_element(error.begin(), error.end());
     }
     const double worst = worst_it == error.end() ? 0.0 : *worst_it;
@@ -256,7 +256,7 @@ void RegionMesher::State::refine_to_bound(int region, SizeField& size) {
         // At twice the spacing: a quarter of the samples, enough to tell a step left open from one that
         // is not (the nose's 31 mm against 14 mm); the loop measures the one that goes on at its spacing.
         const std::vector<double> plain_error =
-            triangle_errors(part_mesh(plain, region, nullptr), *surface, -1, 2 * spacing);
+            triangle_errors(part_mesh(plain, region, nullptr), *surface, -1, 2 * spacing, options.threads);
         const auto plain_worst = std::max_element(plain_error.begin(), plain_error.end());
         if (plain_worst != plain_error.end() && *plain_worst < kClearlyLower * worst) {
           arc = false;

@@ -3,7 +3,11 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <iostream>
+#include <random>
+#include <set>
 
+#include "crossings.hpp"
 #include "scanmesh/grid/surface.hpp"
 #include "scanmesh/sim/figure.hpp"
 #include "scanmesh/sim/head_lines.hpp"
@@ -35,6 +39,71 @@ std::vector<double> edge_lengths(const SegmentNodes& n) {
   std::vector<double> e;
   for (std::size_t i = 1; i < n.xyz.size(); ++i) e.push_back((n.xyz[i] - n.xyz[i - 1]).norm());
   return e;
+}
+
+// Which pieces cross, found from their overlapping boxes, is what comparing every pair one by one on the
+// plane finds (around the cylinder, with the other piece also a turn or two to either side): with lines
+// across the seam both ways, and on a plane whose pieces range from a hundredth of a unit to thousands
+// (the annulus chart's bottom and top rows). Pieces are shorter than a quarter turn, so no pair meets two
+// turns apart. Fixed seeds.
+TEST(Boundary, CrossingPiecesAreThoseEveryPairByItselfFinds) {
+  for (const int n_angle : {64, 0}) {
+    std::mt19937 rng(n_angle + 11);
+    std::uniform_real_distribution<double> unit(0.0, 1.0);
+    std::vector<std::vector<Vec2>> lines;
+    for (int l = 0; l < 12; ++l) {
+      std::vector<Vec2> pts;
+      if (n_angle > 0) {
+        Vec2 p(unit(rng) * n_angle, unit(rng) * 60);
+        for (int k = 0; k < 8; ++k) {
+          pts.push_back(p);
+          p += Vec2((unit(rng) - 0.5) * 20, (unit(rng) - 0.5) * 20);
+        }
+      } else {
+        // A walk in log-polar steps, at radii from 0.01 to about 5000.
+        double t = unit(rng) * 13, phi = unit(rng) * 6.3;
+        for (int k = 0; k < 8; ++k) {
+          const double rho = 0.01 * std::exp(t);
+          pts.emplace_back(rho * std::cos(phi), rho * std::sin(phi));
+          t += (unit(rng) - 0.5) * 1.5;
+          phi += (unit(rng) - 0.5) * 1.5;
+        }
+      }
+      lines.push_back(pts);
+    }
+    if (n_angle > 0) {
+      // Two lines that cross each other on the seam, drawn from either side of it.
+      lines.push_back({Vec2(58, 10), Vec2(70, 22)});
+      lines.push_back({Vec2(6, 10), Vec2(-6, 22)});
+    }
+    const auto found = detail::crossing_pieces(lines, n_angle);
+    std::set<std::pair<std::size_t, std::size_t>> expected;
+    for (std::size_t a = 0; a < lines.size(); ++a) {
+      for (std::size_t i = 0; i + 1 < lines[a].size(); ++i) {
+        for (std::size_t b = 0; b < lines.size(); ++b) {
+          for (std::size_t j = 0; j + 1 < lines[b].size(); ++j) {
+            if (a == b && i == j) continue;
+            // On the plane, each copy of the other piece a whole turn or two away.
+            for (int turns = -2; turns <= 2; ++turns) {
+              const Vec2 shift(double(turns) * n_angle, 0.0);
+              const std::vector<std::vector<Vec2>> pair{{lines[a][i], lines[a][i + 1]},
+                                                        {lines[b][j] + shift, lines[b][j + 1] + shift}};
+              if (!detail::crossing_pieces(pair, 0).empty()) expected.insert({a, i});
+            }
+          }
+        }
+      }
+    }
+    const std::set<std::pair<std::size_t, std::size_t>> got(found.begin(), found.end());
+    EXPECT_EQ(got, expected) << (n_angle > 0 ? "around the cylinder" : "on the plane");
+    std::cout << (n_angle > 0 ? "cylinder: " : "plane: ") << expected.size() << " of "
+              << (n_angle > 0 ? 86 : 84) << " pieces cross\n";
+    EXPECT_GT(expected.size(), 10U) << "the fixture should cross itself";
+    EXPECT_LT(expected.size(), 12U * 7U) << "and not everywhere";
+    if (n_angle > 0) {
+      EXPECT_TRUE(got.contains({12, 0}) && got.contains({13, 0})) << "the two across the seam";
+    }
+  }
 }
 
 TEST(Boundary, StraightSegmentGetsTheSmallestCountThatKeepsTheTarget) {

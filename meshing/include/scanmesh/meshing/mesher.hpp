@@ -94,7 +94,8 @@ struct MesherOptions {
   /// Refinement stops once a region has this many times the triangles it had before it.
   double max_refinement_growth = 4;
   /// Threads the regions are meshed on: 0 (the default) as many as the machine has, 1 one region after
-  /// another in id order. The mesh does not depend on it (docs/meshing.md, "Regions side by side").
+  /// another in id order, with refinement's error checks on that one thread too. The mesh does not depend
+  /// on it (docs/meshing.md, "Regions side by side").
   unsigned threads = 0;
   /// Plans for single regions (by region id) instead of the defaults above: how a saved mesh with
   /// remeshed regions is rebuilt exactly.

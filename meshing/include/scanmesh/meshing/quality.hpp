@@ -122,8 +122,9 @@ std::optional<double> distance_to_surface(const Surface& surface, const Vec3& p)
 /// The largest distance, either direction, sampled on each triangle as approximation_error samples it: one
 /// entry per triangle of the mesh, 0 for triangles outside `region` (-1: all). What refinement to a
 /// region's error bound looks at (MesherOptions::refine_to_error_bound). Throws as approximation_error.
+/// On up to `threads` threads (0: as many as the machine has); the result does not depend on it.
 std::vector<double> triangle_errors(const TriangleMesh& mesh, const Surface& surface, int region,
-                                    double spacing_mm);
+                                    double spacing_mm, unsigned threads = 0);
 
 /// Line conformance (DESIGN.md 4.3), mm: the largest two-sided Hausdorff distance, over the segments that
 /// carry an animation line (segment_line >= 0) and have a chain, between the chain of mesh nodes as a 3D
