@@ -153,7 +153,9 @@ json quality_json(const meshing::QualitySummary& q) {
           {"share_gamma_above_0_9", q.share_gamma_above_0_9},
           {"min_angle_deg", q.min_angle_deg},
           {"max_angle_deg", q.max_angle_deg},
-          {"edge_conformance", q.edge_conformance}};
+          {"edge_conformance", q.edge_conformance},
+          {"small_angle_triangles", q.small_angle_triangles},
+          {"small_angle_at_corners", q.small_angle_at_corners}};
 }
 
 json approximation_json(const meshing::ApproximationError& e) {
@@ -227,6 +229,10 @@ meshing::QualitySummary quality_of(const SummaryReader& r, const json& q, const 
   s.min_angle_deg = r.number(q, "min_angle_deg", w);
   s.max_angle_deg = r.number(q, "max_angle_deg", w);
   s.edge_conformance = r.number(q, "edge_conformance", w);
+  s.small_angle_triangles = r.count(q, "small_angle_triangles", w);
+  s.small_angle_at_corners = r.count(q, "small_angle_at_corners", w);
+  if (s.small_angle_at_corners > s.small_angle_triangles)
+    fail(r.src(), w + ".small_angle_at_corners", "must not exceed small_angle_triangles");
   return s;
 }
 

@@ -4,6 +4,7 @@
 #include <Eigen/Geometry>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <numbers>
 #include <utility>
@@ -43,6 +44,16 @@ QualitySummary summarize(const TriangleMesh& mesh, const std::vector<int>& ids) 
   std::vector<std::pair<int, int>> edges;
   nodes.reserve(ids.size() * 3);
   edges.reserve(ids.size() * 3);
+  // The mesh's segment edges (lines and region boundaries), sorted, for the corners of small angles.
+  std::vector<std::pair<int, int>> on_segment;
+  for (const auto& chain : mesh.segment_nodes) {
+    for (std::size_t i = 0; i + 1 < chain.size(); ++i)
+      on_segment.emplace_back(std::minmax(chain[i], chain[i + 1]));
+  }
+  std::sort(on_segment.begin(), on_segment.end());
+  const auto segment_edge = [&](int a, int b) {
+    return std::binary_search(on_segment.begin(), on_segment.end(), std::pair<int, int>(std::minmax(a, b)));
+  };
   double gamma_sum = 0.0;
   std::size_t good = 0;
   q.gamma_min = 1.0;
@@ -56,9 +67,16 @@ QualitySummary summarize(const TriangleMesh& mesh, const std::vector<int>& ids) 
     gamma_sum += gamma;
     q.gamma_min = std::min(q.gamma_min, gamma);
     if (gamma > 0.9) ++good;
-    for (const double angle : triangle_angles_deg(a, b, c)) {
+    const std::array<double, 3> angles = triangle_angles_deg(a, b, c);  // at tri[0], tri[1], tri[2]
+    for (const double angle : angles) {
       q.min_angle_deg = std::min(q.min_angle_deg, angle);
       q.max_angle_deg = std::max(q.max_angle_deg, angle);
+    }
+    const std::size_t narrow = std::size_t(std::min_element(angles.begin(), angles.end()) - angles.begin());
+    if (angles[narrow] < kSmallAngle_deg) {
+      ++q.small_angle_triangles;
+      const int at = tri[narrow], next = tri[(narrow + 1) % 3], previous = tri[(narrow + 2) % 3];
+      if (segment_edge(at, next) && segment_edge(at, previous)) ++q.small_angle_at_corners;
     }
     for (std::size_t k = 0; k < 3; ++k) {
       nodes.push_back(tri[k]);

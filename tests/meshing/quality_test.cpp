@@ -88,6 +88,36 @@ TEST(QualityMesh, UnitSquareWholeAndPerRegion) {
   EXPECT_NEAR(r1.gamma_mean, kRightIsoscelesGamma, 1e-12);
 }
 
+// Angles under 15 degrees: a 5.7-degree triangle in the corner between two segment edges (the line turns
+// that sharply there, so no triangle can do better) and a 5.7-degree sliver whose narrow corner has one
+// segment edge and one free: one of two is at a corner.
+TEST(QualityMesh, SmallAnglesAreCountedAndTheOnesInNarrowCornersToldApart) {
+  TriangleMesh m;
+  m.n_angle = 64;
+  m.n_height = 64;
+  m.xyz = {Vec3(0, 0, 0), Vec3(10, 0, 0), Vec3(10, 1, 0), Vec3(0, 10, 0), Vec3(20, 0.5, 0)};
+  for (std::size_t i = 0; i < m.xyz.size(); ++i) m.uv.emplace_back(double(i), double(i));
+  m.node_size_mm.assign(m.xyz.size(), 10.0);
+  m.node_origin.assign(m.xyz.size(), NodeOrigin{});
+  m.triangles = {{0, 1, 2}, {0, 2, 3}, {1, 4, 2}};
+  m.triangle_region = {0, 0, 1};
+  m.segment_nodes = {{1, 0, 2}, {1, 4}};
+  m.rebuild_edges();
+  const QualitySummary all = measure_quality(m);
+  EXPECT_EQ(all.small_angle_triangles, 2U);
+  EXPECT_EQ(all.small_angle_at_corners, 1U);
+  const QualitySummary corner = measure_quality(m, 0);
+  EXPECT_EQ(corner.small_angle_triangles, 1U);
+  EXPECT_EQ(corner.small_angle_at_corners, 1U);
+  const QualitySummary sliver = measure_quality(m, 1);
+  EXPECT_EQ(sliver.small_angle_triangles, 1U);
+  EXPECT_EQ(sliver.small_angle_at_corners, 0U);
+  // Without the line, the corner triangle is an exception too.
+  m.segment_nodes.clear();
+  EXPECT_EQ(measure_quality(m).small_angle_at_corners, 0U);
+  EXPECT_EQ(measure_quality(testing::unit_square()).small_angle_triangles, 0U);
+}
+
 TEST(QualityMesh, EmptySelectionIsAllZero) {
   const TriangleMesh m = testing::unit_square();
   for (const QualitySummary& q :

@@ -74,6 +74,12 @@ void print_mesh_table(std::ostream& out, const formats::MeshSummary& s) {
       "(distances in mm: hausdorff two-sided max, rms mesh->surface and surface->mesh, line "
       "conformance; sampled every {:.2f} mm)\n",
       s.sample_spacing_mm);
+  if (q.triangles > 0) {
+    out << fmt::format(
+        "angles under {:g} degrees: {} triangle{}, {} of them in a line's or boundary's corner that narrow\n",
+        meshing::kSmallAngle_deg, q.small_angle_triangles, q.small_angle_triangles == 1 ? "" : "s",
+        q.small_angle_at_corners);
+  }
   std::size_t refined = 0, held = 0, checked = 0;
   for (const formats::RegionSummary& r : s.regions) {
     const auto& rep = r.report;

@@ -33,7 +33,14 @@ struct QualitySummary {
   /// node_size_mm.
   double edge_conformance = 0;
   std::size_t edges = 0;
+  /// Triangles with an angle under kSmallAngle_deg, and of those the ones whose smallest angle lies between
+  /// two of their edges that are both segment edges (a line's or a boundary's corner that narrow, which no
+  /// triangle filling it can widen). The others are the exceptions to "no angle under 15 degrees".
+  std::size_t small_angle_triangles = 0, small_angle_at_corners = 0;
 };
+
+/// The angle under which a triangle counts in QualitySummary::small_angle_triangles, degrees.
+inline constexpr double kSmallAngle_deg = 15.0;
 
 /// Quality of the triangles of `region` (a RegionMap region id), or of the whole mesh for -1. Edges are
 /// those of the selected triangles, so chain edges along a hole with no triangle on them are not counted.
