@@ -145,6 +145,18 @@ std::vector<Polyline> prepare_lines(const LineSet& set, const DecomposeOptions& 
     ends.push_back({k, true});
   }
   std::vector<char> settled(ends.size(), 0);
+  // A ring: an open line whose ends already meet a whole number of turns apart (0 to n_angle along a row).
+  // Its ends are joined as drawn, and are neither moved onto another line's end nor a target for one: a
+  // ring half a row above another would otherwise be pinched onto it at the seam.
+  std::vector<char> ring(ends.size(), 0);
+  for (std::size_t e = 0; e + 1 < ends.size(); e += 2) {
+    const Vec2& first = ends[e].point(lines);
+    const Vec2& last = ends[e + 1].point(lines);
+    constexpr double kMeet = 1e-9;  // grid units: a ring written 10.3 to 522.3 meets to rounding
+    if (first != last && (nearest_copy(first, last.x(), n) - last).norm() < kMeet) {
+      ring[e] = ring[e + 1] = settled[e] = settled[e + 1] = 1;
+    }
+  }
   auto report = [&](const End& e, const std::string& onto, double dist) {
     out.push_back({Diagnostic::Severity::warning,
                    Diagnostic::Code::snapped_endpoint,
@@ -155,10 +167,12 @@ std::vector<Polyline> prepare_lines(const LineSet& set, const DecomposeOptions& 
                    {lines[e.line].line}});
   };
   for (std::size_t a = 0; a < ends.size(); ++a) {
+    if (ring[a]) continue;
     for (std::size_t b = a + 1; b < ends.size(); ++b) {
       if (settled[b]) continue;
-      // A two-point stroke is never closed onto itself: that would leave no length.
-      if (ends[a].line == ends[b].line && lines[ends[a].line].points.size() < 3) continue;
+      // A stroke is closed onto itself only with four points or more: a two-point one would have no length
+      // left, and a three-point one (a V) would fold into two coinciding pieces.
+      if (ends[a].line == ends[b].line && lines[ends[a].line].points.size() < 4) continue;
       const Vec2 pa = ends[a].point(lines);
       Vec2& pb = ends[b].point(lines);
       const Vec2 target = nearest_copy(pa, pb.x(), n);
@@ -183,8 +197,9 @@ std::vector<Polyline> prepare_lines(const LineSet& set, const DecomposeOptions& 
       const auto& pts = lines[k].points;
       const std::size_t pieces = lines[k].closed ? pts.size() : pts.size() - 1;
       for (std::size_t q = 0; q < pieces; ++q) {
-        // A line's own pieces next to the end cannot be a junction.
-        if (k == ends[e].line && (ends[e].last ? q + 2 >= pts.size() : q == 0)) continue;
+        // Onto another line only: a stroke's own wiggles near its end (a zig-zag, a spiral, a V) are not a
+        // junction, and moving the end onto them folded the stroke onto itself.
+        if (k == ends[e].line) continue;
         const Vec2 a = pts[q];
         const Vec2 b = q + 1 < pts.size() ? pts[q + 1] : pts[0] + Vec2(lines[k].closing_shift, 0.0);
         const Vec2 pp = nearest_copy(p, 0.5 * (a.x() + b.x()), n);
@@ -213,10 +228,13 @@ std::vector<Polyline> prepare_lines(const LineSet& set, const DecomposeOptions& 
       }
       continue;
     }
-    if (p.y() > 0.0 && p.y() <= opt.snap_tolerance) {
+    // To the nearer border, and not at all from one: on a grid of two or three rows both are in reach,
+    // and an end on the top row was moved to the bottom one.
+    if (p.y() <= 0.0 || p.y() >= top) continue;
+    if (p.y() <= opt.snap_tolerance && p.y() <= top - p.y()) {
       report(ends[e], "the bottom row", p.y());
       p.y() = 0.0;
-    } else if (p.y() < top && p.y() >= top - opt.snap_tolerance) {
+    } else if (p.y() >= top - opt.snap_tolerance) {
       report(ends[e], "the top row", top - p.y());
       p.y() = top;
     }

@@ -206,6 +206,65 @@ TEST(Regions, AShortStrokeIsNotSnappedOntoItself) {
   EXPECT_EQ(c.diagnostics[0].code, Diagnostic::Code::snapped_endpoint);
 }
 
+// What an end is not snapped onto. Count of snapped-endpoint warnings in a map.
+std::size_t snaps(const RegionMap& m) {
+  return std::size_t(std::count_if(m.diagnostics.begin(), m.diagnostics.end(), [](const Diagnostic& d) {
+    return d.code == Diagnostic::Code::snapped_endpoint;
+  }));
+}
+
+TEST(Regions, AnEndIsNotSnappedOntoItsOwnWiggles) {
+  // A zig-zag of 0.25-column steps, 4 rows high: its ends are within reach of its own pieces all along.
+  std::vector<Vec2> zig;
+  for (int k = 0; k < 40; ++k) zig.emplace_back(20 + 0.25 * k, k % 2 == 0 ? 30.0 : 34.0);
+  const RegionMap z = decompose_regions(lines_on_grid({open_line("zig", zig)}));
+  expect_consistent(z);
+  EXPECT_EQ(snaps(z), 0U);
+  // A V of three points whose ends are 0.4 apart stays a V, not a loop folded onto one stroke.
+  const RegionMap v =
+      decompose_regions(lines_on_grid({open_line("vee", {{30, 30}, {30.2, 34}, {30.4, 30}})}));
+  expect_consistent(v);
+  EXPECT_EQ(snaps(v), 0U);
+  ASSERT_EQ(v.regions.size(), 1U);
+  ASSERT_EQ(count_kind(v, SegmentKind::line), 1U);
+  for (const Segment& seg : v.segments) {
+    if (seg.kind == SegmentKind::line) {
+      EXPECT_EQ(seg.points.size(), 3U);
+    }
+  }
+}
+
+TEST(Regions, RingsHalfARowApartAreNotPinchedTogether) {
+  // Four rings around the cylinder half a row apart near the bottom, each written 0 to n_angle: their
+  // ends meet as drawn and are within 2 units of each other's, which must not move them.
+  std::vector<AnimationLine> rings;
+  for (int r = 0; r < 4; ++r) {
+    const double v = 0.5 * (r + 1);
+    rings.push_back(open_line("r" + std::to_string(r), {{0, v}, {32, v}, {64, v}}));
+  }
+  const RegionMap m = decompose_regions(lines_on_grid(rings));
+  expect_consistent(m);
+  EXPECT_EQ(snaps(m), 0U);
+  EXPECT_EQ(m.regions.size(), 5U);
+  for (const Segment& seg : m.segments) {
+    for (const Vec2& p : seg.points) EXPECT_TRUE(std::abs(2 * p.y() - std::round(2 * p.y())) < 1e-9) << p.y();
+  }
+}
+
+TEST(Regions, AnEndOnABorderRowStaysOnItOnAGridOfTwoRows) {
+  LineSet set = lines_on_grid({open_line("diagonal", {{5, 0}, {12, 1}})}, 32);
+  set.n_height = 2;
+  const RegionMap m = decompose_regions(set);
+  expect_consistent(m);
+  EXPECT_EQ(snaps(m), 0U);
+  ASSERT_EQ(count_kind(m, SegmentKind::line), 1U);
+  for (const Segment& seg : m.segments) {
+    if (seg.kind != SegmentKind::line) continue;
+    const Vec2 low = seg.points.front().y() < seg.points.back().y() ? seg.points.front() : seg.points.back();
+    EXPECT_NEAR(std::fmod(low.x() + 32, 32), 5.0, 1e-9) << "the line keeps its slope";
+  }
+}
+
 TEST(Regions, DiagnosticsNameTheProblem) {
   LineSet s = lines_on_grid({square("a", 10, 10, 30, 30), open_line("dup", {{40, 5}, {40, 5}, {40, 60}}),
                              open_line("copy", {{40, 5}, {40, 60}}), open_line("bad", {{1, 2}, {3, 99}})});
