@@ -225,9 +225,7 @@ std::pair<double, double> GridSurface::direction(const Patch& p) const {
   return {c0 * cd - s0 * sd, s0 * cd + c0 * sd};
 }
 
-std::optional<double> GridSurface::radius(double u, double v) const {
-  Patch p;
-  if (!gather(u, v, p)) return std::nullopt;
+double GridSurface::patch_radius(const Patch& p) {
   const CubicWeights wu(p.tu), wv(p.tv);
   double r = 0;
   for (int j = 0; j < 4; ++j) {
@@ -238,16 +236,16 @@ std::optional<double> GridSurface::radius(double u, double v) const {
   return r;
 }
 
+std::optional<double> GridSurface::radius(double u, double v) const {
+  Patch p;
+  if (!gather(u, v, p)) return std::nullopt;
+  return patch_radius(p);
+}
+
 std::optional<Vec3> GridSurface::position(double u, double v) const {
   Patch p;
   if (!gather(u, v, p)) return std::nullopt;
-  const CubicWeights wu(p.tu), wv(p.tv);
-  double r = 0;
-  for (int j = 0; j < 4; ++j) {
-    double row = 0;
-    for (int i = 0; i < 4; ++i) row += wu.w[i] * p.r[j][i];
-    r += wv.w[j] * row;
-  }
+  const double r = patch_radius(p);
   const auto [c, s] = direction(p);
   return Vec3(r * c, r * s, grid_.height_at(v));
 }

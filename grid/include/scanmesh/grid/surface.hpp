@@ -92,6 +92,8 @@ class GridSurface final : public Surface {
  private:
   struct Patch;  // the 4x4 radii around a cell, with extrapolated gaps
   bool gather(double u, double v, Patch& patch) const;
+  // The interpolated radius at the patch's (u, v).
+  static double patch_radius(const Patch& patch);
   // (cos t, sin t) of the angle at the patch's (u, v).
   std::pair<double, double> direction(const Patch& patch) const;
   const ScanGrid& grid_;
