@@ -13,6 +13,7 @@ scanmesh_library(scanmesh_meshing
     src/mesh.cpp
     src/mesher.cpp
     src/region_cdt.cpp
+    src/flat_chart.cpp
     src/construction_modes.cpp
     src/front_mesh.cpp
     src/refine.cpp

@@ -24,7 +24,7 @@ namespace scanmesh::meshing {
 // triangle each: edge, candidates, choice), then the clean-up. Each stage returns false once the run has
 // ended with the region's failure recorded (finish).
 struct RegionMesher::State::FrontRun {
-  FrontRun(State& state, int region_id, const SizeField& field, std::uint64_t attempt_no, bool arc)
+  FrontRun(State& state, int region_id, const SizeField& field, std::uint64_t attempt_no, ChartChoice choice)
       : st(state),
         map(state.map),
         surface(state.surface),
@@ -39,7 +39,8 @@ struct RegionMesher::State::FrontRun {
         region(region_id),
         size(field),
         attempt(attempt_no),
-        arc_allowed(arc && state.options.arc_chart),
+        arc_allowed(choice == ChartChoice::arc && state.options.arc_chart),
+        conformal_asked(choice == ChartChoice::conformal && state.options.conformal_chart),
         t0(std::chrono::steady_clock::now()),
         reg(state.map->regions[std::size_t(region_id)]),
         plan(state.plans[std::size_t(region_id)]),
@@ -199,6 +200,17 @@ struct RegionMesher::State::FrontRun {
   // chords cross there, or a node falls on another's chord), the plain chart.
   bool triangulate() {
     chart = chart_for(*map, reg, part.nodes, initial, construction->chart_stretch(*map, reg, part.nodes));
+    if (conformal_asked && construction->arc_chart()) {
+      chart.flat = st.conformal_grid(region, size.cache(), chart, part.nodes);
+      if (chart.flat && insert_boundary(true) == Inserted::ok) {
+        rep.arc_chart = true;
+        rep.conformal_chart = true;
+        return true;
+      }
+      chart.flat.reset();
+      cdt.clear();
+      vh.clear();
+    }
     if (arc_allowed && construction->arc_chart()) {
       chart.arc = arc_grid_for(*map, reg, size.cache(), chart, part.nodes);
       if (chart.arc && insert_boundary(true) == Inserted::ok) {
@@ -581,6 +593,7 @@ struct RegionMesher::State::FrontRun {
   const SizeField& size;
   const std::uint64_t attempt;
   const bool arc_allowed;  // the arc chart may be tried (MesherOptions::arc_chart and the attempt's own say)
+  const bool conformal_asked;  // the conformal chart is asked for (and MesherOptions::conformal_chart)
   const std::chrono::steady_clock::time_point t0;
   const Region& reg;
   const RegionPlan& plan;
@@ -606,8 +619,20 @@ struct RegionMesher::State::FrontRun {
 };
 
 void RegionMesher::State::front_mesh(int region, const SizeField& size, std::uint64_t attempt,
-                                     bool arc_chart) {
-  FrontRun(*this, region, size, attempt, arc_chart).run();
+                                     ChartChoice chart) {
+  FrontRun(*this, region, size, attempt, chart).run();
+}
+
+std::shared_ptr<const FlatGrid> RegionMesher::State::conformal_grid(int region, const SampleCache& cache,
+                                                                    const Chart& chart,
+                                                                    const std::vector<LocalNode>& nodes) {
+  const std::size_t r = std::size_t(region);
+  if (r >= flat_known.size()) return flat_grid_for(*map, map->regions[r], cache, chart, nodes);
+  if (flat_known[r] == 0) {
+    flat_grids[r] = flat_grid_for(*map, map->regions[r], cache, chart, nodes);
+    flat_known[r] = 1;
+  }
+  return flat_grids[r];
 }
 
 }  // namespace scanmesh::meshing

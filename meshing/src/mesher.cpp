@@ -81,6 +81,8 @@ void RegionMesher::State::mesh_all_regions() {
   const std::size_t n = map->regions.size();
   parts.assign(n, {});
   demand.assign(n, {});
+  flat_grids.assign(n, nullptr);
+  flat_known.assign(n, 0);
   if (!samples) samples = std::make_unique<SampleCache>(*surface, map->n_angle, map->n_height);
   if (options.threads == 1) {
     for (std::size_t r = 0; r < n; ++r) {
@@ -338,6 +340,8 @@ MesherSnapshot RegionMesher::snapshot() const {
 void RegionMesher::State::restore_parts() {
   const std::size_t nb = b_uv.size();
   parts.assign(map->regions.size(), {});
+  flat_grids.assign(map->regions.size(), nullptr);
+  flat_known.assign(map->regions.size(), 0);
   std::vector<std::vector<int>> used(map->regions.size());
   std::vector<int> seen(mesh.node_count(), -1);  // the last region that took a boundary node
   for (std::size_t t = 0; t < mesh.triangles.size(); ++t) {

@@ -91,6 +91,14 @@ struct RegionPart {
   RegionMeshReport report;
 };
 
+struct FlatGrid;  // region_cdt.hpp
+struct Chart;     // region_cdt.hpp
+
+// The chart a region's front is meshed in (docs/meshing.md, "The advancing front", Chart): `arc` is the arc
+// chart where it fits the region and the boundary goes into it, else the scaled chart; `conformal` the
+// conformal chart where it exists for the region and the boundary goes into it, else the scaled chart.
+enum class ChartChoice : std::uint8_t { arc, scaled, conformal };
+
 struct RegionMesher::State {
   const RegionMap* map = nullptr;
   const Surface* surface = nullptr;
@@ -127,9 +135,17 @@ struct RegionMesher::State {
   void mesh_all_regions();
   void restore_parts();
   void mesh_region(int region, const SampleCache* cache = nullptr);
-  void front_mesh(int region, const SizeField& size, std::uint64_t attempt = 0, bool arc_chart = true);
+  void front_mesh(int region, const SizeField& size, std::uint64_t attempt = 0,
+                  ChartChoice chart = ChartChoice::arc);
   struct FrontRun;  // front_mesh.cpp
-  void valid_front_mesh(int region, const SizeField& size, bool arc_chart = true);
+  void valid_front_mesh(int region, const SizeField& size, ChartChoice chart = ChartChoice::arc);
+  // Per region, its conformal chart's grid once a front has asked for it (null where it has none), so that
+  // attempts and refinement rounds flatten the surface once. Each region's slot is touched only by the
+  // thread meshing it.
+  std::vector<std::shared_ptr<const FlatGrid>> flat_grids;
+  std::vector<std::uint8_t> flat_known;
+  std::shared_ptr<const FlatGrid> conformal_grid(int region, const SampleCache& cache, const Chart& chart,
+                                                 const std::vector<LocalNode>& nodes);
   struct Misshapen {
     std::size_t inverted = 0;  // clockwise or flat in index space
     std::size_t inward = 0;    // facing into the surface (the surface modes), of the others

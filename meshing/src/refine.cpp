@@ -151,18 +151,17 @@ RegionMesher::State::Misshapen RegionMesher::State::misshapen_triangles(const Re
 // (kFewInward): many come from the scan's own steps (the nose's underside), which every seed meets, and
 // trying them again only costs time. The first run with none is kept, or the one with the fewest, inverted
 // ones counting first. Deterministic: the same plan gives the same attempts.
-void RegionMesher::State::valid_front_mesh(int region, const SizeField& size, bool arc_chart) {
+void RegionMesher::State::valid_front_mesh(int region, const SizeField& size, ChartChoice chart) {
   constexpr std::uint64_t kAttempts = 4;
   constexpr std::size_t kFewInward = 3;
   std::optional<RegionPart> best;
   Misshapen best_misshapen;
-  // The arc chart's straight chart edges are curves in index space, and where its front has to force S
-  // a triangle can come out inverted there. Where every attempt leaves one, the scaled chart is tried
-  // too, and the best of all is kept.
-  for (const bool arc : {true, false}) {
-    if (arc && !arc_chart) continue;
+  // The arc and conformal charts' straight chart edges are curves in index space, and where their front
+  // has to force S a triangle can come out inverted there. Where every attempt leaves one, the scaled
+  // chart is tried too, and the best of all is kept.
+  for (const ChartChoice in : {chart, ChartChoice::scaled}) {
     for (std::uint64_t attempt = 0; attempt < kAttempts; ++attempt) {
-      front_mesh(region, size, attempt, arc);
+      front_mesh(region, size, attempt, in);
       RegionPart& part = parts[std::size_t(region)];
       if (!part.report.meshed) return;
       const bool fallbacks = part.report.s_forced > 0 || part.report.r_planar > 0;
@@ -175,7 +174,7 @@ void RegionMesher::State::valid_front_mesh(int region, const SizeField& size, bo
       }
       if (best_misshapen.inverted == 0 && best_misshapen.inward > kFewInward) break;
     }
-    if (best_misshapen.inverted == 0 || !best->report.arc_chart) break;
+    if (best_misshapen.inverted == 0 || !best->report.arc_chart || in == ChartChoice::scaled) break;
   }
   parts[std::size_t(region)] = std::move(*best);
 }
@@ -220,10 +219,12 @@ void RegionMesher::State::refine_to_bound(int region, SizeField& size) {
   constexpr double kKeepUnrefinedWithin = 1.25;
   double unrefined_worst = std::numeric_limits<double>::infinity();
   RegionPart unrefined;
-  bool arc = true;  // the rounds may mesh in the arc chart (until one of them stalls there)
+  // The chart the rounds mesh in: the arc chart (until one of them stalls there), or the scaled or
+  // conformal chart once a comparison chose it.
+  ChartChoice chart = ChartChoice::arc;
   // An unrefined mesh in the arc chart this many times over its bound is compared with the scaled chart's.
   constexpr double kCompareAbove = 2.0, kClearlyLower = 0.75;
-  bool compared = false;
+  bool compared = false, compared_conformal = false;
   for (;;) {
     check_progress(progress);
     RegionPart& part = parts[std::size_t(region)];
@@ -240,30 +241,44 @@ void RegionMesher::State::refine_to_bound(int region, SizeField& size) {
     part.report.error_mm = worst;
     part.report.refinements = rounds;
     if (worst <= bound) return;
-    if (rounds == 0 && !compared && part.report.arc_chart && worst > kCompareAbove * bound) {
-      // The arc chart's unrefined mesh far over the bound: the scaled chart's is built too, and goes on
-      // instead where its error is clearly lower (measured again as the loop begins). Where a ledge's step
-      // crosses the columns (the nose's flanks and underside), the arc chart can leave a wider triangle
-      // over it than the scaled chart does, which no round then repairs; where both are about as far (an
-      // ear's bowl), the arc chart's better shaped triangles stay.
-      compared = true;
-      RegionPart arced;
-      std::swap(arced, part);  // `part` stays this region's slot, which the scaled chart's run fills
-      valid_front_mesh(region, size, false);
-      RegionPart& plain = parts[std::size_t(region)];
-      plain.report.error_bound_mm = bound;
-      if (plain.report.meshed) {
-        // At twice the spacing: a quarter of the samples, enough to tell a step left open from one that
-        // is not (the nose's 31 mm against 14 mm); the loop measures the one that goes on at its spacing.
-        const std::vector<double> plain_error =
-            triangle_errors(part_mesh(plain, region, nullptr), *surface, -1, 2 * spacing, options.threads);
-        const auto plain_worst = std::max_element(plain_error.begin(), plain_error.end());
-        if (plain_worst != plain_error.end() && *plain_worst < kClearlyLower * worst) {
-          arc = false;
-          continue;
+    // Meshes the region again in chart `other` and keeps that mesh where its error is clearly lower than
+    // `worst`, the current one's (then the loop measures it again as it begins); else puts the current
+    // one back, whose `m` and `error` these still are. Measured at twice the spacing: a quarter of the
+    // samples, enough to tell a step left open from one that is not (the nose's 31 mm against 14 mm).
+    const auto clearly_lower_in = [&](ChartChoice other) {
+      RegionPart current;
+      std::swap(current, parts[std::size_t(region)]);  // the slot stays this region's, which the run fills
+      valid_front_mesh(region, size, other);
+      RegionPart& tried = parts[std::size_t(region)];
+      tried.report.error_bound_mm = bound;
+      if (tried.report.meshed && (other != ChartChoice::conformal || tried.report.conformal_chart)) {
+        const std::vector<double> e =
+            triangle_errors(part_mesh(tried, region, nullptr), *surface, -1, 2 * spacing, options.threads);
+        const auto w = std::max_element(e.begin(), e.end());
+        if (w != e.end() && *w < kClearlyLower * worst) {
+          chart = other;
+          return true;
         }
       }
-      parts[std::size_t(region)] = std::move(arced);  // `m` and `error` are still this mesh's
+      parts[std::size_t(region)] = std::move(current);
+      return false;
+    };
+    if (rounds == 0 && !compared && part.report.arc_chart && worst > kCompareAbove * bound) {
+      // The arc chart's unrefined mesh far over the bound: the scaled chart's is built too, and goes on
+      // instead where its error is clearly lower. Where a ledge's step crosses the columns (the nose's
+      // flanks and underside), the arc chart can leave a wider triangle over it than the scaled chart
+      // does, which no round then repairs; where both are about as far (an ear's bowl), the arc chart's
+      // better shaped triangles stay.
+      compared = true;
+      if (clearly_lower_in(ChartChoice::scaled)) continue;
+    }
+    if (rounds == 0 && !compared_conformal && options.conformal_chart && options.metric_chart &&
+        worst > kCompareAbove * bound) {
+      // Still far over the bound in the chart chosen so far: the conformal chart's mesh is built too, and
+      // goes on instead where its error is clearly lower. Where a wall crosses the columns (an ear's rim),
+      // neither the scaled chart nor the arc chart gives it room, and their triangles span it.
+      compared_conformal = true;
+      if (clearly_lower_in(ChartChoice::conformal)) continue;
     }
     if (rounds == 0) first_triangles = m.triangles.size();
     if (rounds == 0) {
@@ -343,11 +358,11 @@ void RegionMesher::State::refine_to_bound(int region, SizeField& size) {
       return;
     }
     stalled = worst > 0.9 * last_worst ? stalled + 1 : 0;
-    if (stalled >= 1 && arc && part.report.arc_chart) {
+    if (stalled >= 1 && chart != ChartChoice::scaled && part.report.arc_chart) {
       // A round in the arc chart that did not lower the worst error: the step it sits on crosses the
       // columns (a corner where a ledge changes rows), which the arc chart does not hold. The next rounds
       // are meshed in the scaled chart, which refinement can fill there.
-      arc = false;
+      chart = ChartChoice::scaled;
       stalled = 0;
     } else if (stalled >= 2) {
       // Two rounds of smaller triangles did not bring the worst error down: a step in the scan (an occluded
@@ -423,7 +438,7 @@ void RegionMesher::State::refine_to_bound(int region, SizeField& size) {
       return;
     }
     RegionPart previous = std::move(part);
-    valid_front_mesh(region, size, arc);
+    valid_front_mesh(region, size, chart);
     ++rounds;
     RegionPart& next = parts[std::size_t(region)];
     next.report.error_bound_mm = bound;

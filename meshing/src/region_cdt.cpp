@@ -42,22 +42,19 @@ Chart chart_for(const RegionMap& map, const Region& reg, const std::vector<Local
   return Chart::cut_at(map.n_angle, map.n_height, stretch, cut);
 }
 
-std::shared_ptr<const ArcGrid> arc_grid_for(const RegionMap& map, const Region& reg, const SampleCache& cache,
-                                            const Chart& chart, const std::vector<LocalNode>& nodes) {
-  if (nodes.empty()) return nullptr;
-  const int period = map.n_angle;
-  // The u step unit: the median over a spread of the region's cells of the 3D distance to the next column.
+double median_u_step(const RegionMap& map, const Region& reg, const SampleCache& cache) {
   std::vector<double> steps;
-  const std::vector<std::pair<int, int>> cells = region_cell_spread(map, reg);
-  for (const auto& [column, row] : cells) {
+  for (const auto& [column, row] : region_cell_spread(map, reg)) {
     const double d = cache.distance(column, row, column + 1, row);
     if (d > 0 && std::isfinite(d)) steps.push_back(d);
   }
-  if (steps.empty()) return nullptr;
+  if (steps.empty()) return 0;
   std::nth_element(steps.begin(), steps.begin() + std::ptrdiff_t(steps.size() / 2), steps.end());
-  const double unit = steps[steps.size() / 2];
+  return steps[steps.size() / 2];
+}
 
-  auto grid = std::make_shared<ArcGrid>();
+GridBox chart_box(const RegionMap& map, const Chart& chart, const std::vector<LocalNode>& nodes) {
+  GridBox box;
   double ulo = HUGE_VAL, uhi = -HUGE_VAL, vlo = HUGE_VAL, vhi = -HUGE_VAL;
   for (const LocalNode& n : nodes) {
     const double u = chart.unwrapped_u(n.uv.x());
@@ -67,17 +64,35 @@ std::shared_ptr<const ArcGrid> arc_grid_for(const RegionMap& map, const Region& 
     vhi = std::max(vhi, n.uv.y());
   }
   constexpr int kMargin = 2;
+  const int period = map.n_angle;
   if (chart.annulus) {
-    grid->i0 = 0;
-    grid->w = period;
+    box.i0 = 0;
+    box.w = period;
   } else {
-    grid->i0 = int(std::floor(ulo)) - kMargin;
-    grid->w = std::min(int(std::ceil(uhi)) + kMargin - grid->i0, period + 2 * kMargin);
+    box.i0 = int(std::floor(ulo)) - kMargin;
+    box.w = std::min(int(std::ceil(uhi)) + kMargin - box.i0, period + 2 * kMargin);
   }
-  grid->j0 = std::max(0, int(std::floor(vlo)) - kMargin);
+  box.j0 = std::max(0, int(std::floor(vlo)) - kMargin);
   const int last_row = std::min(map.n_height - 1, int(std::ceil(vhi)) + kMargin);
-  grid->h = std::max(1, last_row - grid->j0);
-  if (grid->j0 + grid->h > map.n_height - 1) grid->j0 = std::max(0, map.n_height - 1 - grid->h);
+  box.h = std::max(1, last_row - box.j0);
+  if (box.j0 + box.h > map.n_height - 1) box.j0 = std::max(0, map.n_height - 1 - box.h);
+  box.mid_row = std::clamp(int(std::lround(0.5 * (vlo + vhi))) - box.j0, 0, box.h);
+  return box;
+}
+
+std::shared_ptr<const ArcGrid> arc_grid_for(const RegionMap& map, const Region& reg, const SampleCache& cache,
+                                            const Chart& chart, const std::vector<LocalNode>& nodes) {
+  if (nodes.empty()) return nullptr;
+  // The u step unit: the median over a spread of the region's cells of the 3D distance to the next column.
+  const double unit = median_u_step(map, reg, cache);
+  if (!(unit > 0)) return nullptr;
+  const std::vector<std::pair<int, int>> cells = region_cell_spread(map, reg);
+  auto grid = std::make_shared<ArcGrid>();
+  const GridBox box = chart_box(map, chart, nodes);
+  grid->i0 = box.i0;
+  grid->w = box.w;
+  grid->j0 = box.j0;
+  grid->h = box.h;
   grid->v.resize(std::size_t(grid->w + 1) * std::size_t(grid->h + 1));
   for (int i = 0; i <= grid->w; ++i) {
     double v = chart.stretch * grid->j0;
@@ -88,7 +103,7 @@ std::shared_ptr<const ArcGrid> arc_grid_for(const RegionMap& map, const Region& 
   }
   // The annulus's unit circle in the middle of the region's rows, on the mean column.
   double mid = 0;
-  const int jm = std::clamp(int(std::lround(0.5 * (vlo + vhi))) - grid->j0, 0, grid->h);
+  const int jm = box.mid_row;
   for (int i = 0; i <= grid->w; ++i)
     mid += grid->v[std::size_t(jm) * std::size_t(grid->w + 1) + std::size_t(i)];
   grid->centre = mid / double(grid->w + 1);

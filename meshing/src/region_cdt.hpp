@@ -66,11 +66,41 @@ struct ArcGrid {
   }
 };
 
+// The conformal chart (FlatGrid, docs/meshing.md "The conformal chart"): at every whole (u, v) of a box over
+// the region, the point a least-squares conformal flattening of the scan's surface over the box puts there,
+// in units of the region's typical u step; bilinear between. Where a wall crosses the columns (an ear's
+// rim, a nose's flank), one column holds many millimetres of surface, which neither the scaled chart nor
+// the arc chart (which stretches the columns only) gives room to; the conformal chart holds it at its
+// width, and its circles are the surface's to first order everywhere, not only on average.
+struct FlatGrid {
+  int i0 = 0, j0 = 0;                    // the first column (unwrapped as the chart unwraps u) and row
+  int w = 0, h = 0;                      // columns i0 .. i0 + w and rows j0 .. j0 + h
+  std::vector<std::array<double, 2>> p;  // per whole (u, v), row-major: the chart's point there
+
+  Point at(double u, double vv) const {
+    // Inside the box, bilinear; beyond it, extended along the edge cells' own slopes.
+    const double fu = u - i0, fv = vv - j0;
+    const int i = std::clamp(int(std::floor(fu)), 0, w - 1);
+    const int j = std::clamp(int(std::floor(fv)), 0, h - 1);
+    const double su = fu - i, sv = fv - j;
+    const auto node = [&](int a, int b) -> const std::array<double, 2>& {
+      return p[std::size_t(b) * std::size_t(w + 1) + std::size_t(a)];
+    };
+    const auto mix = [&](int k) {
+      const double lo = (1 - su) * node(i, j)[std::size_t(k)] + su * node(i + 1, j)[std::size_t(k)];
+      const double hi = (1 - su) * node(i, j + 1)[std::size_t(k)] + su * node(i + 1, j + 1)[std::size_t(k)];
+      return lo + sv * (hi - lo);
+    };
+    return {mix(0), mix(1)};
+  }
+};
+
 struct Chart {
   bool annulus = true;
   double k = 0, v0 = 0, u0 = 0, period = 0;
   double stretch = 1;  // v's scale against u: the region's typical mm per v step over mm per u step
-  std::shared_ptr<const ArcGrid> arc;  // when set, v' comes from it instead of stretch * v
+  std::shared_ptr<const ArcGrid> arc;    // when set, v' comes from it instead of stretch * v
+  std::shared_ptr<const FlatGrid> flat;  // when set (cut charts only), the chart's point comes from it
   Chart() = default;
   Chart(int n_angle, int n_height, double v_stretch)
       : k(2.0 * std::numbers::pi / n_angle), v0(0.5 * (n_height - 1)), period(n_angle), stretch(v_stretch) {}
@@ -89,7 +119,10 @@ struct Chart {
   }
   Point operator()(const Vec2& uv) const {
     const double u = unwrapped_u(uv.x());
-    if (!annulus) return {u, arc ? arc->at(u, uv.y()) : stretch * uv.y()};
+    if (!annulus) {
+      if (flat) return flat->at(u, uv.y());
+      return {u, arc ? arc->at(u, uv.y()) : stretch * uv.y()};
+    }
     const double rho = std::exp(k * (arc ? arc->at(u, uv.y()) - arc->centre : stretch * (uv.y() - v0)));
     return {rho * std::cos(k * uv.x()), -rho * std::sin(k * uv.x())};
   }
@@ -101,11 +134,30 @@ struct Chart {
 Chart chart_for(const RegionMap& map, const Region& reg, const std::vector<LocalNode>& nodes,
                 const std::vector<std::array<int, 2>>& chords, double stretch);
 
+// The box of whole (u, v) a region's grid charts cover: the columns and rows its nodes span, two more each
+// way (every column for the annulus), u unwrapped as `chart` unwraps it.
+struct GridBox {
+  int i0 = 0, j0 = 0, w = 0, h = 0;
+  int mid_row = 0;  // the middle of the nodes' rows, from j0
+};
+GridBox chart_box(const RegionMap& map, const Chart& chart, const std::vector<LocalNode>& nodes);
+
+// The median over a spread of a region's cells of the 3D distance to the next column (mm): the unit of the
+// arc and conformal charts. 0 where the region has no cells in the map.
+double median_u_step(const RegionMap& map, const Region& reg, const SampleCache& cache);
+
 // The arc chart's grid for a region (see ArcGrid) in `chart` (cut or annulus): over the columns and rows its
 // nodes span, two cells more each way; the u step unit the region's median of its cells' u steps in mm.
 // Null where the region has no cells in the map.
 std::shared_ptr<const ArcGrid> arc_grid_for(const RegionMap& map, const Region& reg, const SampleCache& cache,
                                             const Chart& chart, const std::vector<LocalNode>& nodes);
+
+// The conformal chart's grid for a region in a cut chart (see FlatGrid): over the box arc_grid_for takes,
+// the least-squares conformal map of the surface there, aligned to the plain chart. Null for the annulus,
+// for a box too large to flatten quickly, or where the flattening folds a cell.
+std::shared_ptr<const FlatGrid> flat_grid_for(const RegionMap& map, const Region& reg,
+                                              const SampleCache& cache, const Chart& chart,
+                                              const std::vector<LocalNode>& nodes);
 
 // Whether a surviving R would still crowd the front: a node of its future link closer than half the side,
 // or a front edge of the link nearer than 0.4 of the side. Measured in the chart, relative to A-B there.

@@ -56,6 +56,11 @@ double SampleCache::distance(int i0, int j0, int i1, int j1) const {
   return std::sqrt(du * du + dv * dv);
 }
 
+const Vec3* SampleCache::position(int i, int j) const {
+  const Sample& s = at(wrap_column(i, n_angle_), j);
+  return (s.state & kValid) != 0 ? &s.xyz : nullptr;
+}
+
 double SampleCache::curvature(int i, int j) const {
   Sample& s = at(wrap_column(i, n_angle_), j);
   if ((s.state & kCurvatureKnown) == 0) {

@@ -44,6 +44,8 @@ class SampleCache {
   double cell_mm(int i, int j) const;
   /// max(|k1|, |k2|) at a sample (1/mm); 0 in void.
   double curvature(int i, int j) const;
+  /// The surface point of a sample (column wrapped); null in void.
+  const Vec3* position(int i, int j) const;
 
  private:
   struct Sample {

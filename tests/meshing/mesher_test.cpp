@@ -632,6 +632,10 @@ TEST(MesherSteep, RotativeBeatsPlanarOnASteepRidge) {
   MesherOptions o;
   o.flip_edges = false;
   o.smoothing_iterations = 0;
+  // The constructions' fronts are compared here, not refinement's choice of chart: without the clean-up
+  // the rotative front is 2.87 mm from this ridge, and the conformal chart's (0.48 mm, gamma mean 0.940
+  // against 0.986) would go on instead. With the clean-up neither is preferred (1.42 mm both).
+  o.conformal_chart = false;
   o.mode = ConstructionMode::planar;
   const RegionMesher flat(*&c.map, *c.surface, o);
   o.mode = ConstructionMode::rotative;
@@ -725,6 +729,51 @@ TEST(MesherChart, TheArcChartPutsNodesOnALedgeAlongTheRows) {
   EXPECT_GT(on_ledge(arc.mesh()), on_ledge(scaled.mesh()) * 5 / 4);
   EXPECT_GT(b.gamma_mean, a.gamma_mean + 0.05);
   EXPECT_GT(b.share_gamma_above_0_9, a.share_gamma_above_0_9 + 0.05);
+}
+
+// A wall across the columns, as an ear's rim: a cylinder of 40 mm with a block of 60 mm over columns 48-79,
+// so each of its sides is 20 mm of surface in one column of index space, which the scaled chart leaves a
+// sliver and the arc chart (which stretches the columns only) too. One region inside a loop around the
+// block, with a bound of 0.5 mm and no refinement round. Its first mesh is far over the bound (11.6 mm, where
+// the loop crosses the walls); the conformal chart's, whose circles are the surface's on the walls too,
+// comes to 6.9 mm with better triangles (gamma mean 0.932 -> 0.946), and goes on.
+TEST(MesherChart, TheConformalChartPutsNodesOnAWallAcrossTheColumns) {
+  constexpr int kN = 128, kH = 96;
+  GridMetadata m;
+  m.height_step_mm = 2 * std::numbers::pi * 40.0 / kN;
+  ScanGrid grid(kN, kH, m);
+  for (int v = 0; v < kH; ++v) {
+    for (int u = 0; u < kN; ++u) grid.set_radius(u, v, u >= 48 && u < 80 ? 60.0F : 40.0F);
+  }
+  const GridSurface surface(grid);
+  RegionSettings block = named({64, 48}, "block");
+  block.max_error_mm = 0.5;
+  const RegionMap map =
+      decompose_regions(lines_on(kN, kH, {{"loop", "", true, {{32, 16}, {96, 16}, {96, 80}, {32, 80}}, {}}},
+                                 {block, named({5, 5}, "outside", RegionRole::hole)}, 6.0),
+                        &grid, &surface);
+  int id = -1;
+  for (const Region& r : map.regions) id = r.name == "block" ? r.id : id;
+  ASSERT_GE(id, 0);
+  MesherOptions o;
+  o.max_refinements = 0;  // the comparison of charts alone: no round shrinks the triangles afterwards
+  o.conformal_chart = false;
+  const RegionMesher without(map, surface, o);
+  o.conformal_chart = true;
+  const RegionMesher with(map, surface, o);
+  const RegionMeshReport& a = without.reports()[std::size_t(id)];
+  const RegionMeshReport& b = with.reports()[std::size_t(id)];
+  ASSERT_TRUE(a.meshed && b.meshed) << a.failure << b.failure;
+  for (const std::string& p : mesh_problems(with.mesh(), map, surface)) ADD_FAILURE() << p;
+  const QualitySummary qa = measure_quality(without.mesh(), id);
+  const QualitySummary qb = measure_quality(with.mesh(), id);
+  std::cout << "without the conformal chart: error " << a.error_mm << " mm, gamma " << qa.gamma_mean << ", "
+            << qa.share_gamma_above_0_9 << " above 0.9; with it: " << b.error_mm << " mm, " << qb.gamma_mean
+            << ", " << qb.share_gamma_above_0_9 << "\n";
+  EXPECT_FALSE(a.conformal_chart);
+  EXPECT_TRUE(b.conformal_chart);
+  EXPECT_GT(a.error_mm, 2 * block.max_error_mm.value_or(0));
+  EXPECT_LT(b.error_mm, 0.75 * a.error_mm);
 }
 
 // Ledges that step in and out again, meshed without the clean-up (--no-cleanup): the front's folds are still

@@ -64,6 +64,12 @@ struct MesherOptions {
   /// its front leaves inverted in (u, v) are repaired by the clean-up (refill_folds); a region where some
   /// remain is meshed in the scaled chart instead.
   bool arc_chart = true;
+  /// With the metric chart, a region whose unrefined mesh is still far over its error bound in the arc or
+  /// scaled chart is meshed once more in the conformal chart: a least-squares conformal flattening of the
+  /// scan's surface over the region, whose circles are the surface's to first order everywhere and which
+  /// holds a wall across the columns (an ear's rim) at its width. Kept where its error is clearly lower
+  /// (docs/meshing.md, "The conformal chart").
+  bool conformal_chart = true;
   /// The clean-up after each region's front closes (docs/meshing.md): the repair of folds, edge flips that
   /// raise the smaller gamma of a pair, then twice `smoothing_iterations` sweeps over the region's new
   /// nodes followed by flips. Neither touches a segment's edges or nodes. Off both, the mesh is the
@@ -130,7 +136,8 @@ struct RegionMeshReport {
   std::string failure;  ///< why a region to be meshed was not, naming it; empty when it was
   MeshFailure failure_code = MeshFailure::none;  ///< the kind of failure; none when `failure` is empty
   std::size_t nodes = 0;                         ///< interior nodes placed by the front
-  bool arc_chart = false;  ///< the front ran in the arc chart (MesherOptions::arc_chart); not saved
+  bool arc_chart = false;  ///< the front ran in the arc or the conformal chart (MesherOptions); not saved
+  bool conformal_chart = false;  ///< the front ran in the conformal chart (MesherOptions::conformal_chart)
   std::size_t triangles = 0;
   std::size_t steps = 0;             ///< front steps (one triangle each)
   std::size_t chose_r = 0;           ///< triangles on a new node R
