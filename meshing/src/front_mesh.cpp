@@ -207,9 +207,11 @@ struct RegionMesher::State::FrontRun {
         rep.conformal_chart = true;
         return true;
       }
-      chart.flat.reset();
-      cdt.clear();
-      vh.clear();
+      // No conformal chart for this region (its box too large, its flattening folded, or its boundary
+      // does not go into it): the run ends unmeshed at once. Only refinement's comparison asks for a region
+      // the first time, and keeps the mesh it had.
+      return finish(MeshFailure::none,
+                    fmt::format("region '{}' (id {}) has no conformal chart", reg.name, region));
     }
     if (arc_allowed && construction->arc_chart()) {
       chart.arc = arc_grid_for(*map, reg, size.cache(), chart, part.nodes);

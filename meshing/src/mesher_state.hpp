@@ -96,7 +96,8 @@ struct Chart;     // region_cdt.hpp
 
 // The chart a region's front is meshed in (docs/meshing.md, "The advancing front", Chart): `arc` is the arc
 // chart where it fits the region and the boundary goes into it, else the scaled chart; `conformal` the
-// conformal chart where it exists for the region and the boundary goes into it, else the scaled chart.
+// conformal chart, and where the region has none the run ends unmeshed (refinement's comparison asks for
+// it first, and keeps the mesh it had).
 enum class ChartChoice : std::uint8_t { arc, scaled, conformal };
 
 struct RegionMesher::State {

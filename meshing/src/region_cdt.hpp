@@ -74,12 +74,13 @@ struct ArcGrid {
 // width, and its circles are the surface's to first order everywhere, not only on average.
 struct FlatGrid {
   int i0 = 0, j0 = 0;                    // the first column (unwrapped as the chart unwraps u) and row
-  int w = 0, h = 0;                      // columns i0 .. i0 + w and rows j0 .. j0 + h
-  std::vector<std::array<double, 2>> p;  // per whole (u, v), row-major: the chart's point there
+  int w = 0, h = 0;                      // samples at columns i0 + step * (0 .. w), rows j0 + step * (0 .. h)
+  int step = 1;                          // whole (u, v) between samples (more than one in a large box)
+  std::vector<std::array<double, 2>> p;  // per sample, row-major: the chart's point there
 
   Point at(double u, double vv) const {
     // Inside the box, bilinear; beyond it, extended along the edge cells' own slopes.
-    const double fu = u - i0, fv = vv - j0;
+    const double fu = (u - i0) / step, fv = (vv - j0) / step;
     const int i = std::clamp(int(std::floor(fu)), 0, w - 1);
     const int j = std::clamp(int(std::floor(fv)), 0, h - 1);
     const double su = fu - i, sv = fv - j;

@@ -736,8 +736,8 @@ TEST(MesherChart, TheArcChartPutsNodesOnALedgeAlongTheRows) {
 // sliver and the arc chart (which stretches the columns only) too. One region inside a loop around the
 // block, with a bound of 0.5 mm and no refinement round. Its first mesh is far over the bound (11.6 mm, where
 // the loop crosses the walls); the conformal chart's, whose circles are the surface's on the walls too,
-// comes to 6.9 mm with better triangles (gamma mean 0.932 -> 0.946), and goes on.
-TEST(MesherChart, TheConformalChartPutsNodesOnAWallAcrossTheColumns) {
+// comes to 7.8 mm with better triangles (gamma mean 0.932 -> 0.944), and goes on.
+TEST(MesherChart, TheConformalChartFollowsAWallAcrossTheColumnsCloser) {
   constexpr int kN = 128, kH = 96;
   GridMetadata m;
   m.height_step_mm = 2 * std::numbers::pi * 40.0 / kN;
