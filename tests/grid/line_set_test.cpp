@@ -55,6 +55,13 @@ TEST(LineSet, ErrorsNameTheLocation) {
   EXPECT_EQ(error_of("{"), error_of("{"));  // deterministic
   EXPECT_NE(error_of("{").find("lines.json: not valid JSON"), std::string::npos);
   EXPECT_NE(error_of("[]").find("top level must be a JSON object"), std::string::npos);
+  // A number past a double's range is named with where it stands: byte 122, the first character of the
+  // number; the id holding the same text, in a string, is not taken for it.
+  const std::string big = with_line(R"({"id":"1e400","points":[[21e4,60],[1e400,61]]})");
+  EXPECT_EQ(big.rfind("1e400") + 1, 122U);
+  EXPECT_NE(error_of(big).find("lines.json: not valid JSON: the number 1e400 at byte 122 is out of range"),
+            std::string::npos)
+      << error_of(big);
   EXPECT_NE(error_of(R"({"format":"other","version":1})").find("format: must be \"scanmesh-lines\""),
             std::string::npos);
   EXPECT_NE(error_of(R"({"format":"scanmesh-lines","version":7,"grid":{},"lines":[]})")

@@ -19,14 +19,49 @@ namespace scanmesh::json_fields {
   throw FileError(src, where.empty() ? problem : where + ": " + problem);
 }
 
-/// Parses `text` as one JSON object. Throws FileError "not valid JSON (byte N)", "not usable JSON (...)" or
-/// "the top level must be a JSON object", naming `src`.
+/// Parses `text` as one JSON object. Throws FileError "not valid JSON (byte N)", "not valid JSON: the
+/// number X at byte N is out of range", "not usable JSON (...)" or "the top level must be a JSON object",
+/// naming `src`.
 inline nlohmann::json parse_object(std::string_view text, const std::filesystem::path& src) {
   nlohmann::json doc;
   try {
     doc = nlohmann::json::parse(text.begin(), text.end());
   } catch (const nlohmann::json::parse_error& e) {
     fail(src, "", fmt::format("not valid JSON (byte {})", e.byte));
+  } catch (const nlohmann::json::out_of_range& e) {
+    // A number past a double's range (1e400): the library names the number but not where it is, so it is
+    // looked up in the text: the first place it stands as a whole token outside a string.
+    const std::string_view what = e.what();
+    const auto close = what.rfind('\'');
+    const auto open = close == std::string_view::npos ? close : what.rfind('\'', close - 1);
+    if (e.id == 406 && open != std::string_view::npos && close > open + 1) {
+      const std::string_view number = what.substr(open + 1, close - open - 1);
+      const auto is_number_char = [](char c) {
+        return (c >= '0' && c <= '9') || c == '-' || c == '+' || c == '.' || c == 'e' || c == 'E';
+      };
+      bool in_string = false;
+      for (std::size_t at = 0; at < text.size(); ++at) {
+        const char c = text[at];
+        if (in_string) {
+          if (c == '\\')
+            ++at;
+          else if (c == '"')
+            in_string = false;
+          continue;
+        }
+        if (c == '"') {
+          in_string = true;
+          continue;
+        }
+        if (text.substr(at, number.size()) == number && (at == 0 || !is_number_char(text[at - 1])) &&
+            (at + number.size() == text.size() || !is_number_char(text[at + number.size()]))) {
+          fail(src, "",
+               fmt::format("not valid JSON: the number {} at byte {} is out of range", number, at + 1));
+        }
+      }
+      fail(src, "", fmt::format("not valid JSON: the number {} is out of range", number));
+    }
+    fail(src, "", fmt::format("not usable JSON ({})", e.what()));
   } catch (const nlohmann::json::exception& e) {
     fail(src, "", fmt::format("not usable JSON ({})", e.what()));
   }
