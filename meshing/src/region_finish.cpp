@@ -383,6 +383,46 @@ void finish_regions(RegionMap& map, const LineSet& set, const ScanGrid* grid, co
       if (element) map.regions[std::size_t(r)].area_mm2 += *element;
     }
   }
+  // A region narrower than a cell holds no cell's centre (two rings half a row apart): its area is its
+  // boundary's own in index space, the integral of -v du round its cycles (u kept continuous along each:
+  // a segment's points already are, and each segment is shifted by whole turns to start where the one
+  // before it ended; so a band's two wrap cycles give the strip between them), times the mean area element
+  // where its boundary runs. Counted as no area, it was refused as two segments lying on each other.
+  const auto element_at = [&](const Vec2& uv) -> std::optional<double> {
+    int iu = int(std::lround(uv.x())) % map.n_angle;
+    if (iu < 0) iu += map.n_angle;
+    const int iv = std::clamp(int(std::lround(uv.y())), 0, map.n_height - 1);
+    if (grid != nullptr) return detail::area_element(*grid, iu, iv);
+    if (const auto p = surface->evaluate(iu, iv)) return std::sqrt(std::max(0.0, p->E * p->G - p->F * p->F));
+    return std::nullopt;
+  };
+  for (auto& r : map.regions) {
+    if (r.area_mm2 > 0 || r.is_void) continue;
+    double integral = 0, elements = 0;
+    std::size_t counted = 0;
+    for (const BoundaryCycle& cycle : r.boundaries) {
+      bool have = false;
+      Vec2 last = Vec2::Zero();
+      for (const SegmentUse& use : cycle.uses) {
+        const std::vector<Vec2>& pts = map.segments[std::size_t(use.segment)].points;
+        if (pts.empty()) continue;
+        const Vec2& start = use.forward ? pts.front() : pts.back();
+        const double shift = have ? std::round((last.x() - start.x()) / map.n_angle) * map.n_angle : 0.0;
+        for (std::size_t k = 0; k < pts.size(); ++k) {
+          Vec2 p = pts[use.forward ? k : pts.size() - 1 - k];
+          p.x() += shift;
+          if (have) integral -= (p.x() - last.x()) * 0.5 * (p.y() + last.y());
+          if (const auto e = element_at(p)) {
+            elements += *e;
+            ++counted;
+          }
+          last = p;
+          have = true;
+        }
+      }
+    }
+    if (counted > 0) r.area_mm2 = std::abs(integral) * elements / double(counted);
+  }
   // Small regions.
   for (const auto& r : map.regions) {
     if (r.is_void || r.role == RegionRole::hole) continue;

@@ -731,6 +731,33 @@ TEST(MesherChart, TheArcChartPutsNodesOnALedgeAlongTheRows) {
   EXPECT_GT(b.share_gamma_above_0_9, a.share_gamma_above_0_9 + 0.05);
 }
 
+// Two rings around a cylinder of 60 mm 0.3 rows apart: the band between them holds no cell's centre. Its
+// area is its boundary's own (0.3 rows of a 2 pi 60 mm circumference, the rows 2 pi 60 / 128 mm high), not
+// 0 (which warned that it covers 0.0 mm^2, and would have refused it as lines lying on each other had its
+// boundary collapsed); the band is meshed like any other.
+TEST(MesherFailures, ABandNarrowerThanACellHasItsArea) {
+  constexpr int kN = 128, kH = 64;
+  Case c(square_cell_cylinder(60.0, kN, kH),
+         lines_on(kN, kH,
+                  {{"low", "", false, {{0, 30.1}, {64, 30.1}, {128, 30.1}}, {}},
+                   {"high", "", false, {{0, 30.4}, {64, 30.4}, {128, 30.4}}, {}}},
+                  {named({10, 30.25}, "band")}, 6.0));
+  const int id = c.region("band");
+  const double circumference = 2 * std::numbers::pi * 60.0, row = circumference / kN;
+  EXPECT_NEAR(c.map.regions[std::size_t(id)].area_mm2, 0.3 * row * circumference,
+              0.01 * 0.3 * row * circumference);
+  for (const Diagnostic& d : c.map.diagnostics) {
+    EXPECT_NE(d.code, Diagnostic::Code::small_region) << d.message;  // 333 mm^2 hold 21 of its triangles
+  }
+  const RegionMesher m(c.map, *c.surface, front_only());
+  for (const Region& r : c.map.regions) {
+    if (r.meshed()) {
+      EXPECT_TRUE(m.reports()[std::size_t(r.id)].meshed) << r.name;
+    }
+  }
+  for (const std::string& p : mesh_problems(m.mesh(), c.map, *c.surface)) ADD_FAILURE() << p;
+}
+
 // A wall across the columns, as an ear's rim: a cylinder of 40 mm with a block of 60 mm over columns 48-79,
 // so each of its sides is 20 mm of surface in one column of index space, which the scaled chart leaves a
 // sliver and the arc chart (which stretches the columns only) too. One region inside a loop around the
