@@ -37,6 +37,8 @@ constexpr int kLargestStep = 6;
 // shrink wherever the surface is not conformally flat: a scaled-down map has less energy, and round the
 // nose's nostrils its cells came out 10^-4 of their size and some inverted.
 constexpr double kPinWeight = 1.0, kAnchorWeight = 1e-10;
+// The mean squared log anisotropy of the plain chart below which it counts as conformal: (log 1.01)^2.
+constexpr double kConformalAlready = 1e-4;
 
 }  // namespace
 
@@ -46,6 +48,9 @@ std::shared_ptr<const FlatGrid> flat_grid_for(const RegionMap& map, const Region
   if (nodes.empty() || chart.annulus) return nullptr;
   const double unit = median_u_step(map, reg, cache);
   if (!(unit > 0)) return nullptr;
+  // Where the plain chart is already conformal to within 1 % (a cylinder's development), flattening
+  // would only perturb it by rounding.
+  if (plain_chart_shape(map, reg, cache, chart.stretch) < kConformalAlready) return nullptr;
   const GridBox box = chart_box(map, chart, nodes);
   // The step between the samples flattened: every whole (u, v) where the box has few enough, else every
   // second or third, the chart bilinear over the larger cells.

@@ -39,8 +39,7 @@ struct RegionMesher::State::FrontRun {
         region(region_id),
         size(field),
         attempt(attempt_no),
-        arc_allowed(choice == ChartChoice::arc && state.options.arc_chart),
-        conformal_asked(choice == ChartChoice::conformal && state.options.conformal_chart),
+        surface_charts(choice == ChartChoice::automatic),
         t0(std::chrono::steady_clock::now()),
         reg(state.map->regions[std::size_t(region_id)]),
         plan(state.plans[std::size_t(region_id)]),
@@ -195,33 +194,34 @@ struct RegionMesher::State::FrontRun {
     return true;
   }
 
-  // The CDT of the region's boundary nodes in its chart, the front's edges constrained. The arc chart first
-  // where the construction asks for it; where the boundary does not go into it as it is (its straight
+  // The CDT of the region's boundary nodes in its chart, the front's edges constrained. Where the
+  // construction asks for a surface chart: the conformal chart where the region has one, else the arc
+  // chart where it fits the region; where the boundary does not go into either as it is (its straight
   // chords cross there, or a node falls on another's chord), the plain chart.
   bool triangulate() {
     chart = chart_for(*map, reg, part.nodes, initial, construction->chart_stretch(*map, reg, part.nodes));
-    if (conformal_asked && construction->arc_chart()) {
-      chart.flat = st.conformal_grid(region, size.cache(), chart, part.nodes);
-      if (chart.flat && insert_boundary(true) == Inserted::ok) {
-        rep.arc_chart = true;
-        rep.conformal_chart = true;
-        return true;
+    const auto try_chart = [&]() {
+      if (insert_boundary(true) == Inserted::ok) return true;
+      cdt.clear();
+      vh.clear();
+      return false;
+    };
+    if (surface_charts && construction->arc_chart()) {
+      if (options.conformal_chart) {
+        chart.flat = st.conformal_grid(region, size.cache(), chart, part.nodes);
+        if (chart.flat && try_chart()) {
+          rep.arc_chart = true;
+          rep.conformal_chart = true;
+          return true;
+        }
+        chart.flat.reset();
       }
-      // No conformal chart for this region (its box too large, its flattening folded, or its boundary
-      // does not go into it): the run ends unmeshed at once. Only refinement's comparison asks for a region
-      // the first time, and keeps the mesh it had.
-      return finish(MeshFailure::none,
-                    fmt::format("region '{}' (id {}) has no conformal chart", reg.name, region));
-    }
-    if (arc_allowed && construction->arc_chart()) {
-      chart.arc = arc_grid_for(*map, reg, size.cache(), chart, part.nodes);
-      if (chart.arc && insert_boundary(true) == Inserted::ok) {
+      if (options.arc_chart) chart.arc = arc_grid_for(*map, reg, size.cache(), chart, part.nodes);
+      if (chart.arc && try_chart()) {
         rep.arc_chart = true;
         return true;
       }
       chart.arc.reset();
-      cdt.clear();
-      vh.clear();
     }
     switch (insert_boundary(false)) {
       case Inserted::ok:
@@ -594,8 +594,7 @@ struct RegionMesher::State::FrontRun {
   const int region;
   const SizeField& size;
   const std::uint64_t attempt;
-  const bool arc_allowed;  // the arc chart may be tried (MesherOptions::arc_chart and the attempt's own say)
-  const bool conformal_asked;  // the conformal chart is asked for (and MesherOptions::conformal_chart)
+  const bool surface_charts;  // the conformal and arc charts may be tried (MesherOptions, the attempt's say)
   const std::chrono::steady_clock::time_point t0;
   const Region& reg;
   const RegionPlan& plan;

@@ -94,11 +94,10 @@ struct RegionPart {
 struct FlatGrid;  // region_cdt.hpp
 struct Chart;     // region_cdt.hpp
 
-// The chart a region's front is meshed in (docs/meshing.md, "The advancing front", Chart): `arc` is the arc
-// chart where it fits the region and the boundary goes into it, else the scaled chart; `conformal` the
-// conformal chart, and where the region has none the run ends unmeshed (refinement's comparison asks for
-// it first, and keeps the mesh it had).
-enum class ChartChoice : std::uint8_t { arc, scaled, conformal };
+// The chart a region's front is meshed in (docs/meshing.md, "The advancing front", Chart): `automatic`
+// is the conformal chart where the region has one, else the arc chart where it fits the region, else the
+// scaled chart (each only where the boundary goes into it); `scaled` the scaled chart.
+enum class ChartChoice : std::uint8_t { automatic, scaled };
 
 struct RegionMesher::State {
   const RegionMap* map = nullptr;
@@ -137,9 +136,9 @@ struct RegionMesher::State {
   void restore_parts();
   void mesh_region(int region, const SampleCache* cache = nullptr);
   void front_mesh(int region, const SizeField& size, std::uint64_t attempt = 0,
-                  ChartChoice chart = ChartChoice::arc);
+                  ChartChoice chart = ChartChoice::automatic);
   struct FrontRun;  // front_mesh.cpp
-  void valid_front_mesh(int region, const SizeField& size, ChartChoice chart = ChartChoice::arc);
+  void valid_front_mesh(int region, const SizeField& size, ChartChoice chart = ChartChoice::automatic);
   // Per region, its conformal chart's grid once a front has asked for it (null where it has none), so that
   // attempts and refinement rounds flatten the surface once. Each region's slot is touched only by the
   // thread meshing it.

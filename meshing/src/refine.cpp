@@ -219,12 +219,13 @@ void RegionMesher::State::refine_to_bound(int region, SizeField& size) {
   constexpr double kKeepUnrefinedWithin = 1.25;
   double unrefined_worst = std::numeric_limits<double>::infinity();
   RegionPart unrefined;
-  // The chart the rounds mesh in: the arc chart (until one of them stalls there), or the scaled or
-  // conformal chart once a comparison chose it.
-  ChartChoice chart = ChartChoice::arc;
-  // An unrefined mesh in the arc chart this many times over its bound is compared with the scaled chart's.
+  // The chart the rounds mesh in: the region's own (conformal, arc or scaled; until a round stalls in the
+  // first two), or the scaled chart once the comparison below chose it.
+  ChartChoice chart = ChartChoice::automatic;
+  // An unrefined mesh in the conformal or arc chart this many times over its bound is compared with the
+  // scaled chart's.
   constexpr double kCompareAbove = 2.0, kClearlyLower = 0.75;
-  bool compared = false, compared_conformal = false;
+  bool compared = false;
   for (;;) {
     check_progress(progress);
     RegionPart& part = parts[std::size_t(region)];
@@ -251,7 +252,7 @@ void RegionMesher::State::refine_to_bound(int region, SizeField& size) {
       valid_front_mesh(region, size, other);
       RegionPart& tried = parts[std::size_t(region)];
       tried.report.error_bound_mm = bound;
-      if (tried.report.meshed && (other != ChartChoice::conformal || tried.report.conformal_chart)) {
+      if (tried.report.meshed) {
         const std::vector<double> e =
             triangle_errors(part_mesh(tried, region, nullptr), *surface, -1, 2 * spacing, options.threads);
         const auto w = std::max_element(e.begin(), e.end());
@@ -264,21 +265,13 @@ void RegionMesher::State::refine_to_bound(int region, SizeField& size) {
       return false;
     };
     if (rounds == 0 && !compared && part.report.arc_chart && worst > kCompareAbove * bound) {
-      // The arc chart's unrefined mesh far over the bound: the scaled chart's is built too, and goes on
-      // instead where its error is clearly lower. Where a ledge's step crosses the columns (the nose's
-      // flanks and underside), the arc chart can leave a wider triangle over it than the scaled chart
+      // The conformal or arc chart's unrefined mesh far over the bound: the scaled chart's is built too, and
+      // goes on instead where its error is clearly lower. Where a ledge's step crosses the columns (the
+      // nose's flanks and underside), the arc chart can leave a wider triangle over it than the scaled chart
       // does, which no round then repairs; where both are about as far (an ear's bowl), the arc chart's
       // better shaped triangles stay.
       compared = true;
       if (clearly_lower_in(ChartChoice::scaled)) continue;
-    }
-    if (rounds == 0 && !compared_conformal && options.conformal_chart && options.metric_chart &&
-        worst > kCompareAbove * bound) {
-      // Still far over the bound in the chart chosen so far: the conformal chart's mesh is built too, and
-      // goes on instead where its error is clearly lower. Where a wall crosses the columns (an ear's rim),
-      // neither the scaled chart nor the arc chart gives it room, and their triangles span it.
-      compared_conformal = true;
-      if (clearly_lower_in(ChartChoice::conformal)) continue;
     }
     if (rounds == 0) first_triangles = m.triangles.size();
     if (rounds == 0) {
@@ -359,9 +352,9 @@ void RegionMesher::State::refine_to_bound(int region, SizeField& size) {
     }
     stalled = worst > 0.9 * last_worst ? stalled + 1 : 0;
     if (stalled >= 1 && chart != ChartChoice::scaled && part.report.arc_chart) {
-      // A round in the arc chart that did not lower the worst error: the step it sits on crosses the
-      // columns (a corner where a ledge changes rows), which the arc chart does not hold. The next rounds
-      // are meshed in the scaled chart, which refinement can fill there.
+      // A round in the conformal or arc chart that did not lower the worst error: on the arc chart, the
+      // step it sits on crosses the columns (a corner where a ledge changes rows), which that chart does
+      // not hold. The next rounds are meshed in the scaled chart, which refinement can fill there.
       chart = ChartChoice::scaled;
       stalled = 0;
     } else if (stalled >= 2) {

@@ -80,6 +80,45 @@ GridBox chart_box(const RegionMap& map, const Chart& chart, const std::vector<Lo
   return box;
 }
 
+// The squared log anisotropy of the map from the surface triangle (p0, p1, p2) to the chart triangle
+// (c0, c1, c2): the log of the ratio of its singular values, squared; 0 where either is degenerate.
+double anisotropy2(const Vec3& p0, const Vec3& p1, const Vec3& p2, const Vec2& c0, const Vec2& c1,
+                   const Vec2& c2) {
+  const Vec3 e1 = p1 - p0, e2 = p2 - p0;
+  const double l1 = e1.norm();
+  const double area2 = e1.cross(e2).norm();
+  if (!(l1 > 0) || !(area2 > 1e-12 * l1 * l1)) return 0.0;
+  const double x2 = e2.dot(e1) / l1, y2 = area2 / l1;  // p2 in the triangle's own frame; p1 at (l1, 0)
+  Eigen::Matrix2d local, mapped;
+  local << l1, x2, 0.0, y2;
+  mapped << (c1 - c0).x(), (c2 - c0).x(), (c1 - c0).y(), (c2 - c0).y();
+  const Eigen::Matrix2d j = mapped * local.inverse();
+  // Singular values of a 2 x 2 matrix from its Frobenius norm and determinant.
+  const double f2 = j.squaredNorm(), det = std::abs(j.determinant());
+  if (!(det > 0)) return 0.0;
+  const double root = std::sqrt(std::max(0.0, f2 * f2 - 4 * det * det));
+  const double s1 = std::sqrt(0.5 * (f2 + root)), s2 = det / s1;
+  const double l = std::log(s1 / s2);
+  return l * l;
+}
+
+double plain_chart_shape(const RegionMap& map, const Region& reg, const SampleCache& cache, double stretch) {
+  double sum = 0;
+  std::size_t counted = 0;
+  const Vec2 f00(0, 0), f10(1, 0), f01(0, stretch), f11(1, stretch);
+  for (const auto& [column, row] : region_cell_spread(map, reg)) {
+    if (row + 1 >= map.n_height) continue;
+    const Vec3* p00 = cache.position(column, row);
+    const Vec3* p10 = cache.position(column + 1, row);
+    const Vec3* p01 = cache.position(column, row + 1);
+    const Vec3* p11 = cache.position(column + 1, row + 1);
+    if (p00 == nullptr || p10 == nullptr || p01 == nullptr || p11 == nullptr) continue;
+    sum += anisotropy2(*p00, *p10, *p11, f00, f10, f11) + anisotropy2(*p00, *p11, *p01, f00, f11, f01);
+    counted += 2;
+  }
+  return counted == 0 ? 0.0 : sum / double(counted);
+}
+
 std::shared_ptr<const ArcGrid> arc_grid_for(const RegionMap& map, const Region& reg, const SampleCache& cache,
                                             const Chart& chart, const std::vector<LocalNode>& nodes) {
   if (nodes.empty()) return nullptr;
@@ -111,8 +150,13 @@ std::shared_ptr<const ArcGrid> arc_grid_for(const RegionMap& map, const Region& 
   // ratio of chart length to surface length (both in u steps) of each cell's four edges and diagonals.
   // The arc chart follows a ledge that runs along the rows (under a jaw, round a neck); where a ledge or a
   // cavity's rim crosses the columns at a slant (a chin's round underside, a mouth), it shears the cells
-  // and the plain chart is nearer.
-  double plain = 0, arc = 0;
+  // and the plain chart is nearer. And it must not distort the cells' shapes more: the mean squared log
+  // of the ratio of the singular values of the map from each cell's two triangles on the surface to the
+  // chart. Where a ledge ends part way round (a fin's or a blade's ends), the arc chart shifts the columns
+  // beyond it against their neighbours by the ledge's depth: lengths across the fins' walls come out right,
+  // but every cell beside the shift is sheared, the empty circles of the chart there are nothing like the
+  // surface's, and the front's triangles spanned the cylinder between fins (80 mm from the scan).
+  double plain = 0, arc = 0, plain_shape = 0, arc_shape = 0;
   std::size_t counted = 0;
   for (const auto& [column, row] : cells) {
     const int i = int(std::lround(chart.unwrapped_u(column))) - grid->i0, j = row - grid->j0;
@@ -133,9 +177,21 @@ std::shared_ptr<const ArcGrid> arc_grid_for(const RegionMap& map, const Region& 
       plain += lp * lp;
       arc += la * la;
     }
+    const Vec3* p00 = cache.position(column, row);
+    const Vec3* p10 = cache.position(column + 1, row);
+    const Vec3* p01 = cache.position(column, row + 1);
+    const Vec3* p11 = cache.position(column + 1, row + 1);
+    if (p00 != nullptr && p10 != nullptr && p01 != nullptr && p11 != nullptr) {
+      const Vec2 f00(0, 0), f10(1, 0), f01(0, s), f11(1, s);
+      const Vec2 a00(0, v(0, 0)), a10(1, v(1, 0)), a01(0, v(0, 1)), a11(1, v(1, 1));
+      plain_shape +=
+          anisotropy2(*p00, *p10, *p11, f00, f10, f11) + anisotropy2(*p00, *p11, *p01, f00, f11, f01);
+      arc_shape +=
+          anisotropy2(*p00, *p10, *p11, a00, a10, a11) + anisotropy2(*p00, *p11, *p01, a00, a11, a01);
+    }
     ++counted;
   }
-  if (counted == 0 || !(arc < plain)) return nullptr;
+  if (counted == 0 || !(arc < plain) || !(arc_shape <= plain_shape)) return nullptr;
   return grid;
 }
 

@@ -758,6 +758,18 @@ TEST(MesherFailures, ABandNarrowerThanACellHasItsArea) {
   for (const std::string& p : mesh_problems(m.mesh(), c.map, *c.surface)) ADD_FAILURE() << p;
 }
 
+// A 128 x 96 grid of the radius `radius_of(u, v)`, its rows as high as a column of a 40 mm cylinder is wide.
+ScanGrid radius_grid(const std::function<float(int, int)>& radius_of) {
+  constexpr int kN = 128, kH = 96;
+  GridMetadata m;
+  m.height_step_mm = 2 * std::numbers::pi * 40.0 / kN;
+  ScanGrid grid(kN, kH, m);
+  for (int v = 0; v < kH; ++v) {
+    for (int u = 0; u < kN; ++u) grid.set_radius(u, v, radius_of(u, v));
+  }
+  return grid;
+}
+
 // A wall across the columns, as an ear's rim: a cylinder of 40 mm with a block of 60 mm over columns 48-79,
 // so each of its sides is 20 mm of surface in one column of index space, which the scaled chart leaves a
 // sliver and the arc chart (which stretches the columns only) too. One region inside a loop around the
@@ -766,12 +778,7 @@ TEST(MesherFailures, ABandNarrowerThanACellHasItsArea) {
 // comes to 7.8 mm with better triangles (gamma mean 0.932 -> 0.944), and goes on.
 TEST(MesherChart, TheConformalChartFollowsAWallAcrossTheColumnsCloser) {
   constexpr int kN = 128, kH = 96;
-  GridMetadata m;
-  m.height_step_mm = 2 * std::numbers::pi * 40.0 / kN;
-  ScanGrid grid(kN, kH, m);
-  for (int v = 0; v < kH; ++v) {
-    for (int u = 0; u < kN; ++u) grid.set_radius(u, v, u >= 48 && u < 80 ? 60.0F : 40.0F);
-  }
+  const ScanGrid grid = radius_grid([](int u, int) { return u >= 48 && u < 80 ? 60.0F : 40.0F; });
   const GridSurface surface(grid);
   RegionSettings block = named({64, 48}, "block");
   block.max_error_mm = 0.5;
@@ -801,6 +808,54 @@ TEST(MesherChart, TheConformalChartFollowsAWallAcrossTheColumnsCloser) {
   EXPECT_TRUE(b.conformal_chart);
   EXPECT_GT(a.error_mm, 2 * block.max_error_mm.value_or(0));
   EXPECT_LT(b.error_mm, 0.75 * a.error_mm);
+}
+
+// A thin fin on a cylinder, as a blade or a flat ear seen edge on: a cylinder of 40 mm with a fin of 100 mm
+// over columns 60-61 and rows 30-65, meshed with no lines, as one band. The arc chart holds the fin's ends
+// at their 60 mm depth but shifts the fin's columns against their neighbours by that much above them, so
+// the cells beside the fin are sheared 100 : 1 in it; the front's triangles then spanned the cylinder from
+// fin to fin. Its lengths come out nearer the surface than the scaled chart's, its shapes far farther, and
+// it is refused for them.
+TEST(MesherChart, AFinsEndsDoNotShearTheChartOfTheCylinderAroundIt) {
+  constexpr int kN = 128, kH = 96;
+  const ScanGrid grid =
+      radius_grid([](int u, int v) { return (u == 60 || u == 61) && v >= 30 && v <= 65 ? 100.0F : 40.0F; });
+  const GridSurface surface(grid);
+  const RegionMap map = decompose_regions(lines_on(kN, kH, {}, {}, 4.0), &grid, &surface);
+  MesherOptions o;
+  o.refine_to_error_bound = false;  // the chart's front and its clean-up: rounds would refine the fin
+  const RegionMesher mesher(map, surface, o);
+  for (const RegionMeshReport& rep : mesher.reports()) {
+    EXPECT_TRUE(rep.failure.empty()) << rep.failure;
+    EXPECT_FALSE(rep.arc_chart) << rep.name;
+  }
+  for (const std::string& p : mesh_problems(mesher.mesh(), map, surface, {}, false)) ADD_FAILURE() << p;
+  // A few triangles on the fin's walls, one column wide in the scaled chart, face into the surface (6 of
+  // about 5,800, as under the head's nose): the scan's own step, not the chart beside it.
+  EXPECT_LE(mesh_problems(mesher.mesh(), map, surface).size(), 12U);
+  // Away from the fin (columns 50-71), the cylinder's triangles are what a cylinder's are.
+  const TriangleMesh& mesh = mesher.mesh();
+  std::size_t far = 0, long_edges = 0;
+  for (const auto& t : mesh.triangles) {
+    bool near_fin = false;
+    double longest = 0;
+    for (std::size_t k = 0; k < 3; ++k) {
+      const double u = mesh.uv[std::size_t(t[k])].x();
+      near_fin = near_fin || (u > 50 && u < 72);
+      longest =
+          std::max(longest, (mesh.xyz[std::size_t(t[k])] - mesh.xyz[std::size_t(t[(k + 1) % 3])]).norm());
+    }
+    if (near_fin) continue;
+    ++far;
+    long_edges += longest > 2 * 4.0 ? 1 : 0;
+  }
+  const QualitySummary q = measure_quality(mesh, -1);
+  std::cout << "fin: gamma mean " << q.gamma_mean << ", " << q.share_gamma_above_0_9 << " above 0.9; "
+            << long_edges << " of " << far
+            << " triangles away from the fin with an edge over twice the target\n";
+  EXPECT_GT(far, 500U);
+  EXPECT_EQ(long_edges, 0U);
+  EXPECT_GT(q.gamma_mean, 0.9);
 }
 
 // Ledges that step in and out again, meshed without the clean-up (--no-cleanup): the front's folds are still

@@ -60,15 +60,17 @@ struct MesherOptions {
   /// With the metric chart, a region whose surface steps over ledges along its rows (under a jaw, round a
   /// neck, an ear's rim) takes its chart's v from the surface's arc length down each column instead, so
   /// the chart holds the ledge at its depth and the front puts nodes on it (docs/meshing.md, "The arc
-  /// chart"). Chosen per region where it is nearer the surface than the scaled chart. The few triangles
-  /// its front leaves inverted in (u, v) are repaired by the clean-up (refill_folds); a region where some
-  /// remain is meshed in the scaled chart instead.
+  /// chart"). Chosen per region where it is nearer the surface than the scaled chart and does not distort
+  /// the cells' shapes more, and the region has no conformal chart. The few triangles its front leaves
+  /// inverted in (u, v) are repaired by the clean-up (refill_folds); a region where some remain is meshed
+  /// in the scaled chart instead.
   bool arc_chart = true;
-  /// With the metric chart, a region whose unrefined mesh is still far over its error bound in the arc or
-  /// scaled chart is meshed once more in the conformal chart: a least-squares conformal flattening of the
-  /// scan's surface over the region, whose circles are the surface's to first order everywhere and which
-  /// holds a wall across the columns (an ear's rim) at its width. Kept where its error is clearly lower
-  /// (docs/meshing.md, "The conformal chart").
+  /// With the metric chart, a region that does not wrap round the cylinder is meshed in its conformal
+  /// chart where it has one: a least-squares conformal flattening of the scan's surface over the region,
+  /// whose circles are the surface's to first order on every triangle and which holds a wall across the
+  /// columns (an ear's rim) at its width (docs/meshing.md, "The conformal chart"). A region has none where
+  /// its box is too large even on every sixth sample, where the flattening folds a cell, or where its
+  /// boundary does not go into it.
   bool conformal_chart = true;
   /// The clean-up after each region's front closes (docs/meshing.md): the repair of folds, edge flips that
   /// raise the smaller gamma of a pair, then twice `smoothing_iterations` sweeps over the region's new
