@@ -10,6 +10,7 @@
 #include <limits>
 #include <optional>
 #include <random>
+#include <string>
 #include <utility>
 
 #include "scanmesh/base/error.hpp"
@@ -185,6 +186,20 @@ void RegionMesher::State::valid_front_mesh(int region, const SizeField& size, Ch
 // the smallest edge -- and the region is meshed again from its unchanged boundary. Stops when the bound
 // holds, or says why it does not: rounds used up, the smallest edge reached, or the worst triangle on the
 // boundary, whose nodes refinement does not move.
+namespace {
+
+// An error over its bound, with two decimals, or as many more (up to six) as it takes to read as over it:
+// "0.052", not "0.05", against a bound of 0.05.
+std::string above_bound(double error, double bound) {
+  for (int digits = 2; digits < 6; ++digits) {
+    const double scale = std::pow(10.0, digits);
+    if (std::round(error * scale) / scale > bound) return fmt::format("{:.{}f}", error, digits);
+  }
+  return fmt::format("{:.6f}", error);
+}
+
+}  // namespace
+
 void RegionMesher::State::refine_to_bound(int region, SizeField& size) {
   const Region& reg = map->regions[std::size_t(region)];
   const RegionPlan& plan = plans[std::size_t(region)];
@@ -332,10 +347,10 @@ void RegionMesher::State::refine_to_bound(int region, SizeField& size) {
       RegionPart& kept = parts[std::size_t(region)];
       const std::size_t kept_rounds = kept.report.refinements;
       kept.report.error_note = fmt::format(
-          "region '{}' (id {}): error {:.2f} mm still above its bound {:g} mm after {} refinement{} ({}; "
+          "region '{}' (id {}): error {} mm still above its bound {:g} mm after {} refinement{} ({}; "
           "worst triangle at ({:.1f}, {:.1f}){}){}",
-          reg.name, region, kept.report.error_mm, bound, rounds, rounds == 1 ? "" : "s", why, at.x(), at.y(),
-          blame,
+          reg.name, region, above_bound(kept.report.error_mm, bound), bound, rounds, rounds == 1 ? "" : "s",
+          why, at.x(), at.y(), blame,
           kept_rounds == rounds ? std::string()
           : within
               ? fmt::format("; the unrefined mesh, whose error this is, came within {:g} % of the lowest "

@@ -1256,8 +1256,10 @@ TEST(MesherRefinement, TheHeadsRegionsHoldTheirBoundsOrSayWhy) {
     if (rep.error_note.empty()) {
       EXPECT_LE(rep.error_mm, bound) << rep.name;
     } else {
-      EXPECT_EQ(rep.error_note.rfind(fmt::format("region '{}' (id {}): error ", rep.name, rep.region), 0), 0U)
-          << rep.error_note;
+      const std::string head = fmt::format("region '{}' (id {}): error ", rep.name, rep.region);
+      EXPECT_EQ(rep.error_note.rfind(head, 0), 0U) << rep.error_note;
+      // The error as the note writes it reads as over the bound (never "0.05 mm still above its bound 0.05").
+      EXPECT_GT(std::stod(rep.error_note.substr(head.size())), bound) << rep.error_note;
       // The note's rounds are the rounds tried; where an earlier round's mesh is kept, it says which, and
       // that is the count the report gives.
       const std::string kept =
