@@ -13,6 +13,7 @@
 #include <complex>
 #include <cstdint>
 #include <memory>
+#include <utility>
 #include <vector>
 
 #include "region_cdt.hpp"
@@ -46,11 +47,12 @@ std::shared_ptr<const FlatGrid> flat_grid_for(const RegionMap& map, const Region
                                               const SampleCache& cache, const Chart& chart,
                                               const std::vector<LocalNode>& nodes) {
   if (nodes.empty() || chart.annulus) return nullptr;
-  const double unit = median_u_step(map, reg, cache);
+  const std::vector<std::pair<int, int>> cells = region_cell_spread(map, reg);
+  const double unit = median_u_step(cells, cache);
   if (!(unit > 0)) return nullptr;
   // Where the plain chart is already conformal to within 1 % (a cylinder's development), flattening
   // would only perturb it by rounding.
-  if (plain_chart_shape(map, reg, cache, chart.stretch) < kConformalAlready) return nullptr;
+  if (plain_chart_shape(cells, cache, chart.stretch) < kConformalAlready) return nullptr;
   const GridBox box = chart_box(map, chart, nodes);
   // The step between the samples flattened: every whole (u, v) where the box has few enough, else every
   // second or third, the chart bilinear over the larger cells.

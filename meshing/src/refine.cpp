@@ -180,12 +180,6 @@ void RegionMesher::State::valid_front_mesh(int region, const SizeField& size, Ch
   parts[std::size_t(region)] = std::move(*best);
 }
 
-// Refinement to the region's error bound (docs/meshing.md): while some triangle lies farther from the
-// surface than max_error_mm, the size field is lowered at each such triangle -- by the factor the error
-// asks for where it shrinks with the square of the size, at most to a quarter per round and never below
-// the smallest edge -- and the region is meshed again from its unchanged boundary. Stops when the bound
-// holds, or says why it does not: rounds used up, the smallest edge reached, or the worst triangle on the
-// boundary, whose nodes refinement does not move.
 namespace {
 
 // An error over its bound, with two decimals, or as many more (up to six) as it takes to read as over it:
@@ -200,6 +194,12 @@ std::string above_bound(double error, double bound) {
 
 }  // namespace
 
+// Refinement to the region's error bound (docs/meshing.md): while some triangle lies farther from the
+// surface than max_error_mm, the size field is lowered at each such triangle -- by the factor the error
+// asks for where it shrinks with the square of the size, at most to a quarter per round and never below
+// the smallest edge -- and the region is meshed again from its unchanged boundary. Stops when the bound
+// holds, or says why it does not: rounds used up, the smallest edge reached, or the worst triangle on the
+// boundary, whose nodes refinement does not move.
 void RegionMesher::State::refine_to_bound(int region, SizeField& size) {
   const Region& reg = map->regions[std::size_t(region)];
   const RegionPlan& plan = plans[std::size_t(region)];
@@ -257,36 +257,30 @@ void RegionMesher::State::refine_to_bound(int region, SizeField& size) {
     part.report.error_mm = worst;
     part.report.refinements = rounds;
     if (worst <= bound) return;
-    // Meshes the region again in chart `other` and keeps that mesh where its error is clearly lower than
-    // `worst`, the current one's (then the loop measures it again as it begins); else puts the current
-    // one back, whose `m` and `error` these still are. Measured at twice the spacing: a quarter of the
-    // samples, enough to tell a step left open from one that is not (the nose's 31 mm against 14 mm).
-    const auto clearly_lower_in = [&](ChartChoice other) {
-      RegionPart current;
-      std::swap(current, parts[std::size_t(region)]);  // the slot stays this region's, which the run fills
-      valid_front_mesh(region, size, other);
-      RegionPart& tried = parts[std::size_t(region)];
-      tried.report.error_bound_mm = bound;
-      if (tried.report.meshed) {
-        const std::vector<double> e =
-            triangle_errors(part_mesh(tried, region, nullptr), *surface, -1, 2 * spacing, options.threads);
-        const auto w = std::max_element(e.begin(), e.end());
-        if (w != e.end() && *w < kClearlyLower * worst) {
-          chart = other;
-          return true;
+    if (rounds == 0 && !compared && part.report.arc_chart && worst > kCompareAbove * bound) {
+      // The conformal or arc chart's unrefined mesh far over the bound: the scaled chart's is built too,
+      // and goes on instead where its error is clearly lower (measured again as the loop begins). Where a
+      // ledge's step crosses the columns (the nose's flanks and underside), the arc chart can leave a wider
+      // triangle over it than the scaled chart does, which no round then repairs; where both are about as
+      // far (an ear's bowl), the arc chart's better shaped triangles stay.
+      compared = true;
+      RegionPart charted;
+      std::swap(charted, part);  // `part` stays this region's slot, which the scaled chart's run fills
+      valid_front_mesh(region, size, ChartChoice::scaled);
+      RegionPart& plain = parts[std::size_t(region)];
+      plain.report.error_bound_mm = bound;
+      if (plain.report.meshed) {
+        // At twice the spacing: a quarter of the samples, enough to tell a step left open from one that
+        // is not (the nose's 31 mm against 14 mm); the loop measures the one that goes on at its spacing.
+        const std::vector<double> plain_error =
+            triangle_errors(part_mesh(plain, region, nullptr), *surface, -1, 2 * spacing, options.threads);
+        const auto plain_worst = std::max_element(plain_error.begin(), plain_error.end());
+        if (plain_worst != plain_error.end() && *plain_worst < kClearlyLower * worst) {
+          chart = ChartChoice::scaled;
+          continue;
         }
       }
-      parts[std::size_t(region)] = std::move(current);
-      return false;
-    };
-    if (rounds == 0 && !compared && part.report.arc_chart && worst > kCompareAbove * bound) {
-      // The conformal or arc chart's unrefined mesh far over the bound: the scaled chart's is built too, and
-      // goes on instead where its error is clearly lower. Where a ledge's step crosses the columns (the
-      // nose's flanks and underside), the arc chart can leave a wider triangle over it than the scaled chart
-      // does, which no round then repairs; where both are about as far (an ear's bowl), the arc chart's
-      // better shaped triangles stay.
-      compared = true;
-      if (clearly_lower_in(ChartChoice::scaled)) continue;
+      parts[std::size_t(region)] = std::move(charted);  // `m` and `error` are still this mesh's
     }
     if (rounds == 0) first_triangles = m.triangles.size();
     if (rounds == 0) {

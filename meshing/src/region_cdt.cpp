@@ -42,9 +42,9 @@ Chart chart_for(const RegionMap& map, const Region& reg, const std::vector<Local
   return Chart::cut_at(map.n_angle, map.n_height, stretch, cut);
 }
 
-double median_u_step(const RegionMap& map, const Region& reg, const SampleCache& cache) {
+double median_u_step(const std::vector<std::pair<int, int>>& cells, const SampleCache& cache) {
   std::vector<double> steps;
-  for (const auto& [column, row] : region_cell_spread(map, reg)) {
+  for (const auto& [column, row] : cells) {
     const double d = cache.distance(column, row, column + 1, row);
     if (d > 0 && std::isfinite(d)) steps.push_back(d);
   }
@@ -102,12 +102,13 @@ double anisotropy2(const Vec3& p0, const Vec3& p1, const Vec3& p2, const Vec2& c
   return l * l;
 }
 
-double plain_chart_shape(const RegionMap& map, const Region& reg, const SampleCache& cache, double stretch) {
+double plain_chart_shape(const std::vector<std::pair<int, int>>& cells, const SampleCache& cache,
+                         double stretch) {
   double sum = 0;
   std::size_t counted = 0;
   const Vec2 f00(0, 0), f10(1, 0), f01(0, stretch), f11(1, stretch);
-  for (const auto& [column, row] : region_cell_spread(map, reg)) {
-    if (row + 1 >= map.n_height) continue;
+  for (const auto& [column, row] : cells) {
+    if (row + 1 >= cache.n_height()) continue;
     const Vec3* p00 = cache.position(column, row);
     const Vec3* p10 = cache.position(column + 1, row);
     const Vec3* p01 = cache.position(column, row + 1);
@@ -123,9 +124,9 @@ std::shared_ptr<const ArcGrid> arc_grid_for(const RegionMap& map, const Region& 
                                             const Chart& chart, const std::vector<LocalNode>& nodes) {
   if (nodes.empty()) return nullptr;
   // The u step unit: the median over a spread of the region's cells of the 3D distance to the next column.
-  const double unit = median_u_step(map, reg, cache);
-  if (!(unit > 0)) return nullptr;
   const std::vector<std::pair<int, int>> cells = region_cell_spread(map, reg);
+  const double unit = median_u_step(cells, cache);
+  if (!(unit > 0)) return nullptr;
   auto grid = std::make_shared<ArcGrid>();
   const GridBox box = chart_box(map, chart, nodes);
   grid->i0 = box.i0;

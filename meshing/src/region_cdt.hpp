@@ -143,18 +143,19 @@ struct GridBox {
 };
 GridBox chart_box(const RegionMap& map, const Chart& chart, const std::vector<LocalNode>& nodes);
 
-// The median over a spread of a region's cells of the 3D distance to the next column (mm): the unit of the
-// arc and conformal charts. 0 where the region has no cells in the map.
-double median_u_step(const RegionMap& map, const Region& reg, const SampleCache& cache);
+// The median over `cells` (a spread of a region's cells, region_cell_spread) of the 3D distance to the next
+// column (mm): the unit of the arc and conformal charts. 0 where there are none.
+double median_u_step(const std::vector<std::pair<int, int>>& cells, const SampleCache& cache);
 
 // The squared log of the ratio of the singular values of the map from the surface triangle (p0, p1, p2)
 // to the chart triangle (c0, c1, c2): 0 for a similarity (and where either is degenerate).
 double anisotropy2(const Vec3& p0, const Vec3& p1, const Vec3& p2, const Vec2& c0, const Vec2& c1,
                    const Vec2& c2);
 
-// The mean of anisotropy2 over the two triangles of a spread of a region's valid cells in the plain chart
-// (u, stretch * v): 0 where the plain chart is conformal.
-double plain_chart_shape(const RegionMap& map, const Region& reg, const SampleCache& cache, double stretch);
+// The mean of anisotropy2 over the two triangles of each valid cell of `cells` (a spread of a region's
+// cells) in the plain chart (u, stretch * v): 0 where the plain chart is conformal.
+double plain_chart_shape(const std::vector<std::pair<int, int>>& cells, const SampleCache& cache,
+                         double stretch);
 
 // The arc chart's grid for a region (see ArcGrid) in `chart` (cut or annulus): over the columns and rows its
 // nodes span, two cells more each way; the u step unit the region's median of its cells' u steps in mm.
