@@ -306,6 +306,7 @@ json region_json(const RegionSummary& r) {
   json front = json::object();
   for (const auto& [key, field] : kFrontCounters) front[key] = rep.*field;
   entry["front"] = front;
+  entry["chart"] = {{"kind", meshing::chart_kind(rep)}, {"annulus", rep.annulus_chart}};
   entry["error_bound"] = {{"max_error_mm", rep.error_bound_mm},
                           {"checked_error_mm", rep.error_mm},
                           {"refinements", rep.refinements},
@@ -343,6 +344,15 @@ RegionSummary region_of(const SummaryReader& rd, const json& e, const std::strin
   r.line_conformance_mm = rd.number(e, "line_conformance_mm", w);
   if (const json* f = rd.find(e, "front", w)) {
     for (const auto& [key, field] : kFrontCounters) rep.*field = rd.count(*f, key, w + ".front");
+  }
+  // Recorded since the conformal chart: a summary without it reads as the scaled chart, cut open.
+  if (const json* c = rd.find(e, "chart", w)) {
+    const std::string kind = rd.text(*c, "kind", w + ".chart");
+    if (kind != "conformal" && kind != "arc" && kind != "scaled")
+      fail(rd.src(), w + ".chart.kind", fmt::format("'{}' is not conformal, arc or scaled", kind));
+    rep.conformal_chart = kind == "conformal";
+    rep.arc_chart = kind != "scaled";
+    rep.annulus_chart = rd.flag(*c, "annulus", w + ".chart");
   }
   if (const json* b = rd.find(e, "error_bound", w)) {
     rep.error_bound_mm = rd.number(*b, "max_error_mm", w + ".error_bound");

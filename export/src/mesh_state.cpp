@@ -66,6 +66,7 @@ json report_json(const RegionMeshReport& r) {
     if (field != nullptr) j[key] = r.*field;
   }
   j["r_circumcentre"] = r.r_circumcentre;
+  j["chart"] = {{"kind", meshing::chart_kind(r)}, {"annulus", r.annulus_chart}};
   for (const auto& [key, field] : kReals) j[key] = r.*field;
   return j;
 }
@@ -127,6 +128,18 @@ RegionMeshReport report_of(const json& j, const std::filesystem::path& src, cons
   // Counted since the Figure 5 rule's third outcome: states saved before it have none.
   if (j.contains("r_circumcentre")) {
     r.r_circumcentre = std::size_t(unsigned_of(j, "r_circumcentre", src, where, std::uint64_t(1) << 62));
+  }
+  // Recorded since the conformal chart: states saved before it read as the scaled chart, cut open.
+  if (j.contains("chart")) {
+    const json& c = member(j, "chart", src, where);
+    const std::string kind = text_of(c, "kind", src, where + ".chart");
+    if (kind != "conformal" && kind != "arc" && kind != "scaled")
+      fail(src, where + ".chart.kind", fmt::format("'{}' is not conformal, arc or scaled", kind));
+    r.conformal_chart = kind == "conformal";
+    r.arc_chart = kind != "scaled";
+    const json& annulus = member(c, "annulus", src, where + ".chart");
+    if (!annulus.is_boolean()) fail(src, where + ".chart.annulus", "must be true or false");
+    r.annulus_chart = annulus.get<bool>();
   }
   return r;
 }

@@ -200,6 +200,7 @@ struct RegionMesher::State::FrontRun {
   // chords cross there, or a node falls on another's chord), the plain chart.
   bool triangulate() {
     chart = chart_for(*map, reg, part.nodes, initial, construction->chart_stretch(*map, reg, part.nodes));
+    rep.annulus_chart = chart.annulus;
     const auto try_chart = [&]() {
       if (insert_boundary(true) == Inserted::ok) return true;
       cdt.clear();

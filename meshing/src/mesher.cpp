@@ -37,6 +37,11 @@ ConstructionMode parse_construction_mode(std::string_view text) {
   throw ArgumentError(fmt::format("unknown construction mode '{}': expected 2d or rotative", text));
 }
 
+const char* chart_kind(const RegionMeshReport& report) noexcept {
+  if (report.conformal_chart) return "conformal";
+  return report.arc_chart ? "arc" : "scaled";
+}
+
 const char* to_string(MeshFailure failure) noexcept {
   switch (failure) {
     case MeshFailure::none:

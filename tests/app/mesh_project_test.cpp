@@ -342,6 +342,8 @@ TEST(Operations, ReportReadsWhatTheMeshSaved) {
     EXPECT_EQ(b.quality.triangles, a.quality.triangles);
     EXPECT_EQ(b.approximation.hausdorff_mm, a.approximation.hausdorff_mm);
     EXPECT_EQ(b.line_conformance_mm, a.line_conformance_mm);
+    EXPECT_STREQ(meshing::chart_kind(b.report), meshing::chart_kind(a.report)) << a.report.name;
+    EXPECT_EQ(b.report.annulus_chart, a.report.annulus_chart) << a.report.name;
   }
   EXPECT_EQ(r.document.summary.total_quality.triangles, made.triangles);
   EXPECT_THROW(export_mesh({f.out, "obj", {}}), FileError);  // an export does need the scan

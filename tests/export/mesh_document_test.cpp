@@ -3,6 +3,8 @@
 #include <fmt/format.h>
 #include <gtest/gtest.h>
 
+#include <nlohmann/json.hpp>
+
 #include <string>
 
 #include "scanmesh/base/error.hpp"
@@ -98,6 +100,46 @@ TEST(MeshJob, PlansForRegionsTheLinesNoLongerMakeAreRefused) {
         "the mesh job has a plan for region 'nose', which the lines no longer make; mesh the scan again "
         "with `scanmesh mesh` to start from the lines as they are now");
   }
+}
+
+// A summary of one meshed region whose chart entry is `chart` (omitted when empty).
+nlohmann::json summary_with_chart(const std::string& chart) {
+  std::string region = R"({"id":0,"name":"nose","role":"mesh","meshed":true,"target_edge_mm":3,)"
+                       R"("new_nodes":0,"line_conformance_mm":0,"ms":1)";
+  if (!chart.empty()) region += R"(,"chart":)" + chart;
+  region += "}";
+  return nlohmann::json::parse(
+      fmt::format(R"({{"regions":[{}],"total":{{"line_conformance_mm":0}}}})", region));
+}
+
+TEST(MeshSummary, TheChartOfEachRegionReadsBackAndABadOneIsNamed) {
+  for (const char* kind : {"conformal", "arc", "scaled"}) {
+    for (const bool annulus : {false, true}) {
+      const MeshSummary s = summary_from_json(
+          summary_with_chart(fmt::format(R"({{"kind":"{}","annulus":{}}})", kind, annulus)), "mesh.json");
+      ASSERT_EQ(s.regions.size(), 1U);
+      EXPECT_STREQ(chart_kind(s.regions[0].report), kind);
+      EXPECT_EQ(s.regions[0].report.annulus_chart, annulus);
+      EXPECT_EQ(summary_to_json(s)["regions"][0]["chart"],
+                nlohmann::json({{"kind", kind}, {"annulus", annulus}}));
+    }
+  }
+  // A summary written before the chart was recorded reads as the scaled chart, cut open.
+  const MeshSummary old = summary_from_json(summary_with_chart(""), "mesh.json");
+  EXPECT_STREQ(chart_kind(old.regions[0].report), "scaled");
+  EXPECT_FALSE(old.regions[0].report.annulus_chart);
+  const auto error_of = [](const std::string& chart) {
+    try {
+      (void)summary_from_json(summary_with_chart(chart), "out/mesh.json");
+    } catch (const FileError& e) {
+      return std::string(e.what());
+    }
+    return std::string("(accepted)");
+  };
+  EXPECT_EQ(error_of(R"({"kind":"folded","annulus":false})"),
+            "out/mesh.json: summary.regions[0].chart.kind: 'folded' is not conformal, arc or scaled");
+  EXPECT_EQ(error_of(R"({"kind":"arc","annulus":1})"),
+            "out/mesh.json: summary.regions[0].chart.annulus: must be true or false");
 }
 
 }  // namespace

@@ -87,11 +87,20 @@ TEST(MeshState, ReadsBackBitForBit) {
     EXPECT_TRUE(t0 == t1 || (std::isnan(t0) && std::isnan(t1))) << i;
   }
   ASSERT_EQ(back.snapshot.reports.size(), s.state.snapshot.reports.size());
+  std::size_t annulus = 0, cut = 0;
   for (std::size_t r = 0; r < back.snapshot.reports.size(); ++r) {
+    const meshing::RegionMeshReport& made = s.state.snapshot.reports[r];
+    if (made.meshed) ++(made.annulus_chart ? annulus : cut);
+    EXPECT_EQ(back.snapshot.reports[r].annulus_chart, made.annulus_chart) << r;
+    EXPECT_EQ(back.snapshot.reports[r].arc_chart, made.arc_chart) << r;
+    EXPECT_EQ(back.snapshot.reports[r].conformal_chart, made.conformal_chart) << r;
     EXPECT_EQ(back.snapshot.reports[r].steps, s.state.snapshot.reports[r].steps);
     EXPECT_EQ(back.snapshot.reports[r].seconds, s.state.snapshot.reports[r].seconds);
     EXPECT_EQ(back.snapshot.plans[r].seed, s.state.snapshot.plans[r].seed);
   }
+  // The square is meshed cut open, the band round it on the annulus.
+  EXPECT_EQ(annulus, 1U);
+  EXPECT_EQ(cut, 1U);
   EXPECT_EQ(back.triangle_errors, s.state.triangle_errors);
   EXPECT_EQ(back.scan, s.state.scan);
   EXPECT_EQ(back.line_ids, s.state.line_ids);

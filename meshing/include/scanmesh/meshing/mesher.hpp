@@ -138,8 +138,9 @@ struct RegionMeshReport {
   std::string failure;  ///< why a region to be meshed was not, naming it; empty when it was
   MeshFailure failure_code = MeshFailure::none;  ///< the kind of failure; none when `failure` is empty
   std::size_t nodes = 0;                         ///< interior nodes placed by the front
-  bool arc_chart = false;  ///< the front ran in the arc or the conformal chart (MesherOptions); not saved
+  bool arc_chart = false;        ///< the front ran in the arc or the conformal chart (MesherOptions)
   bool conformal_chart = false;  ///< the front ran in the conformal chart (MesherOptions::conformal_chart)
+  bool annulus_chart = false;    ///< its chart was the annulus round the cylinder, not index space cut open
   std::size_t triangles = 0;
   std::size_t steps = 0;             ///< front steps (one triangle each)
   std::size_t chose_r = 0;           ///< triangles on a new node R
@@ -164,6 +165,10 @@ struct RegionMeshReport {
   double seconds = 0;          ///< the whole region, clean-up and refinement included
   double cleanup_seconds = 0;  ///< the clean-up alone
 };
+
+/// The chart a meshed region's front ran in (docs/meshing.md, "The chart's metric"): "conformal", "arc"
+/// or "scaled".
+const char* chart_kind(const RegionMeshReport& report) noexcept;
 
 /// The Figure 5 rule (docs/meshing.md): whether the existing node S is taken although the triangle on the
 /// new node R would survive -- when S lies where R would be: its projection on the bisector of A-B within
