@@ -234,6 +234,9 @@ void RegionMesher::State::refine_to_bound(int region, SizeField& size) {
   constexpr double kKeepUnrefinedWithin = 1.25;
   double unrefined_worst = std::numeric_limits<double>::infinity();
   RegionPart unrefined;
+  // The spacing each kept candidate's error was sampled at: the note names it, since it can be coarser
+  // than the summary's (which a region's Hausdorff distance in the table is sampled at).
+  double best_spacing = spacing, unrefined_spacing = spacing;
   // The chart the rounds mesh in: the region's own (conformal, arc or scaled; until a round stalls in the
   // first two), or the scaled chart once the comparison below chose it.
   ChartChoice chart = ChartChoice::automatic;
@@ -286,10 +289,12 @@ void RegionMesher::State::refine_to_bound(int region, SizeField& size) {
     if (rounds == 0) {
       unrefined_worst = worst;
       unrefined = part;
+      unrefined_spacing = spacing;
     }
     if (worst < best_worst) {
       best_worst = worst;
       best = part;
+      best_spacing = spacing;
     }
     const auto& wt = m.triangles[std::size_t(worst_it - error.begin())];
     const Vec2 at = m.uv[std::size_t(wt[0])];
@@ -331,20 +336,23 @@ void RegionMesher::State::refine_to_bound(int region, SizeField& size) {
       const double lowest = std::min(best_worst, worst);
       const bool within =
           rounds > 0 && unrefined_worst <= kKeepUnrefinedWithin * lowest && unrefined_worst > lowest;
+      double kept_spacing = spacing;
       if (within) {
         // The unrefined mesh came nearly as close: it is kept, with its fewer and better shaped triangles.
         parts[std::size_t(region)] = std::move(unrefined);
+        kept_spacing = unrefined_spacing;
       } else if (best_worst < worst) {
         // An earlier round came closer to the bound: that mesh is kept.
         parts[std::size_t(region)] = std::move(best);
+        kept_spacing = best_spacing;
       }
       RegionPart& kept = parts[std::size_t(region)];
       const std::size_t kept_rounds = kept.report.refinements;
       kept.report.error_note = fmt::format(
-          "region '{}' (id {}): error {} mm still above its bound {:g} mm after {} refinement{} ({}; "
-          "worst triangle at ({:.1f}, {:.1f}){}){}",
-          reg.name, region, above_bound(kept.report.error_mm, bound), bound, rounds, rounds == 1 ? "" : "s",
-          why, at.x(), at.y(), blame,
+          "region '{}' (id {}): error {} mm (sampled every {:.2f} mm) still above its bound {:g} mm after {} "
+          "refinement{} ({}; worst triangle at ({:.1f}, {:.1f}){}){}",
+          reg.name, region, above_bound(kept.report.error_mm, bound), kept_spacing, bound, rounds,
+          rounds == 1 ? "" : "s", why, at.x(), at.y(), blame,
           kept_rounds == rounds ? std::string()
           : within
               ? fmt::format("; the unrefined mesh, whose error this is, came within {:g} % of the lowest "
@@ -450,9 +458,9 @@ void RegionMesher::State::refine_to_bound(int region, SizeField& size) {
       parts[std::size_t(region)] = std::move(previous);
       parts[std::size_t(region)].report.refinements = rounds - 1;
       parts[std::size_t(region)].report.error_note = fmt::format(
-          "region '{}' (id {}): error {:.2f} mm above its bound {:g} mm; refining further "
-          "failed ({}), so the mesh before that round is kept",
-          reg.name, region, worst, bound, why);
+          "region '{}' (id {}): error {:.2f} mm (sampled every {:.2f} mm) above its bound {:g} mm; "
+          "refining further failed ({}), so the mesh before that round is kept",
+          reg.name, region, worst, spacing, bound, why);
       return;
     }
   }

@@ -6,6 +6,7 @@
 #include <cmath>
 #include <functional>
 #include <iostream>
+#include <limits>
 #include <map>
 #include <numbers>
 #include <set>
@@ -14,6 +15,7 @@
 #include "meshing/mesh_checks.hpp"
 #include "scanmesh/base/error.hpp"
 #include "scanmesh/meshing/mesh_edit.hpp"
+#include "scanmesh/meshing/mesh_measures.hpp"
 #include "scanmesh/meshing/quality.hpp"
 #include "scanmesh/sim/head_lines.hpp"
 #include "scanmesh/sim/ideal_sampler.hpp"
@@ -1187,6 +1189,27 @@ TEST(MesherRefinement, BoundaryChordsAlongABendKeepTheBound) {
   EXPECT_GT(longest, 0.8 * std::sqrt(8 * kTightBound * kBendRadius));
 }
 
+// The spacing an error note says its region's error was sampled at, which must be one the check samples at:
+// a quarter of the region's target edge (at least 0.5 mm, and at least the summary's spacing), or the
+// summary's own (spacing_for_smallest_edge of the smallest meshed region's target), which the mesh's
+// Hausdorff distances are sampled at. NaN where the note names none.
+double note_spacing(const RegionMesher& m, const RegionMeshReport& rep) {
+  const std::string key = "(sampled every ";
+  const std::size_t at = rep.error_note.find(key);
+  if (at == std::string::npos) return std::nan("");
+  const double named = std::stod(rep.error_note.substr(at + key.size()));
+  double smallest = std::numeric_limits<double>::infinity();
+  for (const RegionMeshReport& r : m.reports()) {
+    if (r.meshed) smallest = std::min(smallest, r.plan.target_edge_mm);
+  }
+  const double summary = spacing_for_smallest_edge(smallest);
+  const double own = std::max(summary, std::max(0.5, rep.plan.target_edge_mm / 4));
+  const auto as_written = [](double mm) { return std::round(mm * 100) / 100; };
+  EXPECT_TRUE(named == as_written(own) || named == as_written(summary))
+      << rep.error_note << " (own " << own << ", summary " << summary << ")";
+  return named;
+}
+
 TEST(MesherRefinement, ABoundThatCannotBeMetIsReportedNamingTheRegion) {
   const Case c = bent_patch();
   const int patch = c.region("patch");
@@ -1197,9 +1220,10 @@ TEST(MesherRefinement, ABoundThatCannotBeMetIsReportedNamingTheRegion) {
   EXPECT_TRUE(rep.meshed);
   EXPECT_EQ(rep.refinements, 0U);
   EXPECT_GT(rep.error_mm, kTightBound);
-  EXPECT_EQ(rep.error_note.rfind(fmt::format("region 'patch' (id {}): error {:.2f} mm still above its "
-                                             "bound 0.1 mm after 0 refinements (no refinement rounds left",
-                                             patch, rep.error_mm),
+  EXPECT_EQ(rep.error_note.rfind(fmt::format("region 'patch' (id {}): error {:.2f} mm (sampled every {:.2f} "
+                                             "mm) still above its bound 0.1 mm after 0 refinements (no "
+                                             "refinement rounds left",
+                                             patch, rep.error_mm, note_spacing(m, rep)),
                                  0),
             0U)
       << rep.error_note;
@@ -1227,9 +1251,9 @@ TEST(MesherRefinement, AnUnreachableBoundStopsAtTheGrowthCapAndSaysSo) {
     EXPECT_GT(n, first) << bound;
     EXPECT_LT(n, 10 * first) << bound;  // the cap of 4, and the round that passes it
     EXPECT_EQ(
-        rep.error_note.rfind(fmt::format("region 'patch' (id {}): error {:.2f} mm still above its bound "
-                                         "{:g} mm",
-                                         patch, rep.error_mm, bound),
+        rep.error_note.rfind(fmt::format("region 'patch' (id {}): error {:.2f} mm (sampled every {:.2f} mm) "
+                                         "still above its bound {:g} mm",
+                                         patch, rep.error_mm, note_spacing(m, rep), bound),
                              0),
         0U)
         << rep.error_note;
@@ -1260,6 +1284,8 @@ TEST(MesherRefinement, TheHeadsRegionsHoldTheirBoundsOrSayWhy) {
       EXPECT_EQ(rep.error_note.rfind(head, 0), 0U) << rep.error_note;
       // The error as the note writes it reads as over the bound (never "0.05 mm still above its bound 0.05").
       EXPECT_GT(std::stod(rep.error_note.substr(head.size())), bound) << rep.error_note;
+      // It names the spacing the error was sampled at, which can be coarser than the summary's.
+      EXPECT_FALSE(std::isnan(note_spacing(m, rep))) << rep.error_note;
       // The note's rounds are the rounds tried; where an earlier round's mesh is kept, it says which, and
       // that is the count the report gives.
       const std::string kept =
