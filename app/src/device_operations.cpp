@@ -81,6 +81,11 @@ ScannerStatus stop_all(ScannerSession& session) {
   return session.status();
 }
 
+ScannerStatus reset_machine(ScannerSession& session) {
+  session.reset();
+  return session.status();
+}
+
 std::size_t watch(ScannerSession& session, double seconds, std::chrono::milliseconds interval,
                   const Progress& progress, const std::function<void(const WatchSample&)>& sample) {
   const auto start = Clock::now();
@@ -126,7 +131,7 @@ DeviceCheck check_simulated_devices() {
   drivers::DeviceConfig timing;
   timing.motion.heartbeat_ms = 50;
   SessionOptions options;
-  options.watchdog_ms = 10000;  // 10 s of machine time: half a second of wall clock
+  options.watchdog_ms = 2000;  // the watchdog counts wall time: forty of the 50 ms heartbeats
   const auto session = ScannerSession::open_simulator(std::make_unique<sim::ScannerSim>(o), timing, options);
   DeviceCheck check;
   const ScannerStatus s = session->status();

@@ -132,6 +132,14 @@ MotionController::~MotionController() {
   heartbeat_cv_.notify_all();
   if (heartbeat_.joinable()) heartbeat_.join();
   safe_stop();
+  // The orderly goodbye: the controller disarms the watchdog, so the next session finds the machine ready
+  // instead of latched in a watchdog fault a second after this one ended. Best effort: a controller that
+  // does not hear it trips its watchdog instead, which stops it as well.
+  const std::uint16_t release = static_cast<std::uint16_t>(reg::MachineCommand::release);
+  try {
+    write(23, 1, &release, "the release", false);
+  } catch (const Error&) {
+  }
   std::lock_guard lock(io_);
   if (connected_) modbus_close(ctx_);
   modbus_free(ctx_);
@@ -275,15 +283,16 @@ void MotionController::write(std::uint16_t address, std::uint16_t count, const s
 void MotionController::safe_stop() noexcept {
   const std::uint16_t stop_code = static_cast<std::uint16_t>(reg::Command::stop);
   const std::uint16_t off_value = 0;
+  // The laser first: it is the hazard to a person, and the stops behind it could each wait out a timeout.
+  try {
+    write(20, 1, &off_value, "laser off", false);
+  } catch (const Error&) {  // best effort: the controller stops on its own when the host is gone
+  }
   for (const Axis axis : reg::all_axes) {
     try {
       write(reg::axis_register(axis, off::command), 1, &stop_code, "stop", false);
-    } catch (const Error&) {  // best effort: the controller stops on its own when the host is gone
+    } catch (const Error&) {
     }
-  }
-  try {
-    write(20, 1, &off_value, "laser off", false);
-  } catch (const Error&) {
   }
 }
 

@@ -134,7 +134,9 @@ struct MotionSim::State {
         ++i;
       }
     }
-    if (heartbeat_armed && t - last_heartbeat > watchdog_timeout) {
+    // The watchdog counts the host's time, the wall clock: a host's heartbeat period is wall time whatever
+    // the machine's time scale, and a machine running 20 times faster must not trip 20 times sooner.
+    if (heartbeat_armed && t - last_heartbeat > watchdog_timeout * scale) {
       heartbeat_armed = false;
       ignore_heartbeats = false;
       watchdog_tripped = true;
@@ -362,7 +364,8 @@ struct MotionSim::State {
       return ex::illegal_value;
     if (cmd == motion::Command::rotate && which == Axis::carriage) return ex::illegal_value;
     if (a.mode == Mode::home) return ex::busy;
-    if (unsafe() || a.fault != AxisFault::none) return ex::device_failure;
+    // Nothing moves unwatched: motion needs the watchdog armed by a heartbeat, as the laser does.
+    if (unsafe() || a.fault != AxisFault::none || !heartbeat_armed) return ex::device_failure;
     const double accel = a.acceleration == 0 ? default_acceleration : static_cast<double>(a.acceleration);
     if (a.acceleration > static_cast<std::uint32_t>(motion::max_acceleration_counts))
       return ex::illegal_value;
@@ -406,6 +409,17 @@ struct MotionSim::State {
     a.command_count = static_cast<std::uint16_t>(a.command_count + 1);
   }
 
+  // The host's orderly goodbye: nothing is left running that no one watches. Axes ramp down as a stop
+  // command does (no fault is latched), the laser request is cleared and the watchdog disarmed, so a
+  // session that ended cleanly leaves the machine ready for the next one instead of tripped.
+  void release() {
+    for (auto& a : axes) {
+      if (a.active()) a.mode = Mode::stopping;
+    }
+    laser_enable = false;
+    heartbeat_armed = false;
+  }
+
   std::uint8_t reset() {
     if (estop_pressed || door_open) return ex::device_failure;
     estop_latched = false;
@@ -442,6 +456,11 @@ struct MotionSim::State {
       return 0;
     }
     if (n == "machine_command") {
+      if (v[0] == static_cast<std::uint16_t>(motion::MachineCommand::release)) {
+        machine_command = v[0];
+        release();
+        return 0;
+      }
       if (v[0] != static_cast<std::uint16_t>(motion::MachineCommand::reset)) return ex::illegal_value;
       machine_command = v[0];
       return reset();

@@ -3,6 +3,9 @@
 
 #include <gtest/gtest.h>
 
+#include <chrono>
+#include <thread>
+
 #include "drivers/motion_rig.hpp"
 
 namespace scanmesh::test {
@@ -115,6 +118,31 @@ TEST_P(MotionController, ReconnectsAfterTheClientIsRecreated) {
   rig.client.reset();
   rig.connect();
   EXPECT_TRUE(rig.client->status(Axis::carriage).homed);
+}
+
+// A client that closes says goodbye: laser off, both axes stopped, then the release (machine_command 2),
+// so the controller's watchdog is disarmed instead of tripping a second later and refusing the next host.
+TEST_P(MotionController, ClosingReleasesTheControllerSoTheNextSessionFindsItReady) {
+  MotionRig rig(GetParam());
+  rig.client->home(Axis::turntable);
+  rig.client->set_laser(true);
+  rig.client->rotate_continuous(30.0);
+  ASSERT_TRUE(rig.sim.laser_permit());
+  rig.client.reset();
+  std::uint16_t command = 0, laser = 1;
+  ASSERT_EQ(rig.sim.read_registers(23, 1, &command), 0);
+  EXPECT_EQ(command, 2);  // what the client sent last
+  ASSERT_EQ(rig.sim.read_registers(20, 1, &laser), 0);
+  EXPECT_EQ(laser, 0);
+  EXPECT_TRUE(eventually([&] { return !rig.sim.axis_moving(Axis::turntable); }));
+  std::this_thread::sleep_for(std::chrono::milliseconds(1500));  // past the rig's 1 s watchdog
+  std::uint16_t tripped = 1;
+  ASSERT_EQ(rig.sim.read_registers(18, 1, &tripped), 0);
+  EXPECT_EQ(tripped, 0);
+  rig.connect();
+  EXPECT_FALSE(rig.client->machine_state().watchdog_tripped);
+  rig.client->move_absolute(Axis::turntable, 90.0);  // homed still, and allowed
+  EXPECT_EQ(rig.client->status(Axis::turntable).counts, 12800);
 }
 
 INSTANTIATE_TEST_SUITE_P(Wire, MotionController, ::testing::Values(Wire::tcp, Wire::pty),

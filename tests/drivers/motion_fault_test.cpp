@@ -243,7 +243,7 @@ TEST(MotionFaults, WatchdogExpiryIsReported) {
   expect_fault(
       [&] { rig.client->move_absolute(Axis::turntable, 3600.0); }, DeviceFault::safety,
       "watchdog expired during the turntable move: the controller stopped the axes and dropped the laser "
-      "permit because the host's heartbeat did not arrive within 10.00 s");
+      "permit because the host's heartbeat did not arrive within 1.00 s");
   expect_safe(rig);
   expect_recovered(rig);
 }

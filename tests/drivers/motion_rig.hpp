@@ -13,8 +13,8 @@ namespace scanmesh::test {
 
 enum class Wire { tcp, pty };
 
-/// Machine time runs 20x faster than wall time; the watchdog is at its 10 s maximum (0.5 s wall) so the
-/// 50 ms heartbeat keeps a wide margin under sanitizers.
+/// Machine time runs 20x faster than wall time. The watchdog counts wall time: at 1 s, twenty of the
+/// 50 ms heartbeats, it keeps a wide margin under sanitizers and still trips within a test's patience.
 struct MotionRig {
   explicit MotionRig(Wire wire, double time_scale = 20.0, std::uint64_t seed = 7)
       : sim(sim::MotionSimOptions{time_scale, seed}),
@@ -24,7 +24,7 @@ struct MotionRig {
   void connect() {
     drivers::MotionOptions options;
     options.heartbeat_period = std::chrono::milliseconds(50);
-    options.watchdog_timeout_ms = 10000;
+    options.watchdog_timeout_ms = 1000;
     client = std::make_unique<drivers::MotionController>(drivers::parse_modbus_uri(server->uri()), options);
   }
 

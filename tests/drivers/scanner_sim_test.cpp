@@ -18,7 +18,7 @@ TEST(ScannerSim, FramesAtTheTurntablesTriggerPositionsWithTheLaserPermitted) {
   sim::ScannerSim scanner(o);
   MotionOptions mo;
   mo.heartbeat_period = std::chrono::milliseconds(50);
-  mo.watchdog_timeout_ms = 10000;  // machine time: 0.5 s of wall clock at this scale
+  mo.watchdog_timeout_ms = 2000;  // wall time, whatever the machine's time scale
   MotionController motion(parse_modbus_uri(scanner.motion_uri()), mo);
   SensorHeadOptions ho;
   ho.frame_timeout = std::chrono::milliseconds(3000);

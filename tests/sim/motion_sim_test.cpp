@@ -49,12 +49,16 @@ TEST(MotionSim, AnswersTheIdentityAndRejectsBadAddresses) {
   v = 9;
   EXPECT_EQ(sim.write_registers(70, 1, &v), ex::illegal_value);  // unknown command
   v = 2;
+  EXPECT_EQ(sim.write_registers(70, 1, &v), ex::device_failure);  // nothing moves before a heartbeat
+  ASSERT_EQ(sim.write_registers(21, 1, &v), 0);
   EXPECT_EQ(sim.write_registers(70, 1, &v), ex::illegal_value);  // move at speed 0
 }
 
 TEST(MotionSim, HomesThenMovesExactlyToTheTarget) {
   MotionSim sim({50.0, 3});
-  std::uint16_t v = 1;
+  std::uint16_t v = 1, timeout = 10000;
+  ASSERT_EQ(sim.write_registers(22, 1, &timeout), 0);
+  ASSERT_EQ(sim.write_registers(21, 1, &v), 0);   // a heartbeat: nothing moves unwatched
   ASSERT_EQ(sim.write_registers(102, 1, &v), 0);  // home the carriage
   EXPECT_EQ(sim.write_registers(102, 1, &v), ex::busy);
   ASSERT_TRUE(wait_until([&] { return !sim.axis_moving(Axis::carriage); }));
@@ -99,6 +103,53 @@ TEST(MotionSim, WatchdogTripsWithoutHeartbeat) {
   ASSERT_EQ(sim.write_registers(20, 1, &on), 0);
   ASSERT_TRUE(wait_until([&] { return read1(sim, 18) == 1; }));
   EXPECT_FALSE(sim.laser_permit());
+}
+
+TEST(MotionSim, NothingMovesOrLasesUnwatched) {
+  MotionSim sim({20.0, 1});
+  std::uint16_t home = 1, on = 1, beat = 1;
+  EXPECT_EQ(sim.write_registers(70, 1, &home), ex::device_failure);
+  EXPECT_EQ(sim.write_registers(20, 1, &on), ex::device_failure);
+  EXPECT_FALSE(sim.axis_moving(Axis::turntable));
+  ASSERT_EQ(sim.write_registers(21, 1, &beat), 0);
+  EXPECT_EQ(sim.write_registers(70, 1, &home), 0);
+  EXPECT_TRUE(sim.axis_moving(Axis::turntable));
+}
+
+TEST(MotionSim, AReleaseStopsTheAxesClearsTheLaserAndDisarmsTheWatchdog) {
+  MotionSim sim({20.0, 1});
+  std::uint16_t timeout = 200, beat = 1, on = 1, home = 1, release = 2;
+  ASSERT_EQ(sim.write_registers(22, 1, &timeout), 0);
+  ASSERT_EQ(sim.write_registers(21, 1, &beat), 0);
+  ASSERT_EQ(sim.write_registers(20, 1, &on), 0);
+  ASSERT_EQ(sim.write_registers(70, 1, &home), 0);
+  ASSERT_TRUE(sim.laser_permit());
+  ASSERT_TRUE(sim.axis_moving(Axis::turntable));
+  ASSERT_EQ(sim.write_registers(23, 1, &release), 0);
+  EXPECT_EQ(read1(sim, 20), 0);  // the laser request
+  EXPECT_FALSE(sim.laser_permit());
+  ASSERT_TRUE(wait_until([&] { return !sim.axis_moving(Axis::turntable); }));
+  // Three watchdog periods later it has not tripped: no one is watching, and nothing runs.
+  std::this_thread::sleep_for(std::chrono::milliseconds(600));
+  EXPECT_EQ(read1(sim, 18), 0);
+  EXPECT_EQ(read1(sim, motion::axis_register(Axis::turntable, motion::axis_offset::fault)), 0);  // no fault
+  // The next session arms it again before anything moves.
+  EXPECT_EQ(sim.write_registers(70, 1, &home), ex::device_failure);
+  ASSERT_EQ(sim.write_registers(21, 1, &beat), 0);
+  EXPECT_EQ(sim.write_registers(70, 1, &home), 0);
+  std::uint16_t unknown = 3;
+  EXPECT_EQ(sim.write_registers(23, 1, &unknown), ex::illegal_value);
+}
+
+TEST(MotionSim, TheWatchdogCountsWallTimeWhateverTheTimeScale) {
+  // 100 machine seconds per wall second: a 300 ms watchdog is 30 s of machine time.
+  MotionSim sim({100.0, 1});
+  std::uint16_t timeout = 300, beat = 1;
+  ASSERT_EQ(sim.write_registers(22, 1, &timeout), 0);
+  ASSERT_EQ(sim.write_registers(21, 1, &beat), 0);
+  std::this_thread::sleep_for(std::chrono::milliseconds(100));  // 10 s of machine time
+  EXPECT_EQ(read1(sim, 18), 0);
+  ASSERT_TRUE(wait_until([&] { return read1(sim, 18) == 1; }));
 }
 
 TEST(FaultPlan, ParsesEveryKind) {

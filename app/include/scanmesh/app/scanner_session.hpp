@@ -50,8 +50,7 @@ struct ScannerStatus {
 };
 
 struct SessionOptions {
-  /// The controller's watchdog, in machine time: a simulator running faster than the wall clock needs a
-  /// longer one.
+  /// The controller's watchdog, in ms of the host's (wall) time, whatever a simulator's time scale.
   std::uint16_t watchdog_ms = motion::default_watchdog_ms;
 };
 
@@ -99,6 +98,9 @@ class ScannerSession {
   void stop();
   /// The laser request on the controller and the head.
   void set_laser(bool on);
+  /// Clears the controller's latched faults (e-stop, watchdog, stall, end limit) and arms its watchdog
+  /// again; refused, naming why, while the e-stop is pressed or the door is open.
+  void reset();
   /// Laser off first (head, then the controller's request), then both axes stopped; every step tried
   /// whatever the others do. Never throws.
   void safe_stop() noexcept;

@@ -66,7 +66,8 @@ class MotionController {
   /// Connects, reads and checks the identity, sets the watchdog and starts the heartbeat.
   /// Throws DeviceError (unreachable, timeout, protocol).
   explicit MotionController(const ModbusEndpoint& endpoint, const MotionOptions& options = {});
-  /// Stops the heartbeat, asks for laser off and both axes stopped (best effort), closes the connection.
+  /// Stops the heartbeat, asks for laser off and both axes stopped, then releases the controller (its
+  /// watchdog disarmed: machine_command 2), all best effort, and closes the connection.
   ~MotionController();
   MotionController(const MotionController&) = delete;
   MotionController& operator=(const MotionController&) = delete;

@@ -83,7 +83,12 @@ enum class AxisFault : std::uint16_t {
 };
 
 /// Values of the machine-command register.
-enum class MachineCommand : std::uint16_t { none = 0, reset = 1 };
+enum class MachineCommand : std::uint16_t {
+  none = 0,
+  reset = 1,  ///< clear latched faults (refused while the e-stop is pressed or the door open)
+  release =
+      2,  ///< the host's orderly goodbye: both axes ramp to a stop, laser request off, watchdog disarmed
+};
 
 /// Modbus exception codes the controller answers with.
 namespace exception_code {
@@ -108,7 +113,7 @@ inline constexpr std::array<Register, 38> registers{{
     {"laser_enable", 20, 1, Access::read_write, false, "bool", "host's laser request, cleared by any fault"},
     {"heartbeat", 21, 1, Access::read_write, false, "-", "host writes any value; arms the watchdog"},
     {"watchdog_timeout", 22, 1, Access::read_write, false, "ms", "heartbeat watchdog timeout, 50..10000"},
-    {"machine_command", 23, 1, Access::read_write, false, "code", "1 = reset latched faults"},
+    {"machine_command", 23, 1, Access::read_write, false, "code", "1 = reset latched faults, 2 = release"},
     {"trigger_start", 24, 2, Access::read_write, true, "counts", "first turntable compare position"},
     {"trigger_interval", 26, 2, Access::read_write, true, "counts", "compare step, sign = direction"},
     {"trigger_count", 28, 2, Access::read_write, false, "-", "pulses to emit; writing re-arms"},
