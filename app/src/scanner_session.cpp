@@ -142,6 +142,10 @@ void ScannerSession::set_laser(bool on) {
   });
 }
 
+void ScannerSession::reset() {
+  guarded([&] { motion_->reset(); });
+}
+
 void ScannerSession::safe_stop() noexcept {
   try {
     if (head_) head_->set_laser(false);

@@ -9,6 +9,7 @@
 
 #include <chrono>
 #include <filesystem>
+#include <fstream>
 #include <map>
 #include <string>
 #include <thread>
@@ -149,6 +150,85 @@ TEST(CliProcess, RemeshLoadsTheSavedMeshAndReportNeedsOnlyTheFolder) {
   const std::string gone_err = drain(gone.err);
   EXPECT_EQ(wait_exit(gone.pid), 3);
   EXPECT_NE(gone_err.find(in.scan.string()), std::string::npos) << gone_err;
+}
+
+// One `device` command, run to its end: exit code, stdout, stderr.
+struct Ran {
+  int code = -1;
+  std::string out, err;
+};
+Ran run_cli(const std::vector<std::string>& args) {
+  Child c = spawn(args);
+  Ran r;
+  r.err = drain(c.err);
+  r.out = drain(c.out);
+  r.code = wait_exit(c.pid);
+  return r;
+}
+
+// The README's two-terminal session as an operator types it: `sim serve` in one terminal, `device`
+// commands in the other with pauses between them longer than the controller's watchdog. A session that
+// ends cleanly releases the controller, so the next command finds it ready; a session killed without a
+// goodbye trips the watchdog, which `device reset` clears. The ports come from the process id, so
+// parallel runs do not collide.
+TEST(CliProcess, TheTwoTerminalSessionSurvivesPausesAndAKilledSessionIsReset) {
+  const int motion_port = 21000 + int(::getpid() % 20000);
+  const int head_port = motion_port + 1;
+  const fs::path dir = scanmesh::testing::temp_dir("cli-two-terminals");
+  fs::create_directories(dir);
+  const fs::path config = dir / "scanner.toml";
+  {
+    std::ofstream f(config);
+    f << "[motion]\nuri = \"modbus-tcp://127.0.0.1:" << motion_port
+      << "?unit=1\"\n[head]\nuri = \"tcp://127.0.0.1:" << head_port << "\"\n";
+  }
+  const std::string cfg = config.string();
+  Child server = spawn({"sim", "serve", "--config", cfg, "--seconds", "60"});
+  const std::string listening = read_until(server.out, "sensor head");
+  ASSERT_NE(listening.find("sensor head"), std::string::npos) << listening;
+  const auto pause = [] { std::this_thread::sleep_for(std::chrono::seconds(3)); };
+
+  const Ran status = run_cli({"device", "--config", cfg, "status"});
+  ASSERT_EQ(status.code, 0) << status.err;
+  EXPECT_NE(status.out.find("watchdog ok"), std::string::npos) << status.out;
+  pause();
+  const Ran home = run_cli({"device", "--config", cfg, "home", "turntable"});
+  ASSERT_EQ(home.code, 0) << home.err;
+  pause();
+  const Ran move = run_cli({"device", "--config", cfg, "move", "turntable", "90"});
+  ASSERT_EQ(move.code, 0) << move.err;
+  EXPECT_NE(move.out.find(" 90.00° "), std::string::npos) << move.out;
+
+  // A rotation whose process dies without a word: the controller's watchdog stops it and latches.
+  Child rotating = spawn({"device", "--config", cfg, "rotate", "30", "--seconds", "30"});
+  std::this_thread::sleep_for(std::chrono::milliseconds(1500));
+  ::kill(rotating.pid, SIGKILL);
+  drain(rotating.out);
+  drain(rotating.err);
+  wait_exit(rotating.pid);
+  std::this_thread::sleep_for(std::chrono::milliseconds(2000));  // past the 1 s watchdog
+  const Ran tripped = run_cli({"device", "--config", cfg, "status"});
+  ASSERT_EQ(tripped.code, 0) << tripped.err;
+  EXPECT_NE(tripped.out.find("watchdog TRIPPED"), std::string::npos) << tripped.out;
+  EXPECT_NE(tripped.out.find("FAULT (5)"), std::string::npos) << tripped.out;  // the turntable's latch
+  const Ran refused = run_cli({"device", "--config", cfg, "home", "turntable"});
+  EXPECT_EQ(refused.code, 4);
+  EXPECT_NE(refused.err.find("homing the turntable refused: the watchdog expired"), std::string::npos)
+      << refused.err;
+  const Ran reset = run_cli({"device", "--config", cfg, "reset"});
+  ASSERT_EQ(reset.code, 0) << reset.err;
+  EXPECT_NE(reset.out.find("watchdog ok"), std::string::npos) << reset.out;
+  EXPECT_EQ(reset.out.find("FAULT"), std::string::npos) << reset.out;
+  pause();
+  const Ran again = run_cli({"device", "--config", cfg, "home", "turntable"});
+  EXPECT_EQ(again.code, 0) << again.err;
+
+  ::kill(server.pid, SIGINT);
+  const std::string served = drain(server.out);
+  drain(server.err);
+  EXPECT_EQ(wait_exit(server.pid), 0);
+  EXPECT_NE(served.find("simulated scanner stopped"), std::string::npos) << served;
+  fs::remove_all(dir);
 }
 
 }  // namespace

@@ -176,6 +176,16 @@ void add_device_command(CLI::App& app, Action& action) {
       ctx.out << machine_line(app::stop_all(s)) << "\n";
     });
   });
+  device
+      ->add_subcommand(
+          "reset", "Clear the controller's latched faults (e-stop once released, watchdog, stall, end limit)")
+      ->callback([on_scanner] {
+        on_scanner([](CommandContext& ctx, app::ScannerSession& s) {
+          const app::ScannerStatus after = app::reset_machine(s);
+          ctx.out << machine_line(after) << "\n";
+          for (const Axis axis : motion::all_axes) ctx.out << axis_line(axis, after.axis(axis)) << "\n";
+        });
+      });
   {
     auto* cmd = device->add_subcommand("laser", "Switch the laser on or off");
     auto o = std::make_shared<LaserOptions>();

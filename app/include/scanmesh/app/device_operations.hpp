@@ -33,6 +33,8 @@ drivers::AxisStatus rotate_for(ScannerSession& session, double speed, double sec
 ScannerStatus laser_for(ScannerSession& session, bool on, double seconds, const Progress& progress);
 /// Laser off, axes stopped; the status after.
 ScannerStatus stop_all(ScannerSession& session);
+/// The controller's latched faults cleared (ScannerSession::reset); the status after.
+ScannerStatus reset_machine(ScannerSession& session);
 
 /// One line of `watch`.
 struct WatchSample {
