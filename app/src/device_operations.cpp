@@ -130,9 +130,8 @@ DeviceCheck check_simulated_devices() {
   o.motion.time_scale = 20.0;  // machine time runs 20x the wall clock: homing and a turn take a moment
   drivers::DeviceConfig timing;
   timing.motion.heartbeat_ms = 50;
-  SessionOptions options;
-  options.watchdog_ms = 2000;  // the watchdog counts wall time: forty of the 50 ms heartbeats
-  const auto session = ScannerSession::open_simulator(std::make_unique<sim::ScannerSim>(o), timing, options);
+  timing.motion.watchdog_ms = 2000;  // the watchdog counts wall time: forty of the 50 ms heartbeats
+  const auto session = ScannerSession::open_simulator(std::make_unique<sim::ScannerSim>(o), timing);
   DeviceCheck check;
   const ScannerStatus s = session->status();
   check.motion_uri = s.motion_uri;

@@ -21,8 +21,7 @@ const char* to_string(SessionState state) noexcept {
   return "faulted";
 }
 
-std::unique_ptr<ScannerSession> ScannerSession::open(const drivers::DeviceConfig& config,
-                                                     SessionOptions options) {
+std::unique_ptr<ScannerSession> ScannerSession::open(const drivers::DeviceConfig& config) {
   std::unique_ptr<ScannerSession> s(new ScannerSession());
   drivers::DeviceConfig resolved = config;
   if (config.motion.uri == "sim://" || config.head.uri == "sim://") {
@@ -30,29 +29,28 @@ std::unique_ptr<ScannerSession> ScannerSession::open(const drivers::DeviceConfig
     if (resolved.motion.uri == "sim://") resolved.motion.uri = s->simulator_->motion_uri();
     if (resolved.head.uri == "sim://") resolved.head.uri = s->simulator_->head_uri();
   }
-  s->connect(resolved, options);
+  s->connect(resolved);
   return s;
 }
 
 std::unique_ptr<ScannerSession> ScannerSession::open_simulator(std::unique_ptr<sim::ScannerSim> simulator,
-                                                               const drivers::DeviceConfig& timing,
-                                                               SessionOptions options) {
+                                                               const drivers::DeviceConfig& timing) {
   std::unique_ptr<ScannerSession> s(new ScannerSession());
   drivers::DeviceConfig config = timing;
   config.motion.uri = simulator->motion_uri();
   config.head.uri = simulator->head_uri();
   s->simulator_ = std::move(simulator);
-  s->connect(config, options);
+  s->connect(config);
   return s;
 }
 
-void ScannerSession::connect(const drivers::DeviceConfig& config, const SessionOptions& options) {
+void ScannerSession::connect(const drivers::DeviceConfig& config) {
   drivers::ModbusEndpoint endpoint = drivers::parse_modbus_uri(config.motion.uri);
   endpoint.timeout_ms = config.motion.response_timeout_ms;
   drivers::MotionOptions motion;
   motion.read_attempts = 1 + config.motion.read_retries;
   motion.heartbeat_period = std::chrono::milliseconds(config.motion.heartbeat_ms);
-  motion.watchdog_timeout_ms = options.watchdog_ms;
+  motion.watchdog_timeout_ms = std::uint16_t(config.motion.watchdog_ms);
   motion_ = std::make_unique<drivers::MotionController>(endpoint, motion);
   drivers::SensorHeadOptions head;
   head.control_timeout = std::chrono::milliseconds(config.head.timeout_ms);

@@ -100,13 +100,28 @@ DeviceConfig parse_device_config(std::string_view text, const std::filesystem::p
   reject_unknown(root, {"motion", "head"}, "", source);
   DeviceConfig config;
   if (const toml::table* m = section(root, "motion", source)) {
-    reject_unknown(*m, {"uri", "response_timeout_ms", "read_retries", "heartbeat_ms"}, "motion.", source);
+    reject_unknown(*m, {"uri", "response_timeout_ms", "read_retries", "heartbeat_ms", "watchdog_ms"},
+                   "motion.", source);
     MotionSettings& s = config.motion;
     s.uri = uri(*m, "motion.uri", {"modbus-tcp", "modbus-rtu", "sim"}, s.uri, source);
     s.response_timeout_ms = integer(*m, "response_timeout_ms", "motion.response_timeout_ms", 10, 10000,
                                     s.response_timeout_ms, source);
     s.read_retries = integer(*m, "read_retries", "motion.read_retries", 0, 10, s.read_retries, source);
     s.heartbeat_ms = integer(*m, "heartbeat_ms", "motion.heartbeat_ms", 20, 10000, s.heartbeat_ms, source);
+    s.watchdog_ms = integer(*m, "watchdog_ms", "motion.watchdog_ms", 50, 10000, s.watchdog_ms, source);
+    const int gap = worst_heartbeat_gap_ms(s.heartbeat_ms, s.response_timeout_ms);
+    if (s.watchdog_ms < gap) {
+      const toml::node* at = m->get("watchdog_ms");
+      if (at == nullptr) at = m->get("heartbeat_ms");
+      if (at == nullptr) at = m->get("response_timeout_ms");
+      fail(source, at != nullptr ? *at : static_cast<const toml::node&>(*m),
+           fmt::format(
+               "'motion.watchdog_ms' is {} ms, but with 'motion.heartbeat_ms' {} and "
+               "'motion.response_timeout_ms' {} the controller can wait up to {} ms for a heartbeat "
+               "(one lost, the next behind a request that times out): raise watchdog_ms to at least {} "
+               "or shorten the other two",
+               s.watchdog_ms, s.heartbeat_ms, s.response_timeout_ms, gap, gap));
+    }
   }
   if (const toml::table* h = section(root, "head", source)) {
     reject_unknown(*h, {"uri", "timeout_ms"}, "head.", source);
@@ -126,7 +141,8 @@ std::string device_config_toml(const DeviceConfig& c) {
       {"motion", toml::table{{"uri", c.motion.uri},
                              {"response_timeout_ms", c.motion.response_timeout_ms},
                              {"read_retries", c.motion.read_retries},
-                             {"heartbeat_ms", c.motion.heartbeat_ms}}},
+                             {"heartbeat_ms", c.motion.heartbeat_ms},
+                             {"watchdog_ms", c.motion.watchdog_ms}}},
       {"head", toml::table{{"uri", c.head.uri}, {"timeout_ms", c.head.timeout_ms}}},
   };
   std::ostringstream out;

@@ -10,6 +10,7 @@
 #include <cstring>
 
 #include "scanmesh/base/error.hpp"
+#include "scanmesh/drivers/device_config.hpp"
 
 namespace scanmesh::drivers {
 
@@ -89,6 +90,14 @@ std::string MotionController::unit_text(Axis axis, double value) const {
 MotionController::MotionController(const ModbusEndpoint& endpoint, const MotionOptions& options)
     : endpoint_(endpoint), options_(options), uri_(to_uri(endpoint)) {
   if (options_.read_attempts < 1) throw ArgumentError("MotionOptions: read_attempts must be at least 1");
+  if (options_.heartbeat_period.count() > 0) {
+    const int gap = worst_heartbeat_gap_ms(int(options_.heartbeat_period.count()), endpoint_.timeout_ms);
+    if (options_.watchdog_timeout_ms < gap)
+      throw ArgumentError(fmt::format(
+          "MotionOptions: a {} ms watchdog is shorter than the {} ms a {} ms heartbeat with a {} ms response "
+          "timeout can leave it waiting",
+          options_.watchdog_timeout_ms, gap, options_.heartbeat_period.count(), endpoint_.timeout_ms));
+  }
   if (endpoint_.transport == ModbusEndpoint::Transport::tcp)
     ctx_ = modbus_new_tcp(endpoint_.host.c_str(), endpoint_.port);
   else
@@ -116,6 +125,7 @@ MotionController::MotionController(const ModbusEndpoint& endpoint, const MotionO
     write(22, 1, &timeout, "the watchdog timeout", true);
     const std::uint16_t beat = heartbeat_value_;
     write(21, 1, &beat, "the heartbeat", true);
+    last_beat_ = std::chrono::steady_clock::now();
   } catch (...) {
     if (connected_) modbus_close(ctx_);
     modbus_free(ctx_);
@@ -159,11 +169,29 @@ void MotionController::heartbeat_loop() {
         value = ++heartbeat_value_;
       }
       write(21, 1, &value, "the heartbeat", false);
+      std::lock_guard io_lock(io_);
+      last_beat_ = std::chrono::steady_clock::now();
     } catch (const DeviceError& e) {
       failure = e.what();
     }
     lock.lock();
     heartbeat_error_ = failure;
+  }
+}
+
+void MotionController::feed_watchdog_locked() noexcept {
+  if (options_.heartbeat_period.count() <= 0) return;
+  const auto now = std::chrono::steady_clock::now();
+  if (now - last_beat_ < options_.heartbeat_period) return;
+  try {
+    connect_locked();
+  } catch (const Error&) {
+    return;  // the link is down: the retry that follows will say so
+  }
+  if (modbus_write_register(ctx_, 21, ++heartbeat_value_) == 1) {
+    last_beat_ = now;
+  } else {
+    recover_locked();
   }
 }
 
@@ -238,13 +266,17 @@ void MotionController::throw_io(int error, const std::string& what, int attempts
 void MotionController::read(std::uint16_t address, std::uint16_t count, std::uint16_t* out,
                             const std::string& what) {
   int error = 0;
-  std::lock_guard lock(io_);
+  // The connection is held for one attempt at a time, and between attempts a heartbeat that is due goes
+  // out from here (a mutex is not fair: the heartbeat thread, waiting for it, need not get it), so a
+  // request that waits out its retries does not starve the watchdog (worst_heartbeat_gap_ms).
   for (int attempt = 1; attempt <= options_.read_attempts; ++attempt) {
+    std::unique_lock lock(io_);
     try {
       connect_locked();
     } catch (const DeviceError&) {
       error = errno == 0 ? ECONNREFUSED : errno;
       if (attempt == options_.read_attempts) throw;
+      lock.unlock();
       std::this_thread::sleep_for(std::chrono::milliseconds(endpoint_.timeout_ms));
       continue;
     }
@@ -253,6 +285,7 @@ void MotionController::read(std::uint16_t address, std::uint16_t count, std::uin
     error = rc < 0 ? errno : EMBBADDATA;
     if (is_exception(error)) throw_io(error, what, attempt);  // an answer, not a transport failure
     recover_locked();
+    if (attempt < options_.read_attempts) feed_watchdog_locked();
   }
   throw_io(error, what, options_.read_attempts);
 }
@@ -261,12 +294,13 @@ void MotionController::write(std::uint16_t address, std::uint16_t count, const s
                              const std::string& what, bool may_retry) {
   const int attempts = may_retry ? options_.read_attempts : 1;
   int error = 0;
-  std::lock_guard lock(io_);
   for (int attempt = 1; attempt <= attempts; ++attempt) {
+    std::unique_lock lock(io_);  // one attempt at a time, as in read()
     try {
       connect_locked();
     } catch (const DeviceError&) {
       if (attempt == attempts) throw;
+      lock.unlock();
       std::this_thread::sleep_for(std::chrono::milliseconds(endpoint_.timeout_ms));
       continue;
     }
@@ -276,6 +310,7 @@ void MotionController::write(std::uint16_t address, std::uint16_t count, const s
     error = rc < 0 ? errno : EMBBADDATA;
     if (is_exception(error)) throw_io(error, what, attempt);
     recover_locked();
+    if (attempt < attempts) feed_watchdog_locked();
   }
   throw_io(error, what, attempts);
 }
@@ -338,7 +373,7 @@ void MotionController::send_motion(Axis axis, reg::Command command, std::int32_t
   try {
     write(reg::axis_block_base(axis), 7, words.data(), what, false);
   } catch (const DeviceError& e) {
-    if (e.fault() == DeviceFault::refused) explain_refusal(axis, what, e.what());
+    if (e.fault() == DeviceFault::refused) explain_refusal(axis, command, what, e.what());
     // The reply was lost, not necessarily the command: re-read instead of sending it again.
     std::array<std::uint16_t, reg::axis_block_size> after{};
     read(reg::axis_block_base(axis), reg::axis_block_size, after.data(),
@@ -351,7 +386,8 @@ void MotionController::send_motion(Axis axis, reg::Command command, std::int32_t
   }
 }
 
-void MotionController::explain_refusal(Axis axis, const std::string& what, const std::string& answer) {
+void MotionController::explain_refusal(Axis axis, reg::Command command, const std::string& what,
+                                       const std::string& answer) {
   std::array<std::uint16_t, machine_words> m{};
   read(machine_base, machine_words, m.data(), "the machine state");
   std::array<std::uint16_t, reg::axis_block_size> block{};
@@ -377,10 +413,15 @@ void MotionController::explain_refusal(Axis axis, const std::string& what, const
         DeviceFault::motion,
         fmt::format("{} refused: the {} has a latched fault (code {}); reset the machine and home it", what,
                     reg::axis_name(axis), static_cast<int>(s.fault_code)));
-  if (!s.homed)
+  if (!s.homed && command == reg::Command::move)
     throw DeviceError(DeviceFault::refused, fmt::format("{} refused: the {} is not homed; home it first",
                                                         what, reg::axis_name(axis)));
-  throw DeviceError(DeviceFault::refused, answer);
+  // None of the latches: the controller's watchdog is not armed. This client armed it at connect and its
+  // heartbeat keeps it so; another host's release (its session ending) disarms it until the next beat.
+  throw DeviceError(DeviceFault::refused,
+                    fmt::format("{} refused: the controller's watchdog is not armed (another host released "
+                                "it, or no heartbeat reached it); try again ({})",
+                                what, answer));
 }
 
 void MotionController::wait_for(Axis axis, std::int32_t target, double bound_s, bool homing) {

@@ -26,7 +26,11 @@ TEST(DeviceConfig, DefaultIsTheSimulator) {
   EXPECT_EQ(c.head.uri, "sim://");
   const DeviceConfig empty = parse_device_config("", "scanner.toml");
   EXPECT_EQ(empty.motion.uri, "sim://");
-  EXPECT_EQ(empty.motion.response_timeout_ms, 500);
+  EXPECT_EQ(empty.motion.response_timeout_ms, 200);
+  EXPECT_EQ(empty.motion.watchdog_ms, 1000);
+  // The defaults keep their own rule: the watchdog outlasts a lost heartbeat behind a timed-out request.
+  EXPECT_LE(worst_heartbeat_gap_ms(empty.motion.heartbeat_ms, empty.motion.response_timeout_ms),
+            empty.motion.watchdog_ms);
   EXPECT_EQ(empty.head.timeout_ms, 1000);
 }
 
@@ -38,6 +42,7 @@ uri = "modbus-rtu:///dev/ttyUSB0?baud=115200&parity=E&unit=1"
 response_timeout_ms = 250
 read_retries = 0
 heartbeat_ms = 100
+watchdog_ms = 1500
 
 [head]
 uri = "usb://1209:5ca9?serial=H-0042"
@@ -48,6 +53,7 @@ timeout_ms = 2000
   EXPECT_EQ(c.motion.response_timeout_ms, 250);
   EXPECT_EQ(c.motion.read_retries, 0);
   EXPECT_EQ(c.motion.heartbeat_ms, 100);
+  EXPECT_EQ(c.motion.watchdog_ms, 1500);
   EXPECT_EQ(c.head.uri, "usb://1209:5ca9?serial=H-0042");
   EXPECT_EQ(c.head.timeout_ms, 2000);
 }
@@ -56,11 +62,13 @@ TEST(DeviceConfig, WritesWhatItReads) {
   DeviceConfig c;
   c.motion.uri = "modbus-tcp://127.0.0.1:1502?unit=1";
   c.motion.heartbeat_ms = 333;
+  c.motion.watchdog_ms = 4321;
   c.head.uri = "tcp://127.0.0.1:7600";
   c.head.timeout_ms = 42;
   const DeviceConfig back = parse_device_config(device_config_toml(c), "round-trip.toml");
   EXPECT_EQ(back.motion.uri, c.motion.uri);
   EXPECT_EQ(back.motion.heartbeat_ms, 333);
+  EXPECT_EQ(back.motion.watchdog_ms, 4321);
   EXPECT_EQ(back.motion.response_timeout_ms, c.motion.response_timeout_ms);
   EXPECT_EQ(back.motion.read_retries, c.motion.read_retries);
   EXPECT_EQ(back.head.uri, c.head.uri);
@@ -70,7 +78,23 @@ TEST(DeviceConfig, WritesWhatItReads) {
 TEST(DeviceConfig, BadInputNamesTheFileLineAndKey) {
   EXPECT_EQ(error_of("[motion]\nuri = \"sim://\"\nheartbeat = 5\n"),
             "scanner.toml: line 3: unknown key 'motion.heartbeat' (known: uri, response_timeout_ms, "
-            "read_retries, heartbeat_ms)");
+            "read_retries, heartbeat_ms, watchdog_ms)");
+  EXPECT_EQ(
+      error_of("[motion]\nheartbeat_ms = 400\nwatchdog_ms = 1000\n"),
+      "scanner.toml: line 3: 'motion.watchdog_ms' is 1000 ms, but with 'motion.heartbeat_ms' 400 and "
+      "'motion.response_timeout_ms' 200 the controller can wait up to 1200 ms for a heartbeat (one lost, "
+      "the next behind a request that times out): raise watchdog_ms to at least 1200 or shorten the "
+      "other two");
+  // Without watchdog_ms, the key that made it too short is named.
+  EXPECT_EQ(
+      error_of("[motion]\nresponse_timeout_ms = 500\n")
+          .rfind(
+              "scanner.toml: line 2: 'motion.watchdog_ms' is 1000 ms, but with 'motion.heartbeat_ms' 250 and "
+              "'motion.response_timeout_ms' 500 the controller can wait up to 1500 ms",
+              0),
+      0U);
+  EXPECT_EQ(error_of("[motion]\nwatchdog_ms = 20\n"),
+            "scanner.toml: line 2: 'motion.watchdog_ms' is 20, outside 50..10000");
   EXPECT_EQ(error_of("[camera]\n"), "scanner.toml: line 1: unknown key 'camera' (known: motion, head)");
   EXPECT_EQ(error_of("[head]\ntimeout_ms = \"fast\"\n"),
             "scanner.toml: line 2: 'head.timeout_ms' must be an integer");

@@ -77,6 +77,50 @@ TEST(MotionFaults, NoReplyToAReadIsRetried) {
   EXPECT_FALSE(rig.client->status(Axis::turntable).moving);  // third attempt answered
 }
 
+// A read that waits out lost replies holds the connection for one attempt at a time, so the heartbeat goes
+// out between its attempts: five lost replies of 300 ms each (1.5 s) under a 1 s watchdog leave it fed. When
+// the read held the connection through all its attempts, the watchdog tripped while the read succeeded.
+TEST(MotionFaults, RetriesDoNotStarveTheHeartbeat) {
+  MotionRig rig(Wire::tcp);
+  drivers::ModbusEndpoint endpoint = drivers::parse_modbus_uri(rig.server->uri());
+  endpoint.timeout_ms = 300;
+  drivers::MotionOptions options;
+  options.read_attempts = 6;
+  options.heartbeat_period = std::chrono::milliseconds(50);
+  options.watchdog_timeout_ms = 1000;
+  rig.client.reset();  // its goodbye would disarm the watchdog the new one arms
+  rig.client = std::make_unique<drivers::MotionController>(endpoint, options);
+  rig.client->home(Axis::turntable);
+  rig.sim.set_fault_plan({{wire(MotionFaultKind::no_reply, 3, turntable_status, 5)}});
+  const auto t0 = std::chrono::steady_clock::now();
+  EXPECT_TRUE(rig.client->status(Axis::turntable).homed);  // the sixth attempt is answered
+  EXPECT_GE(std::chrono::steady_clock::now() - t0, std::chrono::milliseconds(1500));
+  std::uint16_t tripped = 1;
+  ASSERT_EQ(rig.sim.read_registers(18, 1, &tripped), 0);
+  EXPECT_EQ(tripped, 0);
+  EXPECT_EQ(rig.client->heartbeat_error(), std::nullopt);
+  rig.client->move_absolute(Axis::turntable, 45.0);  // still allowed: nothing tripped
+}
+
+// A watchdog shorter than a lost heartbeat behind a timed-out request is refused before connecting.
+TEST(MotionFaults, AWatchdogTheHeartbeatCannotKeepIsRefused) {
+  MotionRig rig(Wire::tcp);
+  drivers::ModbusEndpoint endpoint = drivers::parse_modbus_uri(rig.server->uri());
+  endpoint.timeout_ms = 400;
+  drivers::MotionOptions options;
+  options.heartbeat_period = std::chrono::milliseconds(250);
+  options.watchdog_timeout_ms = 1000;
+  try {
+    drivers::MotionController c(endpoint, options);
+    ADD_FAILURE() << "accepted";
+  } catch (const ArgumentError& e) {
+    EXPECT_STREQ(
+        e.what(),
+        "MotionOptions: a 1000 ms watchdog is shorter than the 1300 ms a 250 ms heartbeat with a 400 ms "
+        "response timeout can leave it waiting");
+  }
+}
+
 TEST(MotionFaults, NoReplyBeyondTheRetriesIsATimeout) {
   MotionRig rig(Wire::tcp);
   arm(rig);

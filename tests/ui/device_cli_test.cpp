@@ -63,7 +63,7 @@ TEST(DeviceCli, BadConfigurationNamesTheFileAndLine) {
   const Result r = run({"device", "--config", path.string(), "status"});
   EXPECT_EQ(r.code, kExitInput);
   EXPECT_EQ(r.err, fmt::format("scanmesh: error: {}: line 3: unknown key 'motion.speed' (known: uri, "
-                               "response_timeout_ms, read_retries, heartbeat_ms)\n",
+                               "response_timeout_ms, read_retries, heartbeat_ms, watchdog_ms)\n",
                                path.string()));
   std::filesystem::remove_all(dir);
 }

@@ -49,11 +49,6 @@ struct ScannerStatus {
   bool laser_emitting() const noexcept { return (head.flags & head::DeviceStatus::laser_emitting) != 0; }
 };
 
-struct SessionOptions {
-  /// The controller's watchdog, in ms of the host's (wall) time, whatever a simulator's time scale.
-  std::uint16_t watchdog_ms = motion::default_watchdog_ms;
-};
-
 /// One session with the scanner.
 ///
 /// Ownership: the session owns its clients and, for sim://, the simulator they talk to; the simulator
@@ -73,12 +68,10 @@ class ScannerSession {
   /// Connects to both devices of `config`, starting the simulator for sim://. Throws DeviceError when a
   /// device cannot be reached or does not identify as expected, scanmesh::Error when the simulator cannot
   /// open its ports.
-  static std::unique_ptr<ScannerSession> open(const drivers::DeviceConfig& config,
-                                              SessionOptions options = {});
+  static std::unique_ptr<ScannerSession> open(const drivers::DeviceConfig& config);
   /// A session on an already running simulator that the session then owns (the demo's faster machine).
   static std::unique_ptr<ScannerSession> open_simulator(std::unique_ptr<sim::ScannerSim> simulator,
-                                                        const drivers::DeviceConfig& timing,
-                                                        SessionOptions options = {});
+                                                        const drivers::DeviceConfig& timing);
   /// Laser off and axes stopped (best effort), then the devices closed and the simulator stopped.
   ~ScannerSession();
   ScannerSession(const ScannerSession&) = delete;
@@ -112,7 +105,7 @@ class ScannerSession {
 
  private:
   ScannerSession() = default;
-  void connect(const drivers::DeviceConfig& config, const SessionOptions& options);
+  void connect(const drivers::DeviceConfig& config);
   template <class F>
   auto guarded(F&& f) -> decltype(f());
 

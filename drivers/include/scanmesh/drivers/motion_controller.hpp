@@ -63,7 +63,9 @@ struct MoveProfile {
 
 class MotionController {
  public:
-  /// Connects, reads and checks the identity, sets the watchdog and starts the heartbeat.
+  /// Connects, reads and checks the identity, sets the watchdog and starts the heartbeat. Throws
+  /// ArgumentError for a watchdog shorter than worst_heartbeat_gap_ms of the heartbeat and the URI's
+  /// response timeout.
   /// Throws DeviceError (unreachable, timeout, protocol).
   explicit MotionController(const ModbusEndpoint& endpoint, const MotionOptions& options = {});
   /// Stops the heartbeat, asks for laser off and both axes stopped, then releases the controller (its
@@ -123,12 +125,15 @@ class MotionController {
              bool may_retry);
   void send_motion(Axis axis, motion::Command command, std::int32_t target, std::int32_t velocity,
                    std::uint32_t acceleration, const std::string& what);
-  [[noreturn]] void explain_refusal(Axis axis, const std::string& what, const std::string& answer);
+  [[noreturn]] void explain_refusal(Axis axis, motion::Command command, const std::string& what,
+                                    const std::string& answer);
   void wait_for(Axis axis, std::int32_t target, double bound_s, bool homing);
   void safe_stop() noexcept;
   template <class F>
   auto guarded(F&& f) -> decltype(f());
   void heartbeat_loop();
+  /// Between a request's attempts, with the connection held: writes the heartbeat when one is due.
+  void feed_watchdog_locked() noexcept;
   std::string unit_text(Axis axis, double value) const;
 
   ModbusEndpoint endpoint_;
@@ -139,6 +144,7 @@ class MotionController {
   _modbus* ctx_ = nullptr;  // owned (modbus_free)
   bool connected_ = false;
   std::uint16_t heartbeat_value_ = 0;
+  std::chrono::steady_clock::time_point last_beat_{};  // the last heartbeat the controller answered; io_
   Pending pending_[2];
   std::mutex heartbeat_mutex_;  // guards stop_heartbeat_, heartbeat_error_
   std::condition_variable heartbeat_cv_;
