@@ -140,6 +140,10 @@ void ScannerSession::set_laser(bool on) {
   });
 }
 
+void ScannerSession::interrupt_with(const Progress& progress) {
+  motion_->set_interrupt([&progress] { progress.check(); });
+}
+
 void ScannerSession::reset() {
   guarded([&] { motion_->reset(); });
 }

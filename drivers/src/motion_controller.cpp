@@ -335,7 +335,7 @@ template <class F>
 auto MotionController::guarded(F&& f) -> decltype(f()) {
   try {
     return f();
-  } catch (const DeviceError&) {
+  } catch (...) {  // a device's failure, an interrupt, or anything else: the machine is left safe first
     safe_stop();
     throw;
   }
@@ -432,6 +432,7 @@ void MotionController::wait_for(Axis axis, std::int32_t target, double bound_s, 
   const auto deadline =
       Clock::now() + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(bound_s));
   for (;;) {
+    if (interrupt_) interrupt_();
     std::array<std::uint16_t, machine_words> m{};
     read(machine_base, machine_words, m.data(), "the machine state");
     std::array<std::uint16_t, reg::axis_block_size> block{};

@@ -231,5 +231,80 @@ TEST(CliProcess, TheTwoTerminalSessionSurvivesPausesAndAKilledSessionIsReset) {
   fs::remove_all(dir);
 }
 
+// SIGINT, SIGTERM and SIGHUP during a device verb end it with the laser off and both axes stopped by the
+// client itself: right after, the turntable is at rest, the laser off and the watchdog untripped (had the
+// client sent nothing, the axis would still be turning and the watchdog would trip a second later). A
+// second signal while it stops does not cut the stop short.
+TEST(CliProcess, SignalsDuringDeviceVerbsStopTheMachineFirst) {
+  const int motion_port = 23000 + int(::getpid() % 20000);
+  const int head_port = motion_port + 1;
+  const fs::path dir = scanmesh::testing::temp_dir("cli-device-signals");
+  fs::create_directories(dir);
+  const fs::path config = dir / "scanner.toml";
+  {
+    std::ofstream f(config);
+    f << "[motion]\nuri = \"modbus-tcp://127.0.0.1:" << motion_port
+      << "?unit=1\"\n[head]\nuri = \"tcp://127.0.0.1:" << head_port << "\"\n";
+  }
+  const std::string cfg = config.string();
+  Child server = spawn({"sim", "serve", "--config", cfg, "--seconds", "120"});
+  const std::string listening = read_until(server.out, "sensor head");
+  ASSERT_NE(listening.find("sensor head"), std::string::npos) << listening;
+  ASSERT_EQ(run_cli({"device", "--config", cfg, "home", "turntable"}).code, 0);
+
+  struct Case {
+    std::vector<std::string> verb;
+    int signal;
+    int twice;  // a second signal right after the first
+    int code;   // the exit code: the waits for motion are cancelled, the timed verbs end their wait
+  };
+  const std::vector<Case> cases = {
+      {{"move", "turntable", "350"}, SIGTERM, 0, 130},
+      // Two different signals are never merged into one, as two of the same kind can be.
+      {{"move", "turntable", "300"}, SIGTERM, SIGINT, 130},
+      // Last of the three: an interrupted homing leaves the axis not homed, as it should.
+      {{"home", "turntable"}, SIGINT, 0, 130},
+      {{"rotate", "40", "--seconds", "30"}, SIGHUP, 0, 0},
+      {{"laser", "on", "--seconds", "30"}, SIGTERM, 0, 0},
+      {{"watch", "--seconds", "30"}, SIGINT, 0, 0},
+  };
+  for (const Case& c : cases) {
+    std::vector<std::string> args = {"device", "--config", cfg};
+    args.insert(args.end(), c.verb.begin(), c.verb.end());
+    const std::string name = c.verb[0] + " " + std::to_string(c.signal);
+    Child child = spawn(args);
+    std::this_thread::sleep_for(std::chrono::milliseconds(600));
+    ::kill(child.pid, c.signal);
+    if (c.twice != 0) ::kill(child.pid, c.twice);
+    const std::string out = drain(child.out), err = drain(child.err);
+    EXPECT_EQ(wait_exit(child.pid), c.code) << name << ": " << out << err;
+    if (c.code == 130) {
+      EXPECT_NE(err.find("scanmesh: cancelled: the laser was switched off and both axes stopped"),
+                std::string::npos)
+          << name << ": " << err;
+    }
+    if (c.twice != 0) {
+      EXPECT_NE(err.find("switching the laser off and stopping the axes first"), std::string::npos)
+          << name << ": " << err;
+    }
+    const Ran after = run_cli({"device", "--config", cfg, "status"});
+    ASSERT_EQ(after.code, 0) << after.err;
+    EXPECT_NE(after.out.find("watchdog ok, laser permit no, laser off"), std::string::npos)
+        << name << after.out;
+    EXPECT_EQ(after.out.find("moving"), std::string::npos) << name << after.out;
+    EXPECT_EQ(after.out.find("FAULT"), std::string::npos) << name << after.out;
+    EXPECT_NE(after.out.find("streaming no"), std::string::npos) << name << after.out;
+  }
+  // And a second later still: nothing the watchdog had to stop.
+  std::this_thread::sleep_for(std::chrono::milliseconds(1500));
+  const Ran later = run_cli({"device", "--config", cfg, "status"});
+  EXPECT_NE(later.out.find("watchdog ok"), std::string::npos) << later.out;
+  ::kill(server.pid, SIGINT);
+  drain(server.out);
+  drain(server.err);
+  EXPECT_EQ(wait_exit(server.pid), 0);
+  fs::remove_all(dir);
+}
+
 }  // namespace
 }  // namespace scanmesh

@@ -3,6 +3,7 @@
 #include <unistd.h>
 
 #include <csignal>
+#include <string_view>
 
 #include <fmt/format.h>
 
@@ -25,9 +26,17 @@ namespace {
 // a signal handler.
 std::atomic<Progress*> g_interruptible{nullptr};
 std::atomic<int> g_interrupts{0};
+std::atomic<bool> g_until_safe{false};
 extern "C" void on_interrupt(int signal) {
   if (g_interrupts.fetch_add(1) == 0) {
     if (Progress* p = g_interruptible.load()) p->cancel();
+    return;
+  }
+  if (g_until_safe.load()) {
+    // A device verb: quitting now could leave the laser on or an axis turning, which the bounded stop
+    // under way prevents.
+    static constexpr char kWait[] = "\nscanmesh: switching the laser off and stopping the axes first\n";
+    (void)!write(STDERR_FILENO, kWait, sizeof kWait - 1);
     return;
   }
   // A second signal before the verb has wound down: say so, then end the way the signal ends a process.
@@ -45,20 +54,24 @@ extern "C" void on_interrupt(int signal) {
 // Restores the previous handlers when the verb returns.
 class InterruptScope {
  public:
-  explicit InterruptScope(Progress& progress) {
+  InterruptScope(Progress& progress, bool until_safe) {
     g_interruptible = &progress;
     g_interrupts = 0;
+    g_until_safe = until_safe;
     struct sigaction action {};
     action.sa_handler = on_interrupt;
     sigemptyset(&action.sa_mask);
     action.sa_flags = 0;  // a second Ctrl-C ends the process the usual way, after saying so (on_interrupt)
     sigaction(SIGINT, &action, &previous_int_);
     sigaction(SIGTERM, &action, &previous_term_);
+    sigaction(SIGHUP, &action, &previous_hup_);  // the terminal closed under the command
   }
   ~InterruptScope() {
     sigaction(SIGINT, &previous_int_, nullptr);
     sigaction(SIGTERM, &previous_term_, nullptr);
+    sigaction(SIGHUP, &previous_hup_, nullptr);
     g_interruptible = nullptr;
+    g_until_safe = false;
   }
   InterruptScope(const InterruptScope&) = delete;
   InterruptScope& operator=(const InterruptScope&) = delete;
@@ -66,6 +79,7 @@ class InterruptScope {
  private:
   struct sigaction previous_int_ {};
   struct sigaction previous_term_ {};
+  struct sigaction previous_hup_ {};
 };
 
 std::optional<InterruptScope>* g_scope = nullptr;
@@ -76,8 +90,8 @@ void CommandContext::keep_stdout_for_json() {
   if (view != nullptr) view->quiet_log();
 }
 
-void CommandContext::listen_for_interrupt() {
-  if (g_scope != nullptr && !g_scope->has_value()) g_scope->emplace(progress);
+void CommandContext::listen_for_interrupt(bool until_safe) {
+  if (g_scope != nullptr && !g_scope->has_value()) g_scope->emplace(progress, until_safe);
 }
 
 int run_cli(const std::vector<std::string>& args, std::ostream& out, std::ostream& err,
@@ -141,9 +155,15 @@ int run_cli(const std::vector<std::string>& args, std::ostream& out, std::ostrea
   try {
     if (action) action(ctx);
     view.finish();
-  } catch (const Cancelled&) {
+  } catch (const Cancelled& e) {
     view.finish();
-    err << "scanmesh: cancelled; nothing was left half-written (a file being saved stays as it was)\n";
+    // A verb that says what its cancellation did (a device verb's safe stop) says it; the others save
+    // atomically, which the default says.
+    if (std::string_view(e.what()) != Cancelled().what()) {
+      err << "scanmesh: " << e.what() << "\n";
+    } else {
+      err << "scanmesh: cancelled; nothing was left half-written (a file being saved stays as it was)\n";
+    }
     code = kExitCancelled;
   } catch (const app::LineSetErrors& e) {
     view.finish();

@@ -122,8 +122,16 @@ void add_device_command(CLI::App& app, Action& action) {
                      "Device configuration (TOML, docs/devices.md; default: the simulator)");
   auto on_scanner = [&action, config](std::function<void(CommandContext&, app::ScannerSession&)> f) {
     action = [config, f = std::move(f)](CommandContext& ctx) {
+      // Every device verb: SIGINT, SIGTERM and SIGHUP end it with the laser off and the axes stopped. The
+      // waits for motion end on them (Cancelled), the timed verbs (rotate, laser, watch) end their wait.
+      ctx.listen_for_interrupt(true);
       const auto session = app::ScannerSession::open(app::device_config(*config));
-      f(ctx, *session);
+      session->interrupt_with(ctx.progress);
+      try {
+        f(ctx, *session);
+      } catch (const Cancelled&) {
+        throw Cancelled("cancelled: the laser was switched off and both axes stopped");
+      }
     };
   };
 

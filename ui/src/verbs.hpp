@@ -20,9 +20,11 @@ struct CommandContext {
   std::ostream& out;
   std::ostream& err;
   Progress& progress;
-  /// From now until the verb returns, SIGINT and SIGTERM cancel `progress` instead of killing the
-  /// process (a second one still does). Only verbs whose work checks the Progress ask for it.
-  void listen_for_interrupt();
+  /// From now until the verb returns, SIGINT, SIGTERM and SIGHUP cancel `progress` instead of killing the
+  /// process. A second one still does, except with `until_safe` (the device verbs): the machine is made
+  /// safe first (laser off, axes stopped, a few bounded requests), so later signals only say that it is.
+  /// Only verbs whose work checks the Progress ask for it.
+  void listen_for_interrupt(bool until_safe = false);
   /// Progress shows no plain lines on `out` from now on (a verb printing JSON there); a terminal's bar on
   /// `err` stays.
   void keep_stdout_for_json();

@@ -8,6 +8,7 @@
 #include <mutex>
 #include <string>
 
+#include "scanmesh/base/progress.hpp"
 #include "scanmesh/drivers/device_config.hpp"
 #include "scanmesh/drivers/head_client.hpp"
 #include "scanmesh/drivers/motion_controller.hpp"
@@ -94,6 +95,10 @@ class ScannerSession {
   /// Clears the controller's latched faults (e-stop, watchdog, stall, end limit) and arms its watchdog
   /// again; refused, naming why, while the e-stop is pressed or the door is open.
   void reset();
+  /// Lets `progress` interrupt the waits for motion (home, move): once it is cancelled (a Ctrl-C, SIGTERM,
+  /// SIGHUP) the wait ends with Cancelled, after the laser was switched off and both axes stopped.
+  /// `progress` must outlive the session's calls.
+  void interrupt_with(const Progress& progress);
   /// Laser off first (head, then the controller's request), then both axes stopped; every step tried
   /// whatever the others do. Never throws.
   void safe_stop() noexcept;

@@ -17,6 +17,8 @@ namespace scanmesh {
 class Cancelled : public Error {
  public:
   Cancelled() : Error("cancelled") {}
+  /// A cancellation that says what it did, e.g. "cancelled: laser off, both axes stopped".
+  explicit Cancelled(const std::string& what) : Error(what) {}
 };
 
 /// One level of the work under way, outermost first in ProgressState::stages.

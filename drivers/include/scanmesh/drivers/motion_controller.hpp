@@ -12,6 +12,7 @@
 #include <chrono>
 #include <condition_variable>
 #include <cstdint>
+#include <functional>
 #include <mutex>
 #include <optional>
 #include <string>
@@ -105,6 +106,11 @@ class MotionController {
   void configure_trigger_degrees(double start, double interval, std::uint32_t count);
   std::uint32_t trigger_counter();
 
+  /// A check every wait for motion (home and the moves; not stop's) calls as it polls: it throws to end the
+  /// wait (a Ctrl-C's Cancelled), and the client then switches the laser off and stops both axes before the
+  /// exception goes on. Set it before the waits it should interrupt; empty: none.
+  void set_interrupt(std::function<void()> check) { interrupt_ = std::move(check); }
+
   /// The heartbeat thread's last failure, if its last write failed.
   std::optional<std::string> heartbeat_error();
 
@@ -143,6 +149,7 @@ class MotionController {
   std::mutex io_;           // guards ctx_, connected_ and every request
   _modbus* ctx_ = nullptr;  // owned (modbus_free)
   bool connected_ = false;
+  std::function<void()> interrupt_;
   std::uint16_t heartbeat_value_ = 0;
   std::chrono::steady_clock::time_point last_beat_{};  // the last heartbeat the controller answered; io_
   Pending pending_[2];
