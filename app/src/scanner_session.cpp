@@ -153,12 +153,14 @@ void ScannerSession::safe_stop() noexcept {
     if (head_) head_->set_laser(false);
   } catch (...) {  // NOLINT(bugprone-empty-catch): the next step matters more than this failure
   }
+  // The controller only where this session commanded it: a session that only read must not stop what
+  // another session runs.
   try {
-    if (motion_) motion_->set_laser(false);
+    if (motion_ && motion_->armed()) motion_->set_laser(false);
   } catch (...) {  // NOLINT(bugprone-empty-catch)
   }
   try {
-    if (motion_) motion_->stop();
+    if (motion_ && motion_->armed()) motion_->stop();
   } catch (...) {  // NOLINT(bugprone-empty-catch)
   }
 }

@@ -121,16 +121,31 @@ MotionController::MotionController(const ModbusEndpoint& endpoint, const MotionO
           fmt::format("device at {} is not a scanmesh motion controller speaking protocol {} "
                       "(vendor 0x{:04X}, protocol {}): check the address and unit id",
                       uri_, reg::protocol_version, identity_.vendor_id, identity_.protocol_version));
-    const std::uint16_t timeout = options_.watchdog_timeout_ms;
-    write(22, 1, &timeout, "the watchdog timeout", true);
-    const std::uint16_t beat = heartbeat_value_;
-    write(21, 1, &beat, "the heartbeat", true);
-    last_beat_ = std::chrono::steady_clock::now();
   } catch (...) {
     if (connected_) modbus_close(ctx_);
     modbus_free(ctx_);
     throw;
   }
+}
+
+// A session that only reads (a status from a second shell) writes nothing: it neither arms the watchdog,
+// which would trip a second after it left, nor stops or releases anything another session runs.
+void MotionController::arm() {
+  const std::lock_guard once(arm_mutex_);
+  if (armed_) return;
+  const std::uint16_t timeout = options_.watchdog_timeout_ms;
+  write(22, 1, &timeout, "the watchdog timeout", true);
+  std::uint16_t beat = 0;
+  {
+    const std::lock_guard lock(io_);
+    beat = ++heartbeat_value_;
+  }
+  write(21, 1, &beat, "the heartbeat", true);
+  {
+    const std::lock_guard lock(io_);
+    last_beat_ = std::chrono::steady_clock::now();
+  }
+  armed_ = true;
   if (options_.heartbeat_period.count() > 0) heartbeat_ = std::thread([this] { heartbeat_loop(); });
 }
 
@@ -141,7 +156,16 @@ MotionController::~MotionController() {
   }
   heartbeat_cv_.notify_all();
   if (heartbeat_.joinable()) heartbeat_.join();
-  safe_stop();
+  if (armed_) {
+    safe_stop();
+    release();
+  }
+  std::lock_guard lock(io_);
+  if (connected_) modbus_close(ctx_);
+  modbus_free(ctx_);
+}
+
+void MotionController::release() noexcept {
   // The orderly goodbye: the controller disarms the watchdog, so the next session finds the machine ready
   // instead of latched in a watchdog fault a second after this one ended. Best effort: a controller that
   // does not hear it trips its watchdog instead, which stops it as well.
@@ -150,9 +174,6 @@ MotionController::~MotionController() {
     write(23, 1, &release, "the release", false);
   } catch (const Error&) {
   }
-  std::lock_guard lock(io_);
-  if (connected_) modbus_close(ctx_);
-  modbus_free(ctx_);
 }
 
 void MotionController::heartbeat_loop() {
@@ -180,7 +201,7 @@ void MotionController::heartbeat_loop() {
 }
 
 void MotionController::feed_watchdog_locked() noexcept {
-  if (options_.heartbeat_period.count() <= 0) return;
+  if (options_.heartbeat_period.count() <= 0 || !armed_) return;
   const auto now = std::chrono::steady_clock::now();
   if (now - last_beat_ < options_.heartbeat_period) return;
   try {
@@ -316,6 +337,7 @@ void MotionController::write(std::uint16_t address, std::uint16_t count, const s
 }
 
 void MotionController::safe_stop() noexcept {
+  if (!armed_) return;  // this client commanded nothing: what runs is another session's
   const std::uint16_t stop_code = static_cast<std::uint16_t>(reg::Command::stop);
   const std::uint16_t off_value = 0;
   // The laser first: it is the hazard to a person, and the stops behind it could each wait out a timeout.
@@ -361,6 +383,7 @@ AxisStatus MotionController::status(Axis axis) {
 void MotionController::send_motion(Axis axis, reg::Command command, std::int32_t target,
                                    std::int32_t velocity, std::uint32_t acceleration,
                                    const std::string& what) {
+  arm();
   std::array<std::uint16_t, reg::axis_block_size> block{};
   read(reg::axis_block_base(axis), reg::axis_block_size, block.data(),
        fmt::format("the {} status", reg::axis_name(axis)));
@@ -575,6 +598,7 @@ void MotionController::stop() {
 
 void MotionController::set_laser(bool on) {
   guarded([&] {
+    if (on) arm();
     const std::uint16_t value = on ? 1 : 0;
     try {
       write(20, 1, &value, on ? "laser on" : "laser off", true);
@@ -592,6 +616,7 @@ void MotionController::set_laser(bool on) {
 
 void MotionController::reset() {
   guarded([&] {
+    arm();
     const std::uint16_t value = static_cast<std::uint16_t>(reg::MachineCommand::reset);
     try {
       write(23, 1, &value, "the machine reset", true);

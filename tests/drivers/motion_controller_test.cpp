@@ -145,6 +145,32 @@ TEST_P(MotionController, ClosingReleasesTheControllerSoTheNextSessionFindsItRead
   EXPECT_EQ(rig.client->status(Axis::turntable).counts, 12800);
 }
 
+// A second client that only reads (a status from another shell) writes nothing: the first one's rotation
+// goes on, its watchdog stays armed and fed, and no release or stop reached the controller. Over TCP: a
+// serial line has one master.
+TEST(MotionControllerTcp, AReadOnlyClientNeverStopsWhatAnotherRuns) {
+  MotionRig rig(Wire::tcp);
+  rig.client->rotate_continuous(30.0);
+  const auto stops_before = rig.sim.command_count(Axis::turntable);
+  {
+    drivers::MotionOptions options;
+    options.heartbeat_period = std::chrono::milliseconds(50);
+    options.watchdog_timeout_ms = 1000;
+    drivers::MotionController reader(drivers::parse_modbus_uri(rig.server->uri()), options);
+    EXPECT_TRUE(reader.status(Axis::turntable).moving);
+    EXPECT_FALSE(reader.armed());
+  }
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  EXPECT_TRUE(rig.sim.axis_moving(Axis::turntable));
+  EXPECT_EQ(rig.sim.command_count(Axis::turntable), stops_before);  // no stop command arrived
+  std::uint16_t command = 9, tripped = 1;
+  ASSERT_EQ(rig.sim.read_registers(23, 1, &command), 0);
+  EXPECT_EQ(command, 0);  // no release either
+  ASSERT_EQ(rig.sim.read_registers(18, 1, &tripped), 0);
+  EXPECT_EQ(tripped, 0);
+  EXPECT_TRUE(rig.client->armed());
+}
+
 INSTANTIATE_TEST_SUITE_P(Wire, MotionController, ::testing::Values(Wire::tcp, Wire::pty),
                          [](const ::testing::TestParamInfo<Wire>& wire) {
                            return wire.param == Wire::tcp ? "tcp" : "pty";

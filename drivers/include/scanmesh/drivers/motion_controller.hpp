@@ -8,7 +8,9 @@
 // lost reply the client re-reads the axis's command counter to learn whether it was applied. Every failure
 // throws scanmesh::DeviceError with an operator message, after the client has tried to stop both axes and
 // switch the laser request off (the controller enforces the same on e-stop, door and watchdog).
-// Thread-safe: calls are serialised on one connection; a heartbeat thread keeps the watchdog fed.
+// Thread-safe: calls are serialised on one connection; once a command armed the watchdog, a heartbeat
+// thread keeps it fed.
+#include <atomic>
 #include <chrono>
 #include <condition_variable>
 #include <cstdint>
@@ -64,13 +66,16 @@ struct MoveProfile {
 
 class MotionController {
  public:
-  /// Connects, reads and checks the identity, sets the watchdog and starts the heartbeat. Throws
+  /// Connects, reads and checks the identity. The first command that moves, lases or resets arms the
+  /// watchdog (its timeout, a heartbeat) and starts the heartbeat thread; a client that only reads never
+  /// writes to the controller. Throws
   /// ArgumentError for a watchdog shorter than worst_heartbeat_gap_ms of the heartbeat and the URI's
   /// response timeout.
   /// Throws DeviceError (unreachable, timeout, protocol).
   explicit MotionController(const ModbusEndpoint& endpoint, const MotionOptions& options = {});
-  /// Stops the heartbeat, asks for laser off and both axes stopped, then releases the controller (its
-  /// watchdog disarmed: machine_command 2), all best effort, and closes the connection.
+  /// Stops the heartbeat and, when this client armed the watchdog, asks for laser off and both axes
+  /// stopped, then releases the controller (its watchdog disarmed: machine_command 2), all best effort;
+  /// closes the connection.
   ~MotionController();
   MotionController(const MotionController&) = delete;
   MotionController& operator=(const MotionController&) = delete;
@@ -114,6 +119,10 @@ class MotionController {
   /// The heartbeat thread's last failure, if its last write failed.
   std::optional<std::string> heartbeat_error();
 
+  /// Whether this client armed the watchdog (it commanded something); only then do its faults and its
+  /// close stop the machine.
+  bool armed() const noexcept { return armed_; }
+
   static double counts_per_unit(Axis axis) noexcept;
 
  private:
@@ -138,6 +147,8 @@ class MotionController {
   template <class F>
   auto guarded(F&& f) -> decltype(f());
   void heartbeat_loop();
+  void arm();
+  void release() noexcept;
   /// Between a request's attempts, with the connection held: writes the heartbeat when one is due.
   void feed_watchdog_locked() noexcept;
   std::string unit_text(Axis axis, double value) const;
@@ -150,6 +161,8 @@ class MotionController {
   _modbus* ctx_ = nullptr;  // owned (modbus_free)
   bool connected_ = false;
   std::function<void()> interrupt_;
+  std::mutex arm_mutex_;
+  std::atomic<bool> armed_{false};
   std::uint16_t heartbeat_value_ = 0;
   std::chrono::steady_clock::time_point last_beat_{};  // the last heartbeat the controller answered; io_
   Pending pending_[2];
