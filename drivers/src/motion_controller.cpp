@@ -22,6 +22,7 @@ namespace {
 
 constexpr std::uint16_t machine_base = 16;  // estop .. machine_command
 constexpr std::uint16_t machine_words = 8;
+constexpr std::uint16_t kHeartbeatRegister = 21;
 
 struct AxisDefaults {
   double velocity, acceleration, home_velocity, travel;
@@ -273,6 +274,7 @@ void MotionController::throw_io(int error, const std::string& what, int attempts
                     uri_, what, modbus_strerror(error), tries));
   if (is_exception(error)) {
     const int code = error - MODBUS_ENOBASE;
+    last_exception_ = code;
     throw DeviceError(DeviceFault::refused,
                       fmt::format("motion controller at {} refused {}: {} (exception {})", uri_, what,
                                   exception_name(code), code));
@@ -287,9 +289,10 @@ void MotionController::throw_io(int error, const std::string& what, int attempts
 void MotionController::read(std::uint16_t address, std::uint16_t count, std::uint16_t* out,
                             const std::string& what) {
   int error = 0;
-  // The connection is held for one attempt at a time, and between attempts a heartbeat that is due goes
-  // out from here (a mutex is not fair: the heartbeat thread, waiting for it, need not get it), so a
-  // request that waits out its retries does not starve the watchdog (worst_heartbeat_gap_ms).
+  // The connection is held for one attempt at a time, and before each attempt a heartbeat that is due goes
+  // out from here (a mutex is not fair: the heartbeat thread, waiting for it, need not get it), so neither
+  // a request that waits out its retries nor a stream of slow requests starves the watchdog
+  // (worst_heartbeat_gap_ms).
   for (int attempt = 1; attempt <= options_.read_attempts; ++attempt) {
     std::unique_lock lock(io_);
     try {
@@ -301,12 +304,12 @@ void MotionController::read(std::uint16_t address, std::uint16_t count, std::uin
       std::this_thread::sleep_for(std::chrono::milliseconds(endpoint_.timeout_ms));
       continue;
     }
+    feed_watchdog_locked();
     const int rc = modbus_read_registers(ctx_, address, count, out);
     if (rc == count) return;
     error = rc < 0 ? errno : EMBBADDATA;
     if (is_exception(error)) throw_io(error, what, attempt);  // an answer, not a transport failure
     recover_locked();
-    if (attempt < options_.read_attempts) feed_watchdog_locked();
   }
   throw_io(error, what, options_.read_attempts);
 }
@@ -325,13 +328,13 @@ void MotionController::write(std::uint16_t address, std::uint16_t count, const s
       std::this_thread::sleep_for(std::chrono::milliseconds(endpoint_.timeout_ms));
       continue;
     }
+    if (address != kHeartbeatRegister) feed_watchdog_locked();
     const int rc = count == 1 ? modbus_write_register(ctx_, address, values[0])
                               : modbus_write_registers(ctx_, address, count, values);
     if (rc == count) return;
     error = rc < 0 ? errno : EMBBADDATA;
     if (is_exception(error)) throw_io(error, what, attempt);
     recover_locked();
-    if (attempt < attempts) feed_watchdog_locked();
   }
   throw_io(error, what, attempts);
 }
@@ -439,8 +442,11 @@ void MotionController::explain_refusal(Axis axis, reg::Command command, const st
   if (!s.homed && command == reg::Command::move)
     throw DeviceError(DeviceFault::refused, fmt::format("{} refused: the {} is not homed; home it first",
                                                         what, reg::axis_name(axis)));
-  // None of the latches: the controller's watchdog is not armed. This client armed it at connect and its
-  // heartbeat keeps it so; another host's release (its session ending) disarms it until the next beat.
+  // A value out of range or a command the controller does not know: its own answer says so.
+  if (last_exception_ != reg::exception_code::device_failure) throw DeviceError(DeviceFault::refused, answer);
+  // A device failure with none of the latches: the controller's watchdog is not armed. This client armed it
+  // and its heartbeat keeps it so; another host's release (its session ending) disarms it until the next
+  // beat.
   throw DeviceError(DeviceFault::refused,
                     fmt::format("{} refused: the controller's watchdog is not armed (another host released "
                                 "it, or no heartbeat reached it); try again ({})",

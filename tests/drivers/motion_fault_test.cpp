@@ -102,6 +102,37 @@ TEST(MotionFaults, RetriesDoNotStarveTheHeartbeat) {
   rig.client->move_absolute(Axis::turntable, 45.0);  // still allowed: nothing tripped
 }
 
+// A link that is slow but never fails: every read answered after 150 ms, one after the other for 3 s. The
+// heartbeat thread waiting for the connection need not get it (a mutex is not fair), so each request lets
+// a due heartbeat out first; the watchdog stays fed.
+TEST(MotionFaults, ASlowLinkDoesNotStarveTheHeartbeat) {
+  MotionRig rig(Wire::tcp);
+  rig.client->home(Axis::turntable);
+  auto slow = wire(MotionFaultKind::slow_reply, 3, std::nullopt, 100000);
+  slow.delay_ms = 150;
+  rig.sim.set_fault_plan({{slow}});
+  const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(3);
+  while (std::chrono::steady_clock::now() < until) EXPECT_TRUE(rig.client->status(Axis::turntable).homed);
+  rig.sim.set_fault_plan({});
+  std::uint16_t tripped = 1;
+  ASSERT_EQ(rig.sim.read_registers(18, 1, &tripped), 0);
+  EXPECT_EQ(tripped, 0);
+}
+
+// A value the controller refuses as out of range is reported as that, not as a watchdog not armed.
+TEST(MotionFaults, AnOutOfRangeTargetIsReportedAsTheControllerAnswered) {
+  MotionRig rig(Wire::tcp);
+  rig.client->home(Axis::carriage);
+  try {
+    rig.client->move_absolute(Axis::carriage, 400.01);
+    ADD_FAILURE() << "accepted";
+  } catch (const DeviceError& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find("illegal data value (exception 3)"), std::string::npos) << what;
+    EXPECT_EQ(what.find("watchdog"), std::string::npos) << what;
+  }
+}
+
 // A watchdog shorter than a lost heartbeat behind a timed-out request is refused before connecting.
 TEST(MotionFaults, AWatchdogTheHeartbeatCannotKeepIsRefused) {
   MotionRig rig(Wire::tcp);

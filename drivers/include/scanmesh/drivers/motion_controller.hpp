@@ -161,6 +161,7 @@ class MotionController {
   _modbus* ctx_ = nullptr;  // owned (modbus_free)
   bool connected_ = false;
   std::function<void()> interrupt_;
+  int last_exception_ = 0;  // the Modbus exception code of the last refusal (explain_refusal reads it)
   std::mutex arm_mutex_;
   std::atomic<bool> armed_{false};
   std::uint16_t heartbeat_value_ = 0;
