@@ -166,26 +166,40 @@ Ran run_cli(const std::vector<std::string>& args) {
   return r;
 }
 
+// `sim serve` as its own process on ports from `first_port` and the process id (so parallel runs do not
+// collide), with the configuration naming it in a fresh folder.
+struct ServedScanner {
+  fs::path dir;
+  std::string cfg;
+  Child server;
+  std::string listening;  // what the server printed until it listened
+  ServedScanner(int first_port, const std::string& name, const std::string& seconds)
+      : dir(scanmesh::testing::temp_dir(name)) {
+    const int motion_port = first_port + int(::getpid() % 20000);
+    fs::create_directories(dir);
+    const fs::path config = dir / "scanner.toml";
+    {
+      std::ofstream f(config);
+      f << "[motion]\nuri = \"modbus-tcp://127.0.0.1:" << motion_port
+        << "?unit=1\"\n[head]\nuri = \"tcp://127.0.0.1:" << motion_port + 1 << "\"\n";
+    }
+    cfg = config.string();
+    server = spawn({"sim", "serve", "--config", cfg, "--seconds", seconds});
+    listening = read_until(server.out, "sensor head");
+  }
+};
+
 // The README's two-terminal session as an operator types it: `sim serve` in one terminal, `device`
 // commands in the other with pauses between them longer than the controller's watchdog. A session that
 // ends cleanly releases the controller, so the next command finds it ready; a session killed without a
 // goodbye trips the watchdog, which `device reset` clears. The ports come from the process id, so
 // parallel runs do not collide.
 TEST(CliProcess, TheTwoTerminalSessionSurvivesPausesAndAKilledSessionIsReset) {
-  const int motion_port = 21000 + int(::getpid() % 20000);
-  const int head_port = motion_port + 1;
-  const fs::path dir = scanmesh::testing::temp_dir("cli-two-terminals");
-  fs::create_directories(dir);
-  const fs::path config = dir / "scanner.toml";
-  {
-    std::ofstream f(config);
-    f << "[motion]\nuri = \"modbus-tcp://127.0.0.1:" << motion_port
-      << "?unit=1\"\n[head]\nuri = \"tcp://127.0.0.1:" << head_port << "\"\n";
-  }
-  const std::string cfg = config.string();
-  Child server = spawn({"sim", "serve", "--config", cfg, "--seconds", "60"});
-  const std::string listening = read_until(server.out, "sensor head");
-  ASSERT_NE(listening.find("sensor head"), std::string::npos) << listening;
+  ServedScanner scanner(21000, "cli-two-terminals", "60");
+  ASSERT_NE(scanner.listening.find("sensor head"), std::string::npos) << scanner.listening;
+  const std::string& cfg = scanner.cfg;
+  Child& server = scanner.server;
+  const fs::path& dir = scanner.dir;
   const auto pause = [] { std::this_thread::sleep_for(std::chrono::seconds(3)); };
 
   const Ran status = run_cli({"device", "--config", cfg, "status"});
@@ -236,20 +250,11 @@ TEST(CliProcess, TheTwoTerminalSessionSurvivesPausesAndAKilledSessionIsReset) {
 // client sent nothing, the axis would still be turning and the watchdog would trip a second later). A
 // second signal while it stops does not cut the stop short.
 TEST(CliProcess, SignalsDuringDeviceVerbsStopTheMachineFirst) {
-  const int motion_port = 23000 + int(::getpid() % 20000);
-  const int head_port = motion_port + 1;
-  const fs::path dir = scanmesh::testing::temp_dir("cli-device-signals");
-  fs::create_directories(dir);
-  const fs::path config = dir / "scanner.toml";
-  {
-    std::ofstream f(config);
-    f << "[motion]\nuri = \"modbus-tcp://127.0.0.1:" << motion_port
-      << "?unit=1\"\n[head]\nuri = \"tcp://127.0.0.1:" << head_port << "\"\n";
-  }
-  const std::string cfg = config.string();
-  Child server = spawn({"sim", "serve", "--config", cfg, "--seconds", "120"});
-  const std::string listening = read_until(server.out, "sensor head");
-  ASSERT_NE(listening.find("sensor head"), std::string::npos) << listening;
+  ServedScanner scanner(23000, "cli-device-signals", "120");
+  ASSERT_NE(scanner.listening.find("sensor head"), std::string::npos) << scanner.listening;
+  const std::string& cfg = scanner.cfg;
+  Child& server = scanner.server;
+  const fs::path& dir = scanner.dir;
   ASSERT_EQ(run_cli({"device", "--config", cfg, "home", "turntable"}).code, 0);
 
   struct Case {
