@@ -3,6 +3,7 @@
 #include <fcntl.h>
 #include <signal.h>
 #include <sys/file.h>
+#include <sys/stat.h>
 #include <unistd.h>
 #include <xxhash.h>
 #include <cctype>
@@ -284,21 +285,44 @@ void atomic_write_file(const std::filesystem::path& path, std::string_view text)
 namespace {
 template <typename Container>
 Container read_bounded(const std::filesystem::path& path, std::uint64_t max_bytes) {
+  // Only a regular file (or a link to one) is read: /dev/zero would otherwise read as empty and a FIFO
+  // would block the open for ever. The file is opened without blocking, checked again on the open
+  // descriptor (it may have been swapped since), and read up to one byte past the bound, so a file that
+  // grows while it is read is still refused rather than read without end.
   std::error_code ec;
-  if (std::filesystem::is_directory(path, ec)) throw FileError(path, "is a folder, not a file");
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw FileError(path, "cannot open for reading: " + errno_text());
-  in.seekg(0, std::ios::end);
-  const std::streamoff size = in.tellg();
-  if (size < 0) throw FileError(path, "cannot determine its size");
-  if (std::uint64_t(size) > max_bytes) {
-    throw FileError(path, fmt::format("is {} bytes, more than the {} bytes accepted for this kind of file",
-                                      size, max_bytes));
+  const auto status = std::filesystem::status(path, ec);
+  if (std::filesystem::is_directory(status)) throw FileError(path, "is a folder, not a file");
+  if (!ec && std::filesystem::exists(status) && !std::filesystem::is_regular_file(status))
+    throw FileError(path, "is not a regular file (a device, pipe or socket cannot be read as one)");
+  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC | O_NONBLOCK | O_NOCTTY);
+  if (fd < 0) throw FileError(path, "cannot open for reading: " + errno_text());
+  struct Closer {
+    int fd;
+    ~Closer() { ::close(fd); }
+  } closer{fd};
+  struct stat st {};
+  if (::fstat(fd, &st) != 0 || !S_ISREG(st.st_mode))
+    throw FileError(path, "is not a regular file (a device, pipe or socket cannot be read as one)");
+  const auto too_big = [&](std::uint64_t size) {
+    return FileError(path, fmt::format("is {} bytes, more than the {} bytes accepted for this kind of file",
+                                       size, max_bytes));
+  };
+  if (std::uint64_t(st.st_size) > max_bytes) throw too_big(std::uint64_t(st.st_size));
+  Container data(std::size_t(st.st_size), 0);
+  std::size_t have = 0;
+  for (;;) {
+    if (have == data.size()) {
+      if (have > max_bytes) throw too_big(have);
+      data.resize(std::min<std::size_t>(std::size_t(max_bytes) + 1, have + 4096));
+    }
+    const ssize_t n = ::read(fd, data.data() + have, data.size() - have);
+    if (n < 0 && errno == EINTR) continue;
+    if (n < 0) throw FileError(path, "reading failed: " + errno_text());
+    if (n == 0) break;
+    have += std::size_t(n);
   }
-  in.seekg(0);
-  Container data(std::size_t(size), 0);
-  in.read(reinterpret_cast<char*>(data.data()), size);
-  if (in.gcount() != size) throw FileError(path, "reading stopped early");
+  if (have > max_bytes) throw too_big(have);
+  data.resize(have);
   return data;
 }
 }  // namespace

@@ -3,13 +3,13 @@
 #include <fmt/format.h>
 
 #include <array>
-#include <fstream>
 #include <nlohmann/json.hpp>
 #include <set>
-#include <sstream>
 #include <utility>
 
+#include "scanmesh/base/atomic_file.hpp"
 #include "scanmesh/base/error.hpp"
+#include "scanmesh/base/json_fields.hpp"
 
 namespace scanmesh::sim {
 namespace {
@@ -150,13 +150,15 @@ const char* to_string(MotionFaultKind kind) noexcept {
 }
 
 MotionFaultPlan parse_motion_fault_plan(std::string_view json, const std::string& source) {
-  Json root;
-  try {
-    root = Json::parse(json);
-  } catch (const Json::exception& e) {
-    throw Error(fmt::format("{}: not valid JSON: {}", source, e.what()));
+  if (json.size() > max_fault_plan_bytes) {
+    throw Error(fmt::format("{}: the plan is {} bytes, more than the {} allowed", source, json.size(),
+                            max_fault_plan_bytes));
   }
-  if (!root.is_object()) throw Error(fmt::format("{}: the plan must be a JSON object", source));
+  // A plan must be an object; an array or a number gets the plan's own words rather than the generic ones.
+  const auto first = json.find_first_not_of(" \t\r\n");
+  if (first != std::string_view::npos && json[first] != '{')
+    throw Error(fmt::format("{}: the plan must be a JSON object", source));
+  const Json root = json_fields::parse_object(json, source);
   Reader top(root, source);
   const Json* faults = top.get("faults");
   if (faults == nullptr) top.fail("missing key \"faults\"");
@@ -169,11 +171,7 @@ MotionFaultPlan parse_motion_fault_plan(std::string_view json, const std::string
 }
 
 MotionFaultPlan load_motion_fault_plan(const std::filesystem::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw FileError(path, "cannot open the fault plan");
-  std::ostringstream text;
-  text << in.rdbuf();
-  return parse_motion_fault_plan(text.str(), path.string());
+  return parse_motion_fault_plan(read_file_text(path, max_fault_plan_bytes), path.string());
 }
 
 }  // namespace scanmesh::sim

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <fmt/format.h>
+#include <sys/stat.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -125,6 +126,33 @@ TEST(AtomicFile, OnlyTheNamedFilesTemporariesOfEndedSavesAreRemoved) {
   for (const std::string& name : kept) EXPECT_TRUE(fs::exists(dir / name)) << name;
   EXPECT_TRUE(fs::is_directory(folder));
   EXPECT_EQ(remove_stale_temporaries(dir / "missing", names), 0U);
+}
+
+std::string read_error(const fs::path& path, std::uint64_t limit) {
+  try {
+    read_file_text(path, limit);
+  } catch (const FileError& e) {
+    return e.what();
+  }
+  return "no error";
+}
+
+TEST(ReadFile, OnlyARegularFileWithinTheBoundIsRead) {
+  const fs::path dir = testing::temp_dir("read-bounded");
+  atomic_write_file(dir / "ok.txt", std::string_view("twelve bytes"));
+  EXPECT_EQ(read_file_text(dir / "ok.txt", 12), "twelve bytes");
+  EXPECT_EQ(read_error(dir / "ok.txt", 11),
+            (dir / "ok.txt").string() + ": is 12 bytes, more than the 11 bytes accepted for this kind of file");
+  // A link to a regular file is that file.
+  fs::create_symlink(dir / "ok.txt", dir / "link.txt");
+  EXPECT_EQ(read_file_text(dir / "link.txt", 100), "twelve bytes");
+  // A device reads as empty and a FIFO blocks the open: both are refused before anything is read.
+  const std::string not_regular = ": is not a regular file (a device, pipe or socket cannot be read as one)";
+  EXPECT_EQ(read_error("/dev/zero", 100), "/dev/zero" + not_regular);
+  ASSERT_EQ(::mkfifo((dir / "fifo").c_str(), 0600), 0);
+  EXPECT_EQ(read_error(dir / "fifo", 100), (dir / "fifo").string() + not_regular);
+  EXPECT_EQ(read_error(dir, 100), dir.string() + ": is a folder, not a file");
+  EXPECT_NE(read_error(dir / "missing", 100).find("No such file"), std::string::npos);
 }
 
 TEST(RunTasks, RunsEveryTaskOnceAndRethrowsTheFirstFailure) {

@@ -125,5 +125,22 @@ TEST(DeviceConfig, MissingFileIsAFileError) {
   EXPECT_THROW(load_device_config("/nonexistent/scanner.toml"), FileError);
 }
 
+TEST(DeviceConfig, ADeviceFileIsRefusedRatherThanReadAsTheDefault) {
+  // /dev/zero reads as an empty file, which is a valid configuration selecting the simulator: a scanner
+  // run on the simulator by mistake. It is refused instead.
+  try {
+    load_device_config("/dev/zero");
+    ADD_FAILURE() << "/dev/zero was read as a configuration";
+  } catch (const FileError& e) {
+    EXPECT_EQ(std::string(e.what()),
+              "/dev/zero: is not a regular file (a device, pipe or socket cannot be read as one)");
+  }
+}
+
+TEST(DeviceConfig, AKeyGivenTwiceIsRefused) {
+  EXPECT_EQ(error_of("[motion]\nheartbeat_ms = 100\nheartbeat_ms = 200\n").substr(0, 21),
+            "scanner.toml: line 3:");
+}
+
 }  // namespace
 }  // namespace scanmesh::drivers

@@ -55,6 +55,9 @@ TEST(LineSet, ErrorsNameTheLocation) {
   EXPECT_EQ(error_of("{"), error_of("{"));  // deterministic
   EXPECT_NE(error_of("{").find("lines.json: not valid JSON"), std::string::npos);
   EXPECT_NE(error_of("[]").find("top level must be a JSON object"), std::string::npos);
+  // Two equal keys in one line would let the last silently win.
+  EXPECT_EQ(error_of(with_line(R"({"id":"a","closed":false,"closed":true,"points":[[1,2],[3,4]]})")),
+            R"(lines.json: key "closed" given twice in one object)");
   // A number past a double's range is named with where it stands: byte 122, the first character of the
   // number; the id holding the same text, in a string, is not taken for it.
   const std::string big = with_line(R"({"id":"1e400","points":[[21e4,60],[1e400,61]]})");

@@ -4,6 +4,8 @@
 
 #include <gtest/gtest.h>
 
+#include <fmt/format.h>
+
 #include <chrono>
 #include <thread>
 
@@ -218,6 +220,26 @@ TEST(FaultPlan, RejectsWithErrorsNamingTheKey) {
   expect_error(R"({"faults": [{"kind": "estop", "after_move_ms": 1, "duration_ms": 5}]})",
                R"(plan.json: faults[0] (estop): unknown key "duration_ms")");
   EXPECT_THROW(parse_motion_fault_plan("{", "plan.json"), Error);
+  // The last of two equal keys would silently win.
+  expect_error(R"({"faults": [{"kind": "stall", "axis": "turntable", "axis": "carriage", "after_move_ms": 1}]})",
+               R"(plan.json: key "axis" given twice in one object)");
+  expect_error(R"({"faults": [], "faults": []})", R"(plan.json: key "faults" given twice in one object)");
+  // Equal keys in different objects are not the same key.
+  EXPECT_NO_THROW(parse_motion_fault_plan(
+      R"({"faults": [{"kind": "no_reply", "times": 1}, {"kind": "no_reply", "times": 2}]})", "plan.json"));
+  const std::string huge = R"({"faults": [)" + std::string(max_fault_plan_bytes, ' ') + "]}";
+  expect_error(huge.c_str(), fmt::format("plan.json: the plan is {} bytes, more than the {} allowed",
+                                         huge.size(), max_fault_plan_bytes));
+}
+
+TEST(FaultPlan, OnlyARegularFileIsLoaded) {
+  try {
+    load_motion_fault_plan("/dev/zero");
+    ADD_FAILURE() << "/dev/zero loaded";
+  } catch (const FileError& e) {
+    EXPECT_EQ(std::string(e.what()),
+              "/dev/zero: is not a regular file (a device, pipe or socket cannot be read as one)");
+  }
 }
 
 }  // namespace

@@ -86,7 +86,8 @@ struct FileFingerprint {
 FileFingerprint fingerprint_file(const std::filesystem::path& path);
 FileFingerprint fingerprint_bytes(std::span<const std::uint8_t> bytes);
 
-/// Reads a whole file, refusing (FileError) one larger than max_bytes before allocating for it.
+/// Reads a whole regular file, refusing (FileError) one larger than max_bytes before allocating for it, and
+/// anything that is not a regular file (a device such as /dev/zero, a FIFO, a socket, a folder).
 std::vector<std::uint8_t> read_file_bytes(const std::filesystem::path& path, std::uint64_t max_bytes);
 std::string read_file_text(const std::filesystem::path& path, std::uint64_t max_bytes);
 

@@ -3,11 +3,13 @@
 // file and the JSON location, unknown keys are refused. Include only from .cpp files that parse JSON.
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <filesystem>
 #include <initializer_list>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <string_view>
+#include <vector>
 
 #include "scanmesh/base/error.hpp"
 
@@ -20,12 +22,30 @@ namespace scanmesh::json_fields {
 }
 
 /// Parses `text` as one JSON object. Throws FileError "not valid JSON (byte N)", "not valid JSON: the
-/// number X at byte N is out of range", "not usable JSON (...)" or "the top level must be a JSON object",
-/// naming `src`.
+/// number X at byte N is out of range", "not usable JSON (...)", "key \"K\" given twice in one object" or
+/// "the top level must be a JSON object", naming `src`.
 inline nlohmann::json parse_object(std::string_view text, const std::filesystem::path& src) {
   nlohmann::json doc;
+  // The library keeps the last of two equal keys without a word; a file that says one thing twice is
+  // more likely a mistake than a wish, so the parser's callback watches the keys of every open object.
+  std::vector<std::vector<std::string>> open_keys;
+  const auto watch_keys = [&](int, nlohmann::json::parse_event_t event, nlohmann::json& parsed) {
+    using Event = nlohmann::json::parse_event_t;
+    if (event == Event::object_start) {
+      open_keys.emplace_back();
+    } else if (event == Event::object_end && !open_keys.empty()) {
+      open_keys.pop_back();
+    } else if (event == Event::key && !open_keys.empty()) {
+      auto& keys = open_keys.back();
+      const auto& key = parsed.get_ref<const std::string&>();
+      if (std::find(keys.begin(), keys.end(), key) != keys.end())
+        fail(src, "", fmt::format("key \"{}\" given twice in one object", key));
+      keys.push_back(key);
+    }
+    return true;
+  };
   try {
-    doc = nlohmann::json::parse(text.begin(), text.end());
+    doc = nlohmann::json::parse(text.begin(), text.end(), watch_keys);
   } catch (const nlohmann::json::parse_error& e) {
     fail(src, "", fmt::format("not valid JSON (byte {})", e.byte));
   } catch (const nlohmann::json::out_of_range& e) {

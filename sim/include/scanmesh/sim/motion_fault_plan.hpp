@@ -51,11 +51,16 @@ struct MotionFaultPlan {
   std::vector<MotionFault> faults;
 };
 
+/// Largest plan accepted, in bytes: a plan is a few dozen faults, and a bound keeps /dev/zero or a
+/// runaway generator from exhausting memory.
+inline constexpr std::size_t max_fault_plan_bytes = 1 << 20;
+
 /// Parses the JSON form (docs/protocol.md, "Fault plan"): {"faults": [{"kind": "stall", ...}, ...]}.
 /// Strict: unknown or misplaced keys, wrong types and out-of-range values throw scanmesh::Error whose
 /// message starts with `source` and names the key, e.g. `plan.json: faults[1] (stall): unknown key "axs"`.
 MotionFaultPlan parse_motion_fault_plan(std::string_view json, const std::string& source);
-/// Reads and parses a plan file; FileError when unreadable, Error as above.
+/// Reads and parses a plan file, which must be a regular file of at most max_fault_plan_bytes; FileError
+/// when it is not or cannot be read, Error as above.
 MotionFaultPlan load_motion_fault_plan(const std::filesystem::path& path);
 
 }  // namespace scanmesh::sim
