@@ -14,6 +14,7 @@ scanmesh_library(scanmesh_drivers
     src/motion_controller.cpp
     src/head_stream.cpp
     src/head_client.cpp
+    src/resolve.cpp
     src/head_tcp_transport.cpp
     src/head_usb_transport.cpp
   PUBLIC_DEPS scanmesh_protocol

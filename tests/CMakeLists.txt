@@ -136,4 +136,5 @@ scanmesh_test(drivers_tests
     drivers/motion_controller_test.cpp
     drivers/motion_fault_test.cpp
     drivers/motion_mbpoll_test.cpp
+    drivers/link_bounds_test.cpp
   DEPS scanmesh_drivers scanmesh_sim fmt::fmt)

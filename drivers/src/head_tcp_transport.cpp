@@ -1,8 +1,6 @@
 // The sensor head over TCP: frames and control replies share the socket; requests are small framed
 // messages. Every wait is a poll() bounded by the caller's deadline.
-#include <arpa/inet.h>
 #include <fcntl.h>
-#include <netdb.h>
 #include <netinet/in.h>
 #include <netinet/tcp.h>
 #include <poll.h>
@@ -17,6 +15,7 @@
 #include <deque>
 
 #include "head_transports.hpp"
+#include "resolve.hpp"
 
 namespace scanmesh::drivers {
 
@@ -59,7 +58,9 @@ class HeadTcpTransport final : public HeadTransport {
         }
         return std::move(e->reply.payload);
       }
-      if (!receive(deadline)) {
+      // The deadline is checked on every pass, not only when the socket is empty: a head that floods
+      // bytes (frames, garbage) or trickles its reply a byte at a time must not stretch the bound.
+      if (HeadClock::now() >= deadline || !receive(deadline)) {
         throw DeviceError(DeviceFault::timeout,
                           fmt::format("sensor head at {} did not answer {} within the timeout (head busy or "
                                       "hung; power-cycle it)",
@@ -78,7 +79,7 @@ class HeadTcpTransport final : public HeadTransport {
       while (auto e = parser_.next()) {
         if (e->kind != HeadStreamEvent::Kind::reply) return e;
       }
-      if (!receive(deadline)) return std::nullopt;
+      if (HeadClock::now() >= deadline || !receive(deadline)) return std::nullopt;
     }
   }
 
@@ -113,18 +114,9 @@ class HeadTcpTransport final : public HeadTransport {
   }
 
   void connect(HeadDeadline deadline) {
-    addrinfo hints{};
-    hints.ai_family = AF_INET;
-    hints.ai_socktype = SOCK_STREAM;
-    addrinfo* found = nullptr;
-    const std::string port = std::to_string(endpoint_.port);
-    if (const int rc = ::getaddrinfo(endpoint_.host.c_str(), port.c_str(), &hints, &found); rc != 0) {
-      throw DeviceError(DeviceFault::unreachable,
-                        fmt::format("sensor head at {}: cannot resolve host ({})", uri_, ::gai_strerror(rc)));
-    }
-    sockaddr_in address{};
-    std::memcpy(&address, found->ai_addr, sizeof address);
-    ::freeaddrinfo(found);
+    const sockaddr_in address =
+        resolve_ipv4(endpoint_.host, endpoint_.port, std::chrono::milliseconds(head_ms_left(deadline)),
+                     fmt::format("sensor head at {}", uri_));
     fd_ = ::socket(AF_INET, SOCK_STREAM | SOCK_NONBLOCK | SOCK_CLOEXEC, 0);
     if (fd_ < 0) lost(fmt::format("socket() failed: {}", std::strerror(errno)));
     const int one = 1;
@@ -154,6 +146,9 @@ class HeadTcpTransport final : public HeadTransport {
       }
       pollfd p{fd_, POLLOUT, 0};
       if (HeadClock::now() >= deadline || ::poll(&p, 1, head_ms_left(deadline)) == 0) {
+        // Half a request on the wire would make the head read the next one as its tail: the stream is
+        // torn, so the link is closed and must be reopened.
+        if (sent > 0) lost(fmt::format("sending {} stopped half way (the head stopped reading)", name));
         throw DeviceError(DeviceFault::timeout,
                           fmt::format("sensor head at {} does not accept {} (send buffer full)", uri_, name));
       }

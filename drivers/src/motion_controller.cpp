@@ -1,6 +1,7 @@
 #include "scanmesh/drivers/motion_controller.hpp"
 
 #include <fmt/format.h>
+#include <arpa/inet.h>
 #include <modbus/modbus.h>
 
 #include <algorithm>
@@ -10,6 +11,7 @@
 #include <cstring>
 
 #include "scanmesh/base/error.hpp"
+#include "resolve.hpp"
 #include "scanmesh/drivers/device_config.hpp"
 
 namespace scanmesh::drivers {
@@ -99,11 +101,19 @@ MotionController::MotionController(const ModbusEndpoint& endpoint, const MotionO
           "timeout can leave it waiting",
           options_.watchdog_timeout_ms, gap, options_.heartbeat_period.count(), endpoint_.timeout_ms));
   }
-  if (endpoint_.transport == ModbusEndpoint::Transport::tcp)
-    ctx_ = modbus_new_tcp(endpoint_.host.c_str(), endpoint_.port);
-  else
+  if (endpoint_.transport == ModbusEndpoint::Transport::tcp) {
+    // libmodbus takes a dotted IPv4 address only (modbus_new_tcp) or resolves without a bound
+    // (modbus_new_tcp_pi): the name is resolved here, within the response timeout.
+    const sockaddr_in address =
+        resolve_ipv4(endpoint_.host, static_cast<std::uint16_t>(endpoint_.port),
+                     std::chrono::milliseconds(endpoint_.timeout_ms), fmt::format("motion controller at {}", uri_));
+    std::array<char, INET_ADDRSTRLEN> dotted{};
+    ::inet_ntop(AF_INET, &address.sin_addr, dotted.data(), dotted.size());
+    ctx_ = modbus_new_tcp(dotted.data(), endpoint_.port);
+  } else {
     ctx_ = modbus_new_rtu(endpoint_.device.c_str(), endpoint_.baud, endpoint_.parity, endpoint_.data_bits,
                           endpoint_.stop_bits);
+  }
   if (ctx_ == nullptr)
     throw DeviceError(DeviceFault::unreachable,
                       fmt::format("motion controller at {}: cannot set up the connection: {}", uri_,
@@ -233,6 +243,14 @@ void MotionController::connect_locked() {
         fmt::format("motion controller at {} is unreachable ({}): check the cable, the address and "
                     "that the controller is powered",
                     uri_, modbus_strerror(error)));
+  }
+  if (endpoint_.rs485 && modbus_rtu_set_serial_mode(ctx_, MODBUS_RTU_RS485) != 0) {
+    const int error = errno;
+    modbus_close(ctx_);
+    throw DeviceError(DeviceFault::unreachable,
+                      fmt::format("motion controller at {}: the serial port cannot be put in RS-485 mode ({}): "
+                                  "use an RS-485 adapter whose driver supports it, or mode=rs232",
+                                  uri_, modbus_strerror(error)));
   }
   connected_ = true;
   if (endpoint_.transport == ModbusEndpoint::Transport::rtu) modbus_flush(ctx_);

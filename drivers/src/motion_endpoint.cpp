@@ -2,7 +2,9 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <charconv>
+#include <iterator>
 #include <set>
 
 #include "scanmesh/base/error.hpp"
@@ -86,6 +88,15 @@ ModbusEndpoint parse_modbus_uri(std::string_view uri) {
       e.timeout_ms = parse_int(uri, key, value, 10, 10000);
     } else if (!tcp && key == "baud") {
       e.baud = parse_int(uri, key, value, 1200, 4000000);
+      if (std::find(std::begin(standard_baud_rates), std::end(standard_baud_rates), e.baud) ==
+          std::end(standard_baud_rates))
+        fail(uri, fmt::format("baud {} is not a standard serial speed (1200, 2400, 4800, 9600, 19200, 38400, "
+                              "57600, 115200, 230400, 460800, 500000, 576000, 921600, 1000000 … 4000000)",
+                              e.baud));
+    } else if (!tcp && key == "mode") {
+      if (value != "rs232" && value != "rs485")
+        fail(uri, fmt::format("mode \"{}\" must be rs232 or rs485", value));
+      e.rs485 = value == "rs485";
     } else if (!tcp && key == "parity") {
       if (value != "N" && value != "E" && value != "O")
         fail(uri, fmt::format("parity \"{}\" must be N, E or O", value));
@@ -97,7 +108,7 @@ ModbusEndpoint parse_modbus_uri(std::string_view uri) {
     } else {
       fail(uri,
            fmt::format("unknown parameter \"{}\" for {} (known: {})", key, tcp ? "modbus-tcp" : "modbus-rtu",
-                       tcp ? "unit, timeout_ms" : "baud, parity, data_bits, stop_bits, unit, timeout_ms"));
+                       tcp ? "unit, timeout_ms" : "baud, parity, data_bits, stop_bits, mode, unit, timeout_ms"));
     }
   }
   return e;
@@ -106,8 +117,9 @@ ModbusEndpoint parse_modbus_uri(std::string_view uri) {
 std::string to_uri(const ModbusEndpoint& e) {
   if (e.transport == ModbusEndpoint::Transport::tcp)
     return fmt::format("modbus-tcp://{}:{}?unit={}&timeout_ms={}", e.host, e.port, e.unit, e.timeout_ms);
-  return fmt::format("modbus-rtu://{}?baud={}&parity={}&data_bits={}&stop_bits={}&unit={}&timeout_ms={}",
-                     e.device, e.baud, e.parity, e.data_bits, e.stop_bits, e.unit, e.timeout_ms);
+  return fmt::format(
+      "modbus-rtu://{}?baud={}&parity={}&data_bits={}&stop_bits={}&mode={}&unit={}&timeout_ms={}", e.device,
+      e.baud, e.parity, e.data_bits, e.stop_bits, e.rs485 ? "rs485" : "rs232", e.unit, e.timeout_ms);
 }
 
 }  // namespace scanmesh::drivers

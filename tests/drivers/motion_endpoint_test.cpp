@@ -34,7 +34,8 @@ TEST(ModbusUri, ParsesRtu) {
 }
 
 TEST(ModbusUri, CanonicalFormRoundTrips) {
-  for (const char* uri : {"modbus-tcp://127.0.0.1:1502?unit=1", "modbus-rtu:///dev/pts/4?parity=O"}) {
+  for (const char* uri : {"modbus-tcp://127.0.0.1:1502?unit=1", "modbus-rtu:///dev/pts/4?parity=O",
+                          "modbus-rtu:///dev/pts/4?mode=rs485&baud=9600"}) {
     const auto e = parse_modbus_uri(uri);
     EXPECT_EQ(parse_modbus_uri(to_uri(e)), e) << uri;
   }
@@ -68,13 +69,22 @@ TEST(ModbusUri, RejectsWithExactErrors) {
       R"(device URI "modbus-rtu://dev/ttyUSB0": missing device path (modbus-rtu:///dev/ttyUSB0: three slashes))");
   expect_error("modbus-rtu:///dev/ttyUSB0?baud=fast",
                R"(device URI "modbus-rtu:///dev/ttyUSB0?baud=fast": baud "fast" is not a number)");
+  // libmodbus would run any speed it has no constant for at 9600 without a word.
+  expect_error("modbus-rtu:///dev/ttyUSB0?baud=115201",
+               "device URI \"modbus-rtu:///dev/ttyUSB0?baud=115201\": baud 115201 is not a standard serial speed "
+               "(1200, 2400, 4800, 9600, 19200, 38400, 57600, 115200, 230400, 460800, 500000, 576000, 921600, "
+               "1000000 … 4000000)");
+  expect_error("modbus-rtu:///dev/ttyUSB0?mode=rs422",
+               R"(device URI "modbus-rtu:///dev/ttyUSB0?mode=rs422": mode "rs422" must be rs232 or rs485)");
+  EXPECT_TRUE(parse_modbus_uri("modbus-rtu:///dev/ttyUSB0?mode=rs485").rs485);
+  EXPECT_FALSE(parse_modbus_uri("modbus-rtu:///dev/ttyUSB0").rs485);
   expect_error("modbus-rtu:///dev/ttyUSB0?parity=X",
                R"(device URI "modbus-rtu:///dev/ttyUSB0?parity=X": parity "X" must be N, E or O)");
   expect_error("modbus-rtu:///dev/ttyUSB0?unit=1&unit=2",
                R"(device URI "modbus-rtu:///dev/ttyUSB0?unit=1&unit=2": parameter "unit" given twice)");
   expect_error(
       "modbus-rtu:///dev/ttyUSB0?bd=1",
-      R"(device URI "modbus-rtu:///dev/ttyUSB0?bd=1": unknown parameter "bd" for modbus-rtu (known: baud, parity, data_bits, stop_bits, unit, timeout_ms))");
+      R"(device URI "modbus-rtu:///dev/ttyUSB0?bd=1": unknown parameter "bd" for modbus-rtu (known: baud, parity, data_bits, stop_bits, mode, unit, timeout_ms))");
   expect_error("modbus-rtu:///dev/ttyUSB0?unit",
                R"(device URI "modbus-rtu:///dev/ttyUSB0?unit": parameter "unit" is not key=value)");
 }
