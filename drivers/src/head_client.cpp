@@ -169,9 +169,14 @@ std::vector<std::uint8_t> SensorHead::request(head::Request code, std::span<cons
   try {
     return transport_->control(code, data, HeadClock::now() + options_.control_timeout);
   } catch (const DeviceError& e) {
+    // A request that failed may still have been carried out: a SET_LASER(1) whose reply was lost may
+    // have switched the laser on. Every failure but a lost link is therefore followed by laser-off and
+    // stream stop, except the failure of those two themselves when they asked for the safe state.
+    const bool asked_for_safe = (code == head::Request::set_laser && !data.empty() && data[0] == 0) ||
+                                code == head::Request::stop_stream;
     if (e.fault() == DeviceFault::unreachable) {
       link_lost_ = true;
-    } else if (code != head::Request::set_laser && code != head::Request::stop_stream) {
+    } else if (!asked_for_safe) {
       make_safe();
     }
     throw;

@@ -73,6 +73,7 @@ class HeadUsbTransport final : public HeadTransport {
 
   std::optional<HeadStreamEvent> next_event(HeadDeadline deadline) override {
     if (!handle_) lost("not open");
+    bool stall_cleared = false;
     for (;;) {
       if (auto e = parser_.next()) return e;
       if (HeadClock::now() >= deadline) return std::nullopt;
@@ -82,6 +83,12 @@ class HeadUsbTransport final : public HeadTransport {
                                           static_cast<unsigned>(head_ms_left(deadline)));
       if (actual > 0) parser_.feed(std::span(buffer_.data(), static_cast<std::size_t>(actual)));
       if (rc == 0 || rc == LIBUSB_ERROR_TIMEOUT) continue;
+      if (rc == LIBUSB_ERROR_PIPE && !stall_cleared) {
+        // The endpoint halted: clear it and read on once. A frame cut by the stall is dropped by the
+        // parser's resync and reported by the counters; a second stall in one wait is a fault.
+        stall_cleared = true;
+        if (libusb_clear_halt(handle_, head::usb_bulk_in_endpoint) == 0) continue;
+      }
       fail_transfer(rc, "frame read");
     }
   }
@@ -124,7 +131,15 @@ class HeadUsbTransport final : public HeadTransport {
       close();
       lost(fmt::format("disconnected during {}", what));
     }
-    lost(fmt::format("{} failed: {}", what, libusb_error_name(rc)));
+    // Anything else (a stall that does not clear, a transfer error, babble) leaves the device on the
+    // bus: it is not a lost link, so the caller still switches the laser off and stops the stream.
+    const char* hint = rc == LIBUSB_ERROR_OVERFLOW ? "the head sent more than the transfer holds"
+                       : rc == LIBUSB_ERROR_PIPE   ? "the endpoint stalled again after it was cleared"
+                       : rc == LIBUSB_ERROR_IO     ? "a transfer error on the bus"
+                                                   : "an unexpected USB error";
+    throw DeviceError(DeviceFault::protocol,
+                      fmt::format("sensor head at {}: {} failed: {} ({}; check the USB cable and hub)", uri_,
+                                  what, libusb_error_name(rc), hint));
   }
 
   void open(HeadDeadline deadline) {

@@ -1,7 +1,7 @@
 #include "scanmesh/drivers/motion_controller.hpp"
 
-#include <fmt/format.h>
 #include <arpa/inet.h>
+#include <fmt/format.h>
 #include <modbus/modbus.h>
 
 #include <algorithm>
@@ -10,8 +10,8 @@
 #include <cmath>
 #include <cstring>
 
-#include "scanmesh/base/error.hpp"
 #include "resolve.hpp"
+#include "scanmesh/base/error.hpp"
 #include "scanmesh/drivers/device_config.hpp"
 
 namespace scanmesh::drivers {
@@ -104,9 +104,9 @@ MotionController::MotionController(const ModbusEndpoint& endpoint, const MotionO
   if (endpoint_.transport == ModbusEndpoint::Transport::tcp) {
     // libmodbus takes a dotted IPv4 address only (modbus_new_tcp) or resolves without a bound
     // (modbus_new_tcp_pi): the name is resolved here, within the response timeout.
-    const sockaddr_in address =
-        resolve_ipv4(endpoint_.host, static_cast<std::uint16_t>(endpoint_.port),
-                     std::chrono::milliseconds(endpoint_.timeout_ms), fmt::format("motion controller at {}", uri_));
+    const sockaddr_in address = resolve_ipv4(endpoint_.host, static_cast<std::uint16_t>(endpoint_.port),
+                                             std::chrono::milliseconds(endpoint_.timeout_ms),
+                                             fmt::format("motion controller at {}", uri_));
     std::array<char, INET_ADDRSTRLEN> dotted{};
     ::inet_ntop(AF_INET, &address.sin_addr, dotted.data(), dotted.size());
     ctx_ = modbus_new_tcp(dotted.data(), endpoint_.port);
@@ -247,10 +247,11 @@ void MotionController::connect_locked() {
   if (endpoint_.rs485 && modbus_rtu_set_serial_mode(ctx_, MODBUS_RTU_RS485) != 0) {
     const int error = errno;
     modbus_close(ctx_);
-    throw DeviceError(DeviceFault::unreachable,
-                      fmt::format("motion controller at {}: the serial port cannot be put in RS-485 mode ({}): "
-                                  "use an RS-485 adapter whose driver supports it, or mode=rs232",
-                                  uri_, modbus_strerror(error)));
+    throw DeviceError(
+        DeviceFault::unreachable,
+        fmt::format("motion controller at {}: the serial port cannot be put in RS-485 mode ({}): "
+                    "use an RS-485 adapter whose driver supports it, or mode=rs232",
+                    uri_, modbus_strerror(error)));
   }
   connected_ = true;
   if (endpoint_.transport == ModbusEndpoint::Transport::rtu) modbus_flush(ctx_);

@@ -106,9 +106,9 @@ ModbusEndpoint parse_modbus_uri(std::string_view uri) {
     } else if (!tcp && key == "stop_bits") {
       e.stop_bits = parse_int(uri, key, value, 1, 2);
     } else {
-      fail(uri,
-           fmt::format("unknown parameter \"{}\" for {} (known: {})", key, tcp ? "modbus-tcp" : "modbus-rtu",
-                       tcp ? "unit, timeout_ms" : "baud, parity, data_bits, stop_bits, mode, unit, timeout_ms"));
+      fail(uri, fmt::format(
+                    "unknown parameter \"{}\" for {} (known: {})", key, tcp ? "modbus-tcp" : "modbus-rtu",
+                    tcp ? "unit, timeout_ms" : "baud, parity, data_bits, stop_bits, mode, unit, timeout_ms"));
     }
   }
   return e;

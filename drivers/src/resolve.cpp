@@ -85,8 +85,7 @@ sockaddr_in resolve_ipv4(const std::string& host, std::uint16_t port, std::chron
     }
   }
   ::freeaddrinfo(found);
-  throw DeviceError(DeviceFault::unreachable,
-                    fmt::format("{}: host '{}' has no IPv4 address", who, host));
+  throw DeviceError(DeviceFault::unreachable, fmt::format("{}: host '{}' has no IPv4 address", who, host));
 }
 
 }  // namespace scanmesh::drivers

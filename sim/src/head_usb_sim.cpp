@@ -61,6 +61,8 @@ struct HeadUsbSim::Impl {
   bool unplugged = false;
   std::deque<DataRef> bulk_in;    ///< bulk IN URBs waiting for frame bytes, oldest first
   std::deque<DataRef> completed;  ///< URBs ready to reap (control, discarded)
+  std::deque<int> bulk_faults;    ///< errno values the next bulk IN URBs fail with
+  int clear_halts = 0;
 
   static gboolean on_ioctl(UMockdevIoctlBase*, UMockdevIoctlClient* client, gpointer self) {
     return static_cast<Impl*>(self)->handle(client) ? TRUE : FALSE;
@@ -134,6 +136,9 @@ struct HeadUsbSim::Impl {
       case USBDEVFS_CLAIMINTERFACE:
       case USBDEVFS_RELEASEINTERFACE:
       case USBDEVFS_CLEAR_HALT:
+        ++clear_halts;
+        umockdev_ioctl_client_complete(client, unplugged ? -1 : 0, unplugged ? ENODEV : 0);
+        return true;
       case USBDEVFS_RESET:
       case USBDEVFS_RESETEP:
         umockdev_ioctl_client_complete(client, unplugged ? -1 : 0, unplugged ? ENODEV : 0);
@@ -173,6 +178,20 @@ struct HeadUsbSim::Impl {
           if (unplugged) {
             urb->status = -ENODEV;
             urb->actual_length = 0;
+          } else if (!bulk_faults.empty()) {
+            urb->status = -bulk_faults.front();
+            urb->actual_length = 0;
+            bulk_faults.pop_front();
+            // As the kernel does: the rest of the failed transfer (URBs queued behind it that continue
+            // it) is cancelled with EREMOTEIO, up to the first URB that starts a new transfer.
+            for (auto it = bulk_in.begin() + 1; it != bulk_in.end();) {
+              auto* next = reinterpret_cast<usbdevfs_urb*>((*it)->data);
+              if ((next->flags & USBDEVFS_URB_BULK_CONTINUATION) == 0) break;
+              next->status = -EREMOTEIO;
+              next->actual_length = 0;
+              completed.push_back(std::move(*it));
+              it = bulk_in.erase(it);
+            }
           } else {
             std::chrono::microseconds retry{};
             const auto bytes = device.take_stream(static_cast<std::size_t>(urb->buffer_length), retry);
@@ -277,6 +296,16 @@ HeadDevice& HeadUsbSim::device() noexcept { return impl_->device; }
 void HeadUsbSim::unplug() {
   std::lock_guard lock(impl_->mutex);
   impl_->unplug_locked();
+}
+
+void HeadUsbSim::fail_next_bulk(int error) {
+  std::lock_guard lock(impl_->mutex);
+  impl_->bulk_faults.push_back(error);
+}
+
+int HeadUsbSim::clear_halts() const {
+  std::lock_guard lock(impl_->mutex);
+  return impl_->clear_halts;
 }
 
 void HeadUsbSim::replug() {

@@ -90,6 +90,13 @@ struct MotionSim::State {
     a.mode = Mode::idle;
     a.in_position = false;
   }
+  /// An axis fault (a stall, an end limit) stops that axis dead and, as every fault does (docs/protocol.md,
+  /// `laser_enable`), clears the host's laser request: the laser stays off until the host asks again.
+  void axis_fault(AxisState& a, AxisFault cause) {
+    stop_dead(a);
+    a.fault = cause;
+    laser_enable = false;
+  }
   void safety_stop(AxisFault cause) {
     for (auto& a : axes) {
       if (a.active() && a.fault == AxisFault::none) a.fault = cause;
@@ -150,17 +157,15 @@ struct MotionSim::State {
     switch (f.kind) {
       case MotionFaultKind::stall: {
         auto& a = axis(*f.axis);
-        stop_dead(a);
+        axis_fault(a, AxisFault::stall);
         a.stalled = true;
         a.homed = false;
-        a.fault = AxisFault::stall;
         break;
       }
       case MotionFaultKind::limit_hit: {
         auto& a = axis(*f.axis);
         a.limit_at = a.pos;
-        stop_dead(a);
-        a.fault = AxisFault::end_limit;
+        axis_fault(a, AxisFault::end_limit);
         break;
       }
       case MotionFaultKind::estop:
@@ -240,8 +245,7 @@ struct MotionSim::State {
       const double limit = a.limit_at.value_or(motion::carriage_max_counts + 200.0);
       if (a.vel > 0 && a.pos >= limit) {
         a.pos = limit;
-        stop_dead(a);
-        a.fault = AxisFault::end_limit;
+        axis_fault(a, AxisFault::end_limit);
       }
     } else {
       fire_triggers(before + a.offset, a.pos + a.offset);

@@ -141,8 +141,9 @@ TEST(ReadFile, OnlyARegularFileWithinTheBoundIsRead) {
   const fs::path dir = testing::temp_dir("read-bounded");
   atomic_write_file(dir / "ok.txt", std::string_view("twelve bytes"));
   EXPECT_EQ(read_file_text(dir / "ok.txt", 12), "twelve bytes");
-  EXPECT_EQ(read_error(dir / "ok.txt", 11),
-            (dir / "ok.txt").string() + ": is 12 bytes, more than the 11 bytes accepted for this kind of file");
+  EXPECT_EQ(
+      read_error(dir / "ok.txt", 11),
+      (dir / "ok.txt").string() + ": is 12 bytes, more than the 11 bytes accepted for this kind of file");
   // A link to a regular file is that file.
   fs::create_symlink(dir / "ok.txt", dir / "link.txt");
   EXPECT_EQ(read_file_text(dir / "link.txt", 100), "twelve bytes");

@@ -5,6 +5,7 @@
 
 #include <fmt/format.h>
 
+#include <cerrno>
 #include <memory>
 
 #include "scanmesh/drivers/head_client.hpp"
@@ -63,6 +64,9 @@ class HeadUsb : public ::testing::Test {
     EXPECT_TRUE(b.header.laser_on);
     head.stop_streaming();
   }
+
+  /// A bulk IN transfer fails with `error`: the client reports it naming `name` and leaves the laser off.
+  void expect_laser_off_after_bulk_error(int error, const char* name);
 
   std::unique_ptr<sim::HeadUsbSim> usb_;  // declared first: destroyed after the client
 };
@@ -237,6 +241,50 @@ TEST_F(HeadUsb, UnplugDuringControlRequest) {
   usb_->replug();
   head.reconnect();
   expect_streaming_works(head);
+}
+
+TEST_F(HeadUsb, AStalledFrameEndpointIsClearedAndTheStreamGoesOn) {
+  start();
+  auto head = SensorHead::open(uri, options());
+  head.set_laser(true);
+  head.start_streaming();
+  const auto a = head.next_frame();
+  const int halts_before = usb_->clear_halts();  // opening the device clears its endpoints once
+  usb_->fail_next_bulk(EPIPE);
+  const auto b = head.next_frame();
+  EXPECT_EQ(usb_->clear_halts(), halts_before + 1);
+  EXPECT_EQ(b.header.frame_counter, a.header.frame_counter + 1);
+  EXPECT_TRUE(b.header.laser_on);
+  // A second stall in the same wait is not cleared again: it is reported, and the laser goes off.
+  usb_->fail_next_bulk(EPIPE);
+  usb_->fail_next_bulk(EPIPE);
+  const auto e = expect_device_error([&] { head.next_frame(); });
+  EXPECT_EQ(e.fault(), DeviceFault::protocol) << e.what();
+  EXPECT_FALSE(usb_->device().laser_emitting());
+}
+
+void HeadUsb::expect_laser_off_after_bulk_error(int error, const char* name) {
+  start();
+  auto head = SensorHead::open(uri, options());
+  head.set_laser(true);
+  head.start_streaming();
+  head.next_frame();
+  const int halts_before = usb_->clear_halts();
+  usb_->fail_next_bulk(error);
+  const auto e = expect_device_error([&] { head.next_frame(); });
+  // Not a lost link: the device is still on the bus, so the client could and did switch it off. The
+  // head's own link-loss rule plays no part, so what the device shows is what the client sent.
+  EXPECT_EQ(e.fault(), DeviceFault::protocol) << e.what();
+  EXPECT_NE(std::string(e.what()).find(name), std::string::npos) << e.what();
+  const auto status = usb_->device().status();
+  EXPECT_EQ(status.flags & head::DeviceStatus::laser_requested, 0U);
+  EXPECT_EQ(status.flags & head::DeviceStatus::streaming, 0U);
+  EXPECT_EQ(usb_->clear_halts(), halts_before);
+  expect_streaming_works(head);  // and the link still works
+}
+
+TEST_F(HeadUsb, ATransferErrorSwitchesTheLaserOffOverTheStillLiveLink) {
+  expect_laser_off_after_bulk_error(EIO, "LIBUSB_ERROR_IO");
 }
 
 }  // namespace

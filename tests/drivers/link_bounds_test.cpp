@@ -20,6 +20,7 @@
 #include <chrono>
 #include <fstream>
 #include <functional>
+#include <mutex>
 #include <thread>
 
 #include "base/test_files.hpp"
@@ -207,6 +208,39 @@ TEST(HeadLinkBounds, ASilentHeadTimesOut) {
   const auto [error, took] = timed_error([&] { head.status(); });
   EXPECT_EQ(error.fault(), DeviceFault::timeout) << error.what();
   EXPECT_LT(took, request_bound);
+}
+
+TEST(HeadLaserOff, ALaserOnWhoseReplyIsLostIsFollowedByLaserOff) {
+  // The head may have switched the laser on and lost only its reply: the client must not leave it at that.
+  // The peer answers every request but SET_LASER(1), and records what the client sent.
+  std::mutex mutex;
+  std::vector<std::pair<std::uint8_t, int>> sent;  // code, first payload byte (-1: none)
+  HostilePeer peer([&](int fd, const std::atomic<bool>& stop) {
+    while (auto r = read_request(fd, stop)) {
+      {
+        const std::lock_guard lock(mutex);
+        sent.emplace_back(r->code, r->payload.empty() ? -1 : r->payload[0]);
+      }
+      if (r->code == static_cast<std::uint8_t>(head::Request::set_laser) &&
+          r->payload == std::vector<std::uint8_t>{1})
+        continue;
+      const auto reply = reply_to(*r);
+      ::send(fd, reply.data(), reply.size(), MSG_NOSIGNAL);
+    }
+  });
+  auto head = drivers::SensorHead::open(fmt::format("tcp://127.0.0.1:{}", peer.port()), tight());
+  const auto [error, took] = timed_error([&] { head.set_laser(true); });
+  EXPECT_EQ(error.fault(), DeviceFault::timeout) << error.what();
+  EXPECT_LT(took, request_bound);
+  const auto set_laser = static_cast<std::uint8_t>(head::Request::set_laser);
+  const auto stop_stream = static_cast<std::uint8_t>(head::Request::stop_stream);
+  ASSERT_TRUE(eventually([&] {
+    const std::lock_guard lock(mutex);
+    return sent.size() >= 3;
+  }));
+  const std::lock_guard lock(mutex);
+  const std::vector<std::pair<std::uint8_t, int>> want{{set_laser, 1}, {set_laser, 0}, {stop_stream, -1}};
+  EXPECT_EQ(std::vector(sent.begin(), sent.begin() + 3), want);
 }
 
 TEST(LinkNames, TheMotionControllerIsReachedByHostName) {

@@ -70,10 +70,11 @@ TEST(ModbusUri, RejectsWithExactErrors) {
   expect_error("modbus-rtu:///dev/ttyUSB0?baud=fast",
                R"(device URI "modbus-rtu:///dev/ttyUSB0?baud=fast": baud "fast" is not a number)");
   // libmodbus would run any speed it has no constant for at 9600 without a word.
-  expect_error("modbus-rtu:///dev/ttyUSB0?baud=115201",
-               "device URI \"modbus-rtu:///dev/ttyUSB0?baud=115201\": baud 115201 is not a standard serial speed "
-               "(1200, 2400, 4800, 9600, 19200, 38400, 57600, 115200, 230400, 460800, 500000, 576000, 921600, "
-               "1000000 … 4000000)");
+  expect_error(
+      "modbus-rtu:///dev/ttyUSB0?baud=115201",
+      "device URI \"modbus-rtu:///dev/ttyUSB0?baud=115201\": baud 115201 is not a standard serial speed "
+      "(1200, 2400, 4800, 9600, 19200, 38400, 57600, 115200, 230400, 460800, 500000, 576000, 921600, "
+      "1000000 … 4000000)");
   expect_error("modbus-rtu:///dev/ttyUSB0?mode=rs422",
                R"(device URI "modbus-rtu:///dev/ttyUSB0?mode=rs422": mode "rs422" must be rs232 or rs485)");
   EXPECT_TRUE(parse_modbus_uri("modbus-rtu:///dev/ttyUSB0?mode=rs485").rs485);

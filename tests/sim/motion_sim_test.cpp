@@ -143,6 +143,28 @@ TEST(MotionSim, AReleaseStopsTheAxesClearsTheLaserAndDisarmsTheWatchdog) {
   EXPECT_EQ(sim.write_registers(23, 1, &unknown), ex::illegal_value);
 }
 
+TEST(MotionSim, AStallOrAnEndLimitClearsTheLaserRequest) {
+  // docs/protocol.md: the host's laser request is "cleared by any fault", not only by the safety inputs.
+  for (const char* kind : {"stall", "limit_hit"}) {
+    SCOPED_TRACE(kind);
+    MotionSim sim({20.0, 1});
+    const Axis axis = std::string_view(kind) == "stall" ? Axis::turntable : Axis::carriage;
+    sim.set_fault_plan(parse_motion_fault_plan(
+        fmt::format(R"({{"faults": [{{"kind": "{}", "axis": "{}", "after_move_ms": 20}}]}})", kind,
+                    axis == Axis::turntable ? "turntable" : "carriage"),
+        "plan.json"));
+    std::uint16_t beat = 1, on = 1, home = 1;
+    ASSERT_EQ(sim.write_registers(21, 1, &beat), 0);
+    ASSERT_EQ(sim.write_registers(20, 1, &on), 0);
+    ASSERT_TRUE(sim.laser_permit());
+    ASSERT_EQ(sim.write_registers(motion::axis_register(axis, motion::axis_offset::command), 1, &home), 0);
+    ASSERT_TRUE(
+        wait_until([&] { return read1(sim, motion::axis_register(axis, motion::axis_offset::fault)) != 0; }));
+    EXPECT_EQ(read1(sim, 20), 0);  // the request itself, not only the permit
+    EXPECT_FALSE(sim.laser_permit());
+  }
+}
+
 TEST(MotionSim, TheWatchdogCountsWallTimeWhateverTheTimeScale) {
   // 100 machine seconds per wall second: a 300 ms watchdog is 30 s of machine time.
   MotionSim sim({100.0, 1});
@@ -221,8 +243,9 @@ TEST(FaultPlan, RejectsWithErrorsNamingTheKey) {
                R"(plan.json: faults[0] (estop): unknown key "duration_ms")");
   EXPECT_THROW(parse_motion_fault_plan("{", "plan.json"), Error);
   // The last of two equal keys would silently win.
-  expect_error(R"({"faults": [{"kind": "stall", "axis": "turntable", "axis": "carriage", "after_move_ms": 1}]})",
-               R"(plan.json: key "axis" given twice in one object)");
+  expect_error(
+      R"({"faults": [{"kind": "stall", "axis": "turntable", "axis": "carriage", "after_move_ms": 1}]})",
+      R"(plan.json: key "axis" given twice in one object)");
   expect_error(R"({"faults": [], "faults": []})", R"(plan.json: key "faults" given twice in one object)");
   // Equal keys in different objects are not the same key.
   EXPECT_NO_THROW(parse_motion_fault_plan(

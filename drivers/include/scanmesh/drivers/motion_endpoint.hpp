@@ -29,8 +29,8 @@ struct ModbusEndpoint {
 
 /// The serial speeds a Linux serial port can be set to. Any other is refused: libmodbus would silently
 /// run the line at 9600 instead.
-inline constexpr int standard_baud_rates[] = {1200,   2400,   4800,    9600,    19200,   38400,   57600,
-                                              115200, 230400, 460800,  500000,  576000,  921600,  1000000,
+inline constexpr int standard_baud_rates[] = {1200,    2400,    4800,    9600,    19200,   38400,   57600,
+                                              115200,  230400,  460800,  500000,  576000,  921600,  1000000,
                                               1152000, 1500000, 2000000, 2500000, 3000000, 3500000, 4000000};
 
 /// Parses a device URI. Throws scanmesh::ArgumentError naming the URI and the offending part, e.g.

@@ -25,6 +25,13 @@ class HeadUsbSim {
   void unplug();
   /// Cable back: the device answers again (the host must reopen it).
   void replug();
+  /// The next bulk IN transfer fails with `error` instead of carrying bytes: EPIPE (an endpoint stall) or
+  /// EIO (a transfer error). The device itself is unchanged and keeps streaming. (EOVERFLOW is not
+  /// offered: Debian 12's libusb reports a multi-URB transfer that overflowed while its other URBs are
+  /// still queued, and then reaps them into the freed transfer.)
+  void fail_next_bulk(int error);
+  /// CLEAR_HALT requests the host has sent since the sim started.
+  int clear_halts() const;
 
  private:
   struct Impl;
