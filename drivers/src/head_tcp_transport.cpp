@@ -51,6 +51,7 @@ class HeadTcpTransport final : public HeadTransport {
           queue(std::move(*e));
           continue;
         }
+        refuse_if_in_use(e->reply);
         if (e->reply.sequence != m.sequence || e->reply.code != m.code) continue;  // a stale reply
         if (e->reply.status != head::Status::ok) {
           throw DeviceError(DeviceFault::refused, fmt::format("sensor head at {} refused {}: {}", uri_, name,
@@ -78,6 +79,7 @@ class HeadTcpTransport final : public HeadTransport {
       }
       while (auto e = parser_.next()) {
         if (e->kind != HeadStreamEvent::Kind::reply) return e;
+        refuse_if_in_use(e->reply);
       }
       if (HeadClock::now() >= deadline || !receive(deadline)) return std::nullopt;
     }
@@ -111,6 +113,20 @@ class HeadTcpTransport final : public HeadTransport {
                       fmt::format("sensor head at {}: {} (check the network cable and the head's power, then "
                                   "reconnect)",
                                   uri_, what));
+  }
+
+  /// The head's answer to a second host: it names the holder and hangs up.
+  void refuse_if_in_use(const head::ControlMessage& reply) {
+    if (reply.status != head::Status::in_use || reply.sequence != head::head_in_use_sequence) return;
+    std::string holder;
+    for (const std::uint8_t c : reply.payload) holder += (c >= 0x20 && c < 0x7F) ? static_cast<char>(c) : '?';
+    close();
+    throw DeviceError(
+        DeviceFault::in_use,
+        fmt::format("sensor head at {} is in use by the host at {} (another scanmesh session or "
+                    "program): end that session first, or stop the machine with `scanmesh "
+                    "device stop`",
+                    uri_, holder.empty() ? std::string("an unknown address") : holder));
   }
 
   void connect(HeadDeadline deadline) {

@@ -9,6 +9,7 @@
 #include <cerrno>
 #include <cmath>
 #include <cstring>
+#include <random>
 
 #include "resolve.hpp"
 #include "scanmesh/base/error.hpp"
@@ -25,6 +26,8 @@ namespace {
 constexpr std::uint16_t machine_base = 16;  // estop .. machine_command
 constexpr std::uint16_t machine_words = 8;
 constexpr std::uint16_t kHeartbeatRegister = 21;
+constexpr std::uint16_t kSessionRegister = 32;
+constexpr std::uint16_t kControlRegister = 34;
 
 struct AxisDefaults {
   double velocity, acceleration, home_velocity, travel;
@@ -79,6 +82,14 @@ AxisStatus decode_status(Axis axis, const std::uint16_t* block) {
   return s;
 }
 
+/// A random nonzero session key: two clients drawing the same one is a one-in-four-billion chance.
+std::uint32_t new_session_key() {
+  std::random_device entropy;
+  std::uint32_t key = 0;
+  while (key == 0) key = entropy();
+  return key;
+}
+
 }  // namespace
 
 double MotionController::counts_per_unit(Axis axis) noexcept {
@@ -91,7 +102,7 @@ std::string MotionController::unit_text(Axis axis, double value) const {
 }
 
 MotionController::MotionController(const ModbusEndpoint& endpoint, const MotionOptions& options)
-    : endpoint_(endpoint), options_(options), uri_(to_uri(endpoint)) {
+    : endpoint_(endpoint), options_(options), uri_(to_uri(endpoint)), session_key_(new_session_key()) {
   if (options_.read_attempts < 1) throw ArgumentError("MotionOptions: read_attempts must be at least 1");
   if (options_.heartbeat_period.count() > 0) {
     const int gap = worst_heartbeat_gap_ms(int(options_.heartbeat_period.count()), endpoint_.timeout_ms);
@@ -145,13 +156,24 @@ void MotionController::arm() {
   const std::lock_guard once(arm_mutex_);
   if (armed_) return;
   const std::uint16_t timeout = options_.watchdog_timeout_ms;
-  write(22, 1, &timeout, "the watchdog timeout", true);
   std::uint16_t beat = 0;
   {
     const std::lock_guard lock(io_);
-    beat = ++heartbeat_value_;
+    beat = static_cast<std::uint16_t>(heartbeat_value_ + 1);
   }
-  write(21, 1, &beat, "the heartbeat", true);
+  try {
+    write(22, 1, &timeout, "the watchdog timeout", true);
+    write(21, 1, &beat, "the heartbeat", true);
+  } catch (const DeviceError& e) {
+    if (e.fault() == DeviceFault::refused && last_exception_ == reg::exception_code::busy &&
+        held_by_another())
+      throw DeviceError(DeviceFault::in_use, another_holds_control("taking control of the scanner"));
+    throw;
+  }
+  {
+    const std::lock_guard lock(io_);
+    heartbeat_value_ = beat;
+  }
   {
     const std::lock_guard lock(io_);
     last_beat_ = std::chrono::steady_clock::now();
@@ -255,6 +277,22 @@ void MotionController::connect_locked() {
   }
   connected_ = true;
   if (endpoint_.transport == ModbusEndpoint::Transport::rtu) modbus_flush(ctx_);
+  // Every connection first says whose it is, so control taken on one survives a reconnect after a lost
+  // reply (docs/protocol.md, "One controlling master"). Best effort: a device that refuses it is not a
+  // scanmesh controller, and the identity check says so more clearly than this write would.
+  std::array<std::uint16_t, 2> key{};
+  reg::encode32(session_key_, key.data());
+  if (modbus_write_registers(ctx_, kSessionRegister, 2, key.data()) != 2 && !is_exception(errno)) {
+    // A lost reply or a dropped line: this connection is not usable, as if the connect had failed.
+    const int error = errno;
+    modbus_close(ctx_);
+    connected_ = false;
+    throw DeviceError(
+        DeviceFault::unreachable,
+        fmt::format("motion controller at {} did not answer on a new connection ({}): check the "
+                    "cable and that the controller is powered",
+                    uri_, modbus_strerror(error)));
+  }
 }
 
 // After a failed request: TCP reconnects on the next request (a late reply dies with the old socket); RTU
@@ -431,6 +469,23 @@ void MotionController::send_motion(Axis axis, reg::Command command, std::int32_t
   }
 }
 
+bool MotionController::held_by_another() {
+  std::uint16_t control = 0;
+  try {
+    read(kControlRegister, 1, &control, "the control holder");
+  } catch (const DeviceError&) {
+    return false;  // the refusal is reported as it came
+  }
+  return control == 2;
+}
+
+std::string MotionController::another_holds_control(const std::string& what) const {
+  return fmt::format(
+      "{} refused: another session controls the scanner (it armed the controller's watchdog and feeds it); "
+      "wait for it to finish, or stop it with `scanmesh device stop`",
+      what);
+}
+
 void MotionController::explain_refusal(Axis axis, reg::Command command, const std::string& what,
                                        const std::string& answer) {
   std::array<std::uint16_t, machine_words> m{};
@@ -450,6 +505,8 @@ void MotionController::explain_refusal(Axis axis, reg::Command command, const st
   if (m[2] != 0)
     throw DeviceError(DeviceFault::safety,
                       fmt::format("{} refused: the watchdog expired; reset the machine", what));
+  if (last_exception_ == reg::exception_code::busy && held_by_another())
+    throw DeviceError(DeviceFault::in_use, another_holds_control(what));
   if (s.homing)
     throw DeviceError(DeviceFault::refused, fmt::format("{} refused: the {} is homing; wait for it to finish",
                                                         what, reg::axis_name(axis)));

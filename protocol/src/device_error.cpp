@@ -18,6 +18,8 @@ const char* to_string(DeviceFault fault) noexcept {
       return "safety";
     case DeviceFault::protocol:
       return "protocol";
+    case DeviceFault::in_use:
+      return "in use";
   }
   return "unknown";
 }

@@ -39,6 +39,8 @@ std::string_view to_string(Status status) noexcept {
       return "wrong data length";
     case Status::out_of_range:
       return "value out of range";
+    case Status::in_use:
+      return "in use by another host";
   }
   return "unknown status";
 }

@@ -22,6 +22,50 @@ namespace scanmesh::sim {
 
 namespace {
 
+/// Whether the peer of `fd` has closed its end (an end of stream or an error is all that is queued).
+bool peer_closed(int fd) {
+  std::uint8_t byte = 0;
+  const ssize_t n = ::recv(fd, &byte, 1, MSG_PEEK | MSG_DONTWAIT);
+  return n == 0 || (n < 0 && errno != EAGAIN && errno != EWOULDBLOCK && errno != EINTR);
+}
+
+std::string address_text(const sockaddr_in& a) {
+  std::array<char, INET_ADDRSTRLEN> ip{};
+  ::inet_ntop(AF_INET, &a.sin_addr, ip.data(), ip.size());
+  return fmt::format("{}:{}", ip.data(), ntohs(a.sin_port));
+}
+
+/// A host that vanished without closing (power lost, cable cut) is found within about 10 s, so it does not
+/// hold the head for ever.
+void keep_alive(int fd) {
+  const int on = 1, idle = 5, interval = 1, probes = 5;
+  ::setsockopt(fd, SOL_SOCKET, SO_KEEPALIVE, &on, sizeof on);
+  ::setsockopt(fd, IPPROTO_TCP, TCP_KEEPIDLE, &idle, sizeof idle);
+  ::setsockopt(fd, IPPROTO_TCP, TCP_KEEPINTVL, &interval, sizeof interval);
+  ::setsockopt(fd, IPPROTO_TCP, TCP_KEEPCNT, &probes, sizeof probes);
+}
+
+/// Tells a second host who holds the head and hangs up. The write side is shut first and what the host
+/// sent is read off, so the close does not reset the connection under the refusal before it is read.
+void refuse(int fd, const std::string& holder) {
+  head::ControlMessage m;
+  m.magic = head::reply_magic;
+  m.code = 0;
+  m.sequence = head::head_in_use_sequence;
+  m.status = head::Status::in_use;
+  m.payload.assign(holder.begin(), holder.end());
+  const auto bytes = head::encode_message(m);
+  [[maybe_unused]] const ssize_t sent = ::send(fd, bytes.data(), bytes.size(), MSG_NOSIGNAL | MSG_DONTWAIT);
+  ::shutdown(fd, SHUT_WR);
+  std::array<std::uint8_t, 512> sink{};
+  for (int round = 0; round < 20; ++round) {  // at most 100 ms: the host's request, then its close
+    pollfd p{fd, POLLIN, 0};
+    if (::poll(&p, 1, 5) <= 0) continue;
+    if (::recv(fd, sink.data(), sink.size(), MSG_DONTWAIT) <= 0) break;
+  }
+  ::close(fd);
+}
+
 using Clock = std::chrono::steady_clock;
 
 std::uint64_t splitmix(std::uint64_t& x) {
@@ -354,6 +398,7 @@ int HeadTcpServer::connections() const {
 
 void HeadTcpServer::run() {
   int client = -1;
+  std::string holder;  // the client's address, named to a host that is refused
   std::vector<std::uint8_t> out;
   std::size_t out_pos = 0;
   std::vector<std::uint8_t> in;
@@ -395,12 +440,21 @@ void HeadTcpServer::run() {
       }
     }
     if (fds[1].revents & POLLIN) {
-      const int fresh = ::accept4(listen_fd_, nullptr, nullptr, SOCK_NONBLOCK | SOCK_CLOEXEC);
-      if (fresh >= 0) {
-        drop_client();  // one host at a time: a new connection replaces a stale one
+      sockaddr_in peer{};
+      socklen_t peer_length = sizeof peer;
+      const int fresh = ::accept4(listen_fd_, reinterpret_cast<sockaddr*>(&peer), &peer_length,
+                                  SOCK_NONBLOCK | SOCK_CLOEXEC);
+      // One host at a time. A holder that closed is gone (its end of stream is already queued); a live
+      // one keeps the head, and the newcomer is told who holds it instead of cutting a running scan.
+      if (fresh >= 0 && client >= 0 && !peer_closed(client)) {
+        refuse(fresh, holder);
+      } else if (fresh >= 0) {
+        drop_client();
         client = fresh;
+        holder = address_text(peer);
         const int one = 1;
         ::setsockopt(client, IPPROTO_TCP, TCP_NODELAY, &one, sizeof one);
+        keep_alive(client);
         std::lock_guard lock(mutex_);
         ++connections_;
       }

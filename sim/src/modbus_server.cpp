@@ -93,6 +93,9 @@ struct ModbusServer::Impl {
   int listen_fd = -1;
   std::uint16_t bound_port = 0;
   std::vector<int> clients;
+  std::vector<MotionSim::Master> client_ids;  ///< parallel to clients: each connection is its own master
+  MotionSim::Master next_client_id = 1;
+  MotionSim::Master master = 1;  ///< the master of the request being handled (the RTU line has one)
   std::unique_ptr<Pty> server_end, client_end;
   std::atomic<bool> stop{false};
   std::atomic<int> corrupt_replies{0};
@@ -175,12 +178,12 @@ struct ModbusServer::Impl {
         code = motion::exception_code::illegal_value;
       } else {
         std::array<std::uint16_t, MODBUS_MAX_READ_REGISTERS> words{};
-        code = sim.read_registers(address, count, words.data());
+        code = sim.read_registers(address, count, words.data(), master);
         if (code == 0) std::copy_n(words.begin(), count, mapping->tab_registers + address);
       }
     } else if (function == 0x06) {
       const std::uint16_t value = word_at(h + 3);
-      code = sim.write_registers(address, 1, &value);
+      code = sim.write_registers(address, 1, &value, master);
     } else {
       const int bytes = length >= h + 6 ? query[h + 5] : 0;
       if (count < 1 || count > MODBUS_MAX_WRITE_REGISTERS || bytes != 2 * count || length < h + 6 + bytes) {
@@ -188,7 +191,7 @@ struct ModbusServer::Impl {
       } else {
         std::array<std::uint16_t, MODBUS_MAX_WRITE_REGISTERS> values{};
         for (int i = 0; i < count; ++i) values[static_cast<std::size_t>(i)] = word_at(h + 6 + 2 * i);
-        code = sim.write_registers(address, count, values.data());
+        code = sim.write_registers(address, count, values.data(), master);
       }
     }
     if (code != 0)
@@ -225,13 +228,17 @@ struct ModbusServer::Impl {
       if (ready <= 0) continue;
       if (listen_fd >= 0 && FD_ISSET(listen_fd, &set)) {
         const int c = accept(listen_fd, nullptr, nullptr);
-        if (c >= 0) clients.push_back(c);
+        if (c >= 0) {
+          clients.push_back(c);
+          client_ids.push_back(next_client_id++);
+        }
       }
       for (std::size_t i = 0; i < clients.size();) {
         const int c = clients[i];
         bool keep = true;
         if (FD_ISSET(c, &set)) {
           modbus_set_socket(ctx, c);
+          master = client_ids[i];
           const int rc = modbus_receive(ctx, query.data());
           if (rc < 0) {
             keep = false;
@@ -239,6 +246,8 @@ struct ModbusServer::Impl {
             // The cable is pulled: every connection drops and the port refuses until dead_until.
             for (const int other : clients) close(other);
             clients.clear();
+            for (const auto id : client_ids) sim.forget(id);
+            client_ids.clear();
             close(listen_fd);
             listen_fd = -1;
             break;
@@ -249,6 +258,8 @@ struct ModbusServer::Impl {
         } else {
           close(c);
           clients.erase(clients.begin() + static_cast<std::ptrdiff_t>(i));
+          sim.forget(client_ids[i]);
+          client_ids.erase(client_ids.begin() + static_cast<std::ptrdiff_t>(i));
         }
       }
     }

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <map>
 #include <mutex>
 #include <random>
 #include <vector>
@@ -74,6 +75,16 @@ struct MotionSim::State {
   std::uint16_t heartbeat = 0, watchdog_timeout = motion::default_watchdog_ms;
   double last_heartbeat = 0.0;
   std::uint16_t machine_command = 0;
+  Master owner = 0;   // the master whose heartbeat armed the watchdog; meaningful while heartbeat_armed
+  Master reader = 0;  // the connection whose read is being answered (`session`, `control` are per reader)
+  Master writer = 0;  // the connection whose write is being applied
+  std::map<Master, std::uint32_t> session_keys;  // by connection
+
+  /// The master a connection speaks for: its session key, or itself when it wrote none.
+  Master master_of(Master connection) const {
+    const auto it = session_keys.find(connection);
+    return it != session_keys.end() ? it->second : (Master{1} << 40U) + connection;
+  }
   std::int32_t trigger_start = 0, trigger_interval = 0;
   std::uint32_t trigger_count = 0, trigger_counter = 0;
   std::vector<MotionFault> wire_faults, pending_machine;
@@ -327,6 +338,11 @@ struct MotionSim::State {
     if (n == "heartbeat") return heartbeat;
     if (n == "watchdog_timeout") return watchdog_timeout;
     if (n == "machine_command") return machine_command;
+    if (n == "control") return !heartbeat_armed ? 0 : owner == master_of(reader) ? 1 : 2;
+    if (n == "session") {
+      const auto it = session_keys.find(reader);
+      return value32(it != session_keys.end() ? it->second : 0U);
+    }
     if (n == "trigger_start") return value32(static_cast<std::uint32_t>(trigger_start));
     if (n == "trigger_interval") return value32(static_cast<std::uint32_t>(trigger_interval));
     if (n == "trigger_count") return value32(trigger_count);
@@ -449,9 +465,15 @@ struct MotionSim::State {
     if (n == "heartbeat") {
       heartbeat = v[0];
       if (!ignore_heartbeats) {
+        if (!heartbeat_armed) owner = master_of(writer);  // arming takes control
         heartbeat_armed = true;
         last_heartbeat = now;
       }
+      return 0;
+    }
+    if (n == "session") {
+      if (v32 == 0) return ex::illegal_value;
+      session_keys[writer] = v32;
       return 0;
     }
     if (n == "watchdog_timeout") {
@@ -518,18 +540,20 @@ MotionSim::MotionSim(const MotionSimOptions& options) : state_(std::make_unique<
 
 MotionSim::~MotionSim() = default;
 
-std::uint8_t MotionSim::read_registers(std::uint16_t address, std::uint16_t count, std::uint16_t* out) {
+std::uint8_t MotionSim::read_registers(std::uint16_t address, std::uint16_t count, std::uint16_t* out,
+                                       Master master) {
   std::lock_guard lock(state_->mutex);
   if (count == 0 || address + count > motion::register_space) return ex::illegal_address;
   for (std::uint16_t i = 0; i < count; ++i)
     if (!motion::register_at(static_cast<std::uint16_t>(address + i))) return ex::illegal_address;
   state_->advance();
+  state_->reader = master;
   for (std::uint16_t i = 0; i < count; ++i) out[i] = state_->word(static_cast<std::uint16_t>(address + i));
   return 0;
 }
 
 std::uint8_t MotionSim::write_registers(std::uint16_t address, std::uint16_t count,
-                                        const std::uint16_t* values) {
+                                        const std::uint16_t* values, Master master) {
   std::lock_guard lock(state_->mutex);
   if (count == 0 || address + count > motion::register_space) return ex::illegal_address;
   // Whole registers only, writable only.
@@ -542,9 +566,29 @@ std::uint8_t MotionSim::write_registers(std::uint16_t address, std::uint16_t cou
     a = static_cast<std::uint16_t>(a + r->count);
   }
   state_->advance();
+  const bool only_the_key =
+      std::all_of(spans.begin(), spans.end(), [](const motion::Register& r) { return r.name == "session"; });
+  if (state_->heartbeat_armed && state_->owner != state_->master_of(master) && !only_the_key) {
+    // Another master holds control: what makes the machine safer is still taken from anyone (the laser
+    // request off, an axis stop); everything else is refused as busy.
+    const auto makes_safe = [&](const motion::Register& r) {
+      const std::uint16_t v = values[r.address - address];
+      const std::string_view n = r.name;
+      if (n == "laser_enable") return v == 0;
+      return n.ends_with("_command") && n != "machine_command" &&
+             v == static_cast<std::uint16_t>(motion::Command::stop);
+    };
+    if (!std::all_of(spans.begin(), spans.end(), makes_safe)) return ex::busy;
+  }
+  state_->writer = master;
   for (const auto& r : spans)
     if (const auto code = state_->apply(r, values + (r.address - address)); code != 0) return code;
   return 0;
+}
+
+void MotionSim::forget(Master master) {
+  std::lock_guard lock(state_->mutex);
+  state_->session_keys.erase(master);
 }
 
 void MotionSim::set_fault_plan(const MotionFaultPlan& plan) {

@@ -145,6 +145,32 @@ TEST(HeadTcp, IdentityStatusAndSettings) {
   EXPECT_FALSE(server.device().laser_emitting());
 }
 
+TEST(HeadTcp, ASecondHostIsRefusedAndToldWhoHoldsTheHead) {
+  sim::HeadTcpServer server(config());
+  auto first = SensorHead::open(server.uri(), fast());
+  first.set_laser(true);
+  first.start_streaming();
+  first.next_frame();
+  auto second = SensorHead::open(server.uri(), fast());
+  const auto e = expect_device_error([&] { second.identity(); });
+  EXPECT_EQ(e.fault(), DeviceFault::in_use);
+  const std::string prefix =
+      fmt::format("sensor head at {} is in use by the host at 127.0.0.1:", server.uri());
+  EXPECT_EQ(std::string(e.what()).substr(0, prefix.size()), prefix) << e.what();
+  EXPECT_NE(std::string(e.what()).find("end that session first"), std::string::npos);
+  // The first host was not cut off: its stream runs on, laser on, with no frame lost.
+  const auto a = first.next_frame();
+  const auto b = first.next_frame();
+  EXPECT_EQ(b.header.frame_counter, a.header.frame_counter + 1);
+  EXPECT_TRUE(server.device().laser_emitting());
+  EXPECT_EQ(server.connections(), 1);
+  // Once it has gone, the next host gets the head.
+  first.close();
+  auto third = SensorHead::open(server.uri(), fast());
+  EXPECT_EQ(third.identity().serial, "SMH-SIM-0001");
+  EXPECT_EQ(server.connections(), 2);
+}
+
 TEST(HeadTcp, TriggeredFramesCarryCountersAndDeterministicPixels) {
   sim::HeadTcpServer server(config());
   auto head = SensorHead::open(server.uri(), fast());
@@ -178,8 +204,8 @@ TEST(HeadTcp, FramesReportLaserOffWhileTheInterlockForbidsIt) {
 
 TEST(HeadTcp, RefusedRequestIsReportedWithTheHeadsReason) {
   sim::HeadTcpServer server(config());
-  auto head = SensorHead::open(server.uri(), fast());
-  // Bypass the client's own range check with a raw transport request.
+  // Bypass the client's own range check with a raw transport request (the only host: a second would be
+  // refused).
   auto transport =
       drivers::open_head_transport(drivers::parse_head_uri(server.uri()), drivers::HeadClock::now() + 2s);
   const std::uint8_t bad = 7;

@@ -171,6 +171,48 @@ TEST(MotionControllerTcp, AReadOnlyClientNeverStopsWhatAnotherRuns) {
   EXPECT_TRUE(rig.client->armed());
 }
 
+TEST(MotionControllerTcp, OnlyTheSessionThatArmedTheWatchdogCommandsAndAnyoneMayStop) {
+  MotionRig rig(Wire::tcp);
+  rig.client->rotate_continuous(30.0);
+  const auto commands_by_first = rig.sim.command_count(Axis::turntable);
+  drivers::MotionOptions options;
+  options.heartbeat_period = std::chrono::milliseconds(50);
+  options.watchdog_timeout_ms = 1000;
+  {
+    // A second session that tries to command is refused before anything moves, with the reason; since it
+    // never armed, its end releases nothing: the first session's rotation runs on, still watched.
+    drivers::MotionController second(drivers::parse_modbus_uri(rig.server->uri()), options);
+    try {
+      second.rotate_continuous(-30.0);
+      ADD_FAILURE() << "a second master commanded the turntable";
+    } catch (const DeviceError& e) {
+      EXPECT_EQ(e.fault(), DeviceFault::in_use);
+      EXPECT_EQ(std::string(e.what()),
+                "taking control of the scanner refused: another session controls the scanner (it armed the "
+                "controller's watchdog and feeds it); wait for it to finish, or stop it with `scanmesh "
+                "device stop`");
+    }
+    EXPECT_FALSE(second.armed());
+    EXPECT_THROW(second.set_laser(true), DeviceError);
+  }
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  EXPECT_TRUE(rig.sim.axis_moving(Axis::turntable));
+  EXPECT_EQ(rig.sim.command_count(Axis::turntable), commands_by_first);
+  std::uint16_t control = 0, command = 9;
+  ASSERT_EQ(rig.sim.read_registers(23, 1, &command), 0);
+  EXPECT_EQ(command, 0);  // no release reached the controller
+  EXPECT_TRUE(rig.client->armed());
+  // A stop is taken from anyone: a second shell's `device stop` halts what the first one runs.
+  drivers::MotionController third(drivers::parse_modbus_uri(rig.server->uri()), options);
+  third.stop();
+  EXPECT_FALSE(rig.sim.axis_moving(Axis::turntable));
+  EXPECT_EQ(rig.sim.command_count(Axis::turntable), commands_by_first + 1);
+  EXPECT_FALSE(third.armed());
+  // The first session still holds control, and reads it so.
+  ASSERT_EQ(rig.sim.read_registers(34, 1, &control, 99), 0);
+  EXPECT_EQ(control, 2);
+}
+
 INSTANTIATE_TEST_SUITE_P(Wire, MotionController, ::testing::Values(Wire::tcp, Wire::pty),
                          [](const ::testing::TestParamInfo<Wire>& wire) {
                            return wire.param == Wire::tcp ? "tcp" : "pty";

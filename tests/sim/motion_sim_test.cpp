@@ -143,6 +143,43 @@ TEST(MotionSim, AReleaseStopsTheAxesClearsTheLaserAndDisarmsTheWatchdog) {
   EXPECT_EQ(sim.write_registers(23, 1, &unknown), ex::illegal_value);
 }
 
+TEST(MotionSim, ControlBelongsToTheMasterThatArmedTheWatchdog) {
+  MotionSim sim({20.0, 1});
+  const MotionSim::Master first = 1, second = 2;
+  std::uint16_t beat = 1, on = 1, off = 0, home = 1, stop = 4, release = 2, reset = 1, timeout = 500;
+  const auto control = [&](MotionSim::Master m) {
+    std::uint16_t v = 9;
+    EXPECT_EQ(sim.read_registers(34, 1, &v, m), 0);
+    return v;
+  };
+  EXPECT_EQ(control(first), 0);
+  ASSERT_EQ(sim.write_registers(21, 1, &beat, first), 0);
+  EXPECT_EQ(control(first), 1);
+  EXPECT_EQ(control(second), 2);
+  ASSERT_EQ(sim.write_registers(20, 1, &on, first), 0);
+  ASSERT_EQ(sim.write_registers(70, 1, &home, first), 0);
+  // The other master: nothing that commands, its heartbeat and a release included ...
+  EXPECT_EQ(sim.write_registers(21, 1, &beat, second), ex::busy);
+  EXPECT_EQ(sim.write_registers(22, 1, &timeout, second), ex::busy);
+  EXPECT_EQ(sim.write_registers(20, 1, &on, second), ex::busy);
+  EXPECT_EQ(sim.write_registers(102, 1, &home, second), ex::busy);
+  EXPECT_EQ(sim.write_registers(23, 1, &release, second), ex::busy);
+  EXPECT_EQ(sim.write_registers(23, 1, &reset, second), ex::busy);
+  EXPECT_TRUE(sim.laser_permit());
+  // ... but what makes the machine safer.
+  EXPECT_EQ(sim.write_registers(20, 1, &off, second), 0);
+  EXPECT_FALSE(sim.laser_permit());
+  EXPECT_EQ(sim.write_registers(70, 1, &stop, second), 0);
+  ASSERT_TRUE(wait_until([&] { return !sim.axis_moving(Axis::turntable); }));
+  // Control ends with the holder's release, and the next master to arm takes it.
+  ASSERT_EQ(sim.write_registers(23, 1, &release, first), 0);
+  EXPECT_EQ(control(first), 0);
+  EXPECT_EQ(control(second), 0);
+  ASSERT_EQ(sim.write_registers(21, 1, &beat, second), 0);
+  EXPECT_EQ(control(second), 1);
+  EXPECT_EQ(sim.write_registers(70, 1, &home, first), ex::busy);
+}
+
 TEST(MotionSim, AStallOrAnEndLimitClearsTheLaserRequest) {
   // docs/protocol.md: the host's laser request is "cleared by any fault", not only by the safety inputs.
   for (const char* kind : {"stall", "limit_hit"}) {

@@ -140,6 +140,10 @@ class MotionController {
              bool may_retry);
   void send_motion(Axis axis, motion::Command command, std::int32_t target, std::int32_t velocity,
                    std::uint32_t acceleration, const std::string& what);
+  /// Whether the controller says another master holds control (register `control` = 2).
+  bool held_by_another();
+  /// "<what> refused: another session controls the scanner …".
+  std::string another_holds_control(const std::string& what) const;
   [[noreturn]] void explain_refusal(Axis axis, motion::Command command, const std::string& what,
                                     const std::string& answer);
   void wait_for(Axis axis, std::int32_t target, double bound_s, bool homing);
@@ -161,7 +165,8 @@ class MotionController {
   _modbus* ctx_ = nullptr;  // owned (modbus_free)
   bool connected_ = false;
   std::function<void()> interrupt_;
-  int last_exception_ = 0;  // the Modbus exception code of the last refusal (explain_refusal reads it)
+  std::uint32_t session_key_ = 0;  // written on every connection: control follows it across reconnects
+  int last_exception_ = 0;         // the Modbus exception code of the last refusal (explain_refusal reads it)
   std::mutex arm_mutex_;
   std::atomic<bool> armed_{false};
   std::uint16_t heartbeat_value_ = 0;

@@ -16,6 +16,7 @@ enum class DeviceFault {
   motion,       ///< an axis stalled, hit a limit or did not reach its target in time
   safety,       ///< e-stop pressed, door open or watchdog expired: motion stopped, laser off
   protocol,     ///< the device's answer makes no sense under the protocol (wrong identity, bad value)
+  in_use,       ///< another session or host controls the device; it answers that session only
 };
 const char* to_string(DeviceFault fault) noexcept;
 

@@ -67,6 +67,7 @@ enum class Status : std::uint8_t {
   unknown_request = 1,
   bad_length = 2,
   out_of_range = 3,
+  in_use = 4,  ///< TCP only: another host holds the head (the refusal message, see head_in_use_sequence)
 };
 std::string_view to_string(Status status) noexcept;
 
@@ -182,6 +183,9 @@ struct ControlMessage {
   std::vector<std::uint8_t> payload;
 };
 std::vector<std::uint8_t> encode_message(const ControlMessage& message);
+/// A head that already serves a host answers a second connection with one reply of code 0, this sequence
+/// and status in_use, whose data is the holder's address as text ("192.168.1.20:40412"), and closes it.
+inline constexpr std::uint16_t head_in_use_sequence = 0;
 /// Decodes a message header; false when the magic is neither request nor reply or the payload is longer
 /// than max_message_payload. `payload_length` receives the announced length.
 bool decode_message_header(std::span<const std::uint8_t> bytes, ControlMessage& message,

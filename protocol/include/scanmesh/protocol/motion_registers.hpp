@@ -96,10 +96,10 @@ inline constexpr std::uint8_t illegal_function = 0x01;  ///< function code other
 inline constexpr std::uint8_t illegal_address = 0x02;   ///< unmapped, read-only or half a 32-bit pair
 inline constexpr std::uint8_t illegal_value = 0x03;     ///< out of range, unknown command
 inline constexpr std::uint8_t device_failure = 0x04;    ///< motion refused: e-stop, door, watchdog, fault
-inline constexpr std::uint8_t busy = 0x06;              ///< axis is homing
+inline constexpr std::uint8_t busy = 0x06;              ///< axis is homing, or another master holds control
 }  // namespace exception_code
 
-inline constexpr std::array<Register, 38> registers{{
+inline constexpr std::array<Register, 40> registers{{
     // identity
     {"vendor_id", 0, 1, Access::read, false, "-", "vendor id 0x534D"},
     {"model", 1, 1, Access::read, false, "-", "model id 0x0C20"},
@@ -118,6 +118,8 @@ inline constexpr std::array<Register, 38> registers{{
     {"trigger_interval", 26, 2, Access::read_write, true, "counts", "compare step, sign = direction"},
     {"trigger_count", 28, 2, Access::read_write, false, "-", "pulses to emit; writing re-arms"},
     {"trigger_counter", 30, 2, Access::read, false, "-", "pulses emitted since arming"},
+    {"session", 32, 2, Access::read_write, false, "-", "the master's session key, random, nonzero"},
+    {"control", 34, 1, Access::read, false, "code", "0 free, 1 held by the master reading it, 2 by another"},
     // turntable
     {"turntable_target", 64, 2, Access::read_write, true, "counts", "move target"},
     {"turntable_velocity", 66, 2, Access::read_write, true, "counts/s", "move speed; rotate speed+direction"},

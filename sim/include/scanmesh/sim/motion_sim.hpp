@@ -26,9 +26,21 @@ class MotionSim {
   MotionSim(const MotionSim&) = delete;
   MotionSim& operator=(const MotionSim&) = delete;
 
+  /// Which connection sent a request: one id per Modbus TCP connection (the RTU line is one). A connection
+  /// belongs to the master whose session key it wrote (docs/protocol.md, "One controlling master"), or is
+  /// a master of its own. Control belongs to the master whose heartbeat armed the watchdog, until it
+  /// releases or the watchdog trips; the others may read, switch the laser request off and stop an axis,
+  /// and get exception 6 (busy) for anything else.
+  using Master = std::uint64_t;
+
   // The register interface the Modbus servers call. Both return 0 or a Modbus exception code.
-  std::uint8_t read_registers(std::uint16_t address, std::uint16_t count, std::uint16_t* out);
-  std::uint8_t write_registers(std::uint16_t address, std::uint16_t count, const std::uint16_t* values);
+  std::uint8_t read_registers(std::uint16_t address, std::uint16_t count, std::uint16_t* out,
+                              Master master = 0);
+  std::uint8_t write_registers(std::uint16_t address, std::uint16_t count, const std::uint16_t* values,
+                               Master master = 0);
+
+  /// Connection `master` closed: its session key is forgotten.
+  void forget(Master master);
 
   /// Installs a fault plan, replacing the previous one.
   void set_fault_plan(const MotionFaultPlan& plan);
