@@ -57,11 +57,46 @@ drivers::AxisStatus move_axis(ScannerSession& session, Axis axis, double positio
   return session.status().axis(axis);
 }
 
+namespace {
+
+// Why the state a timed verb keeps ended before its time, in an operator's words.
+std::string ended_because(const ScannerStatus& s) {
+  const drivers::MachineState& m = s.machine;
+  if (m.estop) return "the e-stop was pressed";
+  if (m.door_open) return "the door was opened";
+  if (m.watchdog_tripped) return "the controller's watchdog expired";
+  if (s.turntable.fault) return fmt::format("the turntable faulted (code {})", int(s.turntable.fault_code));
+  return "it was stopped from outside this session (another session's `scanmesh device stop`, or the "
+         "controller's own panel)";
+}
+
+// Waits `seconds` (or until cancelled) while `holds` is true of the scanner, read every `period`. Throws
+// DeviceError naming `what` when it stops holding before the time is up, after `stop` ran.
+void keep_for(ScannerSession& session, double seconds, const Progress& progress, const std::string& what,
+              const std::function<bool(const ScannerStatus&)>& holds, const std::function<void()>& stop) {
+  constexpr auto period = std::chrono::milliseconds(200);
+  const auto start = Clock::now();
+  const auto until = after(seconds > 0 ? seconds : 1e-9);
+  while (wait_until(std::min(until, Clock::now() + period), progress) && Clock::now() < until) {
+    const ScannerStatus s = session.status();
+    if (holds(s)) continue;
+    stop();
+    throw DeviceError(
+        DeviceFault::motion,
+        fmt::format("{} ended after {:.1f} s of {:g} s: {}", what,
+                    std::chrono::duration<double>(Clock::now() - start).count(), seconds, ended_because(s)));
+  }
+  stop();
+}
+
+}  // namespace
+
 drivers::AxisStatus rotate_for(ScannerSession& session, double speed, double seconds,
                                const Progress& progress) {
   session.rotate(speed);
-  wait_until(after(seconds > 0 ? seconds : 1e-9), progress);
-  session.stop();
+  keep_for(
+      session, seconds, progress, "the rotation", [](const ScannerStatus& s) { return s.turntable.moving; },
+      [&] { session.stop(); });
   return session.status().turntable;
 }
 
@@ -69,8 +104,10 @@ ScannerStatus laser_for(ScannerSession& session, bool on, double seconds, const 
   session.set_laser(on);
   ScannerStatus as_asked = session.status();
   if (on) {
-    wait_until(after(seconds > 0 ? seconds : 1e-9), progress);
-    session.set_laser(false);
+    keep_for(
+        session, seconds, progress, "the laser's time on",
+        [](const ScannerStatus& s) { return s.machine.laser_permit && s.laser_emitting(); },
+        [&] { session.set_laser(false); });
   }
   return as_asked;
 }
@@ -79,6 +116,37 @@ ScannerStatus stop_all(ScannerSession& session) {
   session.stop();
   session.set_laser(false);
   return session.status();
+}
+
+StopReport stop_reachable(const drivers::DeviceConfig& config) {
+  StopReport r;
+  if (config.motion.uri == "sim://" || config.head.uri == "sim://") {
+    const auto session = ScannerSession::open(config);
+    r.machine = stop_all(*session).machine;
+    r.motion_reached = r.head_reached = true;
+    return r;
+  }
+  try {
+    const auto motion = open_motion_controller(config);
+    motion->set_laser(false);
+    motion->stop();
+    r.machine = motion->machine_state();
+    r.motion_reached = true;
+  } catch (const Error& e) {
+    r.motion_problem = e.what();
+  }
+  try {
+    drivers::SensorHead head = open_sensor_head(config);
+    head.set_laser(false);
+    head.stop_streaming();
+    r.head_reached = true;
+  } catch (const DeviceError& e) {
+    r.head_in_use = e.fault() == DeviceFault::in_use;
+    r.head_problem = e.what();
+  } catch (const Error& e) {
+    r.head_problem = e.what();
+  }
+  return r;
 }
 
 ScannerStatus reset_machine(ScannerSession& session) {

@@ -44,18 +44,39 @@ std::unique_ptr<ScannerSession> ScannerSession::open_simulator(std::unique_ptr<s
   return s;
 }
 
-void ScannerSession::connect(const drivers::DeviceConfig& config) {
+std::unique_ptr<drivers::MotionController> open_motion_controller(const drivers::DeviceConfig& config) {
   drivers::ModbusEndpoint endpoint = drivers::parse_modbus_uri(config.motion.uri);
   endpoint.timeout_ms = config.motion.response_timeout_ms;
   drivers::MotionOptions motion;
   motion.read_attempts = 1 + config.motion.read_retries;
   motion.heartbeat_period = std::chrono::milliseconds(config.motion.heartbeat_ms);
   motion.watchdog_timeout_ms = std::uint16_t(config.motion.watchdog_ms);
-  motion_ = std::make_unique<drivers::MotionController>(endpoint, motion);
+  return std::make_unique<drivers::MotionController>(endpoint, motion);
+}
+
+drivers::SensorHead open_sensor_head(const drivers::DeviceConfig& config) {
   drivers::SensorHeadOptions head;
   head.control_timeout = std::chrono::milliseconds(config.head.timeout_ms);
   head.frame_timeout = std::chrono::milliseconds(config.head.timeout_ms);
-  head_ = std::make_unique<drivers::SensorHead>(drivers::SensorHead::open(config.head.uri, head));
+  return drivers::SensorHead::open(config.head.uri, head);
+}
+
+void ScannerSession::connect(const drivers::DeviceConfig& config) {
+  motion_ = open_motion_controller(config);
+  head_uri_ = config.head.uri;
+  try {
+    head_ = std::make_unique<drivers::SensorHead>(open_sensor_head(config));
+    (void)head_->identity();  // a head held by another host says so at the first request
+  } catch (const DeviceError& e) {
+    if (e.fault() != DeviceFault::in_use) throw;
+    head_.reset();
+    head_in_use_ = e.what();
+  }
+}
+
+drivers::SensorHead& ScannerSession::head() {
+  if (!head_) throw DeviceError(DeviceFault::in_use, head_in_use_);
+  return *head_;
 }
 
 ScannerSession::~ScannerSession() {
@@ -92,14 +113,18 @@ ScannerStatus ScannerSession::status() {
     ScannerStatus s;
     s.simulated = simulated();
     s.motion_uri = drivers::to_uri(motion_->endpoint());
-    s.head_uri = head_->uri();
+    s.head_uri = head_ ? head_->uri() : head_uri_;
     s.motion_identity = motion_->identity();
     s.machine = motion_->machine_state();
     s.turntable = motion_->status(Axis::turntable);
     s.carriage = motion_->status(Axis::carriage);
     s.trigger_counter = motion_->trigger_counter();
-    s.head_identity = head_->identity();
-    s.head = head_->status();
+    if (head_) {
+      s.head_identity = head_->identity();
+      s.head = head_->status();
+    } else {
+      s.head_in_use = head_in_use_;
+    }
     const bool latched =
         s.machine.estop || s.machine.watchdog_tripped || s.turntable.fault || s.carriage.fault;
     s.state = latched || faulted_                     ? SessionState::faulted
@@ -135,8 +160,9 @@ void ScannerSession::stop() {
 
 void ScannerSession::set_laser(bool on) {
   guarded([&] {
+    if (on) (void)head();  // refused before the controller is asked, while another host holds the head
     motion_->set_laser(on);
-    head_->set_laser(on);
+    if (head_) head_->set_laser(on);
   });
 }
 

@@ -196,7 +196,8 @@ json to_json(const ScannerStatus& s) {
             {"exposure_us", h.exposure_us},
             {"frames_sent", h.frames_sent},
             {"frames_dropped", h.frames_dropped},
-            {"triggers_seen", h.triggers_seen}}}};
+            {"triggers_seen", h.triggers_seen},
+            {"in_use", s.head_in_use.empty() ? json(nullptr) : json(s.head_in_use)}}}};
 }
 
 json to_json(const DeviceCheck& c) {

@@ -1,7 +1,10 @@
 // The scanmesh command as an operator runs it, as its own process: Ctrl-C half-way through a mesh, a
 // remesh that loads the saved mesh, a report with the scan gone.
+#include <arpa/inet.h>
 #include <fcntl.h>
+#include <netinet/in.h>
 #include <signal.h>
+#include <sys/socket.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -173,9 +176,9 @@ struct ServedScanner {
   std::string cfg;
   Child server;
   std::string listening;  // what the server printed until it listened
+  int motion_port;        // the head listens on the next one
   ServedScanner(int first_port, const std::string& name, const std::string& seconds)
-      : dir(scanmesh::testing::temp_dir(name)) {
-    const int motion_port = first_port + int(::getpid() % 20000);
+      : dir(scanmesh::testing::temp_dir(name)), motion_port(first_port + int(::getpid() % 20000)) {
     fs::create_directories(dir);
     const fs::path config = dir / "scanner.toml";
     {
@@ -242,6 +245,110 @@ TEST(CliProcess, TheTwoTerminalSessionSurvivesPausesAndAKilledSessionIsReset) {
   drain(server.err);
   EXPECT_EQ(wait_exit(server.pid), 0);
   EXPECT_NE(served.find("simulated scanner stopped"), std::string::npos) << served;
+  fs::remove_all(dir);
+}
+
+// A TCP port on 127.0.0.1 that nothing listens on: one the kernel just handed out and took back.
+int unused_port() {
+  const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
+  sockaddr_in a{};
+  a.sin_family = AF_INET;
+  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  socklen_t len = sizeof a;
+  EXPECT_EQ(::bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof a), 0);
+  EXPECT_EQ(::getsockname(fd, reinterpret_cast<sockaddr*>(&a), &len), 0);
+  ::close(fd);
+  return ntohs(a.sin_port);
+}
+
+// Two shells on one scanner: while the first runs a rotation, the second reads the controller (the head
+// answers its holder only, and says who that is), is refused control, and stops the rotation with `device
+// stop`, which the first session then reports instead of a success. `device stop` reaches each device on
+// its own: with the head or the controller unreachable it still stops what it reaches, and says what not.
+TEST(CliProcess, ASecondShellReadsAndStopsButDoesNotCommand) {
+  ServedScanner scanner(25000, "cli-second-shell", "60");
+  ASSERT_NE(scanner.listening.find("sensor head"), std::string::npos) << scanner.listening;
+  const std::string& cfg = scanner.cfg;
+  Child& server = scanner.server;
+  const fs::path& dir = scanner.dir;
+  ASSERT_EQ(run_cli({"device", "--config", cfg, "home", "turntable"}).code, 0);
+
+  Child rotating = spawn({"device", "--config", cfg, "rotate", "30", "--seconds", "20"});
+  std::this_thread::sleep_for(std::chrono::milliseconds(1200));
+  const Ran status = run_cli({"device", "--config", cfg, "status"});
+  EXPECT_EQ(status.code, 0) << status.err;
+  EXPECT_NE(status.out.find("homed, moving"), std::string::npos) << status.out;
+  EXPECT_NE(status.out.find("laser not read (head in use elsewhere)"), std::string::npos) << status.out;
+  EXPECT_NE(status.out.find("is in use by the host at 127.0.0.1:"), std::string::npos) << status.out;
+  const Ran home = run_cli({"device", "--config", cfg, "home", "carriage"});
+  EXPECT_EQ(home.code, 4);
+  EXPECT_NE(home.err.find("another session controls the scanner"), std::string::npos) << home.err;
+  std::this_thread::sleep_for(std::chrono::milliseconds(500));
+  const Ran still = run_cli({"device", "--config", cfg, "status"});
+  EXPECT_NE(still.out.find("homed, moving"), std::string::npos) << still.out;  // neither stopped it
+
+  const Ran stop = run_cli({"device", "--config", cfg, "stop"});
+  EXPECT_EQ(stop.code, 0) << stop.out << stop.err;
+  EXPECT_NE(stop.out.find("motion controller: laser request off, both axes stopped"), std::string::npos)
+      << stop.out;
+  // The head comes second: the rotating session, seeing its turntable stopped, may already have let go of
+  // it by then.
+  EXPECT_TRUE(stop.out.find("sensor head: held by another session") != std::string::npos ||
+              stop.out.find("sensor head: laser off, streaming stopped") != std::string::npos)
+      << stop.out;
+  const std::string rot_out = drain(rotating.out), rot_err = drain(rotating.err);
+  EXPECT_EQ(wait_exit(rotating.pid), 4) << rot_out << rot_err;
+  EXPECT_NE(rot_err.find("the rotation ended after"), std::string::npos) << rot_err;
+  EXPECT_NE(rot_err.find("stopped from outside this session"), std::string::npos) << rot_err;
+  const Ran after = run_cli({"device", "--config", cfg, "status"});
+  EXPECT_EQ(after.out.find("moving"), std::string::npos) << after.out;
+  EXPECT_NE(after.out.find("watchdog ok, laser permit no, laser off"), std::string::npos) << after.out;
+
+  // One device unreachable: a free port stands in for a head (or controller) that is switched off.
+  const int free_port = unused_port();
+  const auto config_with = [&](const std::string& name, const std::string& from, const std::string& to) {
+    std::ifstream in(cfg);
+    std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    const auto at = text.find(from);
+    text.replace(at, from.size(), to);
+    const fs::path p = dir / name;
+    std::ofstream(p) << text;
+    return p.string();
+  };
+  const std::string head_port = std::to_string(scanner.motion_port + 1);
+  const std::string no_head = config_with("no-head.toml", "tcp://127.0.0.1:" + head_port,
+                                          "tcp://127.0.0.1:" + std::to_string(free_port));
+  Child rotating_again = spawn({"device", "--config", cfg, "rotate", "30", "--seconds", "20"});
+  std::this_thread::sleep_for(std::chrono::milliseconds(1200));
+  const Ran head_down = run_cli({"device", "--config", no_head, "stop"});
+  EXPECT_EQ(head_down.code, 4);
+  EXPECT_NE(head_down.out.find("motion controller: laser request off, both axes stopped"), std::string::npos)
+      << head_down.out;
+  EXPECT_NE(head_down.out.find("sensor head: NOT REACHED: "), std::string::npos) << head_down.out;
+  EXPECT_NE(head_down.err.find("the sensor head was not reached; its laser obeys the controller's permit"),
+            std::string::npos)
+      << head_down.err;
+  drain(rotating_again.out);
+  const std::string again_err = drain(rotating_again.err);
+  EXPECT_EQ(wait_exit(rotating_again.pid), 4);
+  EXPECT_NE(again_err.find("the rotation ended after"), std::string::npos) << again_err;
+  const std::string no_motion =
+      config_with("no-motion.toml", "127.0.0.1:" + std::to_string(scanner.motion_port) + "?",
+                  "127.0.0.1:" + std::to_string(free_port) + "?");
+  const Ran motion_down = run_cli({"device", "--config", no_motion, "stop"});
+  EXPECT_EQ(motion_down.code, 4);
+  EXPECT_NE(motion_down.out.find("motion controller: NOT REACHED: "), std::string::npos) << motion_down.out;
+  EXPECT_NE(motion_down.out.find("sensor head: laser off, streaming stopped"), std::string::npos)
+      << motion_down.out;
+  EXPECT_NE(motion_down.err.find("the axes could not be stopped: the motion controller was not reached; "
+                                 "press the e-stop"),
+            std::string::npos)
+      << motion_down.err;
+
+  ::kill(server.pid, SIGINT);
+  drain(server.out);
+  drain(server.err);
+  EXPECT_EQ(wait_exit(server.pid), 0);
   fs::remove_all(dir);
 }
 

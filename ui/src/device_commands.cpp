@@ -34,7 +34,9 @@ std::string machine_line(const app::ScannerStatus& s) {
   return fmt::format("  e-stop {}, door {}, watchdog {}, laser permit {}, laser {}",
                      m.estop ? "PRESSED" : "released", m.door_open ? "OPEN" : "closed",
                      m.watchdog_tripped ? "TRIPPED" : "ok", m.laser_permit ? "yes" : "no",
-                     s.laser_emitting() ? "ON" : "off");
+                     !s.head_in_use.empty() ? "not read (head in use elsewhere)"
+                     : s.laser_emitting()   ? "ON"
+                                            : "off");
 }
 
 void print_status(std::ostream& out, const app::ScannerStatus& s) {
@@ -45,6 +47,10 @@ void print_status(std::ostream& out, const app::ScannerStatus& s) {
       id.protocol_version, id.serial);
   out << machine_line(s) << "\n";
   for (const Axis axis : motion::all_axes) out << axis_line(axis, s.axis(axis)) << "\n";
+  if (!s.head_in_use.empty()) {
+    out << fmt::format("sensor head        {}\n  not read: {}\n", s.head_uri, s.head_in_use);
+    return;
+  }
   const head::Identity& hid = s.head_identity;
   const head::DeviceStatus& h = s.head;
   out << fmt::format("sensor head        {}\n  model {}, serial {}, firmware {}.{}, sensor {} x {}\n",
@@ -179,11 +185,46 @@ void add_device_command(CLI::App& app, Action& action) {
       });
     });
   }
-  device->add_subcommand("stop", "Stop both axes and switch the laser off")->callback([on_scanner] {
-    on_scanner([](CommandContext& ctx, app::ScannerSession& s) {
-      ctx.out << machine_line(app::stop_all(s)) << "\n";
-    });
-  });
+  device
+      ->add_subcommand("stop",
+                       "Stop both axes and switch the laser off, whatever session runs them, reaching each "
+                       "device on its own")
+      ->callback([&action, config] {
+        action = [config](CommandContext& ctx) {
+          ctx.listen_for_interrupt(true);
+          const app::StopReport r = app::stop_reachable(app::device_config(*config));
+          if (r.motion_reached) {
+            const drivers::MachineState& m = r.machine;
+            ctx.out << fmt::format(
+                "motion controller: laser request off, both axes stopped\n  e-stop {}, door {}, watchdog {}, "
+                "laser permit {}\n",
+                m.estop ? "PRESSED" : "released", m.door_open ? "OPEN" : "closed",
+                m.watchdog_tripped ? "TRIPPED" : "ok", m.laser_permit ? "yes" : "no");
+          } else {
+            ctx.out << "motion controller: NOT REACHED: " << r.motion_problem << "\n";
+          }
+          if (r.head_reached) {
+            ctx.out << "sensor head: laser off, streaming stopped\n";
+          } else if (r.head_in_use && r.motion_reached) {
+            // The head answers its holder only; its laser obeys the controller's permit, which is off now.
+            ctx.out << "sensor head: held by another session, whose laser the controller's permit now keeps "
+                       "off\n  "
+                    << r.head_problem << "\n";
+          } else {
+            ctx.out << "sensor head: NOT REACHED: " << r.head_problem << "\n";
+          }
+          ctx.out.flush();
+          if (!r.motion_reached)
+            throw DeviceError(DeviceFault::unreachable,
+                              r.head_reached ? "the axes could not be stopped: the motion controller was not "
+                                               "reached; press the e-stop"
+                                             : "neither device was reached: press the e-stop");
+          if (!r.head_reached && !r.head_in_use)
+            throw DeviceError(DeviceFault::unreachable,
+                              "the sensor head was not reached; its laser obeys the controller's permit, "
+                              "which is now off");
+        };
+      });
   device
       ->add_subcommand(
           "reset", "Clear the controller's latched faults (e-stop once released, watchdog, stall, end limit)")

@@ -25,14 +25,31 @@ drivers::AxisStatus home_axis(ScannerSession& session, Axis axis);
 drivers::AxisStatus move_axis(ScannerSession& session, Axis axis, double position, bool relative,
                               double speed);
 /// Turns the turntable at `speed` deg/s for `seconds` (or until `progress` is cancelled), then stops it.
-/// Returns the turntable after stopping.
+/// Returns the turntable after stopping. Throws DeviceError (motion) naming why when the turntable stops
+/// before the time is up (another session's stop, a fault, an interlock).
 drivers::AxisStatus rotate_for(ScannerSession& session, double speed, double seconds,
                                const Progress& progress);
 /// Switches the laser; "on" stays on for `seconds` (or until cancelled) and is then switched off again,
-/// since the laser needs a live host. Returns the status while it was as asked.
+/// since the laser needs a live host. Returns the status while it was as asked. Throws DeviceError
+/// (motion) naming why when the laser goes off before the time is up.
 ScannerStatus laser_for(ScannerSession& session, bool on, double seconds, const Progress& progress);
 /// Laser off, axes stopped; the status after.
 ScannerStatus stop_all(ScannerSession& session);
+/// What `device stop` reached. Each device is tried on its own, so a head that is down does not keep the
+/// axes running, nor a controller that is down the head's laser on.
+struct StopReport {
+  bool motion_reached = false;    ///< the laser request was cleared and both axes stopped
+  std::string motion_problem;     ///< why not, when not
+  drivers::MachineState machine;  ///< after the stop, when reached
+  bool head_reached = false;      ///< the head's laser was switched off and its stream stopped
+  bool head_in_use = false;       ///< not reached because another host holds it (it answers that host only)
+  std::string head_problem;       ///< why not, when not
+};
+/// Stops whatever of the scanner `config` names can be reached, without taking control of it: the
+/// controller takes a laser-off and a stop from any session (docs/protocol.md, "One controlling master").
+/// The controller goes first: dropping its laser permit switches the head's laser off in hardware.
+/// With a simulated device (sim://) the simulator this process starts is stopped.
+StopReport stop_reachable(const drivers::DeviceConfig& config);
 /// The controller's latched faults cleared (ScannerSession::reset); the status after.
 ScannerStatus reset_machine(ScannerSession& session);
 

@@ -44,11 +44,19 @@ struct ScannerStatus {
   std::uint32_t trigger_counter = 0;
   head::Identity head_identity;
   head::DeviceStatus head;
+  /// Empty, or why the head was not read: another session or host holds it (DeviceFault::in_use). The
+  /// head answers one host at a time; a session from a second shell still reads and stops the controller.
+  std::string head_in_use;
   const drivers::AxisStatus& axis(Axis a) const noexcept {
     return a == Axis::turntable ? turntable : carriage;
   }
   bool laser_emitting() const noexcept { return (head.flags & head::DeviceStatus::laser_emitting) != 0; }
 };
+
+/// The motion controller and the sensor head `config` names, with its timeouts, retries and heartbeat
+/// (URIs must be real ones, not sim://). Throw DeviceError when unreachable.
+std::unique_ptr<drivers::MotionController> open_motion_controller(const drivers::DeviceConfig& config);
+drivers::SensorHead open_sensor_head(const drivers::DeviceConfig& config);
 
 /// One session with the scanner.
 ///
@@ -68,7 +76,8 @@ class ScannerSession {
  public:
   /// Connects to both devices of `config`, starting the simulator for sim://. Throws DeviceError when a
   /// device cannot be reached or does not identify as expected, scanmesh::Error when the simulator cannot
-  /// open its ports.
+  /// open its ports. A head held by another host is not an error here: the session goes on without it
+  /// (status() says who holds it) and every call that needs the head throws DeviceFault::in_use.
   static std::unique_ptr<ScannerSession> open(const drivers::DeviceConfig& config);
   /// A session on an already running simulator that the session then owns (the demo's faster machine).
   static std::unique_ptr<ScannerSession> open_simulator(std::unique_ptr<sim::ScannerSim> simulator,
@@ -106,7 +115,8 @@ class ScannerSession {
   /// The clients, for work the session has no call for yet (the scan loop). Borrowed: valid while the
   /// session lives; calls on them bypass the session's serialisation.
   drivers::MotionController& motion() noexcept { return *motion_; }
-  drivers::SensorHead& head() noexcept { return *head_; }
+  /// Throws DeviceError (in_use) when another host holds the head.
+  drivers::SensorHead& head();
 
  private:
   ScannerSession() = default;
@@ -116,7 +126,9 @@ class ScannerSession {
 
   std::unique_ptr<sim::ScannerSim> simulator_;  // owned; declared first, so destroyed last
   std::unique_ptr<drivers::MotionController> motion_;
-  std::unique_ptr<drivers::SensorHead> head_;
+  std::unique_ptr<drivers::SensorHead> head_;  // null while another host holds the head
+  std::string head_in_use_;                    // why head_ is null
+  std::string head_uri_;
   std::mutex mutex_;  // serialises the calls (not safe_stop)
   bool faulted_ = false;
 };
