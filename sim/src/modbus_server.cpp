@@ -18,6 +18,8 @@
 #include <chrono>
 #include <cstdlib>
 #include <cstring>
+#include <deque>
+#include <mutex>
 #include <thread>
 #include <vector>
 
@@ -100,6 +102,8 @@ struct ModbusServer::Impl {
   std::atomic<bool> stop{false};
   std::atomic<int> corrupt_replies{0};
   std::atomic<std::uint64_t> request_count{0};
+  mutable std::mutex log_mutex;
+  std::deque<ModbusServer::Write> write_log;  // guarded by log_mutex
   Clock::time_point dead_until{};
   std::thread worker, relay;
 
@@ -152,6 +156,7 @@ struct ModbusServer::Impl {
       modbus_reply_exception(ctx, query, motion::exception_code::illegal_function);
       return Outcome::done;
     }
+    if (function != 0x03) log_write(query, length, h, function, address, count);
     if (const auto fault = sim.take_wire_fault(function, address, count)) {
       switch (fault->kind) {
         case MotionFaultKind::no_reply:
@@ -199,6 +204,19 @@ struct ModbusServer::Impl {
     else
       modbus_reply(ctx, query, length, mapping);
     return Outcome::done;
+  }
+
+  void log_write(const std::uint8_t* query, int length, int h, std::uint8_t function, std::uint16_t address,
+                 std::uint16_t count) {
+    ModbusServer::Write w;
+    w.address = address;
+    const int first = function == 0x06 ? h + 3 : h + 6;
+    const int words = function == 0x06 ? 1 : count;
+    for (int i = 0; i < words && first + 2 * i + 1 < length; ++i)
+      w.values.push_back(static_cast<std::uint16_t>((query[first + 2 * i] << 8U) | query[first + 2 * i + 1]));
+    const std::lock_guard lock(log_mutex);
+    if (write_log.size() >= 4096) write_log.pop_front();
+    write_log.push_back(std::move(w));
   }
 
   void serve_tcp() {
@@ -359,5 +377,15 @@ std::string ModbusServer::uri() const {
   return fmt::format("modbus-tcp://127.0.0.1:{}?unit={}", impl_->bound_port, impl_->unit);
 }
 std::uint64_t ModbusServer::requests() const { return impl_->request_count; }
+
+std::vector<ModbusServer::Write> ModbusServer::writes() const {
+  const std::lock_guard lock(impl_->log_mutex);
+  return {impl_->write_log.begin(), impl_->write_log.end()};
+}
+
+void ModbusServer::clear_writes() {
+  const std::lock_guard lock(impl_->log_mutex);
+  impl_->write_log.clear();
+}
 
 }  // namespace scanmesh::sim

@@ -3,7 +3,9 @@
 // commands work again after recovery.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <string>
+#include <vector>
 
 #include "drivers/motion_rig.hpp"
 #include "scanmesh/sim/motion_fault_plan.hpp"
@@ -47,12 +49,41 @@ void expect_fault(F&& action, DeviceFault fault, const std::string& text) {
   }
 }
 
-/// The machine is safe: laser permit off, both axes at rest (bounded wait: the simulator stops on its own).
-void expect_safe(MotionRig& rig) {
+/// The client itself made the machine safe, as the server in front of the simulator heard it: after its
+/// last laser-on request, a laser-off, and after that a stop to each axis. The simulator stops on its own
+/// on most faults, so its end state alone would not show what the client did.
+void expect_client_sent_the_safe_stop(const MotionRig& rig) {
+  const auto writes = rig.server->writes();
+  const auto is = [](const sim::ModbusServer::Write& w, std::uint16_t address, std::uint16_t value) {
+    return w.address == address && w.values == std::vector<std::uint16_t>{value};
+  };
+  std::size_t from = 0;
+  for (std::size_t i = 0; i < writes.size(); ++i)
+    if (is(writes[i], 20, 1)) from = i + 1;
+  std::size_t off = from;
+  while (off < writes.size() && !is(writes[off], 20, 0)) ++off;
+  ASSERT_LT(off, writes.size()) << "no laser-off after the last laser-on";
+  const auto stop = static_cast<std::uint16_t>(motion::Command::stop);
+  for (const motion::Axis axis : motion::all_axes) {
+    const auto command = motion::axis_register(axis, motion::axis_offset::command);
+    EXPECT_TRUE(std::any_of(writes.begin() + std::ptrdiff_t(off), writes.end(),
+                            [&](const auto& w) { return is(w, command, stop); }))
+        << "no stop to the " << motion::axis_name(axis) << " after the laser-off";
+  }
+}
+
+/// The machine is at rest with the laser permit off (bounded wait: the simulator stops on its own).
+void expect_machine_safe(MotionRig& rig) {
   EXPECT_TRUE(eventually([&] {
     return !rig.sim.laser_permit() && !rig.sim.axis_moving(Axis::turntable) &&
            !rig.sim.axis_moving(Axis::carriage);
   }));
+}
+
+/// The machine is safe, and the client sent the laser-off and the stops itself.
+void expect_safe(MotionRig& rig) {
+  expect_machine_safe(rig);
+  expect_client_sent_the_safe_stop(rig);
 }
 
 /// Commands work again: reset, home, move, laser.
@@ -244,8 +275,9 @@ TEST(MotionFaults, DisconnectIsReportedAndTheClientReconnects) {
   rig.sim.set_fault_plan({{cut}});
   expect_fault([&] { rig.client->status(Axis::turntable); }, DeviceFault::unreachable,
                "that the controller is powered");
-  // The client could not stop it; the controller's watchdog does.
-  expect_safe(rig);
+  // The client could not stop it (nothing reaches the controller while the line is down); the
+  // controller's watchdog does.
+  expect_machine_safe(rig);
   ASSERT_TRUE(eventually([&] {
     try {
       rig.client->status(Axis::turntable);
@@ -333,6 +365,7 @@ TEST(MotionFaults, MoveThatDoesNotArriveInTimeIsBounded) {
   ASSERT_EQ(rig.sim.read_registers(70, 1, &command), 0);
   EXPECT_EQ(command, static_cast<std::uint16_t>(motion::Command::stop));
   EXPECT_FALSE(rig.sim.laser_permit());
+  expect_client_sent_the_safe_stop(rig);
 }
 
 }  // namespace

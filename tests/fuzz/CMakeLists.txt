@@ -38,3 +38,5 @@ scanmesh_fuzzer(fuzz_device_uri SOURCES fuzz_device_uri.cpp DEPS scanmesh_driver
 # The whole path from lines through regions to the mesh, on small grids.
 scanmesh_fuzzer(fuzz_mesh_lines SOURCES fuzz_mesh_lines.cpp DEPS scanmesh_meshing fmt::fmt)
 target_include_directories(fuzz_mesh_lines PRIVATE ${PROJECT_SOURCE_DIR}/tests)
+# The head client's TCP transport loop against a peer that sends the input.
+scanmesh_fuzzer(fuzz_head_tcp SOURCES fuzz_head_tcp.cpp DEPS scanmesh_drivers)

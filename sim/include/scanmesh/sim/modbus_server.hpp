@@ -6,6 +6,7 @@
 #include <cstdint>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "scanmesh/sim/motion_sim.hpp"
 
@@ -30,6 +31,16 @@ class ModbusServer {
   std::string client_path() const;  ///< pty: the client's device path; TCP: empty
   std::string uri() const;          ///< the device URI a client connects with
   std::uint64_t requests() const;   ///< requests received (answered or not)
+
+  /// One register write as it arrived on the wire, whatever the simulator or the fault plan made of it:
+  /// what a client sent, for tests that check the client made the machine safe itself.
+  struct Write {
+    std::uint16_t address = 0;
+    std::vector<std::uint16_t> values;
+  };
+  /// The writes received since the last clear_writes(), oldest first; at most the last 4096.
+  std::vector<Write> writes() const;
+  void clear_writes();
 
   struct Impl;
 
