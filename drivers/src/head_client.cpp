@@ -3,7 +3,9 @@
 #include <fmt/format.h>
 
 #include <algorithm>
+#include <array>
 #include <charconv>
+#include <cmath>
 
 #include "head_transports.hpp"
 #include "scanmesh/base/error.hpp"
@@ -210,6 +212,15 @@ void SensorHead::set_exposure(std::chrono::microseconds exposure) {
   std::array<std::uint8_t, 4> b{};
   head::store_u32(b.data(), static_cast<std::uint32_t>(exposure.count()));
   request(head::Request::set_exposure, b);
+}
+
+void SensorHead::set_gain(double db) {
+  const double max_db = head::gain_max_db10 / 10.0;
+  if (!(db >= 0.0 && db <= max_db))
+    throw ArgumentError(fmt::format("gain {} dB outside 0..{:g} dB", db, max_db));
+  std::array<std::uint8_t, 2> b{};
+  head::store_u16(b.data(), static_cast<std::uint16_t>(std::lround(db * 10.0)));
+  request(head::Request::set_gain, b);
 }
 
 void SensorHead::set_laser(bool on) {

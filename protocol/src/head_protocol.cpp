@@ -77,6 +77,8 @@ std::array<std::uint8_t, status_length> encode_status(const DeviceStatus& s) {
   store_u32(&b[12], s.triggers_seen);
   store_u32(&b[16], s.frames_dropped);
   b[20] = static_cast<std::uint8_t>(s.last_error);
+  b[21] = static_cast<std::uint8_t>(s.trigger_mode);
+  store_u16(&b[22], s.gain_db10);
   return b;
 }
 
@@ -88,6 +90,8 @@ DeviceStatus decode_status(std::span<const std::uint8_t, status_length> b) {
   s.triggers_seen = load_u32(&b[12]);
   s.frames_dropped = load_u32(&b[16]);
   s.last_error = static_cast<Status>(b[20]);
+  s.trigger_mode = static_cast<TriggerMode>(b[21]);
+  s.gain_db10 = load_u16(&b[22]);
   return s;
 }
 
@@ -111,9 +115,13 @@ std::vector<std::uint8_t> encode_frame(const FrameHeader& h, std::span<const std
   store_u32(p + 20, static_cast<std::uint32_t>(h.timestamp_us >> 32));
   p[24] = h.laser_on ? 1 : 0;
   p[25] = h.pixel_format;
+  store_u16(p + 26, h.gain_db10);
   store_u16(p + 28, h.width);
   store_u16(p + 30, h.height);
   store_u32(p + 32, static_cast<std::uint32_t>(payload.size()));
+  store_u32(p + 36, static_cast<std::uint32_t>(h.turntable_counts));
+  store_u32(p + 40, static_cast<std::uint32_t>(h.carriage_counts));
+  store_u32(p + 44, h.exposure_us);
   if (!payload.empty()) std::memcpy(p + frame_header_length, payload.data(), payload.size());
   store_u32(p + frame_crc_offset, frame_crc(std::span(out.data(), frame_header_length), payload));
   return out;
@@ -130,9 +138,13 @@ HeaderProblem decode_frame_header(std::span<const std::uint8_t> bytes, FrameHead
   h.timestamp_us = std::uint64_t(load_u32(p + 16)) | (std::uint64_t(load_u32(p + 20)) << 32);
   h.laser_on = p[24] != 0;
   h.pixel_format = p[25];
+  h.gain_db10 = load_u16(p + 26);
   h.width = load_u16(p + 28);
   h.height = load_u16(p + 30);
   h.payload_length = load_u32(p + 32);
+  h.turntable_counts = static_cast<std::int32_t>(load_u32(p + 36));
+  h.carriage_counts = static_cast<std::int32_t>(load_u32(p + 40));
+  h.exposure_us = load_u32(p + 44);
   h.crc32 = load_u32(p + frame_crc_offset);
   if (h.pixel_format != pixel_format_grey8) return HeaderProblem::bad_pixel_format;
   if (h.payload_length > max_payload_length || std::uint32_t(h.width) * h.height != h.payload_length) {

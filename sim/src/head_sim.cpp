@@ -165,15 +165,25 @@ head::Status HeadDevice::control(std::uint8_t code, std::span<const std::uint8_t
         }
         break;
       case head::Request::set_trigger_mode:
-        if (data[0] > 1) {
+        if (data[0] > static_cast<std::uint8_t>(head::TriggerMode::external_strobed)) {
           result = head::Status::out_of_range;
         } else {
           mode_ = static_cast<head::TriggerMode>(data[0]);
           pending_triggers_.clear();
         }
         break;
+      case head::Request::set_gain: {
+        const std::uint16_t gain = head::load_u16(data.data());
+        if (gain > head::gain_max_db10) {
+          result = head::Status::out_of_range;
+        } else {
+          status_.gain_db10 = gain;
+        }
+        break;
+      }
       case head::Request::start_stream:
         streaming_ = true;
+        stream_start_trigger_ = status_.triggers_seen;
         next_due_ = Clock::now();
         break;
       case head::Request::stop_stream:
@@ -185,7 +195,8 @@ head::Status HeadDevice::control(std::uint8_t code, std::span<const std::uint8_t
                   (laser_requested_ ? head::DeviceStatus::laser_requested : 0u) |
                   (permitted() ? head::DeviceStatus::laser_permitted : 0u) |
                   (laser_requested_ && permitted() ? head::DeviceStatus::laser_emitting : 0u) |
-                  (mode_ == head::TriggerMode::external ? head::DeviceStatus::external_trigger : 0u);
+                  (mode_ != head::TriggerMode::free_run ? head::DeviceStatus::external_trigger : 0u);
+        s.trigger_mode = mode_;
         const auto b = head::encode_status(s);
         reply.assign(b.begin(), b.end());
         break;
@@ -206,30 +217,44 @@ void HeadDevice::stop_locked() {
   pending_triggers_.clear();
 }
 
-void HeadDevice::trigger() {
+void HeadDevice::trigger(TriggerPulse pulse) {
   std::lock_guard lock(mutex_);
   ++status_.triggers_seen;
-  if (streaming_ && mode_ == head::TriggerMode::external) {
+  if (streaming_ && mode_ != head::TriggerMode::free_run) {
     constexpr std::size_t kMaxPendingTriggers = 4096;
     if (pending_triggers_.size() >= kMaxPendingTriggers) {
       pending_triggers_.pop_front();
       ++status_.frames_dropped;
     }
-    pending_triggers_.push_back(status_.triggers_seen);
+    pending_triggers_.push_back({status_.triggers_seen, pulse});
   }
 }
 
 std::vector<std::uint8_t> HeadDevice::make_frame(std::uint32_t counter) {
   head::FrameHeader h;
   h.frame_counter = counter;
-  // Latched at exposure: the pulse that made this frame (external mode), the count so far (free run).
-  h.trigger_counter = mode_ == head::TriggerMode::external ? exposure_trigger_ : status_.triggers_seen;
+  // Latched at exposure: the pulse that made this frame and its encoder counts (external modes), the count
+  // so far and the axes' position now (free run).
+  const bool triggered = mode_ != head::TriggerMode::free_run;
+  const TriggerPulse at = triggered          ? exposure_trigger_.pulse
+                          : config_.axes_now ? config_.axes_now()
+                                             : TriggerPulse{};
+  h.trigger_counter = triggered ? exposure_trigger_.number : status_.triggers_seen;
   h.timestamp_us = static_cast<std::uint64_t>(
       std::chrono::duration_cast<std::chrono::microseconds>(Clock::now() - created_).count());
-  h.laser_on = laser_requested_ && permitted();
+  // Strobed: the laser emits on the odd pulses since START_STREAM only, so on and off frames alternate.
+  const bool strobe_on = mode_ != head::TriggerMode::external_strobed ||
+                         (exposure_trigger_.number - stream_start_trigger_) % 2 == 1;
+  h.laser_on = laser_requested_ && permitted() && strobe_on;
   h.width = config_.width;
   h.height = config_.height;
-  const auto pixels = config_.frames->expose({counter, h.trigger_counter, h.laser_on, h.width, h.height});
+  h.turntable_counts = at.turntable_counts;
+  h.carriage_counts = at.carriage_counts;
+  h.exposure_us = status_.exposure_us;
+  h.gain_db10 = status_.gain_db10;
+  const auto pixels =
+      config_.frames->expose({counter, h.trigger_counter, h.laser_on, h.width, h.height, h.turntable_counts,
+                              h.carriage_counts, h.exposure_us, h.gain_db10});
   if (pixels.size() != std::size_t(h.width) * h.height) {
     throw std::logic_error("head simulator: the frame source made an image of the wrong size");
   }
@@ -255,7 +280,7 @@ void HeadDevice::produce_locked(std::chrono::microseconds& retry_in) {
       hold_until_.reset();
       return;
     }
-    if (mode_ == head::TriggerMode::external) {
+    if (mode_ != head::TriggerMode::free_run) {
       if (pending_triggers_.empty()) return;
       exposure_trigger_ = pending_triggers_.front();
       pending_triggers_.pop_front();
@@ -386,8 +411,8 @@ void HeadTcpServer::wake() {
   [[maybe_unused]] const ssize_t n = ::write(wake_fds_[1], &b, 1);
 }
 
-void HeadTcpServer::trigger() {
-  device_.trigger();
+void HeadTcpServer::trigger(TriggerPulse pulse) {
+  device_.trigger(pulse);
   wake();
 }
 

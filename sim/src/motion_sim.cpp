@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <deque>
 #include <map>
 #include <mutex>
 #include <random>
@@ -87,6 +88,7 @@ struct MotionSim::State {
   }
   std::int32_t trigger_start = 0, trigger_interval = 0;
   std::uint32_t trigger_count = 0, trigger_counter = 0;
+  std::deque<MotionSim::TriggerLatch> latches;  // fired, not yet taken by the trigger line
   std::vector<MotionFault> wire_faults, pending_machine;
   std::vector<ArmedFault> armed;
   std::vector<Release> releases;
@@ -259,7 +261,7 @@ struct MotionSim::State {
         axis_fault(a, AxisFault::end_limit);
       }
     } else {
-      fire_triggers(before + a.offset, a.pos + a.offset);
+      fire_triggers(before + a.offset, a.pos + a.offset, dt);
     }
   }
 
@@ -278,13 +280,26 @@ struct MotionSim::State {
 
   // A pulse fires as the turntable moves through or away from a compare position in the interval's
   // direction: [before, after) for a positive interval, (after, before] for a negative one.
-  void fire_triggers(double before, double after) {
+  // The compare is done in hardware, not once per control cycle: the crossing instant is interpolated in
+  // the cycle, and the encoders are latched there (the turntable's is the compare position itself; the
+  // carriage, stepped after the turntable, is interpolated along its velocity).
+  void fire_triggers(double before, double after, double dt) {
     while (trigger_counter < trigger_count && trigger_interval != 0) {
       const double c =
           static_cast<double>(trigger_start) + static_cast<double>(trigger_counter) * trigger_interval;
       const bool crossed = trigger_interval > 0 ? (before <= c && c < after) : (after < c && c <= before);
       if (!crossed) break;
       ++trigger_counter;
+      const double f = after != before ? std::clamp((c - before) / (after - before), 0.0, 1.0) : 0.0;
+      const AxisState& carriage = axis(Axis::carriage);
+      MotionSim::TriggerLatch latch;
+      latch.number = trigger_counter;
+      latch.turntable_counts = static_cast<std::int32_t>(std::llround(c));
+      latch.carriage_counts =
+          static_cast<std::int32_t>(std::llround(carriage.pos + carriage.offset + carriage.vel * f * dt));
+      latch.machine_ms = now + f * dt * 1000.0;
+      if (latches.size() >= 65536) latches.pop_front();
+      latches.push_back(latch);
     }
   }
 
@@ -664,6 +679,13 @@ std::uint32_t MotionSim::trigger_counter() {
   std::lock_guard lock(state_->mutex);
   state_->advance();
   return state_->trigger_counter;
+}
+std::vector<MotionSim::TriggerLatch> MotionSim::take_trigger_latches() {
+  std::lock_guard lock(state_->mutex);
+  state_->advance();
+  std::vector<TriggerLatch> out(state_->latches.begin(), state_->latches.end());
+  state_->latches.clear();
+  return out;
 }
 double MotionSim::machine_ms() {
   std::lock_guard lock(state_->mutex);

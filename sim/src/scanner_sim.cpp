@@ -11,14 +11,19 @@ ScannerSim::ScannerSim(ScannerSimOptions options) : motion_(std::make_unique<Mot
   if (options.serial_line) modbus_pty_ = ModbusServer::pty(*motion_);
   MotionSim* motion = motion_.get();
   options.head.laser_permitted = [motion] { return motion->laser_permit(); };
+  options.head.axes_now = [motion] {
+    return TriggerPulse{motion->actual_counts(motion::Axis::turntable),
+                        motion->actual_counts(motion::Axis::carriage)};
+  };
   head_ = std::make_unique<HeadTcpServer>(std::move(options.head), options.head_port);
+  // The trigger line with its sync data: each pulse reaches the head with the encoder counts the
+  // controller latched at the crossing, within a millisecond of it.
   trigger_line_ = std::thread([this] {
-    std::uint32_t seen = motion_->trigger_counter();
+    (void)motion_->take_trigger_latches();  // pulses from before the head was listening
     while (!stop_) {
       std::this_thread::sleep_for(std::chrono::milliseconds(1));
-      const std::uint32_t now = motion_->trigger_counter();
-      if (now < seen) seen = 0;  // the trigger was set up again: its counter restarted
-      for (; seen < now; ++seen) head_->trigger();
+      for (const auto& latch : motion_->take_trigger_latches())
+        head_->trigger({latch.turntable_counts, latch.carriage_counts});
     }
   });
 }

@@ -79,6 +79,40 @@ TEST(MotionSim, HomesThenMovesExactlyToTheTarget) {
   EXPECT_EQ(sim.write_registers(96, 7, block), ex::illegal_value);
 }
 
+// The position compare in hardware: at a steady 12800 counts/s (90 °/s) the pulses a profile apart come
+// every 7.8125 ms of machine time to the microsecond, though the control cycle is 1 ms, and each latches
+// the compare position itself.
+TEST(MotionSim, TriggerPulsesFireAtTheExactCrossingAndLatchTheEncoder) {
+  MotionSim sim({20.0, 5});
+  std::uint16_t v = 1, timeout = 10000;
+  ASSERT_EQ(sim.write_registers(22, 1, &timeout), 0);
+  ASSERT_EQ(sim.write_registers(21, 1, &v), 0);
+  std::uint16_t profile[6] = {};
+  motion::encode_i32(0, profile);
+  motion::encode_i32(12800, profile + 2);
+  motion::encode32(4000000, profile + 4);
+  ASSERT_EQ(sim.write_registers(64, 6, profile), 0);
+  const std::int32_t start = sim.actual_counts(Axis::turntable) + 1000;  // past the 2 ms ramp
+  std::uint16_t trigger[6] = {};
+  motion::encode_i32(start, trigger);
+  motion::encode_i32(100, trigger + 2);
+  motion::encode32(40, trigger + 4);
+  ASSERT_EQ(sim.write_registers(24, 6, trigger), 0);
+  const std::uint16_t rotate = 3;
+  ASSERT_EQ(sim.write_registers(70, 1, &rotate), 0);
+  ASSERT_TRUE(wait_until([&] { return sim.trigger_counter() == 40; }));
+  const auto latches = sim.take_trigger_latches();
+  ASSERT_EQ(latches.size(), 40U);
+  for (std::size_t k = 0; k < latches.size(); ++k) {
+    EXPECT_EQ(latches[k].number, k + 1);
+    EXPECT_EQ(latches[k].turntable_counts, start + std::int32_t(k) * 100);
+    if (k > 0) {
+      EXPECT_NEAR(latches[k].machine_ms - latches[k - 1].machine_ms, 7.8125, 1e-3) << k;
+    }
+  }
+  EXPECT_TRUE(sim.take_trigger_latches().empty());
+}
+
 TEST(MotionSim, EstopLatchesUntilReleasedAndReset) {
   MotionSim sim({20.0, 1});
   std::uint16_t beat = 1, on = 1, reset = 1, home = 1;

@@ -87,6 +87,8 @@ class SensorHead {
   head::Identity identity();
   head::DeviceStatus status();
   void set_exposure(std::chrono::microseconds exposure);
+  /// Analogue gain, 0 .. 24 dB in steps of 0.1 dB; ArgumentError outside.
+  void set_gain(double db);
   void set_laser(bool on);
   void set_trigger_mode(head::TriggerMode mode);
   void start_streaming();

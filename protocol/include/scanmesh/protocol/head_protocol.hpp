@@ -34,6 +34,7 @@ enum class Request : std::uint8_t {
   start_stream = 0x05,
   stop_stream = 0x06,
   get_status = 0x07,
+  set_gain = 0x08,
 };
 
 enum class Direction : std::uint8_t { in, out };
@@ -48,7 +49,7 @@ struct RequestInfo {
 inline constexpr std::size_t identity_length = 48;
 inline constexpr std::size_t status_length = 28;
 
-inline constexpr std::array<RequestInfo, 7> requests{{
+inline constexpr std::array<RequestInfo, 8> requests{{
     {Request::get_identity, "GET_IDENTITY", Direction::in, identity_length},
     {Request::set_exposure, "SET_EXPOSURE", Direction::out, 4},
     {Request::set_laser, "SET_LASER", Direction::out, 1},
@@ -56,6 +57,7 @@ inline constexpr std::array<RequestInfo, 7> requests{{
     {Request::start_stream, "START_STREAM", Direction::out, 0},
     {Request::stop_stream, "STOP_STREAM", Direction::out, 0},
     {Request::get_status, "GET_STATUS", Direction::in, status_length},
+    {Request::set_gain, "SET_GAIN", Direction::out, 2},
 }};
 /// The table entry of `code`, or nullptr for an unknown code.
 const RequestInfo* find_request(std::uint8_t code) noexcept;
@@ -74,7 +76,14 @@ std::string_view to_string(Status status) noexcept;
 inline constexpr std::uint32_t exposure_min_us = 10;
 inline constexpr std::uint32_t exposure_max_us = 100000;
 
-enum class TriggerMode : std::uint8_t { free_run = 0, external = 1 };
+/// Analogue gain in tenths of a dB (0 .. 24 dB).
+inline constexpr std::uint16_t gain_max_db10 = 240;
+
+/// free_run: the head exposes at its own frame rate. external: one exposure per trigger pulse.
+/// external_strobed: one exposure per pulse, the laser emitting on the 1st, 3rd, ... pulse after
+/// START_STREAM only, so
+/// laser-on and laser-off frames alternate for ambient subtraction.
+enum class TriggerMode : std::uint8_t { free_run = 0, external = 1, external_strobed = 2 };
 
 /// GET_IDENTITY reply. Layout: 0 protocol_version u16, 2 firmware_major u16, 4 firmware_minor u16,
 /// 6 sensor_width u16, 8 sensor_height u16, 10 reserved u16, 12 serial char[16], 28 model char[20]
@@ -92,7 +101,8 @@ std::array<std::uint8_t, identity_length> encode_identity(const Identity& identi
 Identity decode_identity(std::span<const std::uint8_t, identity_length> bytes);
 
 /// GET_STATUS reply. Layout: 0 flags u32, 4 exposure_us u32, 8 frames_sent u32, 12 triggers_seen u32,
-/// 16 frames_dropped u32 (device side), 20 last_error u8 (Status), 21..27 reserved.
+/// 16 frames_dropped u32 (device side), 20 last_error u8 (Status), 21 trigger_mode u8, 22 gain_db10 u16,
+/// 24..27 reserved.
 struct DeviceStatus {
   static constexpr std::uint32_t streaming = 1u << 0;
   static constexpr std::uint32_t laser_requested = 1u << 1;
@@ -105,14 +115,16 @@ struct DeviceStatus {
   std::uint32_t triggers_seen = 0;
   std::uint32_t frames_dropped = 0;
   Status last_error = Status::ok;
+  TriggerMode trigger_mode = TriggerMode::free_run;
+  std::uint16_t gain_db10 = 0;
 };
 std::array<std::uint8_t, status_length> encode_status(const DeviceStatus& status);
 DeviceStatus decode_status(std::span<const std::uint8_t, status_length> bytes);
 
 // --- Frames (USB bulk IN and TCP) --------------------------------------------------------------------
 inline constexpr std::uint32_t frame_magic = 0x46484D53;  ///< "SMHF" as bytes on the wire
-inline constexpr std::uint16_t frame_version = 1;
-inline constexpr std::size_t frame_header_length = 40;
+inline constexpr std::uint16_t frame_version = 2;
+inline constexpr std::size_t frame_header_length = 52;
 inline constexpr std::uint8_t pixel_format_grey8 = 1;
 /// Largest payload a client accepts (4096 x 4096 grey); larger lengths are treated as corruption.
 inline constexpr std::uint32_t max_payload_length = 4096u * 4096u;
@@ -122,9 +134,9 @@ struct FieldInfo {
   std::uint16_t offset;
   std::uint16_t size;
 };
-/// The frame header, field by field. The CRC-32 (zlib/IEEE) covers header bytes [0, 36) followed by the
+/// The frame header, field by field. The CRC-32 (zlib/IEEE) covers header bytes [0, 48) followed by the
 /// payload.
-inline constexpr std::array<FieldInfo, 13> frame_header_fields{{
+inline constexpr std::array<FieldInfo, 16> frame_header_fields{{
     {"magic", 0, 4},
     {"version", 4, 2},
     {"header_length", 6, 2},
@@ -133,13 +145,16 @@ inline constexpr std::array<FieldInfo, 13> frame_header_fields{{
     {"timestamp_us", 16, 8},
     {"laser_state", 24, 1},
     {"pixel_format", 25, 1},
-    {"reserved", 26, 2},
+    {"gain_db10", 26, 2},
     {"width", 28, 2},
     {"height", 30, 2},
     {"payload_length", 32, 4},
-    {"crc32", 36, 4},
+    {"turntable_counts", 36, 4},
+    {"carriage_counts", 40, 4},
+    {"exposure_us", 44, 4},
+    {"crc32", 48, 4},
 }};
-inline constexpr std::size_t frame_crc_offset = 36;
+inline constexpr std::size_t frame_crc_offset = 48;
 
 struct FrameHeader {
   std::uint32_t frame_counter = 0;
@@ -147,6 +162,12 @@ struct FrameHeader {
   std::uint64_t timestamp_us = 0;  ///< device clock since power-up
   bool laser_on = false;           ///< whether the laser emitted during this exposure
   std::uint8_t pixel_format = pixel_format_grey8;
+  std::uint16_t gain_db10 = 0;  ///< analogue gain of the exposure, tenths of a dB
+  /// The axes' encoder counts latched with the exposure: at the trigger pulse (external modes), at the
+  /// start of the exposure (free run). Signed, as the controller's actual_position registers.
+  std::int32_t turntable_counts = 0;
+  std::int32_t carriage_counts = 0;
+  std::uint32_t exposure_us = 0;  ///< the exposure time of this frame
   std::uint16_t width = 0;
   std::uint16_t height = 0;
   std::uint32_t payload_length = 0;

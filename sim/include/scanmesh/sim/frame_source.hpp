@@ -14,6 +14,11 @@ struct FrameRequest {
   std::uint32_t trigger_counter = 0;  ///< the pulse that exposed it (external trigger), or the count so far
   bool laser_on = false;              ///< whether the laser emitted during the exposure
   std::uint16_t width = 0, height = 0;
+  /// Where the axes were at the exposure (encoder counts latched with it): what a renderer of the figure
+  /// on the turntable shows.
+  std::int32_t turntable_counts = 0, carriage_counts = 0;
+  std::uint32_t exposure_us = 0;
+  std::uint16_t gain_db10 = 0;
 };
 
 /// Makes the image of an exposure: width x height bytes, row-major, 8-bit grey.

@@ -32,6 +32,13 @@ struct HeadFaultPlan {
   std::optional<std::uint32_t> disconnect_at_frame;
 };
 
+/// One position-compare pulse on the trigger line from the motion controller, with the encoder counts the
+/// controller latched at the exact crossing (the sync line carries them with the pulse).
+struct TriggerPulse {
+  std::int32_t turntable_counts = 0;
+  std::int32_t carriage_counts = 0;
+};
+
 struct HeadSimConfig {
   std::uint64_t seed = 1;  ///< seeds the default frame source
   /// What the camera sees; shared, since configurations are copied. Default: SyntheticFrameSource(seed).
@@ -44,6 +51,9 @@ struct HeadSimConfig {
   /// Whether the laser may emit (the motion controller's interlock); frames report laser off when not.
   /// Called from the simulator's threads; default: always.
   std::function<bool()> laser_permitted;
+  /// The axes' encoder counts now, latched with a free-running exposure (the sync line's live position).
+  /// Called from the simulator's threads; default: zeros.
+  std::function<TriggerPulse()> axes_now;
   HeadFaultPlan faults;
 };
 
@@ -55,8 +65,9 @@ class HeadDevice {
   /// Handles control request `code` with `data`; fills `reply` for IN requests.
   head::Status control(std::uint8_t code, std::span<const std::uint8_t> data,
                        std::vector<std::uint8_t>& reply);
-  /// One trigger pulse from the motion controller; in external mode it exposes one frame.
-  void trigger();
+  /// One trigger pulse from the motion controller; in the external modes it exposes one frame, which
+  /// carries the pulse's encoder counts.
+  void trigger(TriggerPulse pulse = {});
   /// Up to `max` bytes of the frame stream, never past the end of the current frame (a bulk transfer ends
   /// with a short packet there). Empty when nothing is due; `retry_in` then says when to ask again.
   std::vector<std::uint8_t> take_stream(std::size_t max, std::chrono::microseconds& retry_in);
@@ -88,10 +99,15 @@ class HeadDevice {
   head::TriggerMode mode_ = head::TriggerMode::free_run;
   bool streaming_ = false;
   std::uint32_t next_counter_ = 0;
-  // Trigger numbers waiting for their exposure (external mode), oldest first; at most kMaxPendingTriggers,
-  // beyond which the oldest is dropped as a real head's buffer overruns.
-  std::deque<std::uint32_t> pending_triggers_;
-  std::uint32_t exposure_trigger_ = 0;             // the trigger number of the frame being made
+  // Pulses waiting for their exposure (external modes), oldest first, with their trigger numbers; at most
+  // kMaxPendingTriggers, beyond which the oldest is dropped as a real head's buffer overruns.
+  struct PendingTrigger {
+    std::uint32_t number = 0;
+    TriggerPulse pulse;
+  };
+  std::deque<PendingTrigger> pending_triggers_;
+  PendingTrigger exposure_trigger_;                // the pulse of the frame being made
+  std::uint32_t stream_start_trigger_ = 0;         // triggers seen at START_STREAM (the strobe's phase)
   std::deque<std::vector<std::uint8_t>> ready_;    ///< encoded frames to send, front first
   std::size_t sent_ = 0;                           ///< bytes of ready_.front() already taken
   std::optional<std::vector<std::uint8_t>> late_;  ///< a late frame, sent after the next one
@@ -115,7 +131,7 @@ class HeadTcpServer {
   std::string uri() const;
   HeadDevice& device() noexcept { return device_; }
   /// A trigger pulse (as HeadDevice::trigger) that also wakes the server to send the frame.
-  void trigger();
+  void trigger(TriggerPulse pulse = {});
   /// Number of client connections accepted so far.
   int connections() const;
 

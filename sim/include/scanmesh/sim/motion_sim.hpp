@@ -8,6 +8,7 @@
 #include <cstdint>
 #include <memory>
 #include <optional>
+#include <vector>
 
 #include "scanmesh/protocol/motion_registers.hpp"
 #include "scanmesh/sim/motion_fault_plan.hpp"
@@ -60,6 +61,16 @@ class MotionSim {
   std::int32_t actual_counts(motion::Axis axis);
   std::uint16_t command_count(motion::Axis axis);
   std::uint32_t trigger_counter();
+  /// One position-compare pulse as the controller's hardware compare makes it: at the exact crossing,
+  /// interpolated inside the control cycle, with both encoders latched at that instant.
+  struct TriggerLatch {
+    std::uint32_t number = 0;  ///< 1 for the first pulse after the trigger was armed
+    std::int32_t turntable_counts = 0, carriage_counts = 0;
+    double machine_ms = 0;  ///< the crossing's machine time
+  };
+  /// The pulses fired since the last call, oldest first (the trigger line to the head takes them). At most
+  /// the last 65536 are kept.
+  std::vector<TriggerLatch> take_trigger_latches();
   double machine_ms();
   double time_scale() const noexcept;
 
