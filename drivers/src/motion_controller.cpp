@@ -32,9 +32,9 @@ constexpr std::uint16_t kControlRegister = 34;
 struct AxisDefaults {
   double velocity, acceleration, home_velocity, travel;
 };
-AxisDefaults defaults(Axis axis) {
+AxisDefaults defaults(Axis axis, const MachineConstants& m) {
   if (axis == Axis::turntable) return {90.0, 360.0, 180.0, 360.0};
-  return {50.0, 200.0, 40.0, reg::carriage_travel_mm};
+  return {50.0, 200.0, 40.0, m.carriage_travel_mm()};
 }
 
 /// Time of a trapezoidal (or triangular) profile over `distance`.
@@ -63,7 +63,7 @@ const char* exception_name(int code) {
 
 bool is_exception(int error) { return error > MODBUS_ENOBASE && error <= EMBXGTAR; }
 
-AxisStatus decode_status(Axis axis, const std::uint16_t* block) {
+AxisStatus decode_status(const std::uint16_t* block, double counts_per_unit) {
   namespace sb = reg::status_bit;
   AxisStatus s;
   const std::uint16_t bits = block[off::status];
@@ -77,7 +77,7 @@ AxisStatus decode_status(Axis axis, const std::uint16_t* block) {
   s.homing = (bits & sb::homing) != 0;
   s.fault_code = static_cast<reg::AxisFault>(block[off::fault]);
   s.counts = reg::decode_i32(block + off::actual);
-  s.position = s.counts / MotionController::counts_per_unit(axis);
+  s.position = s.counts / counts_per_unit;
   s.command_count = block[off::command_count];
   return s;
 }
@@ -92,9 +92,9 @@ std::uint32_t new_session_key() {
 
 }  // namespace
 
-double MotionController::counts_per_unit(Axis axis) noexcept {
-  return axis == Axis::turntable ? reg::turntable_counts_per_rev / 360.0
-                                 : static_cast<double>(reg::carriage_counts_per_mm);
+double MotionController::counts_per_unit(Axis axis) const noexcept {
+  return axis == Axis::turntable ? machine_.turntable_counts_per_rev / 360.0
+                                 : static_cast<double>(machine_.carriage_counts_per_mm);
 }
 
 std::string MotionController::unit_text(Axis axis, double value) const {
@@ -134,8 +134,8 @@ MotionController::MotionController(const ModbusEndpoint& endpoint, const MotionO
   modbus_set_response_timeout(ctx_, timeout_us / 1000000U, timeout_us % 1000000U);
   modbus_set_byte_timeout(ctx_, 0, 50000);
   try {
-    std::array<std::uint16_t, 8> id{};
-    read(0, 8, id.data(), "the identity");
+    std::array<std::uint16_t, 16> id{};
+    read(0, 16, id.data(), "the identity and machine constants");
     identity_ = {id[0], id[1], id[2], id[3], reg::decode32(id.data() + 4)};
     if (identity_.vendor_id != reg::vendor_id || identity_.protocol_version != reg::protocol_version)
       throw DeviceError(
@@ -143,11 +143,34 @@ MotionController::MotionController(const ModbusEndpoint& endpoint, const MotionO
           fmt::format("device at {} is not a scanmesh motion controller speaking protocol {} "
                       "(vendor 0x{:04X}, protocol {}): check the address and unit id",
                       uri_, reg::protocol_version, identity_.vendor_id, identity_.protocol_version));
+    machine_ = {static_cast<std::int32_t>(reg::decode32(id.data() + 8)), id[10],
+                static_cast<std::int32_t>(reg::decode32(id.data() + 11)),
+                static_cast<std::int32_t>(reg::decode32(id.data() + 14))};
+    check_machine_constants();
   } catch (...) {
     if (connected_) modbus_close(ctx_);
     modbus_free(ctx_);
     throw;
   }
+}
+
+void MotionController::check_machine_constants() const {
+  // Sane bounds for any turntable scanner this protocol drives; outside them the registers are not what
+  // this client takes them for, and converting with them would move the machine wrongly.
+  const MachineConstants& m = machine_;
+  const auto refuse = [&](const std::string& what) {
+    throw DeviceError(DeviceFault::protocol,
+                      fmt::format("motion controller at {} reports {}: not a machine this client can drive; "
+                                  "check the controller's configuration",
+                                  uri_, what));
+  };
+  if (m.turntable_counts_per_rev < 360 || m.turntable_counts_per_rev > 100'000'000)
+    refuse(fmt::format("{} turntable counts per revolution (360 .. 100000000)", m.turntable_counts_per_rev));
+  if (m.carriage_counts_per_mm < 1 || m.carriage_counts_per_mm > 100'000)
+    refuse(fmt::format("{} carriage counts per mm (1 .. 100000)", m.carriage_counts_per_mm));
+  if (m.carriage_travel_counts < 1)
+    refuse(fmt::format("a carriage travel of {} counts", m.carriage_travel_counts));
+  if (m.max_velocity_counts < 1) refuse(fmt::format("a top speed of {} counts/s", m.max_velocity_counts));
 }
 
 // A session that only reads (a status from a second shell) writes nothing: it neither arms the watchdog,
@@ -436,7 +459,7 @@ AxisStatus MotionController::status(Axis axis) {
     std::array<std::uint16_t, reg::axis_block_size> block{};
     read(reg::axis_block_base(axis), reg::axis_block_size, block.data(),
          fmt::format("the {} status", reg::axis_name(axis)));
-    return decode_status(axis, block.data());
+    return decode_status(block.data(), counts_per_unit(axis));
   });
 }
 
@@ -493,7 +516,7 @@ void MotionController::explain_refusal(Axis axis, reg::Command command, const st
   std::array<std::uint16_t, reg::axis_block_size> block{};
   read(reg::axis_block_base(axis), reg::axis_block_size, block.data(),
        fmt::format("the {} status", reg::axis_name(axis)));
-  const AxisStatus s = decode_status(axis, block.data());
+  const AxisStatus s = decode_status(block.data(), counts_per_unit(axis));
   if (m[0] != 0)
     throw DeviceError(
         DeviceFault::safety,
@@ -542,7 +565,7 @@ void MotionController::wait_for(Axis axis, std::int32_t target, double bound_s, 
     read(machine_base, machine_words, m.data(), "the machine state");
     std::array<std::uint16_t, reg::axis_block_size> block{};
     read(reg::axis_block_base(axis), reg::axis_block_size, block.data(), fmt::format("the {} status", name));
-    const AxisStatus s = decode_status(axis, block.data());
+    const AxisStatus s = decode_status(block.data(), counts_per_unit(axis));
     if (m[0] != 0 || s.fault_code == reg::AxisFault::estop)
       throw DeviceError(
           DeviceFault::safety,
@@ -595,7 +618,7 @@ void MotionController::wait_for(Axis axis, std::int32_t target, double bound_s, 
 
 void MotionController::home(Axis axis) {
   guarded([&] {
-    const AxisDefaults d = defaults(axis);
+    const AxisDefaults d = defaults(axis, machine_);
     const double cpu = counts_per_unit(axis);
     const double bound = 1.5 * (d.travel / d.home_velocity) + 2.0;
     send_motion(axis, reg::Command::home, 0, static_cast<std::int32_t>(std::lround(d.home_velocity * cpu)),
@@ -607,7 +630,7 @@ void MotionController::home(Axis axis) {
 
 void MotionController::start_move_absolute(Axis axis, double position, const MoveProfile& profile) {
   guarded([&] {
-    const AxisDefaults d = defaults(axis);
+    const AxisDefaults d = defaults(axis, machine_);
     const double cpu = counts_per_unit(axis);
     const double v = profile.velocity > 0 ? profile.velocity : d.velocity;
     const double a = profile.acceleration > 0 ? profile.acceleration : d.acceleration;
@@ -648,8 +671,9 @@ void MotionController::move_relative(Axis axis, double delta, const MoveProfile&
 void MotionController::rotate_continuous(double velocity, double acceleration) {
   guarded([&] {
     const double cpu = counts_per_unit(Axis::turntable);
-    const double a = acceleration > 0 ? acceleration : defaults(Axis::turntable).acceleration;
-    if (!std::isfinite(velocity) || velocity == 0.0 || std::fabs(velocity * cpu) > reg::max_velocity_counts)
+    const double a = acceleration > 0 ? acceleration : defaults(Axis::turntable, machine_).acceleration;
+    if (!std::isfinite(velocity) || velocity == 0.0 ||
+        std::fabs(velocity * cpu) > machine_.max_velocity_counts)
       throw ArgumentError(fmt::format("turntable rotation speed {} deg/s is out of range", velocity));
     send_motion(Axis::turntable, reg::Command::rotate, 0,
                 static_cast<std::int32_t>(std::lround(velocity * cpu)),

@@ -86,6 +86,7 @@ struct MotionSim::State {
     const auto it = session_keys.find(connection);
     return it != session_keys.end() ? it->second : (Master{1} << 40U) + connection;
   }
+  MachineConstants machine;
   std::int32_t trigger_start = 0, trigger_interval = 0;
   std::uint32_t trigger_count = 0, trigger_counter = 0;
   std::deque<MotionSim::TriggerLatch> latches;  // fired, not yet taken by the trigger line
@@ -235,7 +236,7 @@ struct MotionSim::State {
       case Mode::home: {
         const double step = a.cruise * dt;
         if (which == Axis::turntable) {
-          const double rev = motion::turntable_counts_per_rev;
+          const double rev = machine.turntable_counts_per_rev;
           const double next_switch = std::ceil(a.pos / rev) * rev;
           if (a.pos + step >= next_switch) {
             a.pos = next_switch;
@@ -255,7 +256,7 @@ struct MotionSim::State {
         break;
     }
     if (which == Axis::carriage) {
-      const double limit = a.limit_at.value_or(motion::carriage_max_counts + 200.0);
+      const double limit = a.limit_at.value_or(machine.carriage_travel_counts + 200.0);
       if (a.vel > 0 && a.pos >= limit) {
         a.pos = limit;
         axis_fault(a, AxisFault::end_limit);
@@ -314,12 +315,12 @@ struct MotionSim::State {
     if (a.stalled) s |= sb::stalled;
     if (a.fault != AxisFault::none) s |= sb::fault;
     if (which == Axis::turntable) {
-      const double rev = motion::turntable_counts_per_rev;
+      const double rev = machine.turntable_counts_per_rev;
       const double m = std::fmod(std::fmod(a.pos, rev) + rev, rev);
       if (m < 50.0 || m > rev - 50.0) s |= sb::at_home_switch;
     } else {
       if (a.pos <= 0.5) s |= sb::at_home_switch;
-      const double limit = a.limit_at.value_or(motion::carriage_max_counts + 200.0);
+      const double limit = a.limit_at.value_or(machine.carriage_travel_counts + 200.0);
       if (a.pos >= limit - 0.5) s |= sb::at_end_limit;
     }
     return s;
@@ -341,10 +342,12 @@ struct MotionSim::State {
     if (n == "protocol_version") return motion::protocol_version;
     if (n == "serial_high") return value32(20260001U);
     if (n == "build_date") return value32(20261201U);
-    if (n == "turntable_counts_per_rev") return value32(motion::turntable_counts_per_rev);
-    if (n == "carriage_counts_per_mm") return motion::carriage_counts_per_mm;
-    if (n == "carriage_travel") return value32(motion::carriage_max_counts);
+    if (n == "turntable_counts_per_rev")
+      return value32(static_cast<std::uint32_t>(machine.turntable_counts_per_rev));
+    if (n == "carriage_counts_per_mm") return machine.carriage_counts_per_mm;
+    if (n == "carriage_travel") return value32(static_cast<std::uint32_t>(machine.carriage_travel_counts));
     if (n == "axis_count") return 2;
+    if (n == "max_velocity") return value32(static_cast<std::uint32_t>(machine.max_velocity_counts));
     if (n == "estop") return (estop_pressed || estop_latched) ? 1 : 0;
     if (n == "door_open") return door_open ? 1 : 0;
     if (n == "watchdog_tripped") return watchdog_tripped ? 1 : 0;
@@ -405,7 +408,7 @@ struct MotionSim::State {
     if (a.acceleration > static_cast<std::uint32_t>(motion::max_acceleration_counts))
       return ex::illegal_value;
     const double speed = std::fabs(static_cast<double>(a.velocity));
-    if (speed > motion::max_velocity_counts) return ex::illegal_value;
+    if (speed > machine.max_velocity_counts) return ex::illegal_value;
     if (cmd == motion::Command::home) {
       a.mode = Mode::home;
       a.homed = false;
@@ -413,7 +416,7 @@ struct MotionSim::State {
       a.vel = 0.0;
     } else if (cmd == motion::Command::move) {
       if (speed == 0.0) return ex::illegal_value;
-      if (which == Axis::carriage && (a.target < 0 || a.target > motion::carriage_max_counts))
+      if (which == Axis::carriage && (a.target < 0 || a.target > machine.carriage_travel_counts))
         return ex::illegal_value;
       if (!a.homed) return ex::device_failure;
       const double target_phys = a.target - a.offset;
@@ -544,8 +547,9 @@ MotionSim::MotionSim(const MotionSimOptions& options) : state_(std::make_unique<
   if (!(options.time_scale > 0.0) || options.time_scale > 1000.0)
     throw ArgumentError("MotionSim: time_scale must be in (0, 1000]");
   state_->scale = options.time_scale;
+  state_->machine = options.machine;
   std::mt19937_64 rng(options.seed);
-  std::uniform_real_distribution<double> turn(0.0, motion::turntable_counts_per_rev);
+  std::uniform_real_distribution<double> turn(0.0, options.machine.turntable_counts_per_rev);
   std::uniform_real_distribution<double> lift(1000.0, 40000.0);
   state_->axis(Axis::turntable).pos = std::round(turn(rng));
   state_->axis(Axis::turntable).offset = std::round(turn(rng));

@@ -55,6 +55,45 @@ TEST_P(MotionController, HomesAndMovesInPhysicalUnits) {
   EXPECT_EQ(rig.sim.actual_counts(Axis::turntable), -12800);
 }
 
+// Another build of the machine: other gearing, a shorter carriage, a slower top speed. The client reads
+// the constants from the controller and converts with them, so degrees and millimetres still come out
+// right; a controller whose constants make no sense is refused before anything is commanded.
+TEST_P(MotionController, ConvertsWithTheMachineConstantsTheControllerReports) {
+  sim::MachineConstants other;
+  other.turntable_counts_per_rev = 40000;
+  other.carriage_counts_per_mm = 320;
+  other.carriage_travel_counts = 96000;  // 300 mm
+  other.max_velocity_counts = 500000;
+  MotionRig rig(GetParam(), 20.0, 7, other);
+  const drivers::MachineConstants& m = rig.client->machine();
+  EXPECT_EQ(m.turntable_counts_per_rev, 40000);
+  EXPECT_EQ(m.carriage_counts_per_mm, 320);
+  EXPECT_DOUBLE_EQ(m.carriage_travel_mm(), 300.0);
+  EXPECT_EQ(m.max_velocity_counts, 500000);
+  rig.client->home(Axis::turntable);
+  rig.client->home(Axis::carriage);
+  rig.client->move_absolute(Axis::turntable, 90.0);
+  EXPECT_EQ(rig.sim.actual_counts(Axis::turntable), 10000);
+  EXPECT_DOUBLE_EQ(rig.client->status(Axis::turntable).position, 90.0);
+  rig.client->move_absolute(Axis::carriage, 100.0);
+  EXPECT_EQ(rig.sim.actual_counts(Axis::carriage), 32000);
+  EXPECT_THROW(rig.client->move_absolute(Axis::carriage, 350.0), DeviceError);  // past its travel
+  EXPECT_THROW(rig.client->rotate_continuous(5000.0), ArgumentError);  // 555556 counts/s: too fast here
+  rig.client->rotate_continuous(4000.0);
+  rig.client->stop();
+
+  sim::MachineConstants broken;
+  broken.turntable_counts_per_rev = 0;
+  try {
+    MotionRig bad(GetParam(), 20.0, 7, broken);
+    ADD_FAILURE() << "a controller reporting 0 counts per revolution was accepted";
+  } catch (const DeviceError& e) {
+    EXPECT_EQ(e.fault(), DeviceFault::protocol);
+    EXPECT_NE(std::string(e.what()).find("reports 0 turntable counts per revolution"), std::string::npos)
+        << e.what();
+  }
+}
+
 TEST_P(MotionController, RotatesAndStops) {
   MotionRig rig(GetParam());
   rig.client->rotate_continuous(-120.0);

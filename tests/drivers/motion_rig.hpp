@@ -16,8 +16,9 @@ enum class Wire { tcp, pty };
 /// Machine time runs 20x faster than wall time. The watchdog counts wall time: at 1 s, twenty of the
 /// 50 ms heartbeats, it keeps a wide margin under sanitizers and still trips within a test's patience.
 struct MotionRig {
-  explicit MotionRig(Wire wire, double time_scale = 20.0, std::uint64_t seed = 7)
-      : sim(sim::MotionSimOptions{time_scale, seed}),
+  explicit MotionRig(Wire wire, double time_scale = 20.0, std::uint64_t seed = 7,
+                     sim::MachineConstants machine = {})
+      : sim(sim::MotionSimOptions{time_scale, seed, machine}),
         server(wire == Wire::tcp ? sim::ModbusServer::tcp(sim) : sim::ModbusServer::pty(sim)) {
     connect();
   }

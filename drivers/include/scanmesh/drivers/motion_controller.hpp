@@ -38,6 +38,18 @@ struct MotionIdentity {
   std::uint32_t serial = 0;
 };
 
+/// What the controller reports of its build (registers 8..15): the host converts with these, never with
+/// compiled-in numbers, so a machine with other gearing or a shorter carriage is driven right.
+struct MachineConstants {
+  std::int32_t turntable_counts_per_rev = 0;
+  std::int32_t carriage_counts_per_mm = 0;
+  std::int32_t carriage_travel_counts = 0;
+  std::int32_t max_velocity_counts = 0;  ///< counts/s
+  double carriage_travel_mm() const noexcept {
+    return carriage_counts_per_mm > 0 ? double(carriage_travel_counts) / carriage_counts_per_mm : 0.0;
+  }
+};
+
 struct AxisStatus {
   bool homed = false, moving = false, in_position = false, at_home_switch = false, at_end_limit = false,
        stalled = false, fault = false, homing = false;
@@ -81,6 +93,8 @@ class MotionController {
   MotionController& operator=(const MotionController&) = delete;
 
   const MotionIdentity& identity() const noexcept { return identity_; }
+  /// The machine constants read when the client was made.
+  const MachineConstants& machine() const noexcept { return machine_; }
   const ModbusEndpoint& endpoint() const noexcept { return endpoint_; }
 
   MachineState machine_state();
@@ -123,7 +137,8 @@ class MotionController {
   /// close stop the machine.
   bool armed() const noexcept { return armed_; }
 
-  static double counts_per_unit(Axis axis) noexcept;
+  /// Encoder counts per degree (turntable) or per mm (carriage), from the machine constants.
+  double counts_per_unit(Axis axis) const noexcept;
 
  private:
   struct Pending {
@@ -133,6 +148,7 @@ class MotionController {
   };
 
   void connect_locked();
+  void check_machine_constants() const;
   void recover_locked();
   [[noreturn]] void throw_io(int error, const std::string& what, int attempts);
   void read(std::uint16_t address, std::uint16_t count, std::uint16_t* out, const std::string& what);
@@ -161,6 +177,7 @@ class MotionController {
   MotionOptions options_;
   std::string uri_;
   MotionIdentity identity_;
+  MachineConstants machine_;
   std::mutex io_;           // guards ctx_, connected_ and every request
   _modbus* ctx_ = nullptr;  // owned (modbus_free)
   bool connected_ = false;

@@ -33,6 +33,8 @@ inline constexpr std::uint16_t vendor_id = 0x534D;         // "SM"
 inline constexpr std::uint16_t model_id = 0x0C20;          // CLS-20 cylindrical laser scanner
 inline constexpr std::uint16_t firmware_version = 0x0104;  // 1.4, major in the high byte
 inline constexpr std::uint16_t protocol_version = 1;
+// The CLS-20's machine constants: what the simulated controller reports by default. A host reads them from
+// the controller (registers 8..15) instead of assuming them.
 inline constexpr std::int32_t turntable_counts_per_rev = 51200;  // 200 full steps x 256 microsteps
 inline constexpr std::int32_t carriage_counts_per_mm = 400;
 inline constexpr double carriage_travel_mm = 400.0;
@@ -99,7 +101,7 @@ inline constexpr std::uint8_t device_failure = 0x04;    ///< motion refused: e-s
 inline constexpr std::uint8_t busy = 0x06;              ///< axis is homing, or another master holds control
 }  // namespace exception_code
 
-inline constexpr std::array<Register, 40> registers{{
+inline constexpr std::array<Register, 41> registers{{
     // identity
     {"vendor_id", 0, 1, Access::read, false, "-", "vendor id 0x534D"},
     {"model", 1, 1, Access::read, false, "-", "model id 0x0C20"},
@@ -145,6 +147,7 @@ inline constexpr std::array<Register, 40> registers{{
     {"carriage_counts_per_mm", 10, 1, Access::read, false, "counts/mm", "400"},
     {"carriage_travel", 11, 2, Access::read, false, "counts", "160000"},
     {"axis_count", 13, 1, Access::read, false, "-", "2"},
+    {"max_velocity", 14, 2, Access::read, false, "counts/s", "fastest commanded speed, 1000000"},
 }};
 
 /// Highest mapped address + 1.

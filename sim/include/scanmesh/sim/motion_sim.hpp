@@ -15,9 +15,21 @@
 
 namespace scanmesh::sim {
 
+/// A controller's machine constants, as it reports them in registers 8..15 (docs/protocol.md).
+struct MachineConstants {
+  std::int32_t turntable_counts_per_rev = motion::turntable_counts_per_rev;
+  std::uint16_t carriage_counts_per_mm = motion::carriage_counts_per_mm;
+  std::int32_t carriage_travel_counts = motion::carriage_max_counts;
+  std::int32_t max_velocity_counts = motion::max_velocity_counts;
+};
+
 struct MotionSimOptions {
-  double time_scale = 1.0;  ///< machine seconds per wall second (> 0)
-  std::uint64_t seed = 1;   ///< fixes the power-on positions and encoder offsets
+  // A constructor rather than an aggregate, so {scale, seed} needs no machine.
+  MotionSimOptions(double scale = 1.0, std::uint64_t seed_ = 1, MachineConstants machine_ = {})  // NOLINT
+      : time_scale(scale), seed(seed_), machine(machine_) {}
+  double time_scale = 1.0;   ///< machine seconds per wall second (> 0)
+  std::uint64_t seed = 1;    ///< fixes the power-on positions and encoder offsets
+  MachineConstants machine;  ///< another build of the machine (other gearing, a shorter carriage)
 };
 
 class MotionSim {
