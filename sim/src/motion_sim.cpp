@@ -25,6 +25,11 @@ enum class Mode : std::uint8_t { idle, move, rotate, home, stopping };
 constexpr double step_ms = 1.0;
 constexpr std::int32_t default_home_velocity = 25600;  // counts/s when the velocity register is 0
 constexpr std::int32_t default_acceleration = 200000;
+// The turntable's home switch closes about 50 counts before the encoder's index mark, at a point that
+// wanders by up to +-20 counts from one homing to the next (a mechanical switch's repeatability); the index
+// is exact. Homing seeks the switch at speed, then creeps to the index and sets zero there.
+constexpr double switch_lead = 50.0, switch_wander = 20.0;
+constexpr double index_creep = 1280.0;  // counts/s: 9 deg/s
 
 struct AxisState {
   double pos = 0.0;     // physical position, counts (carriage: 0 at the home switch)
@@ -44,6 +49,8 @@ struct AxisState {
   double cruise = 0.0;  // profile parameters latched at the command
   double accel = 0.0;
   double target_phys = 0.0;
+  bool creeping = false;     // homing: the switch has closed, the index is being sought
+  double switch_edge = 0.0;  // homing: where this homing's switch closes (physical counts)
 
   std::int32_t encoder() const { return static_cast<std::int32_t>(std::llround(pos + offset)); }
   bool active() const { return mode != Mode::idle; }
@@ -87,6 +94,7 @@ struct MotionSim::State {
     return it != session_keys.end() ? it->second : (Master{1} << 40U) + connection;
   }
   MachineConstants machine;
+  std::mt19937_64 jitter{1};  // the home switch's wander, seeded from the options
   std::int32_t trigger_start = 0, trigger_interval = 0;
   std::uint32_t trigger_count = 0, trigger_counter = 0;
   std::deque<MotionSim::TriggerLatch> latches;  // fired, not yet taken by the trigger line
@@ -237,12 +245,23 @@ struct MotionSim::State {
         const double step = a.cruise * dt;
         if (which == Axis::turntable) {
           const double rev = machine.turntable_counts_per_rev;
-          const double next_switch = std::ceil(a.pos / rev) * rev;
-          if (a.pos + step >= next_switch) {
-            a.pos = next_switch;
-            finish_home(a, -next_switch);
+          const double index = std::ceil(a.pos / rev) * rev;  // the next index mark ahead
+          if (!a.creeping) {
+            if (a.pos + step >= a.switch_edge) {
+              a.pos = std::max(a.pos, a.switch_edge);
+              a.creeping = true;
+            } else {
+              a.pos += step;
+            }
           } else {
-            a.pos += step;
+            const double creep = std::min(a.cruise, index_creep) * dt;
+            if (a.pos + creep >= index) {
+              a.pos = index;
+              a.creeping = false;
+              finish_home(a, -index);
+            } else {
+              a.pos += creep;
+            }
           }
         } else if (a.pos - step <= 0.0) {
           a.pos = 0.0;
@@ -414,6 +433,15 @@ struct MotionSim::State {
       a.homed = false;
       a.cruise = speed == 0.0 ? default_home_velocity : speed;
       a.vel = 0.0;
+      if (which == Axis::turntable) {
+        // Where the switch closes this time, before the next index the turntable reaches; an axis already
+        // on the switch creeps to the index at once.
+        const double rev = machine.turntable_counts_per_rev;
+        const double index = std::ceil(a.pos / rev) * rev;
+        std::uniform_real_distribution<double> wander(-switch_wander, switch_wander);
+        a.switch_edge = index - switch_lead + wander(jitter);
+        a.creeping = a.pos >= a.switch_edge;
+      }
     } else if (cmd == motion::Command::move) {
       if (speed == 0.0) return ex::illegal_value;
       if (which == Axis::carriage && (a.target < 0 || a.target > machine.carriage_travel_counts))
@@ -548,6 +576,7 @@ MotionSim::MotionSim(const MotionSimOptions& options) : state_(std::make_unique<
     throw ArgumentError("MotionSim: time_scale must be in (0, 1000]");
   state_->scale = options.time_scale;
   state_->machine = options.machine;
+  state_->jitter.seed(options.seed + 1);
   std::mt19937_64 rng(options.seed);
   std::uniform_real_distribution<double> turn(0.0, options.machine.turntable_counts_per_rev);
   std::uniform_real_distribution<double> lift(1000.0, 40000.0);
@@ -669,6 +698,17 @@ bool MotionSim::axis_moving(Axis axis) {
   std::lock_guard lock(state_->mutex);
   state_->advance();
   return state_->axis(axis).active();
+}
+double MotionSim::last_switch_edge() {
+  std::lock_guard lock(state_->mutex);
+  const double rev = state_->machine.turntable_counts_per_rev;
+  const double edge = state_->axis(Axis::turntable).switch_edge;
+  return edge - std::ceil(edge / rev) * rev;
+}
+double MotionSim::physical_counts(Axis axis) {
+  std::lock_guard lock(state_->mutex);
+  state_->advance();
+  return state_->axis(axis).pos;
 }
 std::int32_t MotionSim::actual_counts(Axis axis) {
   std::lock_guard lock(state_->mutex);

@@ -7,6 +7,8 @@
 #include <fmt/format.h>
 
 #include <chrono>
+#include <cmath>
+#include <random>
 #include <thread>
 
 #include "scanmesh/base/error.hpp"
@@ -111,6 +113,42 @@ TEST(MotionSim, TriggerPulsesFireAtTheExactCrossingAndLatchTheEncoder) {
     }
   }
   EXPECT_TRUE(sim.take_trigger_latches().empty());
+}
+
+// The home switch closes within +-20 counts of a different point each time, the index mark is exact:
+// homing from anywhere, again and again, puts encoder zero on the same physical angle to the count (a zero
+// at the switch edge would wander by up to 0.28 degrees).
+TEST(MotionSim, HomingFindsTheIndexSoZeroIsTheSameAngleEveryTime) {
+  MotionSim sim({50.0, 11});
+  std::uint16_t v = 1, timeout = 10000;
+  ASSERT_EQ(sim.write_registers(22, 1, &timeout), 0);
+  ASSERT_EQ(sim.write_registers(21, 1, &v), 0);
+  const double rev = motion::turntable_counts_per_rev;
+  std::mt19937 rng(3);
+  std::uniform_int_distribution<std::int32_t> anywhere(-60000, 60000);
+  double earliest = 0, latest = -1e9;
+  for (int round = 0; round < 8; ++round) {
+    const std::uint16_t home = 1;
+    ASSERT_EQ(sim.write_registers(70, 1, &home), 0);
+    ASSERT_TRUE(wait_until([&] { return !sim.axis_moving(Axis::turntable); }));
+    ASSERT_EQ(sim.actual_counts(Axis::turntable), 0) << round;
+    const double angle = std::fmod(std::fmod(sim.physical_counts(Axis::turntable), rev) + rev, rev);
+    EXPECT_LT(std::min(angle, rev - angle), 1.0) << "round " << round << ": zero at " << angle;
+    const double edge = sim.last_switch_edge();
+    EXPECT_GE(edge, -70.0);
+    EXPECT_LE(edge, -30.0);
+    earliest = std::min(earliest, edge);
+    latest = std::max(latest, edge);
+    // Somewhere else before the next homing, the last time right beside the index (on the switch).
+    std::uint16_t block[7] = {};
+    motion::encode_i32(round == 6 ? -30 : anywhere(rng), block);
+    motion::encode_i32(200000, block + 2);
+    motion::encode32(2000000, block + 4);
+    block[6] = 2;
+    ASSERT_EQ(sim.write_registers(64, 7, block), 0);
+    ASSERT_TRUE(wait_until([&] { return !sim.axis_moving(Axis::turntable); }));
+  }
+  EXPECT_GT(latest - earliest, 10.0) << "the switch edge should wander between homings";
 }
 
 TEST(MotionSim, EstopLatchesUntilReleasedAndReset) {

@@ -71,6 +71,12 @@ class MotionSim {
   bool laser_permit();
   bool axis_moving(motion::Axis axis);
   std::int32_t actual_counts(motion::Axis axis);
+  /// Ground truth for tests: where the axis physically is, in counts from the turntable's index mark 0
+  /// (any whole revolution) or the carriage's home switch, whatever its encoder says.
+  double physical_counts(motion::Axis axis);
+  /// Ground truth for tests: where the turntable's home switch closed in its last homing, in counts from
+  /// the index mark it then found (negative: before it).
+  double last_switch_edge();
   std::uint16_t command_count(motion::Axis axis);
   std::uint32_t trigger_counter();
   /// One position-compare pulse as the controller's hardware compare makes it: at the exact crossing,
