@@ -35,6 +35,6 @@ if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
 endif()
 
 # Sensor-head frame throughput over TCP and the umockdev libusb path (run under umockdev-wrapper).
-scanmesh_bench(bench_head SOURCES head_bench.cpp DEPS scanmesh_drivers scanmesh_sim_head_usb)
+scanmesh_bench(bench_head SOURCES head_bench.cpp DEPS scanmesh_drivers scanmesh_sim_head_usb ZLIB::ZLIB)
 # Modbus round trips to the simulated motion controller, client against a raw libmodbus loop (issue 6).
 scanmesh_bench(bench_motion SOURCES motion_bench.cpp DEPS scanmesh_drivers scanmesh_sim PkgConfig::LIBMODBUS)

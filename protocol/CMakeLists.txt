@@ -5,6 +5,10 @@ add_library(scanmesh_protocol
   src/device_error.cpp
   src/head_protocol.cpp)
 target_include_directories(scanmesh_protocol PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(scanmesh_protocol PUBLIC scanmesh_base PRIVATE ZLIB::ZLIB)
+# libdeflate's CRC-32 (the zlib / IEEE one) uses the CPU's carry-less multiply: about three times zlib's
+# speed, which a frame stream at camera rate needs (bench/head_bench.cpp).
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(LIBDEFLATE REQUIRED IMPORTED_TARGET libdeflate)
+target_link_libraries(scanmesh_protocol PUBLIC scanmesh_base PRIVATE PkgConfig::LIBDEFLATE)
 scanmesh_target_defaults(scanmesh_protocol)
 

@@ -24,6 +24,8 @@ namespace {
 /// Bound on frames queued while waiting for a control reply; older ones are dropped (and then reported
 /// as dropped by their counters).
 constexpr std::size_t max_queued_events = 64;
+/// Bytes asked of the socket per receive, straight into the parser's buffer.
+constexpr std::size_t receive_chunk = 256 * 1024;
 
 class HeadTcpTransport final : public HeadTransport {
  public:
@@ -175,9 +177,10 @@ class HeadTcpTransport final : public HeadTransport {
   bool receive(HeadDeadline deadline) {
     if (fd_ < 0) lost("not connected");
     for (;;) {
-      const ssize_t n = ::recv(fd_, buffer_.data(), buffer_.size(), 0);
+      const std::span<std::uint8_t> room = parser_.prepare(receive_chunk);
+      const ssize_t n = ::recv(fd_, room.data(), room.size(), 0);
       if (n > 0) {
-        parser_.feed(std::span(buffer_.data(), static_cast<std::size_t>(n)));
+        parser_.commit(static_cast<std::size_t>(n));
         return true;
       }
       if (n == 0) lost("connection closed by the head");
@@ -203,7 +206,6 @@ class HeadTcpTransport final : public HeadTransport {
   std::uint16_t sequence_ = 0;
   HeadStreamParser parser_{true};
   std::deque<HeadStreamEvent> events_;
-  std::array<std::uint8_t, 64 * 1024> buffer_{};
 };
 
 }  // namespace

@@ -1,6 +1,6 @@
 #include "scanmesh/protocol/head_protocol.hpp"
 
-#include <zlib.h>
+#include <libdeflate.h>
 
 #include <algorithm>
 #include <cstring>
@@ -96,11 +96,12 @@ DeviceStatus decode_status(std::span<const std::uint8_t, status_length> b) {
 }
 
 std::uint32_t frame_crc(std::span<const std::uint8_t> header_bytes, std::span<const std::uint8_t> payload) {
-  uLong crc = crc32(0L, Z_NULL, 0);
-  crc = crc32(crc, header_bytes.data(), static_cast<uInt>(frame_crc_offset));
-  // zlib takes uInt lengths; payloads are bounded by max_payload_length, far below 4 GiB.
-  crc = crc32(crc, payload.data(), static_cast<uInt>(payload.size()));
-  return static_cast<std::uint32_t>(crc);
+  std::uint32_t crc = libdeflate_crc32(0, header_bytes.data(), frame_crc_offset);
+  return libdeflate_crc32(crc, payload.data(), payload.size());
+}
+
+std::uint32_t crc32_update(std::uint32_t crc, std::span<const std::uint8_t> bytes) {
+  return libdeflate_crc32(crc, bytes.data(), bytes.size());
 }
 
 std::vector<std::uint8_t> encode_frame(const FrameHeader& h, std::span<const std::uint8_t> payload) {

@@ -126,6 +126,65 @@ TEST(HeadStream, ReassemblesFramesSplitAnywhereAndResyncsAfterGarbage) {
   EXPECT_EQ(events[3].payload, sim::HeadDevice::render(7, 2, 8, 4, false));
 }
 
+// Camera-sized frames take the parser's direct path (the payload received into place, its CRC carried on
+// piece by piece). Whatever the split, including pieces that end a frame and start the next reply, the
+// events are those of the stream fed whole: frames with their pixels, a reply between them, a frame whose
+// payload was damaged reported as corrupt, and the frame after it intact.
+TEST(HeadStream, LargeFramesInAnySplitParseAsTheWholeStream) {
+  std::vector<std::uint8_t> stream;
+  const auto append = [&](const std::vector<std::uint8_t>& bytes) {
+    stream.insert(stream.end(), bytes.begin(), bytes.end());
+  };
+  for (std::uint32_t i = 0; i < 4; ++i) {
+    head::FrameHeader h;
+    h.frame_counter = i;
+    h.width = 640;
+    h.height = 200;  // 128000 bytes
+    auto f = head::encode_frame(h, sim::HeadDevice::render(5, i, 640, 200, i % 2 == 0));
+    if (i == 2) f[head::frame_header_length + 70000] ^= 0x40;
+    append(f);
+    if (i == 0) {
+      head::ControlMessage r;
+      r.magic = head::reply_magic;
+      r.code = 7;
+      r.sequence = 3;
+      r.payload.assign(head::status_length, 9);
+      append(head::encode_message(r));
+    }
+  }
+  const auto parse = [&](std::size_t chunk) {
+    drivers::HeadStreamParser parser(true);
+    std::vector<drivers::HeadStreamEvent> events;
+    for (std::size_t at = 0; at < stream.size(); at += chunk) {
+      parser.feed(std::span(stream).subspan(at, std::min(chunk, stream.size() - at)));
+      while (auto e = parser.next()) events.push_back(std::move(*e));
+      EXPECT_LE(parser.buffered(), std::min(at + chunk, stream.size()));
+    }
+    return events;
+  };
+  const auto whole = parse(stream.size());
+  ASSERT_EQ(whole.size(), 5U);
+  EXPECT_EQ(whole[0].kind, drivers::HeadStreamEvent::Kind::frame);
+  EXPECT_EQ(whole[0].payload, sim::HeadDevice::render(5, 0, 640, 200, true));
+  EXPECT_EQ(whole[1].kind, drivers::HeadStreamEvent::Kind::reply);
+  EXPECT_EQ(whole[1].reply.payload, std::vector<std::uint8_t>(head::status_length, 9));
+  EXPECT_EQ(whole[2].header.frame_counter, 1U);
+  EXPECT_EQ(whole[3].kind, drivers::HeadStreamEvent::Kind::corrupt);
+  EXPECT_NE(whole[3].problem.find("frame 2 failed its CRC check"), std::string::npos) << whole[3].problem;
+  EXPECT_EQ(whole[4].payload, sim::HeadDevice::render(5, 3, 640, 200, false));
+  for (const std::size_t chunk : {std::size_t{1000}, std::size_t{65536}, std::size_t{128052},
+                                  std::size_t{128052 + 12}, std::size_t{262144}, std::size_t{99991}}) {
+    const auto split = parse(chunk);
+    ASSERT_EQ(split.size(), whole.size()) << "chunk " << chunk;
+    for (std::size_t i = 0; i < split.size(); ++i) {
+      EXPECT_EQ(split[i].kind, whole[i].kind) << "chunk " << chunk << ", event " << i;
+      EXPECT_EQ(split[i].header.frame_counter, whole[i].header.frame_counter);
+      EXPECT_EQ(split[i].payload, whole[i].payload) << "chunk " << chunk << ", event " << i;
+      EXPECT_EQ(split[i].problem, whole[i].problem);
+    }
+  }
+}
+
 TEST(HeadTcp, IdentityStatusAndSettings) {
   sim::HeadTcpServer server(config());
   auto head = SensorHead::open(server.uri(), fast());

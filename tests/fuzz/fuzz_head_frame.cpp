@@ -1,7 +1,7 @@
 // libFuzzer target: the sensor-head stream parser must turn any byte stream, fed in any split, into frames,
-// replies and corruption reports without crashing, over-reading or buffering without bound, and the split
-// must not change what it finds: the frames and replies from the stream fed in chunks are exactly those
-// from the stream fed whole.
+// replies and corruption reports without crashing, over-reading or buffering without bound, and neither the
+// split nor the path a frame takes (parsed from the buffer, or received into place) may change what it
+// finds: the frames and replies from the stream fed in chunks are exactly those from the stream fed whole.
 #include <cstddef>
 #include <cstdint>
 #include <cstdlib>
@@ -24,8 +24,9 @@ struct Found {
   bool operator==(const Found&) const = default;
 };
 
-std::vector<Found> parse(std::span<const std::uint8_t> bytes, bool replies, std::size_t chunk) {
-  scanmesh::drivers::HeadStreamParser parser(replies);
+std::vector<Found> parse(std::span<const std::uint8_t> bytes, bool replies, std::size_t chunk,
+                         std::size_t direct_from) {
+  scanmesh::drivers::HeadStreamParser parser(replies, direct_from);
   std::vector<Found> found;
   for (std::size_t at = 0; at < bytes.size(); at += chunk) {
     parser.feed(bytes.subspan(at, std::min(chunk, bytes.size() - at)));
@@ -55,6 +56,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   const bool replies = data[0] & 1;
   const std::size_t chunk = 1 + (data[0] >> 1);
   const std::span<const std::uint8_t> bytes(data + 1, size - 1);
-  if (parse(bytes, replies, chunk) != parse(bytes, replies, bytes.size() + 1)) std::abort();
+  // Fed whole, every frame is parsed from the buffer; fed in chunks with a low direct threshold, frames
+  // from 16 payload bytes up are received into place: the two paths must agree.
+  if (parse(bytes, replies, chunk, 16) != parse(bytes, replies, bytes.size() + 1, 64 * 1024)) std::abort();
   return 0;
 }

@@ -184,6 +184,9 @@ enum class HeaderProblem { none, bad_magic, bad_version, bad_header_length, bad_
 HeaderProblem decode_frame_header(std::span<const std::uint8_t> bytes, FrameHeader& header);
 /// CRC-32 over header bytes [0, 36) and the payload.
 std::uint32_t frame_crc(std::span<const std::uint8_t> header_bytes, std::span<const std::uint8_t> payload);
+/// The CRC-32 of frame_crc carried on over `bytes`, for a frame checked as it arrives: start from 0, feed
+/// header bytes [0, 48), then the payload in pieces.
+std::uint32_t crc32_update(std::uint32_t crc, std::span<const std::uint8_t> bytes);
 
 // --- TCP control messages ----------------------------------------------------------------------------
 /// Over TCP the frames above and control messages share one socket. A control message is a 12-byte
