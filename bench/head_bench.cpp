@@ -13,6 +13,7 @@
 #include <unistd.h>
 #include <zlib.h>
 
+#include <fmt/format.h>
 #include <array>
 #include <atomic>
 #include <thread>
@@ -66,10 +67,11 @@ void BM_HeadUsbFrames(benchmark::State& state) {
     return;
   }
   sim::HeadUsbSim usb(bench_config());
-  auto head = drivers::SensorHead::open("usb://1209:5CA9");
+  auto head = drivers::SensorHead::open(fmt::format("usb://1209:5CA9?transfers={}", state.range(0)));
   stream_frames(state, head);
 }
-BENCHMARK(BM_HeadUsbFrames)->UseRealTime()->Unit(benchmark::kMicrosecond);
+// One transfer at a time (the synchronous path the driver had), and the default four queued.
+BENCHMARK(BM_HeadUsbFrames)->Arg(1)->Arg(4)->UseRealTime()->Unit(benchmark::kMicrosecond);
 
 /// A listening socket on 127.0.0.1 and its address.
 int listen_loopback(sockaddr_in& a) {
@@ -234,4 +236,4 @@ BENCHMARK(BM_RawSocketFrames)->UseRealTime()->Unit(benchmark::kMicrosecond);
 
 SCANMESH_COMPARE("BM_HeadClientTcpFrames/real_time", "BM_RawSocketFrames/real_time", "<= 1.25x (80 %)");
 SCANMESH_COMPARE("BM_HeadTcpFrames/real_time", "BM_RawSocketFrames/real_time", "");
-SCANMESH_COMPARE("BM_HeadUsbFrames/real_time", "BM_RawSocketFrames/real_time", "");
+SCANMESH_COMPARE("BM_HeadUsbFrames/4/real_time", "BM_HeadUsbFrames/1/real_time", "<= 0.2x (5x faster)");

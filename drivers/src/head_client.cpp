@@ -59,7 +59,17 @@ HeadEndpoint parse_head_uri(std::string_view uri) {
       query = amp == std::string_view::npos ? std::string_view() : query.substr(amp + 1);
       const auto eq = item.find('=');
       const std::string_view key = item.substr(0, eq);
-      if (key != "serial") bad_uri(uri, fmt::format("unknown query key '{}' (usb:// accepts serial)", key));
+      if (key == "transfers") {
+        const std::string_view v = eq == std::string_view::npos ? std::string_view() : item.substr(eq + 1);
+        int n = 0;
+        const auto r = std::from_chars(v.data(), v.data() + v.size(), n);
+        if (v.empty() || r.ec != std::errc() || r.ptr != v.data() + v.size() || n < 1 || n > 16)
+          bad_uri(uri, "transfers must be a whole number from 1 to 16");
+        e.transfers = n;
+        continue;
+      }
+      if (key != "serial")
+        bad_uri(uri, fmt::format("unknown query key '{}' (usb:// accepts serial and transfers)", key));
       if (!e.serial.empty()) bad_uri(uri, "serial given twice");
       if (eq == std::string_view::npos || eq + 1 == item.size()) bad_uri(uri, "empty serial");
       e.serial = std::string(item.substr(eq + 1));
@@ -94,7 +104,7 @@ HeadEndpoint parse_head_uri(std::string_view uri) {
     e.port = static_cast<std::uint16_t>(value);
     return e;
   }
-  bad_uri(uri, "expected usb://VID:PID[?serial=S] or tcp://HOST:PORT");
+  bad_uri(uri, "expected usb://VID:PID[?serial=S&transfers=N] or tcp://HOST:PORT");
 }
 
 std::unique_ptr<HeadTransport> open_head_transport(const HeadEndpoint& endpoint, HeadDeadline deadline) {

@@ -82,13 +82,21 @@ TEST(HeadUri, RejectsWithExactMessages) {
     return std::string("accepted");
   };
   EXPECT_EQ(message("serial:///dev/ttyUSB0"),
-            "sensor head URI 'serial:///dev/ttyUSB0': expected usb://VID:PID[?serial=S] or tcp://HOST:PORT");
+            "sensor head URI 'serial:///dev/ttyUSB0': expected usb://VID:PID[?serial=S&transfers=N] or "
+            "tcp://HOST:PORT");
   EXPECT_EQ(message("usb://1209:5CA"),
             "sensor head URI 'usb://1209:5CA': expected usb://VID:PID with 4 hex digits each, e.g. "
             "usb://1209:5CA9");
-  EXPECT_EQ(message("usb://1209:5CA9?sn=1"),
-            "sensor head URI 'usb://1209:5CA9?sn=1': unknown query key 'sn' (usb:// accepts serial)");
+  EXPECT_EQ(
+      message("usb://1209:5CA9?sn=1"),
+      "sensor head URI 'usb://1209:5CA9?sn=1': unknown query key 'sn' (usb:// accepts serial and transfers)");
   EXPECT_EQ(message("usb://1209:5CA9?serial="), "sensor head URI 'usb://1209:5CA9?serial=': empty serial");
+  EXPECT_EQ(message("usb://1209:5CA9?transfers=17"),
+            "sensor head URI 'usb://1209:5CA9?transfers=17': transfers must be a whole number from 1 to 16");
+  EXPECT_EQ(message("usb://1209:5CA9?transfers=2x"),
+            "sensor head URI 'usb://1209:5CA9?transfers=2x': transfers must be a whole number from 1 to 16");
+  EXPECT_EQ(drivers::parse_head_uri("usb://1209:5CA9?transfers=8&serial=A").transfers, 8);
+  EXPECT_EQ(drivers::parse_head_uri("usb://1209:5CA9").transfers, 4);
   EXPECT_EQ(message("tcp://127.0.0.1"), "sensor head URI 'tcp://127.0.0.1': missing port (tcp://HOST:PORT)");
   EXPECT_EQ(message("tcp://:7600"), "sensor head URI 'tcp://:7600': missing host (tcp://HOST:PORT)");
   EXPECT_EQ(message("tcp://127.0.0.1:70000"),

@@ -248,17 +248,24 @@ TEST_F(HeadUsb, AStalledFrameEndpointIsClearedAndTheStreamGoesOn) {
   auto head = SensorHead::open(uri, options());
   head.set_laser(true);
   head.start_streaming();
-  const auto a = head.next_frame();
+  auto last = head.next_frame();
   const int halts_before = usb_->clear_halts();  // opening the device clears its endpoints once
   usb_->fail_next_bulk(EPIPE);
-  const auto b = head.next_frame();
+  // Transfers queued before the stall still deliver their frames; the stalled one is cleared and the
+  // stream goes on without a frame lost.
+  for (int i = 0; i < 8; ++i) {
+    const auto f = head.next_frame();
+    EXPECT_EQ(f.header.frame_counter, last.header.frame_counter + 1);
+    EXPECT_TRUE(f.header.laser_on);
+    last = f;
+  }
   EXPECT_EQ(usb_->clear_halts(), halts_before + 1);
-  EXPECT_EQ(b.header.frame_counter, a.header.frame_counter + 1);
-  EXPECT_TRUE(b.header.laser_on);
-  // A second stall in the same wait is not cleared again: it is reported, and the laser goes off.
-  usb_->fail_next_bulk(EPIPE);
-  usb_->fail_next_bulk(EPIPE);
-  const auto e = expect_device_error([&] { head.next_frame(); });
+  // An endpoint that stalls again once cleared (every transfer queued on it before and after the clear
+  // fails) is not cleared a second time in one wait: it is reported, and the laser goes off.
+  for (int i = 0; i < 2 * drivers::parse_head_uri(uri).transfers + 1; ++i) usb_->fail_next_bulk(EPIPE);
+  const auto e = expect_device_error([&] {
+    for (int i = 0; i < 8; ++i) head.next_frame();
+  });
   EXPECT_EQ(e.fault(), DeviceFault::protocol) << e.what();
   EXPECT_FALSE(usb_->device().laser_emitting());
 }
@@ -271,7 +278,10 @@ void HeadUsb::expect_laser_off_after_bulk_error(int error, const char* name) {
   head.next_frame();
   const int halts_before = usb_->clear_halts();
   usb_->fail_next_bulk(error);
-  const auto e = expect_device_error([&] { head.next_frame(); });
+  // The frames of transfers queued before the failing one come first.
+  const auto e = expect_device_error([&] {
+    for (int i = 0; i < 8; ++i) head.next_frame();
+  });
   // Not a lost link: the device is still on the bus, so the client could and did switch it off. The
   // head's own link-loss rule plays no part, so what the device shows is what the client sent.
   EXPECT_EQ(e.fault(), DeviceFault::protocol) << e.what();

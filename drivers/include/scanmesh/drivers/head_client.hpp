@@ -26,7 +26,10 @@ struct HeadEndpoint {
   std::uint16_t vendor_id = 0;
   std::uint16_t product_id = 0;
   std::string serial;  ///< usb: empty = any
-  std::string host;    ///< tcp
+  /// usb: bulk IN transfers kept queued while frames stream (1 .. 16); more hide the host's latency
+  /// between transfers.
+  int transfers = 4;
+  std::string host;  ///< tcp
   std::uint16_t port = 0;
 };
 /// Parses a head URI; throws ArgumentError naming the URI and what is wrong with it.
