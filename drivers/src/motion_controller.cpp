@@ -143,9 +143,12 @@ MotionController::MotionController(const ModbusEndpoint& endpoint, const MotionO
           fmt::format("device at {} is not a scanmesh motion controller speaking protocol {} "
                       "(vendor 0x{:04X}, protocol {}): check the address and unit id",
                       uri_, reg::protocol_version, identity_.vendor_id, identity_.protocol_version));
+    std::array<std::uint16_t, 2> stop{};
+    read(36, 2, stop.data(), "the stop deceleration");
     machine_ = {static_cast<std::int32_t>(reg::decode32(id.data() + 8)), id[10],
                 static_cast<std::int32_t>(reg::decode32(id.data() + 11)),
-                static_cast<std::int32_t>(reg::decode32(id.data() + 14))};
+                static_cast<std::int32_t>(reg::decode32(id.data() + 14)),
+                static_cast<std::int32_t>(reg::decode32(stop.data()))};
     check_machine_constants();
   } catch (...) {
     if (connected_) modbus_close(ctx_);
@@ -171,6 +174,8 @@ void MotionController::check_machine_constants() const {
   if (m.carriage_travel_counts < 1)
     refuse(fmt::format("a carriage travel of {} counts", m.carriage_travel_counts));
   if (m.max_velocity_counts < 1) refuse(fmt::format("a top speed of {} counts/s", m.max_velocity_counts));
+  if (m.stop_deceleration_counts < 1)
+    refuse(fmt::format("a stop deceleration of {} counts/s²", m.stop_deceleration_counts));
 }
 
 // A session that only reads (a status from a second shell) writes nothing: it neither arms the watchdog,
@@ -685,18 +690,29 @@ void MotionController::rotate_continuous(double velocity, double acceleration) {
 void MotionController::stop() {
   guarded([&] {
     const std::uint16_t code = static_cast<std::uint16_t>(reg::Command::stop);
+    // The bound of the ramp-down: the speed each axis was last commanded (its velocity register) at the
+    // controller's stop deceleration, with half again and 0.5 s of margin for the requests.
+    double bound_s = 0.0;
+    for (const Axis axis : reg::all_axes) {
+      std::array<std::uint16_t, 2> v{};
+      read(reg::axis_register(axis, off::velocity), 2, v.data(),
+           fmt::format("the {} velocity", reg::axis_name(axis)));
+      const double speed = std::fabs(static_cast<double>(reg::decode_i32(v.data())));
+      bound_s = std::max(bound_s, speed / machine_.stop_deceleration_counts);
+    }
+    bound_s = 1.5 * bound_s + 0.5;
     for (const Axis axis : reg::all_axes)
       write(reg::axis_register(axis, off::command), 1, &code,
             fmt::format("stopping the {}", reg::axis_name(axis)), true);
-    // Slowest ramp-down: full speed at the lowest default acceleration, with margin.
-    const auto deadline = Clock::now() + std::chrono::seconds(5);
+    const auto deadline =
+        Clock::now() + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(bound_s));
     for (const Axis axis : reg::all_axes)
       while (status(axis).moving) {
         if (Clock::now() > deadline)
           throw DeviceError(DeviceFault::motion,
-                            fmt::format("{} did not come to rest within 5.0 s after stop: "
-                                        "press the e-stop",
-                                        reg::axis_name(axis)));
+                            fmt::format("{} did not come to rest within {:.1f} s after stop (its stop ramp "
+                                        "takes {:.2f} s): press the e-stop",
+                                        reg::axis_name(axis), bound_s, (bound_s - 0.5) / 1.5));
         std::this_thread::sleep_for(options_.poll_period);
       }
   });

@@ -236,8 +236,8 @@ struct MotionSim::State {
         a.vel = approach(a.vel, a.cruise, a.accel * dt);
         a.pos += a.vel * dt;
         break;
-      case Mode::stopping:
-        a.vel = approach(a.vel, 0.0, a.accel * dt);
+      case Mode::stopping:  // the controller's quick stop, whatever ramp the motion had
+        a.vel = approach(a.vel, 0.0, machine.stop_deceleration_counts * dt);
         a.pos += a.vel * dt;
         if (a.vel == 0.0) a.mode = Mode::idle;
         break;
@@ -367,6 +367,8 @@ struct MotionSim::State {
     if (n == "carriage_travel") return value32(static_cast<std::uint32_t>(machine.carriage_travel_counts));
     if (n == "axis_count") return 2;
     if (n == "max_velocity") return value32(static_cast<std::uint32_t>(machine.max_velocity_counts));
+    if (n == "stop_deceleration")
+      return value32(static_cast<std::uint32_t>(machine.stop_deceleration_counts));
     if (n == "estop") return (estop_pressed || estop_latched) ? 1 : 0;
     if (n == "door_open") return door_open ? 1 : 0;
     if (n == "watchdog_tripped") return watchdog_tripped ? 1 : 0;

@@ -4,7 +4,9 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <chrono>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "drivers/motion_rig.hpp"
@@ -353,6 +355,25 @@ TEST(MotionFaults, WatchdogExpiryIsReported) {
       "permit because the host's heartbeat did not arrive within 1.00 s");
   expect_safe(rig);
   expect_recovered(rig);
+}
+
+// The wait for a stop is bounded by the controller's own stop ramp (its stop_deceleration register and
+// the speed last commanded), not by a fixed time: a controller at a fiftieth of real time, stopping a
+// 1000 deg/s rotation whose ramp takes 71 ms of its time, is given up on after 0.6 s (a fixed 5 s bound
+// would have waited all of it), and the client asked for the stop first.
+TEST(MotionFaults, AStopThatDoesNotComeToRestIsBoundedByTheStopRamp) {
+  MotionRig rig(Wire::tcp, 0.02);
+  EXPECT_EQ(rig.client->machine().stop_deceleration_counts, 2000000);
+  rig.client->rotate_continuous(1000.0, 28000.0);
+  std::this_thread::sleep_for(std::chrono::milliseconds(2000));  // 40 ms of machine time: at speed
+  const auto start = std::chrono::steady_clock::now();
+  expect_fault([&] { rig.client->stop(); }, DeviceFault::motion,
+               "turntable did not come to rest within 0.6 s after stop (its stop ramp takes 0.07 s): press "
+               "the e-stop");
+  EXPECT_LT(std::chrono::steady_clock::now() - start, std::chrono::seconds(2));
+  std::uint16_t command = 0;
+  ASSERT_EQ(rig.sim.read_registers(70, 1, &command), 0);
+  EXPECT_EQ(command, static_cast<std::uint16_t>(motion::Command::stop));
 }
 
 TEST(MotionFaults, MoveThatDoesNotArriveInTimeIsBounded) {

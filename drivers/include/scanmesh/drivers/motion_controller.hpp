@@ -44,7 +44,8 @@ struct MachineConstants {
   std::int32_t turntable_counts_per_rev = 0;
   std::int32_t carriage_counts_per_mm = 0;
   std::int32_t carriage_travel_counts = 0;
-  std::int32_t max_velocity_counts = 0;  ///< counts/s
+  std::int32_t max_velocity_counts = 0;       ///< counts/s
+  std::int32_t stop_deceleration_counts = 0;  ///< counts/s², the ramp of a stop command
   double carriage_travel_mm() const noexcept {
     return carriage_counts_per_mm > 0 ? double(carriage_travel_counts) / carriage_counts_per_mm : 0.0;
   }

@@ -41,6 +41,7 @@ inline constexpr double carriage_travel_mm = 400.0;
 inline constexpr std::int32_t carriage_max_counts = 160000;     // 400 mm
 inline constexpr std::int32_t max_velocity_counts = 1'000'000;  // |velocity| bound, counts/s
 inline constexpr std::int32_t max_acceleration_counts = 4'000'000;
+inline constexpr std::int32_t stop_deceleration_counts = 2'000'000;  // a stop command's ramp
 inline constexpr std::uint16_t min_watchdog_ms = 50;
 inline constexpr std::uint16_t max_watchdog_ms = 10000;
 inline constexpr std::uint16_t default_watchdog_ms = 1000;
@@ -101,7 +102,7 @@ inline constexpr std::uint8_t device_failure = 0x04;    ///< motion refused: e-s
 inline constexpr std::uint8_t busy = 0x06;              ///< axis is homing, or another master holds control
 }  // namespace exception_code
 
-inline constexpr std::array<Register, 41> registers{{
+inline constexpr std::array<Register, 42> registers{{
     // identity
     {"vendor_id", 0, 1, Access::read, false, "-", "vendor id 0x534D"},
     {"model", 1, 1, Access::read, false, "-", "model id 0x0C20"},
@@ -122,6 +123,7 @@ inline constexpr std::array<Register, 41> registers{{
     {"trigger_counter", 30, 2, Access::read, false, "-", "pulses emitted since arming"},
     {"session", 32, 2, Access::read_write, false, "-", "the master's session key, random, nonzero"},
     {"control", 34, 1, Access::read, false, "code", "0 free, 1 held by the master reading it, 2 by another"},
+    {"stop_deceleration", 36, 2, Access::read, false, "counts/s^2", "the ramp of a stop command, 2000000"},
     // turntable
     {"turntable_target", 64, 2, Access::read_write, true, "counts", "move target"},
     {"turntable_velocity", 66, 2, Access::read_write, true, "counts/s", "move speed; rotate speed+direction"},

@@ -21,6 +21,7 @@ struct MachineConstants {
   std::uint16_t carriage_counts_per_mm = motion::carriage_counts_per_mm;
   std::int32_t carriage_travel_counts = motion::carriage_max_counts;
   std::int32_t max_velocity_counts = motion::max_velocity_counts;
+  std::int32_t stop_deceleration_counts = motion::stop_deceleration_counts;
 };
 
 struct MotionSimOptions {
