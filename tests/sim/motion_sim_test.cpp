@@ -42,7 +42,7 @@ TEST(MotionSim, AnswersTheIdentityAndRejectsBadAddresses) {
   EXPECT_EQ(id[0], motion::vendor_id);
   EXPECT_EQ(id[3], motion::protocol_version);
   std::uint16_t v = 1;
-  EXPECT_EQ(sim.read_registers(36, 1, &v), ex::illegal_address);    // unmapped
+  EXPECT_EQ(sim.read_registers(40, 1, &v), ex::illegal_address);    // unmapped
   EXPECT_EQ(sim.read_registers(100, 20, id), ex::illegal_address);  // past the map
   EXPECT_EQ(sim.write_registers(0, 1, &v), ex::illegal_address);    // read-only
   EXPECT_EQ(sim.write_registers(65, 1, &v), ex::illegal_address);   // half of the turntable target
