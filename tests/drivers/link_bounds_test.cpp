@@ -243,6 +243,65 @@ TEST(HeadLaserOff, ALaserOnWhoseReplyIsLostIsFollowedByLaserOff) {
   EXPECT_EQ(std::vector(sent.begin(), sent.begin() + 3), want);
 }
 
+// The motion controller's Modbus TCP link against the same peers. Each request waits the URI's response
+// timeout (200 ms here) for the first byte and 50 ms for each next one, and a read is tried three times:
+// connecting (the identity read) ends within 3 x 250 ms plus reconnects, whatever the peer does.
+constexpr auto modbus_bound = 2s;
+
+drivers::ModbusEndpoint hostile_controller(const HostilePeer& peer) {
+  return drivers::parse_modbus_uri(
+      fmt::format("modbus-tcp://127.0.0.1:{}?unit=1&timeout_ms=200", peer.port()));
+}
+
+TEST(MotionLinkBounds, ASilentControllerTimesOut) {
+  HostilePeer peer([](int fd, const std::atomic<bool>& stop) {
+    std::array<std::uint8_t, 512> sink{};
+    while (!stop) {
+      pollfd p{fd, POLLIN, 0};
+      if (::poll(&p, 1, 20) > 0 && ::recv(fd, sink.data(), sink.size(), 0) <= 0) return;
+    }
+  });
+  const auto [error, took] =
+      timed_error([&] { drivers::MotionController c(hostile_controller(peer), drivers::MotionOptions{}); });
+  // The first request on a connection (the session key) goes unanswered: the connection is taken as dead.
+  EXPECT_EQ(error.fault(), DeviceFault::unreachable) << error.what();
+  EXPECT_NE(std::string(error.what()).find("did not answer on a new connection"), std::string::npos)
+      << error.what();
+  EXPECT_LT(took, modbus_bound);
+}
+
+TEST(MotionLinkBounds, AFloodingControllerCannotStretchARequest) {
+  HostilePeer peer(flood);
+  const auto [error, took] =
+      timed_error([&] { drivers::MotionController c(hostile_controller(peer), drivers::MotionOptions{}); });
+  EXPECT_NE(std::string(error.what()).find("motion controller at modbus-tcp://127.0.0.1:"), std::string::npos)
+      << error.what();
+  EXPECT_LT(took, modbus_bound) << error.what();
+}
+
+TEST(MotionLinkBounds, ATricklingReplyEndsAtTheByteTimeout) {
+  // The reply's first bytes (its transaction id echoed, as a real one begins) one every 80 ms, slower than
+  // the 50 ms allowed between bytes: each attempt ends at the byte timeout instead of waiting the reply out.
+  HostilePeer peer([](int fd, const std::atomic<bool>& stop) {
+    std::array<std::uint8_t, 260> request{};
+    while (!stop) {
+      pollfd p{fd, POLLIN, 0};
+      if (::poll(&p, 1, 20) <= 0) continue;
+      if (::recv(fd, request.data(), request.size(), 0) <= 0) return;
+      const std::array<std::uint8_t, 9> start{request[0], request[1], 0, 0, 0, 35, 1, 3, 32};
+      for (const std::uint8_t byte : start) {
+        if (stop) return;
+        ::send(fd, &byte, 1, MSG_NOSIGNAL);
+        std::this_thread::sleep_for(80ms);
+      }
+    }
+  });
+  const auto [error, took] =
+      timed_error([&] { drivers::MotionController c(hostile_controller(peer), drivers::MotionOptions{}); });
+  EXPECT_EQ(error.fault(), DeviceFault::unreachable) << error.what();
+  EXPECT_LT(took, modbus_bound) << "a trickled reply held the request past its bound";
+}
+
 TEST(LinkNames, TheMotionControllerIsReachedByHostName) {
   // libmodbus takes a dotted address only; the URI's host name is resolved by the driver.
   MotionRig rig(Wire::tcp);
