@@ -71,7 +71,8 @@ std::string ended_because(const ScannerStatus& s) {
 }
 
 // Waits `seconds` (or until cancelled) while `holds` is true of the scanner, read every `period`. Throws
-// DeviceError naming `what` when it stops holding before the time is up, after `stop` ran.
+// DeviceError naming `what` when it stops holding before the time is up, and Cancelled saying when, when
+// cancelled; `stop` runs first either way.
 void keep_for(ScannerSession& session, double seconds, const Progress& progress, const std::string& what,
               const std::function<bool(const ScannerStatus&)>& holds, const std::function<void()>& stop) {
   constexpr auto period = std::chrono::milliseconds(200);
@@ -87,6 +88,12 @@ void keep_for(ScannerSession& session, double seconds, const Progress& progress,
                     std::chrono::duration<double>(Clock::now() - start).count(), seconds, ended_because(s)));
   }
   stop();
+  // A signal ended it early: a supervisor's SIGTERM must not read as the whole time done.
+  if (progress.cancelled())
+    throw Cancelled(
+        fmt::format("cancelled after {:.1f} s of {:g} s: the laser was switched off and both axes "
+                    "stopped",
+                    std::chrono::duration<double>(Clock::now() - start).count(), seconds));
 }
 
 }  // namespace
@@ -123,7 +130,7 @@ StopReport stop_reachable(const drivers::DeviceConfig& config) {
   if (config.motion.uri == "sim://" || config.head.uri == "sim://") {
     const auto session = ScannerSession::open(config);
     r.machine = stop_all(*session).machine;
-    r.motion_reached = r.head_reached = true;
+    r.motion_reached = r.head_reached = r.simulated = true;
     return r;
   }
   try {

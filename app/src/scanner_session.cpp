@@ -68,14 +68,17 @@ void ScannerSession::connect(const drivers::DeviceConfig& config) {
     head_ = std::make_unique<drivers::SensorHead>(open_sensor_head(config));
     (void)head_->identity();  // a head held by another host says so at the first request
   } catch (const DeviceError& e) {
-    if (e.fault() != DeviceFault::in_use) throw;
+    if (e.fault() != DeviceFault::in_use && e.fault() != DeviceFault::unreachable &&
+        e.fault() != DeviceFault::timeout)
+      throw;  // a device that answers wrongly is not the head this configuration names
     head_.reset();
-    head_in_use_ = e.what();
+    head_unavailable_ = e.what();
+    head_fault_ = e.fault();
   }
 }
 
 drivers::SensorHead& ScannerSession::head() {
-  if (!head_) throw DeviceError(DeviceFault::in_use, head_in_use_);
+  if (!head_) throw DeviceError(head_fault_, head_unavailable_);
   return *head_;
 }
 
@@ -123,7 +126,8 @@ ScannerStatus ScannerSession::status() {
       s.head_identity = head_->identity();
       s.head = head_->status();
     } else {
-      s.head_in_use = head_in_use_;
+      s.head_unavailable = head_unavailable_;
+      s.head_fault = head_fault_;
     }
     const bool latched =
         s.machine.estop || s.machine.watchdog_tripped || s.turntable.fault || s.carriage.fault;

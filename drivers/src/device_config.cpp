@@ -104,6 +104,13 @@ DeviceConfig parse_device_config(std::string_view text, const std::filesystem::p
                    "motion.", source);
     MotionSettings& s = config.motion;
     s.uri = uri(*m, "motion.uri", {"modbus-tcp", "modbus-rtu", "sim"}, s.uri, source);
+    if (s.uri.find("?timeout_ms=") != std::string::npos || s.uri.find("&timeout_ms=") != std::string::npos) {
+      // Two places for one setting, one of them silently losing: the key is the one checked against the
+      // watchdog, so the URI may not carry it here.
+      throw FileError(source, fmt::format("line {}: 'motion.uri' sets timeout_ms; in a configuration the "
+                                          "response timeout is 'motion.response_timeout_ms'",
+                                          m->get("uri")->source().begin.line));
+    }
     s.response_timeout_ms = integer(*m, "response_timeout_ms", "motion.response_timeout_ms", 10, 10000,
                                     s.response_timeout_ms, source);
     s.read_retries = integer(*m, "read_retries", "motion.read_retries", 0, 10, s.read_retries, source);

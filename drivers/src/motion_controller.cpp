@@ -183,6 +183,13 @@ void MotionController::check_machine_constants() const {
 void MotionController::arm() {
   const std::lock_guard once(arm_mutex_);
   if (armed_) return;
+  if (!key_wanted_) {
+    // From now on every connection names this client's session; this one too, before it takes control.
+    key_wanted_ = true;
+    std::array<std::uint16_t, 2> key{};
+    reg::encode32(session_key_, key.data());
+    write(kSessionRegister, 2, key.data(), "the session key", true);
+  }
   const std::uint16_t timeout = options_.watchdog_timeout_ms;
   std::uint16_t beat = 0;
   {
@@ -244,6 +251,18 @@ void MotionController::heartbeat_loop() {
     if (stop_heartbeat_) break;
     lock.unlock();
     std::optional<std::string> failure;
+    const auto idle =
+        std::chrono::steady_clock::now() -
+        std::chrono::steady_clock::time_point(std::chrono::steady_clock::duration(last_progress_));
+    if (options_.liveness.count() > 0 && idle > options_.liveness) {
+      // The control loop made no call for longer than the liveness window: it may have hung with the
+      // laser permitted and an axis turning. No heartbeat, so the controller's watchdog stops the machine.
+      lock.lock();
+      heartbeat_error_ =
+          fmt::format("heartbeat withheld: the control loop made no request for {:.1f} s (liveness {} ms)",
+                      std::chrono::duration<double>(idle).count(), options_.liveness.count());
+      continue;
+    }
     try {
       std::uint16_t value = 0;
       {
@@ -305,9 +324,11 @@ void MotionController::connect_locked() {
   }
   connected_ = true;
   if (endpoint_.transport == ModbusEndpoint::Transport::rtu) modbus_flush(ctx_);
-  // Every connection first says whose it is, so control taken on one survives a reconnect after a lost
-  // reply (docs/protocol.md, "One controlling master"). Best effort: a device that refuses it is not a
-  // scanmesh controller, and the identity check says so more clearly than this write would.
+  // Every connection of a client that commands first says whose it is, so control taken on one survives
+  // a reconnect after a lost reply (docs/protocol.md, "One controlling master"); a client that only reads
+  // writes nothing at all. Best effort: a device that refuses it is not a scanmesh controller, and the
+  // identity check says so more clearly than this write would.
+  if (!key_wanted_) return;
   std::array<std::uint16_t, 2> key{};
   reg::encode32(session_key_, key.data());
   if (modbus_write_registers(ctx_, kSessionRegister, 2, key.data()) != 2 && !is_exception(errno)) {
@@ -441,8 +462,13 @@ void MotionController::safe_stop() noexcept {
   }
 }
 
+void MotionController::note_progress() noexcept {
+  last_progress_ = std::chrono::steady_clock::now().time_since_epoch().count();
+}
+
 template <class F>
 auto MotionController::guarded(F&& f) -> decltype(f()) {
+  note_progress();
   try {
     return f();
   } catch (...) {  // a device's failure, an interrupt, or anything else: the machine is left safe first

@@ -72,9 +72,17 @@ TEST(ScannerSession, ARotationEndsWhenItsProgressIsCancelled) {
   Progress progress;
   progress.cancel();
   const auto t0 = std::chrono::steady_clock::now();
-  const drivers::AxisStatus a = rotate_for(*s, 20.0, 3600.0, progress);
+  // It ends at once, stopped, and says it was cut short rather than returning as if its hour had passed.
+  try {
+    rotate_for(*s, 20.0, 3600.0, progress);
+    ADD_FAILURE() << "a cancelled rotation returned as done";
+  } catch (const Cancelled& c) {
+    EXPECT_NE(std::string(c.what()).find("s of 3600 s: the laser was switched off and both axes stopped"),
+              std::string::npos)
+        << c.what();
+  }
   EXPECT_LT(std::chrono::steady_clock::now() - t0, std::chrono::seconds(30));
-  EXPECT_FALSE(a.moving);
+  EXPECT_FALSE(s->status().turntable.moving);
 }
 
 TEST(ScannerSession, TheDemoCheckCountsATurnOfTriggers) {

@@ -93,6 +93,9 @@ TEST(DeviceConfig, BadInputNamesTheFileLineAndKey) {
               "'motion.response_timeout_ms' 500 the controller can wait up to 1500 ms",
               0),
       0U);
+  EXPECT_EQ(error_of("[motion]\nuri = \"modbus-tcp://10.0.0.5?unit=1&timeout_ms=5000\"\n"),
+            "scanner.toml: line 2: 'motion.uri' sets timeout_ms; in a configuration the response timeout is "
+            "'motion.response_timeout_ms'");
   EXPECT_EQ(error_of("[motion]\nwatchdog_ms = 20\n"),
             "scanner.toml: line 2: 'motion.watchdog_ms' is 20, outside 50..10000");
   EXPECT_EQ(error_of("[camera]\n"), "scanner.toml: line 1: unknown key 'camera' (known: motion, head)");

@@ -263,9 +263,8 @@ TEST(MotionLinkBounds, ASilentControllerTimesOut) {
   });
   const auto [error, took] =
       timed_error([&] { drivers::MotionController c(hostile_controller(peer), drivers::MotionOptions{}); });
-  // The first request on a connection (the session key) goes unanswered: the connection is taken as dead.
-  EXPECT_EQ(error.fault(), DeviceFault::unreachable) << error.what();
-  EXPECT_NE(std::string(error.what()).find("did not answer on a new connection"), std::string::npos)
+  EXPECT_EQ(error.fault(), DeviceFault::timeout) << error.what();
+  EXPECT_NE(std::string(error.what()).find("the identity and machine constants"), std::string::npos)
       << error.what();
   EXPECT_LT(took, modbus_bound);
 }
@@ -298,7 +297,7 @@ TEST(MotionLinkBounds, ATricklingReplyEndsAtTheByteTimeout) {
   });
   const auto [error, took] =
       timed_error([&] { drivers::MotionController c(hostile_controller(peer), drivers::MotionOptions{}); });
-  EXPECT_EQ(error.fault(), DeviceFault::unreachable) << error.what();
+  EXPECT_EQ(error.fault(), DeviceFault::timeout) << error.what();
   EXPECT_LT(took, modbus_bound) << "a trickled reply held the request past its bound";
 }
 

@@ -187,6 +187,59 @@ TEST_P(MotionController, ClosingReleasesTheControllerSoTheNextSessionFindsItRead
 // A second client that only reads (a status from another shell) writes nothing: the first one's rotation
 // goes on, its watchdog stays armed and fed, and no release or stop reached the controller. Over TCP: a
 // serial line has one master.
+// The heartbeat proves the control loop lives, not just the heartbeat thread: a loop that stops calling
+// the client (hung with the turntable turning) has its heartbeat withheld after the liveness window, and
+// the controller's watchdog stops the machine; a loop that only says it is alive keeps it going.
+TEST(MotionControllerTcp, AHungControlLoopIsStoppedByTheWatchdog) {
+  MotionRig rig(Wire::tcp);
+  drivers::MotionOptions options;
+  options.heartbeat_period = std::chrono::milliseconds(50);
+  options.watchdog_timeout_ms = 1000;
+  options.liveness = std::chrono::milliseconds(500);
+  {
+    drivers::MotionController alive(drivers::parse_modbus_uri(rig.server->uri()), options);
+    alive.home(Axis::turntable);
+    alive.rotate_continuous(30.0);
+    for (int i = 0; i < 20; ++i) {  // 2 s of work elsewhere, saying so
+      std::this_thread::sleep_for(std::chrono::milliseconds(100));
+      alive.note_progress();
+    }
+    EXPECT_TRUE(rig.sim.axis_moving(Axis::turntable));
+    EXPECT_FALSE(alive.heartbeat_error().has_value());
+  }
+  rig.client.reset();
+  drivers::MotionController hung(drivers::parse_modbus_uri(rig.server->uri()), options);
+  hung.home(Axis::turntable);
+  hung.rotate_continuous(30.0);
+  std::this_thread::sleep_for(std::chrono::milliseconds(2000));  // no call at all
+  std::uint16_t tripped = 0;
+  ASSERT_EQ(rig.sim.read_registers(18, 1, &tripped), 0);
+  EXPECT_EQ(tripped, 1);
+  EXPECT_FALSE(rig.sim.axis_moving(Axis::turntable));
+  const auto why = hung.heartbeat_error();
+  ASSERT_TRUE(why.has_value());
+  EXPECT_NE(why->find("heartbeat withheld: the control loop made no request for"), std::string::npos) << *why;
+}
+
+// A client that only reads writes nothing at all, not even its session key: the server in front of the
+// simulator hears no write from it, so a controller that refuses writes still answers a status.
+TEST(MotionControllerTcp, AReadOnlyClientWritesNothing) {
+  MotionRig rig(Wire::tcp);
+  rig.server->clear_writes();
+  {
+    drivers::MotionController reader(drivers::parse_modbus_uri(rig.server->uri()), drivers::MotionOptions{});
+    (void)reader.status(Axis::turntable);
+    (void)reader.machine_state();
+    (void)reader.trigger_counter();
+  }
+  EXPECT_TRUE(rig.server->writes().empty()) << rig.server->writes().front().address;
+  // The first command writes the key before taking control.
+  rig.client->home(Axis::turntable);
+  const auto writes = rig.server->writes();
+  ASSERT_FALSE(writes.empty());
+  EXPECT_EQ(writes.front().address, 32);
+}
+
 TEST(MotionControllerTcp, AReadOnlyClientNeverStopsWhatAnotherRuns) {
   MotionRig rig(Wire::tcp);
   rig.client->rotate_continuous(30.0);

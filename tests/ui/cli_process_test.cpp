@@ -332,6 +332,21 @@ TEST(CliProcess, ASecondShellReadsAndStopsButDoesNotCommand) {
   const std::string again_err = drain(rotating_again.err);
   EXPECT_EQ(wait_exit(rotating_again.pid), 4);
   EXPECT_NE(again_err.find("the rotation ended after"), std::string::npos) << again_err;
+  // A dead camera does not keep the controller from being read, homed or its laser request dropped; the
+  // status says what was not reached and fails, and the laser cannot be switched on without the head.
+  const Ran status_no_head = run_cli({"device", "--config", no_head, "status"});
+  EXPECT_EQ(status_no_head.code, 4);
+  EXPECT_NE(status_no_head.out.find("watchdog ok, laser permit no, laser not read (head not reached)"),
+            std::string::npos)
+      << status_no_head.out;
+  EXPECT_NE(status_no_head.out.find("  NOT REACHED: sensor head at tcp://127.0.0.1:"), std::string::npos)
+      << status_no_head.out;
+  EXPECT_EQ(run_cli({"device", "--config", no_head, "home", "turntable"}).code, 0);
+  EXPECT_EQ(run_cli({"device", "--config", no_head, "laser", "off"}).code, 0);
+  const Ran laser_no_head = run_cli({"device", "--config", no_head, "laser", "on", "--seconds", "1"});
+  EXPECT_EQ(laser_no_head.code, 4);
+  EXPECT_NE(laser_no_head.err.find("sensor head at tcp://127.0.0.1:"), std::string::npos)
+      << laser_no_head.err;
   const std::string no_motion =
       config_with("no-motion.toml", "127.0.0.1:" + std::to_string(scanner.motion_port) + "?",
                   "127.0.0.1:" + std::to_string(free_port) + "?");
@@ -368,7 +383,7 @@ TEST(CliProcess, SignalsDuringDeviceVerbsStopTheMachineFirst) {
     std::vector<std::string> verb;
     int signal;
     int twice;  // a second signal right after the first
-    int code;   // the exit code: the waits for motion are cancelled, the timed verbs end their wait
+    int code;   // the exit code: 130 when a signal cut the verb short; watch ends at Ctrl-C as meant
   };
   const std::vector<Case> cases = {
       {{"move", "turntable", "350"}, SIGTERM, 0, 130},
@@ -376,8 +391,8 @@ TEST(CliProcess, SignalsDuringDeviceVerbsStopTheMachineFirst) {
       {{"move", "turntable", "300"}, SIGTERM, SIGINT, 130},
       // Last of the three: an interrupted homing leaves the axis not homed, as it should.
       {{"home", "turntable"}, SIGINT, 0, 130},
-      {{"rotate", "40", "--seconds", "30"}, SIGHUP, 0, 0},
-      {{"laser", "on", "--seconds", "30"}, SIGTERM, 0, 0},
+      {{"rotate", "40", "--seconds", "30"}, SIGHUP, 0, 130},
+      {{"laser", "on", "--seconds", "30"}, SIGTERM, 0, 130},
       {{"watch", "--seconds", "30"}, SIGINT, 0, 0},
   };
   for (const Case& c : cases) {
@@ -391,7 +406,10 @@ TEST(CliProcess, SignalsDuringDeviceVerbsStopTheMachineFirst) {
     const std::string out = drain(child.out), err = drain(child.err);
     EXPECT_EQ(wait_exit(child.pid), c.code) << name << ": " << out << err;
     if (c.code == 130) {
-      EXPECT_NE(err.find("scanmesh: cancelled: the laser was switched off and both axes stopped"),
+      // The timed verbs say how far they got.
+      const bool timed = c.verb[0] == "rotate" || c.verb[0] == "laser";
+      EXPECT_NE(err.find(timed ? " s of 30 s: the laser was switched off and both axes stopped"
+                               : "scanmesh: cancelled: the laser was switched off and both axes stopped"),
                 std::string::npos)
           << name << ": " << err;
     }

@@ -31,6 +31,29 @@ TEST(DeviceCli, StatusOfTheDefaultSimulatedScanner) {
   EXPECT_NE(r.out.find("(the simulated scanner, in this process"), std::string::npos) << r.out;
 }
 
+// What a script gets wrong: an unset variable as the configuration, a NaN or zero speed or time. Each is
+// refused before anything is reached; `stop` on the simulator says it stopped the simulator.
+TEST(DeviceCli, UsageMistakesAreRefusedBeforeTheScannerIsReached) {
+  const Result empty = run({"device", "--config", "", "stop"});
+  EXPECT_EQ(empty.code, kExitUsage);
+  EXPECT_NE(empty.err.find("an empty path names no configuration (leave --config out for the simulator)"),
+            std::string::npos)
+      << empty.err;
+  for (const std::vector<std::string>& args :
+       {std::vector<std::string>{"device", "rotate", "30", "--seconds", "nan"},
+        std::vector<std::string>{"device", "laser", "on", "--seconds", "inf"},
+        std::vector<std::string>{"device", "move", "turntable", "90", "--speed", "0"},
+        std::vector<std::string>{"device", "move", "turntable", "90", "--speed", "nan"},
+        std::vector<std::string>{"device", "watch", "--seconds", "-1"}}) {
+    const Result r = run(args);
+    EXPECT_EQ(r.code, kExitUsage) << args.back() << ": " << r.out << r.err;
+    EXPECT_NE(r.err.find("is not a number"), std::string::npos) << r.err;
+  }
+  const Result stop = run({"device", "stop"});
+  EXPECT_EQ(stop.code, kExitOk) << stop.err;
+  EXPECT_NE(stop.out.find("(the simulated scanner, in this process"), std::string::npos) << stop.out;
+}
+
 TEST(DeviceCli, HomeMoveAndTheirErrors) {
   const Result home = run({"device", "home", "carriage"});
   ASSERT_EQ(home.code, kExitOk) << home.err;

@@ -2,7 +2,9 @@
 // operator's direct commands to the scanner a device configuration names (docs/devices.md).
 #include <fmt/format.h>
 
+#include <charconv>
 #include <chrono>
+#include <cmath>
 #include <memory>
 #include <ostream>
 #include <string>
@@ -16,14 +18,28 @@ namespace {
 
 using drivers::Axis;
 
+/// A finite number in [lo, hi] (above lo, when `above`): CLI::Range lets NaN through, since every
+/// comparison with it is false.
+CLI::Validator finite_in(double lo, double hi, bool above = false) {
+  return CLI::Validator(
+      [=](std::string& text) -> std::string {
+        double v = 0;
+        const auto r = std::from_chars(text.data(), text.data() + text.size(), v);
+        const bool number = r.ec == std::errc() && r.ptr == text.data() + text.size() && std::isfinite(v);
+        if (number && (above ? v > lo : v >= lo) && v <= hi) return {};
+        return fmt::format("{} is not a number {} {:g} up to {:g}", text, above ? "above" : "from", lo, hi);
+      },
+      fmt::format("{}{:g}..{:g}", above ? ">" : "", lo, hi));
+}
+
 const char* unit_of(Axis axis) { return axis == Axis::turntable ? "°" : " mm"; }
 
 std::string axis_line(Axis axis, const drivers::AxisStatus& a) {
-  std::string state = a.fault    ? fmt::format("FAULT ({})", int(a.fault_code))
-                      : a.homing ? "homing"
-                      : a.moving ? "moving"
-                      : a.homed  ? "in position"
-                                 : "idle";
+  std::string state = a.fault         ? fmt::format("FAULT ({})", int(a.fault_code))
+                      : a.homing      ? "homing"
+                      : a.moving      ? "moving"
+                      : a.in_position ? "in position"
+                                      : "idle";
   return fmt::format("  {:<10} {:>10.2f}{:<3} {:>9} counts  {}{}{}", std::string(motion::axis_name(axis)),
                      a.position, unit_of(axis), a.counts, a.homed ? "homed, " : "not homed, ", state,
                      a.at_end_limit ? ", at end limit" : "");
@@ -31,12 +47,13 @@ std::string axis_line(Axis axis, const drivers::AxisStatus& a) {
 
 std::string machine_line(const app::ScannerStatus& s) {
   const drivers::MachineState& m = s.machine;
-  return fmt::format("  e-stop {}, door {}, watchdog {}, laser permit {}, laser {}",
-                     m.estop ? "PRESSED" : "released", m.door_open ? "OPEN" : "closed",
-                     m.watchdog_tripped ? "TRIPPED" : "ok", m.laser_permit ? "yes" : "no",
-                     !s.head_in_use.empty() ? "not read (head in use elsewhere)"
-                     : s.laser_emitting()   ? "ON"
-                                            : "off");
+  return fmt::format(
+      "  e-stop {}, door {}, watchdog {}, laser permit {}, laser {}", m.estop ? "PRESSED" : "released",
+      m.door_open ? "OPEN" : "closed", m.watchdog_tripped ? "TRIPPED" : "ok", m.laser_permit ? "yes" : "no",
+      !s.head_unavailable.empty() ? (s.head_fault == DeviceFault::in_use ? "not read (head in use elsewhere)"
+                                                                         : "not read (head not reached)")
+      : s.laser_emitting()        ? "ON"
+                                  : "off");
 }
 
 void print_status(std::ostream& out, const app::ScannerStatus& s) {
@@ -47,8 +64,9 @@ void print_status(std::ostream& out, const app::ScannerStatus& s) {
       id.protocol_version, id.serial);
   out << machine_line(s) << "\n";
   for (const Axis axis : motion::all_axes) out << axis_line(axis, s.axis(axis)) << "\n";
-  if (!s.head_in_use.empty()) {
-    out << fmt::format("sensor head        {}\n  not read: {}\n", s.head_uri, s.head_in_use);
+  if (!s.head_unavailable.empty()) {
+    out << fmt::format("sensor head        {}\n  {}: {}\n", s.head_uri,
+                       s.head_fault == DeviceFault::in_use ? "not read" : "NOT REACHED", s.head_unavailable);
     return;
   }
   const head::Identity& hid = s.head_identity;
@@ -96,9 +114,9 @@ void add_serve_command(CLI::App& sim_app, Action& action) {
       ->check(CLI::Range(0, 65535));
   cmd->add_flag("--serial", s.serial, "Also serve the motion controller as Modbus RTU on a pty pair");
   cmd->add_option("--seconds", s.seconds, "Stop after this long (default: until Ctrl-C)")
-      ->check(CLI::Range(0.0, 1e7));
+      ->check(finite_in(0.0, 1e7));
   cmd->add_option("--time-scale", s.time_scale, "Machine seconds per wall second")
-      ->check(CLI::Range(0.01, 1000.0));
+      ->check(finite_in(0.01, 1000.0));
   cmd->add_option("--fault-plan", s.fault_plan, "A motion fault plan (JSON, docs/protocol.md) to play");
   cmd->callback([&action, o] {
     action = [o](CommandContext& ctx) {
@@ -124,18 +142,29 @@ void add_device_command(CLI::App& app, Action& action) {
   auto* device = app.add_subcommand("device", "Talk to the scanner a device configuration names");
   device->require_subcommand(1);
   auto config = std::make_shared<std::string>();
-  device->add_option("--config", *config,
-                     "Device configuration (TOML, docs/devices.md; default: the simulator)");
+  device
+      ->add_option("--config", *config,
+                   "Device configuration (TOML, docs/devices.md; default: the simulator)")
+      ->check(CLI::Validator(
+          [](std::string& path) -> std::string {
+            // An unset variable in a script ("--config $CFG") must not silently become the simulator.
+            return path.empty()
+                       ? "an empty path names no configuration (leave --config out for the simulator)"
+                       : "";
+          },
+          "FILE"));
   auto on_scanner = [&action, config](std::function<void(CommandContext&, app::ScannerSession&)> f) {
     action = [config, f = std::move(f)](CommandContext& ctx) {
       // Every device verb: SIGINT, SIGTERM and SIGHUP end it with the laser off and the axes stopped. The
-      // waits for motion end on them (Cancelled), the timed verbs (rotate, laser, watch) end their wait.
+      // waits for motion and the timed verbs (rotate, laser) end on them with Cancelled; watch, whose end
+      // Ctrl-C is, ends as at its time.
       ctx.listen_for_interrupt(true);
       const auto session = app::ScannerSession::open(app::device_config(*config));
       session->interrupt_with(ctx.progress);
       try {
         f(ctx, *session);
-      } catch (const Cancelled&) {
+      } catch (const Cancelled& c) {
+        if (std::string_view(c.what()).find("switched off") != std::string_view::npos) throw;
         throw Cancelled("cancelled: the laser was switched off and both axes stopped");
       }
     };
@@ -143,7 +172,16 @@ void add_device_command(CLI::App& app, Action& action) {
 
   device->add_subcommand("status", "Identity, safety state, both axes and the sensor head")
       ->callback([on_scanner] {
-        on_scanner([](CommandContext& ctx, app::ScannerSession& s) { print_status(ctx.out, s.status()); });
+        on_scanner([](CommandContext& ctx, app::ScannerSession& s) {
+          const app::ScannerStatus status = s.status();
+          print_status(ctx.out, status);
+          // A head held by another session is the normal case from a second shell; one not reached is a
+          // fault to report, after all that could be read.
+          if (!status.head_unavailable.empty() && status.head_fault != DeviceFault::in_use) {
+            ctx.out.flush();
+            throw DeviceError(status.head_fault, "the sensor head was not reached (see above)");
+          }
+        });
       });
   {
     auto* cmd = device->add_subcommand("home", "Home an axis on its switch");
@@ -163,7 +201,7 @@ void add_device_command(CLI::App& app, Action& action) {
     cmd->add_option("POSITION", o->position, "Target in degrees (turntable) or mm (carriage)")->required();
     cmd->add_flag("--relative", o->relative, "POSITION is a distance from where the axis is");
     cmd->add_option("--speed", o->speed, "Units per second (default: the axis's own)")
-        ->check(CLI::Range(0.0, 1e6));
+        ->check(finite_in(0.0, 1e6, true));
     cmd->callback([on_scanner, o] {
       on_scanner([o](CommandContext& ctx, app::ScannerSession& s) {
         const Axis a = app::parse_axis(o->axis);
@@ -177,7 +215,7 @@ void add_device_command(CLI::App& app, Action& action) {
     cmd->add_option("SPEED", o->speed, "Degrees per second (negative: clockwise seen from above)")
         ->required();
     cmd->add_option("--seconds", o->seconds, "How long to turn before stopping (default 5)")
-        ->check(CLI::Range(0.0, 86400.0));
+        ->check(finite_in(0.0, 86400.0));
     cmd->callback([on_scanner, o] {
       on_scanner([o](CommandContext& ctx, app::ScannerSession& s) {
         ctx.listen_for_interrupt();
@@ -203,6 +241,8 @@ void add_device_command(CLI::App& app, Action& action) {
           } else {
             ctx.out << "motion controller: NOT REACHED: " << r.motion_problem << "\n";
           }
+          if (r.simulated)
+            ctx.out << "(the simulated scanner, in this process: no configuration names a real one)\n";
           if (r.head_reached) {
             ctx.out << "sensor head: laser off, streaming stopped\n";
           } else if (r.head_in_use && r.motion_reached) {
@@ -241,7 +281,7 @@ void add_device_command(CLI::App& app, Action& action) {
     cmd->add_option("STATE", o->state, "on or off")->required()->check(CLI::IsMember({"on", "off"}));
     cmd->add_option("--seconds", o->seconds,
                     "Keep it on this long (the laser needs a live host: it goes off when the command ends)")
-        ->check(CLI::Range(0.0, 3600.0));
+        ->check(finite_in(0.0, 3600.0));
     cmd->callback([on_scanner, o] {
       on_scanner([o](CommandContext& ctx, app::ScannerSession& s) {
         ctx.listen_for_interrupt();
@@ -256,7 +296,7 @@ void add_device_command(CLI::App& app, Action& action) {
     auto* cmd = device->add_subcommand("watch", "Print the live state until Ctrl-C");
     auto o = std::make_shared<WatchOptions>();
     cmd->add_option("--seconds", o->seconds, "Stop after this long (default: until Ctrl-C)")
-        ->check(CLI::Range(0.0, 1e7));
+        ->check(finite_in(0.0, 1e7));
     cmd->add_option("--interval-ms", o->interval_ms, "Time between lines")->check(CLI::Range(50, 60000));
     cmd->callback([on_scanner, o] {
       on_scanner([o](CommandContext& ctx, app::ScannerSession& s) {

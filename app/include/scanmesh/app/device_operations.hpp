@@ -43,6 +43,7 @@ struct StopReport {
   drivers::MachineState machine;  ///< after the stop, when reached
   bool head_reached = false;      ///< the head's laser was switched off and its stream stopped
   bool head_in_use = false;       ///< not reached because another host holds it (it answers that host only)
+  bool simulated = false;         ///< the configuration named sim://: the simulator this process started
   std::string head_problem;       ///< why not, when not
 };
 /// Stops whatever of the scanner `config` names can be reached, without taking control of it: the

@@ -12,6 +12,7 @@
 #include "scanmesh/drivers/device_config.hpp"
 #include "scanmesh/drivers/head_client.hpp"
 #include "scanmesh/drivers/motion_controller.hpp"
+#include "scanmesh/protocol/device_error.hpp"
 #include "scanmesh/protocol/motion_registers.hpp"
 
 namespace scanmesh::sim {
@@ -44,9 +45,10 @@ struct ScannerStatus {
   std::uint32_t trigger_counter = 0;
   head::Identity head_identity;
   head::DeviceStatus head;
-  /// Empty, or why the head was not read: another session or host holds it (DeviceFault::in_use). The
-  /// head answers one host at a time; a session from a second shell still reads and stops the controller.
-  std::string head_in_use;
+  /// Empty, or why the head was not read: another session or host holds it (head_fault in_use: the head
+  /// answers one host at a time), or it is not reached (unreachable). The controller is read either way.
+  std::string head_unavailable;
+  DeviceFault head_fault = DeviceFault::unreachable;  ///< with head_unavailable
   const drivers::AxisStatus& axis(Axis a) const noexcept {
     return a == Axis::turntable ? turntable : carriage;
   }
@@ -76,8 +78,9 @@ class ScannerSession {
  public:
   /// Connects to both devices of `config`, starting the simulator for sim://. Throws DeviceError when a
   /// device cannot be reached or does not identify as expected, scanmesh::Error when the simulator cannot
-  /// open its ports. A head held by another host is not an error here: the session goes on without it
-  /// (status() says who holds it) and every call that needs the head throws DeviceFault::in_use.
+  /// open its ports. A head held by another host or not reached is not an error here: the session goes on
+  /// with the controller alone (status() says why), so a dead camera does not keep the axes from being
+  /// homed, reset or stopped; every call that needs the head throws the DeviceError it gave.
   static std::unique_ptr<ScannerSession> open(const drivers::DeviceConfig& config);
   /// A session on an already running simulator that the session then owns (the demo's faster machine).
   static std::unique_ptr<ScannerSession> open_simulator(std::unique_ptr<sim::ScannerSim> simulator,
@@ -115,7 +118,7 @@ class ScannerSession {
   /// The clients, for work the session has no call for yet (the scan loop). Borrowed: valid while the
   /// session lives; calls on them bypass the session's serialisation.
   drivers::MotionController& motion() noexcept { return *motion_; }
-  /// Throws DeviceError (in_use) when another host holds the head.
+  /// Throws the head's DeviceError (in_use, unreachable, ...) when the session has no head.
   drivers::SensorHead& head();
 
  private:
@@ -126,8 +129,9 @@ class ScannerSession {
 
   std::unique_ptr<sim::ScannerSim> simulator_;  // owned; declared first, so destroyed last
   std::unique_ptr<drivers::MotionController> motion_;
-  std::unique_ptr<drivers::SensorHead> head_;  // null while another host holds the head
-  std::string head_in_use_;                    // why head_ is null
+  std::unique_ptr<drivers::SensorHead> head_;  // null while the head is held elsewhere or not reached
+  std::string head_unavailable_;               // why head_ is null
+  DeviceFault head_fault_ = DeviceFault::unreachable;
   std::string head_uri_;
   std::mutex mutex_;  // serialises the calls (not safe_stop)
   bool faulted_ = false;

@@ -69,6 +69,10 @@ struct MotionOptions {
   std::chrono::milliseconds heartbeat_period{100};                  ///< 0: no heartbeat thread
   std::uint16_t watchdog_timeout_ms = motion::default_watchdog_ms;  ///< written at connect
   std::chrono::milliseconds poll_period{5};                         ///< status polling while waiting
+  /// The heartbeat proves the host's control loop is alive, not only its heartbeat thread: when no call
+  /// was made on the client (or note_progress()) for this long, the heartbeat is withheld, so the
+  /// controller's watchdog stops a machine whose control loop hung. 0: feed whatever the loop does.
+  std::chrono::milliseconds liveness{2000};
 };
 
 /// Speed and ramp of one move, in the axis's units per second (and per second squared); 0 = default.
@@ -131,8 +135,11 @@ class MotionController {
   /// exception goes on. Set it before the waits it should interrupt; empty: none.
   void set_interrupt(std::function<void()> check) { interrupt_ = std::move(check); }
 
-  /// The heartbeat thread's last failure, if its last write failed.
+  /// The heartbeat thread's last failure, if its last write failed or it withheld the heartbeat.
   std::optional<std::string> heartbeat_error();
+  /// Tells the client the control loop is alive without a request: a loop that spends a while on another
+  /// device (the head's frames during a scan) calls it, so the heartbeat goes on (MotionOptions::liveness).
+  void note_progress() noexcept;
 
   /// Whether this client armed the watchdog (it commanded something); only then do its faults and its
   /// close stop the machine.
@@ -187,8 +194,10 @@ class MotionController {
   int last_exception_ = 0;         // the Modbus exception code of the last refusal (explain_refusal reads it)
   std::mutex arm_mutex_;
   std::atomic<bool> armed_{false};
+  std::atomic<bool> key_wanted_{false};  // set by the first arm(): connections then write the session key
   std::uint16_t heartbeat_value_ = 0;
   std::chrono::steady_clock::time_point last_beat_{};  // the last heartbeat the controller answered; io_
+  std::atomic<std::chrono::steady_clock::rep> last_progress_{0};  // the control loop's last call
   Pending pending_[2];
   std::mutex heartbeat_mutex_;  // guards stop_heartbeat_, heartbeat_error_
   std::condition_variable heartbeat_cv_;
