@@ -211,10 +211,11 @@ TEST(MotionControllerTcp, AHungControlLoopIsStoppedByTheWatchdog) {
   drivers::MotionController hung(drivers::parse_modbus_uri(rig.server->uri()), options);
   hung.home(Axis::turntable);
   hung.rotate_continuous(30.0);
-  std::this_thread::sleep_for(std::chrono::milliseconds(2000));  // no call at all
-  std::uint16_t tripped = 0;
-  ASSERT_EQ(rig.sim.read_registers(18, 1, &tripped), 0);
-  EXPECT_EQ(tripped, 1);
+  // No call at all from here: the watchdog trips about 1.5 s later (the 0.5 s window, then its 1 s).
+  ASSERT_TRUE(eventually([&] {
+    std::uint16_t tripped = 0;
+    return rig.sim.read_registers(18, 1, &tripped) == 0 && tripped == 1;
+  }));
   EXPECT_FALSE(rig.sim.axis_moving(Axis::turntable));
   const auto why = hung.heartbeat_error();
   ASSERT_TRUE(why.has_value());
