@@ -190,6 +190,15 @@ struct ServedScanner {
     server = spawn({"sim", "serve", "--config", cfg, "--seconds", seconds});
     listening = read_until(server.out, "sensor head");
   }
+  /// Ctrl-C to the server; expects it to exit cleanly, removes the folder, returns what it printed.
+  std::string stop() {
+    ::kill(server.pid, SIGINT);
+    std::string served = drain(server.out);
+    drain(server.err);
+    EXPECT_EQ(wait_exit(server.pid), 0);
+    fs::remove_all(dir);
+    return served;
+  }
 };
 
 // The README's two-terminal session as an operator types it: `sim serve` in one terminal, `device`
@@ -201,8 +210,6 @@ TEST(CliProcess, TheTwoTerminalSessionSurvivesPausesAndAKilledSessionIsReset) {
   ServedScanner scanner(21000, "cli-two-terminals", "60");
   ASSERT_NE(scanner.listening.find("sensor head"), std::string::npos) << scanner.listening;
   const std::string& cfg = scanner.cfg;
-  Child& server = scanner.server;
-  const fs::path& dir = scanner.dir;
   const auto pause = [] { std::this_thread::sleep_for(std::chrono::seconds(3)); };
 
   const Ran status = run_cli({"device", "--config", cfg, "status"});
@@ -240,12 +247,8 @@ TEST(CliProcess, TheTwoTerminalSessionSurvivesPausesAndAKilledSessionIsReset) {
   const Ran again = run_cli({"device", "--config", cfg, "home", "turntable"});
   EXPECT_EQ(again.code, 0) << again.err;
 
-  ::kill(server.pid, SIGINT);
-  const std::string served = drain(server.out);
-  drain(server.err);
-  EXPECT_EQ(wait_exit(server.pid), 0);
+  const std::string served = scanner.stop();
   EXPECT_NE(served.find("simulated scanner stopped"), std::string::npos) << served;
-  fs::remove_all(dir);
 }
 
 // A TCP port on 127.0.0.1 that nothing listens on: one the kernel just handed out and took back.
@@ -269,7 +272,6 @@ TEST(CliProcess, ASecondShellReadsAndStopsButDoesNotCommand) {
   ServedScanner scanner(25000, "cli-second-shell", "60");
   ASSERT_NE(scanner.listening.find("sensor head"), std::string::npos) << scanner.listening;
   const std::string& cfg = scanner.cfg;
-  Child& server = scanner.server;
   const fs::path& dir = scanner.dir;
   ASSERT_EQ(run_cli({"device", "--config", cfg, "home", "turntable"}).code, 0);
 
@@ -360,11 +362,7 @@ TEST(CliProcess, ASecondShellReadsAndStopsButDoesNotCommand) {
             std::string::npos)
       << motion_down.err;
 
-  ::kill(server.pid, SIGINT);
-  drain(server.out);
-  drain(server.err);
-  EXPECT_EQ(wait_exit(server.pid), 0);
-  fs::remove_all(dir);
+  scanner.stop();
 }
 
 // SIGINT, SIGTERM and SIGHUP during a device verb end it with the laser off and both axes stopped by the
@@ -375,8 +373,6 @@ TEST(CliProcess, SignalsDuringDeviceVerbsStopTheMachineFirst) {
   ServedScanner scanner(23000, "cli-device-signals", "120");
   ASSERT_NE(scanner.listening.find("sensor head"), std::string::npos) << scanner.listening;
   const std::string& cfg = scanner.cfg;
-  Child& server = scanner.server;
-  const fs::path& dir = scanner.dir;
   ASSERT_EQ(run_cli({"device", "--config", cfg, "home", "turntable"}).code, 0);
 
   struct Case {
@@ -429,11 +425,7 @@ TEST(CliProcess, SignalsDuringDeviceVerbsStopTheMachineFirst) {
   std::this_thread::sleep_for(std::chrono::milliseconds(1500));
   const Ran later = run_cli({"device", "--config", cfg, "status"});
   EXPECT_NE(later.out.find("watchdog ok"), std::string::npos) << later.out;
-  ::kill(server.pid, SIGINT);
-  drain(server.out);
-  drain(server.err);
-  EXPECT_EQ(wait_exit(server.pid), 0);
-  fs::remove_all(dir);
+  scanner.stop();
 }
 
 }  // namespace
