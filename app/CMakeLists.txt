@@ -7,7 +7,8 @@ scanmesh_library(scanmesh_app
     src/device_operations.cpp
     src/mesh_project.cpp
     src/operations.cpp
+    src/acquisition_operations.cpp
     src/views.cpp
-  PUBLIC_DEPS scanmesh_export scanmesh_render scanmesh_meshing scanmesh_drivers scanmesh_sim scanmesh_grid
+  PUBLIC_DEPS scanmesh_acquisition scanmesh_export scanmesh_render scanmesh_meshing scanmesh_drivers scanmesh_sim scanmesh_grid
               scanmesh_base
   PRIVATE_DEPS nlohmann_json::nlohmann_json fmt::fmt)

@@ -38,3 +38,5 @@ endif()
 scanmesh_bench(bench_head SOURCES head_bench.cpp DEPS scanmesh_drivers scanmesh_sim_head_usb ZLIB::ZLIB)
 # Modbus round trips to the simulated motion controller, client against a raw libmodbus loop (issue 6).
 scanmesh_bench(bench_motion SOURCES motion_bench.cpp DEPS scanmesh_drivers scanmesh_sim PkgConfig::LIBMODBUS)
+# Peak extraction against a plain per-row argmax + centre-of-mass loop (issue 13).
+scanmesh_bench(bench_acquisition SOURCES peaks_bench.cpp DEPS scanmesh_acquisition scanmesh_sim)

@@ -15,6 +15,7 @@ scanmesh_library(scanmesh_sim
     src/motion_fault_plan.cpp
     src/modbus_server.cpp
     src/scanner_sim.cpp
+    src/camera_sensor.cpp
   PUBLIC_DEPS scanmesh_grid scanmesh_protocol
   PRIVATE_DEPS embree fmt::fmt nlohmann_json::nlohmann_json PkgConfig::LIBMODBUS Threads::Threads)
 

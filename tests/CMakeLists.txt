@@ -138,3 +138,14 @@ scanmesh_test(drivers_tests
     drivers/motion_mbpoll_test.cpp
     drivers/link_bounds_test.cpp
   DEPS scanmesh_drivers scanmesh_sim fmt::fmt)
+
+# Acquisition: peak extraction against the stripe renderer's ground truth, photos, the calibration stages
+# (on the real chessboard photos in ../shared/data too) and the calibration file.
+scanmesh_test(acquisition_tests
+  SOURCES
+    acquisition/peaks_test.cpp
+    acquisition/intrinsics_test.cpp
+    acquisition/calibration_file_test.cpp
+    acquisition/peaks_property_test.cpp
+  DEPS scanmesh_acquisition scanmesh_sim rapidcheck fmt::fmt
+  ENVIRONMENT "RC_PARAMS=seed=20261224 max_success=400 verbose_progress=0")

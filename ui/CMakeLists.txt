@@ -13,6 +13,7 @@ scanmesh_library(scanmesh_ui
     src/report_command.cpp
     src/demo_command.cpp
     src/device_commands.cpp
+    src/acquisition_commands.cpp
   PUBLIC_DEPS scanmesh_app
   PRIVATE_DEPS CLI11::CLI11 nlohmann_json::nlohmann_json fmt::fmt)
 

@@ -3,6 +3,7 @@
 #include <nlohmann/json.hpp>
 
 #include <algorithm>
+#include <cmath>
 
 namespace scanmesh::app {
 namespace {
@@ -222,6 +223,76 @@ json to_json(const DemoResult& d) {
             {"lines", d.lines_picture.string()},
             {"regions", d.regions_picture.string()}}},
           {"mesh", to_json(d.mesh)}};
+}
+
+nlohmann::json to_json(const PeaksResult& r) {
+  nlohmann::json rows = nlohmann::json::array();
+  for (std::size_t y = 0; y < r.peaks.size(); ++y) {
+    const acquisition::RowPeak& p = r.peaks[y];
+    nlohmann::json row = {
+        {"y", y}, {"status", acquisition::to_string(p.status)}, {"peak", p.peak}, {"width", p.width}};
+    if (p.status == acquisition::PeakStatus::found) row["x"] = std::round(double(p.x) * 1e4) / 1e4;
+    rows.push_back(std::move(row));
+  }
+  const acquisition::PeakCounts& c = r.counts;
+  return {{"image", r.image.string()},
+          {"off", r.off.empty() ? nlohmann::json() : nlohmann::json(r.off.string())},
+          {"overlay", r.overlay.empty() ? nlohmann::json() : nlohmann::json(r.overlay.string())},
+          {"width", r.width},
+          {"height", r.height},
+          {"channel", r.channel},
+          {"estimator", acquisition::to_string(r.estimator)},
+          {"counts",
+           {{"found", c.found},
+            {"weak", c.weak},
+            {"wide", c.wide},
+            {"saturated", c.saturated},
+            {"double", c.double_peak}}},
+          {"rows", std::move(rows)}};
+}
+
+nlohmann::json to_json(const IntrinsicsResult& r) {
+  const acquisition::IntrinsicsReport& rep = r.report;
+  const auto finite_or_null = [](double v) {
+    return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json();
+  };
+  nlohmann::json views = nlohmann::json::array();
+  for (const acquisition::ViewReport& v : rep.views)
+    views.push_back({{"name", v.name},
+                     {"used", v.used},
+                     {"rms_px", finite_or_null(v.rms_px)},
+                     {"problem", v.problem.empty() ? nlohmann::json() : nlohmann::json(v.problem)}});
+  nlohmann::json camera;
+  if (rep.verdict != acquisition::Verdict::failed) {
+    const acquisition::CameraIntrinsics& k = rep.camera;
+    camera = {{"width", k.width},
+              {"height", k.height},
+              {"fx", k.fx},
+              {"fy", k.fy},
+              {"cx", k.cx},
+              {"cy", k.cy},
+              {"distortion",
+               {{"k1", k.distortion[0]},
+                {"k2", k.distortion[1]},
+                {"p1", k.distortion[2]},
+                {"p2", k.distortion[3]},
+                {"k3", k.distortion[4]}}},
+              {"std_px",
+               {{"fx", rep.std_px[0]}, {"fy", rep.std_px[1]}, {"cx", rep.std_px[2]}, {"cy", rep.std_px[3]}}}};
+  }
+  return {{"stage", "intrinsics"},
+          {"images", r.images.string()},
+          {"output", r.output.empty() ? nlohmann::json() : nlohmann::json(r.output.string())},
+          {"picture", r.picture.empty() ? nlohmann::json() : nlohmann::json(r.picture.string())},
+          {"pattern",
+           {{"cols", rep.pattern.cols}, {"rows", rep.pattern.rows}, {"square_mm", rep.pattern.square_mm}}},
+          {"verdict", acquisition::to_string(rep.verdict)},
+          {"reasons", rep.reasons},
+          {"rms_px", finite_or_null(rep.rms_px)},
+          {"views_used", rep.views_used},
+          {"coverage", rep.coverage},
+          {"camera", camera},
+          {"views", views}};
 }
 
 }  // namespace scanmesh::app

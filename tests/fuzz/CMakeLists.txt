@@ -10,7 +10,7 @@ endfunction()
 
 # The libraries under test get coverage instrumentation too.
 foreach(lib scanmesh_base scanmesh_grid scanmesh_meshing scanmesh_export scanmesh_sim scanmesh_protocol
-            scanmesh_drivers)
+            scanmesh_drivers scanmesh_acquisition)
   target_compile_options(${lib} PRIVATE -fsanitize=fuzzer-no-link,address,undefined)
 endforeach()
 # As in the sanitizer build: CGAL's arrangement iterators fail UBSan's vptr check inside CGAL's headers.
@@ -40,3 +40,6 @@ scanmesh_fuzzer(fuzz_mesh_lines SOURCES fuzz_mesh_lines.cpp DEPS scanmesh_meshin
 target_include_directories(fuzz_mesh_lines PRIVATE ${PROJECT_SOURCE_DIR}/tests)
 # The head client's TCP transport loop against a peer that sends the input.
 scanmesh_fuzzer(fuzz_head_tcp SOURCES fuzz_head_tcp.cpp DEPS scanmesh_drivers)
+# The calibration file and the photo decoder of the acquisition stages.
+scanmesh_fuzzer(fuzz_calibration_file SOURCES fuzz_calibration_file.cpp DEPS scanmesh_acquisition)
+scanmesh_fuzzer(fuzz_photo SOURCES fuzz_photo.cpp DEPS scanmesh_acquisition)

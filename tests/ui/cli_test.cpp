@@ -49,7 +49,9 @@ TEST(Cli, EveryVerbHasHelp) {
                                                                 {"export"},
                                                                 {"report"},
                                                                 {"device", "status"},
-                                                                {"sim", "serve"}}) {
+                                                                {"sim", "serve"},
+                                                                {"peaks"},
+                                                                {"calibrate", "intrinsics"}}) {
     auto args = verb;
     args.push_back("--help");
     const Result r = run(args);
@@ -59,7 +61,7 @@ TEST(Cli, EveryVerbHasHelp) {
   }
   const Result top = run({"--help"});
   for (const char* verb : {"figure", "sim", "scan-info", "convert", "preview", "demo", "regions", "mesh",
-                           "remesh", "export", "report", "device"}) {
+                           "remesh", "export", "report", "device", "peaks", "calibrate"}) {
     EXPECT_NE(top.out.find(verb), std::string::npos) << verb;
   }
 }

@@ -9,6 +9,8 @@
 
 #include <algorithm>
 #include <atomic>
+#include <charconv>
+#include <cmath>
 #include <filesystem>
 #include <iostream>
 #include <optional>
@@ -86,6 +88,18 @@ std::optional<InterruptScope>* g_scope = nullptr;
 
 }  // namespace
 
+CLI::Validator finite_in(double lo, double hi, bool above) {
+  return CLI::Validator(
+      [=](std::string& text) -> std::string {
+        double v = 0;
+        const auto r = std::from_chars(text.data(), text.data() + text.size(), v);
+        const bool number = r.ec == std::errc() && r.ptr == text.data() + text.size() && std::isfinite(v);
+        if (number && (above ? v > lo : v >= lo) && v <= hi) return {};
+        return fmt::format("{} is not a number {} {:g} up to {:g}", text, above ? "above" : "from", lo, hi);
+      },
+      fmt::format("{}{:g}..{:g}", above ? ">" : "", lo, hi));
+}
+
 void CommandContext::keep_stdout_for_json() {
   if (view != nullptr) view->quiet_log();
 }
@@ -108,6 +122,7 @@ int run_cli(const std::vector<std::string>& args, std::ostream& out, std::ostrea
   add_report_command(app, action);
   add_demo_command(app, action);
   add_device_commands(app, action);
+  add_acquisition_commands(app, action);
 
   // An unknown verb gets its own message naming it (CLI11 would only say that a verb is required).
   const CLI::App* group = &app;

@@ -18,20 +18,6 @@ namespace {
 
 using drivers::Axis;
 
-/// A finite number in [lo, hi] (above lo, when `above`): CLI::Range lets NaN through, since every
-/// comparison with it is false.
-CLI::Validator finite_in(double lo, double hi, bool above = false) {
-  return CLI::Validator(
-      [=](std::string& text) -> std::string {
-        double v = 0;
-        const auto r = std::from_chars(text.data(), text.data() + text.size(), v);
-        const bool number = r.ec == std::errc() && r.ptr == text.data() + text.size() && std::isfinite(v);
-        if (number && (above ? v > lo : v >= lo) && v <= hi) return {};
-        return fmt::format("{} is not a number {} {:g} up to {:g}", text, above ? "above" : "from", lo, hi);
-      },
-      fmt::format("{}{:g}..{:g}", above ? ">" : "", lo, hi));
-}
-
 const char* unit_of(Axis axis) { return axis == Axis::turntable ? "°" : " mm"; }
 
 std::string axis_line(Axis axis, const drivers::AxisStatus& a) {

@@ -44,6 +44,12 @@ void add_demo_command(CLI::App& app, Action& action);
 /// `sim serve` (under the existing `sim` verb, so add_sim_commands must run first) and `device ...`.
 void add_device_commands(CLI::App& app, Action& action);
 
+/// A finite number in [lo, hi] (above lo, when `above`): CLI::Range lets NaN through, since every
+/// comparison with it is false.
+CLI::Validator finite_in(double lo, double hi, bool above = false);
+
+void add_acquisition_commands(CLI::App& app, Action& action);
+
 /// The region table and the diagnostics, as `scanmesh regions` prints them.
 void print_region_table(std::ostream& out, const meshing::RegionMap& map);
 /// The per-region quality table, with the Hausdorff and line conformance columns, and the error bounds.

@@ -5,6 +5,7 @@
 
 #include <vector>
 
+#include "scanmesh/app/acquisition_operations.hpp"
 #include "scanmesh/app/device_operations.hpp"
 #include "scanmesh/app/operations.hpp"
 #include "scanmesh/app/scanner_session.hpp"
@@ -28,5 +29,9 @@ nlohmann::json to_json(const ScannerStatus& status);
 nlohmann::json to_json(const drivers::AxisStatus& axis);
 nlohmann::json to_json(const DeviceCheck& check);
 nlohmann::json to_json(const DemoResult& result);
+/// The stripe per row: `rows` holds {"y", "status", "x" (found rows), "peak", "width"}.
+nlohmann::json to_json(const PeaksResult& result);
+/// The camera, the residuals, each view and the verdict with its reasons.
+nlohmann::json to_json(const IntrinsicsResult& result);
 
 }  // namespace scanmesh::app

@@ -1,0 +1,48 @@
+#pragma once
+// The calibration file: what the calibration stages found, versioned and tied to the device it belongs
+// to, so that a scan can refuse a calibration that is missing, of another head or older than the format.
+#include <cstdint>
+#include <filesystem>
+#include <optional>
+#include <string>
+#include <string_view>
+
+#include "scanmesh/acquisition/intrinsics.hpp"
+
+namespace scanmesh::acquisition {
+
+/// The camera stage as it is kept.
+struct CameraCalibration {
+  CameraIntrinsics intrinsics;
+  double rms_px = 0;
+  int views = 0;
+  ChessboardPattern pattern;
+  Verdict verdict = Verdict::good;
+};
+
+struct CalibrationFile {
+  /// The format written; a file of a later version is refused rather than half read.
+  static constexpr int current_version = 1;
+  int version = current_version;
+  /// The sensor head's identity (vendor, product and serial as the head reports them) the calibration
+  /// was made on; empty for a camera calibrated from photographs of an unknown device.
+  std::string device;
+  std::string created;  ///< UTC, ISO 8601
+  std::optional<CameraCalibration> camera;
+};
+
+/// The current time as the file keeps it, e.g. "2026-12-24T16:05:09Z".
+std::string utc_timestamp();
+
+/// Writes the file atomically. Throws FileError when it cannot be written.
+void save_calibration(const CalibrationFile& file, const std::filesystem::path& path);
+/// Reads a calibration file strictly: every missing, unknown or out-of-range field is a FileError naming
+/// the file and the JSON location; a later version is refused with the version it has.
+CalibrationFile load_calibration(const std::filesystem::path& path);
+/// The same from text; `source` names it in errors.
+CalibrationFile parse_calibration(std::string_view text, const std::filesystem::path& source);
+
+/// The stage's result as the file keeps it. Throws ArgumentError for a failed report.
+CameraCalibration camera_calibration(const IntrinsicsReport& report);
+
+}  // namespace scanmesh::acquisition

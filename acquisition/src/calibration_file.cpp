@@ -1,0 +1,147 @@
+#include "scanmesh/acquisition/calibration_file.hpp"
+
+#include <fmt/chrono.h>
+#include <fmt/format.h>
+
+#include <chrono>
+#include <cmath>
+#include <nlohmann/json.hpp>
+
+#include "scanmesh/base/atomic_file.hpp"
+#include "scanmesh/base/json_fields.hpp"
+
+namespace scanmesh::acquisition {
+
+namespace {
+
+using json_fields::fail;
+using json_fields::member;
+using json_fields::reject_unknown_keys;
+
+constexpr std::string_view format_name = "scanmesh-calibration";
+
+double number(const nlohmann::json& obj, const char* key, const std::filesystem::path& src,
+              const std::string& where, double lo, double hi) {
+  const nlohmann::json& v = member(obj, key, src, where);
+  if (!v.is_number()) fail(src, where + "." + key, "must be a number");
+  const double d = v.get<double>();
+  if (!std::isfinite(d) || d < lo || d > hi)
+    fail(src, where + "." + key, fmt::format("{} is outside {}..{}", d, lo, hi));
+  return d;
+}
+
+int integer(const nlohmann::json& obj, const char* key, const std::filesystem::path& src,
+            const std::string& where, int lo, int hi) {
+  const nlohmann::json& v = member(obj, key, src, where);
+  if (!v.is_number_integer()) fail(src, where + "." + key, "must be a whole number");
+  const auto i = v.get<std::int64_t>();
+  if (i < lo || i > hi) fail(src, where + "." + key, fmt::format("{} is outside {}..{}", i, lo, hi));
+  return int(i);
+}
+
+std::string text(const nlohmann::json& obj, const char* key, const std::filesystem::path& src,
+                 const std::string& where) {
+  const nlohmann::json& v = member(obj, key, src, where);
+  if (!v.is_string()) fail(src, where + "." + key, "must be a string");
+  auto s = v.get<std::string>();
+  if (s.size() > 256) fail(src, where + "." + key, "is longer than 256 characters");
+  return s;
+}
+
+}  // namespace
+
+std::string utc_timestamp() {
+  return fmt::format("{:%Y-%m-%dT%H:%M:%SZ}",
+                     std::chrono::floor<std::chrono::seconds>(std::chrono::system_clock::now()));
+}
+
+CameraCalibration camera_calibration(const IntrinsicsReport& report) {
+  if (report.verdict == Verdict::failed) throw ArgumentError("a failed intrinsics calibration is not kept");
+  return {report.camera, report.rms_px, report.views_used, report.pattern, report.verdict};
+}
+
+void save_calibration(const CalibrationFile& file, const std::filesystem::path& path) {
+  nlohmann::json doc;
+  doc["format"] = format_name;
+  doc["version"] = CalibrationFile::current_version;
+  doc["device"] = file.device;
+  doc["created"] = file.created;
+  if (file.camera) {
+    const CameraCalibration& c = *file.camera;
+    const CameraIntrinsics& k = c.intrinsics;
+    doc["camera"] = {
+        {"width", k.width},
+        {"height", k.height},
+        {"fx", k.fx},
+        {"fy", k.fy},
+        {"cx", k.cx},
+        {"cy", k.cy},
+        {"distortion", k.distortion},
+        {"rms_px", c.rms_px},
+        {"views", c.views},
+        {"pattern", {{"cols", c.pattern.cols}, {"rows", c.pattern.rows}, {"square_mm", c.pattern.square_mm}}},
+        {"verdict", to_string(c.verdict)}};
+  }
+  atomic_write_file(path, doc.dump(2) + "\n");
+}
+
+CalibrationFile parse_calibration(std::string_view contents, const std::filesystem::path& src) {
+  const nlohmann::json doc = json_fields::parse_object(contents, src);
+  reject_unknown_keys(doc, {"format", "version", "device", "created", "camera"}, src, "");
+  if (text(doc, "format", src, "") != format_name)
+    fail(src, "format", fmt::format("is not \"{}\": not a calibration file", format_name));
+  CalibrationFile file;
+  file.version = integer(doc, "version", src, "", 1, 1 << 20);
+  if (file.version > CalibrationFile::current_version)
+    fail(src, "version",
+         fmt::format("{} is newer than this scanmesh reads ({}): update scanmesh", file.version,
+                     CalibrationFile::current_version));
+  file.device = text(doc, "device", src, "");
+  file.created = text(doc, "created", src, "");
+  if (const auto it = doc.find("camera"); it != doc.end()) {
+    const nlohmann::json& c = *it;
+    if (!c.is_object()) fail(src, "camera", "must be an object");
+    reject_unknown_keys(
+        c, {"width", "height", "fx", "fy", "cx", "cy", "distortion", "rms_px", "views", "pattern", "verdict"},
+        src, "camera");
+    CameraCalibration cam;
+    CameraIntrinsics& k = cam.intrinsics;
+    k.width = integer(c, "width", src, "camera", 1, 65535);
+    k.height = integer(c, "height", src, "camera", 1, 65535);
+    k.fx = number(c, "fx", src, "camera", 1, 1e6);
+    k.fy = number(c, "fy", src, "camera", 1, 1e6);
+    k.cx = number(c, "cx", src, "camera", -k.width, 2.0 * k.width);
+    k.cy = number(c, "cy", src, "camera", -k.height, 2.0 * k.height);
+    const nlohmann::json& d = member(c, "distortion", src, "camera");
+    if (!d.is_array() || d.size() != 5)
+      fail(src, "camera.distortion", "must be 5 numbers: k1, k2, p1, p2, k3");
+    for (std::size_t i = 0; i < 5; ++i) {
+      if (!d[i].is_number() || !std::isfinite(d[i].get<double>()) || std::abs(d[i].get<double>()) > 1e4)
+        fail(src, fmt::format("camera.distortion[{}]", i), "must be a number of magnitude at most 1e4");
+      k.distortion[i] = d[i].get<double>();
+    }
+    cam.rms_px = number(c, "rms_px", src, "camera", 0, 1e3);
+    cam.views = integer(c, "views", src, "camera", 1, 100000);
+    const nlohmann::json& p = member(c, "pattern", src, "camera");
+    if (!p.is_object()) fail(src, "camera.pattern", "must be an object");
+    reject_unknown_keys(p, {"cols", "rows", "square_mm"}, src, "camera.pattern");
+    cam.pattern.cols = integer(p, "cols", src, "camera.pattern", 2, 64);
+    cam.pattern.rows = integer(p, "rows", src, "camera.pattern", 2, 64);
+    cam.pattern.square_mm = number(p, "square_mm", src, "camera.pattern", 1e-3, 1000);
+    const std::string verdict = text(c, "verdict", src, "camera");
+    if (verdict == "good")
+      cam.verdict = Verdict::good;
+    else if (verdict == "marginal")
+      cam.verdict = Verdict::marginal;
+    else
+      fail(src, "camera.verdict", fmt::format("\"{}\" is not good or marginal", verdict));
+    file.camera = cam;
+  }
+  return file;
+}
+
+CalibrationFile load_calibration(const std::filesystem::path& path) {
+  return parse_calibration(read_file_text(path, 1 << 20), path);
+}
+
+}  // namespace scanmesh::acquisition
