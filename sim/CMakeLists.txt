@@ -16,6 +16,7 @@ scanmesh_library(scanmesh_sim
     src/modbus_server.cpp
     src/scanner_sim.cpp
     src/camera_sensor.cpp
+    src/optics.cpp
   PUBLIC_DEPS scanmesh_grid scanmesh_protocol
   PRIVATE_DEPS embree fmt::fmt nlohmann_json::nlohmann_json PkgConfig::LIBMODBUS Threads::Threads)
 

@@ -1,0 +1,172 @@
+#include "scanmesh/sim/optics.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <functional>
+#include <numbers>
+#include <random>
+
+#include "scanmesh/base/error.hpp"
+#include "scanmesh/base/parallel.hpp"
+
+namespace scanmesh::sim {
+
+namespace {
+
+constexpr double deg = std::numbers::pi / 180;
+
+Eigen::Vector2d distort(const CameraModel& c, double x, double y) {
+  const auto& [k1, k2, p1, p2, k3] = c.distortion;
+  const double r2 = x * x + y * y;
+  const double radial = 1 + r2 * (k1 + r2 * (k2 + r2 * k3));
+  const double xd = x * radial + 2 * p1 * x * y + p2 * (r2 + 2 * x * x);
+  const double yd = y * radial + p1 * (r2 + 2 * y * y) + 2 * p2 * x * y;
+  return {xd, yd};
+}
+
+}  // namespace
+
+Eigen::Vector2d CameraModel::project_camera(const Eigen::Vector3d& p) const {
+  const Eigen::Vector2d d = distort(*this, p.x() / p.z(), p.y() / p.z());
+  return {fx * d.x() + cx, fy * d.y() + cy};
+}
+
+Eigen::Vector3d CameraModel::ray_camera(double u, double v) const {
+  // Newton's method on the distortion, started from the distorted point: the model is smooth and close to
+  // the identity over the image, so a few steps reach double precision.
+  const Eigen::Vector2d target((u - cx) / fx, (v - cy) / fy);
+  Eigen::Vector2d p = target;
+  for (int i = 0; i < 8; ++i) {
+    const Eigen::Vector2d f = distort(*this, p.x(), p.y()) - target;
+    if (f.squaredNorm() < 1e-26) break;
+    constexpr double h = 1e-7;
+    Eigen::Matrix2d j;
+    j.col(0) = (distort(*this, p.x() + h, p.y()) - distort(*this, p.x() - h, p.y())) / (2 * h);
+    j.col(1) = (distort(*this, p.x(), p.y() + h) - distort(*this, p.x(), p.y() - h)) / (2 * h);
+    p -= j.partialPivLu().solve(f);
+  }
+  return {p.x(), p.y(), 1.0};
+}
+
+HeadOptics HeadOptics::cls20() {
+  HeadOptics o;
+  const double a = 30 * deg;
+  CameraModel& c = o.camera;
+  c.position = Eigen::Vector3d(420 * std::cos(a), 420 * std::sin(a), 0) + Eigen::Vector3d(0.8, -0.6, 1.1);
+  // Looking at the axis, image rows down the axis: camera z towards the axis, y down, x = y cross z.
+  const Eigen::Vector3d z = Eigen::Vector3d(-std::cos(a), -std::sin(a), 0);
+  const Eigen::Vector3d y(0, 0, -1);
+  const Eigen::Vector3d x = y.cross(z);
+  Eigen::Matrix3d nominal;
+  nominal.row(0) = x;
+  nominal.row(1) = y;
+  nominal.row(2) = z;
+  // As assembled: a few tenths of a degree off the nominal aim.
+  c.rotation = (Eigen::AngleAxisd(0.25 * deg, Eigen::Vector3d::UnitX()) *
+                Eigen::AngleAxisd(-0.4 * deg, Eigen::Vector3d::UnitY()) *
+                Eigen::AngleAxisd(0.15 * deg, Eigen::Vector3d::UnitZ()))
+                   .toRotationMatrix() *
+               nominal;
+  // The sheet: 0.3 mm beside the axis and 0.2 degrees off vertical, as mounted.
+  o.laser_normal = Eigen::AngleAxisd(0.2 * deg, Eigen::Vector3d::UnitX()) * Eigen::Vector3d::UnitY();
+  o.laser_origin = Eigen::Vector3d(420, 0, 0) + 0.3 * o.laser_normal;
+  return o;
+}
+
+std::vector<BoardPose> held_board_poses(const CameraModel& camera, const ChessboardTarget& board, int count,
+                                        std::uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> unit(0, 1);
+  const double sq = board.square_mm;
+  const Eigen::Vector3d centre((board.cols - 1) * sq / 2, (board.rows - 1) * sq / 2, 0);
+  const std::array<Eigen::Vector3d, 4> outline = {
+      Eigen::Vector3d(-2 * sq, -2 * sq, 0), Eigen::Vector3d(board.cols * sq + sq, -2 * sq, 0),
+      Eigen::Vector3d(-2 * sq, board.rows * sq + sq, 0),
+      Eigen::Vector3d(board.cols * sq + sq, board.rows * sq + sq, 0)};
+  std::vector<BoardPose> poses;
+  for (int k = 0; k < count; ++k) {
+    // Aim at a cell of a 3 x 3 grid over the image in turn, so that the views reach its corners.
+    const double cell_u = (k % 3 + 0.5) / 3, cell_v = ((k / 3) % 3 + 0.5) / 3;
+    for (int attempt = 0; attempt < 400; ++attempt) {
+      const double shrink = 1 - attempt / 400.0;  // towards the centre when the board does not fit
+      const double u = camera.width * (0.5 + (cell_u - 0.5) * shrink + 0.06 * (unit(rng) - 0.5));
+      const double v = camera.height * (0.5 + (cell_v - 0.5) * shrink + 0.06 * (unit(rng) - 0.5));
+      const double depth = 320 + 200 * unit(rng);
+      const double tilt = (15 + 25 * unit(rng)) * deg, axis_angle = 2 * std::numbers::pi * unit(rng);
+      const Eigen::Vector3d axis(std::cos(axis_angle), std::sin(axis_angle), 0);
+      BoardPose pose;
+      pose.rotation = (Eigen::AngleAxisd(tilt, axis) *
+                       Eigen::AngleAxisd((unit(rng) - 0.5) * 40 * deg, Eigen::Vector3d::UnitZ()))
+                          .toRotationMatrix();
+      pose.translation = depth * camera.ray_camera(u, v) - pose.rotation * centre;
+      bool inside = true;
+      for (const auto& corner : outline) {
+        const Eigen::Vector3d p = pose.rotation * corner + pose.translation;
+        const Eigen::Vector2d px = camera.project_camera(p);
+        inside = inside && p.z() > 50 && px.x() > 8 && px.y() > 8 && px.x() < camera.width - 9 &&
+                 px.y() < camera.height - 9;
+      }
+      if (inside) {
+        poses.push_back(pose);
+        break;
+      }
+    }
+    if (int(poses.size()) != k + 1)
+      throw ArgumentError("held_board_poses: the board does not fit in the camera's view at 320 to 520 mm");
+  }
+  return poses;
+}
+
+std::vector<std::uint8_t> render_chessboard(const CameraModel& camera, const ChessboardTarget& board,
+                                            const BoardPose& pose, const SensorModel& sensor, double gain_db,
+                                            std::uint64_t seed) {
+  const std::size_t n = std::size_t(camera.width) * std::size_t(camera.height);
+  std::vector<float> electrons(n);
+  const Eigen::Vector3d normal = pose.rotation.col(2);
+  const double plane = normal.dot(pose.translation);
+  const Eigen::Matrix3d to_board = pose.rotation.transpose();
+  const double sq = board.square_mm;
+  const double white = 0.72 * sensor.full_well_e, black = 0.05 * sensor.full_well_e;
+  // Each pixel is the mean of its four corners, so one ray per pixel corner serves four pixels.
+  const int lw = camera.width + 1;
+  const auto light_at = [&](double su, double sv) {
+    const Eigen::Vector3d d = camera.ray_camera(su, sv);
+    const double along = normal.dot(d);
+    // The room behind the board: dim, with a little structure.
+    double value = sensor.full_well_e * (0.12 + 0.04 * std::sin(0.013 * su) * std::cos(0.017 * sv));
+    if (std::abs(along) > 1e-9) {
+      const double t = plane / along;
+      if (t > 0) {
+        const Eigen::Vector3d b = to_board * (t * d - pose.translation);
+        const double a = b.x() / sq, c = b.y() / sq;
+        if (a > -2 && a < board.cols + 1 && c > -2 && c < board.rows + 1) {
+          const double light = 0.9 + 0.1 * (a / (board.cols + 1));  // paper lit a little unevenly
+          const bool in_pattern = a > -1 && a < board.cols && c > -1 && c < board.rows;
+          const bool dark = in_pattern && ((int(std::floor(a)) + int(std::floor(c))) & 1) == 0;
+          value = (dark ? black : white) * light;
+        }
+      }
+    }
+    return value;
+  };
+  std::vector<double> corners(std::size_t(lw) * std::size_t(camera.height + 1));
+  std::vector<std::function<void()>> tasks;
+  constexpr int band = 64;
+  for (int v0 = 0; v0 <= camera.height; v0 += band)
+    tasks.emplace_back([&, v0] {
+      for (int v = v0; v < std::min(v0 + band, camera.height + 1); ++v)
+        for (int u = 0; u < lw; ++u) corners[std::size_t(v) * lw + u] = light_at(u - 0.5, v - 0.5);
+    });
+  run_tasks(tasks);
+  for (int v = 0; v < camera.height; ++v)
+    for (int u = 0; u < camera.width; ++u) {
+      const std::size_t i = std::size_t(v) * lw + u;
+      electrons[std::size_t(v) * camera.width + u] =
+          static_cast<float>((corners[i] + corners[i + 1] + corners[i + lw] + corners[i + lw + 1]) / 4);
+    }
+  std::vector<std::uint8_t> out(n);
+  expose_pixels(electrons, sensor, gain_db, seed, out);
+  return out;
+}
+
+}  // namespace scanmesh::sim
