@@ -9,6 +9,7 @@ scanmesh_library(scanmesh_sim
     src/mesh_loader.cpp
     src/stl_loader.cpp
     src/ideal_sampler.cpp
+    src/embree_scene.cpp
     src/head_lines.cpp
     src/head_sim.cpp
     src/motion_sim.cpp
@@ -17,6 +18,7 @@ scanmesh_library(scanmesh_sim
     src/scanner_sim.cpp
     src/camera_sensor.cpp
     src/optics.cpp
+    src/figure_camera.cpp
   PUBLIC_DEPS scanmesh_grid scanmesh_protocol
   PRIVATE_DEPS embree fmt::fmt nlohmann_json::nlohmann_json PkgConfig::LIBMODBUS Threads::Threads)
 

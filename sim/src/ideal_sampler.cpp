@@ -13,46 +13,11 @@
 
 #include <fmt/format.h>
 
+#include "embree_scene.hpp"
 #include "scanmesh/base/error.hpp"
 
 namespace scanmesh::sim {
 namespace {
-
-const char* embree_error_name(RTCError e) {
-  switch (e) {
-    case RTC_ERROR_NONE:
-      return "no error";
-    case RTC_ERROR_UNKNOWN:
-      return "unknown error";
-    case RTC_ERROR_INVALID_ARGUMENT:
-      return "invalid argument";
-    case RTC_ERROR_INVALID_OPERATION:
-      return "invalid operation";
-    case RTC_ERROR_OUT_OF_MEMORY:
-      return "out of memory";
-    case RTC_ERROR_UNSUPPORTED_CPU:
-      return "unsupported CPU";
-    case RTC_ERROR_CANCELLED:
-      return "cancelled";
-  }
-  return "unrecognised error";
-}
-
-// Throws if the device recorded an error during `what`.
-void check_device(RTCDevice device, const char* what) {
-  const RTCError e = rtcGetDeviceError(device);
-  if (e != RTC_ERROR_NONE)
-    throw Error(fmt::format("ideal scan: Embree failed to {}: {}", what, embree_error_name(e)));
-}
-
-struct DeviceDeleter {
-  void operator()(RTCDevice d) const { rtcReleaseDevice(d); }
-};
-struct SceneDeleter {
-  void operator()(RTCScene s) const { rtcReleaseScene(s); }
-};
-using DevicePtr = std::unique_ptr<RTCDeviceTy, DeviceDeleter>;
-using ScenePtr = std::unique_ptr<RTCSceneTy, SceneDeleter>;
 
 std::string utc_now_iso8601() {
   const std::time_t now = std::chrono::system_clock::to_time_t(std::chrono::system_clock::now());
@@ -105,38 +70,7 @@ ScanGrid ideal_scan(const FigureMesh& figure, const IdealScanOptions& options) {
                                    : "ideal cylindrical scan of figure '" + figure.name + "'";
   ScanGrid grid(options.n_angle, options.n_height, meta);
 
-  DevicePtr device(rtcNewDevice("threads=2"));
-  if (!device)
-    throw Error(fmt::format("ideal scan: Embree device creation failed: {}",
-                            embree_error_name(rtcGetDeviceError(nullptr))));
-  ScenePtr scene(rtcNewScene(device.get()));
-  check_device(device.get(), "create a scene");
-  rtcSetSceneFlags(scene.get(), RTC_SCENE_FLAG_ROBUST);  // no leaks between neighbouring triangles
-  rtcSetSceneBuildQuality(scene.get(), RTC_BUILD_QUALITY_HIGH);
-  {
-    RTCGeometry geometry = rtcNewGeometry(device.get(), RTC_GEOMETRY_TYPE_TRIANGLE);
-    check_device(device.get(), "create the triangle geometry");
-    auto* vertices = static_cast<float*>(rtcSetNewGeometryBuffer(
-        geometry, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3, 3 * sizeof(float), figure.vertices.size()));
-    auto* indices = static_cast<unsigned*>(rtcSetNewGeometryBuffer(
-        geometry, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3, 3 * sizeof(unsigned), figure.triangles.size()));
-    if (!vertices || !indices) {
-      rtcReleaseGeometry(geometry);
-      check_device(device.get(), "allocate the mesh buffers");
-      throw Error("ideal scan: Embree could not allocate the mesh buffers");
-    }
-    for (std::size_t i = 0; i < figure.vertices.size(); ++i) {
-      for (int c = 0; c < 3; ++c) vertices[3 * i + c] = figure.vertices[i][c];
-    }
-    for (std::size_t t = 0; t < figure.triangles.size(); ++t) {
-      for (int c = 0; c < 3; ++c) indices[3 * t + c] = figure.triangles[t][c];
-    }
-    rtcCommitGeometry(geometry);
-    rtcAttachGeometry(scene.get(), geometry);
-    rtcReleaseGeometry(geometry);
-  }
-  rtcCommitScene(scene.get());
-  check_device(device.get(), "build the scene");
+  const EmbreeScene scene(figure, "ideal scan");
 
   // Ray directions, the same for every row.
   const int n_angle = options.n_angle;
@@ -185,7 +119,7 @@ ScanGrid ideal_scan(const FigureMesh& figure, const IdealScanOptions& options) {
   std::thread second([&] { scan_rows(n_height / 2, n_height); });
   scan_rows(0, n_height / 2);
   second.join();
-  check_device(device.get(), "trace the rays");
+  scene.check("trace the rays");
   return grid;
 }
 

@@ -1,0 +1,59 @@
+#pragma once
+// What the head's camera sees of the figure on the turntable (Embree): the laser sheet where it lands on
+// the figure and the camera can see it (the laser's shadow and the camera's occlusion both leave the
+// voids a real triangulation scanner has), over the figure lit by the room, through the sensor. With each
+// frame comes its ground truth: the stripe's exact centre in every row and the surface point it images.
+#include <Eigen/Core>
+#include <cstdint>
+#include <memory>
+#include <vector>
+
+#include "scanmesh/sim/camera_sensor.hpp"
+#include "scanmesh/sim/figure.hpp"
+#include "scanmesh/sim/optics.hpp"
+
+namespace scanmesh::sim {
+
+/// Where the axes are for a view.
+struct AxesView {
+  double turntable_rad = 0;  ///< the figure turns counter-clockwise seen from above by this angle
+  double carriage_mm = 0;    ///< the head's height above the turntable
+};
+
+struct SceneLight {
+  double laser_e = 6000;           ///< electrons at the stripe's centre on white at normal incidence
+  double ambient_e = 1400;         ///< electrons from the room on white facing the camera
+  double speckle_contrast = 0.04;  ///< the laser's speckle, per pixel
+  std::uint32_t reference_exposure_us = 2000;  ///< the exposure the levels above are for
+};
+
+struct RenderedFrame {
+  int width = 0, height = 0;
+  std::vector<std::uint8_t> pixels;  ///< grey, row-major
+  /// Ground truth per row: the stripe's centre in pixels (NaN where the row has none, or more than one
+  /// crossing), and the surface point it images, in the figure's frame (the turntable's at angle 0).
+  std::vector<double> stripe_u;
+  std::vector<Eigen::Vector3d> stripe_point;
+};
+
+class FigureCamera {
+ public:
+  /// Builds the figure's ray-tracing scene once; renders are then independent and thread-safe.
+  FigureCamera(const FigureMesh& figure, HeadOptics optics, SensorModel sensor = {}, SceneLight light = {});
+  ~FigureCamera();
+  FigureCamera(FigureCamera&&) noexcept;
+  FigureCamera& operator=(FigureCamera&&) noexcept;
+
+  /// The frame at `view`: the stripe when `laser_on`, over the room-lit figure, with sensor noise from
+  /// `seed`. `exposure_us` and `gain_db` scale the light as the camera's settings do.
+  RenderedFrame render(const AxesView& view, bool laser_on, std::uint32_t exposure_us, double gain_db,
+                       std::uint64_t seed) const;
+
+  const HeadOptics& optics() const noexcept;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace scanmesh::sim
