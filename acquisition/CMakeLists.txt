@@ -9,6 +9,7 @@ scanmesh_library(scanmesh_acquisition
     src/intrinsics.cpp
     src/calibration_file.cpp
     src/triangulation.cpp
+    src/geometry_calibration.cpp
   PUBLIC_DEPS scanmesh_drivers scanmesh_grid scanmesh_base
   PRIVATE_DEPS scanmesh_render opencv_core opencv_imgproc opencv_imgcodecs opencv_calib3d fmt::fmt
                nlohmann_json::nlohmann_json)

@@ -23,11 +23,8 @@ std::uint64_t mix(std::uint64_t x) {
 
 double uniform(std::uint64_t key) { return (double(mix(key) >> 11) + 0.5) * 0x1.0p-53; }
 
-/// Standard normal from two uniforms (Box-Muller).
 double normal(std::uint64_t seed, std::uint64_t index, std::uint64_t stream) {
-  const std::uint64_t key = mix(seed ^ mix(index * 4 + stream));
-  const double u1 = uniform(key), u2 = uniform(key ^ 0x5851f42d4c957f2dULL);
-  return std::sqrt(-2 * std::log(u1)) * std::cos(2 * std::numbers::pi * u2);
+  return normal_noise(seed, index * 4 + stream);
 }
 
 /// Poisson by inversion for small means (exact where the normal approximation is poor).
@@ -44,6 +41,13 @@ double small_poisson(double mean, std::uint64_t seed, std::uint64_t index) {
 }
 
 }  // namespace
+
+double normal_noise(std::uint64_t seed, std::uint64_t index) {
+  // Box-Muller on two uniforms drawn from the key.
+  const std::uint64_t key = mix(seed ^ mix(index));
+  const double u1 = uniform(key), u2 = uniform(key ^ 0x5851f42d4c957f2dULL);
+  return std::sqrt(-2 * std::log(u1)) * std::cos(2 * std::numbers::pi * u2);
+}
 
 double SensorModel::levels_per_electron(double gain_db) const {
   return max_level / full_well_e * std::pow(10.0, gain_db / 20.0);

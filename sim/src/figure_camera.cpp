@@ -17,19 +17,6 @@ namespace {
 
 constexpr double nan = std::numeric_limits<double>::quiet_NaN();
 
-std::uint64_t mix(std::uint64_t x) {
-  x += 0x9e3779b97f4a7c15ULL;
-  x = (x ^ (x >> 30)) * 0xbf58476d1ce4e5b9ULL;
-  x = (x ^ (x >> 27)) * 0x94d049bb133111ebULL;
-  return x ^ (x >> 31);
-}
-
-double gauss(std::uint64_t key) {
-  const double u1 = (double(mix(key) >> 11) + 0.5) * 0x1.0p-53;
-  const double u2 = (double(mix(key ^ 0x5851f42d4c957f2dULL) >> 11) + 0.5) * 0x1.0p-53;
-  return std::sqrt(-2 * std::log(u1)) * std::cos(2 * std::numbers::pi * u2);
-}
-
 struct Hit {
   bool hit = false;
   double t = 0;
@@ -242,7 +229,7 @@ RenderedFrame FigureCamera::render(const AxesView& view, bool laser_on, std::uin
     // Speckle: the laser light's own grain, fixed to the surface... here drawn per pixel and frame.
     for (std::size_t i = 0; i < laser.size(); ++i)
       if (laser[i] > 0)
-        laser[i] *= float(std::max(0.0, 1 + m.light.speckle_contrast * gauss(mix(seed) ^ (i * 0x9e37u))));
+        laser[i] *= float(std::max(0.0, 1 + m.light.speckle_contrast * normal_noise(seed ^ 0x5bec1e, i)));
   }
   for (std::size_t i = 0; i < ambient.size(); ++i) ambient[i] += laser[i];
   frame.pixels.resize(ambient.size());

@@ -117,9 +117,40 @@ std::vector<BoardPose> held_board_poses(const CameraModel& camera, const Chessbo
   return poses;
 }
 
+BoardPose board_on_turntable(const HeadOptics& optics, const TurntableBoard& placement, double turntable_rad,
+                             double carriage_mm) {
+  const double phi = placement.facing_rad + turntable_rad;
+  const Eigen::Vector3d out(std::cos(phi), std::sin(phi), 0);
+  const Eigen::Vector3d right(-std::sin(phi), std::cos(phi), 0), down(0, 0, -1);
+  const ChessboardTarget& b = placement.board;
+  const double sq = b.square_mm;
+  // The first inner corner, in the turntable's frame: rows run down from it, columns to the right.
+  const Eigen::Vector3d first = placement.radius_mm * out - right * ((b.cols - 1) * sq / 2) +
+                                Eigen::Vector3d(0, 0, placement.stand_height_mm() + (b.rows - 1) * sq);
+  Eigen::Matrix3d axes;  // board -> turntable frame
+  axes.col(0) = right;
+  axes.col(1) = down;
+  axes.col(2) = right.cross(down);
+  // Turntable frame -> head frame: down by the carriage's height; head -> camera.
+  const CameraModel& c = optics.camera;
+  BoardPose pose;
+  pose.rotation = c.rotation * axes;
+  pose.translation = c.rotation * (first - Eigen::Vector3d(0, 0, carriage_mm) - c.position);
+  return pose;
+}
+
+SheetLight sheet_in_camera(const HeadOptics& optics) {
+  SheetLight s;
+  const Eigen::Vector3d n = optics.laser_normal.normalized();
+  s.normal = optics.camera.rotation * n;
+  s.offset_mm = n.dot(optics.laser_origin - optics.camera.position);
+  s.sigma_mm = optics.laser_thickness_mm / 2;
+  return s;
+}
+
 std::vector<std::uint8_t> render_chessboard(const CameraModel& camera, const ChessboardTarget& board,
                                             const BoardPose& pose, const SensorModel& sensor, double gain_db,
-                                            std::uint64_t seed) {
+                                            std::uint64_t seed, const SheetLight* laser, double exposure) {
   const std::size_t n = std::size_t(camera.width) * std::size_t(camera.height);
   std::vector<float> electrons(n);
   const Eigen::Vector3d normal = pose.rotation.col(2);
@@ -129,6 +160,23 @@ std::vector<std::uint8_t> render_chessboard(const CameraModel& camera, const Che
   const double white = 0.72 * sensor.full_well_e, black = 0.05 * sensor.full_well_e;
   // Each pixel is the mean of its four corners, so one ray per pixel corner serves four pixels.
   const int lw = camera.width + 1;
+  // The laser's light at a ray's landing point on the board (0 off the board).
+  const auto laser_at = [&](const Eigen::Vector3d& d) {
+    const double along = normal.dot(d);
+    if (laser == nullptr || std::abs(along) < 1e-9) return 0.0;
+    const double t = plane / along;
+    if (t <= 0) return 0.0;
+    const Eigen::Vector3d p = t * d;
+    const Eigen::Vector3d b = to_board * (p - pose.translation);
+    const double a = b.x() / sq, c = b.y() / sq;
+    if (!(a > -2 && a < board.cols + 1 && c > -2 && c < board.rows + 1)) return 0.0;
+    const bool in_pattern = a > -1 && a < board.cols && c > -1 && c < board.rows;
+    const bool dark = in_pattern && ((int(std::floor(a)) + int(std::floor(c))) & 1) == 0;
+    const double off_sheet = laser->normal.dot(p) - laser->offset_mm;
+    const double cosine = std::abs(laser->normal.cross(normal).norm());  // the sheet's incidence on the board
+    return laser->peak_e * (dark ? 0.07 : 0.72) * cosine *
+           std::exp(-off_sheet * off_sheet / (2 * laser->sigma_mm * laser->sigma_mm));
+  };
   const auto light_at = [&](double su, double sv) {
     const Eigen::Vector3d d = camera.ray_camera(su, sv);
     const double along = normal.dot(d);
@@ -164,6 +212,35 @@ std::vector<std::uint8_t> render_chessboard(const CameraModel& camera, const Che
       electrons[std::size_t(v) * camera.width + u] =
           static_cast<float>((corners[i] + corners[i + 1] + corners[i + lw] + corners[i + lw + 1]) / 4);
     }
+  if (laser != nullptr) {
+    // The sheet is a fraction of a pixel thick: each pixel near it is integrated on a 6 x 6 grid. Which
+    // pixels are near: those whose corner rays land within 6 sigma of the plane, or on both sides of it.
+    const auto signed_distance = [&](double su, double sv) {
+      const Eigen::Vector3d d = camera.ray_camera(su, sv);
+      const double along = normal.dot(d);
+      if (std::abs(along) < 1e-9) return 1e9;
+      const double t = plane / along;
+      return t > 0 ? laser->normal.dot(t * d) - laser->offset_mm : 1e9;
+    };
+    std::vector<double> side(corners.size());
+    for (int v = 0; v <= camera.height; ++v)
+      for (int u = 0; u < lw; ++u) side[std::size_t(v) * lw + u] = signed_distance(u - 0.5, v - 0.5);
+    const double near = 6 * laser->sigma_mm;
+    for (int v = 0; v < camera.height; ++v)
+      for (int u = 0; u < camera.width; ++u) {
+        const std::size_t i = std::size_t(v) * lw + u;
+        const double a = side[i], b = side[i + 1], c = side[i + lw], d = side[i + lw + 1];
+        const double lo = std::min({a, b, c, d}), hi = std::max({a, b, c, d});
+        if (lo > near || hi < -near || hi > 1e8) continue;
+        double sum = 0;
+        for (int sy = 0; sy < 6; ++sy)
+          for (int sx = 0; sx < 6; ++sx)
+            sum += laser_at(camera.ray_camera(u - 0.5 + (sx + 0.5) / 6, v - 0.5 + (sy + 0.5) / 6));
+        const double speckle = 1 + laser->speckle_contrast * normal_noise(seed ^ 0x77, i);
+        electrons[std::size_t(v) * camera.width + u] += static_cast<float>(std::max(0.0, sum / 36 * speckle));
+      }
+  }
+  for (float& e : electrons) e = static_cast<float>(e * exposure);
   std::vector<std::uint8_t> out(n);
   expose_pixels(electrons, sensor, gain_db, seed, out);
   return out;

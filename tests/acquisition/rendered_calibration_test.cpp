@@ -3,7 +3,10 @@
 #include <fmt/format.h>
 #include <gtest/gtest.h>
 
+#include "scanmesh/acquisition/geometry_calibration.hpp"
 #include "scanmesh/acquisition/intrinsics.hpp"
+#include "scanmesh/acquisition/triangulation.hpp"
+#include "scanmesh/sim/figure_camera.hpp"
 #include "scanmesh/sim/optics.hpp"
 
 namespace scanmesh::acquisition {
@@ -69,6 +72,188 @@ TEST(RenderedIntrinsics, TheHeadCameraCalibratesToItsTrueFocalLengthAndCentre) {
        std::vector<std::pair<double, double>>{{160, 128}, {1120, 896}, {640, 128}, {160, 896}})
     EXPECT_LT((offset(u, v) - common).norm(), 0.5) << u << ", " << v;
   EXPECT_NE(r.verdict, Verdict::failed);
+}
+
+/// The intrinsics the first stage finds from the held board, as the later stages start from them.
+const CameraIntrinsics& calibrated_camera() {
+  static const CameraIntrinsics camera = [] {
+    const sim::CameraModel truth = sim::HeadOptics::cls20().camera;
+    const sim::ChessboardTarget board;
+    std::vector<NamedPhoto> views;
+    const auto poses = sim::held_board_poses(truth, board, 12, 11);
+    for (std::size_t k = 0; k < poses.size(); ++k)
+      views.push_back(
+          {fmt::format("view{:02}", k),
+           grey_image(sim::render_chessboard(truth, board, poses[k], sim::SensorModel{}, 0, 300 + k),
+                      truth.width, truth.height)});
+    return calibrate_intrinsics(views, ChessboardPattern{board.cols, board.rows, board.square_mm}).camera;
+  }();
+  return camera;
+}
+
+GeometryView turntable_view(const sim::HeadOptics& optics, const sim::TurntableBoard& board, double angle,
+                            double carriage, bool laser, std::uint64_t seed) {
+  GeometryView v;
+  v.name = fmt::format("{:.0f} deg, {:.0f} mm", angle * 180 / 3.14159265, carriage);
+  v.turntable_rad = angle;
+  v.carriage_mm = carriage;
+  const sim::BoardPose pose = sim::board_on_turntable(optics, board, angle, carriage);
+  // With the laser, both frames at half the exposure, so that the stripe on white paper stays below the
+  // sensor's full well.
+  const double exposure = laser ? 0.5 : 1.0;
+  v.board = sim::render_chessboard(optics.camera, board.board, pose, sim::SensorModel{}, 0, seed, nullptr,
+                                   exposure);
+  if (laser) {
+    sim::SheetLight sheet = sim::sheet_in_camera(optics);
+    sheet.peak_e = 12000;
+    v.laser_on = sim::render_chessboard(optics.camera, board.board, pose, sim::SensorModel{}, 0, seed + 1,
+                                        &sheet, exposure);
+  }
+  return v;
+}
+
+double angle_deg(const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
+  return std::acos(std::clamp(a.normalized().dot(b.normalized()), -1.0, 1.0)) * 180 / 3.14159265358979;
+}
+
+/// The geometry stages' frames, rendered once: the board standing on the turntable, seen from five
+/// carriage heights, at nine turntable angles (laser off and on), and further out at five more (for the
+/// laser's plane).
+struct GeometryFrames {
+  sim::HeadOptics optics = sim::HeadOptics::cls20();
+  sim::TurntableBoard placement;
+  StandingBoard board{{placement.board.cols, placement.board.rows, placement.board.square_mm},
+                      placement.stand_height_mm()};
+  std::vector<GeometryView> lift, turns, sheet;
+  GeometryFrames() {
+    constexpr double deg = 3.14159265358979 / 180;
+    for (const double h : {55.0, 61.0, 67.0, 73.0, 79.0})
+      lift.push_back(turntable_view(optics, placement, 0, h, false, 500 + std::uint64_t(h)));
+    for (int k = -4; k <= 4; ++k)
+      turns.push_back(
+          turntable_view(optics, placement, k * 10 * deg, 67, true, 600 + std::uint64_t(k + 10) * 2));
+    sheet = turns;
+    sim::TurntableBoard outer = placement;
+    outer.radius_mm = 75;
+    for (int k = -4; k <= 0; ++k)
+      sheet.push_back(turntable_view(optics, outer, k * 10 * deg, 67, true, 700 + std::uint64_t(k + 10) * 2));
+  }
+};
+
+const GeometryFrames& geometry_frames() {
+  static const GeometryFrames frames;
+  return frames;
+}
+
+struct Stages {
+  CarriageCalibration carriage;
+  TurntableCalibration turntable;
+  LaserCalibration laser;
+};
+
+Stages run_stages(const CameraIntrinsics& camera) {
+  const GeometryFrames& f = geometry_frames();
+  Stages s;
+  s.carriage = calibrate_carriage(f.lift, camera, f.board);
+  s.turntable = calibrate_turntable(f.turns, camera, f.board, s.carriage);
+  s.laser = calibrate_laser(f.sheet, camera, f.board);
+  for (const StageReport* r : {&s.carriage.report, &s.turntable.report, &s.laser.report}) {
+    std::printf("  %s: %s, residual %.4f mm, %d of %d views\n", r->stage.c_str(),
+                std::string(to_string(r->verdict)).c_str(), r->residual_mm, r->views_used, r->views);
+    for (const auto& reason : r->reasons) std::printf("    %s\n", reason.c_str());
+  }
+  return s;
+}
+
+TEST(RenderedGeometry, GivenTheTrueCameraTheStagesFindTheTrueGeometry) {
+  const GeometryFrames& f = geometry_frames();
+  const sim::CameraModel& c = f.optics.camera;
+  const Stages s = run_stages({c.width, c.height, c.fx, c.fy, c.cx, c.cy, c.distortion});
+  const Eigen::Vector3d true_up = c.rotation * Eigen::Vector3d::UnitZ();
+  const Eigen::Vector3d true_axis_point = -(c.rotation * c.position);
+  const sim::SheetLight true_sheet = sim::sheet_in_camera(f.optics);
+
+  EXPECT_NE(s.carriage.report.verdict, Verdict::failed);
+  EXPECT_LT(angle_deg(s.carriage.direction, true_up), 0.1);
+  EXPECT_NEAR(s.carriage.scale, 1.0, 0.002);
+
+  // The fitted axis against the true one: direction, and distance at the turntable and 200 mm up.
+  const auto off_axis = [&](double z) {
+    const Eigen::Vector3d d = true_axis_point + z * true_up - s.turntable.axis_point;
+    return (d - d.dot(s.turntable.axis_direction) * s.turntable.axis_direction).norm();
+  };
+  const double height_error = (s.turntable.axis_point - true_axis_point).dot(true_up);
+  std::printf(
+      "  axis off by %.4f deg, %.4f mm at 0 and %.4f mm at 200 mm up, height origin %+.4f mm, turns %.4f deg "
+      "rms\n",
+      angle_deg(s.turntable.axis_direction, true_up), off_axis(0), off_axis(200), height_error,
+      s.turntable.angle_error_deg);
+  EXPECT_NE(s.turntable.report.verdict, Verdict::failed);
+  EXPECT_LT(angle_deg(s.turntable.axis_direction, true_up), 0.05);
+  EXPECT_LT(off_axis(0), 0.1);
+  EXPECT_LT(off_axis(200), 0.1);
+  EXPECT_LT(std::abs(height_error), 0.1);
+
+  // The fitted plane against the true one where the camera sees the sheet: 80 mm above and below the
+  // head, from the axis to 120 mm out.
+  Eigen::Vector3d normal = s.laser.normal;
+  double offset = s.laser.offset_mm;
+  if (normal.dot(true_sheet.normal) < 0) normal = -normal, offset = -offset;
+  double worst = 0;
+  const Eigen::Vector3d along = true_sheet.normal.cross(true_up).normalized();
+  for (const double z : {-80.0, 0.0, 80.0})
+    for (const double r : {0.0, 60.0, 120.0}) {
+      Eigen::Vector3d p = true_axis_point + z * true_up + r * along;
+      p += (true_sheet.offset_mm - true_sheet.normal.dot(p)) * true_sheet.normal;
+      worst = std::max(worst, std::abs(normal.dot(p) - offset));
+    }
+  std::printf("  laser normal off by %.4f deg, plane off by up to %.4f mm where the camera sees it\n",
+              angle_deg(normal, true_sheet.normal), worst);
+  EXPECT_NE(s.laser.report.verdict, Verdict::failed);
+  EXPECT_LT(angle_deg(normal, true_sheet.normal), 0.05);
+  EXPECT_LT(worst, 0.1);
+  EXPECT_LT(s.laser.report.residual_mm, 0.1);
+}
+
+TEST(RenderedGeometry, TheCalibratedChainMeasuresTheReferenceCylinderWithinATenthOfAMillimetre) {
+  // Every stage from frames only: intrinsics from the held board, then carriage, turntable and laser.
+  // The geometry is then relative to a camera frame that differs from the truth's by the intrinsics'
+  // errors, so what is compared is what the scanner measures: the cylinder's radius and height.
+  const GeometryFrames& f = geometry_frames();
+  const CameraIntrinsics& camera = calibrated_camera();
+  const Stages s = run_stages(camera);
+  for (const StageReport* r : {&s.carriage.report, &s.turntable.report, &s.laser.report})
+    EXPECT_NE(r->verdict, Verdict::failed) << r->stage;
+  const ScannerGeometry g = assemble_geometry(camera, s.carriage, s.turntable, s.laser);
+  const sim::FigureCamera scanner(sim::make_figure("calibration-cylinder"), f.optics);
+  std::vector<double> radius_error, height_error;
+  for (const double carriage : {40.0, 100.0, 160.0})
+    for (int k = 0; k < 6; ++k) {
+      const double angle = k * 1.05;
+      const auto on = scanner.render({angle, carriage}, true, 2000, 0, 900 + k);
+      const auto off = scanner.render({angle, carriage}, false, 2000, 0, 950 + k);
+      const auto on_view = GreyView::of(on.pixels, on.width, on.height);
+      const auto off_view = GreyView::of(off.pixels, off.width, off.height);
+      for (const ProfilePoint& p : triangulate(find_peaks(on_view, &off_view), g, angle, carriage)) {
+        if (!std::isfinite(on.stripe_u[std::size_t(p.row)])) continue;
+        const Eigen::Vector3d& truth = on.stripe_point[std::size_t(p.row)];
+        height_error.push_back(p.z_mm - truth.z());
+        if (p.z_mm > 5 && p.z_mm < 195) radius_error.push_back(p.r_mm - std::hypot(truth.x(), truth.y()));
+      }
+    }
+  const auto rms = [](const std::vector<double>& v) {
+    double sum = 0;
+    for (double x : v) sum += x * x;
+    return std::sqrt(sum / double(std::max<std::size_t>(v.size(), 1)));
+  };
+  double worst = 0;
+  for (double x : radius_error) worst = std::max(worst, std::abs(x));
+  std::printf("  cylinder radius error rms %.4f mm, max %.4f mm; height error rms %.4f mm (%zu points)\n",
+              rms(radius_error), worst, rms(height_error), radius_error.size());
+  EXPECT_GT(radius_error.size(), 10000u);
+  EXPECT_LT(rms(radius_error), 0.1);
+  EXPECT_LT(worst, 0.3);
+  EXPECT_LT(rms(height_error), 0.2);
 }
 
 }  // namespace

@@ -18,6 +18,10 @@ struct SensorModel {
   double levels_per_electron(double gain_db) const;
 };
 
+/// A standard normal deviate that depends only on (seed, index): the simulator's noise, the same whatever
+/// order pixels are made in.
+double normal_noise(std::uint64_t seed, std::uint64_t index);
+
 /// Turns expected electron counts into a frame: photon shot noise (Poisson; its normal approximation
 /// above 30 electrons), read noise, the gain, quantisation and clipping at the full well and the top
 /// level. A function of (electrons, model, gain, seed) only.

@@ -68,10 +68,40 @@ struct BoardPose {
 std::vector<BoardPose> held_board_poses(const CameraModel& camera, const ChessboardTarget& board, int count,
                                         std::uint64_t seed);
 
-/// The frame the camera makes of the board at `pose` in ambient light: 2 x 2 samples per pixel, the
-/// background a dim room, then the sensor (`expose_pixels`).
+/// The laser sheet as it lights a board: the plane in the camera's frame (normal . p = offset).
+struct SheetLight {
+  Eigen::Vector3d normal{0, 1, 0};
+  double offset_mm = 0;
+  double sigma_mm = 0.25;  ///< the sheet's Gaussian profile across it
+  double peak_e = 6000;    ///< electrons at its centre on white at normal incidence
+  double speckle_contrast = 0.04;
+};
+
+/// The frame the camera makes of the board at `pose` in ambient light, with the laser sheet over it when
+/// `laser` is given: each pixel the mean of its corners (more samples where the sheet crosses it), the
+/// background a dim room, then the sensor (`expose_pixels`). `exposure` scales all light (1: white paper
+/// at 72 % of the full well).
 std::vector<std::uint8_t> render_chessboard(const CameraModel& camera, const ChessboardTarget& board,
                                             const BoardPose& pose, const SensorModel& sensor, double gain_db,
-                                            std::uint64_t seed);
+                                            std::uint64_t seed, const SheetLight* laser = nullptr,
+                                            double exposure = 1.0);
+
+/// The board standing on the turntable, as the geometry stages use it: upright, rows level, its face
+/// `radius_mm` from the axis looking outwards at `facing_rad` (at turntable reading 0), resting on its
+/// lower edge, so that its last row of inner corners is 2 squares above the turntable.
+struct TurntableBoard {
+  ChessboardTarget board{9, 6, 15};
+  double radius_mm = 40;
+  double facing_rad = 0.5235987755982988;  ///< towards the camera at reading 0 (30 degrees)
+  double stand_height_mm() const { return 2 * board.square_mm; }
+};
+
+/// The board's pose in the head camera's frame with the turntable at `turntable_rad` and the carriage at
+/// `carriage_mm`.
+BoardPose board_on_turntable(const HeadOptics& optics, const TurntableBoard& board, double turntable_rad,
+                             double carriage_mm);
+
+/// The laser sheet of `optics` in its camera's frame.
+SheetLight sheet_in_camera(const HeadOptics& optics);
 
 }  // namespace scanmesh::sim
