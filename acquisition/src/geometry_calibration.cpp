@@ -32,19 +32,16 @@ cv::Vec<double, 5> distortion_of(const CameraIntrinsics& c) {
   return {c.distortion[0], c.distortion[1], c.distortion[2], c.distortion[3], c.distortion[4]};
 }
 
-/// The board's corners and pose in one frame, its first corner the top-left one as the board stands.
-std::optional<BoardPoseFound> find_board(const std::vector<std::uint8_t>& frame,
-                                         const CameraIntrinsics& camera, const ChessboardPattern& pattern) {
-  if (frame.size() != std::size_t(camera.width) * std::size_t(camera.height)) return std::nullopt;
-  const cv::Mat grey(camera.height, camera.width, CV_8UC1, const_cast<std::uint8_t*>(frame.data()));
+/// The board's pose in one view, from its corners (found here unless the view has them).
+std::optional<BoardPoseFound> find_board(const GeometryView& view, const CameraIntrinsics& camera,
+                                         const ChessboardPattern& pattern) {
+  const std::vector<std::array<float, 2>> found =
+      view.corners.empty() ? find_board_corners(view.board, camera.width, camera.height, pattern)
+                           : view.corners;
+  if (found.size() != std::size_t(pattern.cols) * std::size_t(pattern.rows)) return std::nullopt;
   std::vector<cv::Point2f> corners;
-  if (!cv::findChessboardCornersSB(grey, {pattern.cols, pattern.rows}, corners,
-                                   cv::CALIB_CB_NORMALIZE_IMAGE | cv::CALIB_CB_ACCURACY) ||
-      corners.size() != std::size_t(pattern.cols * pattern.rows))
-    return std::nullopt;
-  // The detector may start from either end of the board; the stages follow each corner across views.
-  if (corners.front().y + corners.front().x > corners.back().y + corners.back().x)
-    std::reverse(corners.begin(), corners.end());
+  corners.reserve(found.size());
+  for (const auto& c : found) corners.emplace_back(c[0], c[1]);
   std::vector<cv::Point3d> object;
   for (int r = 0; r < pattern.rows; ++r)
     for (int c = 0; c < pattern.cols; ++c)
@@ -109,7 +106,7 @@ std::vector<std::optional<BoardPoseFound>> find_boards(std::span<const GeometryV
   std::vector<std::optional<BoardPoseFound>> poses;
   report.views = int(views.size());
   for (const GeometryView& v : views) {
-    poses.push_back(find_board(v.board, camera, board.pattern));
+    poses.push_back(find_board(v, camera, board.pattern));
     if (!poses.back())
       report.view_problems.push_back(
           v.board.size() != std::size_t(camera.width) * std::size_t(camera.height)
@@ -124,6 +121,24 @@ std::vector<std::optional<BoardPoseFound>> find_boards(std::span<const GeometryV
 }
 
 }  // namespace
+
+std::vector<std::array<float, 2>> find_board_corners(std::span<const std::uint8_t> frame, int width,
+                                                     int height, const ChessboardPattern& pattern) {
+  if (width <= 0 || height <= 0 || frame.size() != std::size_t(width) * std::size_t(height)) return {};
+  const cv::Mat grey(height, width, CV_8UC1, const_cast<std::uint8_t*>(frame.data()));
+  std::vector<cv::Point2f> corners;
+  if (!cv::findChessboardCornersSB(grey, {pattern.cols, pattern.rows}, corners,
+                                   cv::CALIB_CB_NORMALIZE_IMAGE | cv::CALIB_CB_ACCURACY) ||
+      corners.size() != std::size_t(pattern.cols) * std::size_t(pattern.rows))
+    return {};
+  // The detector may start from either end of the board; the stages follow each corner across views.
+  if (corners.front().y + corners.front().x > corners.back().y + corners.back().x)
+    std::reverse(corners.begin(), corners.end());
+  std::vector<std::array<float, 2>> out;
+  out.reserve(corners.size());
+  for (const auto& c : corners) out.push_back({c.x, c.y});
+  return out;
+}
 
 CarriageCalibration calibrate_carriage(std::span<const GeometryView> views, const CameraIntrinsics& camera,
                                        const StandingBoard& board) {

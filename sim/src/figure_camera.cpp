@@ -203,7 +203,7 @@ RenderedFrame FigureCamera::render(const AxesView& view, bool laser_on, std::uin
     const double inv_sqrt2 = 1 / std::numbers::sqrt2;
     for (int i = 0; i + 1 < samples; ++i) {
       const Sample& a = lit[std::size_t(i)];
-      const Sample& b = lit[std::size_t(i + 1)];
+      const Sample& b = lit[std::size_t(i) + 1];
       if (!a.seen || !b.seen || (a.point - b.point).norm() > 1.5) continue;
       const double lo = std::min(a.v, b.v), hi = std::max(a.v, b.v);
       for (int row = int(std::ceil(lo)); row <= int(std::floor(hi)) && row < h; ++row) {
@@ -235,6 +235,27 @@ RenderedFrame FigureCamera::render(const AxesView& view, bool laser_on, std::uin
   frame.pixels.resize(ambient.size());
   expose_pixels(ambient, m.sensor, gain_db, seed, frame.pixels);
   return frame;
+}
+
+FigureFrameSource::FigureFrameSource(std::shared_ptr<const FigureCamera> camera, std::int32_t counts_per_rev,
+                                     std::int32_t counts_per_mm, std::uint64_t seed)
+    : camera_(std::move(camera)),
+      rad_per_count_(2 * std::numbers::pi / std::max(counts_per_rev, 1)),
+      mm_per_count_(1.0 / std::max(counts_per_mm, 1)),
+      seed_(seed) {}
+
+std::vector<std::uint8_t> FigureFrameSource::expose(const FrameRequest& r) {
+  const AxesView view{r.turntable_counts * rad_per_count_, r.carriage_counts * mm_per_count_};
+  const RenderedFrame f = camera_->render(view, r.laser_on, r.exposure_us == 0 ? 2000 : r.exposure_us,
+                                          r.gain_db10 / 10.0, seed_ ^ (std::uint64_t(r.frame_counter) << 20));
+  if (r.width == f.width && r.height == f.height) return f.pixels;
+  std::vector<std::uint8_t> out(std::size_t(r.width) * r.height);
+  for (int y = 0; y < r.height; ++y)
+    for (int x = 0; x < r.width; ++x)
+      out[std::size_t(y) * r.width + x] =
+          f.pixels[std::size_t(y * f.height / std::max<int>(r.height, 1)) * f.width +
+                   x * f.width / std::max<int>(r.width, 1)];
+  return out;
 }
 
 }  // namespace scanmesh::sim

@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 #include <functional>
+#include <memory>
+#include <mutex>
 #include <numbers>
 #include <random>
 
@@ -24,6 +26,32 @@ Eigen::Vector2d distort(const CameraModel& c, double x, double y) {
   return {xd, yd};
 }
 
+/// The rays through every pixel corner of a camera, made once per camera model: every board frame of a
+/// calibration is rendered with the same camera, and undistorting is most of a frame's cost.
+std::shared_ptr<const std::vector<Eigen::Vector3d>> corner_rays(const CameraModel& camera) {
+  static std::mutex mutex;
+  static CameraModel cached_camera;
+  static std::shared_ptr<const std::vector<Eigen::Vector3d>> cached;
+  const auto same = [](const CameraModel& a, const CameraModel& b) {
+    return a.width == b.width && a.height == b.height && a.fx == b.fx && a.fy == b.fy && a.cx == b.cx &&
+           a.cy == b.cy && a.distortion == b.distortion;
+  };
+  std::lock_guard lock(mutex);
+  if (cached && same(cached_camera, camera)) return cached;
+  const int lw = camera.width + 1, lh = camera.height + 1;
+  auto rays = std::make_shared<std::vector<Eigen::Vector3d>>(std::size_t(lw) * std::size_t(lh));
+  std::vector<std::function<void()>> tasks;
+  for (int v0 = 0; v0 < lh; v0 += 64)
+    tasks.emplace_back([&, v0] {
+      for (int v = v0; v < std::min(v0 + 64, lh); ++v)
+        for (int u = 0; u < lw; ++u) (*rays)[std::size_t(v) * lw + u] = camera.ray_camera(u - 0.5, v - 0.5);
+    });
+  run_tasks(tasks);
+  cached_camera = camera;
+  cached = std::move(rays);
+  return cached;
+}
+
 }  // namespace
 
 Eigen::Vector2d CameraModel::project_camera(const Eigen::Vector3d& p) const {
@@ -32,18 +60,16 @@ Eigen::Vector2d CameraModel::project_camera(const Eigen::Vector3d& p) const {
 }
 
 Eigen::Vector3d CameraModel::ray_camera(double u, double v) const {
-  // Newton's method on the distortion, started from the distorted point: the model is smooth and close to
-  // the identity over the image, so a few steps reach double precision.
+  // The undistorted point is the fixed point of p = target - (distort(p) - p), started at the distorted
+  // point: the distortion is a small correction over the image, so each step gains about two digits and
+  // a dozen reach double precision (cheaper than Newton with its Jacobian, which rendering feels).
   const Eigen::Vector2d target((u - cx) / fx, (v - cy) / fy);
   Eigen::Vector2d p = target;
-  for (int i = 0; i < 8; ++i) {
-    const Eigen::Vector2d f = distort(*this, p.x(), p.y()) - target;
-    if (f.squaredNorm() < 1e-26) break;
-    constexpr double h = 1e-7;
-    Eigen::Matrix2d j;
-    j.col(0) = (distort(*this, p.x() + h, p.y()) - distort(*this, p.x() - h, p.y())) / (2 * h);
-    j.col(1) = (distort(*this, p.x(), p.y() + h) - distort(*this, p.x(), p.y() - h)) / (2 * h);
-    p -= j.partialPivLu().solve(f);
+  for (int i = 0; i < 30; ++i) {
+    const Eigen::Vector2d next = p + (target - distort(*this, p.x(), p.y()));
+    const double change = (next - p).squaredNorm();
+    p = next;
+    if (change < 1e-30) break;
   }
   return {p.x(), p.y(), 1.0};
 }
@@ -177,8 +203,7 @@ std::vector<std::uint8_t> render_chessboard(const CameraModel& camera, const Che
     return laser->peak_e * (dark ? 0.07 : 0.72) * cosine *
            std::exp(-off_sheet * off_sheet / (2 * laser->sigma_mm * laser->sigma_mm));
   };
-  const auto light_at = [&](double su, double sv) {
-    const Eigen::Vector3d d = camera.ray_camera(su, sv);
+  const auto light_at = [&](const Eigen::Vector3d& d, double su, double sv) {
     const double along = normal.dot(d);
     // The room behind the board: dim, with a little structure.
     double value = sensor.full_well_e * (0.12 + 0.04 * std::sin(0.013 * su) * std::cos(0.017 * sv));
@@ -197,13 +222,16 @@ std::vector<std::uint8_t> render_chessboard(const CameraModel& camera, const Che
     }
     return value;
   };
+  const auto ray_table = corner_rays(camera);
+  const std::vector<Eigen::Vector3d>& rays = *ray_table;
   std::vector<double> corners(std::size_t(lw) * std::size_t(camera.height + 1));
   std::vector<std::function<void()>> tasks;
   constexpr int band = 64;
   for (int v0 = 0; v0 <= camera.height; v0 += band)
     tasks.emplace_back([&, v0] {
       for (int v = v0; v < std::min(v0 + band, camera.height + 1); ++v)
-        for (int u = 0; u < lw; ++u) corners[std::size_t(v) * lw + u] = light_at(u - 0.5, v - 0.5);
+        for (int u = 0; u < lw; ++u)
+          corners[std::size_t(v) * lw + u] = light_at(rays[std::size_t(v) * lw + u], u - 0.5, v - 0.5);
     });
   run_tasks(tasks);
   for (int v = 0; v < camera.height; ++v)
@@ -215,8 +243,7 @@ std::vector<std::uint8_t> render_chessboard(const CameraModel& camera, const Che
   if (laser != nullptr) {
     // The sheet is a fraction of a pixel thick: each pixel near it is integrated on a 6 x 6 grid. Which
     // pixels are near: those whose corner rays land within 6 sigma of the plane, or on both sides of it.
-    const auto signed_distance = [&](double su, double sv) {
-      const Eigen::Vector3d d = camera.ray_camera(su, sv);
+    const auto signed_distance = [&](const Eigen::Vector3d& d) {
       const double along = normal.dot(d);
       if (std::abs(along) < 1e-9) return 1e9;
       const double t = plane / along;
@@ -224,7 +251,8 @@ std::vector<std::uint8_t> render_chessboard(const CameraModel& camera, const Che
     };
     std::vector<double> side(corners.size());
     for (int v = 0; v <= camera.height; ++v)
-      for (int u = 0; u < lw; ++u) side[std::size_t(v) * lw + u] = signed_distance(u - 0.5, v - 0.5);
+      for (int u = 0; u < lw; ++u)
+        side[std::size_t(v) * lw + u] = signed_distance(rays[std::size_t(v) * lw + u]);
     const double near = 6 * laser->sigma_mm;
     for (int v = 0; v < camera.height; ++v)
       for (int u = 0; u < camera.width; ++u) {
@@ -232,10 +260,14 @@ std::vector<std::uint8_t> render_chessboard(const CameraModel& camera, const Che
         const double a = side[i], b = side[i + 1], c = side[i + lw], d = side[i + lw + 1];
         const double lo = std::min({a, b, c, d}), hi = std::max({a, b, c, d});
         if (lo > near || hi < -near || hi > 1e8) continue;
+        // Rays inside the pixel, interpolated between its corners' (the distortion is smooth at this scale).
         double sum = 0;
         for (int sy = 0; sy < 6; ++sy)
-          for (int sx = 0; sx < 6; ++sx)
-            sum += laser_at(camera.ray_camera(u - 0.5 + (sx + 0.5) / 6, v - 0.5 + (sy + 0.5) / 6));
+          for (int sx = 0; sx < 6; ++sx) {
+            const double tx = (sx + 0.5) / 6, ty = (sy + 0.5) / 6;
+            sum += laser_at((1 - ty) * ((1 - tx) * rays[i] + tx * rays[i + 1]) +
+                            ty * ((1 - tx) * rays[i + lw] + tx * rays[i + lw + 1]));
+          }
         const double speckle = 1 + laser->speckle_contrast * normal_noise(seed ^ 0x77, i);
         electrons[std::size_t(v) * camera.width + u] += static_cast<float>(std::max(0.0, sum / 36 * speckle));
       }

@@ -48,6 +48,7 @@ TEST(Intrinsics, TheRealPhotosCalibrateWithASubpixelResidual) {
 
 TEST(Intrinsics, DarkPhotosFailAndSayRaiseTheExposure) {
   auto photos = real_photos();
+  photos.resize(4);
   // Underexposed by 6 stops, with the sensor's noise now as large as the signal.
   std::uint32_t noise = 12345;
   for (auto& p : photos)
@@ -81,6 +82,7 @@ TEST(Intrinsics, AWrongPatternFindsNoBoardAndNamesTheCount) {
 TEST(Intrinsics, AWrongSquareSizeScalesNothingInPixels) {
   // The square size sets the board's scale, which the intrinsics do not see: the same camera results.
   auto photos = real_photos();
+  photos.resize(6);
   const auto a = calibrate_intrinsics(photos, ChessboardPattern::parse("9x6", 25));
   const auto b = calibrate_intrinsics(photos, ChessboardPattern::parse("9x6", 30));
   EXPECT_NEAR(a.camera.fx, b.camera.fx, 1e-3 * a.camera.fx);

@@ -29,7 +29,9 @@ TEST(SimOptics, ProjectionAndRayAreInverse) {
   }
 }
 
-TEST(RenderedIntrinsics, TheHeadCameraCalibratesToItsTrueFocalLengthAndCentre) {
+/// The intrinsics stage on 15 views of the board held before the camera, against the true camera; the
+/// intrinsics it found, for the later stages.
+CameraIntrinsics check_held_board_intrinsics() {
   const sim::CameraModel truth = sim::HeadOptics::cls20().camera;
   const sim::ChessboardTarget board;
   const auto poses = sim::held_board_poses(truth, board, 15, 11);
@@ -72,23 +74,7 @@ TEST(RenderedIntrinsics, TheHeadCameraCalibratesToItsTrueFocalLengthAndCentre) {
        std::vector<std::pair<double, double>>{{160, 128}, {1120, 896}, {640, 128}, {160, 896}})
     EXPECT_LT((offset(u, v) - common).norm(), 0.5) << u << ", " << v;
   EXPECT_NE(r.verdict, Verdict::failed);
-}
-
-/// The intrinsics the first stage finds from the held board, as the later stages start from them.
-const CameraIntrinsics& calibrated_camera() {
-  static const CameraIntrinsics camera = [] {
-    const sim::CameraModel truth = sim::HeadOptics::cls20().camera;
-    const sim::ChessboardTarget board;
-    std::vector<NamedPhoto> views;
-    const auto poses = sim::held_board_poses(truth, board, 12, 11);
-    for (std::size_t k = 0; k < poses.size(); ++k)
-      views.push_back(
-          {fmt::format("view{:02}", k),
-           grey_image(sim::render_chessboard(truth, board, poses[k], sim::SensorModel{}, 0, 300 + k),
-                      truth.width, truth.height)});
-    return calibrate_intrinsics(views, ChessboardPattern{board.cols, board.rows, board.square_mm}).camera;
-  }();
-  return camera;
+  return r.camera;
 }
 
 GeometryView turntable_view(const sim::HeadOptics& optics, const sim::TurntableBoard& board, double angle,
@@ -137,6 +123,10 @@ struct GeometryFrames {
     outer.radius_mm = 75;
     for (int k = -4; k <= 0; ++k)
       sheet.push_back(turntable_view(optics, outer, k * 10 * deg, 67, true, 700 + std::uint64_t(k + 10) * 2));
+    // The board's corners found once per frame, as the calibration run does for stages sharing frames.
+    for (auto* views : {&lift, &turns, &sheet})
+      for (GeometryView& v : *views)
+        v.corners = find_board_corners(v.board, optics.camera.width, optics.camera.height, board.pattern);
   }
 };
 
@@ -165,7 +155,8 @@ Stages run_stages(const CameraIntrinsics& camera) {
   return s;
 }
 
-TEST(RenderedGeometry, GivenTheTrueCameraTheStagesFindTheTrueGeometry) {
+/// Given the true camera, each geometry stage against the true geometry in the camera's frame.
+void check_stages_given_the_true_camera() {
   const GeometryFrames& f = geometry_frames();
   const sim::CameraModel& c = f.optics.camera;
   const Stages s = run_stages({c.width, c.height, c.fx, c.fy, c.cx, c.cy, c.distortion});
@@ -215,12 +206,15 @@ TEST(RenderedGeometry, GivenTheTrueCameraTheStagesFindTheTrueGeometry) {
   EXPECT_LT(s.laser.report.residual_mm, 0.1);
 }
 
-TEST(RenderedGeometry, TheCalibratedChainMeasuresTheReferenceCylinderWithinATenthOfAMillimetre) {
+// One test, so that its frames are rendered and the board found in them once: each stage against the
+// truth, then the whole chain on the reference cylinder.
+TEST(RenderedCalibration, EveryStageAgainstTheTruthThenTheChainOnTheReferenceCylinder) {
+  const CameraIntrinsics camera = check_held_board_intrinsics();
+  check_stages_given_the_true_camera();
   // Every stage from frames only: intrinsics from the held board, then carriage, turntable and laser.
   // The geometry is then relative to a camera frame that differs from the truth's by the intrinsics'
   // errors, so what is compared is what the scanner measures: the cylinder's radius and height.
   const GeometryFrames& f = geometry_frames();
-  const CameraIntrinsics& camera = calibrated_camera();
   const Stages s = run_stages(camera);
   for (const StageReport* r : {&s.carriage.report, &s.turntable.report, &s.laser.report})
     EXPECT_NE(r->verdict, Verdict::failed) << r->stage;

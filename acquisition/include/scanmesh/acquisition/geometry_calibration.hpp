@@ -5,6 +5,8 @@
 // board at several poses: its points lie on the plane). Each stage takes frames with their axis readings,
 // prints nothing, and says with a verdict whether it worked and, if not, what to do.
 #include <Eigen/Core>
+#include <array>
+#include <cstdint>
 #include <limits>
 #include <span>
 #include <string>
@@ -24,7 +26,16 @@ struct GeometryView {
   std::vector<std::uint8_t> laser_on;  ///< the same view with the laser on; empty when not taken
   double turntable_rad = 0;
   double carriage_mm = 0;
+  /// The board's inner corners in `board` when already found (find_board_corners), so that stages sharing
+  /// frames find them once; found by the stage when empty.
+  std::vector<std::array<float, 2>> corners;
 };
+
+/// The board's inner corners in a grey frame (OpenCV's findChessboardCornersSB), row by row from the
+/// top-left one as the board stands; empty when the board is not found or the frame is not
+/// width x height.
+std::vector<std::array<float, 2>> find_board_corners(std::span<const std::uint8_t> frame, int width,
+                                                     int height, const ChessboardPattern& pattern);
 
 /// The board standing on the turntable: its pattern, and the height of its last row of inner corners
 /// above the turntable (it rests on its lower edge).

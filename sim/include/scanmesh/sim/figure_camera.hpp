@@ -10,6 +10,7 @@
 
 #include "scanmesh/sim/camera_sensor.hpp"
 #include "scanmesh/sim/figure.hpp"
+#include "scanmesh/sim/frame_source.hpp"
 #include "scanmesh/sim/optics.hpp"
 
 namespace scanmesh::sim {
@@ -54,6 +55,22 @@ class FigureCamera {
  private:
   struct Impl;
   std::unique_ptr<Impl> impl_;
+};
+
+/// The simulated head's camera looking at a figure on the turntable: each exposure rendered where the
+/// encoders were latched for it (FrameRequest's counts), with its laser state, exposure and gain; noise
+/// from (seed, frame counter). A request of another size than the camera's gets the camera's frame
+/// resampled to it (nearest pixel), as a binned readout would.
+class FigureFrameSource : public FrameSource {
+ public:
+  FigureFrameSource(std::shared_ptr<const FigureCamera> camera, std::int32_t turntable_counts_per_rev,
+                    std::int32_t carriage_counts_per_mm, std::uint64_t seed);
+  std::vector<std::uint8_t> expose(const FrameRequest& request) override;
+
+ private:
+  std::shared_ptr<const FigureCamera> camera_;
+  double rad_per_count_, mm_per_count_;
+  std::uint64_t seed_;
 };
 
 }  // namespace scanmesh::sim
