@@ -91,10 +91,11 @@ ChessboardPattern ChessboardPattern::parse(std::string_view text, double square_
   if (x == std::string_view::npos || !number(text.substr(0, x), p.cols) ||
       !number(text.substr(x + 1), p.rows))
     throw ArgumentError(fmt::format("pattern \"{}\" is not COLSxROWS (inner corners, e.g. 9x6)", text));
-  if (p.cols < 2 || p.rows < 2 || p.cols > 64 || p.rows > 64)
-    throw ArgumentError(fmt::format("pattern \"{}\": each count of inner corners must be 2..64", text));
-  if (!(square_mm > 0) || !std::isfinite(square_mm) || square_mm > 1000)
-    throw ArgumentError(fmt::format("square size {} mm: it must be more than 0 and at most 1000", square_mm));
+  // OpenCV's detector needs at least 3 corners each way.
+  if (p.cols < 3 || p.rows < 3 || p.cols > 64 || p.rows > 64)
+    throw ArgumentError(fmt::format("pattern \"{}\": each count of inner corners must be 3..64", text));
+  if (!(square_mm >= 0.5) || !std::isfinite(square_mm) || square_mm > 1000)
+    throw ArgumentError(fmt::format("square size {} mm: it must be 0.5 to 1000", square_mm));
   p.square_mm = square_mm;
   return p;
 }
@@ -180,10 +181,9 @@ IntrinsicsReport calibrate_intrinsics(std::span<const NamedPhoto> photos, const 
                                         std_intrinsics, std_extrinsics, per_view);
   } catch (const cv::Exception& e) {
     report.verdict = Verdict::failed;
+    (void)e;  // OpenCV's own text names its internals, not what the operator can change
     report.reasons.push_back(
-        fmt::format("the calibration did not converge ({}): take views at more "
-                    "different tilts and positions",
-                    e.msg));
+        "the calibration did not converge: take views at more different tilts and positions");
     return report;
   }
   report.camera.fx = k.at<double>(0, 0);

@@ -87,6 +87,7 @@ Image decode_photo(std::span<const std::uint8_t> bytes, const std::filesystem::p
 
 std::vector<std::filesystem::path> list_photos(const std::filesystem::path& dir, std::size_t max_files) {
   std::error_code ec;
+  if (!std::filesystem::exists(dir, ec)) throw FileError(dir, "does not exist");
   if (!std::filesystem::is_directory(dir, ec)) throw FileError(dir, "is not a folder");
   std::vector<std::filesystem::path> photos;
   std::filesystem::directory_iterator it(dir, ec);
@@ -96,6 +97,8 @@ std::vector<std::filesystem::path> list_photos(const std::filesystem::path& dir,
     std::transform(ext.begin(), ext.end(), ext.begin(),
                    [](unsigned char c) { return char(std::tolower(c)); });
     if (ext != ".png" && ext != ".jpg" && ext != ".jpeg") continue;
+    // Hidden files are not photos: a desktop's metadata ("._left01.jpg") or an editor's leftovers.
+    if (entry.path().filename().string().starts_with('.')) continue;
     if (!entry.is_regular_file(ec)) continue;
     photos.push_back(entry.path());
     if (photos.size() > max_files)

@@ -2,6 +2,7 @@
 
 #include <fmt/format.h>
 
+#include <cstdint>
 #include <optional>
 
 #include "scanmesh/acquisition/photo.hpp"
@@ -9,8 +10,26 @@
 
 namespace scanmesh::app {
 
+namespace {
+
+/// Whether two paths name the same file, existing or not.
+bool same_file(const std::filesystem::path& a, const std::filesystem::path& b) {
+  std::error_code ec;
+  if (std::filesystem::equivalent(a, b, ec)) return true;
+  return std::filesystem::weakly_canonical(a, ec) == std::filesystem::weakly_canonical(b, ec) && !ec;
+}
+
+/// The largest photo calibration takes: corner detection needs several times its size in memory.
+constexpr long long max_calibration_pixels = 16LL << 20;
+
+}  // namespace
+
 PeaksResult find_photo_peaks(const PeaksRequest& request) {
   request.options.check();
+  if (!request.overlay.empty() && (same_file(request.overlay, request.image) ||
+                                   (!request.off.empty() && same_file(request.overlay, request.off))))
+    throw ArgumentError(fmt::format("the picture {} would overwrite an input photo: give another -o",
+                                    request.overlay.string()));
   const Image photo = acquisition::load_photo(request.image);
   PeaksResult result;
   result.image = request.image;
@@ -48,13 +67,38 @@ PeaksResult find_photo_peaks(const PeaksRequest& request) {
 IntrinsicsResult calibrate_intrinsics_from_photos(const IntrinsicsRequest& request, Progress* progress) {
   const std::vector<std::filesystem::path> files = acquisition::list_photos(request.images);
   if (files.empty()) throw FileError(request.images, "holds no PNG or JPEG photos");
+  // What is written goes beside the photos, never over or among them: a file there would be taken for a
+  // photo by the next run.
+  for (const auto* out : {&request.output, &request.picture}) {
+    if (out->empty()) continue;
+    const std::filesystem::path folder =
+        out->has_parent_path() ? out->parent_path() : std::filesystem::path(".");
+    if (same_file(folder, request.images))
+      throw ArgumentError(fmt::format("{} is in the photo folder {}: write the calibration outside it",
+                                      out->string(), request.images.string()));
+  }
+  if (!request.output.empty() && !request.picture.empty() && same_file(request.output, request.picture))
+    throw ArgumentError(
+        fmt::format("the calibration file and the picture are both {}", request.output.string()));
   std::vector<acquisition::NamedPhoto> photos;
   {
     auto stage = progress != nullptr ? std::optional(progress->stage("read photos", 1, 2)) : std::nullopt;
     for (std::size_t i = 0; i < files.size(); ++i) {
       if (progress != nullptr)
         progress->advance(double(i) / double(files.size()), files[i].filename().string());
-      photos.push_back({files[i].filename().string(), acquisition::load_photo(files[i])});
+      Image image = acquisition::load_photo(files[i]);
+      if (std::int64_t(image.width) * image.height > max_calibration_pixels)
+        throw FileError(files[i],
+                        fmt::format("is {} x {}: calibrate from photos of at most {} megapixels (scale "
+                                    "them down; the corners are found as well)",
+                                    image.width, image.height, max_calibration_pixels >> 20));
+      if (!photos.empty() &&
+          (image.width != photos.front().image.width || image.height != photos.front().image.height))
+        throw FileError(
+            files[i], fmt::format("is {} x {}, but {} is {} x {}: calibrate one camera setting at a time",
+                                  image.width, image.height, photos.front().name, photos.front().image.width,
+                                  photos.front().image.height));
+      photos.push_back({files[i].filename().string(), std::move(image)});
     }
   }
   IntrinsicsResult result;

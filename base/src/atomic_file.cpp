@@ -72,6 +72,13 @@ std::size_t remove_stale_temporaries_of(const std::filesystem::path& dir, const 
 std::filesystem::path write_temporary(const std::filesystem::path& path,
                                       std::span<const std::uint8_t> bytes) {
   namespace fs = std::filesystem;
+  // Saving renames over the target: a device, pipe or socket there would be replaced by a plain file
+  // (as root, /dev/null itself), so only a regular file, a link or nothing is replaced.
+  std::error_code status_error;
+  const fs::file_status existing = fs::symlink_status(path, status_error);
+  if (!status_error && fs::is_directory(existing)) throw FileError(path, "is a folder, not a file");
+  if (!status_error && fs::exists(existing) && !fs::is_regular_file(existing) && !fs::is_symlink(existing))
+    throw FileError(path, "is not a regular file (a device, pipe or socket is not replaced by a save)");
   const fs::path dir = path.has_parent_path() ? path.parent_path() : fs::path(".");
   remove_stale_temporaries_of(dir, path.filename().string());
   std::random_device rd;

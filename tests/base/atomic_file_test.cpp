@@ -56,16 +56,17 @@ TEST(AtomicFileSet, ATargetThatCannotBeReplacedIsFoundBeforeAnythingIs) {
   const fs::path dir = testing::temp_dir("file-set-blocked");
   atomic_write_file(dir / "a.txt", std::string_view("old a"));
   fs::create_directories(dir / "b.glb" / "inside");
-  AtomicFileSet set;
-  set.add(dir / "a.txt", std::string_view("new a"));
-  set.add(dir / "b.glb", std::string_view("new b"));
-  try {
-    set.commit();
-    FAIL() << "a folder was replaced";
-  } catch (const FileError& e) {
-    EXPECT_NE(std::string(e.what()).find("b.glb: is a folder, so it cannot be replaced; nothing was changed"),
-              std::string::npos)
-        << e.what();
+  {
+    // The folder is found when its file is staged, before anything is replaced.
+    AtomicFileSet set;
+    set.add(dir / "a.txt", std::string_view("new a"));
+    try {
+      set.add(dir / "b.glb", std::string_view("new b"));
+      set.commit();
+      FAIL() << "a folder was replaced";
+    } catch (const FileError& e) {
+      EXPECT_NE(std::string(e.what()).find("b.glb: is a folder, not a file"), std::string::npos) << e.what();
+    }
   }
   EXPECT_EQ(testing::read_text(dir / "a.txt"), "old a");
   EXPECT_EQ(entries(dir), 2U);  // a.txt and the folder: no temporary, no kept copy
@@ -194,4 +195,25 @@ TEST(FileFingerprint, SizeAndCrcOfTheContent) {
 }
 
 }  // namespace
+TEST(AtomicFile, ADeviceOrAFolderIsNeverReplacedByASave) {
+  // As root, renaming over /dev/null would replace the device with a plain file.
+  try {
+    atomic_write_file("/dev/null", std::string_view("x"));
+    FAIL() << "wrote over /dev/null";
+  } catch (const FileError& e) {
+    EXPECT_EQ(e.problem(), "is not a regular file (a device, pipe or socket is not replaced by a save)");
+  }
+  EXPECT_TRUE(std::filesystem::is_character_file("/dev/null"));
+  const auto dir = std::filesystem::temp_directory_path() / "scanmesh-atomic-folder-target";
+  std::filesystem::create_directories(dir);
+  try {
+    atomic_write_file(dir, std::string_view("x"));
+    FAIL() << "wrote over a folder";
+  } catch (const FileError& e) {
+    EXPECT_EQ(e.problem(), "is a folder, not a file");
+  }
+  EXPECT_TRUE(std::filesystem::is_directory(dir));
+  std::filesystem::remove_all(dir);
+}
+
 }  // namespace scanmesh

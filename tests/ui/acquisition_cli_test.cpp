@@ -131,5 +131,48 @@ TEST(CalibrateCli, AFolderThatDoesNotCalibrateExitsThreeWithTheReasonAndWritesNo
   EXPECT_NE(bad.err.find("pattern \"9-6\" is not COLSxROWS"), std::string::npos) << bad.err;
 }
 
+TEST(AcquisitionCli, OutputsNeverReplaceInputsDevicesOrLandAmongThePhotos) {
+  Scratch s;
+  write_stripe_photos(s.dir / "on.png", s.dir / "off.png");
+  const auto before = fs::file_size(s.dir / "on.png");
+  auto r = run({"peaks", (s.dir / "on.png").string(), "-o", (s.dir / "on.png").string()});
+  EXPECT_EQ(r.code, kExitUsage) << r.err;
+  EXPECT_NE(r.err.find("would overwrite an input photo"), std::string::npos) << r.err;
+  EXPECT_EQ(fs::file_size(s.dir / "on.png"), before);
+  r = run({"peaks", (s.dir / "on.png").string(), "-o", "/dev/null"});
+  EXPECT_EQ(r.code, kExitInput) << r.err;
+  EXPECT_TRUE(fs::is_character_file("/dev/null"));
+  r = run({"peaks", (s.dir / "on.png").string(), "--off", ""});
+  EXPECT_EQ(r.code, kExitUsage) << r.err;
+
+  fs::create_directories(s.dir / "photos");
+  for (const char* name : {"left01.jpg", "left02.jpg", "left03.jpg"}) fs::copy_file(kPhotos / name, s.dir / "photos" / name);
+  r = run({"calibrate", "intrinsics", "--images", (s.dir / "photos").string(), "--pattern", "9x6", "--square", "25",
+           "-o", (s.dir / "photos" / "cal.json").string()});
+  EXPECT_EQ(r.code, kExitUsage) << r.err;
+  EXPECT_NE(r.err.find("is in the photo folder"), std::string::npos) << r.err;
+  r = run({"calibrate", "intrinsics", "--images", (s.dir / "photos").string(), "--pattern", "9x6", "--square", "25",
+           "-o", (s.dir / "c.json").string(), "--picture", (s.dir / "c.json").string()});
+  EXPECT_EQ(r.code, kExitUsage) << r.err;
+  r = run({"calibrate", "intrinsics", "--images", (s.dir / "photos").string(), "--pattern", "2x2", "--square", "25"});
+  EXPECT_EQ(r.code, kExitUsage) << r.err;
+  EXPECT_NE(r.err.find("must be 3..64"), std::string::npos) << r.err;
+  // A photo of another size is named, as the file it is.
+  write_png(Image(64, 48), s.dir / "photos" / "left99.png");
+  r = run({"calibrate", "intrinsics", "--images", (s.dir / "photos").string(), "--pattern", "9x6", "--square", "25",
+           "-o", (s.dir / "c.json").string()});
+  EXPECT_EQ(r.code, kExitInput) << r.err;
+  EXPECT_NE(r.err.find("left99.png: is 64 x 48, but left01.jpg is 640 x 480"), std::string::npos) << r.err;
+}
+
+TEST(AcquisitionCli, NamesThatAreNotUtf8StillGiveJson) {
+  Scratch s;
+  const fs::path odd = s.dir / "bad\xff\x01name.png";
+  write_stripe_photos(odd, s.dir / "off.png");
+  const auto r = run({"peaks", odd.string(), "--json", "-o", (s.dir / "o.png").string()});
+  ASSERT_EQ(r.code, kExitOk) << r.err;
+  EXPECT_EQ(nlohmann::json::parse(r.out)["counts"]["found"], 270);
+}
+
 }  // namespace
 }  // namespace scanmesh::ui

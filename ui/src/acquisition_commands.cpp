@@ -78,8 +78,8 @@ void add_acquisition_commands(CLI::App& app, Action& action) {
         app.add_subcommand("peaks", "Find the laser stripe's centre in every row of a photo or frame");
     auto o = std::make_shared<PeaksOptions>();
     cmd->add_option("IMAGE", o->image, "A PNG or JPEG photo or camera frame with the laser on")->required();
-    cmd->add_option("--off", o->off,
-                    "The same view with the laser off, subtracted first (ambient light removed)");
+    CLI::Option* off_given = cmd->add_option(
+        "--off", o->off, "The same view with the laser off, subtracted first (ambient light removed)");
     cmd->add_option("--channel", o->channel, "The laser's colour channel on a colour photo (auto picks it)")
         ->check(CLI::IsMember({"red", "green", "auto"}));
     cmd->add_option("--estimator", o->estimator, "The subpixel estimator")
@@ -91,9 +91,10 @@ void add_acquisition_commands(CLI::App& app, Action& action) {
     cmd->add_option("-o,--output", o->overlay,
                     "The picture of what was found (PNG; default IMAGE's name with -peaks.png, here)");
     cmd->add_flag("--json", o->json, "Print the centre or the rejection of every row as JSON");
-    cmd->callback([&action, o] {
-      action = [o](CommandContext& ctx) {
+    cmd->callback([&action, o, off_given] {
+      action = [o, off_given](CommandContext& ctx) {
         if (o->image.empty()) throw ArgumentError("IMAGE is an empty path");
+        if (off_given->count() > 0 && o->off.empty()) throw ArgumentError("--off is an empty path");
         app::PeaksRequest request;
         request.image = o->image;
         request.off = o->off;
@@ -106,7 +107,7 @@ void add_acquisition_commands(CLI::App& app, Action& action) {
                               : std::filesystem::path(o->overlay);
         const app::PeaksResult r = app::find_photo_peaks(request);
         if (o->json)
-          ctx.out << app::to_json(r).dump(1) << "\n";
+          ctx.out << app::to_json(r).dump(1, ' ', false, nlohmann::json::error_handler_t::replace) << "\n";
         else
           print_peaks(ctx.out, r);
       };
@@ -123,15 +124,19 @@ void add_acquisition_commands(CLI::App& app, Action& action) {
     cmd->add_option("--pattern", o->pattern, "The board's inner corners as COLSxROWS, e.g. 9x6")->required();
     cmd->add_option("--square", o->square_mm, "The side of one printed square, mm")
         ->required()
-        ->check(finite_in(0.0, 1000.0, true));
+        ->check(finite_in(0.5, 1000.0));
     cmd->add_option("-o,--output", o->output, "The calibration file written when the verdict is not failed")
         ->capture_default_str();
-    cmd->add_option("--picture", o->picture,
-                    "The contact sheet of detected corners (PNG; default the output's name with .png)");
+    CLI::Option* picture_given =
+        cmd->add_option("--picture", o->picture,
+                        "The contact sheet of detected corners (PNG; default the output's name with .png)");
     cmd->add_flag("--json", o->json, "Print the camera, each view's error and the verdict as JSON");
-    cmd->callback([&action, o] {
-      action = [o](CommandContext& ctx) {
+    cmd->callback([&action, o, picture_given] {
+      action = [o, picture_given](CommandContext& ctx) {
         if (o->output.empty()) throw ArgumentError("--output is an empty path");
+        if (picture_given->count() > 0 && o->picture.empty())
+          throw ArgumentError("--picture is an empty path");
+        if (o->images.empty()) throw ArgumentError("--images is an empty path");
         ctx.listen_for_interrupt();
         if (o->json) ctx.keep_stdout_for_json();
         app::IntrinsicsRequest request;
@@ -142,7 +147,7 @@ void add_acquisition_commands(CLI::App& app, Action& action) {
                                              : std::filesystem::path(o->picture);
         const app::IntrinsicsResult r = app::calibrate_intrinsics_from_photos(request, &ctx.progress);
         if (o->json)
-          ctx.out << app::to_json(r).dump(1) << "\n";
+          ctx.out << app::to_json(r).dump(1, ' ', false, nlohmann::json::error_handler_t::replace) << "\n";
         else
           print_intrinsics(ctx.out, r);
         if (r.report.verdict == acquisition::Verdict::failed)
