@@ -146,21 +146,23 @@ TEST(AcquisitionCli, OutputsNeverReplaceInputsDevicesOrLandAmongThePhotos) {
   EXPECT_EQ(r.code, kExitUsage) << r.err;
 
   fs::create_directories(s.dir / "photos");
-  for (const char* name : {"left01.jpg", "left02.jpg", "left03.jpg"}) fs::copy_file(kPhotos / name, s.dir / "photos" / name);
-  r = run({"calibrate", "intrinsics", "--images", (s.dir / "photos").string(), "--pattern", "9x6", "--square", "25",
-           "-o", (s.dir / "photos" / "cal.json").string()});
+  for (const char* name : {"left01.jpg", "left02.jpg", "left03.jpg"})
+    fs::copy_file(kPhotos / name, s.dir / "photos" / name);
+  r = run({"calibrate", "intrinsics", "--images", (s.dir / "photos").string(), "--pattern", "9x6", "--square",
+           "25", "-o", (s.dir / "photos" / "cal.json").string()});
   EXPECT_EQ(r.code, kExitUsage) << r.err;
   EXPECT_NE(r.err.find("is in the photo folder"), std::string::npos) << r.err;
-  r = run({"calibrate", "intrinsics", "--images", (s.dir / "photos").string(), "--pattern", "9x6", "--square", "25",
-           "-o", (s.dir / "c.json").string(), "--picture", (s.dir / "c.json").string()});
+  r = run({"calibrate", "intrinsics", "--images", (s.dir / "photos").string(), "--pattern", "9x6", "--square",
+           "25", "-o", (s.dir / "c.json").string(), "--picture", (s.dir / "c.json").string()});
   EXPECT_EQ(r.code, kExitUsage) << r.err;
-  r = run({"calibrate", "intrinsics", "--images", (s.dir / "photos").string(), "--pattern", "2x2", "--square", "25"});
+  r = run({"calibrate", "intrinsics", "--images", (s.dir / "photos").string(), "--pattern", "2x2", "--square",
+           "25"});
   EXPECT_EQ(r.code, kExitUsage) << r.err;
   EXPECT_NE(r.err.find("must be 3..64"), std::string::npos) << r.err;
   // A photo of another size is named, as the file it is.
   write_png(Image(64, 48), s.dir / "photos" / "left99.png");
-  r = run({"calibrate", "intrinsics", "--images", (s.dir / "photos").string(), "--pattern", "9x6", "--square", "25",
-           "-o", (s.dir / "c.json").string()});
+  r = run({"calibrate", "intrinsics", "--images", (s.dir / "photos").string(), "--pattern", "9x6", "--square",
+           "25", "-o", (s.dir / "c.json").string()});
   EXPECT_EQ(r.code, kExitInput) << r.err;
   EXPECT_NE(r.err.find("left99.png: is 64 x 48, but left01.jpg is 640 x 480"), std::string::npos) << r.err;
 }
