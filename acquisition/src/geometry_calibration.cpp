@@ -86,6 +86,12 @@ Plane fit_plane(const std::vector<Eigen::Vector3d>& points) {
   return p;
 }
 
+/// A reason that makes a good stage marginal (a failed one stays failed).
+void mark_marginal(StageReport& r, std::string reason) {
+  if (r.verdict == Verdict::good) r.verdict = Verdict::marginal;
+  r.reasons.push_back(std::move(reason));
+}
+
 void judge(StageReport& r, double good_mm, double fail_mm, const std::string& advice) {
   if (!std::isfinite(r.residual_mm)) return;
   if (r.residual_mm > fail_mm) {
@@ -93,9 +99,8 @@ void judge(StageReport& r, double good_mm, double fail_mm, const std::string& ad
     r.reasons.push_back(fmt::format("the fit's residual is {:.3f} mm (at most {} mm is usable): {}",
                                     r.residual_mm, fail_mm, advice));
   } else if (r.residual_mm > good_mm) {
-    if (r.verdict == Verdict::good) r.verdict = Verdict::marginal;
-    r.reasons.push_back(fmt::format("the fit's residual is {:.3f} mm (good is {} mm or less): {}",
-                                    r.residual_mm, good_mm, advice));
+    mark_marginal(r, fmt::format("the fit's residual is {:.3f} mm (good is {} mm or less): {}", r.residual_mm,
+                                 good_mm, advice));
   }
 }
 
@@ -205,11 +210,10 @@ CarriageCalibration calibrate_carriage(std::span<const GeometryView> views, cons
   r.verdict = Verdict::good;
   judge(r, 0.1, 1.0, "keep the board still on the turntable while the carriage moves");
   if (std::abs(out.scale - 1) > 0.01) {
-    if (r.verdict == Verdict::good) r.verdict = Verdict::marginal;
-    r.reasons.push_back(
-        fmt::format("the head moved {:.2f} % {} than the controller reports: check the carriage's "
-                    "counts per mm",
-                    100 * std::abs(out.scale - 1), out.scale > 1 ? "more" : "less"));
+    mark_marginal(r,
+                  fmt::format("the head moved {:.2f} % {} than the controller reports: check the carriage's "
+                              "counts per mm",
+                              100 * std::abs(out.scale - 1), out.scale > 1 ? "more" : "less"));
   }
   return out;
 }
@@ -338,11 +342,9 @@ TurntableCalibration calibrate_turntable(std::span<const GeometryView> views, co
   r.verdict = Verdict::good;
   judge(r, 0.1, 1.0, "the board must stand still on the turntable while it turns; fix it in place");
   if (out.angle_error_deg > 0.1) {
-    if (r.verdict == Verdict::good) r.verdict = Verdict::marginal;
-    r.reasons.push_back(
-        fmt::format("the turns the camera saw differ from the encoder's by {:.3f} degrees rms: "
-                    "check the turntable's counts per revolution",
-                    out.angle_error_deg));
+    mark_marginal(r, fmt::format("the turns the camera saw differ from the encoder's by {:.3f} degrees rms: "
+                                 "check the turntable's counts per revolution",
+                                 out.angle_error_deg));
   }
   return out;
 }
@@ -442,11 +444,9 @@ LaserCalibration calibrate_laser(std::span<const GeometryView> views, const Came
   judge(r, 0.1, 0.5, "the stripe is blurred or the board not flat: check the laser's focus and the board");
   const double share = double(inliers.size()) / double(points.size());
   if (share < 0.8) {
-    if (r.verdict == Verdict::good) r.verdict = Verdict::marginal;
-    r.reasons.push_back(
-        fmt::format("only {:.0f} % of the laser points lie on one plane: reflections or stray "
-                    "light; darken the room",
-                    100 * share));
+    mark_marginal(r, fmt::format("only {:.0f} % of the laser points lie on one plane: reflections or stray "
+                                 "light; darken the room",
+                                 100 * share));
   }
   return out;
 }

@@ -120,11 +120,11 @@ RenderedFrame FigureCamera::render(const AxesView& view, bool laser_on, std::uin
   std::vector<float> ambient(std::size_t(w) * h), laser(std::size_t(w) * h, 0.f);
   for (int y = 0; y < h; ++y) {
     const double fy = std::clamp((y - 0.5) / 2, 0.0, m.half_h - 1.0);
-    const int y0 = std::min(int(fy), m.half_h - 2 < 0 ? 0 : m.half_h - 2);
+    const int y0 = std::min(int(fy), std::max(0, m.half_h - 2));
     const double ty = fy - y0;
     for (int x = 0; x < w; ++x) {
       const double fx = std::clamp((x - 0.5) / 2, 0.0, m.half_w - 1.0);
-      const int x0 = std::min(int(fx), m.half_w - 2 < 0 ? 0 : m.half_w - 2);
+      const int x0 = std::min(int(fx), std::max(0, m.half_w - 2));
       const double tx = fx - x0;
       const auto at = [&](int xx, int yy) {
         return half[std::size_t(std::min(yy, m.half_h - 1)) * m.half_w + std::min(xx, m.half_w - 1)];

@@ -6,6 +6,7 @@
 #include <cmath>
 #include <numbers>
 
+#include "acquisition/true_geometry.hpp"
 #include "scanmesh/acquisition/peaks.hpp"
 #include "scanmesh/acquisition/triangulation.hpp"
 #include "scanmesh/drivers/head_client.hpp"
@@ -48,16 +49,9 @@ TEST(HeadFrames, StrobedFramesOfTheCylinderTriangulateOntoItAtTheirLatchedAngles
   motion.configure_trigger_degrees(kStep, kStep, 6);
   motion.move_absolute(drivers::Axis::turntable, 36.0);
 
-  // Geometry: the truth, as the calibration stages find it (tests/acquisition/rendered_calibration_test).
+  // Geometry: the truth, so that only the frames' path is measured.
   const sim::CameraModel& c = optics.camera;
-  ScannerGeometry g;
-  g.camera = {c.width, c.height, c.fx, c.fy, c.cx, c.cy, c.distortion};
-  g.laser_normal = c.rotation * optics.laser_normal;
-  g.laser_offset_mm = optics.laser_normal.dot(optics.laser_origin - c.position);
-  g.axis_point = -(c.rotation * c.position);
-  g.axis_direction = c.rotation * Eigen::Vector3d::UnitZ();
-  g.angle_zero = c.rotation * Eigen::Vector3d::UnitX();
-  g.carriage_direction = g.axis_direction;
+  const ScannerGeometry g = testing::true_geometry(optics);
 
   int on_frames = 0;
   for (int k = 0; k < 6; k += 2) {

@@ -7,6 +7,7 @@
 #include <cmath>
 #include <numbers>
 
+#include "acquisition/true_geometry.hpp"
 #include "scanmesh/acquisition/peaks.hpp"
 #include "scanmesh/acquisition/triangulation.hpp"
 #include "scanmesh/sim/figure_camera.hpp"
@@ -14,19 +15,7 @@
 namespace scanmesh::acquisition {
 namespace {
 
-/// The true geometry of the simulated head, in the terms the calibration stages will find it.
-ScannerGeometry true_geometry(const sim::HeadOptics& o) {
-  const sim::CameraModel& c = o.camera;
-  ScannerGeometry g;
-  g.camera = {c.width, c.height, c.fx, c.fy, c.cx, c.cy, c.distortion};
-  g.laser_normal = c.rotation * o.laser_normal;
-  g.laser_offset_mm = o.laser_normal.dot(o.laser_origin - c.position);
-  g.axis_point = -(c.rotation * c.position);
-  g.axis_direction = c.rotation * Eigen::Vector3d::UnitZ();
-  g.angle_zero = c.rotation * Eigen::Vector3d::UnitX();
-  g.carriage_direction = c.rotation * Eigen::Vector3d::UnitZ();
-  return g;
-}
+using testing::true_geometry;
 
 struct Errors {
   std::vector<double> px, mm;

@@ -18,8 +18,8 @@ namespace scanmesh::acquisition {
 struct ChessboardPattern {
   int cols = 9, rows = 6;
   double square_mm = 25;
-  /// "COLSxROWS" (e.g. "9x6", each 2..64) and the square size in mm (> 0). Throws ArgumentError naming
-  /// what is wrong.
+  /// "COLSxROWS" (e.g. "9x6", each 3..64) and the square size in mm (0.5 to 1000). Throws ArgumentError
+  /// naming what is wrong.
   static ChessboardPattern parse(std::string_view cols_x_rows, double square_mm);
 };
 
