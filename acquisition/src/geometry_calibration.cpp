@@ -13,6 +13,7 @@
 #include <optional>
 #include <random>
 
+#include "board_corners.hpp"
 #include "scanmesh/base/error.hpp"
 
 namespace scanmesh::acquisition {
@@ -136,6 +137,7 @@ std::vector<std::array<float, 2>> find_board_corners(std::span<const std::uint8_
                                    cv::CALIB_CB_NORMALIZE_IMAGE | cv::CALIB_CB_ACCURACY) ||
       corners.size() != std::size_t(pattern.cols) * std::size_t(pattern.rows))
     return {};
+  detail::refine_corners(grey, corners, pattern.cols);
   // The detector may start from either end of the board; the stages follow each corner across views.
   if (corners.front().y + corners.front().x > corners.back().y + corners.back().x)
     std::reverse(corners.begin(), corners.end());
@@ -320,13 +322,82 @@ TurntableCalibration calibrate_turntable(std::span<const GeometryView> views, co
     if (delta.head<2>().norm() < 1e-10 && delta.tail<2>().norm() < 1e-7) break;
   }
   r.residual_mm = std::sqrt(residuals(axis, on_axis).squaredNorm() / double(std::size_t(n) * used.size()));
+  // Then in the image, where the measurements are: one board turning about the axis by the encoder's
+  // angles, its corners projected into every view against the corners found there. A pose from one view
+  // is poorly determined along the camera's line of sight, and the 3D fit above weights that error as
+  // much as the well-determined directions; the reprojection error weights each as the camera saw it.
+  // Ten unknowns: the axis (four) and the board's pose at the first view (six), from the 3D fit.
+  Eigen::Matrix3Xd flat(3, n), common(3, n);
+  for (int j = 0; j < n; ++j) {
+    const int row = j / board.pattern.cols, col = j % board.pattern.cols;
+    flat.col(j) = Eigen::Vector3d(col * board.pattern.square_mm, row * board.pattern.square_mm, 0);
+    Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+    for (std::size_t i : used)
+      sum += Eigen::AngleAxisd(-(views[i].turntable_rad - views[first].turntable_rad), axis) *
+             (at(i, j) - on_axis);
+    common.col(j) = sum / double(used.size()) + on_axis;
+  }
+  const Eigen::Matrix4d board_pose = Eigen::umeyama(flat, common, false);
+  Eigen::Matrix3d board_rotation = board_pose.topLeftCorner<3, 3>();
+  Eigen::Vector3d board_translation = board_pose.topRightCorner<3, 1>();
+  const cv::Matx33d k_matrix = camera_matrix(camera);
+  const cv::Vec<double, 5> dist = distortion_of(camera);
+  using Vector10d = Eigen::Matrix<double, 10, 1>;
+  const auto reprojection = [&](const Vector10d& x) {
+    const Eigen::Vector3d u = axis.unitOrthogonal(), w = axis.cross(u);
+    const Eigen::Vector3d dir = (axis + x(0) * u + x(1) * w).normalized();
+    const Eigen::Vector3d point = on_axis + x(2) * u + x(3) * w;
+    const Eigen::Matrix3d rot = Eigen::AngleAxisd(Eigen::Vector3d(x(4), x(5), x(6)).norm(),
+                                                  Eigen::Vector3d(x(4), x(5), x(6)).norm() > 0
+                                                      ? Eigen::Vector3d(x(4), x(5), x(6)).normalized()
+                                                      : Eigen::Vector3d::UnitZ())
+                                    .toRotationMatrix() *
+                                board_rotation;
+    const Eigen::Vector3d trans = board_translation + Eigen::Vector3d(x(7), x(8), x(9));
+    Eigen::VectorXd res(Eigen::Index(2 * std::size_t(n) * used.size()));
+    std::vector<cv::Point3d> object(static_cast<std::size_t>(n));
+    std::vector<cv::Point2d> image;
+    for (std::size_t k = 0; k < used.size(); ++k) {
+      const std::size_t i = used[k];
+      const Eigen::Matrix3d turn =
+          Eigen::AngleAxisd(views[i].turntable_rad - views[first].turntable_rad, dir).toRotationMatrix();
+      const Eigen::Vector3d lift = views[i].carriage_mm * carriage.scale * carriage.direction;
+      for (int j = 0; j < n; ++j) {
+        const Eigen::Vector3d c = turn * (rot * flat.col(j) + trans - point) + point - lift;
+        object[std::size_t(j)] = {c.x(), c.y(), c.z()};
+      }
+      cv::projectPoints(object, cv::Vec3d(0, 0, 0), cv::Vec3d(0, 0, 0), k_matrix, dist, image);
+      for (int j = 0; j < n; ++j) {
+        const cv::Point2f& seen = poses[i]->corners[std::size_t(j)];
+        res(Eigen::Index(2 * (k * std::size_t(n) + std::size_t(j)))) = image[std::size_t(j)].x - seen.x;
+        res(Eigen::Index(2 * (k * std::size_t(n) + std::size_t(j)) + 1)) = image[std::size_t(j)].y - seen.y;
+      }
+    }
+    return res;
+  };
+  for (int iteration = 0; iteration < 10; ++iteration) {
+    const Eigen::VectorXd base = reprojection(Vector10d::Zero());
+    Eigen::MatrixXd jac(base.size(), 10);
+    for (int p = 0; p < 10; ++p) {
+      Vector10d step = Vector10d::Zero();
+      step(p) = (p < 2 || (p >= 4 && p < 7)) ? 1e-6 : 1e-4;
+      jac.col(p) = (reprojection(step) - base) / step(p);
+    }
+    const Vector10d delta = (jac.transpose() * jac).ldlt().solve(-jac.transpose() * base);
+    if (!delta.allFinite()) break;
+    const Eigen::Vector3d u = axis.unitOrthogonal(), w = axis.cross(u);
+    axis = (axis + delta(0) * u + delta(1) * w).normalized();
+    on_axis += delta(2) * u + delta(3) * w;
+    const Eigen::Vector3d spin(delta(4), delta(5), delta(6));
+    if (spin.norm() > 0) board_rotation = Eigen::AngleAxisd(spin.norm(), spin.normalized()) * board_rotation;
+    board_translation += delta.tail<3>();
+    if (delta.head<2>().norm() < 1e-10 && delta.segment<2>(2).norm() < 1e-7) break;
+  }
   // The height origin from the last row, which stands stand_height above the turntable.
   double last_row = 0;
   for (int c = 0; c < board.pattern.cols; ++c) {
     const int j = (board.pattern.rows - 1) * board.pattern.cols + c;
-    double h = 0;
-    for (std::size_t i : used) h += at(i, j).dot(axis);
-    last_row += h / double(used.size());
+    last_row += (board_rotation * flat.col(j) + board_translation).dot(axis);
   }
   last_row /= board.pattern.cols;
   out.axis_direction = axis;

@@ -1,4 +1,5 @@
 #include "scanmesh/acquisition/intrinsics.hpp"
+#include "board_corners.hpp"
 
 #include <fmt/format.h>
 
@@ -148,6 +149,7 @@ IntrinsicsReport calibrate_intrinsics(std::span<const NamedPhoto> photos, const 
           grey, {pattern.cols, pattern.rows}, corners,
           cv::CALIB_CB_NORMALIZE_IMAGE | cv::CALIB_CB_EXHAUSTIVE | cv::CALIB_CB_ACCURACY);
     if (found && corners.size() == board.size()) {
+      detail::refine_corners(grey, corners, pattern.cols);
       view.used = true;
       for (const auto& c : corners) view.corners.push_back({c.x, c.y});
       image_points.push_back(std::move(corners));

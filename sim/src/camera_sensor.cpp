@@ -1,15 +1,25 @@
 #include "scanmesh/sim/camera_sensor.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <numbers>
 #include <random>
+
+#include <boost/math/special_functions/erf.hpp>
 
 #include "scanmesh/base/error.hpp"
 
 namespace scanmesh::sim {
 
 namespace {
+
+/// erf_inv without its error checks (the argument is always inside (-1, 1)) and without promoting to long
+/// double.
+using kFastPolicy =
+    boost::math::policies::policy<boost::math::policies::promote_double<false>,
+                                  boost::math::policies::domain_error<boost::math::policies::ignore_error>,
+                                  boost::math::policies::overflow_error<boost::math::policies::ignore_error>>;
 
 /// A counter-based generator: the noise of pixel i depends only on (seed, i), so a frame is the same
 /// whichever order its pixels are made in.
@@ -42,10 +52,24 @@ double small_poisson(double mean, std::uint64_t seed, std::uint64_t index) {
 }  // namespace
 
 double normal_noise(std::uint64_t seed, std::uint64_t index) {
-  // Box-Muller on two uniforms drawn from the key.
-  const std::uint64_t key = mix(seed ^ mix(index));
-  const double u1 = uniform(key), u2 = uniform(key ^ 0x5851f42d4c957f2dULL);
-  return std::sqrt(-2 * std::log(u1)) * std::cos(2 * std::numbers::pi * u2);
+  // The normal quantile of one uniform drawn from the key, so that each value is one draw and a frame's
+  // pixels need no cos or log (Box-Muller, and erf_inv alone, spent most of a rendered frame's time). The
+  // central 99.2 % comes from a table with linear interpolation (error below 1e-4 sigma), the tails from
+  // erf_inv itself.
+  constexpr int kCells = 4096;
+  constexpr double kLow = 1.0 / 128, kHigh = 1 - kLow, kSpan = kHigh - kLow;
+  static const std::array<double, kCells + 1> table = [] {
+    std::array<double, kCells + 1> t{};
+    for (int i = 0; i <= kCells; ++i)
+      t[std::size_t(i)] = std::numbers::sqrt2 * boost::math::erf_inv(2 * (kLow + kSpan * i / kCells) - 1);
+    return t;
+  }();
+  const double u = uniform(mix(seed ^ mix(index)));
+  if (u < kLow || u > kHigh) return std::numbers::sqrt2 * boost::math::erf_inv(2 * u - 1, kFastPolicy{});
+  const double x = (u - kLow) * (kCells / kSpan);
+  const auto i = std::min(static_cast<std::size_t>(x), std::size_t(kCells - 1));
+  const double f = x - double(i);
+  return table[i] + f * (table[i + 1] - table[i]);
 }
 
 double SensorModel::levels_per_electron(double gain_db) const {
@@ -53,16 +77,27 @@ double SensorModel::levels_per_electron(double gain_db) const {
 }
 
 void expose_pixels(std::span<const float> electrons, const SensorModel& sensor, double gain_db,
-                   std::uint64_t seed, std::span<std::uint8_t> out) {
+                   std::uint64_t seed, std::span<std::uint8_t> out, std::uint64_t first_index) {
   if (out.size() != electrons.size())
     throw ArgumentError("expose_pixels: the output does not match the scene's pixel count");
   const double k = sensor.levels_per_electron(gain_db);
-  for (std::size_t i = 0; i < electrons.size(); ++i) {
-    const double mean = std::clamp(double(electrons[i]), 0.0, sensor.full_well_e * 4);
-    double collected = mean > 30 ? mean + std::sqrt(mean) * normal(seed, i, 0) : small_poisson(mean, seed, i);
-    collected = std::clamp(collected, 0.0, sensor.full_well_e);
-    const double level = (collected + sensor.read_noise_e * normal(seed, i, 1)) * k;
-    out[i] = static_cast<std::uint8_t>(std::clamp(std::lround(level), 0L, long(sensor.max_level)));
+  const double read_variance = sensor.read_noise_e * sensor.read_noise_e;
+  for (std::size_t j = 0; j < electrons.size(); ++j) {
+    const std::uint64_t i = first_index + j;
+    const double mean = std::clamp(double(electrons[j]), 0.0, sensor.full_well_e * 4);
+    double level = 0;
+    if (mean > 30 && mean + 6 * std::sqrt(mean) < sensor.full_well_e) {
+      // Far from the full well nothing clips the charge before the read noise joins it: the two
+      // independent normals are one, of their summed variance (one draw instead of two).
+      level = (mean + std::sqrt(mean + read_variance) * normal(seed, i, 0)) * k;
+    } else {
+      double collected =
+          mean > 30 ? mean + std::sqrt(mean) * normal(seed, i, 0) : small_poisson(mean, seed, i);
+      collected = std::clamp(collected, 0.0, sensor.full_well_e);
+      level = (collected + sensor.read_noise_e * normal(seed, i, 1)) * k;
+    }
+    // lrint: the nearest level (ties to even), one instruction where lround is a library call.
+    out[j] = static_cast<std::uint8_t>(std::lrint(std::clamp(level, 0.0, double(sensor.max_level))));
   }
 }
 

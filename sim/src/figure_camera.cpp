@@ -5,11 +5,13 @@
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
+#include <functional>
 #include <limits>
 #include <numbers>
 
 #include "embree_scene.hpp"
 #include "scanmesh/base/error.hpp"
+#include "scanmesh/base/parallel.hpp"
 
 namespace scanmesh::sim {
 
@@ -105,34 +107,47 @@ RenderedFrame FigureCamera::render(const AxesView& view, bool laser_on, std::uin
   const Eigen::Vector3d camera_fig = point_to_figure(cam.position);
 
   // The room-lit figure, at half resolution: a lamp beside the camera, so the shading follows the view.
+  // Rows go in bands, one per core: a scan renders every frame while the host waits for it.
+  const auto in_bands = [](int rows, const std::function<void(int, int)>& band) {
+    constexpr int kBands = 8;
+    std::vector<std::function<void()>> tasks;
+    tasks.reserve(kBands);
+    for (int b = 0; b < kBands; ++b)
+      tasks.emplace_back([&band, rows, b] { band(rows * b / kBands, rows * (b + 1) / kBands); });
+    run_tasks(tasks);
+  };
   std::vector<float> half(std::size_t(m.half_w) * m.half_h);
   const double room = m.light.ambient_e * exposure;
-  for (int y = 0; y < m.half_h; ++y)
-    for (int x = 0; x < m.half_w; ++x) {
-      const Eigen::Vector3d d = to_figure * m.half_rays[std::size_t(y) * m.half_w + x].cast<double>();
-      const Hit hit = trace(m.scene.get(), camera_fig, d, 5000);
-      double e = 0.04 * room;  // the dark booth behind the figure
-      if (hit.hit)
-        e = room * grey_albedo(m.figure.color_at(hit.prim, hit.bu, hit.bv)) *
-            (0.3 + 0.7 * std::abs(hit.normal.dot(d)));
-      half[std::size_t(y) * m.half_w + x] = float(e);
-    }
+  in_bands(m.half_h, [&](int y_begin, int y_end) {
+    for (int y = y_begin; y < y_end; ++y)
+      for (int x = 0; x < m.half_w; ++x) {
+        const Eigen::Vector3d d = to_figure * m.half_rays[std::size_t(y) * m.half_w + x].cast<double>();
+        const Hit hit = trace(m.scene.get(), camera_fig, d, 5000);
+        double e = 0.04 * room;  // the dark booth behind the figure
+        if (hit.hit)
+          e = room * grey_albedo(m.figure.color_at(hit.prim, hit.bu, hit.bv)) *
+              (0.3 + 0.7 * std::abs(hit.normal.dot(d)));
+        half[std::size_t(y) * m.half_w + x] = float(e);
+      }
+  });
   std::vector<float> ambient(std::size_t(w) * h), laser(std::size_t(w) * h, 0.f);
-  for (int y = 0; y < h; ++y) {
-    const double fy = std::clamp((y - 0.5) / 2, 0.0, m.half_h - 1.0);
-    const int y0 = std::min(int(fy), std::max(0, m.half_h - 2));
-    const double ty = fy - y0;
-    for (int x = 0; x < w; ++x) {
-      const double fx = std::clamp((x - 0.5) / 2, 0.0, m.half_w - 1.0);
-      const int x0 = std::min(int(fx), std::max(0, m.half_w - 2));
-      const double tx = fx - x0;
-      const auto at = [&](int xx, int yy) {
-        return half[std::size_t(std::min(yy, m.half_h - 1)) * m.half_w + std::min(xx, m.half_w - 1)];
-      };
-      ambient[std::size_t(y) * w + x] = float((1 - ty) * ((1 - tx) * at(x0, y0) + tx * at(x0 + 1, y0)) +
-                                              ty * ((1 - tx) * at(x0, y0 + 1) + tx * at(x0 + 1, y0 + 1)));
+  in_bands(h, [&](int y_begin, int y_end) {
+    for (int y = y_begin; y < y_end; ++y) {
+      const double fy = std::clamp((y - 0.5) / 2, 0.0, m.half_h - 1.0);
+      const int y0 = std::min(int(fy), std::max(0, m.half_h - 2));
+      const double ty = fy - y0;
+      for (int x = 0; x < w; ++x) {
+        const double fx = std::clamp((x - 0.5) / 2, 0.0, m.half_w - 1.0);
+        const int x0 = std::min(int(fx), std::max(0, m.half_w - 2));
+        const double tx = fx - x0;
+        const auto at = [&](int xx, int yy) {
+          return half[std::size_t(std::min(yy, m.half_h - 1)) * m.half_w + std::min(xx, m.half_w - 1)];
+        };
+        ambient[std::size_t(y) * w + x] = float((1 - ty) * ((1 - tx) * at(x0, y0) + tx * at(x0 + 1, y0)) +
+                                                ty * ((1 - tx) * at(x0, y0 + 1) + tx * at(x0 + 1, y0 + 1)));
+      }
     }
-  }
+  });
 
   RenderedFrame frame;
   frame.width = w, frame.height = h;
@@ -231,9 +246,13 @@ RenderedFrame FigureCamera::render(const AxesView& view, bool laser_on, std::uin
       if (laser[i] > 0)
         laser[i] *= float(std::max(0.0, 1 + m.light.speckle_contrast * normal_noise(seed ^ 0x5bec1e, i)));
   }
-  for (std::size_t i = 0; i < ambient.size(); ++i) ambient[i] += laser[i];
   frame.pixels.resize(ambient.size());
-  expose_pixels(ambient, m.sensor, gain_db, seed, frame.pixels);
+  in_bands(h, [&](int y_begin, int y_end) {
+    const std::size_t begin = std::size_t(y_begin) * w, end = std::size_t(y_end) * w;
+    for (std::size_t i = begin; i < end; ++i) ambient[i] += laser[i];
+    expose_pixels(std::span(ambient).subspan(begin, end - begin), m.sensor, gain_db, seed,
+                  std::span(frame.pixels).subspan(begin, end - begin), begin);
+  });
   return frame;
 }
 
@@ -246,8 +265,14 @@ FigureFrameSource::FigureFrameSource(std::shared_ptr<const FigureCamera> camera,
 
 std::vector<std::uint8_t> FigureFrameSource::expose(const FrameRequest& r) {
   const AxesView view{r.turntable_counts * rad_per_count_, r.carriage_counts * mm_per_count_};
+  // The noise is drawn from the pose, not from the frame's number: a scan resumed after a fault sees the
+  // frames an uninterrupted one saw, so the two grids can be compared cell by cell.
+  const auto turn = std::int64_t(std::llround(2 * std::numbers::pi / rad_per_count_));
+  const std::int64_t angle = ((std::int64_t(r.turntable_counts) % turn) + turn) % turn;
+  const std::uint64_t pose = std::uint64_t(angle) | (std::uint64_t(std::uint32_t(r.carriage_counts)) << 24) |
+                             (std::uint64_t(r.laser_on) << 60);
   const RenderedFrame f = camera_->render(view, r.laser_on, r.exposure_us == 0 ? 2000 : r.exposure_us,
-                                          r.gain_db10 / 10.0, seed_ ^ (std::uint64_t(r.frame_counter) << 20));
+                                          r.gain_db10 / 10.0, seed_ ^ (pose * 0x9e3779b97f4a7c15ULL));
   if (r.width == f.width && r.height == f.height) return f.pixels;
   std::vector<std::uint8_t> out(std::size_t(r.width) * r.height);
   for (int y = 0; y < r.height; ++y)

@@ -234,12 +234,34 @@ std::vector<std::uint8_t> render_chessboard(const CameraModel& camera, const Che
           corners[std::size_t(v) * lw + u] = light_at(rays[std::size_t(v) * lw + u], u - 0.5, v - 0.5);
     });
   run_tasks(tasks);
-  for (int v = 0; v < camera.height; ++v)
-    for (int u = 0; u < camera.width; ++u) {
-      const std::size_t i = std::size_t(v) * lw + u;
-      electrons[std::size_t(v) * camera.width + u] =
-          static_cast<float>((corners[i] + corners[i + 1] + corners[i + lw] + corners[i + lw + 1]) / 4);
-    }
+  // A pixel its corners see alike (within 1 % of the full well: the paper's and the room's shading vary
+  // far less from pixel to pixel) is uniform; one an edge crosses is integrated on an 8 x 8 grid, so that
+  // an edge's image moves with the edge by any fraction of a pixel (the corners alone would hold it still
+  // for a whole pixel, and bias the corners the calibration finds by up to half of one).
+  std::vector<std::function<void()>> pixel_tasks;
+  for (int v0 = 0; v0 < camera.height; v0 += band)
+    pixel_tasks.emplace_back([&, v0] {
+      for (int v = v0; v < std::min(v0 + band, camera.height); ++v)
+        for (int u = 0; u < camera.width; ++u) {
+          const std::size_t i = std::size_t(v) * lw + u;
+          const double a = corners[i], b = corners[i + 1], c = corners[i + lw], d = corners[i + lw + 1];
+          double value = (a + b + c + d) / 4;
+          if (std::max({a, b, c, d}) - std::min({a, b, c, d}) > 0.01 * sensor.full_well_e) {
+            constexpr int kSub = 8;
+            double sum = 0;
+            for (int sy = 0; sy < kSub; ++sy)
+              for (int sx = 0; sx < kSub; ++sx) {
+                const double tx = (sx + 0.5) / kSub, ty = (sy + 0.5) / kSub;
+                const Eigen::Vector3d ray = (1 - ty) * ((1 - tx) * rays[i] + tx * rays[i + 1]) +
+                                            ty * ((1 - tx) * rays[i + lw] + tx * rays[i + lw + 1]);
+                sum += light_at(ray, u - 0.5 + tx, v - 0.5 + ty);
+              }
+            value = sum / (kSub * kSub);
+          }
+          electrons[std::size_t(v) * camera.width + u] = static_cast<float>(value);
+        }
+    });
+  run_tasks(pixel_tasks);
   if (laser != nullptr) {
     // The sheet is a fraction of a pixel thick: each pixel near it is integrated on a 6 x 6 grid. Which
     // pixels are near: those whose corner rays land within 6 sigma of the plane, or on both sides of it.

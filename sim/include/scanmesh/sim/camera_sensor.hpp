@@ -24,9 +24,10 @@ double normal_noise(std::uint64_t seed, std::uint64_t index);
 
 /// Turns expected electron counts into a frame: photon shot noise (Poisson; its normal approximation
 /// above 30 electrons), read noise, the gain, quantisation and clipping at the full well and the top
-/// level. A function of (electrons, model, gain, seed) only.
+/// level. A function of (electrons, model, gain, seed) only. `first_index` is the first pixel's index in
+/// its frame, so that a frame exposed in bands (one per thread) gets the noise it gets whole.
 void expose_pixels(std::span<const float> electrons, const SensorModel& sensor, double gain_db,
-                   std::uint64_t seed, std::span<std::uint8_t> out);
+                   std::uint64_t seed, std::span<std::uint8_t> out, std::uint64_t first_index = 0);
 
 /// A vertical laser stripe over an ambient-lit scene, as the camera sees it.
 struct StripeScene {

@@ -59,7 +59,8 @@ class FigureCamera {
 
 /// The simulated head's camera looking at a figure on the turntable: each exposure rendered where the
 /// encoders were latched for it (FrameRequest's counts), with its laser state, exposure and gain; noise
-/// from (seed, frame counter). A request of another size than the camera's gets the camera's frame
+/// from (seed, pose: the angle within the turn, the carriage, the laser), so a frame at a pose is the same
+/// whenever it is taken. A request of another size than the camera's gets the camera's frame
 /// resampled to it (nearest pixel), as a binned readout would.
 class FigureFrameSource : public FrameSource {
  public:
