@@ -8,6 +8,8 @@ scanmesh_library(scanmesh_app
     src/mesh_project.cpp
     src/operations.cpp
     src/acquisition_operations.cpp
+    src/scan_operation.cpp
+    src/calibration_operation.cpp
     src/views.cpp
   PUBLIC_DEPS scanmesh_acquisition scanmesh_export scanmesh_render scanmesh_meshing scanmesh_drivers scanmesh_sim scanmesh_grid
               scanmesh_base

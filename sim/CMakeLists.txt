@@ -19,6 +19,7 @@ scanmesh_library(scanmesh_sim
     src/camera_sensor.cpp
     src/optics.cpp
     src/figure_camera.cpp
+    src/appliance_scene.cpp
   PUBLIC_DEPS scanmesh_grid scanmesh_protocol
   PRIVATE_DEPS embree fmt::fmt nlohmann_json::nlohmann_json PkgConfig::LIBMODBUS Threads::Threads)
 

@@ -95,6 +95,8 @@ scanmesh_test(app_tests
     app/mesh_project_test.cpp
     app/scanner_session_test.cpp
     app/head_golden_test.cpp
+    app/scan_test.cpp
+    app/calibration_run_test.cpp
   DEPS scanmesh_app nlohmann_json::nlohmann_json fmt::fmt)
 
 add_subdirectory(ui)

@@ -48,7 +48,47 @@ std::string text(const nlohmann::json& obj, const char* key, const std::filesyst
   return s;
 }
 
+nlohmann::json vector_json(const Eigen::Vector3d& v) { return nlohmann::json::array({v.x(), v.y(), v.z()}); }
+
+Eigen::Vector3d vector_at(const nlohmann::json& obj, const char* key, const std::filesystem::path& src,
+                          const std::string& where, bool unit) {
+  const nlohmann::json& v = member(obj, key, src, where);
+  const std::string at = where + "." + key;
+  if (!v.is_array() || v.size() != 3) fail(src, at, "must be 3 numbers");
+  Eigen::Vector3d out;
+  for (int i = 0; i < 3; ++i) {
+    const nlohmann::json& e = v[std::size_t(i)];
+    if (!e.is_number() || !std::isfinite(e.get<double>()) || std::abs(e.get<double>()) > 1e5)
+      fail(src, fmt::format("{}[{}]", at, i), "must be a number of magnitude at most 1e5");
+    out[i] = e.get<double>();
+  }
+  if (unit && std::abs(out.norm() - 1) > 1e-6) fail(src, at, "must be a unit vector");
+  if (!unit && out.norm() < 1e-6) fail(src, at, "must not be zero");
+  return out;
+}
+
+Verdict verdict_at(const nlohmann::json& obj, const std::filesystem::path& src, const std::string& where) {
+  const std::string verdict = text(obj, "verdict", src, where);
+  if (verdict == "good") return Verdict::good;
+  if (verdict == "marginal") return Verdict::marginal;
+  fail(src, where + ".verdict", fmt::format("\"{}\" is not good or marginal", verdict));
+}
+
 }  // namespace
+
+ScannerGeometry scanner_geometry(const CalibrationFile& file, const std::filesystem::path& source) {
+  if (!file.camera)
+    throw ArgumentError(
+        fmt::format("{}: the calibration has no camera stage: run scanmesh calibrate all", source.string()));
+  if (!file.geometry)
+    throw ArgumentError(fmt::format(
+        "{}: the calibration has the camera only, not the laser, turntable and carriage: run scanmesh "
+        "calibrate all",
+        source.string()));
+  ScannerGeometry g = file.geometry->geometry;
+  g.camera = file.camera->intrinsics;
+  return g;
+}
 
 std::string utc_timestamp() {
   return fmt::format("{:%Y-%m-%dT%H:%M:%SZ}",
@@ -82,12 +122,26 @@ void save_calibration(const CalibrationFile& file, const std::filesystem::path& 
         {"pattern", {{"cols", c.pattern.cols}, {"rows", c.pattern.rows}, {"square_mm", c.pattern.square_mm}}},
         {"verdict", to_string(c.verdict)}};
   }
+  if (file.geometry) {
+    const GeometryCalibration& c = *file.geometry;
+    const ScannerGeometry& g = c.geometry;
+    doc["geometry"] = {{"laser_normal", vector_json(g.laser_normal)},
+                       {"laser_offset_mm", g.laser_offset_mm},
+                       {"axis_point", vector_json(g.axis_point)},
+                       {"axis_direction", vector_json(g.axis_direction)},
+                       {"angle_zero", vector_json(g.angle_zero)},
+                       {"carriage_direction", vector_json(g.carriage_direction)},
+                       {"laser_residual_mm", c.laser_residual_mm},
+                       {"turntable_residual_mm", c.turntable_residual_mm},
+                       {"carriage_residual_mm", c.carriage_residual_mm},
+                       {"verdict", to_string(c.verdict)}};
+  }
   atomic_write_file(path, doc.dump(2) + "\n");
 }
 
 CalibrationFile parse_calibration(std::string_view contents, const std::filesystem::path& src) {
   const nlohmann::json doc = json_fields::parse_object(contents, src);
-  reject_unknown_keys(doc, {"format", "version", "device", "created", "camera"}, src, "");
+  reject_unknown_keys(doc, {"format", "version", "device", "created", "camera", "geometry"}, src, "");
   if (text(doc, "format", src, "") != format_name)
     fail(src, "format", fmt::format("is not \"{}\": not a calibration file", format_name));
   CalibrationFile file;
@@ -136,6 +190,34 @@ CalibrationFile parse_calibration(std::string_view contents, const std::filesyst
     else
       fail(src, "camera.verdict", fmt::format("\"{}\" is not good or marginal", verdict));
     file.camera = cam;
+  }
+  if (const auto it = doc.find("geometry"); it != doc.end()) {
+    const nlohmann::json& c = *it;
+    if (!c.is_object()) fail(src, "geometry", "must be an object");
+    reject_unknown_keys(c,
+                        {"laser_normal", "laser_offset_mm", "axis_point", "axis_direction", "angle_zero",
+                         "carriage_direction", "laser_residual_mm", "turntable_residual_mm",
+                         "carriage_residual_mm", "verdict"},
+                        src, "geometry");
+    GeometryCalibration cal;
+    ScannerGeometry& g = cal.geometry;
+    g.laser_normal = vector_at(c, "laser_normal", src, "geometry", true);
+    g.laser_offset_mm = number(c, "laser_offset_mm", src, "geometry", -1e5, 1e5);
+    g.axis_point = vector_at(c, "axis_point", src, "geometry", false);
+    g.axis_direction = vector_at(c, "axis_direction", src, "geometry", true);
+    g.angle_zero = vector_at(c, "angle_zero", src, "geometry", true);
+    // Its length is the carriage's scale: near 1, never 0.
+    g.carriage_direction = vector_at(c, "carriage_direction", src, "geometry", false);
+    if (const double n = g.carriage_direction.norm(); n < 0.5 || n > 2)
+      fail(src, "geometry.carriage_direction",
+           fmt::format("has length {} (the carriage's scale): not 0.5..2", n));
+    if (std::abs(g.angle_zero.dot(g.axis_direction)) > 1e-3)
+      fail(src, "geometry.angle_zero", "must be across the axis (perpendicular to axis_direction)");
+    cal.laser_residual_mm = number(c, "laser_residual_mm", src, "geometry", 0, 1e3);
+    cal.turntable_residual_mm = number(c, "turntable_residual_mm", src, "geometry", 0, 1e3);
+    cal.carriage_residual_mm = number(c, "carriage_residual_mm", src, "geometry", 0, 1e3);
+    cal.verdict = verdict_at(c, src, "geometry");
+    file.geometry = cal;
   }
   return file;
 }

@@ -1,5 +1,7 @@
 #include "scanmesh/app/scanner_session.hpp"
 
+#include <condition_variable>
+
 #include "scanmesh/protocol/device_error.hpp"
 #include "scanmesh/sim/scanner_sim.hpp"
 
@@ -25,7 +27,7 @@ std::unique_ptr<ScannerSession> ScannerSession::open(const drivers::DeviceConfig
   std::unique_ptr<ScannerSession> s(new ScannerSession());
   drivers::DeviceConfig resolved = config;
   if (config.motion.uri == "sim://" || config.head.uri == "sim://") {
-    s->simulator_ = std::make_unique<sim::ScannerSim>();
+    s->simulator_ = std::make_unique<sim::ScannerSim>(sim::appliance_options());
     if (resolved.motion.uri == "sim://") resolved.motion.uri = s->simulator_->motion_uri();
     if (resolved.head.uri == "sim://") resolved.head.uri = s->simulator_->head_uri();
   }
@@ -75,6 +77,23 @@ void ScannerSession::connect(const drivers::DeviceConfig& config) {
     head_unavailable_ = e.what();
     head_fault_ = e.fault();
   }
+}
+
+ScannerSession::HostWork::HostWork(drivers::MotionController& motion)
+    : feeder_([&motion](const std::stop_token& stop) {
+        std::mutex m;
+        std::condition_variable_any wake;
+        while (!stop.stop_requested()) {
+          motion.note_progress();
+          std::unique_lock lock(m);
+          wake.wait_for(lock, stop, std::chrono::milliseconds(200), [] { return false; });
+        }
+      }) {}
+
+ScannerSession::HostWork::~HostWork() = default;  // the jthread asks its loop to stop, then joins it
+
+sim::ApplianceScene* ScannerSession::simulated_scene() noexcept {
+  return simulator_ ? simulator_->scene() : nullptr;
 }
 
 drivers::SensorHead& ScannerSession::head() {

@@ -251,11 +251,12 @@ nlohmann::json to_json(const PeaksResult& r) {
           {"rows", std::move(rows)}};
 }
 
-nlohmann::json to_json(const IntrinsicsResult& r) {
-  const acquisition::IntrinsicsReport& rep = r.report;
-  const auto finite_or_null = [](double v) {
-    return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json();
-  };
+namespace {
+
+nlohmann::json finite_or_null(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(); }
+
+/// The camera stage's report, as `calibrate intrinsics` and `calibrate all` show it.
+nlohmann::json intrinsics_json(const acquisition::IntrinsicsReport& rep) {
   nlohmann::json views = nlohmann::json::array();
   for (const acquisition::ViewReport& v : rep.views)
     views.push_back({{"name", v.name},
@@ -281,9 +282,6 @@ nlohmann::json to_json(const IntrinsicsResult& r) {
                {{"fx", rep.std_px[0]}, {"fy", rep.std_px[1]}, {"cx", rep.std_px[2]}, {"cy", rep.std_px[3]}}}};
   }
   return {{"stage", "intrinsics"},
-          {"images", r.images.string()},
-          {"output", r.output.empty() ? nlohmann::json() : nlohmann::json(r.output.string())},
-          {"picture", r.picture.empty() ? nlohmann::json() : nlohmann::json(r.picture.string())},
           {"pattern",
            {{"cols", rep.pattern.cols}, {"rows", rep.pattern.rows}, {"square_mm", rep.pattern.square_mm}}},
           {"verdict", acquisition::to_string(rep.verdict)},
@@ -293,6 +291,67 @@ nlohmann::json to_json(const IntrinsicsResult& r) {
           {"coverage", rep.coverage},
           {"camera", camera},
           {"views", views}};
+}
+
+nlohmann::json stage_json(const acquisition::StageReport& r) {
+  return {{"stage", r.stage},
+          {"verdict", acquisition::to_string(r.verdict)},
+          {"reasons", r.reasons},
+          {"residual_mm", finite_or_null(r.residual_mm)},
+          {"views_used", r.views_used},
+          {"views", r.views},
+          {"view_problems", r.view_problems}};
+}
+
+nlohmann::json path_or_null(const std::filesystem::path& p) {
+  return p.empty() ? nlohmann::json() : nlohmann::json(p.string());
+}
+
+}  // namespace
+
+nlohmann::json to_json(const IntrinsicsResult& r) {
+  nlohmann::json j = intrinsics_json(r.report);
+  j["images"] = r.images.string();
+  j["output"] = path_or_null(r.output);
+  j["picture"] = path_or_null(r.picture);
+  return j;
+}
+
+nlohmann::json to_json(const ScannerCalibrationResult& r) {
+  nlohmann::json stages = nlohmann::json::array({intrinsics_json(r.camera)});
+  for (const auto* s : {&r.carriage, &r.turntable, &r.laser})
+    if (!s->stage.empty()) stages.push_back(stage_json(*s));
+  nlohmann::json pictures = nlohmann::json::array();
+  for (const auto& p : r.pictures) pictures.push_back(p.string());
+  return {{"device", r.device},
+          {"verdict", acquisition::to_string(r.verdict)},
+          {"stages", stages},
+          {"frames", r.frames},
+          {"output", path_or_null(r.output)},
+          {"pictures", pictures}};
+}
+
+nlohmann::json to_json(const ScanResult& r) {
+  const acquisition::GridReport& g = r.grid;
+  return {{"output", r.output.string()},
+          {"n_angle", r.plan.n_angle},
+          {"n_height", r.plan.n_height},
+          {"height_origin_mm", r.plan.height_origin_mm},
+          {"height_step_mm", r.plan.height_step_mm},
+          {"carriage_passes_mm", r.plan.carriage_mm},
+          {"frames", r.frames},
+          {"rows_found", r.rows_found},
+          {"capture_s", r.capture_s},
+          {"grid_ms", r.build_ms},
+          {"save_ms", r.save_ms},
+          {"valid_cells", g.valid_cells},
+          {"void_cells", g.void_cells},
+          {"filled_cells", g.filled_cells},
+          {"large_voids", g.large_voids},
+          {"largest_void_cells", g.largest_void},
+          {"notes", g.notes},
+          {"device", r.device},
+          {"calibration", r.calibration}};
 }
 
 }  // namespace scanmesh::app

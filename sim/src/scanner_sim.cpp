@@ -1,9 +1,27 @@
 #include "scanmesh/sim/scanner_sim.hpp"
 
+#include "scanmesh/sim/appliance_scene.hpp"
+#include "scanmesh/sim/figure.hpp"
+
+#include <algorithm>
 #include <chrono>
 #include <utility>
 
 namespace scanmesh::sim {
+
+ScannerSimOptions appliance_options(const std::string& figure, std::uint64_t seed) {
+  const auto catalog = figure_catalog();
+  if (std::none_of(catalog.begin(), catalog.end(), [&](const FigureInfo& f) { return f.name == figure; }))
+    (void)make_figure(figure);  // throws, listing the known names
+  ScannerSimOptions o;
+  o.motion.seed = seed;
+  const HeadOptics optics = HeadOptics::cls20();
+  o.head.width = std::uint16_t(optics.camera.width);
+  o.head.height = std::uint16_t(optics.camera.height);
+  o.head.frames = std::make_shared<ApplianceScene>(figure, optics, o.motion.machine.turntable_counts_per_rev,
+                                                   o.motion.machine.carriage_counts_per_mm, seed);
+  return o;
+}
 
 ScannerSim::ScannerSim(ScannerSimOptions options) : motion_(std::make_unique<MotionSim>(options.motion)) {
   motion_->set_fault_plan(options.motion_faults);
@@ -40,5 +58,9 @@ ScannerSim::~ScannerSim() {
 std::string ScannerSim::motion_uri() const { return modbus_tcp_->uri(); }
 std::string ScannerSim::motion_serial_uri() const { return modbus_pty_ ? modbus_pty_->uri() : std::string(); }
 std::string ScannerSim::head_uri() const { return head_->uri(); }
+
+ApplianceScene* ScannerSim::scene() noexcept {
+  return dynamic_cast<ApplianceScene*>(head_->device().config().frames.get());
+}
 
 }  // namespace scanmesh::sim

@@ -1,11 +1,18 @@
-// `scanmesh peaks` (the laser stripe in a photo or frame) and `scanmesh calibrate` (the calibration
-// stages; today the camera's intrinsics from photos of a chessboard).
+// `scanmesh peaks` (the laser stripe in a photo or frame), `scanmesh calibrate` (the calibration stages:
+// the camera's intrinsics from photos of a chessboard, or every stage on the scanner) and `scanmesh scan`.
 #include <fmt/format.h>
 
 #include <nlohmann/json.hpp>
 #include <ostream>
 
+#include <unistd.h>
+
+#include <iostream>
+
 #include "scanmesh/app/acquisition_operations.hpp"
+#include "scanmesh/app/calibration_operation.hpp"
+#include "scanmesh/app/device_operations.hpp"
+#include "scanmesh/app/scan_operation.hpp"
 #include "scanmesh/app/views.hpp"
 #include "scanmesh/base/error.hpp"
 #include "verbs.hpp"
@@ -68,6 +75,81 @@ void print_intrinsics(std::ostream& out, const app::IntrinsicsResult& r) {
   for (const auto& reason : rep.reasons) out << "  - " << reason << "\n";
   if (!r.output.empty()) out << "wrote " << r.output.string() << "\n";
   if (!r.picture.empty()) out << "wrote " << r.picture.string() << "\n";
+}
+
+void print_stage(std::ostream& out, const acquisition::StageReport& r) {
+  out << fmt::format("  {:<10} {:<8} residual {:.4f} mm, {} of {} views\n", r.stage, to_string(r.verdict),
+                     r.residual_mm, r.views_used, r.views);
+  for (const auto& reason : r.reasons) out << "    - " << reason << "\n";
+  for (std::size_t i = 0; i < r.view_problems.size(); ++i)
+    if (!r.view_problems[i].empty()) out << "    view " << i + 1 << ": " << r.view_problems[i] << "\n";
+}
+
+void print_scanner_calibration(std::ostream& out, const app::ScannerCalibrationResult& r) {
+  out << fmt::format("calibration of {} from {} frames\n", r.device, r.frames);
+  out << fmt::format(
+      "  {:<10} {:<8} reprojection {:.3f} px, {} of {} views, fx {:.2f} fy {:.2f} cx {:.2f} cy {:.2f}\n",
+      "camera", to_string(r.camera.verdict), r.camera.rms_px, r.camera.views_used, r.camera.views.size(),
+      r.camera.camera.fx, r.camera.camera.fy, r.camera.camera.cx, r.camera.camera.cy);
+  for (const auto& reason : r.camera.reasons) out << "    - " << reason << "\n";
+  if (r.camera.verdict != acquisition::Verdict::failed)
+    for (const auto* s : {&r.carriage, &r.turntable, &r.laser})
+      if (!s->stage.empty()) print_stage(out, *s);
+  out << "verdict: " << to_string(r.verdict) << "\n";
+  if (!r.output.empty()) out << "wrote " << r.output.string() << "\n";
+  for (const auto& p : r.pictures) out << "wrote " << p.string() << "\n";
+}
+
+void print_scan(std::ostream& out, const app::ScanResult& r) {
+  const acquisition::GridReport& g = r.grid;
+  std::string heights;
+  for (const double c : r.plan.carriage_mm)
+    heights += fmt::format("{}{:.1f} mm", heights.empty() ? "" : ", ", c);
+  out << fmt::format("scanned {} angles x {} rows in {} carriage passes ({}), {} frames in {:.1f} s\n",
+                     r.plan.n_angle, r.plan.n_height, r.plan.carriage_mm.size(), heights, r.frames,
+                     r.capture_s);
+  if (r.resumed_profiles + r.resumed_views > 0)
+    out << fmt::format("resumed: {} profiles and {} texture views from the journal of the interrupted scan\n",
+                       r.resumed_profiles, r.resumed_views);
+  out << fmt::format(
+      "grid: {} cells valid ({:.1f} %), {} void; {} small voids filled, {} left (largest {} cells)\n",
+      g.valid_cells,
+      100.0 * double(g.valid_cells) / double(std::max<std::size_t>(g.valid_cells + g.void_cells, 1)),
+      g.void_cells, g.filled_cells, g.large_voids, g.largest_void);
+  for (const auto& note : g.notes) out << "  " << note << "\n";
+  out << fmt::format("device {}, calibration of {}\n", r.device, r.calibration);
+  out << "wrote " << r.output.string() << "\n";
+}
+
+/// The operator at this terminal: the instruction, then Enter when it is done.
+app::OperatorStep terminal_operator(std::ostream& err, bool simulated) {
+  if (simulated)
+    return [&err](const std::string& instruction) {
+      err << "  (the simulated operator) " << instruction << "\n";
+    };
+  if (::isatty(STDIN_FILENO) != 1)
+    throw ArgumentError(
+        "the calibration needs an operator to place the boards, and standard input is not a terminal: run "
+        "it at one");
+  return [&err](const std::string& instruction) {
+    err << instruction << "; then press Enter\n";
+    std::string line;
+    if (!std::getline(std::cin, line))
+      throw Cancelled("calibration cancelled at the operator's step: laser off, both axes stopped");
+  };
+}
+
+std::shared_ptr<std::string> add_config_option(CLI::App* cmd) {
+  auto config = std::make_shared<std::string>();
+  cmd->add_option("--config", *config, "Device configuration (TOML, docs/devices.md; default: the simulator)")
+      ->check(CLI::Validator(
+          [](std::string& path) -> std::string {
+            return path.empty()
+                       ? "an empty path names no configuration (leave --config out for the simulator)"
+                       : "";
+          },
+          "FILE"));
+  return config;
 }
 
 }  // namespace
@@ -152,6 +234,77 @@ void add_acquisition_commands(CLI::App& app, Action& action) {
           print_intrinsics(ctx.out, r);
         if (r.report.verdict == acquisition::Verdict::failed)
           throw FileError(request.images, "the photos do not calibrate: " + r.report.reasons.front());
+      };
+    });
+    {
+      auto* all = calibrate->add_subcommand(
+          "all",
+          "Every stage on the scanner: the camera, the carriage, the turntable's axis and the laser plane");
+      auto config = add_config_option(all);
+      auto output = std::make_shared<std::string>("calibration.json");
+      auto pictures = std::make_shared<std::string>();
+      auto json = std::make_shared<bool>(false);
+      all->add_option("-o,--output", *output, "The calibration file written unless a stage fails")
+          ->capture_default_str();
+      all->add_option("--pictures", *pictures,
+                      "A folder for the stage pictures (default: beside the output)");
+      all->add_flag("--json", *json, "Print every stage's residuals and verdict as JSON");
+      all->callback([&action, config, output, pictures, json] {
+        action = [config, output, pictures, json](CommandContext& ctx) {
+          if (output->empty()) throw ArgumentError("--output is an empty path");
+          ctx.listen_for_interrupt(true);
+          if (*json) ctx.keep_stdout_for_json();
+          const auto session = app::ScannerSession::open(app::device_config(*config));
+          app::ScannerCalibrationRequest request;
+          request.output = *output;
+          request.pictures = pictures->empty()
+                                 ? std::filesystem::path(*output).parent_path() /
+                                       (std::filesystem::path(*output).stem().string() + "-pictures")
+                                 : std::filesystem::path(*pictures);
+          const app::ScannerCalibrationResult r = app::calibrate_scanner(
+              *session, request, terminal_operator(ctx.err, session->simulated()), ctx.progress);
+          if (*json)
+            ctx.out << app::to_json(r).dump(1, ' ', false, nlohmann::json::error_handler_t::replace) << "\n";
+          else
+            print_scanner_calibration(ctx.out, r);
+          if (r.verdict == acquisition::Verdict::failed)
+            throw DeviceError(DeviceFault::refused,
+                              "the scanner did not calibrate: see the failed stage's reasons above");
+        };
+      });
+    }
+  }
+  {
+    auto* cmd =
+        app.add_subcommand("scan", "Scan the figure on the turntable into a 512 x 512 cylindrical grid");
+    auto config = add_config_option(cmd);
+    auto output = std::make_shared<std::string>();
+    auto calibration = std::make_shared<std::string>("calibration.json");
+    auto json = std::make_shared<bool>(false);
+    auto resume = std::make_shared<bool>(false);
+    cmd->add_option("-o,--output", *output, "The scan written at the end (.scan)")->required();
+    cmd->add_flag("--resume", *resume,
+                  "Complete the scan an interruption left (its journal, OUTPUT.journal), with its plan");
+    cmd->add_option("--calibration", *calibration, "The scanner's calibration (scanmesh calibrate all)")
+        ->capture_default_str();
+    cmd->add_flag("--json", *json, "Print the scan's summary as JSON");
+    cmd->callback([&action, config, output, calibration, json, resume] {
+      action = [config, output, calibration, json, resume](CommandContext& ctx) {
+        if (output->empty()) throw ArgumentError("--output is an empty path");
+        if (calibration->empty()) throw ArgumentError("--calibration is an empty path");
+        ctx.listen_for_interrupt(true);
+        if (*json) ctx.keep_stdout_for_json();
+        const auto session = app::ScannerSession::open(app::device_config(*config));
+        app::ScanRequest request;
+        request.output = *output;
+        request.calibration = *calibration;
+        request.device_config = *config;
+        request.resume = *resume;
+        const app::ScanResult r = app::run_scan(*session, request, ctx.progress);
+        if (*json)
+          ctx.out << app::to_json(r).dump(1, ' ', false, nlohmann::json::error_handler_t::replace) << "\n";
+        else
+          print_scan(ctx.out, r);
       };
     });
   }

@@ -8,6 +8,7 @@
 #include <string_view>
 
 #include "scanmesh/acquisition/intrinsics.hpp"
+#include "scanmesh/acquisition/triangulation.hpp"
 
 namespace scanmesh::acquisition {
 
@@ -20,6 +21,14 @@ struct CameraCalibration {
   Verdict verdict = Verdict::good;
 };
 
+/// The geometry stages as they are kept: laser plane, turntable axis and carriage, in the camera's frame
+/// (ScannerGeometry without its camera, which is the camera stage's).
+struct GeometryCalibration {
+  ScannerGeometry geometry;  ///< its `camera` is not kept here; scanner_geometry() joins the two
+  double laser_residual_mm = 0, turntable_residual_mm = 0, carriage_residual_mm = 0;
+  Verdict verdict = Verdict::good;  ///< the worst of the three stages'
+};
+
 struct CalibrationFile {
   /// The format written; a file of a later version is refused rather than half read.
   static constexpr int current_version = 1;
@@ -29,7 +38,12 @@ struct CalibrationFile {
   std::string device;
   std::string created;  ///< UTC, ISO 8601
   std::optional<CameraCalibration> camera;
+  std::optional<GeometryCalibration> geometry;
 };
+
+/// The geometry a scan triangulates with. Throws ArgumentError naming what is missing (`source` names the
+/// file) when the file lacks the camera or the geometry stages.
+ScannerGeometry scanner_geometry(const CalibrationFile& file, const std::filesystem::path& source);
 
 /// The current time as the file keeps it, e.g. "2026-12-24T16:05:09Z".
 std::string utc_timestamp();

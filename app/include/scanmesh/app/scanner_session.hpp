@@ -7,6 +7,7 @@
 #include <memory>
 #include <mutex>
 #include <string>
+#include <thread>
 
 #include "scanmesh/base/progress.hpp"
 #include "scanmesh/drivers/device_config.hpp"
@@ -17,7 +18,8 @@
 
 namespace scanmesh::sim {
 class ScannerSim;
-}
+class ApplianceScene;
+}  // namespace scanmesh::sim
 
 namespace scanmesh::app {
 
@@ -93,6 +95,9 @@ class ScannerSession {
   ScannerStatus status();
   SessionState state();
   bool simulated() const noexcept { return simulator_ != nullptr; }
+  /// For a simulated appliance, what stands before its camera (the simulated operator changes it when a
+  /// calibration asks); null for a real scanner.
+  sim::ApplianceScene* simulated_scene() noexcept;
 
   /// Homes the axis on its switch and waits (bounded by the controller's travel and homing speed).
   void home(Axis axis);
@@ -114,6 +119,21 @@ class ScannerSession {
   /// Laser off first (head, then the controller's request), then both axes stopped; every step tried
   /// whatever the others do. Never throws.
   void safe_stop() noexcept;
+
+  /// While the returned guard lives the host computes with the machine at rest (a calibration's fits, a
+  /// scan's grid): the controller client is told the control loop is alive, so the watchdog does not stop
+  /// a session that is only thinking. Hold it around computation only, never around a wait for motion.
+  class HostWork {
+   public:
+    explicit HostWork(drivers::MotionController& motion);
+    ~HostWork();
+    HostWork(const HostWork&) = delete;
+    HostWork& operator=(const HostWork&) = delete;
+
+   private:
+    std::jthread feeder_;
+  };
+  [[nodiscard]] std::unique_ptr<HostWork> host_work() { return std::make_unique<HostWork>(*motion_); }
 
   /// The clients, for work the session has no call for yet (the scan loop). Borrowed: valid while the
   /// session lives; calls on them bypass the session's serialisation.

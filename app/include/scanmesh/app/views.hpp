@@ -6,8 +6,10 @@
 #include <vector>
 
 #include "scanmesh/app/acquisition_operations.hpp"
+#include "scanmesh/app/calibration_operation.hpp"
 #include "scanmesh/app/device_operations.hpp"
 #include "scanmesh/app/operations.hpp"
+#include "scanmesh/app/scan_operation.hpp"
 #include "scanmesh/app/scanner_session.hpp"
 #include "scanmesh/sim/figure.hpp"
 
@@ -33,5 +35,9 @@ nlohmann::json to_json(const DemoResult& result);
 nlohmann::json to_json(const PeaksResult& result);
 /// The camera, the residuals, each view and the verdict with its reasons.
 nlohmann::json to_json(const IntrinsicsResult& result);
+/// Every stage the run reached (the camera first), the verdict, the file and the pictures.
+nlohmann::json to_json(const ScannerCalibrationResult& result);
+/// The plan as run, the grid's valid and void cells, the timings.
+nlohmann::json to_json(const ScanResult& result);
 
 }  // namespace scanmesh::app

@@ -10,6 +10,7 @@
 #include <string>
 #include <thread>
 
+#include "scanmesh/sim/appliance_scene.hpp"
 #include "scanmesh/sim/head_sim.hpp"
 #include "scanmesh/sim/modbus_server.hpp"
 #include "scanmesh/sim/motion_fault_plan.hpp"
@@ -26,6 +27,11 @@ struct ScannerSimOptions {
   MotionFaultPlan motion_faults;
 };
 
+/// The appliance as it ships: the CLS-20 head (1280 x 1024) whose camera sees `figure` (a make_figure name)
+/// on the turntable, rendered at each exposure; what sim:// runs. Throws ArgumentError for an unknown
+/// figure.
+ScannerSimOptions appliance_options(const std::string& figure = "head", std::uint64_t seed = 1);
+
 class ScannerSim {
  public:
   /// Starts every server. Throws scanmesh::Error naming the port when one cannot be opened.
@@ -36,6 +42,9 @@ class ScannerSim {
 
   MotionSim& motion() noexcept { return *motion_; }
   HeadDevice& head() noexcept { return head_->device(); }
+  /// What stands before the camera, when the head renders an ApplianceScene (appliance_options); else
+  /// null.
+  ApplianceScene* scene() noexcept;
   std::string motion_uri() const;         ///< modbus-tcp://127.0.0.1:PORT?unit=1
   std::string motion_serial_uri() const;  ///< modbus-rtu://PTY?…, empty without serial_line
   std::string head_uri() const;           ///< tcp://127.0.0.1:PORT

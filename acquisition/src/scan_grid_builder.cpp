@@ -1,0 +1,342 @@
+#include "scanmesh/acquisition/scan_grid_builder.hpp"
+
+#include <fmt/format.h>
+
+#include <Eigen/Geometry>
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <numbers>
+#include <opencv2/calib3d.hpp>
+
+#include "scanmesh/base/error.hpp"
+
+namespace scanmesh::acquisition {
+
+namespace {
+
+constexpr double nan = std::numeric_limits<double>::quiet_NaN();
+
+cv::Matx33d camera_matrix(const CameraIntrinsics& c) { return {c.fx, 0, c.cx, 0, c.fy, c.cy, 0, 0, 1}; }
+cv::Vec<double, 5> distortion(const CameraIntrinsics& c) {
+  return {c.distortion[0], c.distortion[1], c.distortion[2], c.distortion[3], c.distortion[4]};
+}
+
+/// The turntable's frame in the camera's (triangulate's), and the way back.
+struct Frames {
+  Eigen::Vector3d up, e1, e2;
+  explicit Frames(const ScannerGeometry& g) {
+    up = g.axis_direction.normalized();
+    e1 = (g.angle_zero - g.angle_zero.dot(up) * up).normalized();
+    e2 = up.cross(e1);
+  }
+  /// A point of the figure's frame, seen by the camera at this turntable angle and carriage height.
+  Eigen::Vector3d to_camera(const ScannerGeometry& g, const Eigen::Vector3d& figure, double turntable_rad,
+                            double carriage_mm) const {
+    const Eigen::Vector3d t = Eigen::AngleAxisd(turntable_rad, Eigen::Vector3d::UnitZ()) * figure;
+    return t.x() * e1 + t.y() * e2 + t.z() * up + g.axis_point - carriage_mm * g.carriage_direction;
+  }
+  /// Where the camera is, in the figure's frame.
+  Eigen::Vector3d camera_in_figure(const ScannerGeometry& g, double turntable_rad, double carriage_mm) const {
+    const Eigen::Vector3d q = carriage_mm * g.carriage_direction - g.axis_point;
+    const Eigen::Vector3d t(q.dot(e1), q.dot(e2), q.dot(up));
+    return Eigen::AngleAxisd(-turntable_rad, Eigen::Vector3d::UnitZ()) * t;
+  }
+};
+
+double wrap_angle(double a) {
+  a = std::fmod(a, 2 * std::numbers::pi);
+  return a < 0 ? a + 2 * std::numbers::pi : a;
+}
+
+/// One profile's crossing of a grid row.
+struct RowSample {
+  double angle = nan, r = nan;
+  int profile = -1;  ///< its column index in the pass
+};
+
+}  // namespace
+
+ViewBand view_band(const ScannerGeometry& g, double max_radius_mm) {
+  const CameraIntrinsics& c = g.camera;
+  std::vector<cv::Point2d> pixels;
+  for (int y = 0; y < c.height; y += 4)
+    for (int x = 0; x < c.width; x += 4) pixels.emplace_back(x, y);
+  std::vector<cv::Point2d> normalised;
+  cv::undistortPoints(pixels, normalised, camera_matrix(c), distortion(c));
+  const Frames f(g);
+  // Per radius (5 mm bins), the lowest and highest height seen; the band is what every radius sees.
+  const int bins = std::max(1, int((max_radius_mm - 20) / 5));
+  std::vector<double> low(std::size_t(bins), std::numeric_limits<double>::infinity());
+  std::vector<double> high(std::size_t(bins), -std::numeric_limits<double>::infinity());
+  for (const cv::Point2d& n : normalised) {
+    const Eigen::Vector3d ray(n.x, n.y, 1);
+    const double along = g.laser_normal.dot(ray);
+    if (std::abs(along) < 1e-6) continue;
+    const double t = g.laser_offset_mm / along;
+    if (!(t > 0)) continue;
+    const Eigen::Vector3d q = t * ray - g.axis_point;
+    const double z = q.dot(f.up);
+    const double r = (q - z * f.up).norm();
+    if (r < 20 || r > max_radius_mm || q.dot(f.e1) < 0) continue;  // the half plane the camera faces
+    const auto bin = std::min(bins - 1, int((r - 20) / 5));
+    low[std::size_t(bin)] = std::min(low[std::size_t(bin)], z);
+    high[std::size_t(bin)] = std::max(high[std::size_t(bin)], z);
+  }
+  ViewBand band{-std::numeric_limits<double>::infinity(), std::numeric_limits<double>::infinity()};
+  for (std::size_t b = 0; b < low.size(); ++b)
+    if (low[b] <= high[b])
+      band.low_mm = std::max(band.low_mm, low[b]), band.high_mm = std::min(band.high_mm, high[b]);
+  if (!(band.high_mm > band.low_mm))
+    throw ArgumentError("the calibrated camera does not see the laser sheet in the working volume");
+  const double margin = 0.02 * (band.high_mm - band.low_mm);
+  band.low_mm += margin;
+  band.high_mm -= margin;
+  return band;
+}
+
+ScanPlan plan_passes(ScanPlan plan, const ScannerGeometry& geometry, double travel_mm) {
+  if (plan.n_angle < 3 || plan.n_height < 2 || !(plan.height_step_mm > 0))
+    throw ArgumentError("the scan's grid needs at least 3 columns, 2 rows and a positive row step");
+  const ViewBand band = view_band(geometry);
+  const double span = band.high_mm - band.low_mm;
+  // The band is what every radius of the working volume sees, so a few millimetres of overlap suffice.
+  const double overlap = std::min(5.0, 0.25 * span);
+  const double first = std::max(0.0, plan.height_origin_mm - band.low_mm);
+  const double last = plan.top_mm() - band.high_mm;
+  if (last > travel_mm)
+    throw ArgumentError(fmt::format(
+        "the grid's top row at {:.1f} mm is above what the camera sees with the carriage at the top of its "
+        "travel ({:.1f} mm): lower the grid's rows",
+        plan.top_mm(), travel_mm + band.high_mm));
+  plan.carriage_mm.clear();
+  if (last <= first) {
+    plan.carriage_mm.push_back(std::clamp((first + last) / 2, 0.0, travel_mm));
+    return plan;
+  }
+  const int passes = 1 + int(std::ceil((last - first) / (span - overlap)));
+  for (int i = 0; i < passes; ++i) plan.carriage_mm.push_back(first + (last - first) * i / (passes - 1));
+  return plan;
+}
+
+TextureView texture_view(std::span<const std::uint8_t> frame, int width, int height) {
+  TextureView v;
+  v.width = width / 2;
+  v.height = height / 2;
+  v.pixels.resize(std::size_t(v.width) * v.height);
+  for (int y = 0; y < v.height; ++y)
+    for (int x = 0; x < v.width; ++x) {
+      const std::size_t i = std::size_t(2 * y) * width + 2 * x;
+      v.pixels[std::size_t(y) * v.width + x] =
+          std::uint8_t((frame[i] + frame[i + 1] + frame[i + width] + frame[i + width + 1] + 2) / 4);
+    }
+  return v;
+}
+
+ScanGrid build_scan_grid(const ScanPlan& plan, const ScannerGeometry& g,
+                         std::span<const CapturedProfile> profiles, std::span<const TextureView> views,
+                         const GridOptions& options, GridReport* report) {
+  GridMetadata meta;
+  meta.height_origin_mm = plan.height_origin_mm;
+  meta.height_step_mm = plan.height_step_mm;
+  ScanGrid grid(plan.n_angle, plan.n_height, meta);
+  const int na = plan.n_angle, nh = plan.n_height;
+  const auto passes = int(plan.carriage_mm.size());
+  GridReport rep;
+  rep.profiles = profiles.size();
+
+  // 1. Each profile's crossing of each grid row: along the profile (image rows, finer than the grid's),
+  // between neighbouring points on one surface; where it crosses a row twice, the outer surface.
+  std::vector<RowSample> samples(std::size_t(std::max(passes, 1)) * nh * na);
+  const auto sample_at = [&](int pass, int v, int k) -> RowSample& {
+    return samples[(std::size_t(pass) * nh + v) * na + k];
+  };
+  for (const CapturedProfile& p : profiles) {
+    if (p.pass < 0 || p.pass >= passes || p.index < 0 || p.index >= na) continue;
+    rep.points += p.points.size();
+    for (std::size_t i = 0; i + 1 < p.points.size(); ++i) {
+      const ProfilePoint& a = p.points[i];
+      const ProfilePoint& b = p.points[i + 1];
+      if ((a.point - b.point).norm() > options.max_gap_mm) continue;
+      const double lo = std::min(a.z_mm, b.z_mm), hi = std::max(a.z_mm, b.z_mm);
+      const int v0 = std::max(0, int(std::ceil(grid.v_at(lo))));
+      const int v1 = std::min(nh - 1, int(std::floor(grid.v_at(hi))));
+      for (int v = v0; v <= v1; ++v) {
+        const double z = grid.height_at(v);
+        const double t = hi > lo ? (z - a.z_mm) / (b.z_mm - a.z_mm) : 0.0;
+        const Eigen::Vector3d q = a.point + t * (b.point - a.point);
+        const double r = std::hypot(q.x(), q.y());
+        RowSample& s = sample_at(p.pass, v, p.index);
+        if (!(s.r >= r)) s = {wrap_angle(std::atan2(q.y(), q.x())), r, p.index};
+      }
+    }
+  }
+
+  // 2. Along each row, between the crossings of neighbouring profiles, to the grid's columns. Of the
+  // passes that saw a cell, the one that saw it nearest the middle of its view.
+  const ViewBand band = view_band(g);
+  const double step = 2 * std::numbers::pi / na;
+  std::vector<double> best(std::size_t(na) * nh, std::numeric_limits<double>::infinity());
+  std::vector<RowSample> row;
+  for (int pass = 0; pass < passes; ++pass) {
+    const double middle = plan.carriage_mm[std::size_t(pass)] + (band.low_mm + band.high_mm) / 2;
+    for (int v = 0; v < nh; ++v) {
+      row.clear();
+      for (int k = 0; k < na; ++k)
+        if (const RowSample& s = sample_at(pass, v, k); s.profile >= 0) row.push_back(s);
+      if (row.size() < 2) continue;
+      std::sort(row.begin(), row.end(),
+                [](const RowSample& a, const RowSample& b) { return a.angle < b.angle; });
+      const double preference = std::abs(grid.height_at(v) - middle);
+      for (std::size_t i = 0; i < row.size(); ++i) {
+        const RowSample& a = row[i];
+        const RowSample& b = row[(i + 1) % row.size()];
+        const int apart = ((b.profile - a.profile) % na + na) % na;
+        if (apart != 1 && apart != na - 1) continue;  // a profile between them saw nothing here
+        double span = b.angle - a.angle;
+        if (span < 0) span += 2 * std::numbers::pi;
+        if (span > 3 * step) continue;
+        // Neighbouring columns are a column's width apart whatever the surface does; a jump in radius
+        // between them is an edge (an occlusion's or the figure's), not a surface to interpolate across.
+        if (std::abs(a.r - b.r) > options.max_gap_mm) continue;
+        for (int u = int(std::ceil(a.angle / step)); u * step <= a.angle + span; ++u) {
+          const double t = span > 0 ? (u * step - a.angle) / span : 0.0;
+          const int cu = grid.wrap_u(u);
+          const std::size_t cell = grid.index(cu, v);
+          if (preference >= best[cell]) continue;
+          best[cell] = preference;
+          grid.set_radius(cu, v, float(a.r + t * (b.r - a.r)));
+        }
+      }
+    }
+  }
+
+  // 3. Small voids inside the surface, from their neighbours; the others reported.
+  std::vector<int> component(std::size_t(na) * nh, -1);
+  std::vector<std::pair<int, int>> stack, cells;
+  for (int v0 = 0; v0 < nh; ++v0)
+    for (int u0 = 0; u0 < na; ++u0) {
+      if (grid.valid(u0, v0) || component[grid.index(u0, v0)] >= 0) continue;
+      cells.clear();
+      stack.assign(1, {u0, v0});
+      component[grid.index(u0, v0)] = 1;
+      bool edge = false;
+      while (!stack.empty()) {
+        const auto [u, v] = stack.back();
+        stack.pop_back();
+        cells.emplace_back(u, v);
+        edge = edge || v == 0 || v == nh - 1;
+        for (const auto& [du, dv] : {std::pair{1, 0}, {-1, 0}, {0, 1}, {0, -1}}) {
+          const int nu = grid.wrap_u(u + du), nv = v + dv;
+          if (nv < 0 || nv >= nh || grid.valid(nu, nv) || component[grid.index(nu, nv)] >= 0) continue;
+          component[grid.index(nu, nv)] = 1;
+          stack.emplace_back(nu, nv);
+        }
+      }
+      if (!edge && int(cells.size()) <= options.fill_limit_cells) {
+        // Filled from the outside in: each pass takes the cells with a valid neighbour.
+        while (!cells.empty()) {
+          std::vector<std::pair<std::pair<int, int>, float>> ready;
+          std::vector<std::pair<int, int>> rest;
+          for (const auto& [u, v] : cells) {
+            double sum = 0;
+            int n = 0;
+            for (const auto& [du, dv] : {std::pair{1, 0}, {-1, 0}, {0, 1}, {0, -1}}) {
+              const int nu = grid.wrap_u(u + du), nv = v + dv;
+              if (nv >= 0 && nv < nh && grid.valid(nu, nv)) sum += grid.radius(nu, nv), ++n;
+            }
+            if (n > 0)
+              ready.push_back({{u, v}, float(sum / n)});
+            else
+              rest.emplace_back(u, v);
+          }
+          if (ready.empty()) break;
+          for (const auto& [c, r] : ready) grid.set_radius(c.first, c.second, r);
+          rep.filled_cells += ready.size();
+          cells = std::move(rest);
+        }
+      } else {
+        ++rep.large_voids;
+        if (cells.size() > rep.largest_void) {
+          rep.largest_void = cells.size();
+        }
+        if (cells.size() > std::size_t(options.fill_limit_cells) * 8 && rep.notes.size() < 12) {
+          int vmin = nh, vmax = -1;
+          for (const auto& c : cells) vmin = std::min(vmin, c.second), vmax = std::max(vmax, c.second);
+          rep.notes.push_back(fmt::format("a void of {} cells between {:.1f} and {:.1f} mm high",
+                                          cells.size(), grid.height_at(vmin), grid.height_at(vmax)));
+        }
+      }
+    }
+
+  // 4. The texture: each cell's point seen in the laser-off view that faces it most directly (a void
+  // cell at the radius of its row's nearest valid cell, so that the picture an operator draws on is whole).
+  const Frames f(g);
+  if (!views.empty()) {
+    struct Facing {
+      double azimuth, height;
+    };
+    std::vector<Facing> facing;
+    facing.reserve(views.size());
+    for (const TextureView& view : views) {
+      const Eigen::Vector3d c = f.camera_in_figure(g, view.turntable_rad, view.carriage_mm);
+      facing.push_back({wrap_angle(std::atan2(c.y(), c.x())), c.z()});
+    }
+    const cv::Matx33d k = camera_matrix(g.camera);
+    const cv::Vec<double, 5> d = distortion(g.camera);
+    std::vector<cv::Point3d> object;
+    std::vector<cv::Point2d> image;
+    std::vector<std::pair<int, std::size_t>> cell_view;  // (column, view) of each projected point
+    for (int v = 0; v < nh; ++v) {
+      double fallback = nan;
+      for (int u = 0; u < na && !std::isfinite(fallback); ++u)
+        if (grid.valid(u, v)) fallback = grid.radius(u, v);
+      if (!std::isfinite(fallback)) continue;
+      const double z = grid.height_at(v);
+      object.clear();
+      cell_view.clear();
+      for (int u = 0; u < na; ++u) {
+        if (grid.valid(u, v)) fallback = grid.radius(u, v);
+        const double theta = grid.angle_at(u);
+        std::size_t pick = 0;
+        double pick_cost = std::numeric_limits<double>::infinity();
+        for (std::size_t i = 0; i < views.size(); ++i) {
+          double da = std::abs(facing[i].azimuth - theta);
+          da = std::min(da, 2 * std::numbers::pi - da);
+          const double cost = da + 0.002 * std::abs(facing[i].height - z);
+          if (cost < pick_cost) pick_cost = cost, pick = i;
+        }
+        const TextureView& view = views[pick];
+        const Eigen::Vector3d pc =
+            f.to_camera(g, grid.point(u, v, fallback), view.turntable_rad, view.carriage_mm);
+        if (pc.z() <= 0) continue;
+        object.emplace_back(pc.x(), pc.y(), pc.z());
+        cell_view.emplace_back(u, pick);
+      }
+      if (object.empty()) continue;
+      cv::projectPoints(object, cv::Vec3d(0, 0, 0), cv::Vec3d(0, 0, 0), k, d, image);
+      for (std::size_t i = 0; i < image.size(); ++i) {
+        const TextureView& view = views[cell_view[i].second];
+        // Full-resolution pixel centres to the half-resolution view's.
+        const double x = (image[i].x - 0.5) / 2, y = (image[i].y - 0.5) / 2;
+        const int x0 = int(std::floor(x)), y0 = int(std::floor(y));
+        if (x0 < 0 || y0 < 0 || x0 + 1 >= view.width || y0 + 1 >= view.height) continue;
+        const double tx = x - x0, ty = y - y0;
+        const auto at = [&](int xx, int yy) {
+          return double(view.pixels[std::size_t(yy) * view.width + xx]);
+        };
+        const double grey = (1 - ty) * ((1 - tx) * at(x0, y0) + tx * at(x0 + 1, y0)) +
+                            ty * ((1 - tx) * at(x0, y0 + 1) + tx * at(x0 + 1, y0 + 1));
+        const auto level = std::uint8_t(std::clamp(std::lround(grey), 0L, 255L));
+        grid.set_texture(cell_view[i].first, v, {level, level, level});
+      }
+    }
+  }
+
+  for (int v = 0; v < nh; ++v)
+    for (int u = 0; u < na; ++u) grid.valid(u, v) ? ++rep.valid_cells : ++rep.void_cells;
+  if (report) *report = std::move(rep);
+  return grid;
+}
+
+}  // namespace scanmesh::acquisition

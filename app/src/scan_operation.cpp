@@ -1,0 +1,301 @@
+#include "scanmesh/app/scan_operation.hpp"
+
+#include <fmt/format.h>
+
+#include <chrono>
+#include <cmath>
+#include <numbers>
+#include <optional>
+#include <system_error>
+#include <tuple>
+
+#include "scanmesh/acquisition/peaks.hpp"
+#include "scanmesh/acquisition/scan_journal.hpp"
+#include "scanmesh/acquisition/triangulation.hpp"
+#include "scanmesh/grid/scan_file.hpp"
+#include "scanmesh/protocol/device_error.hpp"
+
+namespace scanmesh::app {
+
+namespace fs = std::filesystem;
+using Clock = std::chrono::steady_clock;
+using acquisition::CapturedProfile;
+using acquisition::TextureView;
+
+namespace {
+
+double seconds_since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
+
+/// The calibration's creation time against a file's modification time, both as UTC seconds.
+bool older_than(const std::string& created, const fs::path& file) {
+  std::error_code ec;
+  const auto written = fs::last_write_time(file, ec);
+  if (ec) return false;
+  std::tm tm{};
+  if (std::sscanf(created.c_str(), "%4d-%2d-%2dT%2d:%2d:%2dZ", &tm.tm_year, &tm.tm_mon, &tm.tm_mday,
+                  &tm.tm_hour, &tm.tm_min, &tm.tm_sec) != 6)
+    return true;  // a calibration whose time cannot be read is not known to be newer
+  tm.tm_year -= 1900;
+  tm.tm_mon -= 1;
+  const auto made = std::chrono::system_clock::from_time_t(timegm(&tm));
+  const auto changed = std::chrono::file_clock::to_sys(written);
+  return made + std::chrono::seconds(1) < changed;
+}
+
+}  // namespace
+
+std::string head_identity_text(const head::Identity& identity) {
+  return identity.model.empty() ? identity.serial : identity.model + " " + identity.serial;
+}
+
+void check_calibration_for(const acquisition::CalibrationFile& file, const fs::path& source,
+                           const head::Identity& identity, const fs::path& device_config) {
+  (void)acquisition::scanner_geometry(file, source);  // every stage is there
+  const std::string head = head_identity_text(identity);
+  if (file.device != head)
+    throw ArgumentError(fmt::format(
+        "{}: this calibration was made on the head \"{}\", and this scanner's is \"{}\": calibrate this "
+        "scanner (scanmesh calibrate all)",
+        source.string(), file.device, head));
+  if (identity.sensor_width != file.camera->intrinsics.width ||
+      identity.sensor_height != file.camera->intrinsics.height)
+    throw ArgumentError(fmt::format("{}: the calibration is for a {}x{} camera, the head's is {}x{}",
+                                    source.string(), file.camera->intrinsics.width,
+                                    file.camera->intrinsics.height, identity.sensor_width,
+                                    identity.sensor_height));
+  if (!device_config.empty() && older_than(file.created, device_config))
+    throw ArgumentError(fmt::format(
+        "{}: the calibration ({}) is older than the device configuration {}: the configuration may name "
+        "another machine now; calibrate again (scanmesh calibrate all)",
+        source.string(), file.created, device_config.string()));
+}
+
+ScanResult run_scan(ScannerSession& session, const ScanRequest& request, Progress& progress) {
+  if (request.output.empty()) throw ArgumentError("the scan needs an output file (-o FILE.scan)");
+  if (request.calibration.empty())
+    throw ArgumentError(
+        "the scan needs a calibration (--calibration FILE): run scanmesh calibrate all first");
+  const acquisition::CalibrationFile calibration = acquisition::load_calibration(request.calibration);
+  drivers::SensorHead& head = session.head();
+  const head::Identity identity = head.identity();
+  check_calibration_for(calibration, request.calibration, identity, request.device_config);
+  const acquisition::ScannerGeometry geometry =
+      acquisition::scanner_geometry(calibration, request.calibration);
+
+  ScannerStatus status = session.status();
+  if (status.machine.estop)
+    throw ArgumentError("the e-stop is pressed: release it, then scanmesh device reset");
+  if (status.machine.door_open) throw ArgumentError("the door is open: close it to scan");
+  drivers::MotionController& motion = session.motion();
+  ScanResult result;
+  result.plan = request.plan;
+  if (result.plan.carriage_mm.empty())
+    result.plan = acquisition::plan_passes(result.plan, geometry, motion.machine().carriage_travel_mm());
+  const acquisition::ScanPlan& plan = result.plan;
+  if (plan.texture_views < 1 || plan.n_angle % plan.texture_views != 0)
+    throw ArgumentError(
+        fmt::format("{} texture views do not divide the {} angles evenly", plan.texture_views, plan.n_angle));
+  result.output = request.output;
+  result.device = head_identity_text(identity);
+  result.calibration = calibration.created;
+
+  const double counts_per_degree = motion.counts_per_unit(Axis::turntable);
+  const double counts_per_mm = motion.counts_per_unit(Axis::carriage);
+  const double step_counts = counts_per_degree * 360.0 / plan.n_angle;
+  if (std::abs(step_counts - std::round(step_counts)) > 1e-9)
+    throw ArgumentError(
+        fmt::format("{} angles do not fall on whole encoder counts of the turntable", plan.n_angle));
+
+  // The journal: a new one, or the interrupted scan's, continued.
+  const fs::path journal_file = acquisition::journal_path(request.output);
+  acquisition::JournalHeader header{plan, result.device, calibration.device + " " + calibration.created};
+  std::vector<CapturedProfile> profiles;
+  std::vector<TextureView> views;
+  std::optional<acquisition::JournalWriter> journal;
+  if (request.resume) {
+    if (!fs::exists(journal_file))
+      throw ArgumentError(fmt::format(
+          "nothing to resume: {} does not exist (a scan that finished removes it)", journal_file.string()));
+    acquisition::JournalContents contents = acquisition::read_journal(journal_file);
+    if (contents.header.device != header.device || contents.header.calibration != header.calibration)
+      throw ArgumentError(fmt::format(
+          "{}: the interrupted scan was made with the head \"{}\" and the calibration \"{}\"; this one has "
+          "\"{}\" and \"{}\": resume with the same scanner and calibration, or remove the journal to start "
+          "again",
+          journal_file.string(), contents.header.device, contents.header.calibration, header.device,
+          header.calibration));
+    header.plan = contents.header.plan;  // the interrupted scan's plan, whatever this request asks
+    result.plan = header.plan;
+    profiles = std::move(contents.profiles);
+    views = std::move(contents.views);
+    journal.emplace(acquisition::JournalWriter::resume(journal_file, contents));
+    result.resumed_profiles = profiles.size();
+    result.resumed_views = views.size();
+  } else {
+    if (fs::exists(journal_file))
+      throw ArgumentError(fmt::format(
+          "{} holds an interrupted scan: add --resume to complete it, or remove the journal to start again",
+          journal_file.string()));
+    journal.emplace(acquisition::JournalWriter::create(journal_file, header));
+  }
+  const acquisition::ScanPlan& plan_run = result.plan;
+  if (plan_run.texture_views < 1 || plan_run.n_angle % plan_run.texture_views != 0)
+    throw ArgumentError(fmt::format("{} texture views do not divide the {} angles evenly",
+                                    plan_run.texture_views, plan_run.n_angle));
+  const auto passes = int(plan_run.carriage_mm.size());
+  // What is there already, per pass and column (texture views by their own index).
+  std::vector<std::vector<char>> have_profile(std::size_t(passes),
+                                              std::vector<char>(std::size_t(plan_run.n_angle), 0));
+  std::vector<std::vector<char>> have_view(std::size_t(passes),
+                                           std::vector<char>(std::size_t(plan_run.texture_views), 0));
+  for (const CapturedProfile& p : profiles)
+    if (p.pass >= 0 && p.pass < passes && p.index >= 0 && p.index < plan_run.n_angle)
+      have_profile[std::size_t(p.pass)][std::size_t(p.index)] = 1;
+  for (const TextureView& v : views)
+    if (v.pass >= 0 && v.pass < passes && v.index >= 0 && v.index < plan_run.texture_views)
+      have_view[std::size_t(v.pass)][std::size_t(v.index)] = 1;
+
+  const auto t_capture = Clock::now();
+  const int turns = 2 * passes;
+  std::size_t frames_left = 0;
+  for (int pass = 0; pass < passes; ++pass) {
+    for (const char h : have_profile[std::size_t(pass)]) frames_left += h == 0;
+    for (const char h : have_view[std::size_t(pass)]) frames_left += h == 0;
+  }
+  try {
+    session.interrupt_with(progress);
+    for (const Axis axis : motion::all_axes)
+      if (!session.status().axis(axis).homed) session.home(axis);
+    head.set_gain(plan_run.gain_db);
+    head.set_trigger_mode(head::TriggerMode::external);
+    // The turntable only ever turns forwards, a whole turn from a multiple of 360 degrees for each turn
+    // that has frames to take; each frame is triggered half a column after its column's angle, so that
+    // the first never coincides with where the turn starts.
+    double base_deg = std::ceil(session.status().turntable.position / 360.0 - 1e-9) * 360.0;
+    const auto capture_start = Clock::now();
+    std::size_t captured = 0;
+    for (int pass = 0; pass < passes; ++pass) {
+      bool carriage_there = false;
+      for (const bool laser : {true, false}) {
+        const int turn = 2 * pass + (laser ? 0 : 1);
+        const auto stage = progress.stage(laser ? "profiles" : "texture", turn + 1, turns);
+        const int frames = laser ? plan_run.n_angle : plan_run.texture_views;
+        const int every = plan_run.n_angle / frames;
+        const std::vector<char>& have =
+            laser ? have_profile[std::size_t(pass)] : have_view[std::size_t(pass)];
+        int lo = frames, hi = -1;
+        for (int k = 0; k < frames; ++k)
+          if (!have[std::size_t(k)]) lo = std::min(lo, k), hi = std::max(hi, k);
+        if (hi < 0) continue;  // captured before the interruption
+        if (!carriage_there) session.move(Axis::carriage, plan_run.carriage_mm[std::size_t(pass)], false);
+        carriage_there = true;
+        const double column_deg = 360.0 / plan_run.n_angle;
+        const double first_deg = base_deg + column_deg * (0.5 + (laser ? 0 : every / 2) + lo * every);
+        const int count = hi - lo + 1;
+        motion.configure_trigger_degrees(first_deg, column_deg * every, std::uint32_t(count));
+        motion.set_laser(laser);
+        head.set_laser(laser);
+        head.set_exposure(
+            std::chrono::microseconds(laser ? plan_run.exposure_us : plan_run.texture_exposure_us));
+        head.start_streaming();
+        motion.start_move_absolute(Axis::turntable, base_deg + 360.0);
+        for (int i = 0; i < count; ++i) {
+          // Frames per second since the capture began, and the time the frames still to take need at it.
+          const double elapsed = seconds_since(capture_start);
+          const double rate = captured > 0 && elapsed > 0 ? double(captured) / elapsed : 0;
+          const std::string what =
+              fmt::format("{} {} of {}, pass {} of {}", laser ? "profile" : "texture view", lo + i + 1,
+                          frames, pass + 1, passes);
+          progress.advance(double(lo + i) / frames,
+                           rate > 0 ? fmt::format("{}, {:.1f} frames/s, {:.0f} s left", what, rate,
+                                                  double(frames_left - captured) / rate)
+                                    : what);
+          const drivers::HeadFrame frame = head.next_frame();
+          motion.note_progress();
+          ++result.frames;
+          ++captured;
+          const double degrees = frame.header.turntable_counts / counts_per_degree;
+          const double carriage = frame.header.carriage_counts / counts_per_mm;
+          const double radians = degrees * std::numbers::pi / 180;
+          const auto index = int(std::lround((degrees - base_deg) / column_deg - 0.5));
+          const int column = ((index % plan_run.n_angle) + plan_run.n_angle) % plan_run.n_angle;
+          if (frame.header.width != geometry.camera.width || frame.header.height != geometry.camera.height)
+            throw DeviceError(
+                DeviceFault::protocol,
+                fmt::format("the head sent a {}x{} frame; the calibrated camera is {}x{}", frame.header.width,
+                            frame.header.height, geometry.camera.width, geometry.camera.height));
+          if (laser) {
+            if (have_profile[std::size_t(pass)][std::size_t(column)]) continue;
+            const auto view =
+                acquisition::GreyView::of(frame.pixels, frame.header.width, frame.header.height);
+            CapturedProfile p{pass, column, radians, carriage, {}};
+            p.points =
+                acquisition::triangulate(acquisition::find_peaks(view, nullptr), geometry, radians, carriage);
+            result.rows_found += p.points.size();
+            journal->append(p);
+            have_profile[std::size_t(pass)][std::size_t(column)] = 1;
+            profiles.push_back(std::move(p));
+          } else {
+            const int v_index = column / every;
+            if (have_view[std::size_t(pass)][std::size_t(v_index)]) continue;
+            TextureView v = acquisition::texture_view(frame.pixels, frame.header.width, frame.header.height);
+            v.pass = pass, v.index = v_index;
+            v.turntable_rad = radians, v.carriage_mm = carriage;
+            journal->append(v);
+            have_view[std::size_t(pass)][std::size_t(v_index)] = 1;
+            views.push_back(std::move(v));
+          }
+        }
+        motion.wait_move(Axis::turntable);
+        head.stop_streaming();
+        head.set_laser(false);
+        motion.set_laser(false);
+        journal->flush();
+        base_deg += 360.0;
+      }
+    }
+  } catch (const Cancelled&) {
+    session.safe_stop();
+    journal.reset();
+    throw Cancelled(
+        fmt::format("scan cancelled with {} of {} profiles captured: laser off, both axes stopped; scanmesh "
+                    "scan --resume "
+                    "completes it",
+                    profiles.size(), std::size_t(passes) * std::size_t(plan_run.n_angle)));
+  } catch (...) {
+    session.safe_stop();
+    throw;
+  }
+  result.capture_s = seconds_since(t_capture);
+  // The same grid whatever order the frames came in (a resumed scan's come in two runs).
+  std::sort(profiles.begin(), profiles.end(), [](const CapturedProfile& a, const CapturedProfile& b) {
+    return std::tie(a.pass, a.index) < std::tie(b.pass, b.index);
+  });
+  std::sort(views.begin(), views.end(), [](const TextureView& a, const TextureView& b) {
+    return std::tie(a.pass, a.index) < std::tie(b.pass, b.index);
+  });
+
+  const auto busy = session.host_work();
+  const auto t_build = Clock::now();
+  ScanGrid grid;
+  {
+    const auto stage = progress.stage("grid", 1, 1);
+    grid = acquisition::build_scan_grid(plan_run, geometry, profiles, views, {}, &result.grid);
+  }
+  GridMetadata& meta = grid.metadata();
+  meta.device_id = result.device;
+  meta.calibration_id = fmt::format("{} {}", calibration.device, calibration.created);
+  meta.capture_time = acquisition::utc_timestamp();
+  meta.notes = request.notes;
+  result.build_ms = seconds_since(t_build) * 1000;
+  const auto t_save = Clock::now();
+  save_scan(grid, request.output);
+  result.save_ms = seconds_since(t_save) * 1000;
+  // The scan is on disk: its journal has served.
+  journal.reset();
+  std::error_code ec;
+  fs::remove(journal_file, ec);
+  return result;
+}
+
+}  // namespace scanmesh::app

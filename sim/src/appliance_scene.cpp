@@ -1,0 +1,79 @@
+#include "scanmesh/sim/appliance_scene.hpp"
+
+#include <cmath>
+#include <numbers>
+
+#include "scanmesh/sim/figure.hpp"
+#include "scanmesh/sim/figure_camera.hpp"
+
+namespace scanmesh::sim {
+
+ApplianceScene::ApplianceScene(std::string figure, HeadOptics optics, std::int32_t per_rev,
+                               std::int32_t per_mm, std::uint64_t seed)
+    : figure_(std::move(figure)),
+      optics_(std::move(optics)),
+      per_rev_(std::max(per_rev, 1)),
+      per_mm_(std::max(per_mm, 1)),
+      seed_(seed) {}
+
+ApplianceScene::~ApplianceScene() = default;
+
+void ApplianceScene::show_figure() {
+  std::lock_guard lock(mutex_);
+  shown_ = std::monostate{};
+}
+
+void ApplianceScene::show_standing_board(const TurntableBoard& board) {
+  std::lock_guard lock(mutex_);
+  shown_ = board;
+}
+
+void ApplianceScene::show_held_board(const ChessboardTarget& board, const BoardPose& pose) {
+  std::lock_guard lock(mutex_);
+  shown_ = Held{board, pose};
+}
+
+std::vector<std::uint8_t> ApplianceScene::expose(const FrameRequest& r) {
+  std::variant<std::monostate, TurntableBoard, Held> shown;
+  {
+    std::lock_guard lock(mutex_);
+    shown = shown_;
+  }
+  if (std::holds_alternative<std::monostate>(shown)) {
+    std::call_once(built_, [&] {
+      figure_source_ = std::make_unique<FigureFrameSource>(
+          std::make_shared<const FigureCamera>(make_figure(figure_), optics_), per_rev_, per_mm_, seed_);
+    });
+    return figure_source_->expose(r);
+  }
+  const double turntable = r.turntable_counts * 2 * std::numbers::pi / per_rev_;
+  const double carriage = double(r.carriage_counts) / per_mm_;
+  const double exposure = (r.exposure_us == 0 ? 2000.0 : r.exposure_us) / 2000.0;
+  // The board's white paper returns the sheet brighter than the figure's clay.
+  SheetLight sheet = sheet_in_camera(optics_);
+  sheet.peak_e = 12000;
+  const std::uint64_t seed = seed_ ^
+                             (std::uint64_t(std::uint32_t(r.turntable_counts)) * 0x9e3779b97f4a7c15ULL) ^
+                             (std::uint64_t(std::uint32_t(r.carriage_counts)) << 32) ^
+                             (std::uint64_t(r.frame_counter) << 48) ^ std::uint64_t(r.laser_on);
+  std::vector<std::uint8_t> pixels;
+  if (const auto* standing = std::get_if<TurntableBoard>(&shown))
+    pixels = render_chessboard(optics_.camera, standing->board,
+                               board_on_turntable(optics_, *standing, turntable, carriage), SensorModel{},
+                               r.gain_db10 / 10.0, seed, r.laser_on ? &sheet : nullptr, exposure);
+  else {
+    const Held& held = std::get<Held>(shown);
+    pixels = render_chessboard(optics_.camera, held.board, held.pose, SensorModel{}, r.gain_db10 / 10.0, seed,
+                               r.laser_on ? &sheet : nullptr, exposure);
+  }
+  if (r.width == optics_.camera.width && r.height == optics_.camera.height) return pixels;
+  std::vector<std::uint8_t> out(std::size_t(r.width) * r.height);
+  for (int y = 0; y < r.height; ++y)
+    for (int x = 0; x < r.width; ++x)
+      out[std::size_t(y) * r.width + x] =
+          pixels[std::size_t(y * optics_.camera.height / std::max<int>(r.height, 1)) * optics_.camera.width +
+                 x * optics_.camera.width / std::max<int>(r.width, 1)];
+  return out;
+}
+
+}  // namespace scanmesh::sim

@@ -1,0 +1,192 @@
+// The scan as the CLI and the web server run it: the simulated appliance's head renders the figure at
+// every position-compare pulse, the frames travel the head's TCP protocol, and the grid that comes out is
+// measured against the figure's ground truth. The calibration here is the simulator's true geometry, so
+// that these tests measure the scan alone (the calibration stages have their own tests).
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+
+#include "acquisition/true_geometry.hpp"
+#include "scanmesh/acquisition/scan_journal.hpp"
+#include "scanmesh/app/scan_operation.hpp"
+#include "scanmesh/grid/scan_file.hpp"
+#include "scanmesh/sim/ideal_sampler.hpp"
+#include "scanmesh/sim/scanner_sim.hpp"
+
+namespace scanmesh::app {
+namespace {
+
+namespace fs = std::filesystem;
+
+struct ScanFixture {
+  fs::path dir;
+  std::unique_ptr<ScannerSession> session;
+  ScanRequest request;
+
+  /// `columns`: fewer than the product's 512 keep the tests short (the rows are the product's).
+  ScanFixture(const std::string& figure, const std::string& name, int columns = 128) {
+    dir = fs::temp_directory_path() / ("scanmesh-scan-" + name + "-" + std::to_string(::getpid()));
+    fs::remove_all(dir);
+    fs::create_directories(dir);
+    open(figure);
+    acquisition::CalibrationFile cal;
+    cal.device = head_identity_text(session->head().identity());
+    cal.created = acquisition::utc_timestamp();
+    const acquisition::ScannerGeometry g = acquisition::testing::true_geometry(sim::HeadOptics::cls20());
+    cal.camera = acquisition::CameraCalibration{g.camera, 0.1, 15, {}, acquisition::Verdict::good};
+    cal.geometry = acquisition::GeometryCalibration{g, 0.05, 0.05, 0.01, acquisition::Verdict::good};
+    request.calibration = dir / "calibration.json";
+    acquisition::save_calibration(cal, request.calibration);
+    request.output = dir / (name + ".scan");
+    request.plan.n_angle = columns;
+    request.plan.texture_views = columns / 16;
+  }
+  /// A simulated appliance of its own, as a new process would start one.
+  void open(const std::string& figure) {
+    session.reset();
+    sim::ScannerSimOptions o = sim::appliance_options(figure, 7);
+    o.motion.time_scale = 20;  // the turns take a moment; the frames still render one by one
+    drivers::DeviceConfig timing;
+    timing.motion.heartbeat_ms = 50;
+    timing.motion.watchdog_ms = 2000;
+    timing.head.timeout_ms = 5000;
+    session = ScannerSession::open_simulator(std::make_unique<sim::ScannerSim>(o), timing);
+  }
+  ~ScanFixture() { fs::remove_all(dir); }
+};
+
+TEST(Scan, TheReferenceCylinderComesOutRoundWithinATenthOfAMillimetre) {
+  ScanFixture f("calibration-cylinder", "cylinder", 64);
+  Progress progress;
+  const ScanResult r = run_scan(*f.session, f.request, progress);
+  EXPECT_EQ(r.plan.carriage_mm.size(), 2u) << "the grid's 256 mm need two of the camera's views";
+  EXPECT_EQ(r.frames, 2u * (64 + 4));
+  const ScanGrid grid = load_scan(f.request.output);
+  std::vector<double> errors;
+  std::size_t cells = 0, valid = 0;
+  for (int v = 0; v < grid.n_height(); ++v) {
+    const double z = grid.height_at(v);
+    if (z < 2 || z > 198) continue;  // the cylinder's rim: its top edge and the turntable
+    for (int u = 0; u < grid.n_angle(); ++u) {
+      ++cells;
+      if (!grid.valid(u, v)) continue;
+      ++valid;
+      errors.push_back(grid.radius(u, v) - 60.0);
+    }
+  }
+  double rms = 0, worst = 0;
+  for (const double e : errors) rms += e * e, worst = std::max(worst, std::abs(e));
+  rms = std::sqrt(rms / double(std::max<std::size_t>(errors.size(), 1)));
+  std::printf(
+      "  %zu of %zu cells valid; radius error rms %.4f mm, max %.4f mm; capture %.1f s, grid %.0f ms\n",
+      valid, cells, rms, worst, r.capture_s, r.build_ms);
+  EXPECT_EQ(valid, cells) << "the cylinder hides nothing from the camera or the laser";
+  EXPECT_LT(rms, 0.1);
+  EXPECT_LT(worst, 0.3);
+  EXPECT_EQ(grid.metadata().device_id, r.device);
+  EXPECT_FALSE(f.session->status().laser_emitting());
+}
+
+TEST(Scan, TheHeadMatchesTheIdealSamplerWhereBothSawIt) {
+  ScanFixture f("head", "head");
+  Progress progress;
+  const ScanResult r = run_scan(*f.session, f.request, progress);
+  const ScanGrid grid = load_scan(f.request.output);
+  sim::IdealScanOptions ideal_options;
+  ideal_options.n_angle = grid.n_angle();
+  const ScanGrid ideal = sim::ideal_scan(sim::make_figure("head"), ideal_options);
+  std::vector<double> diff;
+  std::size_t both = 0, only_ideal = 0, only_scan = 0, neither = 0;
+  for (int v = 0; v < grid.n_height(); ++v)
+    for (int u = 0; u < grid.n_angle(); ++u) {
+      const bool a = grid.valid(u, v), b = ideal.valid(u, v);
+      both += a && b, only_scan += a && !b, only_ideal += !a && b, neither += !a && !b;
+      if (a && b) diff.push_back(std::abs(grid.radius(u, v) - ideal.radius(u, v)));
+    }
+  std::sort(diff.begin(), diff.end());
+  const double median = diff[diff.size() / 2], p95 = diff[diff.size() * 95 / 100];
+  std::printf(
+      "  cells valid in both %zu, only the ideal sampler %zu, only the scan %zu, neither %zu\n"
+      "  |dr| median %.4f mm, 95th percentile %.4f mm; %zu voids left, largest %zu cells, %zu filled\n",
+      both, only_ideal, only_scan, neither, median, p95, r.grid.large_voids, r.grid.largest_void,
+      r.grid.filled_cells);
+  for (const auto& note : r.grid.notes) std::printf("  %s\n", note.c_str());
+  EXPECT_LT(median, 0.1);
+  EXPECT_LT(p95, 0.3);
+  EXPECT_GT(both, (both + only_ideal) * 9 / 10) << "the scan sees most of what the ideal sampler does";
+  EXPECT_LT(only_scan, both / 200) << "a scan invents no surface where the figure has none";
+}
+
+TEST(Scan, ACancelledScanStopsSafelyKeepsItsProfilesAndResumesToTheUninterruptedGrid) {
+  ScanFixture whole("head", "whole", 64);
+  Progress quiet;
+  (void)run_scan(*whole.session, whole.request, quiet);
+  const ScanGrid uninterrupted = load_scan(whole.request.output);
+  EXPECT_FALSE(fs::exists(acquisition::journal_path(whole.request.output)))
+      << "a finished scan needs no journal";
+
+  ScanFixture f("head", "resumed", 64);
+  // Ctrl-C in the second pass's profiles, as an operator would press it.
+  Progress* self = nullptr;
+  Progress cancelling([&](const ProgressState& state) {
+    for (const ProgressStage& stage : state.stages)
+      if (stage.name == "profiles" && stage.detail.rfind("profile 20 of 64, pass 2", 0) == 0) self->cancel();
+  });
+  self = &cancelling;
+  try {
+    (void)run_scan(*f.session, f.request, cancelling);
+    ADD_FAILURE() << "the scan ran to its end";
+  } catch (const Cancelled& e) {
+    EXPECT_NE(std::string(e.what()).find("--resume"), std::string::npos) << e.what();
+  }
+  const ScannerStatus after = f.session->status();
+  EXPECT_FALSE(after.laser_emitting());
+  EXPECT_FALSE(after.machine.laser_enable) << "the controller's laser request is off too";
+  EXPECT_FALSE(fs::exists(f.request.output)) << "no half scan is written";
+  const fs::path journal = acquisition::journal_path(f.request.output);
+  ASSERT_TRUE(fs::exists(journal));
+  const acquisition::JournalContents kept = acquisition::read_journal(journal);
+  EXPECT_FALSE(kept.torn);
+  // The profile whose report saw the cancel is captured; the next one is not.
+  EXPECT_EQ(kept.profiles.size(), 64u + 20u) << "the first pass and the second's first 20 profiles";
+  EXPECT_EQ(kept.views.size(), 4u);
+
+  // A scan without --resume refuses to overwrite what was captured.
+  f.open("head");
+  try {
+    (void)run_scan(*f.session, f.request, quiet);
+    ADD_FAILURE() << "an interrupted scan's journal was overwritten";
+  } catch (const ArgumentError& e) {
+    EXPECT_NE(std::string(e.what()).find("add --resume"), std::string::npos) << e.what();
+  }
+  // Resumed by a new process on a new session: only what is missing is captured.
+  f.request.resume = true;
+  const ScanResult r = run_scan(*f.session, f.request, quiet);
+  EXPECT_EQ(r.resumed_profiles, 64u + 20u);
+  EXPECT_EQ(r.frames, 64u - 20u + 4u) << "the rest of the second pass: its profiles and its texture";
+  EXPECT_FALSE(fs::exists(journal));
+  const ScanGrid resumed = load_scan(f.request.output);
+  std::size_t mismatched = 0, valid = 0, texels = 0;
+  double worst = 0;
+  for (int v = 0; v < resumed.n_height(); ++v)
+    for (int u = 0; u < resumed.n_angle(); ++u) {
+      if (resumed.valid(u, v) != uninterrupted.valid(u, v)) ++mismatched;
+      if (resumed.valid(u, v) && uninterrupted.valid(u, v)) {
+        ++valid;
+        worst = std::max(worst, double(std::abs(resumed.radius(u, v) - uninterrupted.radius(u, v))));
+      }
+      texels += resumed.texture(u, v) != uninterrupted.texture(u, v);
+    }
+  std::printf(
+      "  %zu cells valid in both, %zu differ in validity, radius differs by at most %.2e mm, %zu texels\n",
+      valid, mismatched, worst, texels);
+  EXPECT_GT(valid, 25000u);
+  EXPECT_EQ(mismatched, 0u);
+  EXPECT_LE(worst, 1e-3);
+  EXPECT_EQ(texels, 0u);
+}
+
+}  // namespace
+}  // namespace scanmesh::app
