@@ -144,6 +144,7 @@ ScanGrid build_scan_grid(const ScanPlan& plan, const ScannerGeometry& g,
   const auto passes = int(plan.carriage_mm.size());
   GridReport rep;
   rep.profiles = profiles.size();
+  rep.filled.assign(std::size_t(na) * nh, 0);
 
   // 1. Each profile's crossing of each grid row: along the profile (image rows, finer than the grid's),
   // between neighbouring points on one surface; where it crosses a row twice, the outer surface.
@@ -233,8 +234,13 @@ ScanGrid build_scan_grid(const ScanPlan& plan, const ScannerGeometry& g,
           stack.emplace_back(nu, nv);
         }
       }
-      if (!edge && int(cells.size()) <= options.fill_limit_cells) {
-        // Filled from the outside in: each pass takes the cells with a valid neighbour.
+      bool filled = false;
+      if (!edge) {
+        // Filled from the outside in: each round takes the cells with a valid neighbour. A void is kept
+        // filled when it is small, or narrow (every cell within fill_depth_cells of the surface: the
+        // laser's shadow along a flank, the camera's along an edge); a wide one is put back.
+        const std::vector<std::pair<int, int>> all = cells;
+        int rounds = 0;
         while (!cells.empty()) {
           std::vector<std::pair<std::pair<int, int>, float>> ready;
           std::vector<std::pair<int, int>> rest;
@@ -251,11 +257,21 @@ ScanGrid build_scan_grid(const ScanPlan& plan, const ScannerGeometry& g,
               rest.emplace_back(u, v);
           }
           if (ready.empty()) break;
+          ++rounds;
           for (const auto& [c, r] : ready) grid.set_radius(c.first, c.second, r);
-          rep.filled_cells += ready.size();
           cells = std::move(rest);
         }
-      } else {
+        filled = cells.empty() &&
+                 (int(all.size()) <= options.fill_limit_cells || rounds <= options.fill_depth_cells);
+        if (filled) {
+          rep.filled_cells += all.size();
+          for (const auto& [u, v] : all) rep.filled[grid.index(u, v)] = 1;
+        } else {
+          for (const auto& [u, v] : all) grid.set_void(u, v);
+        }
+        cells = all;
+      }
+      if (!filled) {
         ++rep.large_voids;
         if (cells.size() > rep.largest_void) {
           rep.largest_void = cells.size();

@@ -5,6 +5,7 @@
 #include <chrono>
 #include <cmath>
 
+#include "scanmesh/acquisition/scan_journal.hpp"
 #include "scanmesh/base/atomic_file.hpp"
 #include "scanmesh/base/error.hpp"
 #include "scanmesh/base/image.hpp"
@@ -16,6 +17,7 @@
 #include "scanmesh/render/grid_pictures.hpp"
 #include "scanmesh/render/region_picture.hpp"
 #include "scanmesh/sim/head_lines.hpp"
+#include "scanmesh/sim/scanner_sim.hpp"
 
 namespace scanmesh::app {
 namespace {
@@ -273,7 +275,7 @@ ExportResult export_mesh(const ExportRequest& request, Progress* progress) {
   return r;
 }
 
-DemoResult run_demo(const fs::path& out, Progress& progress) {
+DemoResult run_demo(const fs::path& out, Progress& progress, const DemoOptions& options) {
   constexpr int kSteps = 7;
   std::error_code ec;
   fs::create_directories(out, ec);
@@ -283,34 +285,51 @@ DemoResult run_demo(const fs::path& out, Progress& progress) {
     const auto stage = progress.stage("devices", 1, kSteps);
     d.devices = check_simulated_devices();
   }
-  const sim::HeadParams params;
-  sim::FigureMesh head;
-  {
-    const auto stage = progress.stage("figure", 2, kSteps);
-    const auto t = Clock::now();
-    head = sim::make_head_figure(params);
-    d.figure_triangles = head.triangles.size();
-    d.figure_ms = ms_since(t);
+  // The appliance as it ships, the head on its turntable; machine time at 20x the wall clock, so that
+  // the turns take what the camera's frames take.
+  sim::ScannerSimOptions appliance = sim::appliance_options("head");
+  appliance.motion.time_scale = 20.0;
+  drivers::DeviceConfig timing;
+  timing.motion.heartbeat_ms = 50;
+  timing.motion.watchdog_ms = 2000;
+  timing.head.timeout_ms = 5000;
+  const auto session = ScannerSession::open_simulator(std::make_unique<sim::ScannerSim>(appliance), timing);
+  d.calibration_file = options.calibration;
+  if (d.calibration_file.empty()) {
+    const auto stage = progress.stage("calibrate", 2, kSteps);
+    ScannerCalibrationRequest request;
+    request.output = out / "calibration.json";
+    request.pictures = out / "calibration-pictures";
+    d.calibration = calibrate_scanner(*session, request, {}, progress);
+    if (d.calibration.verdict == acquisition::Verdict::failed)
+      throw DeviceError(DeviceFault::refused, "the simulated appliance did not calibrate");
+    d.calibration_file = request.output;
   }
   ScanGrid grid;
+  d.scan = out / "head.scan";
   {
     const auto stage = progress.stage("scan", 3, kSteps);
-    const auto t = Clock::now();
-    grid = sim::ideal_scan(head);
-    grid.metadata().notes = "ideal scan of head";
+    ScanRequest request;
+    request.output = d.scan;
+    request.calibration = d.calibration_file;
+    request.plan.n_angle = options.columns;
+    request.plan.texture_views = std::max(1, options.columns / 32);
+    request.notes = "the simulated appliance's scan of the head";
+    // A journal left by an interrupted demo is completed, not refused: the demo is run again as it is.
+    request.resume = fs::exists(acquisition::journal_path(d.scan));
+    d.scan_result = run_scan(*session, request, progress);
+    grid = load_scan(d.scan);
     d.n_angle = grid.n_angle();
     d.n_height = grid.n_height();
     d.valid_share = grid.valid_share();
-    d.scan_ms = ms_since(t);
   }
   LineSet lines;
+  const sim::HeadParams params;
   {
     const auto stage = progress.stage("save scan", 4, kSteps);
     const auto t = Clock::now();
-    d.scan = out / "head.scan";
     d.echo = out / "head.echo";
     d.lines = out / "head.lines.json";
-    save_scan(grid, d.scan);
     d.echo_losses = save_echo(grid, d.echo);
     lines = sim::head_default_lines(params, grid.metadata(), grid.n_angle(), grid.n_height());
     save_line_set(lines, d.lines);
@@ -339,12 +358,15 @@ DemoResult run_demo(const fs::path& out, Progress& progress) {
   }
   {
     const auto stage = progress.stage("mesh", 7, kSteps);
+    const auto t = Clock::now();
     MeshRequest request;
     request.scan = d.scan;
     request.lines = d.lines;
     request.output = out / "mesh";
     d.mesh = mesh_scan(request, progress);
+    d.mesh_ms = ms_since(t);
   }
+  d.last_frame_to_mesh_ms = d.scan_result.build_ms + d.scan_result.save_ms + d.mesh_ms;
   return d;
 }
 

@@ -26,6 +26,36 @@ namespace {
 
 double seconds_since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
 
+/// The next frame; when none comes, what the controller says stopped the turn (an e-stop, the door, a
+/// stalled or blocked axis) rather than only that the head went quiet.
+drivers::HeadFrame next_frame(drivers::SensorHead& head, drivers::MotionController& motion) {
+  try {
+    return head.next_frame();
+  } catch (const DeviceError& e) {
+    if (e.fault() != DeviceFault::timeout) throw;
+    std::string cause;
+    DeviceFault fault = DeviceFault::safety;
+    try {
+      const drivers::MachineState m = motion.machine_state();
+      const drivers::AxisStatus t = motion.status(Axis::turntable);
+      if (m.estop)
+        cause = "the e-stop was pressed during the scan: release it, then scanmesh device reset";
+      else if (m.door_open)
+        cause = "the door was opened during the scan: close it, then scanmesh device reset";
+      else if (t.stalled)
+        cause =
+            "the turntable stalled during the scan: check that nothing blocks it, then scanmesh device reset",
+        fault = DeviceFault::motion;
+      else if (m.watchdog_tripped)
+        cause = "the controller's watchdog stopped the machine during the scan", fault = DeviceFault::motion;
+    } catch (const DeviceError&) {
+      throw e;  // the controller does not answer either: the head's timeout is what is known
+    }
+    if (cause.empty()) throw;
+    throw DeviceError(fault, cause + " (no frame came from the head)");
+  }
+}
+
 /// The calibration's creation time against a file's modification time, both as UTC seconds.
 bool older_than(const std::string& created, const fs::path& file) {
   std::error_code ec;
@@ -210,7 +240,7 @@ ScanResult run_scan(ScannerSession& session, const ScanRequest& request, Progres
                            rate > 0 ? fmt::format("{}, {:.1f} frames/s, {:.0f} s left", what, rate,
                                                   double(frames_left - captured) / rate)
                                     : what);
-          const drivers::HeadFrame frame = head.next_frame();
+          const drivers::HeadFrame frame = next_frame(head, motion);
           motion.note_progress();
           ++result.frames;
           ++captured;

@@ -142,8 +142,16 @@ ScannerStatus ScannerSession::status() {
     s.carriage = motion_->status(Axis::carriage);
     s.trigger_counter = motion_->trigger_counter();
     if (head_) {
-      s.head_identity = head_->identity();
-      s.head = head_->status();
+      // A head whose link was lost (a fault during a scan) is reported as such, not as a failed status:
+      // the controller's state is what an operator needs then.
+      try {
+        s.head_identity = head_->identity();
+        s.head = head_->status();
+      } catch (const DeviceError& e) {
+        if (e.fault() != DeviceFault::unreachable && e.fault() != DeviceFault::timeout) throw;
+        s.head_unavailable = e.what();
+        s.head_fault = e.fault();
+      }
     } else {
       s.head_unavailable = head_unavailable_;
       s.head_fault = head_fault_;

@@ -12,11 +12,13 @@
 #include <fstream>
 #include <nlohmann/json.hpp>
 
+#include "acquisition/true_geometry.hpp"
 #include "app/app_fixtures.hpp"
 #include "scanmesh/app/operations.hpp"
 #include "scanmesh/app/views.hpp"
 #include "scanmesh/export/mesh_state.hpp"
 #include "scanmesh/meshing/mesh_measures.hpp"
+#include "scanmesh/sim/scanner_sim.hpp"
 
 namespace scanmesh::app {
 namespace {
@@ -298,7 +300,23 @@ TEST(Operations, CancellingHalfWayLeavesTheFolderAsItWas) {
 TEST(Operations, TheDemoOnTheSimulatorCancelledHalfWayLeavesNoHalfWrittenMesh) {
   const fs::path dir = testing::temp_dir("demo-cancel");
   CancelAt cancel("measure");  // the head's mesh is made, its measures are under way
-  EXPECT_THROW(run_demo(dir, cancel.progress), Cancelled);
+  // The appliance's true geometry as its calibration, and a quarter of the columns: the demo's scan and
+  // mesh in a fraction of the time (the calibration run has its own test).
+  DemoOptions options;
+  options.columns = 128;
+  options.calibration = dir / "true-calibration.json";
+  {
+    const auto probe = ScannerSession::open_simulator(
+        std::make_unique<sim::ScannerSim>(sim::appliance_options("head")), drivers::DeviceConfig{});
+    acquisition::CalibrationFile cal;
+    cal.device = head_identity_text(probe->head().identity());
+    cal.created = acquisition::utc_timestamp();
+    const acquisition::ScannerGeometry g = acquisition::testing::true_geometry(sim::HeadOptics::cls20());
+    cal.camera = acquisition::CameraCalibration{g.camera, 0.1, 15, {}, acquisition::Verdict::good};
+    cal.geometry = acquisition::GeometryCalibration{g, 0.05, 0.05, 0.01, acquisition::Verdict::good};
+    acquisition::save_calibration(cal, options.calibration);
+  }
+  EXPECT_THROW(run_demo(dir, cancel.progress, options), Cancelled);
   EXPECT_EQ(cancel.seen(), 1);
   // The steps that finished wrote their files whole; the mesh folder holds nothing.
   for (const char* f :

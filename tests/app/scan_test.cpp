@@ -5,8 +5,10 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <filesystem>
+#include <thread>
 
 #include "acquisition/true_geometry.hpp"
 #include "scanmesh/acquisition/scan_journal.hpp"
@@ -99,19 +101,27 @@ TEST(Scan, TheHeadMatchesTheIdealSamplerWhereBothSawIt) {
   const ScanGrid ideal = sim::ideal_scan(sim::make_figure("head"), ideal_options);
   std::vector<double> diff;
   std::size_t both = 0, only_ideal = 0, only_scan = 0, neither = 0;
+  double filled_error = 0;
   for (int v = 0; v < grid.n_height(); ++v)
     for (int u = 0; u < grid.n_angle(); ++u) {
       const bool a = grid.valid(u, v), b = ideal.valid(u, v);
       both += a && b, only_scan += a && !b, only_ideal += !a && b, neither += !a && !b;
-      if (a && b) diff.push_back(std::abs(grid.radius(u, v) - ideal.radius(u, v)));
+      // Measured cells only; the filled ones are interpolated across what neither the laser nor the
+      // camera reached, and counted apart.
+      if (a && b && r.grid.filled[grid.index(u, v)] == 0)
+        diff.push_back(std::abs(grid.radius(u, v) - ideal.radius(u, v)));
+      filled_error += a && b && r.grid.filled[grid.index(u, v)] != 0
+                          ? std::abs(grid.radius(u, v) - ideal.radius(u, v))
+                          : 0.0;
     }
   std::sort(diff.begin(), diff.end());
   const double median = diff[diff.size() / 2], p95 = diff[diff.size() * 95 / 100];
   std::printf(
       "  cells valid in both %zu, only the ideal sampler %zu, only the scan %zu, neither %zu\n"
-      "  |dr| median %.4f mm, 95th percentile %.4f mm; %zu voids left, largest %zu cells, %zu filled\n",
+      "  |dr| median %.4f mm, 95th percentile %.4f mm; %zu voids left, largest %zu cells, %zu filled (mean "
+      "|dr| %.3f mm)\n",
       both, only_ideal, only_scan, neither, median, p95, r.grid.large_voids, r.grid.largest_void,
-      r.grid.filled_cells);
+      r.grid.filled_cells, filled_error / double(std::max<std::size_t>(r.grid.filled_cells, 1)));
   for (const auto& note : r.grid.notes) std::printf("  %s\n", note.c_str());
   EXPECT_LT(median, 0.1);
   EXPECT_LT(p95, 0.3);
@@ -186,6 +196,77 @@ TEST(Scan, ACancelledScanStopsSafelyKeepsItsProfilesAndResumesToTheUninterrupted
   EXPECT_EQ(mismatched, 0u);
   EXPECT_LE(worst, 1e-3);
   EXPECT_EQ(texels, 0u);
+}
+
+/// The fault's end as the client left it: the laser's request off on the controller (only the client
+/// writes it), the head not emitting, the turntable at rest.
+void expect_safe_after_fault(ScannerSession& session) {
+  const ScannerStatus s = session.status();
+  EXPECT_FALSE(s.machine.laser_enable) << "the client switched the controller's laser request off";
+  EXPECT_FALSE(session.simulator()->head().laser_emitting());
+  bool at_rest = false;
+  for (int i = 0; i < 200 && !at_rest; ++i) {
+    at_rest = !session.simulator()->motion().axis_moving(motion::Axis::turntable);
+    if (!at_rest) std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  EXPECT_TRUE(at_rest) << "the turntable was stopped";
+}
+
+TEST(Scan, AHeadThatLosesItsLinkMidScanEndsSafeAndTheResumedGridEqualsAnUninterruptedOne) {
+  ScanFixture whole("calibration-cylinder", "link-whole", 64);
+  Progress quiet;
+  (void)run_scan(*whole.session, whole.request, quiet);
+  const ScanGrid uninterrupted = load_scan(whole.request.output);
+
+  ScanFixture f("calibration-cylinder", "link", 64);
+  sim::HeadFaultPlan plan;
+  plan.disconnect_at_frame = 30;  // in the first turn
+  f.session->simulator()->head().set_fault_plan(plan);
+  try {
+    (void)run_scan(*f.session, f.request, quiet);
+    ADD_FAILURE() << "the scan went on without its head";
+  } catch (const DeviceError& e) {
+    EXPECT_EQ(e.fault(), DeviceFault::unreachable) << e.what();
+  }
+  expect_safe_after_fault(*f.session);
+  const acquisition::JournalContents kept =
+      acquisition::read_journal(acquisition::journal_path(f.request.output));
+  EXPECT_GE(kept.profiles.size(), 20u);
+  EXPECT_LT(kept.profiles.size(), 40u);
+  f.open("calibration-cylinder");
+  f.request.resume = true;
+  (void)run_scan(*f.session, f.request, quiet);
+  const ScanGrid resumed = load_scan(f.request.output);
+  std::size_t mismatched = 0;
+  double worst = 0;
+  for (int v = 0; v < resumed.n_height(); ++v)
+    for (int u = 0; u < resumed.n_angle(); ++u) {
+      mismatched += resumed.valid(u, v) != uninterrupted.valid(u, v);
+      if (resumed.valid(u, v) && uninterrupted.valid(u, v))
+        worst = std::max(worst, double(std::abs(resumed.radius(u, v) - uninterrupted.radius(u, v))));
+    }
+  EXPECT_EQ(mismatched, 0u);
+  EXPECT_LE(worst, 1e-3);
+}
+
+TEST(Scan, AnEstopMidTurnEndsTheScanSafeAndSaysSo) {
+  ScanFixture f("calibration-cylinder", "estop", 64);
+  for (const Axis axis : motion::all_axes) f.session->home(axis);
+  sim::MotionFault estop;
+  estop.kind = sim::MotionFaultKind::estop;
+  estop.axis = motion::Axis::turntable;
+  estop.after_move_ms = 3000;  // machine time into the first turn
+  f.session->simulator()->motion().set_fault_plan({{estop}});
+  Progress quiet;
+  try {
+    (void)run_scan(*f.session, f.request, quiet);
+    ADD_FAILURE() << "the scan went on through an e-stop";
+  } catch (const DeviceError& e) {
+    EXPECT_EQ(e.fault(), DeviceFault::safety) << e.what();
+    EXPECT_NE(std::string(e.what()).find("e-stop"), std::string::npos) << e.what();
+  }
+  expect_safe_after_fault(*f.session);
+  EXPECT_TRUE(fs::exists(acquisition::journal_path(f.request.output))) << "what was captured is kept";
 }
 
 }  // namespace

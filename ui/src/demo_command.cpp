@@ -5,13 +5,14 @@
 #include <filesystem>
 #include <ostream>
 
+#include "scanmesh/acquisition/intrinsics.hpp"
 #include "verbs.hpp"
 
 namespace scanmesh::ui {
 
 void add_demo_command(CLI::App& app, Action& action) {
-  auto* cmd =
-      app.add_subcommand("demo", "Scan the simulated head, decompose its animation lines and mesh it");
+  auto* cmd = app.add_subcommand(
+      "demo", "Calibrate the simulated appliance, scan its head, decompose the animation lines and mesh it");
   auto dir = std::make_shared<std::string>("scanmesh-demo");
   cmd->add_option("-o,--output", *dir, "Folder for the results")->capture_default_str();
   cmd->callback([&action, dir] {
@@ -26,12 +27,23 @@ void add_demo_command(CLI::App& app, Action& action) {
           "{} ({}); both axes homed, one turn gave {} of 512 trigger pulses ({:.0f} ms)\n",
           devices.motion_uri, devices.motion_serial, devices.head_uri, devices.head_serial, devices.triggers,
           devices.ms);
-      out << fmt::format("[2/7] built the procedural head: {} triangles ({:.0f} ms)\n", d.figure_triangles,
-                         d.figure_ms);
-      out << fmt::format("[3/7] ideal scan {} x {}: {:.1f} % valid ({:.0f} ms)\n", d.n_angle, d.n_height,
-                         100.0 * d.valid_share, d.scan_ms);
-      out << fmt::format("[4/7] saved the scan, its Echo export and {} default lines ({:.0f} ms)\n",
-                         d.line_count, d.save_ms);
+      if (d.calibration.frames > 0)
+        out << fmt::format(
+            "[2/7] calibrated the appliance from {} frames: camera {:.3f} px, carriage {:.3f} mm, turntable "
+            "{:.3f} mm, laser {:.3f} mm; verdict {}\n",
+            d.calibration.frames, d.calibration.camera.rms_px, d.calibration.carriage.residual_mm,
+            d.calibration.turntable.residual_mm, d.calibration.laser.residual_mm,
+            to_string(d.calibration.verdict));
+      else
+        out << "[2/7] scanned with the calibration " << d.calibration_file.string() << "\n";
+      const app::ScanResult& scan = d.scan_result;
+      out << fmt::format(
+          "[3/7] scanned the head: {} camera frames rendered at the trigger pulses in {:.1f} s, {} carriage "
+          "passes, grid {} x {}: {:.1f} % valid, {} small voids filled, {} left\n",
+          scan.frames, scan.capture_s, scan.plan.carriage_mm.size(), d.n_angle, d.n_height,
+          100.0 * d.valid_share, scan.grid.filled_cells, scan.grid.large_voids);
+      out << fmt::format("[4/7] saved the Echo export and {} default lines ({:.0f} ms)\n", d.line_count,
+                         d.save_ms);
       for (const auto& loss : d.echo_losses) out << "      not in the Echo file: " << loss << "\n";
       out << fmt::format("[5/7] wrote the pictures ({:.0f} ms)\n", d.pictures_ms);
       const meshing::RegionMap& regions = *d.regions;
@@ -45,11 +57,17 @@ void add_demo_command(CLI::App& app, Action& action) {
       print_region_table(out, regions);
       out << "\n[7/7] the animation mesh, rotative construction on the surface:\n";
       print_mesh_result(out, d.mesh);
+      out << fmt::format(
+          "\nFrom the last frame to the mesh on disk: {:.0f} ms (grid {:.0f} ms, scan saved {:.0f} ms, mesh "
+          "{:.0f} ms)\n",
+          d.last_frame_to_mesh_ms, scan.build_ms, scan.save_ms, d.mesh_ms);
       out << "\nResults:\n";
       const app::MeshFiles& m = d.mesh.files;
       auto line = [&](const char* what, const fs::path& path) {
         out << fmt::format("  {:<24} {}\n", what, fs::absolute(path).lexically_normal().string());
       };
+      line("calibration", d.calibration_file);
+      for (const fs::path& p : d.calibration.pictures) line("calibration picture", p);
       line("scan (native)", d.scan);
       line("scan (Cyberware Echo)", d.echo);
       line("animation lines", d.lines);

@@ -61,7 +61,8 @@ TextureView texture_view(std::span<const std::uint8_t> frame, int width, int hei
 
 struct GridReport {
   std::size_t valid_cells = 0, void_cells = 0;
-  std::size_t filled_cells = 0;  ///< small voids filled from their neighbours
+  std::size_t filled_cells = 0;      ///< small or narrow voids filled from their neighbours
+  std::vector<std::uint8_t> filled;  ///< per cell (the grid's order): 1 where filled, not measured
   std::size_t large_voids = 0;   ///< void regions left (larger than the fill limit, or at the grid's edge)
   std::size_t largest_void = 0;  ///< cells of the largest
   std::size_t profiles = 0, points = 0;
@@ -69,7 +70,10 @@ struct GridReport {
 };
 
 struct GridOptions {
-  int fill_limit_cells = 12;  ///< void regions up to this size inside valid cells are filled
+  int fill_limit_cells = 64;  ///< void regions up to this size inside the surface are filled
+  /// So are narrower ones of any size, every cell within this many cells of the surface (occlusion
+  /// slivers along flanks and edges, which would otherwise cut the operator's regions into pieces).
+  int fill_depth_cells = 3;
   /// Neighbouring points of a profile further apart than this, or neighbouring columns whose radii differ
   /// by more, are not joined: an edge lies between them.
   double max_gap_mm = 2.0;

@@ -10,8 +10,10 @@
 #include <string>
 #include <vector>
 
+#include "scanmesh/app/calibration_operation.hpp"
 #include "scanmesh/app/device_operations.hpp"
 #include "scanmesh/app/mesh_project.hpp"
+#include "scanmesh/app/scan_operation.hpp"
 #include "scanmesh/base/progress.hpp"
 #include "scanmesh/export/mesh_document.hpp"
 #include "scanmesh/grid/grid_file.hpp"
@@ -152,22 +154,34 @@ ExportResult export_mesh(const ExportRequest& request, Progress* progress = null
 
 // ---- the demo -------------------------------------------------------------------------------------------
 
+struct DemoOptions {
+  int columns = ScanGrid::kDefaultSize;  ///< the scan's angles (512; tests take fewer)
+  /// A calibration of the simulated appliance to scan with; empty: the demo calibrates it first, as an
+  /// appliance's first job is.
+  std::filesystem::path calibration;
+};
+
 struct DemoResult {
   DeviceCheck devices;
-  std::size_t figure_triangles = 0;
-  double figure_ms = 0;
+  ScannerCalibrationResult calibration;  ///< frames 0 when an existing calibration was used
+  std::filesystem::path calibration_file;
+  ScanResult scan_result;
   int n_angle = 0, n_height = 0;
-  double valid_share = 0, scan_ms = 0;
+  double valid_share = 0;
   std::filesystem::path scan, echo, lines, preview, lines_picture, regions_picture;
   std::vector<std::string> echo_losses;
   std::size_t line_count = 0;
-  double save_ms = 0, pictures_ms = 0, regions_ms = 0;
+  double save_ms = 0, pictures_ms = 0, regions_ms = 0, mesh_ms = 0;
+  /// From the scan's last frame to the mesh on disk: the grid, the scan saved, the mesh made and written
+  /// (the demo's other files are left out: the mesh does not wait for them).
+  double last_frame_to_mesh_ms = 0;
   std::shared_ptr<const meshing::RegionMap> regions;
   MeshResult mesh;
 };
-/// The main job end to end on the simulated scanner, as far as the product goes: the devices on their
-/// real transports, the scan (the ideal sampler until camera acquisition lands), the regions, and the
-/// head's mesh with its report and exports, all in `folder`.
-DemoResult run_demo(const std::filesystem::path& folder, Progress& progress);
+/// The main job end to end on the simulated appliance: the devices on their real transports, the
+/// calibration run on the scanner, the scan of the head (camera frames rendered at each trigger, peaks,
+/// triangulation, the grid), the regions, and the head's mesh with its report and exports, all in
+/// `folder`.
+DemoResult run_demo(const std::filesystem::path& folder, Progress& progress, const DemoOptions& options = {});
 
 }  // namespace scanmesh::app

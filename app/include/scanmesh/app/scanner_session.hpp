@@ -98,6 +98,9 @@ class ScannerSession {
   /// For a simulated appliance, what stands before its camera (the simulated operator changes it when a
   /// calibration asks); null for a real scanner.
   sim::ApplianceScene* simulated_scene() noexcept;
+  /// The simulator this session runs, for sim:// (its panel, its fault plans: the simulated machine's
+  /// operator and the tests); null for a real scanner.
+  sim::ScannerSim* simulator() noexcept { return simulator_.get(); }
 
   /// Homes the axis on its switch and waits (bounded by the controller's travel and homing speed).
   void home(Axis axis);
