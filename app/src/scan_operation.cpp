@@ -7,6 +7,7 @@
 #include <numbers>
 #include <optional>
 #include <system_error>
+#include <thread>
 #include <tuple>
 
 #include "scanmesh/acquisition/peaks.hpp"
@@ -202,8 +203,27 @@ ScanResult run_scan(ScannerSession& session, const ScanRequest& request, Progres
     // that has frames to take; each frame is triggered half a column after its column's angle, so that
     // the first never coincides with where the turn starts.
     double base_deg = std::ceil(session.status().turntable.position / 360.0 - 1e-9) * 360.0;
-    const auto capture_start = Clock::now();
+    Clock::time_point first_frame_at{};
     std::size_t captured = 0;
+    bool retaking = false;
+    // Ends a turn whose stream a lost frame stopped: the turntable brought to rest, the laser off, what
+    // was captured synced; the next turn starts at the next whole turn ahead.
+    const auto retake_after = [&](const DeviceError& e) {
+      ++result.retakes;
+      result.retake_reasons.emplace_back(e.what());
+      motion.stop();
+      for (int i = 0; i < 1000 && motion.status(Axis::turntable).moving; ++i)
+        std::this_thread::sleep_for(std::chrono::milliseconds(10));
+      try {
+        head.stop_streaming();
+      } catch (const DeviceError&) {  // NOLINT(bugprone-empty-catch): the client stopped it already
+      }
+      head.set_laser(false);
+      motion.set_laser(false);
+      journal->flush();
+      base_deg = std::ceil(motion.status(Axis::turntable).position / 360.0 + 1e-9) * 360.0;
+      retaking = true;
+    };
     for (int pass = 0; pass < passes; ++pass) {
       bool carriage_there = false;
       for (const bool laser : {true, false}) {
@@ -213,75 +233,104 @@ ScanResult run_scan(ScannerSession& session, const ScanRequest& request, Progres
         const int every = plan_run.n_angle / frames;
         const std::vector<char>& have =
             laser ? have_profile[std::size_t(pass)] : have_view[std::size_t(pass)];
-        int lo = frames, hi = -1;
-        for (int k = 0; k < frames; ++k)
-          if (!have[std::size_t(k)]) lo = std::min(lo, k), hi = std::max(hi, k);
-        if (hi < 0) continue;  // captured before the interruption
-        if (!carriage_there) session.move(Axis::carriage, plan_run.carriage_mm[std::size_t(pass)], false);
-        carriage_there = true;
-        const double column_deg = 360.0 / plan_run.n_angle;
-        const double first_deg = base_deg + column_deg * (0.5 + (laser ? 0 : every / 2) + lo * every);
-        const int count = hi - lo + 1;
-        motion.configure_trigger_degrees(first_deg, column_deg * every, std::uint32_t(count));
-        motion.set_laser(laser);
-        head.set_laser(laser);
-        head.set_exposure(
-            std::chrono::microseconds(laser ? plan_run.exposure_us : plan_run.texture_exposure_us));
-        head.start_streaming();
-        motion.start_move_absolute(Axis::turntable, base_deg + 360.0);
-        for (int i = 0; i < count; ++i) {
-          // Frames per second since the capture began, and the time the frames still to take need at it.
-          const double elapsed = seconds_since(capture_start);
-          const double rate = captured > 0 && elapsed > 0 ? double(captured) / elapsed : 0;
-          const std::string what =
-              fmt::format("{} {} of {}, pass {} of {}", laser ? "profile" : "texture view", lo + i + 1,
-                          frames, pass + 1, passes);
-          progress.advance(double(lo + i) / frames,
-                           rate > 0 ? fmt::format("{}, {:.1f} frames/s, {:.0f} s left", what, rate,
-                                                  double(frames_left - captured) / rate)
-                                    : what);
-          const drivers::HeadFrame frame = next_frame(head, motion);
-          motion.note_progress();
-          ++result.frames;
-          ++captured;
-          const double degrees = frame.header.turntable_counts / counts_per_degree;
-          const double carriage = frame.header.carriage_counts / counts_per_mm;
-          const double radians = degrees * std::numbers::pi / 180;
-          const auto index = int(std::lround((degrees - base_deg) / column_deg - 0.5));
-          const int column = ((index % plan_run.n_angle) + plan_run.n_angle) % plan_run.n_angle;
-          if (frame.header.width != geometry.camera.width || frame.header.height != geometry.camera.height)
+        // A frame lost on the way (dropped, or corrupt and refused) stops the head's stream; the turn is
+        // stopped and taken again for the columns still missing, up to twice.
+        for (int attempt = 0;; ++attempt) {
+          int lo = frames, hi = -1;
+          for (int k = 0; k < frames; ++k)
+            if (!have[std::size_t(k)]) lo = std::min(lo, k), hi = std::max(hi, k);
+          if (hi < 0) break;  // all captured (before an interruption, or by the turns so far)
+          if (attempt > 2)
             throw DeviceError(
                 DeviceFault::protocol,
-                fmt::format("the head sent a {}x{} frame; the calibrated camera is {}x{}", frame.header.width,
-                            frame.header.height, geometry.camera.width, geometry.camera.height));
-          if (laser) {
-            if (have_profile[std::size_t(pass)][std::size_t(column)]) continue;
-            const auto view =
-                acquisition::GreyView::of(frame.pixels, frame.header.width, frame.header.height);
-            CapturedProfile p{pass, column, radians, carriage, {}};
-            p.points =
-                acquisition::triangulate(acquisition::find_peaks(view, nullptr), geometry, radians, carriage);
-            result.rows_found += p.points.size();
-            journal->append(p);
-            have_profile[std::size_t(pass)][std::size_t(column)] = 1;
-            profiles.push_back(std::move(p));
-          } else {
-            const int v_index = column / every;
-            if (have_view[std::size_t(pass)][std::size_t(v_index)]) continue;
-            TextureView v = acquisition::texture_view(frame.pixels, frame.header.width, frame.header.height);
-            v.pass = pass, v.index = v_index;
-            v.turntable_rad = radians, v.carriage_mm = carriage;
-            journal->append(v);
-            have_view[std::size_t(pass)][std::size_t(v_index)] = 1;
-            views.push_back(std::move(v));
+                fmt::format("pass {}: columns {} to {} still missing after three turns: the head "
+                            "loses frames; check its link",
+                            pass + 1, lo, hi));
+          if (!carriage_there) session.move(Axis::carriage, plan_run.carriage_mm[std::size_t(pass)], false);
+          carriage_there = true;
+          const double column_deg = 360.0 / plan_run.n_angle;
+          const double first_deg = base_deg + column_deg * (0.5 + (laser ? 0 : every / 2) + lo * every);
+          const int count = hi - lo + 1;
+          // The first missing column's frame comes half a column after the turn starts, whichever column
+          // it is: a resumed or retaken turn first goes there (the head waits a bounded time for a frame).
+          if (lo > 0)
+            session.move(Axis::turntable, base_deg + column_deg * (lo * every + (laser ? 0 : every / 2)),
+                         false);
+          motion.configure_trigger_degrees(first_deg, column_deg * every, std::uint32_t(count));
+          motion.set_laser(laser);
+          head.set_laser(laser);
+          head.set_exposure(
+              std::chrono::microseconds(laser ? plan_run.exposure_us : plan_run.texture_exposure_us));
+          head.start_streaming();
+          motion.start_move_absolute(Axis::turntable, base_deg + 360.0);
+          for (int i = 0; i < count; ++i) {
+            // Frames per second since the first one came (homing and moves are not frames), and the time
+            // the frames still to take need at that rate.
+            const double elapsed = captured > 1 ? seconds_since(first_frame_at) : 0;
+            const double rate = elapsed > 0 ? double(captured - 1) / elapsed : 0;
+            const std::string what =
+                fmt::format("{} {} of {}, pass {} of {}", laser ? "profile" : "texture view", lo + i + 1,
+                            frames, pass + 1, passes);
+            progress.advance(double(lo + i) / frames,
+                             rate > 0 ? fmt::format("{}, {:.1f} frames/s, {:.0f} s left", what, rate,
+                                                    double(frames_left - captured) / rate)
+                                      : what);
+            drivers::HeadFrame frame;
+            try {
+              frame = next_frame(head, motion);
+            } catch (const DeviceError& e) {
+              if ((e.fault() != DeviceFault::corrupt && e.fault() != DeviceFault::protocol) || attempt >= 2)
+                throw;
+              retake_after(e);
+              break;
+            }
+            motion.note_progress();
+            ++result.frames;
+            if (captured++ == 0) first_frame_at = Clock::now();
+            const double degrees = frame.header.turntable_counts / counts_per_degree;
+            const double carriage = frame.header.carriage_counts / counts_per_mm;
+            const double radians = degrees * std::numbers::pi / 180;
+            const auto index = int(std::lround((degrees - base_deg) / column_deg - 0.5));
+            const int column = ((index % plan_run.n_angle) + plan_run.n_angle) % plan_run.n_angle;
+            if (frame.header.width != geometry.camera.width || frame.header.height != geometry.camera.height)
+              throw DeviceError(DeviceFault::protocol,
+                                fmt::format("the head sent a {}x{} frame; the calibrated camera is {}x{}",
+                                            frame.header.width, frame.header.height, geometry.camera.width,
+                                            geometry.camera.height));
+            if (laser) {
+              if (have_profile[std::size_t(pass)][std::size_t(column)]) continue;
+              const auto view =
+                  acquisition::GreyView::of(frame.pixels, frame.header.width, frame.header.height);
+              CapturedProfile p{pass, column, radians, carriage, {}};
+              p.points = acquisition::triangulate(acquisition::find_peaks(view, nullptr), geometry, radians,
+                                                  carriage);
+              result.rows_found += p.points.size();
+              journal->append(p);
+              have_profile[std::size_t(pass)][std::size_t(column)] = 1;
+              profiles.push_back(std::move(p));
+            } else {
+              const int v_index = column / every;
+              if (have_view[std::size_t(pass)][std::size_t(v_index)]) continue;
+              TextureView v =
+                  acquisition::texture_view(frame.pixels, frame.header.width, frame.header.height);
+              v.pass = pass, v.index = v_index;
+              v.turntable_rad = radians, v.carriage_mm = carriage;
+              journal->append(v);
+              have_view[std::size_t(pass)][std::size_t(v_index)] = 1;
+              views.push_back(std::move(v));
+            }
           }
+          if (retaking) {
+            retaking = false;
+            continue;
+          }
+          motion.wait_move(Axis::turntable);
+          head.stop_streaming();
+          head.set_laser(false);
+          motion.set_laser(false);
+          journal->flush();
+          base_deg += 360.0;
         }
-        motion.wait_move(Axis::turntable);
-        head.stop_streaming();
-        head.set_laser(false);
-        motion.set_laser(false);
-        journal->flush();
-        base_deg += 360.0;
       }
     }
   } catch (const Cancelled&) {

@@ -355,6 +355,10 @@ nlohmann::json to_json(const ScanResult& r) {
           {"large_voids", g.large_voids},
           {"largest_void_cells", g.largest_void},
           {"notes", g.notes},
+          {"retakes", r.retakes},
+          {"retake_reasons", r.retake_reasons},
+          {"resumed_profiles", r.resumed_profiles},
+          {"resumed_views", r.resumed_views},
           {"device", r.device},
           {"calibration", r.calibration}};
 }

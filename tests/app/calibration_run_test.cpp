@@ -25,7 +25,7 @@ TEST(CalibrationRun, TheScannerCalibratesItselfAndThenScansTheCylinderWithinATen
   drivers::DeviceConfig timing;
   timing.motion.heartbeat_ms = 50;
   timing.motion.watchdog_ms = 2000;
-  timing.head.timeout_ms = 5000;
+  timing.head.timeout_ms = 20000;  // a board frame takes seconds under the sanitizers
   const auto session = ScannerSession::open_simulator(std::make_unique<sim::ScannerSim>(o), timing);
 
   ScannerCalibrationRequest request;

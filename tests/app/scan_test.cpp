@@ -249,24 +249,61 @@ TEST(Scan, AHeadThatLosesItsLinkMidScanEndsSafeAndTheResumedGridEqualsAnUninterr
   EXPECT_LE(worst, 1e-3);
 }
 
-TEST(Scan, AnEstopMidTurnEndsTheScanSafeAndSaysSo) {
-  ScanFixture f("calibration-cylinder", "estop", 64);
+TEST(Scan, FramesLostOnTheWayAreTakenAgainInAnotherTurnAndTheGridIsTheSame) {
+  ScanFixture whole("calibration-cylinder", "lost-whole", 64);
+  Progress quiet;
+  (void)run_scan(*whole.session, whole.request, quiet);
+  const ScanGrid uninterrupted = load_scan(whole.request.output);
+
+  ScanFixture f("calibration-cylinder", "lost", 64);
+  sim::HeadFaultPlan plan;
+  plan.corrupt_frames = {20};  // a byte flipped after its CRC: refused by the client
+  plan.drop_frames = {90};     // never sent: a gap in the frame counter (the second pass)
+  f.session->simulator()->head().set_fault_plan(plan);
+  const ScanResult r = run_scan(*f.session, f.request, quiet);
+  for (const auto& reason : r.retake_reasons) std::printf("  taken again: %s\n", reason.c_str());
+  EXPECT_EQ(r.retakes, 2);
+  const ScanGrid grid = load_scan(f.request.output);
+  std::size_t mismatched = 0;
+  double worst = 0;
+  for (int v = 0; v < grid.n_height(); ++v)
+    for (int u = 0; u < grid.n_angle(); ++u) {
+      mismatched += grid.valid(u, v) != uninterrupted.valid(u, v);
+      if (grid.valid(u, v) && uninterrupted.valid(u, v))
+        worst = std::max(worst, double(std::abs(grid.radius(u, v) - uninterrupted.radius(u, v))));
+    }
+  EXPECT_EQ(mismatched, 0u);
+  EXPECT_LE(worst, 1e-3);
+  EXPECT_FALSE(f.session->status().laser_emitting());
+}
+
+/// A machine fault in the first turn: the scan ends with `fault` and a message naming `cause`.
+void expect_machine_fault_ends_scan(sim::MotionFaultKind kind, DeviceFault fault, const std::string& cause) {
+  ScanFixture f("calibration-cylinder", std::string("machine-") + sim::to_string(kind), 64);
   for (const Axis axis : motion::all_axes) f.session->home(axis);
-  sim::MotionFault estop;
-  estop.kind = sim::MotionFaultKind::estop;
-  estop.axis = motion::Axis::turntable;
-  estop.after_move_ms = 3000;  // machine time into the first turn
-  f.session->simulator()->motion().set_fault_plan({{estop}});
+  sim::MotionFault m;
+  m.kind = kind;
+  m.axis = motion::Axis::turntable;
+  m.after_move_ms = 3000;  // machine time into the first turn
+  f.session->simulator()->motion().set_fault_plan({{m}});
   Progress quiet;
   try {
     (void)run_scan(*f.session, f.request, quiet);
-    ADD_FAILURE() << "the scan went on through an e-stop";
+    ADD_FAILURE() << "the scan went on through " << sim::to_string(kind);
   } catch (const DeviceError& e) {
-    EXPECT_EQ(e.fault(), DeviceFault::safety) << e.what();
-    EXPECT_NE(std::string(e.what()).find("e-stop"), std::string::npos) << e.what();
+    EXPECT_EQ(e.fault(), fault) << e.what();
+    EXPECT_NE(std::string(e.what()).find(cause), std::string::npos) << e.what();
   }
   expect_safe_after_fault(*f.session);
   EXPECT_TRUE(fs::exists(acquisition::journal_path(f.request.output))) << "what was captured is kept";
+}
+
+TEST(Scan, AnEstopMidTurnEndsTheScanSafeAndSaysSo) {
+  expect_machine_fault_ends_scan(sim::MotionFaultKind::estop, DeviceFault::safety, "the e-stop was pressed");
+}
+
+TEST(Scan, AStalledTurntableEndsTheScanSafeAndSaysSo) {
+  expect_machine_fault_ends_scan(sim::MotionFaultKind::stall, DeviceFault::motion, "the turntable stalled");
 }
 
 }  // namespace

@@ -108,6 +108,7 @@ void print_scan(std::ostream& out, const app::ScanResult& r) {
   out << fmt::format("scanned {} angles x {} rows in {} carriage passes ({}), {} frames in {:.1f} s\n",
                      r.plan.n_angle, r.plan.n_height, r.plan.carriage_mm.size(), heights, r.frames,
                      r.capture_s);
+  for (const auto& reason : r.retake_reasons) out << "  a turn was taken again: " << reason << "\n";
   if (r.resumed_profiles + r.resumed_views > 0)
     out << fmt::format("resumed: {} profiles and {} texture views from the journal of the interrupted scan\n",
                        r.resumed_profiles, r.resumed_views);

@@ -6,6 +6,7 @@
 #include <cstddef>
 #include <filesystem>
 #include <string>
+#include <vector>
 
 #include "scanmesh/acquisition/calibration_file.hpp"
 #include "scanmesh/acquisition/scan_grid_builder.hpp"
@@ -34,7 +35,10 @@ struct ScanResult {
   acquisition::GridReport grid;
   std::size_t frames = 0;                               ///< camera frames received
   std::size_t resumed_profiles = 0, resumed_views = 0;  ///< taken from the journal of an earlier run
-  std::size_t rows_found = 0;                           ///< stripe centres triangulated
+  /// Turns taken again for frames lost on the way (dropped, or corrupt), and why.
+  int retakes = 0;
+  std::vector<std::string> retake_reasons;
+  std::size_t rows_found = 0;  ///< stripe centres triangulated
   double capture_s = 0, build_ms = 0, save_ms = 0;
   std::string device, calibration;
 };
