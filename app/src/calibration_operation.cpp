@@ -36,6 +36,9 @@ class FrameGrabber {
     head_.set_trigger_mode(head::TriggerMode::free_run);
   }
   drivers::HeadFrame grab(bool laser, std::uint32_t exposure_us) {
+    // The wait for the frame is bounded by the head's timeout and feeds the controller's liveness (a
+    // board frame can take seconds to render on a slow machine).
+    const ScannerSession::HostWork waiting(session_.motion());
     session_.motion().set_laser(laser);
     head_.set_laser(laser);
     head_.set_exposure(std::chrono::microseconds(exposure_us));

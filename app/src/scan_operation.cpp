@@ -31,6 +31,10 @@ double seconds_since(Clock::time_point t) { return std::chrono::duration<double>
 /// stalled or blocked axis) rather than only that the head went quiet.
 drivers::HeadFrame next_frame(drivers::SensorHead& head, drivers::MotionController& motion) {
   try {
+    // Waiting for a frame is the control loop's work, bounded by the head's frame timeout: the
+    // controller's liveness is fed meanwhile, or a frame that takes seconds (the simulated camera's
+    // first of a figure, on a slow machine) would let the watchdog stop a healthy scan.
+    const ScannerSession::HostWork waiting(motion);
     return head.next_frame();
   } catch (const DeviceError& e) {
     if (e.fault() != DeviceFault::timeout) throw;
