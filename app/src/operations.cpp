@@ -292,7 +292,9 @@ DemoResult run_demo(const fs::path& out, Progress& progress, const DemoOptions& 
   drivers::DeviceConfig timing;
   timing.motion.heartbeat_ms = 50;
   timing.motion.watchdog_ms = 2000;
-  timing.head.timeout_ms = 5000;
+  // The simulated camera builds the head's ray-tracing scene at its first frame: seconds on a slow or
+  // instrumented build, where a real head's 1 s timeout would call it a fault.
+  timing.head.timeout_ms = 30000;
   const auto session = ScannerSession::open_simulator(std::make_unique<sim::ScannerSim>(appliance), timing);
   d.calibration_file = options.calibration;
   if (d.calibration_file.empty()) {

@@ -53,7 +53,9 @@ struct ScanFixture {
     drivers::DeviceConfig timing;
     timing.motion.heartbeat_ms = 50;
     timing.motion.watchdog_ms = 2000;
-    timing.head.timeout_ms = 5000;
+    // The head figure's first frame builds its ray-tracing scene: seconds under the sanitizers. The
+    // cylinder's is quick, and its fault tests wait out this timeout.
+    timing.head.timeout_ms = figure == "head" ? 30000 : 5000;
     session = ScannerSession::open_simulator(std::make_unique<sim::ScannerSim>(o), timing);
   }
   ~ScanFixture() { fs::remove_all(dir); }
