@@ -12,7 +12,9 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
+#include "acquisition/true_geometry.hpp"
 #include "grid/test_grids.hpp"
+#include "scanmesh/app/scan_operation.hpp"
 #include "scanmesh/base/atomic_file.hpp"
 #include "scanmesh/base/image.hpp"
 #include "scanmesh/grid/echo_file.hpp"
@@ -20,6 +22,7 @@
 #include "scanmesh/grid/scan_file.hpp"
 #include "scanmesh/grid/surface.hpp"
 #include "scanmesh/render/mesh_render.hpp"
+#include "scanmesh/sim/scanner_sim.hpp"
 #include "ui/cli_run.hpp"
 
 namespace scanmesh::ui {
@@ -380,7 +383,22 @@ TEST(Cli, RegionsRefusesBadLineSets) {
 
 TEST(Cli, DemoWritesEveryResult) {
   const auto dir = testing::temp_dir("cli-demo");
-  const Result r = run({"demo", "-o", dir.string()});
+  // The demo as scripts/demo runs it calibrates first and scans 512 columns (minutes under the
+  // sanitizers); here it scans 128 with the simulated appliance's true geometry as its calibration.
+  const auto calibration = dir / "calibration.json";
+  {
+    const auto probe = app::ScannerSession::open_simulator(
+        std::make_unique<sim::ScannerSim>(sim::appliance_options("head")), drivers::DeviceConfig{});
+    acquisition::CalibrationFile cal;
+    cal.device = app::head_identity_text(probe->head().identity());
+    cal.created = acquisition::utc_timestamp();
+    const acquisition::ScannerGeometry g = acquisition::testing::true_geometry(sim::HeadOptics::cls20());
+    cal.camera = acquisition::CameraCalibration{g.camera, 0.1, 15, {}, acquisition::Verdict::good};
+    cal.geometry = acquisition::GeometryCalibration{g, 0.05, 0.05, 0.01, acquisition::Verdict::good};
+    acquisition::save_calibration(cal, calibration);
+  }
+  const Result r =
+      run({"demo", "-o", dir.string(), "--columns", "128", "--calibration", calibration.string()});
   ASSERT_EQ(r.code, kExitOk) << r.err;
   for (const char* f : {"head.scan", "head.echo", "head.lines.json", "head-preview.png", "head-lines.png",
                         "head-regions.png", "mesh/mesh.obj", "mesh/mesh.mtl", "mesh/mesh-texture.png",

@@ -15,11 +15,18 @@ void add_demo_command(CLI::App& app, Action& action) {
       "demo", "Calibrate the simulated appliance, scan its head, decompose the animation lines and mesh it");
   auto dir = std::make_shared<std::string>("scanmesh-demo");
   cmd->add_option("-o,--output", *dir, "Folder for the results")->capture_default_str();
-  cmd->callback([&action, dir] {
-    action = [dir](CommandContext& ctx) {
+  auto options = std::make_shared<app::DemoOptions>();
+  auto calibration = std::make_shared<std::string>();
+  cmd->add_option("--calibration", *calibration,
+                  "Scan with this calibration of the simulated scanner instead of calibrating it first");
+  cmd->add_option("--columns", options->columns, "The scan's angles (512; fewer for a quicker look)")
+      ->check(CLI::IsMember({32, 64, 128, 256, 512}));
+  cmd->callback([&action, dir, options, calibration] {
+    action = [dir, options, calibration](CommandContext& ctx) {
       namespace fs = std::filesystem;
       ctx.listen_for_interrupt();
-      const app::DemoResult d = app::run_demo(*dir, ctx.progress);
+      options->calibration = *calibration;
+      const app::DemoResult d = app::run_demo(*dir, ctx.progress, *options);
       std::ostream& out = ctx.out;
       const app::DeviceCheck& devices = d.devices;
       out << fmt::format(
