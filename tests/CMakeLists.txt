@@ -152,5 +152,6 @@ scanmesh_test(acquisition_tests
     acquisition/rendered_calibration_test.cpp
     acquisition/rendered_scan_test.cpp
     acquisition/head_frames_test.cpp
+    acquisition/scan_journal_test.cpp
   DEPS scanmesh_acquisition scanmesh_sim rapidcheck fmt::fmt
   ENVIRONMENT "RC_PARAMS=seed=20261224 max_success=400 verbose_progress=0")

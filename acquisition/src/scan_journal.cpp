@@ -100,6 +100,26 @@ JournalHeader header_of(const std::string& text, const std::filesystem::path& pa
   }
 }
 
+/// Whether everything from `at` to the end of the file is zero bytes (the stream is left at its end).
+bool only_zeros_follow(std::ifstream& in, std::uint64_t at) {
+  in.clear();
+  in.seekg(std::streamoff(at));
+  char c = 0;
+  while (in.get(c))
+    if (c != 0) return false;
+  return true;
+}
+
+[[noreturn]] void damaged(const std::filesystem::path& path, std::size_t records, std::uint64_t at,
+                          std::uint64_t size) {
+  if (records == 0)
+    throw FileError(path, "the journal's header is damaged: remove the journal to scan again");
+  throw FileError(path, fmt::format("the record after the first {} (at byte {}) is damaged and {} more bytes "
+                                    "follow it: the journal is not whole, and nothing of it was changed. "
+                                    "Move it aside to keep it; a scan without it starts over",
+                                    records, at, size > at ? size - at : 0));
+}
+
 }  // namespace
 
 std::filesystem::path journal_path(const std::filesystem::path& scan) {
@@ -111,9 +131,13 @@ JournalContents read_journal(const std::filesystem::path& path) {
   if (!in) throw FileError(path, "cannot be read");
   char magic[8] = {};
   in.read(magic, 8);
-  if (in.gcount() != 8 || std::memcmp(magic, kMagic, 8) != 0) throw FileError(path, "is not a scan journal");
+  if (in.gcount() != 8 || std::memcmp(magic, kMagic, 8) != 0)
+    throw FileError(path, "is not a scan journal: remove it (or move it aside) to scan again");
   JournalContents out;
   out.valid_bytes = 8;
+  std::size_t records = 0;
+  std::error_code size_error;
+  const auto file_size = std::uint64_t(std::filesystem::file_size(path, size_error));
   bool have_header = false;
   std::vector<std::uint8_t> record;
   for (;;) {
@@ -129,6 +153,9 @@ JournalContents read_journal(const std::filesystem::path& path) {
     std::memcpy(&record_magic, head, 4);
     std::memcpy(&length, head + 5, 4);
     if (record_magic != kRecordMagic || length > kMaxPayload) {
+      // A crash leaves a short record, or zeros where the file grew before its data arrived; anything
+      // else is damage in the middle, and what follows it must not be cut off unseen.
+      if (!only_zeros_follow(in, out.valid_bytes)) damaged(path, records, out.valid_bytes, file_size);
       out.torn = true;
       break;
     }
@@ -142,13 +169,18 @@ JournalContents read_journal(const std::filesystem::path& path) {
     std::uint32_t crc = 0;
     std::memcpy(&crc, record.data() + 9 + length, 4);
     if (crc != crc32_of(std::span(record).first(9 + length))) {
+      // A record whose last pages never reached the disk reads as zeros up to the end of the file.
+      if (!only_zeros_follow(in, out.valid_bytes + record.size()))
+        damaged(path, records, out.valid_bytes, file_size);
       out.torn = true;
       break;
     }
     const std::uint8_t kind = head[4];
     Reader r(std::span<const std::uint8_t>(record).subspan(9, length));
     if (!have_header) {
-      if (kind != kHeader) throw FileError(path, "the journal has no header");
+      if (kind != kHeader)
+        throw FileError(path,
+                        "the journal's first record is not its header: remove the journal to scan again");
       out.header = header_of(std::string(record.begin() + 9, record.begin() + 9 + length), path);
       have_header = true;
     } else if (kind == kProfile) {
@@ -185,9 +217,10 @@ JournalContents read_journal(const std::filesystem::path& path) {
       break;
     }
     out.valid_bytes += record.size();
+    ++records;
   }
   if (!have_header)
-    throw FileError(path, "the journal has no header (it was cut short before its first record)");
+    throw FileError(path, "the journal's header is damaged or cut short: remove the journal to scan again");
   return out;
 }
 

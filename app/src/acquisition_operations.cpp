@@ -5,6 +5,7 @@
 #include <cstdint>
 #include <optional>
 
+#include "output_paths.hpp"
 #include "scanmesh/acquisition/photo.hpp"
 #include "scanmesh/base/error.hpp"
 
@@ -12,12 +13,7 @@ namespace scanmesh::app {
 
 namespace {
 
-/// Whether two paths name the same file, existing or not.
-bool same_file(const std::filesystem::path& a, const std::filesystem::path& b) {
-  std::error_code ec;
-  if (std::filesystem::equivalent(a, b, ec)) return true;
-  return std::filesystem::weakly_canonical(a, ec) == std::filesystem::weakly_canonical(b, ec) && !ec;
-}
+using detail::same_file;
 
 /// The largest photo calibration takes: corner detection needs several times its size in memory.
 constexpr long long max_calibration_pixels = 16LL << 20;

@@ -7,6 +7,7 @@
 #include <numbers>
 #include <system_error>
 
+#include "output_paths.hpp"
 #include "scanmesh/app/scan_operation.hpp"
 #include "scanmesh/base/image.hpp"
 #include "scanmesh/sim/appliance_scene.hpp"
@@ -68,6 +69,15 @@ class FrameGrabber {
 ScannerCalibrationResult calibrate_scanner(ScannerSession& session, const ScannerCalibrationRequest& request,
                                            const OperatorStep& step, Progress& progress) {
   if (request.output.empty()) throw ArgumentError("the calibration needs an output file (-o FILE)");
+  // What the run will write, checked before anything moves.
+  detail::check_output_file(
+      request.output, "-o", ".json",
+      {{request.device_config, "the device configuration"}, {request.pictures, "the pictures folder"}});
+  if (!request.pictures.empty()) {
+    std::error_code ec;
+    if (fs::exists(request.pictures, ec) && !fs::is_directory(request.pictures, ec))
+      throw ArgumentError(fmt::format("--pictures {} is a file: give a folder", request.pictures.string()));
+  }
   if (request.camera_views < 6 || request.camera_views > 60)
     throw ArgumentError(fmt::format("{} camera views: use 6 to 60", request.camera_views));
   ScannerCalibrationResult result;
@@ -80,11 +90,6 @@ ScannerCalibrationResult calibrate_scanner(ScannerSession& session, const Scanne
     progress.advance(0, instruction);
     if (step) step(instruction);
   };
-  if (!request.pictures.empty()) {
-    std::error_code ec;
-    fs::create_directories(request.pictures, ec);
-    if (ec) throw FileError(request.pictures, "cannot create the pictures folder: " + ec.message());
-  }
   const ScannerStatus status = session.status();
   if (status.machine.estop)
     throw ArgumentError("the e-stop is pressed: release it, then scanmesh device reset");
@@ -119,6 +124,9 @@ ScannerCalibrationResult calibrate_scanner(ScannerSession& session, const Scanne
       const auto busy = session.host_work();
       result.camera = acquisition::calibrate_intrinsics(photos, request.held_board, &progress);
       if (!request.pictures.empty()) {
+        std::error_code ec;
+        fs::create_directories(request.pictures, ec);
+        if (ec) throw FileError(request.pictures, "cannot create the pictures folder: " + ec.message());
         const fs::path picture = request.pictures / "camera.png";
         write_png(acquisition::intrinsics_picture(photos, result.camera), picture);
         result.pictures.push_back(picture);

@@ -10,9 +10,12 @@
 #include <thread>
 #include <tuple>
 
+#include "output_paths.hpp"
 #include "scanmesh/acquisition/peaks.hpp"
 #include "scanmesh/acquisition/scan_journal.hpp"
 #include "scanmesh/acquisition/triangulation.hpp"
+#include "scanmesh/base/atomic_file.hpp"
+#include "scanmesh/base/section_file.hpp"
 #include "scanmesh/grid/scan_file.hpp"
 #include "scanmesh/protocol/device_error.hpp"
 
@@ -110,7 +113,24 @@ ScanResult run_scan(ScannerSession& session, const ScanRequest& request, Progres
   if (request.calibration.empty())
     throw ArgumentError(
         "the scan needs a calibration (--calibration FILE): run scanmesh calibrate all first");
+  // Everything the scan will write, checked before anything moves.
+  const fs::path journal_file = acquisition::journal_path(request.output);
+  detail::check_output_file(
+      request.output, "-o", ".scan",
+      {{request.calibration, "the calibration"}, {request.device_config, "the device configuration"}});
+  detail::check_output_file(journal_file, "the scan's journal", "", {});
+  if (!fs::exists(request.calibration))
+    throw FileError(
+        request.calibration,
+        "does not exist: calibrate the scanner first (scanmesh calibrate all), or give --calibration FILE");
   const acquisition::CalibrationFile calibration = acquisition::load_calibration(request.calibration);
+  // The calibration as the journal knows it: its device and time, and a checksum of the file, so that a
+  // resume with another calibration of the same head and second is refused too.
+  const std::string calibration_text = read_file_text(request.calibration, 1 << 20);
+  const std::string calibration_id =
+      fmt::format("{} {} crc {:08x}", calibration.device, calibration.created,
+                  crc32_of(std::span(reinterpret_cast<const std::uint8_t*>(calibration_text.data()),
+                                     calibration_text.size())));
   drivers::SensorHead& head = session.head();
   const head::Identity identity = head.identity();
   check_calibration_for(calibration, request.calibration, identity, request.device_config);
@@ -142,8 +162,7 @@ ScanResult run_scan(ScannerSession& session, const ScanRequest& request, Progres
         fmt::format("{} angles do not fall on whole encoder counts of the turntable", plan.n_angle));
 
   // The journal: a new one, or the interrupted scan's, continued.
-  const fs::path journal_file = acquisition::journal_path(request.output);
-  acquisition::JournalHeader header{plan, result.device, calibration.device + " " + calibration.created};
+  acquisition::JournalHeader header{plan, result.device, calibration_id};
   std::vector<CapturedProfile> profiles;
   std::vector<TextureView> views;
   std::optional<acquisition::JournalWriter> journal;
@@ -340,11 +359,17 @@ ScanResult run_scan(ScannerSession& session, const ScanRequest& request, Progres
   } catch (const Cancelled&) {
     session.safe_stop();
     journal.reset();
-    throw Cancelled(
-        fmt::format("scan cancelled with {} of {} profiles captured: laser off, both axes stopped; scanmesh "
-                    "scan --resume "
-                    "completes it",
-                    profiles.size(), std::size_t(passes) * std::size_t(plan_run.n_angle)));
+    throw Cancelled(fmt::format(
+        "scan cancelled with {} of {} profiles captured: laser off, both axes stopped; scanmesh scan -o {} "
+        "--resume completes it",
+        profiles.size(), std::size_t(passes) * std::size_t(plan_run.n_angle), request.output.string()));
+  } catch (const DeviceError& e) {
+    session.safe_stop();
+    journal.reset();
+    throw DeviceError(e.fault(),
+                      fmt::format("{}; the {} profiles captured are kept in {}: scanmesh scan -o {} "
+                                  "--resume completes the scan",
+                                  e.what(), profiles.size(), journal_file.string(), request.output.string()));
   } catch (...) {
     session.safe_stop();
     throw;

@@ -1,5 +1,6 @@
 #include "scanmesh/app/scanner_session.hpp"
 
+#include <algorithm>
 #include <condition_variable>
 
 #include "scanmesh/protocol/device_error.hpp"
@@ -29,7 +30,12 @@ std::unique_ptr<ScannerSession> ScannerSession::open(const drivers::DeviceConfig
   if (config.motion.uri == "sim://" || config.head.uri == "sim://") {
     s->simulator_ = std::make_unique<sim::ScannerSim>(sim::appliance_options());
     if (resolved.motion.uri == "sim://") resolved.motion.uri = s->simulator_->motion_uri();
-    if (resolved.head.uri == "sim://") resolved.head.uri = s->simulator_->head_uri();
+    if (resolved.head.uri == "sim://") {
+      resolved.head.uri = s->simulator_->head_uri();
+      // The simulated camera renders each frame on this machine's cores (55 ms on an idle 2-core one):
+      // on a busy machine a frame can take seconds, which a real head's timeout would call a fault.
+      resolved.head.timeout_ms = std::max(resolved.head.timeout_ms, 10000);
+    }
   }
   s->connect(resolved);
   return s;

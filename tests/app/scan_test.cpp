@@ -200,6 +200,67 @@ TEST(Scan, ACancelledScanStopsSafelyKeepsItsProfilesAndResumesToTheUninterrupted
   EXPECT_EQ(texels, 0u);
 }
 
+TEST(Scan, OutputsThatCannotBeWrittenAreRefusedBeforeAnythingMoves) {
+  ScanFixture f("calibration-cylinder", "outputs", 64);
+  Progress quiet;
+  const auto refused = [&](const fs::path& output, const std::string& expected) {
+    ScanRequest r = f.request;
+    r.output = output;
+    try {
+      (void)run_scan(*f.session, r, quiet);
+      ADD_FAILURE() << output << " was accepted";
+    } catch (const Error& e) {
+      EXPECT_NE(std::string(e.what()).find(expected), std::string::npos) << e.what();
+    }
+    EXPECT_FALSE(fs::exists(acquisition::journal_path(output))) << output;
+  };
+  fs::create_directories(f.dir / "folder.scan");
+  refused(f.dir / "folder.scan", "is a folder");
+  refused(f.dir / "plain", "must end in .scan");
+  ScanRequest over = f.request;
+  over.calibration = f.dir / "cal.scan";
+  fs::copy_file(f.request.calibration, over.calibration);
+  try {
+    over.output = over.calibration;
+    (void)run_scan(*f.session, over, quiet);
+    ADD_FAILURE() << "the calibration would have been overwritten";
+  } catch (const ArgumentError& e) {
+    EXPECT_NE(std::string(e.what()).find("is the calibration"), std::string::npos) << e.what();
+  }
+  ScanRequest missing = f.request;
+  missing.calibration = f.dir / "nowhere.json";
+  try {
+    (void)run_scan(*f.session, missing, quiet);
+    ADD_FAILURE() << "a missing calibration was accepted";
+  } catch (const FileError& e) {
+    EXPECT_NE(std::string(e.what()).find("scanmesh calibrate all"), std::string::npos) << e.what();
+  }
+  EXPECT_FALSE(f.session->status().turntable.homed) << "nothing moved";
+}
+
+TEST(Scan, AResumeWithAnotherCalibrationOfTheSameHeadAndSecondIsRefused) {
+  ScanFixture f("calibration-cylinder", "recal", 64);
+  Progress* self = nullptr;
+  Progress cancelling([&](const ProgressState& state) {
+    for (const ProgressStage& stage : state.stages)
+      if (stage.detail.rfind("profile 10 of 64", 0) == 0) self->cancel();
+  });
+  self = &cancelling;
+  EXPECT_THROW((void)run_scan(*f.session, f.request, cancelling), Cancelled);
+  acquisition::CalibrationFile cal = acquisition::load_calibration(f.request.calibration);
+  cal.geometry->geometry.laser_offset_mm += 30;  // same head, same creation time, another geometry
+  acquisition::save_calibration(cal, f.request.calibration);
+  f.request.resume = true;
+  Progress quiet;
+  try {
+    (void)run_scan(*f.session, f.request, quiet);
+    ADD_FAILURE() << "the scan resumed with another calibration";
+  } catch (const ArgumentError& e) {
+    EXPECT_NE(std::string(e.what()).find("resume with the same scanner and calibration"), std::string::npos)
+        << e.what();
+  }
+}
+
 /// The fault's end as the client left it: the laser's request off on the controller (only the client
 /// writes it), the head not emitting, the turntable at rest.
 void expect_safe_after_fault(ScannerSession& session) {

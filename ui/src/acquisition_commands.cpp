@@ -258,6 +258,7 @@ void add_acquisition_commands(CLI::App& app, Action& action) {
           const auto session = app::ScannerSession::open(app::device_config(*config));
           app::ScannerCalibrationRequest request;
           request.output = *output;
+          request.device_config = *config;
           request.pictures = pictures->empty()
                                  ? std::filesystem::path(*output).parent_path() /
                                        (std::filesystem::path(*output).stem().string() + "-pictures")

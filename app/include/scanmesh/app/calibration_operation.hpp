@@ -25,6 +25,8 @@ struct ScannerCalibrationRequest {
   std::filesystem::path output = "calibration.json";
   /// The stage pictures (corners found, the laser points on the board) go here; empty: none.
   std::filesystem::path pictures;
+  /// The device configuration file the session was opened from, if any: never overwritten.
+  std::filesystem::path device_config;
   /// The appliance's two boards: the one held before the camera and the one standing on the turntable.
   acquisition::ChessboardPattern held_board{9, 6, 12};
   acquisition::StandingBoard standing_board;

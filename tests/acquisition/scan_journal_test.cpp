@@ -1,0 +1,110 @@
+// The scan's journal on disk: what a crash leaves (a short last record, zeros) is cut off, damage in the
+// middle is refused with nothing changed, and the records read back as written.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+
+#include "scanmesh/acquisition/scan_journal.hpp"
+#include "scanmesh/base/error.hpp"
+
+namespace scanmesh::acquisition {
+namespace {
+
+namespace fs = std::filesystem;
+
+struct JournalFixture {
+  fs::path dir, file;
+  std::vector<std::uint64_t> record_ends;  // file size after each record
+  JournalFixture() {
+    dir = fs::temp_directory_path() / ("scanmesh-journal-" + std::to_string(::getpid()));
+    fs::remove_all(dir);
+    fs::create_directories(dir);
+    file = dir / "x.scan.journal";
+    JournalHeader h;
+    h.plan.n_angle = 64;
+    h.plan.carriage_mm = {70, 190};
+    h.device = "head 1";
+    h.calibration = "head 1 2026-12-24T00:00:00Z crc 01234567";
+    JournalWriter w = JournalWriter::create(file, h);
+    record_ends.push_back(fs::file_size(file));
+    for (int k = 0; k < 5; ++k) {
+      CapturedProfile p{0, k, 0.1 * k, 70, {}};
+      for (int row = 0; row < 10; ++row) {
+        ProfilePoint q;
+        q.row = row, q.angle_rad = 0.1 * k, q.z_mm = row, q.r_mm = 60, q.point = {60, 0, double(row)};
+        p.points.push_back(q);
+      }
+      w.append(p);
+      w.flush();
+      record_ends.push_back(fs::file_size(file));
+    }
+  }
+  ~JournalFixture() { fs::remove_all(dir); }
+  void flip(std::uint64_t at) const {
+    std::fstream f(file, std::ios::in | std::ios::out | std::ios::binary);
+    f.seekg(std::streamoff(at));
+    char c = 0;
+    f.get(c);
+    f.seekp(std::streamoff(at));
+    f.put(char(c ^ 0x40));
+  }
+};
+
+TEST(ScanJournal, RecordsReadBackAsWritten) {
+  JournalFixture f;
+  const JournalContents c = read_journal(f.file);
+  EXPECT_FALSE(c.torn);
+  ASSERT_EQ(c.profiles.size(), 5u);
+  EXPECT_EQ(c.profiles[3].index, 3);
+  ASSERT_EQ(c.profiles[3].points.size(), 10u);
+  EXPECT_EQ(c.profiles[3].points[7].row, 7);
+  EXPECT_EQ(c.profiles[3].points[7].point.z(), 7.0);
+  EXPECT_EQ(c.header.plan.carriage_mm, (std::vector<double>{70, 190}));
+  EXPECT_EQ(c.header.calibration, "head 1 2026-12-24T00:00:00Z crc 01234567");
+}
+
+TEST(ScanJournal, AShortLastRecordOrZerosAfterTheLastAreWhatACrashLeavesAndAreCutOff) {
+  JournalFixture f;
+  fs::resize_file(f.file, f.record_ends[5] - 7);  // the last record half written
+  JournalContents c = read_journal(f.file);
+  EXPECT_TRUE(c.torn);
+  EXPECT_EQ(c.profiles.size(), 4u);
+  EXPECT_EQ(c.valid_bytes, f.record_ends[4]);
+  fs::resize_file(f.file, f.record_ends[4] + 4096);  // the file grew, its data never came: zeros
+  c = read_journal(f.file);
+  EXPECT_TRUE(c.torn);
+  EXPECT_EQ(c.profiles.size(), 4u);
+  // Resuming cuts the tail and appends after the last whole record.
+  { JournalWriter w = JournalWriter::resume(f.file, c); }
+  EXPECT_EQ(fs::file_size(f.file), f.record_ends[4]);
+}
+
+TEST(ScanJournal, DamageInTheMiddleIsRefusedAndNothingIsCut) {
+  JournalFixture f;
+  const auto size = fs::file_size(f.file);
+  f.flip(f.record_ends[2] + 40);  // inside the third profile's points
+  try {
+    (void)read_journal(f.file);
+    ADD_FAILURE() << "a damaged journal was read";
+  } catch (const FileError& e) {
+    EXPECT_NE(std::string(e.what()).find("the record after the first 3 (at byte"), std::string::npos)
+        << e.what();
+    EXPECT_NE(std::string(e.what()).find("not whole"), std::string::npos) << e.what();
+  }
+  EXPECT_EQ(fs::file_size(f.file), size) << "nothing of it was changed";
+}
+
+TEST(ScanJournal, ADamagedHeaderSaysSo) {
+  JournalFixture f;
+  f.flip(20);
+  try {
+    (void)read_journal(f.file);
+    ADD_FAILURE() << "a journal with a damaged header was read";
+  } catch (const FileError& e) {
+    EXPECT_NE(std::string(e.what()).find("header is damaged"), std::string::npos) << e.what();
+  }
+}
+
+}  // namespace
+}  // namespace scanmesh::acquisition
