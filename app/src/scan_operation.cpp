@@ -2,6 +2,7 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <numbers>
@@ -28,10 +29,44 @@ using acquisition::TextureView;
 
 namespace {
 
+/// The frame rate a head that does not state its own is taken to have (the CLS-20's camera).
+constexpr double kAssumedFrameRate = 30;
+/// The share of the camera's frame rate a profile turn's pulses come at.
+constexpr double kFrameRateMargin = 0.97;
+/// The turntable's usual speed (the controller's default), degrees per second.
+constexpr double kTurntableSpeed = 90;
+
 double seconds_since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
 
-/// The next frame; when none comes, what the controller says stopped the turn (an e-stop, the door, a
-/// stalled or blocked axis) rather than only that the head went quiet.
+/// What the controller says stopped the turn (an e-stop, the door, a stalled axis, its watchdog), as the
+/// error to end the scan with; nothing when it names no cause. `symptom` is what the scan saw, e.g. "no
+/// frame came from the head". A controller that does not answer either is the cause itself.
+std::optional<DeviceError> machine_cause(drivers::MotionController& motion, const std::string& symptom) {
+  std::string cause;
+  DeviceFault fault = DeviceFault::safety;
+  try {
+    const drivers::MachineState m = motion.machine_state();
+    const drivers::AxisStatus t = motion.status(Axis::turntable);
+    if (m.estop)
+      cause = "the e-stop was pressed during the scan: release it, then scanmesh device reset";
+    else if (m.door_open)
+      cause = "the door was opened during the scan: close it, then scanmesh device reset";
+    else if (t.stalled)
+      cause =
+          "the turntable stalled during the scan: check that nothing blocks it, then scanmesh device reset",
+      fault = DeviceFault::motion;
+    else if (m.watchdog_tripped)
+      cause = "the controller's watchdog stopped the machine during the scan", fault = DeviceFault::motion;
+  } catch (const DeviceError& controller) {
+    // The controller went silent: without its heartbeat its watchdog stopped the turn and the laser.
+    return DeviceError(controller.fault(), fmt::format("{} (and {})", controller.what(), symptom));
+  }
+  if (cause.empty()) return std::nullopt;
+  return DeviceError(fault, fmt::format("{} ({})", cause, symptom));
+}
+
+/// The next frame; when none comes, what the controller says stopped the turn rather than only that the
+/// head went quiet.
 drivers::HeadFrame next_frame(drivers::SensorHead& head, drivers::MotionController& motion) {
   try {
     // Waiting for a frame is the control loop's work, bounded by the head's frame timeout: the
@@ -41,26 +76,8 @@ drivers::HeadFrame next_frame(drivers::SensorHead& head, drivers::MotionControll
     return head.next_frame();
   } catch (const DeviceError& e) {
     if (e.fault() != DeviceFault::timeout) throw;
-    std::string cause;
-    DeviceFault fault = DeviceFault::safety;
-    try {
-      const drivers::MachineState m = motion.machine_state();
-      const drivers::AxisStatus t = motion.status(Axis::turntable);
-      if (m.estop)
-        cause = "the e-stop was pressed during the scan: release it, then scanmesh device reset";
-      else if (m.door_open)
-        cause = "the door was opened during the scan: close it, then scanmesh device reset";
-      else if (t.stalled)
-        cause =
-            "the turntable stalled during the scan: check that nothing blocks it, then scanmesh device reset",
-        fault = DeviceFault::motion;
-      else if (m.watchdog_tripped)
-        cause = "the controller's watchdog stopped the machine during the scan", fault = DeviceFault::motion;
-    } catch (const DeviceError&) {
-      throw e;  // the controller does not answer either: the head's timeout is what is known
-    }
-    if (cause.empty()) throw;
-    throw DeviceError(fault, cause + " (no frame came from the head)");
+    if (auto cause = machine_cause(motion, "no frame came from the head")) throw *cause;
+    throw;
   }
 }
 
@@ -209,6 +226,15 @@ ScanResult run_scan(ScannerSession& session, const ScanRequest& request, Progres
     if (v.pass >= 0 && v.pass < passes && v.index >= 0 && v.index < plan_run.texture_views)
       have_view[std::size_t(v.pass)][std::size_t(v.index)] = 1;
 
+  // A pulse sooner than the camera's readout after the last exposure is missed: the profile turns go no
+  // faster than its frame rate allows, with a margin for the controller's speed regulation. A texture
+  // turn's few frames allow the turntable's usual speed.
+  result.frame_rate =
+      identity.max_frame_rate_dfps > 0 ? identity.max_frame_rate_dfps / 10.0 : kAssumedFrameRate;
+  const auto turn_speed = [&](int frames) {
+    return std::min(kTurntableSpeed, kFrameRateMargin * result.frame_rate * 360.0 / frames);
+  };
+
   const auto t_capture = Clock::now();
   const int turns = 2 * passes;
   std::size_t frames_left = 0;
@@ -285,7 +311,15 @@ ScanResult run_scan(ScannerSession& session, const ScanRequest& request, Progres
           head.set_exposure(
               std::chrono::microseconds(laser ? plan_run.exposure_us : plan_run.texture_exposure_us));
           head.start_streaming();
-          motion.start_move_absolute(Axis::turntable, base_deg + 360.0);
+          // Frames are matched to their pulses by the head's trigger counter: one that skips says the
+          // camera missed a pulse, and its column is taken again.
+          std::uint32_t last_trigger = head.status().triggers_seen;
+          TurnTiming timing{pass, laser, 0, turn_speed(frames), 0, 0};
+          const auto turn_started = Clock::now();
+          std::uint64_t first_exposure_us = 0;
+          drivers::MoveProfile speed;
+          speed.velocity = timing.degrees_per_s;
+          motion.start_move_absolute(Axis::turntable, base_deg + 360.0, speed);
           for (int i = 0; i < count; ++i) {
             // Frames per second since the first one came (homing and moves are not frames), and the time
             // the frames still to take need at that rate.
@@ -301,12 +335,37 @@ ScanResult run_scan(ScannerSession& session, const ScanRequest& request, Progres
             drivers::HeadFrame frame;
             try {
               frame = next_frame(head, motion);
+              const std::uint32_t pulse = frame.header.trigger_counter;
+              if (pulse != last_trigger + 1)
+                throw DeviceError(
+                    DeviceFault::protocol,
+                    fmt::format("the camera missed {} trigger pulse(s) before frame {} (pulse {} after {}): "
+                                "the turntable turned faster than its {:.0f} frames/s",
+                                std::int64_t(pulse) - std::int64_t(last_trigger) - 1,
+                                frame.header.frame_counter, pulse, last_trigger, result.frame_rate));
+              last_trigger = pulse;
+              if (frame.header.laser_on != laser) {
+                // A profile without the laser is no profile: the interlock took the permit away (an
+                // e-stop, the door, the watchdog), and what stopped the machine ends the scan. The frame is
+                // not kept, so a resumed scan takes its column again.
+                const std::string symptom =
+                    fmt::format("frame {} came with the laser {}", frame.header.frame_counter,
+                                frame.header.laser_on ? "on" : "off");
+                if (laser)
+                  if (auto cause = machine_cause(motion, symptom)) throw *cause;
+                throw DeviceError(DeviceFault::protocol,
+                                  fmt::format("{} in a {} turn", symptom, laser ? "profile" : "texture"));
+              }
             } catch (const DeviceError& e) {
               if ((e.fault() != DeviceFault::corrupt && e.fault() != DeviceFault::protocol) || attempt >= 2)
                 throw;
+              result.turns.push_back(timing);
               retake_after(e);
               break;
             }
+            if (timing.frames++ == 0) first_exposure_us = frame.header.timestamp_us;
+            timing.exposure_span_s = double(frame.header.timestamp_us - first_exposure_us) * 1e-6;
+            timing.wall_s = seconds_since(turn_started);
             motion.note_progress();
             ++result.frames;
             if (captured++ == 0) first_frame_at = Clock::now();
@@ -347,6 +406,7 @@ ScanResult run_scan(ScannerSession& session, const ScanRequest& request, Progres
             retaking = false;
             continue;
           }
+          result.turns.push_back(timing);
           motion.wait_move(Axis::turntable);
           head.stop_streaming();
           head.set_laser(false);

@@ -338,6 +338,14 @@ nlohmann::json to_json(const ScannerCalibrationResult& r) {
 
 nlohmann::json to_json(const ScanResult& r) {
   const acquisition::GridReport& g = r.grid;
+  json turns = json::array();
+  for (const TurnTiming& t : r.turns)
+    turns.push_back({{"pass", t.pass + 1},
+                     {"kind", t.laser ? "profiles" : "texture"},
+                     {"frames", t.frames},
+                     {"degrees_per_s", t.degrees_per_s},
+                     {"exposure_span_s", t.exposure_span_s},
+                     {"wall_s", t.wall_s}});
   return {{"output", r.output.string()},
           {"n_angle", r.plan.n_angle},
           {"n_height", r.plan.n_height},
@@ -360,7 +368,9 @@ nlohmann::json to_json(const ScanResult& r) {
           {"resumed_profiles", r.resumed_profiles},
           {"resumed_views", r.resumed_views},
           {"device", r.device},
-          {"calibration", r.calibration}};
+          {"calibration", r.calibration},
+          {"camera_frame_rate", r.frame_rate},
+          {"turns", turns}};
 }
 
 }  // namespace scanmesh::app

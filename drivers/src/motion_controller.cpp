@@ -337,7 +337,7 @@ void MotionController::connect_locked() {
     modbus_close(ctx_);
     connected_ = false;
     throw DeviceError(
-        DeviceFault::unreachable,
+        error == ETIMEDOUT ? DeviceFault::timeout : DeviceFault::unreachable,
         fmt::format("motion controller at {} did not answer on a new connection ({}): check the "
                     "cable and that the controller is powered",
                     uri_, modbus_strerror(error)));
@@ -450,15 +450,33 @@ void MotionController::safe_stop() noexcept {
   const std::uint16_t stop_code = static_cast<std::uint16_t>(reg::Command::stop);
   const std::uint16_t off_value = 0;
   // The laser first: it is the hazard to a person, and the stops behind it could each wait out a timeout.
-  try {
-    write(20, 1, &off_value, "laser off", false);
-  } catch (const Error&) {  // best effort: the controller stops on its own when the host is gone
-  }
-  for (const Axis axis : reg::all_axes) {
-    try {
-      write(reg::axis_register(axis, off::command), 1, &stop_code, "stop", false);
-    } catch (const Error&) {
+  // Best effort each: the controller's watchdog stops the machine on its own when the host is gone.
+  stop_write_noexcept(20, off_value);
+  for (const Axis axis : reg::all_axes)
+    stop_write_noexcept(reg::axis_register(axis, off::command), stop_code);
+}
+
+// One write of the safe stop, sent whatever state the link is in. It does not wait for the session key
+// (nor feed the watchdog) first: any connection may switch the laser request off and stop an axis, and a
+// controller that does not answer the key may still take these. A connection opened here is closed after,
+// so that the next command reconnects as this session.
+void MotionController::stop_write_noexcept(std::uint16_t address, std::uint16_t value) noexcept {
+  const std::lock_guard lock(io_);
+  bool fresh = false;
+  if (!connected_) {
+    if (modbus_connect(ctx_) != 0) {
+      modbus_close(ctx_);
+      return;
     }
+    connected_ = fresh = true;
+    if (endpoint_.transport == ModbusEndpoint::Transport::rtu) modbus_flush(ctx_);
+  }
+  const int rc = modbus_write_register(ctx_, address, value);
+  if (rc != 1 && !is_exception(errno)) {
+    recover_locked();
+  } else if (fresh && endpoint_.transport == ModbusEndpoint::Transport::tcp) {
+    modbus_close(ctx_);
+    connected_ = false;
   }
 }
 

@@ -52,6 +52,7 @@ std::array<std::uint8_t, identity_length> encode_identity(const Identity& identi
   store_u16(&b[4], identity.firmware_minor);
   store_u16(&b[6], identity.sensor_width);
   store_u16(&b[8], identity.sensor_height);
+  store_u16(&b[10], identity.max_frame_rate_dfps);
   store_text(&b[12], 16, identity.serial);
   store_text(&b[28], 20, identity.model);
   return b;
@@ -64,6 +65,7 @@ Identity decode_identity(std::span<const std::uint8_t, identity_length> b) {
   id.firmware_minor = load_u16(&b[4]);
   id.sensor_width = load_u16(&b[6]);
   id.sensor_height = load_u16(&b[8]);
+  id.max_frame_rate_dfps = load_u16(&b[10]);
   id.serial = load_text(&b[12], 16);
   id.model = load_text(&b[28], 20);
   return id;

@@ -142,6 +142,8 @@ head::Status HeadDevice::control(std::uint8_t code, std::span<const std::uint8_t
         id.firmware_minor = 2;
         id.sensor_width = config_.width;
         id.sensor_height = config_.height;
+        id.max_frame_rate_dfps =
+            std::uint16_t(std::lround(std::clamp(config_.max_frame_rate, 0.0, 6000.0) * 10));
         id.serial = config_.serial;
         id.model = "scanmesh SH-1 sim";
         const auto b = head::encode_identity(id);
@@ -221,6 +223,15 @@ void HeadDevice::trigger(TriggerPulse pulse) {
   std::lock_guard lock(mutex_);
   ++status_.triggers_seen;
   if (streaming_ && mode_ != head::TriggerMode::free_run) {
+    // The sensor still reads out the last exposure: the pulse is seen and missed, as a real camera misses
+    // it (the next frame's trigger counter skips it).
+    if ((config_.max_frame_rate > 0 && pulse.machine_ms >= 0 && last_exposure_ms_ >= 0 &&
+         pulse.machine_ms - last_exposure_ms_ < 1000.0 / config_.max_frame_rate) ||
+        take(config_.faults.missed_pulses, status_.triggers_seen - stream_start_trigger_)) {
+      ++status_.frames_dropped;
+      return;
+    }
+    if (pulse.machine_ms >= 0) last_exposure_ms_ = pulse.machine_ms;
     constexpr std::size_t kMaxPendingTriggers = 4096;
     if (pending_triggers_.size() >= kMaxPendingTriggers) {
       pending_triggers_.pop_front();
@@ -240,8 +251,13 @@ std::vector<std::uint8_t> HeadDevice::make_frame(std::uint32_t counter) {
                           : config_.axes_now ? config_.axes_now()
                                              : TriggerPulse{};
   h.trigger_counter = triggered ? exposure_trigger_.number : status_.triggers_seen;
-  h.timestamp_us = static_cast<std::uint64_t>(
-      std::chrono::duration_cast<std::chrono::microseconds>(Clock::now() - created_).count());
+  // The device clock at the exposure: the pulse's machine time where the line carries it (the renderer may
+  // make the frame later), else the time now.
+  h.timestamp_us =
+      triggered && at.machine_ms >= 0
+          ? static_cast<std::uint64_t>(std::llround(at.machine_ms * 1000.0))
+          : static_cast<std::uint64_t>(
+                std::chrono::duration_cast<std::chrono::microseconds>(Clock::now() - created_).count());
   // Strobed: the laser emits on the odd pulses since START_STREAM only, so on and off frames alternate.
   const bool strobe_on = mode_ != head::TriggerMode::external_strobed ||
                          (exposure_trigger_.number - stream_start_trigger_) % 2 == 1;

@@ -18,6 +18,7 @@ ScannerSimOptions appliance_options(const std::string& figure, std::uint64_t see
   const HeadOptics optics = HeadOptics::cls20();
   o.head.width = std::uint16_t(optics.camera.width);
   o.head.height = std::uint16_t(optics.camera.height);
+  o.head.max_frame_rate = optics.max_frame_rate;
   o.head.frames = std::make_shared<ApplianceScene>(figure, optics, o.motion.machine.turntable_counts_per_rev,
                                                    o.motion.machine.carriage_counts_per_mm, seed);
   return o;
@@ -41,7 +42,7 @@ ScannerSim::ScannerSim(ScannerSimOptions options) : motion_(std::make_unique<Mot
     while (!stop_) {
       std::this_thread::sleep_for(std::chrono::milliseconds(1));
       for (const auto& latch : motion_->take_trigger_latches())
-        head_->trigger({latch.turntable_counts, latch.carriage_counts});
+        head_->trigger({latch.turntable_counts, latch.carriage_counts, latch.machine_ms});
     }
   });
 }

@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <filesystem>
@@ -45,11 +46,12 @@ struct ScanFixture {
     request.plan.n_angle = columns;
     request.plan.texture_views = columns / 16;
   }
-  /// A simulated appliance of its own, as a new process would start one.
-  void open(const std::string& figure) {
+  /// A simulated appliance of its own, as a new process would start one. At the default `time_scale` the
+  /// turns take a moment and the frames still render one by one.
+  void open(const std::string& figure, double time_scale = 20) {
     session.reset();
     sim::ScannerSimOptions o = sim::appliance_options(figure, 7);
-    o.motion.time_scale = 20;  // the turns take a moment; the frames still render one by one
+    o.motion.time_scale = time_scale;
     drivers::DeviceConfig timing;
     timing.motion.heartbeat_ms = 50;
     timing.motion.watchdog_ms = 2000;
@@ -129,6 +131,25 @@ TEST(Scan, TheHeadMatchesTheIdealSamplerWhereBothSawIt) {
   EXPECT_LT(p95, 0.3);
   EXPECT_GT(both, (both + only_ideal) * 9 / 10) << "the scan sees most of what the ideal sampler does";
   EXPECT_LT(only_scan, both / 200) << "a scan invents no surface where the figure has none";
+  // The profile turns go as fast as the CLS-20's 30 frames/s camera allows and no faster: every pulse
+  // exposed, at the rate the turntable's speed gives, by the head's clock.
+  EXPECT_EQ(r.frame_rate, 30.0);
+  EXPECT_EQ(r.retakes, 0);
+  int profile_turns = 0;
+  for (const TurnTiming& t : r.turns) {
+    if (!t.laser) continue;
+    ++profile_turns;
+    EXPECT_EQ(t.frames, 128);
+    EXPECT_NEAR(t.degrees_per_s, 0.97 * 30 * 360 / 128, 1e-9);
+    const double rate = (t.frames - 1) / t.exposure_span_s;
+    std::printf("  pass %d: %d profiles at %.2f degrees/s, %.2f frames/s by the head's clock\n", t.pass + 1,
+                t.frames, t.degrees_per_s, rate);
+    // 0.97 of 30 at speed; the turntable's ramps at the turn's ends slow the first and last pulses (at
+    // 128 columns 0.25 s of 4.6; at the product's 512, 0.06 s of 17.6).
+    EXPECT_GT(rate, 0.9 * 30);
+    EXPECT_LE(rate, 30.0);
+  }
+  EXPECT_EQ(profile_turns, 2);
 }
 
 TEST(Scan, ACancelledScanStopsSafelyKeepsItsProfilesAndResumesToTheUninterruptedGrid) {
@@ -275,6 +296,22 @@ void expect_safe_after_fault(ScannerSession& session) {
   EXPECT_TRUE(at_rest) << "the turntable was stopped";
 }
 
+/// The bar for a resumed or retaken scan: the same cells measured, each radius within 1 µm.
+void expect_same_grid(const ScanGrid& got, const ScanGrid& uninterrupted) {
+  ASSERT_EQ(got.n_angle(), uninterrupted.n_angle());
+  ASSERT_EQ(got.n_height(), uninterrupted.n_height());
+  std::size_t mismatched = 0;
+  double worst = 0;
+  for (int v = 0; v < got.n_height(); ++v)
+    for (int u = 0; u < got.n_angle(); ++u) {
+      mismatched += got.valid(u, v) != uninterrupted.valid(u, v);
+      if (got.valid(u, v) && uninterrupted.valid(u, v))
+        worst = std::max(worst, double(std::abs(got.radius(u, v) - uninterrupted.radius(u, v))));
+    }
+  EXPECT_EQ(mismatched, 0u);
+  EXPECT_LE(worst, 1e-3);
+}
+
 TEST(Scan, AHeadThatLosesItsLinkMidScanEndsSafeAndTheResumedGridEqualsAnUninterruptedOne) {
   ScanFixture whole("calibration-cylinder", "link-whole", 64);
   Progress quiet;
@@ -300,19 +337,10 @@ TEST(Scan, AHeadThatLosesItsLinkMidScanEndsSafeAndTheResumedGridEqualsAnUninterr
   f.request.resume = true;
   (void)run_scan(*f.session, f.request, quiet);
   const ScanGrid resumed = load_scan(f.request.output);
-  std::size_t mismatched = 0;
-  double worst = 0;
-  for (int v = 0; v < resumed.n_height(); ++v)
-    for (int u = 0; u < resumed.n_angle(); ++u) {
-      mismatched += resumed.valid(u, v) != uninterrupted.valid(u, v);
-      if (resumed.valid(u, v) && uninterrupted.valid(u, v))
-        worst = std::max(worst, double(std::abs(resumed.radius(u, v) - uninterrupted.radius(u, v))));
-    }
-  EXPECT_EQ(mismatched, 0u);
-  EXPECT_LE(worst, 1e-3);
+  expect_same_grid(resumed, uninterrupted);
 }
 
-TEST(Scan, FramesLostOnTheWayAreTakenAgainInAnotherTurnAndTheGridIsTheSame) {
+TEST(Scan, FramesLostOnTheWayOrPulsesTheCameraMissesAreTakenAgainAndTheGridIsTheSame) {
   ScanFixture whole("calibration-cylinder", "lost-whole", 64);
   Progress quiet;
   (void)run_scan(*whole.session, whole.request, quiet);
@@ -326,18 +354,88 @@ TEST(Scan, FramesLostOnTheWayAreTakenAgainInAnotherTurnAndTheGridIsTheSame) {
   const ScanResult r = run_scan(*f.session, f.request, quiet);
   for (const auto& reason : r.retake_reasons) std::printf("  taken again: %s\n", reason.c_str());
   EXPECT_EQ(r.retakes, 2);
-  const ScanGrid grid = load_scan(f.request.output);
-  std::size_t mismatched = 0;
-  double worst = 0;
-  for (int v = 0; v < grid.n_height(); ++v)
-    for (int u = 0; u < grid.n_angle(); ++u) {
-      mismatched += grid.valid(u, v) != uninterrupted.valid(u, v);
-      if (grid.valid(u, v) && uninterrupted.valid(u, v))
-        worst = std::max(worst, double(std::abs(grid.radius(u, v) - uninterrupted.radius(u, v))));
-    }
-  EXPECT_EQ(mismatched, 0u);
-  EXPECT_LE(worst, 1e-3);
+  expect_same_grid(load_scan(f.request.output), uninterrupted);
   EXPECT_FALSE(f.session->status().laser_emitting());
+
+  // A pulse the camera misses (an exposure overrun): the frame after it says so by its trigger counter,
+  // and the column is taken again.
+  ScanFixture g("calibration-cylinder", "missed", 64);
+  sim::HeadFaultPlan missed;
+  missed.missed_pulses = {10};
+  g.session->simulator()->head().set_fault_plan(missed);
+  const ScanResult m = run_scan(*g.session, g.request, quiet);
+  ASSERT_EQ(m.retakes, 1);
+  EXPECT_NE(m.retake_reasons[0].find("the camera missed 1 trigger pulse(s) before frame 9"),
+            std::string::npos)
+      << m.retake_reasons[0];
+  expect_same_grid(load_scan(g.request.output), uninterrupted);
+}
+
+/// The controller goes silent mid-turn (a pulled cable, a hung controller) and answers again later. The
+/// client cannot make the machine safe while it is silent; its watchdog does, and the client must still
+/// send the laser off and the stops, and report the controller's silence rather than only the head's.
+TEST(Scan, AMotionControllerThatStopsAnsweringMidTurnEndsSafeAndTheResumedGridEqualsAnUninterruptedOne) {
+  ScanFixture whole("calibration-cylinder", "modbus-whole", 64);
+  Progress quiet;
+  (void)run_scan(*whole.session, whole.request, quiet);
+  const ScanGrid uninterrupted = load_scan(whole.request.output);
+
+  ScanFixture f("calibration-cylinder", "modbus", 64);
+  f.open("calibration-cylinder", 1);  // the machine at its own pace, so that the silence comes mid-turn
+  sim::ScannerSim& sim = *f.session->simulator();
+  std::atomic<bool> silenced{false};
+  // Every request unanswered from the moment the first turn starts, for far longer than the scan waits.
+  Progress observed([&](const ProgressState& state) {
+    // (The stage begins before the turn's set-up; its first advance comes once the turntable turns.)
+    if (silenced || state.stages.empty() || state.stages.back().name != "profiles" ||
+        state.stages.back().detail.empty())
+      return;
+    sim::MotionFault silence;
+    silence.kind = sim::MotionFaultKind::no_reply;
+    silence.times = 1'000'000;
+    sim.modbus_tcp().clear_writes();
+    sim.motion().set_fault_plan({{silence}});
+    silenced = true;
+  });
+  try {
+    (void)run_scan(*f.session, f.request, observed);
+    ADD_FAILURE() << "the scan went on without its controller";
+  } catch (const DeviceError& e) {
+    std::printf("  %s\n", e.what());
+    EXPECT_EQ(e.fault(), DeviceFault::timeout) << e.what();
+    EXPECT_NE(std::string(e.what()).find("motion controller"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("--resume"), std::string::npos) << e.what();
+  }
+  ASSERT_TRUE(silenced);
+  // What the client sent while nothing answered: the laser off, then a stop for every axis.
+  const auto writes = sim.modbus_tcp().writes();
+  const auto is = [](const sim::ModbusServer::Write& w, std::uint16_t address, std::uint16_t value) {
+    return w.address == address && w.values == std::vector<std::uint16_t>{value};
+  };
+  const auto laser_off =
+      std::find_if(writes.begin(), writes.end(), [&](const auto& w) { return is(w, 20, 0); });
+  ASSERT_NE(laser_off, writes.end()) << "the client sent the laser off";
+  for (const Axis axis : motion::all_axes) {
+    const auto stop = static_cast<std::uint16_t>(motion::Command::stop);
+    EXPECT_NE(std::find_if(laser_off, writes.end(),
+                           [&](const auto& w) {
+                             return is(w, motion::axis_register(axis, motion::axis_offset::command), stop);
+                           }),
+              writes.end())
+        << "the client sent a stop to the " << motion::axis_name(axis);
+  }
+  // The cable back in: the machine was left safe by its watchdog, and the profiles before the silence kept.
+  sim.motion().set_fault_plan({});
+  expect_safe_after_fault(*f.session);
+  EXPECT_TRUE(f.session->status().machine.watchdog_tripped) << "the controller's watchdog stopped the turn";
+  const acquisition::JournalContents kept =
+      acquisition::read_journal(acquisition::journal_path(f.request.output));
+  std::printf("  %zu profiles kept\n", kept.profiles.size());
+  EXPECT_LT(kept.profiles.size(), 64u) << "the watchdog stopped the turn before its end";
+  f.open("calibration-cylinder");
+  f.request.resume = true;
+  (void)run_scan(*f.session, f.request, quiet);
+  expect_same_grid(load_scan(f.request.output), uninterrupted);
 }
 
 /// A machine fault in the first turn: the scan ends with `fault` and a message naming `cause`.

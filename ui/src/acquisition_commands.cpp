@@ -108,6 +108,13 @@ void print_scan(std::ostream& out, const app::ScanResult& r) {
   out << fmt::format("scanned {} angles x {} rows in {} carriage passes ({}), {} frames in {:.1f} s\n",
                      r.plan.n_angle, r.plan.n_height, r.plan.carriage_mm.size(), heights, r.frames,
                      r.capture_s);
+  for (const app::TurnTiming& t : r.turns)
+    if (t.laser && t.frames > 1)
+      out << fmt::format(
+          "  pass {} profiles: {} frames at {:.1f} degrees/s, {:.2f} s of exposures ({:.1f} "
+          "frames/s; the camera takes {:.0f})\n",
+          t.pass + 1, t.frames, t.degrees_per_s, t.exposure_span_s,
+          double(t.frames - 1) / std::max(t.exposure_span_s, 1e-9), r.frame_rate);
   for (const auto& reason : r.retake_reasons) out << "  a turn was taken again: " << reason << "\n";
   if (r.resumed_profiles + r.resumed_views > 0)
     out << fmt::format("resumed: {} profiles and {} texture views from the journal of the interrupted scan\n",

@@ -29,6 +29,16 @@ struct ScanRequest {
   bool resume = false;
 };
 
+/// One turn as it ran (a retaken turn is one more).
+struct TurnTiming {
+  int pass = 0;
+  bool laser = true;           ///< a profile turn; else a texture turn
+  int frames = 0;              ///< frames received in the turn
+  double degrees_per_s = 0;    ///< the turntable's commanded speed
+  double exposure_span_s = 0;  ///< first to last exposure, by the head's clock (the machine's time)
+  double wall_s = 0;           ///< from the turn's start to its last frame received
+};
+
 struct ScanResult {
   std::filesystem::path output;
   acquisition::ScanPlan plan;  ///< as run, with its passes
@@ -41,6 +51,10 @@ struct ScanResult {
   std::size_t rows_found = 0;  ///< stripe centres triangulated
   double capture_s = 0, build_ms = 0, save_ms = 0;
   std::string device, calibration;
+  /// The camera's fastest frames as the head states them (or as assumed when it does not), which bounds
+  /// the profile turns' speed.
+  double frame_rate = 0;
+  std::vector<TurnTiming> turns;
 };
 
 /// The head's identity as a calibration file keeps it: "MODEL SERIAL".

@@ -156,6 +156,7 @@ class MotionController {
   };
 
   void connect_locked();
+  void stop_write_noexcept(std::uint16_t address, std::uint16_t value) noexcept;
   void check_machine_constants() const;
   void recover_locked();
   [[noreturn]] void throw_io(int error, const std::string& what, int attempts);

@@ -86,14 +86,17 @@ inline constexpr std::uint16_t gain_max_db10 = 240;
 enum class TriggerMode : std::uint8_t { free_run = 0, external = 1, external_strobed = 2 };
 
 /// GET_IDENTITY reply. Layout: 0 protocol_version u16, 2 firmware_major u16, 4 firmware_minor u16,
-/// 6 sensor_width u16, 8 sensor_height u16, 10 reserved u16, 12 serial char[16], 28 model char[20]
-/// (NUL padded).
+/// 6 sensor_width u16, 8 sensor_height u16, 10 max_frame_rate_dfps u16, 12 serial char[16], 28 model
+/// char[20] (NUL padded).
 struct Identity {
   std::uint16_t protocol_version = 1;
   std::uint16_t firmware_major = 0;
   std::uint16_t firmware_minor = 0;
   std::uint16_t sensor_width = 0;
   std::uint16_t sensor_height = 0;
+  /// The fastest triggered frame rate, in tenths of a frame per second (300: 30 frames/s): a pulse that
+  /// comes sooner after the last exposure is missed. 0: the head does not say.
+  std::uint16_t max_frame_rate_dfps = 0;
   std::string serial;  ///< at most 16 bytes
   std::string model;   ///< at most 20 bytes
 };

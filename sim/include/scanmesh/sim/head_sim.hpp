@@ -26,6 +26,9 @@ struct HeadFaultPlan {
   std::set<std::uint32_t> corrupt_frames;  ///< sent with one payload byte flipped after the CRC was computed
   std::set<std::uint32_t> late_frames;     ///< held back and sent after the next frame (out of order)
   std::set<std::uint32_t> slow_frames;     ///< sent only after slow_delay of wall-clock time
+  /// Trigger pulses the sensor misses, numbered from 1 at each START_STREAM (as an exposure overrun misses
+  /// one): no frame, and the next frame's trigger counter skips it.
+  std::set<std::uint32_t> missed_pulses;
   std::chrono::milliseconds slow_delay{2000};
   /// The link goes down instead of sending this frame: TCP closes the connection, USB fails every URB with
   /// ENODEV until replugged. The head switches its laser off either way.
@@ -37,6 +40,9 @@ struct HeadFaultPlan {
 struct TriggerPulse {
   std::int32_t turntable_counts = 0;
   std::int32_t carriage_counts = 0;
+  /// The crossing's machine time, when the line carries it (negative: not known). The head's frame-rate
+  /// limit and its frames' timestamps go by it.
+  double machine_ms = -1;
 };
 
 struct HeadSimConfig {
@@ -48,6 +54,10 @@ struct HeadSimConfig {
   std::string serial = "SMH-SIM-0001";
   /// Free-run frame period; zero sends frames as fast as the link takes them.
   std::chrono::microseconds frame_period{0};
+  /// The fastest triggered frame rate in frames per second of machine time (the sensor's readout): a pulse
+  /// sooner than 1 / rate after the last exposure is missed (counted, no frame). Zero: no limit. Reported
+  /// in the identity.
+  double max_frame_rate = 0;
   /// Whether the laser may emit (the motion controller's interlock); frames report laser off when not.
   /// Called from the simulator's threads; default: always.
   std::function<bool()> laser_permitted;
@@ -106,6 +116,7 @@ class HeadDevice {
     TriggerPulse pulse;
   };
   std::deque<PendingTrigger> pending_triggers_;
+  double last_exposure_ms_ = -1;                   // machine time of the last pulse exposed (max_frame_rate)
   PendingTrigger exposure_trigger_;                // the pulse of the frame being made
   std::uint32_t stream_start_trigger_ = 0;         // triggers seen at START_STREAM (the strobe's phase)
   std::deque<std::vector<std::uint8_t>> ready_;    ///< encoded frames to send, front first

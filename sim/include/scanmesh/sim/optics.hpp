@@ -43,6 +43,7 @@ struct HeadOptics {
   Eigen::Vector3d laser_origin{420, 0, 0};  ///< the laser's exit, mm
   Eigen::Vector3d laser_normal{0, 1, 0};    ///< the sheet's normal
   double laser_thickness_mm = 0.5;          ///< the sheet's 1/e^2 half thickness at the figure
+  double max_frame_rate = 30;               ///< the camera's fastest triggered frames, per second
   /// The CLS-20's head: camera 420 mm from the axis at 30 degrees from the laser, looking at the axis,
   /// rows along the axis; a little off the nominal pose, as an assembled head is.
   static HeadOptics cls20();

@@ -48,6 +48,8 @@ class ScannerSim {
   std::string motion_uri() const;         ///< modbus-tcp://127.0.0.1:PORT?unit=1
   std::string motion_serial_uri() const;  ///< modbus-rtu://PTY?…, empty without serial_line
   std::string head_uri() const;           ///< tcp://127.0.0.1:PORT
+  /// The Modbus TCP server at motion_uri(): what a client sent it (fault tests check the client's part).
+  ModbusServer& modbus_tcp() noexcept { return *modbus_tcp_; }
 
  private:
   std::unique_ptr<MotionSim> motion_;  // owned; the servers below borrow it
