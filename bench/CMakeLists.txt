@@ -40,3 +40,9 @@ scanmesh_bench(bench_head SOURCES head_bench.cpp DEPS scanmesh_drivers scanmesh_
 scanmesh_bench(bench_motion SOURCES motion_bench.cpp DEPS scanmesh_drivers scanmesh_sim PkgConfig::LIBMODBUS)
 # Peak extraction against a plain per-row argmax + centre-of-mass loop (issue 13).
 scanmesh_bench(bench_acquisition SOURCES peaks_bench.cpp DEPS scanmesh_acquisition scanmesh_sim)
+# The full scan on the simulated appliance against its renderer alone, and at time scale 1 against the
+# camera's frame rate (issue 13). A standalone run, like bench_compare; the scan tests' true geometry.
+add_executable(bench_scan scan_bench.cpp)
+target_include_directories(bench_scan PRIVATE ${PROJECT_SOURCE_DIR}/tests)
+target_link_libraries(bench_scan PRIVATE scanmesh_app fmt::fmt)
+scanmesh_target_defaults(bench_scan)
