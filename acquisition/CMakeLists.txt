@@ -12,6 +12,7 @@ scanmesh_library(scanmesh_acquisition
     src/geometry_calibration.cpp
     src/scan_grid_builder.cpp
     src/scan_journal.cpp
+    src/reference_objects.cpp
   PUBLIC_DEPS scanmesh_drivers scanmesh_grid scanmesh_base
   PRIVATE_DEPS scanmesh_render opencv_core opencv_imgproc opencv_imgcodecs opencv_calib3d fmt::fmt
                nlohmann_json::nlohmann_json)

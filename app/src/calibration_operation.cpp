@@ -8,8 +8,10 @@
 #include <system_error>
 
 #include "output_paths.hpp"
+#include "scanmesh/acquisition/scan_journal.hpp"
 #include "scanmesh/app/scan_operation.hpp"
 #include "scanmesh/base/image.hpp"
+#include "scanmesh/grid/scan_file.hpp"
 #include "scanmesh/sim/appliance_scene.hpp"
 
 namespace scanmesh::app {
@@ -246,6 +248,78 @@ ScannerCalibrationResult calibrate_scanner(ScannerSession& session, const Scanne
     session.safe_stop();
     throw;
   }
+  return result;
+}
+
+ValidationResult validate_calibration(ScannerSession& session, const ValidationRequest& request,
+                                      const OperatorStep& step, Progress& progress) {
+  if (request.references.empty()) throw ArgumentError("nothing to validate: name a reference object");
+  if (request.columns < 32 || request.columns > 512 || 512 % request.columns != 0)
+    throw ArgumentError(fmt::format("{} columns: use 32, 64, 128, 256 or 512", request.columns));
+  std::vector<const acquisition::ReferenceObject*> objects;
+  for (const std::string& name : request.references) objects.push_back(&acquisition::reference_object(name));
+  std::error_code ec;
+  if (fs::exists(request.folder, ec) && !fs::is_directory(request.folder, ec))
+    throw ArgumentError(
+        fmt::format("-o {} is a file: give a folder for the validation scans", request.folder.string()));
+  // The calibration as each scan will check it, before the operator is asked to do anything.
+  if (!fs::exists(request.calibration))
+    throw FileError(
+        request.calibration,
+        "does not exist: calibrate the scanner first (scanmesh calibrate all), or give --calibration "
+        "FILE");
+  check_calibration_for(acquisition::load_calibration(request.calibration), request.calibration,
+                        session.head().identity(), request.device_config);
+  ValidationResult result;
+  result.verdict = Verdict::good;
+  sim::ApplianceScene* scene = session.simulated_scene();
+  const int count = int(objects.size());
+  for (int k = 0; k < count; ++k) {
+    const acquisition::ReferenceObject& object = *objects[std::size_t(k)];
+    const auto stage = progress.stage(object.name, k + 1, count);
+    const std::string instruction = "stand " + object.description;
+    progress.advance(0, instruction);
+    if (scene) scene->show_reference(object.name);
+    if (step) step(instruction);
+    fs::create_directories(request.folder, ec);
+    if (ec) throw FileError(request.folder, "cannot create the folder: " + ec.message());
+    ScanRequest scan;
+    scan.output = request.folder / (object.name + ".scan");
+    scan.calibration = request.calibration;
+    scan.device_config = request.device_config;
+    scan.plan.n_angle = request.columns;
+    scan.plan.texture_views = std::max(1, request.columns / 32);
+    scan.notes = "calibration validation: " + object.name;
+    fs::remove(acquisition::journal_path(scan.output), ec);  // a validation starts over, it resumes nothing
+    const ScanResult scanned = run_scan(session, scan, progress);
+    ReferenceReport report;
+    report.name = object.name;
+    report.description = object.description;
+    report.certified_mm = object.radius_mm;
+    report.scan = scanned.output;
+    result.device = scanned.device;
+    result.calibration = scanned.calibration;
+    try {
+      report.fit = acquisition::fit_reference(load_scan(scanned.output), object, &scanned.grid.filled);
+      const double rms = report.fit.rms_mm, max = report.fit.max_mm;
+      report.verdict = rms < 0.1 && max < 0.3   ? Verdict::good
+                       : rms < 0.2 && max < 0.6 ? Verdict::marginal
+                                                : Verdict::failed;
+      if (report.verdict != Verdict::good)
+        report.reason = fmt::format(
+            "{} measures {:.3f} mm rms, {:.3f} mm at worst against its certified {:.1f} mm radius (fitted "
+            "{:.3f} mm; good is within 0.1 mm rms and 0.3 mm): check that it stands upright and clean, then "
+            "run scanmesh calibrate all again",
+            object.name, rms, max, object.radius_mm, report.fit.fitted_radius_mm);
+    } catch (const ArgumentError& e) {
+      report.verdict = Verdict::failed;
+      report.reason = std::string(e.what()) + ": stand it on the turntable's centre and validate again";
+    }
+    result.verdict = worse(result.verdict, report.verdict);
+    result.references.push_back(std::move(report));
+  }
+  if (scene) scene->show_figure();
+  if (step) step("put the figure back on the turntable");
   return result;
 }
 

@@ -336,6 +336,25 @@ nlohmann::json to_json(const ScannerCalibrationResult& r) {
           {"pictures", pictures}};
 }
 
+nlohmann::json to_json(const ValidationResult& r) {
+  json refs = json::array();
+  for (const ReferenceReport& ref : r.references)
+    refs.push_back({{"name", ref.name},
+                    {"certified_radius_mm", ref.certified_mm},
+                    {"fitted_radius_mm", ref.fit.fitted_radius_mm},
+                    {"centre_mm", {ref.fit.centre_x_mm, ref.fit.centre_y_mm, ref.fit.centre_z_mm}},
+                    {"rms_mm", ref.fit.rms_mm},
+                    {"max_mm", ref.fit.max_mm},
+                    {"cells", ref.fit.cells},
+                    {"verdict", acquisition::to_string(ref.verdict)},
+                    {"reason", ref.reason},
+                    {"scan", ref.scan.string()}});
+  return {{"references", refs},
+          {"verdict", acquisition::to_string(r.verdict)},
+          {"device", r.device},
+          {"calibration", r.calibration}};
+}
+
 nlohmann::json to_json(const ScanResult& r) {
   const acquisition::GridReport& g = r.grid;
   json turns = json::array();

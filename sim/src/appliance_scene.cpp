@@ -1,8 +1,11 @@
 #include "scanmesh/sim/appliance_scene.hpp"
 
+#include <fmt/format.h>
+
 #include <cmath>
 #include <numbers>
 
+#include "scanmesh/base/error.hpp"
 #include "scanmesh/sim/figure.hpp"
 #include "scanmesh/sim/figure_camera.hpp"
 
@@ -23,6 +26,26 @@ void ApplianceScene::show_figure() {
   shown_ = std::monostate{};
 }
 
+void ApplianceScene::show_reference(const std::string& figure) {
+  if (figure != "calibration-cylinder" && figure != "calibration-sphere")
+    throw ArgumentError(
+        fmt::format("'{}' is not one of the appliance's reference objects "
+                    "(calibration-cylinder, calibration-sphere)",
+                    figure));
+  std::lock_guard lock(mutex_);
+  shown_ = Reference{figure};
+}
+
+FrameSource& ApplianceScene::source_of(const std::string& figure) {
+  std::lock_guard lock(sources_mutex_);
+  for (auto& [name, source] : sources_)
+    if (name == figure) return *source;
+  sources_.emplace_back(figure, std::make_unique<FigureFrameSource>(
+                                    std::make_shared<const FigureCamera>(make_figure(figure), optics_),
+                                    per_rev_, per_mm_, seed_));
+  return *sources_.back().second;
+}
+
 void ApplianceScene::show_standing_board(const TurntableBoard& board) {
   std::lock_guard lock(mutex_);
   shown_ = board;
@@ -34,18 +57,13 @@ void ApplianceScene::show_held_board(const ChessboardTarget& board, const BoardP
 }
 
 std::vector<std::uint8_t> ApplianceScene::expose(const FrameRequest& r) {
-  std::variant<std::monostate, TurntableBoard, Held> shown;
+  Shown shown;
   {
     std::lock_guard lock(mutex_);
     shown = shown_;
   }
-  if (std::holds_alternative<std::monostate>(shown)) {
-    std::call_once(built_, [&] {
-      figure_source_ = std::make_unique<FigureFrameSource>(
-          std::make_shared<const FigureCamera>(make_figure(figure_), optics_), per_rev_, per_mm_, seed_);
-    });
-    return figure_source_->expose(r);
-  }
+  if (std::holds_alternative<std::monostate>(shown)) return source_of(figure_).expose(r);
+  if (const auto* reference = std::get_if<Reference>(&shown)) return source_of(reference->figure).expose(r);
   const double turntable = r.turntable_counts * 2 * std::numbers::pi / per_rev_;
   const double carriage = double(r.carriage_counts) / per_mm_;
   const double exposure = (r.exposure_us == 0 ? 2000.0 : r.exposure_us) / 2000.0;

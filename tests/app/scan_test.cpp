@@ -13,6 +13,7 @@
 
 #include "acquisition/true_geometry.hpp"
 #include "scanmesh/acquisition/scan_journal.hpp"
+#include "scanmesh/app/calibration_operation.hpp"
 #include "scanmesh/app/scan_operation.hpp"
 #include "scanmesh/grid/scan_file.hpp"
 #include "scanmesh/sim/ideal_sampler.hpp"
@@ -280,6 +281,53 @@ TEST(Scan, AResumeWithAnotherCalibrationOfTheSameHeadAndSecondIsRefused) {
     EXPECT_NE(std::string(e.what()).find("resume with the same scanner and calibration"), std::string::npos)
         << e.what();
   }
+}
+
+/// `calibrate validate`: both references scanned and fitted, their centres free; a good calibration
+/// measures them within DESIGN's 0.1 mm rms, a wrong one (the laser plane 1 mm off) fails and says why.
+TEST(Validate, TheReferencesMeasureWithinATenthOfAMillimetreAndAWrongCalibrationFailsSayingWhy) {
+  ScanFixture f("head", "validate");
+  ValidationRequest request;
+  request.calibration = f.request.calibration;
+  request.folder = f.dir / "validation";
+  request.columns = 64;
+  std::vector<std::string> told;
+  Progress quiet;
+  const ValidationResult r = validate_calibration(
+      *f.session, request, [&](const std::string& s) { told.push_back(s); }, quiet);
+  ASSERT_EQ(r.references.size(), 2u);
+  for (const ReferenceReport& ref : r.references) {
+    std::printf(
+        "  %s: %zu cells, fitted %.4f mm (certified %.1f), rms %.4f mm, max %.4f mm, centre %.3f %.3f "
+        "%.3f\n",
+        ref.name.c_str(), ref.fit.cells, ref.fit.fitted_radius_mm, ref.certified_mm, ref.fit.rms_mm,
+        ref.fit.max_mm, ref.fit.centre_x_mm, ref.fit.centre_y_mm, ref.fit.centre_z_mm);
+    EXPECT_EQ(ref.verdict, acquisition::Verdict::good) << ref.reason;
+    EXPECT_GT(ref.fit.cells, 3000u);
+    EXPECT_LT(ref.fit.rms_mm, 0.1);
+    EXPECT_LT(ref.fit.max_mm, 0.3);
+    EXPECT_LT(std::hypot(ref.fit.centre_x_mm, ref.fit.centre_y_mm), 0.05) << "the simulator centres it";
+    EXPECT_TRUE(fs::exists(ref.scan));
+  }
+  EXPECT_NEAR(r.references[1].fit.centre_z_mm, 120, 0.05);
+  EXPECT_EQ(r.verdict, acquisition::Verdict::good);
+  ASSERT_EQ(told.size(), 3u);
+  EXPECT_EQ(told[0].rfind("stand the reference cylinder", 0), 0u) << told[0];
+  EXPECT_EQ(told[2], "put the figure back on the turntable");
+
+  // The laser plane 1 mm off: the cylinder comes out the wrong size.
+  acquisition::CalibrationFile wrong = acquisition::load_calibration(f.request.calibration);
+  wrong.geometry->geometry.laser_offset_mm += 1.0;
+  acquisition::save_calibration(wrong, f.request.calibration);
+  request.references = {"calibration-cylinder"};
+  const ValidationResult bad = validate_calibration(*f.session, request, nullptr, quiet);
+  ASSERT_EQ(bad.references.size(), 1u);
+  const ReferenceReport& ref = bad.references[0];
+  std::printf("  1 mm off: fitted %.3f mm, rms %.3f mm\n  %s\n", ref.fit.fitted_radius_mm, ref.fit.rms_mm,
+              ref.reason.c_str());
+  EXPECT_EQ(bad.verdict, acquisition::Verdict::failed);
+  EXPECT_GT(ref.fit.rms_mm, 0.2);
+  EXPECT_NE(ref.reason.find("run scanmesh calibrate all again"), std::string::npos) << ref.reason;
 }
 
 /// The fault's end as the client left it: the laser's request off on the controller (only the client

@@ -176,5 +176,26 @@ TEST(AcquisitionCli, NamesThatAreNotUtf8StillGiveJson) {
   EXPECT_EQ(nlohmann::json::parse(r.out)["counts"]["found"], 270);
 }
 
+/// `calibrate validate`'s own mistakes are refused, naming the option, before anything moves.
+TEST(AcquisitionCli, ValidateRefusesAnUnknownReferenceAndColumnsThatDoNotDivideTheTurn) {
+  Scratch s;
+  auto r = run({"calibrate", "validate", "--reference", "teapot", "-o", (s.dir / "v").string()});
+  EXPECT_EQ(r.code, kExitUsage) << r.err;
+  EXPECT_NE(r.err.find("unknown reference object 'teapot'; the appliance's are calibration-cylinder, "
+                       "calibration-sphere"),
+            std::string::npos)
+      << r.err;
+  r = run({"calibrate", "validate", "--columns", "100", "-o", (s.dir / "v").string()});
+  EXPECT_EQ(r.code, kExitUsage) << r.err;
+  EXPECT_NE(r.err.find("100 columns: use 32, 64, 128, 256 or 512"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(s.dir / "v")) << "nothing was written";
+  // A missing calibration: said before the scanner moves.
+  r = run({"calibrate", "validate", "--calibration", (s.dir / "none.json").string(), "-o",
+           (s.dir / "v").string()});
+  EXPECT_NE(r.code, 0);
+  EXPECT_NE(r.err.find("none.json: does not exist: calibrate the scanner first"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(s.dir / "v")) << "nothing was written";
+}
+
 }  // namespace
 }  // namespace scanmesh::ui

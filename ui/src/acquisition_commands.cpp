@@ -129,18 +129,33 @@ void print_scan(std::ostream& out, const app::ScanResult& r) {
   out << "wrote " << r.output.string() << "\n";
 }
 
-/// The operator at this terminal: the instruction, then Enter when it is done.
-app::OperatorStep terminal_operator(std::ostream& err, bool simulated) {
+void print_validation(std::ostream& out, const app::ValidationResult& r) {
+  for (const app::ReferenceReport& ref : r.references) {
+    out << fmt::format(
+        "{}: {} cells, radius error {:.3f} mm rms, {:.3f} mm max (fitted {:.3f} mm, certified "
+        "{:.1f}; centre {:.2f}, {:.2f} mm from the axis): {}\n",
+        ref.name, ref.fit.cells, ref.fit.rms_mm, ref.fit.max_mm, ref.fit.fitted_radius_mm, ref.certified_mm,
+        ref.fit.centre_x_mm, ref.fit.centre_y_mm, acquisition::to_string(ref.verdict));
+    if (!ref.reason.empty()) out << "  " << ref.reason << "\n";
+    out << "  wrote " << ref.scan.string() << "\n";
+  }
+  out << fmt::format("validation: {} (device {}, calibration of {})\n", acquisition::to_string(r.verdict),
+                     r.device, r.calibration);
+}
+
+/// The operator at this terminal: the instruction on `out` (stdout, or stderr when stdout carries JSON),
+/// then Enter when it is done.
+app::OperatorStep terminal_operator(std::ostream& out, bool simulated) {
   if (simulated)
-    return [&err](const std::string& instruction) {
-      err << "  (the simulated operator) " << instruction << "\n";
+    return [&out](const std::string& instruction) {
+      out << "  (the simulated operator) " << instruction << "\n";
     };
   if (::isatty(STDIN_FILENO) != 1)
     throw ArgumentError(
-        "the calibration needs an operator to place the boards, and standard input is not a terminal: run "
+        "an operator places the boards and the reference objects, and standard input is not a terminal: run "
         "it at one");
-  return [&err](const std::string& instruction) {
-    err << instruction << "; then press Enter\n";
+  return [&out](const std::string& instruction) {
+    out << instruction << "; then press Enter" << std::endl;
     std::string line;
     if (!std::getline(std::cin, line))
       throw Cancelled("calibration cancelled at the operator's step: laser off, both axes stopped");
@@ -271,7 +286,8 @@ void add_acquisition_commands(CLI::App& app, Action& action) {
                                        (std::filesystem::path(*output).stem().string() + "-pictures")
                                  : std::filesystem::path(*pictures);
           const app::ScannerCalibrationResult r = app::calibrate_scanner(
-              *session, request, terminal_operator(ctx.err, session->simulated()), ctx.progress);
+              *session, request, terminal_operator(*json ? ctx.err : ctx.out, session->simulated()),
+              ctx.progress);
           if (*json)
             ctx.out << app::to_json(r).dump(1, ' ', false, nlohmann::json::error_handler_t::replace) << "\n";
           else
@@ -279,6 +295,46 @@ void add_acquisition_commands(CLI::App& app, Action& action) {
           if (r.verdict == acquisition::Verdict::failed)
             throw DeviceError(DeviceFault::refused,
                               "the scanner did not calibrate: see the failed stage's reasons above");
+        };
+      });
+    }
+    {
+      auto* validate = calibrate->add_subcommand(
+          "validate",
+          "Scan the reference cylinder and sphere and measure them against their certified radii");
+      auto config = add_config_option(validate);
+      auto request = std::make_shared<app::ValidationRequest>();
+      auto calibration = std::make_shared<std::string>(request->calibration.string());
+      auto folder = std::make_shared<std::string>(request->folder.string());
+      auto json = std::make_shared<bool>(false);
+      validate->add_option("--calibration", *calibration, "The calibration to check (scanmesh calibrate all)")
+          ->capture_default_str();
+      validate->add_option("-o,--output", *folder, "A folder for the reference scans")->capture_default_str();
+      validate->add_option("--reference", request->references,
+                           "calibration-cylinder or calibration-sphere (repeatable; default both)");
+      validate->add_option("--columns", request->columns, "Columns of each reference scan: 32 to 512")
+          ->capture_default_str();
+      validate->add_flag("--json", *json, "Print each reference's fit and verdict as JSON");
+      validate->callback([&action, config, request, calibration, folder, json] {
+        action = [config, request, calibration, folder, json](CommandContext& ctx) {
+          if (calibration->empty()) throw ArgumentError("--calibration is an empty path");
+          if (folder->empty()) throw ArgumentError("--output is an empty path");
+          ctx.listen_for_interrupt(true);
+          if (*json) ctx.keep_stdout_for_json();
+          const auto session = app::ScannerSession::open(app::device_config(*config));
+          request->calibration = *calibration;
+          request->folder = *folder;
+          request->device_config = *config;
+          const app::ValidationResult r = app::validate_calibration(
+              *session, *request, terminal_operator(*json ? ctx.err : ctx.out, session->simulated()),
+              ctx.progress);
+          if (*json)
+            ctx.out << app::to_json(r).dump(1, ' ', false, nlohmann::json::error_handler_t::replace) << "\n";
+          else
+            print_validation(ctx.out, r);
+          if (r.verdict == acquisition::Verdict::failed)
+            throw DeviceError(DeviceFault::refused,
+                              "the calibration does not measure the references: see the reasons above");
         };
       });
     }

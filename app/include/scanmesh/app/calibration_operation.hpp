@@ -11,6 +11,7 @@
 #include "scanmesh/acquisition/calibration_file.hpp"
 #include "scanmesh/acquisition/geometry_calibration.hpp"
 #include "scanmesh/acquisition/intrinsics.hpp"
+#include "scanmesh/acquisition/reference_objects.hpp"
 #include "scanmesh/app/scanner_session.hpp"
 #include "scanmesh/base/progress.hpp"
 
@@ -48,5 +49,38 @@ struct ScannerCalibrationResult {
 /// off and the axes stopped. DeviceError when a device fails.
 ScannerCalibrationResult calibrate_scanner(ScannerSession& session, const ScannerCalibrationRequest& request,
                                            const OperatorStep& step, Progress& progress);
+
+struct ValidationRequest {
+  std::filesystem::path calibration = "calibration.json";  ///< the calibration to check
+  std::filesystem::path device_config;                     ///< as ScanRequest's
+  /// Where each reference's scan is kept (NAME.scan); it must not be the calibration's file.
+  std::filesystem::path folder = "validation";
+  /// By acquisition::reference_object's names; default both of the appliance's.
+  std::vector<std::string> references{"calibration-cylinder", "calibration-sphere"};
+  /// Columns of each scan: fewer than a figure's 512 measure a reference as well, in a quarter of the time.
+  int columns = 128;
+};
+
+struct ReferenceReport {
+  std::string name, description;
+  double certified_mm = 0;  ///< the reference's radius
+  acquisition::ReferenceFit fit;
+  acquisition::Verdict verdict = acquisition::Verdict::failed;
+  std::string reason;  ///< why, when not good, with what to do
+  std::filesystem::path scan;
+};
+
+struct ValidationResult {
+  std::vector<ReferenceReport> references;
+  acquisition::Verdict verdict = acquisition::Verdict::failed;  ///< the worst reference's
+  std::string device, calibration;
+};
+
+/// Scans each reference object with the calibration and measures it against its certified radius (the
+/// centre fitted): good within 0.1 mm rms and 0.3 mm max (DESIGN's accuracy), marginal within twice
+/// that, failed beyond. The operator stands each reference on the turntable, then puts the figure back.
+/// Throws as run_scan does (ArgumentError for a missing or stale calibration, DeviceError, Cancelled).
+ValidationResult validate_calibration(ScannerSession& session, const ValidationRequest& request,
+                                      const OperatorStep& step, Progress& progress);
 
 }  // namespace scanmesh::app

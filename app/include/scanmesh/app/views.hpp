@@ -39,5 +39,7 @@ nlohmann::json to_json(const IntrinsicsResult& result);
 nlohmann::json to_json(const ScannerCalibrationResult& result);
 /// The plan as run, the grid's valid and void cells, the timings.
 nlohmann::json to_json(const ScanResult& result);
+/// Each reference's fit against its certified radius, and the verdict.
+nlohmann::json to_json(const ValidationResult& result);
 
 }  // namespace scanmesh::app

@@ -25,6 +25,9 @@ class ApplianceScene : public FrameSource {
 
   /// The figure back on the turntable.
   void show_figure();
+  /// A reference object standing on the turntable in the figure's place (`calibrate validate`), by
+  /// make_figure's name: "calibration-cylinder" or "calibration-sphere". Throws ArgumentError for another.
+  void show_reference(const std::string& figure);
   /// The calibration board standing on the turntable.
   void show_standing_board(const TurntableBoard& board);
   /// The calibration board held still before the camera at `pose` (the camera's frame).
@@ -44,10 +47,16 @@ class ApplianceScene : public FrameSource {
   HeadOptics optics_;
   std::int32_t per_rev_, per_mm_;
   std::uint64_t seed_;
-  std::once_flag built_;
-  std::unique_ptr<FrameSource> figure_source_;
-  mutable std::mutex mutex_;                                  // guards shown_
-  std::variant<std::monostate, TurntableBoard, Held> shown_;  // monostate: the figure
+  struct Reference {
+    std::string figure;
+  };
+  using Shown = std::variant<std::monostate, TurntableBoard, Held, Reference>;  // monostate: the figure
+  /// The frame source of `figure`, built at its first exposure and kept.
+  FrameSource& source_of(const std::string& figure);
+  std::mutex sources_mutex_;  // guards sources_ (held while one is built)
+  std::vector<std::pair<std::string, std::unique_ptr<FrameSource>>> sources_;
+  mutable std::mutex mutex_;  // guards shown_
+  Shown shown_;
 };
 
 }  // namespace scanmesh::sim
