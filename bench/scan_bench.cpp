@@ -52,12 +52,8 @@ Run scan_head(const fs::path& dir, double time_scale) {
   timing.motion.watchdog_ms = 2000;
   timing.head.timeout_ms = 30000;
   auto session = app::ScannerSession::open_simulator(std::make_unique<sim::ScannerSim>(o), timing);
-  acquisition::CalibrationFile cal;
-  cal.device = app::head_identity_text(session->head().identity());
-  cal.created = acquisition::utc_timestamp();
-  const acquisition::ScannerGeometry g = acquisition::testing::true_geometry(sim::HeadOptics::cls20());
-  cal.camera = acquisition::CameraCalibration{g.camera, 0.1, 15, {}, acquisition::Verdict::good};
-  cal.geometry = acquisition::GeometryCalibration{g, 0.05, 0.05, 0.01, acquisition::Verdict::good};
+  const acquisition::CalibrationFile cal =
+      acquisition::testing::true_calibration(app::head_identity_text(session->head().identity()));
   app::ScanRequest request;
   request.calibration = dir / "calibration.json";
   acquisition::save_calibration(cal, request.calibration);
@@ -129,13 +125,15 @@ int main() {
     // A turn's exposures span frames - 1 intervals; the turn itself one interval more.
     const double turn_s = t.exposure_span_s * t.frames / std::max(t.frames - 1, 1);
     within = within && std::abs(turn_s / ideal_turn - 1) <= 0.05;
-    std::printf("  pass %d profiles: %d frames at %.2f degrees/s, %.2f s of exposures by the head's clock; "
-                "the turn %.2f s = %.3f x 512 / 30 s; frames received over %.1f s\n",
-                t.pass + 1, t.frames, t.degrees_per_s, t.exposure_span_s, turn_s, turn_s / ideal_turn, t.wall_s);
+    std::printf(
+        "  pass %d profiles: %d frames at %.2f degrees/s, %.2f s of exposures by the head's clock; "
+        "the turn %.2f s = %.3f x 512 / 30 s; frames received over %.1f s\n",
+        t.pass + 1, t.frames, t.degrees_per_s, t.exposure_span_s, turn_s, turn_s / ideal_turn, t.wall_s);
   }
-  std::printf("  whole scan %.1f s (the simulated camera renders a frame in %.0f ms on this machine, a real "
-              "one in 33 ms)\n",
-              real.wall_s, 1000 * render_s / double(r.frames));
+  std::printf(
+      "  whole scan %.1f s (the simulated camera renders a frame in %.0f ms on this machine, a real "
+      "one in 33 ms)\n",
+      real.wall_s, 1000 * render_s / double(r.frames));
   std::printf("  %s  each profile turn within 5 %% of 512 / 30 s\n", verdict(within));
   fs::remove_all(dir);
   return 0;

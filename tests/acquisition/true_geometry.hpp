@@ -1,6 +1,9 @@
 #pragma once
 // The simulated head's true geometry in the terms the calibration stages find it: what tests triangulate
 // with when they measure everything but calibration.
+#include <string>
+
+#include "scanmesh/acquisition/calibration_file.hpp"
 #include "scanmesh/acquisition/triangulation.hpp"
 #include "scanmesh/sim/optics.hpp"
 
@@ -17,6 +20,18 @@ inline ScannerGeometry true_geometry(const sim::HeadOptics& o) {
   g.angle_zero = c.rotation * Eigen::Vector3d::UnitX();
   g.carriage_direction = g.axis_direction;
   return g;
+}
+
+/// The calibration file of the simulated CLS-20 head `device` ("MODEL SERIAL", as the head reports it)
+/// with its true geometry, made now: what a scan is given when it is the scan alone that is measured.
+inline CalibrationFile true_calibration(const std::string& device) {
+  CalibrationFile cal;
+  cal.device = device;
+  cal.created = utc_timestamp();
+  const ScannerGeometry g = true_geometry(sim::HeadOptics::cls20());
+  cal.camera = CameraCalibration{g.camera, 0.1, 15, {}, Verdict::good};
+  cal.geometry = GeometryCalibration{g, 0.05, 0.05, 0.01, Verdict::good};
+  return cal;
 }
 
 }  // namespace scanmesh::acquisition::testing

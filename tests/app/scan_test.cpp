@@ -9,13 +9,17 @@
 #include <chrono>
 #include <cmath>
 #include <filesystem>
+#include <map>
+#include <numbers>
 #include <thread>
 
 #include "acquisition/true_geometry.hpp"
+#include "scanmesh/acquisition/peaks.hpp"
 #include "scanmesh/acquisition/scan_journal.hpp"
 #include "scanmesh/app/calibration_operation.hpp"
 #include "scanmesh/app/scan_operation.hpp"
 #include "scanmesh/grid/scan_file.hpp"
+#include "scanmesh/sim/figure_camera.hpp"
 #include "scanmesh/sim/ideal_sampler.hpp"
 #include "scanmesh/sim/scanner_sim.hpp"
 
@@ -35,12 +39,8 @@ struct ScanFixture {
     fs::remove_all(dir);
     fs::create_directories(dir);
     open(figure);
-    acquisition::CalibrationFile cal;
-    cal.device = head_identity_text(session->head().identity());
-    cal.created = acquisition::utc_timestamp();
-    const acquisition::ScannerGeometry g = acquisition::testing::true_geometry(sim::HeadOptics::cls20());
-    cal.camera = acquisition::CameraCalibration{g.camera, 0.1, 15, {}, acquisition::Verdict::good};
-    cal.geometry = acquisition::GeometryCalibration{g, 0.05, 0.05, 0.01, acquisition::Verdict::good};
+    const acquisition::CalibrationFile cal =
+        acquisition::testing::true_calibration(head_identity_text(session->head().identity()));
     request.calibration = dir / "calibration.json";
     acquisition::save_calibration(cal, request.calibration);
     request.output = dir / (name + ".scan");
@@ -132,6 +132,82 @@ TEST(Scan, TheHeadMatchesTheIdealSamplerWhereBothSawIt) {
   EXPECT_LT(p95, 0.3);
   EXPECT_GT(both, (both + only_ideal) * 9 / 10) << "the scan sees most of what the ideal sampler does";
   EXPECT_LT(only_scan, both / 200) << "a scan invents no surface where the figure has none";
+
+  // Cell by cell, the voids against what the camera could see: each frame rendered again with its ground
+  // truth (where the sheet lands on the figure and the camera sees it, one answer per image row), and a
+  // cell counted as reached the way the grid joins profiles: the truth crosses its row in the two
+  // profiles either side of its column (each crossing between image rows 2 mm apart at most, the outer
+  // one where there are two), at radii 2 mm apart at most. Reached by any truth row, the surface is in
+  // sight of both the sheet and the camera; reached by rows whose stripe the peak finder measures, it is
+  // measurable (elsewhere the sheet grazes the surface and its stripe is too faint or too wide to trust).
+  const sim::FigureCamera truth(sim::make_figure("head"), sim::HeadOptics::cls20());
+  const double step = 2 * std::numbers::pi / grid.n_angle();
+  const std::size_t cells = std::size_t(grid.n_angle()) * std::size_t(grid.n_height());
+  std::vector<char> in_sight(cells, 0), measurable(cells, 0);
+  for (const double carriage : r.plan.carriage_mm) {
+    // Per row: each profile's crossing (angle in the figure's frame, radius), the outermost; for every
+    // truth row, and for the rows the peak finder measures.
+    std::vector<std::vector<std::pair<double, double>>> all_rows(std::size_t(grid.n_height())),
+        measured_rows(std::size_t(grid.n_height()));
+    for (int k = 0; k < grid.n_angle(); ++k) {
+      const sim::RenderedFrame frame = truth.render({(k + 0.5) * step, carriage}, true, 2000, 0, 1);
+      const auto peaks = acquisition::find_peaks(
+          acquisition::GreyView::of(frame.pixels, frame.width, frame.height), nullptr);
+      for (const bool only_measured : {false, true}) {
+        std::vector<std::pair<double, double>> crossing(std::size_t(grid.n_height()), {0.0, -1.0});
+        const Eigen::Vector3d* last = nullptr;
+        for (std::size_t y = 0; y < frame.stripe_point.size(); ++y) {
+          if (!std::isfinite(frame.stripe_u[y])) continue;
+          if (only_measured && peaks[y].status != acquisition::PeakStatus::found) continue;
+          const Eigen::Vector3d& q = frame.stripe_point[y];
+          if (last && (q - *last).norm() <= 2.0 && q.z() != last->z()) {
+            const Eigen::Vector3d& a = *last;
+            for (int v = int(std::ceil(grid.v_at(std::min(a.z(), q.z()))));
+                 v <= int(std::floor(grid.v_at(std::max(a.z(), q.z())))); ++v) {
+              if (v < 0 || v >= grid.n_height()) continue;
+              const Eigen::Vector3d c = a + (q - a) * ((grid.height_at(v) - a.z()) / (q.z() - a.z()));
+              const double radius = std::hypot(c.x(), c.y());
+              auto& best = crossing[std::size_t(v)];
+              if (radius > best.second) best = {std::atan2(c.y(), c.x()), radius};
+            }
+          }
+          last = &q;
+        }
+        auto& rows = only_measured ? measured_rows : all_rows;
+        for (int v = 0; v < grid.n_height(); ++v)
+          if (crossing[std::size_t(v)].second >= 0) rows[std::size_t(v)].push_back(crossing[std::size_t(v)]);
+      }
+    }
+    for (const bool only_measured : {false, true}) {
+      std::vector<char>& reached = only_measured ? measurable : in_sight;
+      for (int v = 0; v < grid.n_height(); ++v) {
+        auto& samples = (only_measured ? measured_rows : all_rows)[std::size_t(v)];
+        for (auto& [a, radius] : samples) a = a < 0 ? a + 2 * std::numbers::pi : a;
+        std::sort(samples.begin(), samples.end());
+        for (std::size_t i = 0; i < samples.size(); ++i) {
+          const auto& [a0, r0] = samples[i];
+          const auto& [a1_raw, r1] = samples[(i + 1) % samples.size()];
+          const double a1 = i + 1 < samples.size() ? a1_raw : a1_raw + 2 * std::numbers::pi;
+          if (a1 - a0 > 1.5 * step || std::abs(r1 - r0) > 2.0) continue;  // not neighbours, or an edge
+          for (int u = int(std::ceil(a0 / step)); u * step <= a1; ++u)
+            reached[grid.index(u % grid.n_angle(), v)] = 1;
+        }
+      }
+    }
+  }
+  std::size_t occluded = 0, oblique = 0, lost = 0;
+  for (int v = 0; v < grid.n_height(); ++v)
+    for (int u = 0; u < grid.n_angle(); ++u) {
+      if (grid.valid(u, v) || !ideal.valid(u, v)) continue;
+      const std::size_t i = grid.index(u, v);
+      (measurable[i] ? lost : in_sight[i] ? oblique : occluded) += 1;
+    }
+  std::printf(
+      "  of the %zu cells only the ideal sampler has: %zu where the sheet or the camera is blocked, %zu in "
+      "sight but with a stripe the peak finder rejects (too faint or too wide where the sheet grazes), %zu "
+      "measurable and lost\n",
+      only_ideal, occluded, oblique, lost);
+  EXPECT_LT(lost, only_ideal / 50) << "the scan loses no cell it could measure";
   // The profile turns go as fast as the CLS-20's 30 frames/s camera allows and no faster: every pulse
   // exposed, at the rate the turntable's speed gives, by the head's clock.
   EXPECT_EQ(r.frame_rate, 30.0);

@@ -389,12 +389,8 @@ TEST(Cli, DemoWritesEveryResult) {
   {
     const auto probe = app::ScannerSession::open_simulator(
         std::make_unique<sim::ScannerSim>(sim::appliance_options("head")), drivers::DeviceConfig{});
-    acquisition::CalibrationFile cal;
-    cal.device = app::head_identity_text(probe->head().identity());
-    cal.created = acquisition::utc_timestamp();
-    const acquisition::ScannerGeometry g = acquisition::testing::true_geometry(sim::HeadOptics::cls20());
-    cal.camera = acquisition::CameraCalibration{g.camera, 0.1, 15, {}, acquisition::Verdict::good};
-    cal.geometry = acquisition::GeometryCalibration{g, 0.05, 0.05, 0.01, acquisition::Verdict::good};
+    const acquisition::CalibrationFile cal =
+        acquisition::testing::true_calibration(app::head_identity_text(probe->head().identity()));
     acquisition::save_calibration(cal, calibration);
   }
   const Result r =
