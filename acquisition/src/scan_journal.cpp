@@ -188,10 +188,8 @@ JournalContents read_journal(const std::filesystem::path& path) {
       std::int32_t pass = 0, index = 0;
       std::uint32_t count = 0;
       if (!r.get(pass) || !r.get(index) || !r.get(p.turntable_rad) || !r.get(p.carriage_mm) ||
-          !r.get(count) || r.left() != std::size_t(count) * kPointBytes) {
-        out.torn = true;
-        break;
-      }
+          !r.get(count) || r.left() != std::size_t(count) * kPointBytes)
+        damaged(path, records, out.valid_bytes, file_size);  // whole by its CRC, yet not a profile
       p.pass = pass, p.index = index;
       p.points.resize(count);
       for (ProfilePoint& q : p.points) {
@@ -204,17 +202,14 @@ JournalContents read_journal(const std::filesystem::path& path) {
       std::int32_t pass = 0, index = 0, width = 0, height = 0;
       if (!r.get(pass) || !r.get(index) || !r.get(v.turntable_rad) || !r.get(v.carriage_mm) ||
           !r.get(width) || !r.get(height) || width <= 0 || height <= 0 ||
-          r.left() != std::size_t(width) * std::size_t(height)) {
-        out.torn = true;
-        break;
-      }
+          r.left() != std::size_t(width) * std::size_t(height))
+        damaged(path, records, out.valid_bytes, file_size);
       v.pass = pass, v.index = index, v.width = width, v.height = height;
       const auto rest = r.rest();
       v.pixels.assign(rest.begin(), rest.end());
       out.views.push_back(std::move(v));
     } else {
-      out.torn = true;
-      break;
+      damaged(path, records, out.valid_bytes, file_size);  // a kind this version does not write
     }
     out.valid_bytes += record.size();
     ++records;

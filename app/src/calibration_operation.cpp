@@ -273,6 +273,13 @@ ValidationResult validate_calibration(ScannerSession& session, const ValidationR
   ValidationResult result;
   result.verdict = Verdict::good;
   sim::ApplianceScene* scene = session.simulated_scene();
+  // The simulated turntable shows the figure again however the validation ends.
+  struct FigureBack {
+    sim::ApplianceScene* scene;
+    ~FigureBack() {
+      if (scene) scene->show_figure();
+    }
+  } figure_back{scene};
   const int count = int(objects.size());
   for (int k = 0; k < count; ++k) {
     const acquisition::ReferenceObject& object = *objects[std::size_t(k)];
@@ -318,7 +325,6 @@ ValidationResult validate_calibration(ScannerSession& session, const ValidationR
     result.verdict = worse(result.verdict, report.verdict);
     result.references.push_back(std::move(report));
   }
-  if (scene) scene->show_figure();
   if (step) step("put the figure back on the turntable");
   return result;
 }

@@ -58,8 +58,11 @@ std::optional<DeviceError> machine_cause(drivers::MotionController& motion, cons
     else if (m.watchdog_tripped)
       cause = "the controller's watchdog stopped the machine during the scan", fault = DeviceFault::motion;
   } catch (const DeviceError& controller) {
-    // The controller went silent: without its heartbeat its watchdog stopped the turn and the laser.
-    return DeviceError(controller.fault(), fmt::format("{} (and {})", controller.what(), symptom));
+    // The controller went silent: without its heartbeat its watchdog stopped the turn and the laser. Its
+    // failure ends the scan whatever its kind (a garbled reply here is not a frame lost on the way).
+    return DeviceError(
+        controller.fault() == DeviceFault::timeout ? DeviceFault::timeout : DeviceFault::unreachable,
+        fmt::format("{} (and {})", controller.what(), symptom));
   }
   if (cause.empty()) return std::nullopt;
   return DeviceError(fault, fmt::format("{} ({})", cause, symptom));
@@ -226,13 +229,15 @@ ScanResult run_scan(ScannerSession& session, const ScanRequest& request, Progres
     if (v.pass >= 0 && v.pass < passes && v.index >= 0 && v.index < plan_run.texture_views)
       have_view[std::size_t(v.pass)][std::size_t(v.index)] = 1;
 
-  // A pulse sooner than the camera's readout after the last exposure is missed: the profile turns go no
-  // faster than its frame rate allows, with a margin for the controller's speed regulation. A texture
-  // turn's few frames allow the turntable's usual speed.
+  // A pulse sooner than the camera's readout (or its exposure) after the last exposure is missed: the
+  // profile turns go no faster than its frame rate allows, with a margin for the controller's speed
+  // regulation. A texture turn's few frames allow the turntable's usual speed. `slower` is a retaken
+  // turn's after missed pulses.
   result.frame_rate =
       identity.max_frame_rate_dfps > 0 ? identity.max_frame_rate_dfps / 10.0 : kAssumedFrameRate;
-  const auto turn_speed = [&](int frames) {
-    return std::min(kTurntableSpeed, kFrameRateMargin * result.frame_rate * 360.0 / frames);
+  const auto turn_speed = [&](int frames, std::uint32_t exposure_us, double slower) {
+    const double rate = std::min(result.frame_rate, 1e6 / std::max<std::uint32_t>(exposure_us, 1));
+    return slower * std::min(kTurntableSpeed, kFrameRateMargin * rate * 360.0 / frames);
   };
 
   const auto t_capture = Clock::now();
@@ -283,7 +288,9 @@ ScanResult run_scan(ScannerSession& session, const ScanRequest& request, Progres
         const std::vector<char>& have =
             laser ? have_profile[std::size_t(pass)] : have_view[std::size_t(pass)];
         // A frame lost on the way (dropped, or corrupt and refused) stops the head's stream; the turn is
-        // stopped and taken again for the columns still missing, up to twice.
+        // stopped and taken again for the columns still missing, up to twice (a fifth slower after
+        // pulses the camera missed).
+        double slower = 1.0;
         for (int attempt = 0;; ++attempt) {
           int lo = frames, hi = -1;
           for (int k = 0; k < frames; ++k)
@@ -314,7 +321,8 @@ ScanResult run_scan(ScannerSession& session, const ScanRequest& request, Progres
           // Frames are matched to their pulses by the head's trigger counter: one that skips says the
           // camera missed a pulse, and its column is taken again.
           std::uint32_t last_trigger = head.status().triggers_seen;
-          TurnTiming timing{pass, laser, 0, turn_speed(frames), 0, 0};
+          const std::uint32_t exposure_us = laser ? plan_run.exposure_us : plan_run.texture_exposure_us;
+          TurnTiming timing{pass, laser, 0, turn_speed(frames, exposure_us, slower), 0, 0};
           const auto turn_started = Clock::now();
           std::uint64_t first_exposure_us = 0;
           drivers::MoveProfile speed;
@@ -328,15 +336,32 @@ ScanResult run_scan(ScannerSession& session, const ScanRequest& request, Progres
             const std::string what =
                 fmt::format("{} {} of {}, pass {} of {}", laser ? "profile" : "texture view", lo + i + 1,
                             frames, pass + 1, passes);
-            progress.advance(double(lo + i) / frames,
-                             rate > 0 ? fmt::format("{}, {:.1f} frames/s, {:.0f} s left", what, rate,
-                                                    double(frames_left - captured) / rate)
-                                      : what);
+            progress.advance(
+                double(lo + i) / frames,
+                rate > 0 ? fmt::format("{}, {:.1f} frames/s, {:.0f} s left", what, rate,
+                                       double(frames_left > captured ? frames_left - captured : 0) / rate)
+                         : what);
             drivers::HeadFrame frame;
+            bool missed = false;
             try {
-              frame = next_frame(head, motion);
+              try {
+                frame = next_frame(head, motion);
+              } catch (const DeviceError& e) {
+                // Pulses missed at the end of a turn leave no later frame to show it: the head's count does.
+                if (e.fault() != DeviceFault::timeout) throw;
+                const std::uint32_t seen = head.status().triggers_seen;
+                if (seen == last_trigger) throw;
+                missed = true;
+                throw DeviceError(
+                    DeviceFault::protocol,
+                    fmt::format("the camera missed {} trigger pulse(s) at the end of the turn (no "
+                                "frame after pulse {}, the head saw {}): {}",
+                                std::int64_t(seen) - std::int64_t(last_trigger), last_trigger, seen,
+                                e.what()));
+              }
               const std::uint32_t pulse = frame.header.trigger_counter;
-              if (pulse != last_trigger + 1)
+              missed = pulse != last_trigger + 1;
+              if (missed)
                 throw DeviceError(
                     DeviceFault::protocol,
                     fmt::format("the camera missed {} trigger pulse(s) before frame {} (pulse {} after {}): "
@@ -360,6 +385,7 @@ ScanResult run_scan(ScannerSession& session, const ScanRequest& request, Progres
               if ((e.fault() != DeviceFault::corrupt && e.fault() != DeviceFault::protocol) || attempt >= 2)
                 throw;
               result.turns.push_back(timing);
+              if (missed) slower *= 0.8;
               retake_after(e);
               break;
             }

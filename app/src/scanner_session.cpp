@@ -216,6 +216,11 @@ void ScannerSession::safe_stop() noexcept {
     if (head_) head_->set_laser(false);
   } catch (...) {  // NOLINT(bugprone-empty-catch): the next step matters more than this failure
   }
+  // Frames still on their way would otherwise reach the next operation of this session as its own.
+  try {
+    if (head_) head_->stop_streaming();
+  } catch (...) {  // NOLINT(bugprone-empty-catch)
+  }
   // The controller only where this session commanded it: a session that only read must not stop what
   // another session runs.
   try {

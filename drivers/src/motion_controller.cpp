@@ -459,24 +459,28 @@ void MotionController::safe_stop() noexcept {
 // One write of the safe stop, sent whatever state the link is in. It does not wait for the session key
 // (nor feed the watchdog) first: any connection may switch the laser request off and stop an axis, and a
 // controller that does not answer the key may still take these. A connection opened here is closed after,
-// so that the next command reconnects as this session.
+// so that the next command reconnects as this session (with its key, and on RTU its RS-485 mode and
+// flush). A write that an open connection did not get answered goes once more on a new one: the old one
+// may have died unnoticed (a controller that restarted).
 void MotionController::stop_write_noexcept(std::uint16_t address, std::uint16_t value) noexcept {
   const std::lock_guard lock(io_);
-  bool fresh = false;
-  if (!connected_) {
-    if (modbus_connect(ctx_) != 0) {
-      modbus_close(ctx_);
-      return;
+  for (int attempt = 0; attempt < 2; ++attempt) {
+    bool fresh = false;
+    if (!connected_) {
+      if (modbus_connect(ctx_) != 0 ||
+          (endpoint_.rs485 && modbus_rtu_set_serial_mode(ctx_, MODBUS_RTU_RS485) != 0)) {
+        modbus_close(ctx_);
+        return;
+      }
+      connected_ = fresh = true;
+      if (endpoint_.transport == ModbusEndpoint::Transport::rtu) modbus_flush(ctx_);
     }
-    connected_ = fresh = true;
-    if (endpoint_.transport == ModbusEndpoint::Transport::rtu) modbus_flush(ctx_);
-  }
-  const int rc = modbus_write_register(ctx_, address, value);
-  if (rc != 1 && !is_exception(errno)) {
-    recover_locked();
-  } else if (fresh && endpoint_.transport == ModbusEndpoint::Transport::tcp) {
-    modbus_close(ctx_);
-    connected_ = false;
+    const bool answered = modbus_write_register(ctx_, address, value) == 1 || is_exception(errno);
+    if (fresh || !answered) {
+      modbus_close(ctx_);
+      connected_ = false;
+    }
+    if (answered || fresh) return;
   }
 }
 

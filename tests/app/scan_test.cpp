@@ -360,8 +360,8 @@ TEST(Scan, AResumeWithAnotherCalibrationOfTheSameHeadAndSecondIsRefused) {
 }
 
 /// `calibrate validate`: both references scanned and fitted, their centres free; a good calibration
-/// measures them within DESIGN's 0.1 mm rms, a wrong one (the laser plane 1 mm off) fails and says why.
-TEST(Validate, TheReferencesMeasureWithinATenthOfAMillimetreAndAWrongCalibrationFailsSayingWhy) {
+/// measures them within DESIGN's 0.1 mm rms.
+TEST(Validate, TheReferencesMeasureWithinATenthOfAMillimetre) {
   ScanFixture f("head", "validate");
   ValidationRequest request;
   request.calibration = f.request.calibration;
@@ -390,12 +390,21 @@ TEST(Validate, TheReferencesMeasureWithinATenthOfAMillimetreAndAWrongCalibration
   ASSERT_EQ(told.size(), 3u);
   EXPECT_EQ(told[0].rfind("stand the reference cylinder", 0), 0u) << told[0];
   EXPECT_EQ(told[2], "put the figure back on the turntable");
+}
 
-  // The laser plane 1 mm off: the cylinder comes out the wrong size.
+/// A calibration with its laser plane 1 mm off measures the reference cylinder the wrong size: the
+/// validation fails, says why, and puts the figure back (a quick run, so that the sanitizers see it too).
+TEST(CalibrationCheck, ALaserPlaneAMillimetreOffFailsTheCylinderAndSaysWhatToDo) {
+  ScanFixture f("head", "validate-wrong", 32);
   acquisition::CalibrationFile wrong = acquisition::load_calibration(f.request.calibration);
   wrong.geometry->geometry.laser_offset_mm += 1.0;
   acquisition::save_calibration(wrong, f.request.calibration);
+  ValidationRequest request;
+  request.calibration = f.request.calibration;
+  request.folder = f.dir / "validation";
+  request.columns = 32;
   request.references = {"calibration-cylinder"};
+  Progress quiet;
   const ValidationResult bad = validate_calibration(*f.session, request, nullptr, quiet);
   ASSERT_EQ(bad.references.size(), 1u);
   const ReferenceReport& ref = bad.references[0];
@@ -403,7 +412,19 @@ TEST(Validate, TheReferencesMeasureWithinATenthOfAMillimetreAndAWrongCalibration
               ref.reason.c_str());
   EXPECT_EQ(bad.verdict, acquisition::Verdict::failed);
   EXPECT_GT(ref.fit.rms_mm, 0.2);
+  EXPECT_GT(ref.fit.fitted_radius_mm, 61.0) << "the sheet nearer the camera: every radius larger";
   EXPECT_NE(ref.reason.find("run scanmesh calibrate all again"), std::string::npos) << ref.reason;
+  // The figure is back on the simulated turntable: a scan now sees the head, not the cylinder.
+  f.request.plan.n_angle = 32;
+  f.request.plan.texture_views = 2;
+  acquisition::save_calibration(acquisition::testing::true_calibration(bad.device), f.request.calibration);
+  (void)run_scan(*f.session, f.request, quiet);
+  const ScanGrid head = load_scan(f.request.output);
+  float low = 1e9F, high = 0;
+  const int v = int(std::lround(head.v_at(120)));  // the nose's height
+  for (int u = 0; u < head.n_angle(); ++u)
+    if (head.valid(u, v)) low = std::min(low, head.radius(u, v)), high = std::max(high, head.radius(u, v));
+  EXPECT_GT(high - low, 10.0F) << "the head's radius varies around it; the cylinder's does not";
 }
 
 /// The fault's end as the client left it: the laser's request off on the controller (only the client
@@ -464,7 +485,7 @@ TEST(Scan, AHeadThatLosesItsLinkMidScanEndsSafeAndTheResumedGridEqualsAnUninterr
   expect_same_grid(resumed, uninterrupted);
 }
 
-TEST(Scan, FramesLostOnTheWayOrPulsesTheCameraMissesAreTakenAgainAndTheGridIsTheSame) {
+TEST(Scan, FramesLostOnTheWayAreTakenAgainInAnotherTurnAndTheGridIsTheSame) {
   ScanFixture whole("calibration-cylinder", "lost-whole", 64);
   Progress quiet;
   (void)run_scan(*whole.session, whole.request, quiet);
@@ -480,6 +501,13 @@ TEST(Scan, FramesLostOnTheWayOrPulsesTheCameraMissesAreTakenAgainAndTheGridIsThe
   EXPECT_EQ(r.retakes, 2);
   expect_same_grid(load_scan(f.request.output), uninterrupted);
   EXPECT_FALSE(f.session->status().laser_emitting());
+}
+
+TEST(Scan, PulsesTheCameraMissesMidTurnOrAtItsEndAreTakenAgainAndTheGridIsTheSame) {
+  ScanFixture whole("calibration-cylinder", "missed-whole", 64);
+  Progress quiet;
+  (void)run_scan(*whole.session, whole.request, quiet);
+  const ScanGrid uninterrupted = load_scan(whole.request.output);
 
   // A pulse the camera misses (an exposure overrun): the frame after it says so by its trigger counter,
   // and the column is taken again.
@@ -493,6 +521,19 @@ TEST(Scan, FramesLostOnTheWayOrPulsesTheCameraMissesAreTakenAgainAndTheGridIsThe
             std::string::npos)
       << m.retake_reasons[0];
   expect_same_grid(load_scan(g.request.output), uninterrupted);
+
+  // The turn's last pulse missed: no later frame shows it, the head's count of pulses does once the frame
+  // wait runs out.
+  ScanFixture h("calibration-cylinder", "missed-last", 64);
+  sim::HeadFaultPlan last;
+  last.missed_pulses = {64};
+  h.session->simulator()->head().set_fault_plan(last);
+  const ScanResult l = run_scan(*h.session, h.request, quiet);
+  ASSERT_EQ(l.retakes, 1);
+  EXPECT_NE(l.retake_reasons[0].find("the camera missed 1 trigger pulse(s) at the end of the turn"),
+            std::string::npos)
+      << l.retake_reasons[0];
+  expect_same_grid(load_scan(h.request.output), uninterrupted);
 }
 
 /// The controller goes silent mid-turn (a pulled cable, a hung controller) and answers again later. The
