@@ -441,6 +441,15 @@ void expect_safe_after_fault(ScannerSession& session) {
   EXPECT_TRUE(at_rest) << "the turntable was stopped";
 }
 
+/// The 64-column cylinder scanned without a fault, in a session of its own: what a resumed or retaken
+/// scan of it must equal.
+ScanGrid uninterrupted_cylinder(const std::string& name) {
+  ScanFixture whole("calibration-cylinder", name + "-whole", 64);
+  Progress quiet;
+  (void)run_scan(*whole.session, whole.request, quiet);
+  return load_scan(whole.request.output);
+}
+
 /// The bar for a resumed or retaken scan: the same cells measured, each radius within 1 µm.
 void expect_same_grid(const ScanGrid& got, const ScanGrid& uninterrupted) {
   ASSERT_EQ(got.n_angle(), uninterrupted.n_angle());
@@ -458,10 +467,8 @@ void expect_same_grid(const ScanGrid& got, const ScanGrid& uninterrupted) {
 }
 
 TEST(Scan, AHeadThatLosesItsLinkMidScanEndsSafeAndTheResumedGridEqualsAnUninterruptedOne) {
-  ScanFixture whole("calibration-cylinder", "link-whole", 64);
+  const ScanGrid uninterrupted = uninterrupted_cylinder("link");
   Progress quiet;
-  (void)run_scan(*whole.session, whole.request, quiet);
-  const ScanGrid uninterrupted = load_scan(whole.request.output);
 
   ScanFixture f("calibration-cylinder", "link", 64);
   sim::HeadFaultPlan plan;
@@ -486,10 +493,8 @@ TEST(Scan, AHeadThatLosesItsLinkMidScanEndsSafeAndTheResumedGridEqualsAnUninterr
 }
 
 TEST(Scan, FramesLostOnTheWayAreTakenAgainInAnotherTurnAndTheGridIsTheSame) {
-  ScanFixture whole("calibration-cylinder", "lost-whole", 64);
+  const ScanGrid uninterrupted = uninterrupted_cylinder("lost");
   Progress quiet;
-  (void)run_scan(*whole.session, whole.request, quiet);
-  const ScanGrid uninterrupted = load_scan(whole.request.output);
 
   ScanFixture f("calibration-cylinder", "lost", 64);
   sim::HeadFaultPlan plan;
@@ -504,10 +509,8 @@ TEST(Scan, FramesLostOnTheWayAreTakenAgainInAnotherTurnAndTheGridIsTheSame) {
 }
 
 TEST(Scan, PulsesTheCameraMissesMidTurnOrAtItsEndAreTakenAgainAndTheGridIsTheSame) {
-  ScanFixture whole("calibration-cylinder", "missed-whole", 64);
+  const ScanGrid uninterrupted = uninterrupted_cylinder("missed");
   Progress quiet;
-  (void)run_scan(*whole.session, whole.request, quiet);
-  const ScanGrid uninterrupted = load_scan(whole.request.output);
 
   // A pulse the camera misses (an exposure overrun): the frame after it says so by its trigger counter,
   // and the column is taken again.
@@ -540,10 +543,8 @@ TEST(Scan, PulsesTheCameraMissesMidTurnOrAtItsEndAreTakenAgainAndTheGridIsTheSam
 /// client cannot make the machine safe while it is silent; its watchdog does, and the client must still
 /// send the laser off and the stops, and report the controller's silence rather than only the head's.
 TEST(Scan, AMotionControllerThatStopsAnsweringMidTurnEndsSafeAndTheResumedGridEqualsAnUninterruptedOne) {
-  ScanFixture whole("calibration-cylinder", "modbus-whole", 64);
+  const ScanGrid uninterrupted = uninterrupted_cylinder("modbus");
   Progress quiet;
-  (void)run_scan(*whole.session, whole.request, quiet);
-  const ScanGrid uninterrupted = load_scan(whole.request.output);
 
   ScanFixture f("calibration-cylinder", "modbus", 64);
   f.open("calibration-cylinder", 1);  // the machine at its own pace, so that the silence comes mid-turn
