@@ -1,4 +1,4 @@
-# libFuzzer targets, one per loader. Built with clang (preset "fuzz"); scripts/test runs each for a bounded
+# libFuzzer targets, one per loader. Built with clang (preset "asan"); scripts/test runs each for a bounded
 # time from its seed corpus in tests/fuzz/corpus/<name>/.
 function(scanmesh_fuzzer name)
   cmake_parse_arguments(ARG "" "" "SOURCES;DEPS" ${ARGN})
@@ -8,13 +8,23 @@ function(scanmesh_fuzzer name)
   target_link_options(${name} PRIVATE -fsanitize=fuzzer,address,undefined)
 endfunction()
 
-# The libraries under test get coverage instrumentation too.
+# The libraries under test get coverage instrumentation too. In the sanitizer build (preset "asan") the
+# same libraries also serve the unit tests, which then run without the fuzzer's runtime: the coverage hooks
+# fall back to the sanitizer runtime's own. Edge counters only, without fuzzer-no-link's comparison
+# tracing, which calls out on every comparison and would slow the unit tests' numeric code; the fuzz
+# targets' own code keeps it. The sanitizers themselves come from scanmesh_target_defaults there (CMake
+# drops a repeated option, so repeating them here would undo meshing's -fno-sanitize=vptr).
 foreach(lib scanmesh_base scanmesh_grid scanmesh_meshing scanmesh_export scanmesh_sim scanmesh_protocol
             scanmesh_drivers scanmesh_acquisition)
-  target_compile_options(${lib} PRIVATE -fsanitize=fuzzer-no-link,address,undefined)
+  target_compile_options(${lib} PRIVATE -fsanitize-coverage=inline-8bit-counters,pc-table)
+  if(NOT SCANMESH_SANITIZE)
+    target_compile_options(${lib} PRIVATE -fsanitize=address,undefined)
+  endif()
 endforeach()
-# As in the sanitizer build: CGAL's arrangement iterators fail UBSan's vptr check inside CGAL's headers.
-target_compile_options(scanmesh_meshing PRIVATE -fno-sanitize=vptr)
+if(NOT SCANMESH_SANITIZE)
+  # As in the sanitizer build: CGAL's arrangement iterators fail UBSan's vptr check inside CGAL's headers.
+  target_compile_options(scanmesh_meshing PRIVATE -fno-sanitize=vptr)
+endif()
 
 scanmesh_fuzzer(fuzz_scan_file SOURCES fuzz_scan_file.cpp DEPS scanmesh_grid)
 scanmesh_fuzzer(fuzz_echo_file SOURCES fuzz_echo_file.cpp DEPS scanmesh_grid)
