@@ -233,6 +233,20 @@ void SensorHead::set_gain(double db) {
   request(head::Request::set_gain, b);
 }
 
+bool SensorHead::set_pixel_format(std::uint8_t format) {
+  if (head::bytes_per_pixel(format) == 0)
+    throw ArgumentError(
+        fmt::format("pixel format {} is not one of the head protocol's (1 grey, 2 RGB)", format));
+  try {
+    request(head::Request::set_pixel_format, std::span(&format, 1));
+  } catch (const DeviceError& e) {
+    if (e.fault() != DeviceFault::refused) throw;
+    // The refusal's reason (out of range, unknown request) is in GET_STATUS; either way the head cannot.
+    return false;
+  }
+  return true;
+}
+
 void SensorHead::set_laser(bool on) {
   const std::uint8_t v = on ? 1 : 0;
   request(head::Request::set_laser, std::span(&v, 1));

@@ -22,7 +22,7 @@ const char* describe(head::HeaderProblem p) {
     case head::HeaderProblem::bad_pixel_format:
       return "unknown pixel format";
     case head::HeaderProblem::bad_size:
-      return "width x height does not match the payload length";
+      return "width x height x bytes per pixel does not match the payload length";
   }
   return "unknown problem";
 }

@@ -81,6 +81,7 @@ std::array<std::uint8_t, status_length> encode_status(const DeviceStatus& s) {
   b[20] = static_cast<std::uint8_t>(s.last_error);
   b[21] = static_cast<std::uint8_t>(s.trigger_mode);
   store_u16(&b[22], s.gain_db10);
+  b[24] = s.pixel_format;
   return b;
 }
 
@@ -94,6 +95,7 @@ DeviceStatus decode_status(std::span<const std::uint8_t, status_length> b) {
   s.last_error = static_cast<Status>(b[20]);
   s.trigger_mode = static_cast<TriggerMode>(b[21]);
   s.gain_db10 = load_u16(&b[22]);
+  s.pixel_format = b[24];
   return s;
 }
 
@@ -149,8 +151,10 @@ HeaderProblem decode_frame_header(std::span<const std::uint8_t> bytes, FrameHead
   h.carriage_counts = static_cast<std::int32_t>(load_u32(p + 40));
   h.exposure_us = load_u32(p + 44);
   h.crc32 = load_u32(p + frame_crc_offset);
-  if (h.pixel_format != pixel_format_grey8) return HeaderProblem::bad_pixel_format;
-  if (h.payload_length > max_payload_length || std::uint32_t(h.width) * h.height != h.payload_length) {
+  const std::uint32_t pixel_bytes = bytes_per_pixel(h.pixel_format);
+  if (pixel_bytes == 0) return HeaderProblem::bad_pixel_format;
+  if (h.payload_length > max_payload_length ||
+      std::uint64_t(h.width) * h.height * pixel_bytes != h.payload_length) {
     return HeaderProblem::bad_size;
   }
   return HeaderProblem::none;

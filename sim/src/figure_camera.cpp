@@ -4,6 +4,7 @@
 
 #include <Eigen/Geometry>
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <functional>
 #include <limits>
@@ -60,6 +61,12 @@ bool occluded(RTCScene scene, const Eigen::Vector3d& org, const Eigen::Vector3d&
 
 double grey_albedo(Rgb8 c) { return (0.3 * c.r + 0.59 * c.g + 0.11 * c.b) / 255.0; }
 
+/// The surface's reflectance in channel `c` of `channels` (1: grey, the sensor's luminance; 3: R, G, B).
+double albedo(Rgb8 colour, int c, int channels) {
+  if (channels == 1) return grey_albedo(colour);
+  return (c == 0 ? colour.r : c == 1 ? colour.g : colour.b) / 255.0;
+}
+
 }  // namespace
 
 struct FigureCamera::Impl {
@@ -92,8 +99,9 @@ FigureCamera& FigureCamera::operator=(FigureCamera&&) noexcept = default;
 const HeadOptics& FigureCamera::optics() const noexcept { return impl_->optics; }
 
 RenderedFrame FigureCamera::render(const AxesView& view, bool laser_on, std::uint32_t exposure_us,
-                                   double gain_db, std::uint64_t seed) const {
+                                   double gain_db, std::uint64_t seed, bool colour) const {
   const Impl& m = *impl_;
+  const int channels = colour ? 3 : 1;
   const CameraModel& cam = m.optics.camera;
   const int w = cam.width, h = cam.height;
   const double exposure = double(exposure_us) / m.light.reference_exposure_us;
@@ -116,37 +124,44 @@ RenderedFrame FigureCamera::render(const AxesView& view, bool laser_on, std::uin
       tasks.emplace_back([&band, rows, b] { band(rows * b / kBands, rows * (b + 1) / kBands); });
     run_tasks(tasks);
   };
-  std::vector<float> half(std::size_t(m.half_w) * m.half_h);
+  // Planar: channel c of pixel i at c * pixels + i (one plane in grey, R, G and B in colour).
+  const std::size_t half_pixels = std::size_t(m.half_w) * m.half_h, pixels = std::size_t(w) * h;
+  std::vector<float> half(half_pixels * channels);
   const double room = m.light.ambient_e * exposure;
   in_bands(m.half_h, [&](int y_begin, int y_end) {
     for (int y = y_begin; y < y_end; ++y)
       for (int x = 0; x < m.half_w; ++x) {
         const Eigen::Vector3d d = to_figure * m.half_rays[std::size_t(y) * m.half_w + x].cast<double>();
         const Hit hit = trace(m.scene.get(), camera_fig, d, 5000);
-        double e = 0.04 * room;  // the dark booth behind the figure
-        if (hit.hit)
-          e = room * grey_albedo(m.figure.color_at(hit.prim, hit.bu, hit.bv)) *
-              (0.3 + 0.7 * std::abs(hit.normal.dot(d)));
-        half[std::size_t(y) * m.half_w + x] = float(e);
+        const Rgb8 surface = hit.hit ? m.figure.color_at(hit.prim, hit.bu, hit.bv) : Rgb8{};
+        const double shading = hit.hit ? 0.3 + 0.7 * std::abs(hit.normal.dot(d)) : 0;
+        for (int c = 0; c < channels; ++c) {
+          double e = 0.04 * room;  // the dark booth behind the figure
+          if (hit.hit) e = room * albedo(surface, c, channels) * shading;
+          half[c * half_pixels + std::size_t(y) * m.half_w + x] = float(e);
+        }
       }
   });
-  std::vector<float> ambient(std::size_t(w) * h), laser(std::size_t(w) * h, 0.f);
+  std::vector<float> ambient(pixels * channels), laser(pixels, 0.f);
   in_bands(h, [&](int y_begin, int y_end) {
-    for (int y = y_begin; y < y_end; ++y) {
-      const double fy = std::clamp((y - 0.5) / 2, 0.0, m.half_h - 1.0);
-      const int y0 = std::min(int(fy), std::max(0, m.half_h - 2));
-      const double ty = fy - y0;
-      for (int x = 0; x < w; ++x) {
-        const double fx = std::clamp((x - 0.5) / 2, 0.0, m.half_w - 1.0);
-        const int x0 = std::min(int(fx), std::max(0, m.half_w - 2));
-        const double tx = fx - x0;
-        const auto at = [&](int xx, int yy) {
-          return half[std::size_t(std::min(yy, m.half_h - 1)) * m.half_w + std::min(xx, m.half_w - 1)];
-        };
-        ambient[std::size_t(y) * w + x] = float((1 - ty) * ((1 - tx) * at(x0, y0) + tx * at(x0 + 1, y0)) +
-                                                ty * ((1 - tx) * at(x0, y0 + 1) + tx * at(x0 + 1, y0 + 1)));
+    for (int c = 0; c < channels; ++c)
+      for (int y = y_begin; y < y_end; ++y) {
+        const double fy = std::clamp((y - 0.5) / 2, 0.0, m.half_h - 1.0);
+        const int y0 = std::min(int(fy), std::max(0, m.half_h - 2));
+        const double ty = fy - y0;
+        for (int x = 0; x < w; ++x) {
+          const double fx = std::clamp((x - 0.5) / 2, 0.0, m.half_w - 1.0);
+          const int x0 = std::min(int(fx), std::max(0, m.half_w - 2));
+          const double tx = fx - x0;
+          const auto at = [&](int xx, int yy) {
+            return half[c * half_pixels + std::size_t(std::min(yy, m.half_h - 1)) * m.half_w +
+                        std::min(xx, m.half_w - 1)];
+          };
+          ambient[c * pixels + std::size_t(y) * w + x] =
+              float((1 - ty) * ((1 - tx) * at(x0, y0) + tx * at(x0 + 1, y0)) +
+                    ty * ((1 - tx) * at(x0, y0 + 1) + tx * at(x0 + 1, y0 + 1)));
+        }
       }
-    }
   });
 
   RenderedFrame frame;
@@ -246,13 +261,29 @@ RenderedFrame FigureCamera::render(const AxesView& view, bool laser_on, std::uin
       if (laser[i] > 0)
         laser[i] *= float(std::max(0.0, 1 + m.light.speckle_contrast * normal_noise(seed ^ 0x5bec1e, i)));
   }
-  frame.pixels.resize(ambient.size());
+  // A red laser through the colour filters: nearly all of it in red, a little in green and blue.
+  constexpr std::array<float, 3> laser_share{1.0f, 0.08f, 0.02f};
+  std::vector<std::uint8_t> planes(ambient.size());
   in_bands(h, [&](int y_begin, int y_end) {
     const std::size_t begin = std::size_t(y_begin) * w, end = std::size_t(y_end) * w;
-    for (std::size_t i = begin; i < end; ++i) ambient[i] += laser[i];
-    expose_pixels(std::span(ambient).subspan(begin, end - begin), m.sensor, gain_db, seed,
-                  std::span(frame.pixels).subspan(begin, end - begin), begin);
+    for (int c = 0; c < channels; ++c) {
+      const std::size_t plane = c * pixels;
+      const float share = channels == 1 ? 1.0f : laser_share[std::size_t(c)];
+      for (std::size_t i = begin; i < end; ++i) ambient[plane + i] += share * laser[i];
+      // Each channel's noise its own (channel 0 keeps the grey frame's seed).
+      expose_pixels(std::span(ambient).subspan(plane + begin, end - begin), m.sensor, gain_db,
+                    seed ^ (std::uint64_t(c) * 0xc2b2ae3d27d4eb4fULL),
+                    std::span(planes).subspan(plane + begin, end - begin), begin);
+    }
   });
+  frame.channels = channels;
+  if (channels == 1) {
+    frame.pixels = std::move(planes);
+  } else {
+    frame.pixels.resize(planes.size());
+    for (std::size_t i = 0; i < pixels; ++i)
+      for (int c = 0; c < channels; ++c) frame.pixels[i * channels + c] = planes[c * pixels + i];
+  }
   return frame;
 }
 
@@ -271,15 +302,19 @@ std::vector<std::uint8_t> FigureFrameSource::expose(const FrameRequest& r) {
   const std::int64_t angle = ((std::int64_t(r.turntable_counts) % turn) + turn) % turn;
   const std::uint64_t pose = std::uint64_t(angle) | (std::uint64_t(std::uint32_t(r.carriage_counts)) << 24) |
                              (std::uint64_t(r.laser_on) << 60);
-  const RenderedFrame f = camera_->render(view, r.laser_on, r.exposure_us == 0 ? 2000 : r.exposure_us,
-                                          r.gain_db10 / 10.0, seed_ ^ (pose * 0x9e3779b97f4a7c15ULL));
+  const RenderedFrame f =
+      camera_->render(view, r.laser_on, r.exposure_us == 0 ? 2000 : r.exposure_us, r.gain_db10 / 10.0,
+                      seed_ ^ (pose * 0x9e3779b97f4a7c15ULL), r.colour);
   if (r.width == f.width && r.height == f.height) return f.pixels;
-  std::vector<std::uint8_t> out(std::size_t(r.width) * r.height);
+  const auto channels = std::size_t(f.channels);
+  std::vector<std::uint8_t> out(std::size_t(r.width) * r.height * channels);
   for (int y = 0; y < r.height; ++y)
-    for (int x = 0; x < r.width; ++x)
-      out[std::size_t(y) * r.width + x] =
-          f.pixels[std::size_t(y * f.height / std::max<int>(r.height, 1)) * f.width +
-                   x * f.width / std::max<int>(r.width, 1)];
+    for (int x = 0; x < r.width; ++x) {
+      const std::size_t from = std::size_t(y * f.height / std::max<int>(r.height, 1)) * f.width +
+                               std::size_t(x * f.width / std::max<int>(r.width, 1));
+      for (std::size_t c = 0; c < channels; ++c)
+        out[(std::size_t(y) * r.width + x) * channels + c] = f.pixels[from * channels + c];
+    }
   return out;
 }
 

@@ -84,8 +84,8 @@ bool take(std::set<std::uint32_t>& set, std::uint32_t counter) { return set.eras
 HeadDevice::HeadDevice(HeadSimConfig config) : config_(std::move(config)) {
   if (!config_.frames) config_.frames = std::make_shared<SyntheticFrameSource>(config_.seed);
   status_.exposure_us = 1000;
-  if (config_.width == 0 || config_.height == 0 ||
-      std::uint32_t(config_.width) * config_.height > head::max_payload_length) {
+  // At most 4096 x 4096 (docs/hardware.md), so that a colour frame stays within what a client accepts.
+  if (config_.width == 0 || config_.height == 0 || config_.width > 4096 || config_.height > 4096) {
     throw std::invalid_argument("head simulator: frame size out of range");
   }
 }
@@ -95,6 +95,16 @@ bool HeadDevice::permitted() const { return !config_.laser_permitted || config_.
 std::vector<std::uint8_t> HeadDevice::render(std::uint64_t seed, std::uint32_t counter, std::uint16_t width,
                                              std::uint16_t height, bool laser_on) {
   return SyntheticFrameSource::render(seed, counter, width, height, laser_on);
+}
+
+std::vector<std::uint8_t> SyntheticFrameSource::colour_of(const std::vector<std::uint8_t>& grey) {
+  std::vector<std::uint8_t> rgb(grey.size() * 3);
+  for (std::size_t i = 0; i < grey.size(); ++i) {
+    rgb[3 * i] = grey[i];
+    rgb[3 * i + 1] = static_cast<std::uint8_t>(255 - grey[i]);
+    rgb[3 * i + 2] = static_cast<std::uint8_t>(grey[i] / 2);
+  }
+  return rgb;
 }
 
 std::vector<std::uint8_t> SyntheticFrameSource::render(std::uint64_t seed, std::uint32_t counter,
@@ -183,6 +193,13 @@ head::Status HeadDevice::control(std::uint8_t code, std::span<const std::uint8_t
         }
         break;
       }
+      case head::Request::set_pixel_format:
+        if (head::bytes_per_pixel(data[0]) == 0 || (data[0] == head::pixel_format_rgb8 && !config_.colour)) {
+          result = head::Status::out_of_range;
+        } else {
+          status_.pixel_format = data[0];
+        }
+        break;
       case head::Request::start_stream:
         streaming_ = true;
         stream_start_trigger_ = status_.triggers_seen;
@@ -268,11 +285,18 @@ std::vector<std::uint8_t> HeadDevice::make_frame(std::uint32_t counter) {
   h.carriage_counts = at.carriage_counts;
   h.exposure_us = status_.exposure_us;
   h.gain_db10 = status_.gain_db10;
+  h.pixel_format = status_.pixel_format;
+  const bool colour = h.pixel_format == head::pixel_format_rgb8;
   const auto pixels =
       config_.frames->expose({counter, h.trigger_counter, h.laser_on, h.width, h.height, h.turntable_counts,
-                              h.carriage_counts, h.exposure_us, h.gain_db10});
-  if (pixels.size() != std::size_t(h.width) * h.height) {
+                              h.carriage_counts, h.exposure_us, h.gain_db10, colour});
+  if (pixels.size() != std::size_t(h.width) * h.height * head::bytes_per_pixel(h.pixel_format)) {
     throw std::logic_error("head simulator: the frame source made an image of the wrong size");
+  }
+  if (const auto skew = config_.faults.skewed_frames.find(counter);
+      skew != config_.faults.skewed_frames.end()) {
+    h.turntable_counts += skew->second;
+    config_.faults.skewed_frames.erase(skew);
   }
   auto bytes = head::encode_frame(h, pixels);
   if (take(config_.faults.corrupt_frames, counter))

@@ -134,6 +134,32 @@ TEST(HeadStream, ReassemblesFramesSplitAnywhereAndResyncsAfterGarbage) {
   EXPECT_EQ(events[3].payload, sim::HeadDevice::render(7, 2, 8, 4, false));
 }
 
+TEST(HeadStream, AColourFrameMustCarryThreeBytesPerPixel) {
+  head::FrameHeader h;
+  h.width = 4;
+  h.height = 2;
+  h.pixel_format = head::pixel_format_rgb8;
+  const std::vector<std::uint8_t> rgb(4 * 2 * 3, 0x40), short_of_it(4 * 2, 0x40);
+  std::vector<std::uint8_t> stream = head::encode_frame(h, rgb);
+  const auto wrong = head::encode_frame(h, short_of_it);  // grey-sized payload in a colour header
+  stream.insert(stream.end(), wrong.begin(), wrong.end());
+  h.frame_counter = 2;
+  const auto next = head::encode_frame(h, rgb);  // the parser resynchronises on it
+  stream.insert(stream.end(), next.begin(), next.end());
+  drivers::HeadStreamParser parser(false);
+  parser.feed(stream);
+  std::vector<drivers::HeadStreamEvent> events;
+  while (auto e = parser.next()) events.push_back(std::move(*e));
+  ASSERT_EQ(events.size(), 3u);
+  EXPECT_EQ(events[2].kind, drivers::HeadStreamEvent::Kind::frame);
+  EXPECT_EQ(events[2].header.frame_counter, 2u);
+  EXPECT_EQ(events[0].kind, drivers::HeadStreamEvent::Kind::frame);
+  EXPECT_EQ(events[0].payload, rgb);
+  EXPECT_EQ(events[1].kind, drivers::HeadStreamEvent::Kind::corrupt);
+  EXPECT_EQ(events[1].problem.substr(0, 90),
+            "frame header rejected (width x height x bytes per pixel does not match the payload length)");
+}
+
 // Camera-sized frames take the parser's direct path (the payload received into place, its CRC carried on
 // piece by piece). Whatever the split, including pieces that end a frame and start the next reply, the
 // events are those of the stream fed whole: frames with their pixels, a reply between them, a frame whose
@@ -254,6 +280,44 @@ TEST(HeadTcp, TriggeredFramesCarryCountersAndDeterministicPixels) {
   }
   EXPECT_EQ(head.counters().frames, 5u);
   head.stop_streaming();
+}
+
+TEST(HeadTcp, ColourFramesCarryThreeBytesPerPixelAndAMonochromeHeadRefusesThem) {
+  sim::HeadTcpServer server(config());
+  auto head = SensorHead::open(server.uri(), fast());
+  EXPECT_EQ(head.status().pixel_format, head::pixel_format_grey8);  // at power-up
+  ASSERT_TRUE(head.set_pixel_format(head::pixel_format_rgb8));
+  EXPECT_EQ(head.status().pixel_format, head::pixel_format_rgb8);
+  head.set_trigger_mode(head::TriggerMode::external);
+  head.start_streaming();
+  server.trigger();
+  const auto colour = head.next_frame();
+  EXPECT_EQ(colour.header.pixel_format, head::pixel_format_rgb8);
+  EXPECT_EQ(colour.header.payload_length, 64u * 48u * 3u);
+  // R, G, B in that order: the synthetic source's channels are (g, 255 - g, g / 2) of its grey image.
+  const auto grey = sim::HeadDevice::render(42, 0, 64, 48, false);
+  EXPECT_EQ(colour.pixels, sim::SyntheticFrameSource::colour_of(grey));
+  head.stop_streaming();
+  ASSERT_TRUE(head.set_pixel_format(head::pixel_format_grey8));
+  head.start_streaming();
+  server.trigger();
+  const auto back = head.next_frame();
+  EXPECT_EQ(back.header.pixel_format, head::pixel_format_grey8);
+  EXPECT_EQ(back.pixels, sim::HeadDevice::render(42, 1, 64, 48, false));
+  head.stop_streaming();
+  EXPECT_THROW(head.set_pixel_format(7), ArgumentError);
+
+  auto c = config();
+  c.colour = false;
+  sim::HeadTcpServer mono(c);
+  auto m = SensorHead::open(mono.uri(), fast());
+  EXPECT_FALSE(m.set_pixel_format(head::pixel_format_rgb8));
+  EXPECT_EQ(m.status().pixel_format, head::pixel_format_grey8);
+  EXPECT_TRUE(m.set_pixel_format(head::pixel_format_grey8));
+  m.set_trigger_mode(head::TriggerMode::external);
+  m.start_streaming();
+  mono.trigger();
+  EXPECT_EQ(m.next_frame().header.pixel_format, head::pixel_format_grey8) << "it goes on sending grey";
 }
 
 TEST(HeadTcp, FramesReportLaserOffWhileTheInterlockForbidsIt) {

@@ -9,6 +9,8 @@
 #include <memory>
 
 #include "scanmesh/drivers/head_client.hpp"
+#include "scanmesh/protocol/motion_registers.hpp"
+#include "scanmesh/sim/figure_camera.hpp"
 #include "scanmesh/sim/head_usb_sim.hpp"
 
 namespace {
@@ -126,6 +128,56 @@ TEST_F(HeadUsb, FramesSpanningSeveralBulkTransfersAreReassembled) {
     EXPECT_EQ(f.header.trigger_counter, i + 1);
     EXPECT_EQ(f.pixels, sim::HeadDevice::render(11, i, 320, 240, true));
   }
+  head.close();
+  EXPECT_FALSE(usb_->device().laser_emitting());
+}
+
+// The appliance's head renders the figure on the turntable: a colour texture frame and a grey laser
+// frame of the head figure, at full size, arrive through libusb byte for byte as the renderer made them
+// for the pose their pulse latched.
+TEST_F(HeadUsb, RenderedFramesOfTheFigureArriveWholeInColourAndInGrey) {
+  const sim::HeadOptics optics = sim::HeadOptics::cls20();
+  auto camera = std::make_shared<const sim::FigureCamera>(sim::make_figure("head"), optics);
+  auto source = std::make_shared<sim::FigureFrameSource>(camera, motion::turntable_counts_per_rev,
+                                                         motion::carriage_counts_per_mm, 5);
+  sim::HeadSimConfig c;
+  c.width = std::uint16_t(optics.camera.width);
+  c.height = std::uint16_t(optics.camera.height);
+  c.frames = source;
+  usb_ = std::make_unique<sim::HeadUsbSim>(c);
+  auto o = options();
+  o.frame_timeout = 20000ms;  // the first frame builds the figure's ray-tracing scene
+  auto head = SensorHead::open(uri, o);
+  head.set_trigger_mode(head::TriggerMode::external);
+  head.set_exposure(10000us);
+  ASSERT_TRUE(head.set_pixel_format(head::pixel_format_rgb8));
+  head.start_streaming();
+  // A quarter turn, the carriage at 100 mm: the head figure's face in view.
+  const sim::TriggerPulse pose{motion::turntable_counts_per_rev / 4, 100 * motion::carriage_counts_per_mm,
+                               -1};
+  usb_->device().trigger(pose);
+  const auto colour = head.next_frame();
+  ASSERT_EQ(colour.header.pixel_format, head::pixel_format_rgb8);
+  EXPECT_EQ(colour.header.turntable_counts, pose.turntable_counts);
+  EXPECT_EQ(colour.pixels, source->expose({0, 1, false, c.width, c.height, pose.turntable_counts,
+                                           pose.carriage_counts, 10000, 0, true}));
+  // The skin is warm: red well above blue where the figure is.
+  std::size_t warm = 0;
+  for (std::size_t i = 0; i + 2 < colour.pixels.size(); i += 3)
+    warm += colour.pixels[i] > colour.pixels[i + 2] + 25;
+  EXPECT_GT(warm, colour.pixels.size() / 3 / 20) << "the figure's colours reach the frame";
+  head.stop_streaming();
+
+  ASSERT_TRUE(head.set_pixel_format(head::pixel_format_grey8));
+  head.set_exposure(2000us);
+  head.set_laser(true);
+  head.start_streaming();
+  usb_->device().trigger(pose);
+  const auto grey = head.next_frame();
+  ASSERT_EQ(grey.header.pixel_format, head::pixel_format_grey8);
+  EXPECT_TRUE(grey.header.laser_on);
+  EXPECT_EQ(grey.pixels, source->expose({1, 2, true, c.width, c.height, pose.turntable_counts,
+                                         pose.carriage_counts, 2000, 0, false}));
   head.close();
   EXPECT_FALSE(usb_->device().laser_emitting());
 }

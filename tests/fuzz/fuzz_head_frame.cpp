@@ -32,7 +32,8 @@ std::vector<Found> parse(std::span<const std::uint8_t> bytes, bool replies, std:
     parser.feed(bytes.subspan(at, std::min(chunk, bytes.size() - at)));
     while (auto e = parser.next()) {
       if (e->kind == HeadStreamEvent::Kind::frame &&
-          e->payload.size() != std::size_t(e->header.width) * e->header.height) {
+          e->payload.size() != std::size_t(e->header.width) * e->header.height *
+                                   scanmesh::head::bytes_per_pixel(e->header.pixel_format)) {
         std::abort();
       }
       if (e->kind == HeadStreamEvent::Kind::reply && !replies) std::abort();

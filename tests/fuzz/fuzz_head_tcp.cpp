@@ -103,7 +103,9 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
       for (int i = 0; i < 3; ++i) {
         bounded([&] {
           const auto frame = head->next_frame();
-          if (frame.pixels.size() != std::size_t(frame.header.width) * frame.header.height) std::abort();
+          if (frame.pixels.size() != std::size_t(frame.header.width) * frame.header.height *
+                                         scanmesh::head::bytes_per_pixel(frame.header.pixel_format))
+            std::abort();
         });
       }
       bounded([&] { head->close(); });

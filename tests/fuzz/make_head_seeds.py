@@ -12,11 +12,17 @@ FRAME_VERSION, FRAME_HEADER = 2, 52
 CRC_OFFSET = 48
 
 
-def frame(counter, width, height, laser=1, turntable=0, carriage=0, exposure=1000, gain=0):
-    pixels = bytes((i * 7 + counter) & 0xFF for i in range(width * height))
+GREY8, RGB8 = 1, 2
+
+
+def frame(counter, width, height, laser=1, turntable=0, carriage=0, exposure=1000, gain=0, pixel_format=GREY8,
+          payload=None):
+    channels = 3 if pixel_format == RGB8 else 1
+    pixels = bytes((i * 7 + counter) & 0xFF for i in range(width * height * channels)) if payload is None \
+        else payload
     header = struct.pack("<IHHIIQBBHHHIiiI", FRAME_MAGIC, FRAME_VERSION, FRAME_HEADER, counter, counter + 1,
-                         1000 * counter, laser, 1, gain, width, height, len(pixels), turntable, carriage,
-                         exposure)
+                         1000 * counter, laser, pixel_format, gain, width, height, len(pixels), turntable,
+                         carriage, exposure)
     assert len(header) == CRC_OFFSET
     crc = zlib.crc32(header + pixels) & 0xFFFFFFFF
     return header + struct.pack("<I", crc) + pixels
@@ -40,6 +46,10 @@ write("fuzz_head_frame", "usb_two_frames.bin", 0x20, two)
 write("fuzz_head_frame", "usb_bad_crc.bin", 0x80, bytes(bad_crc))
 write("fuzz_head_frame", "usb_garbage_resync.bin", 0x0A, b"\x01\x02SMH\x00garbage" + frame(4, 5, 5))
 write("fuzz_head_frame", "tcp_reply_and_frame.bin", 0x13, reply(7, 1, bytes(28)) + frame(2, 5, 5))
+# A colour frame, then a colour header with a grey-sized payload (rejected), then a grey frame.
+write("fuzz_head_frame", "usb_rgb_frame.bin", 0x20,
+      frame(0, 3, 2, laser=0, turntable=12800, carriage=40000, exposure=10000, pixel_format=RGB8)
+      + frame(1, 3, 2, laser=0, pixel_format=RGB8, payload=bytes(6)) + frame(2, 3, 2))
 
 identity = b"scanmesh SH-1 sim".ljust(20, b"\0")
 identity = struct.pack("<HHHHHH", 1, 1, 2, 8, 6, 0) + b"SMH-SIM-0001".ljust(16, b"\0") + identity

@@ -64,7 +64,8 @@ struct SensorHeadOptions {
 
 struct HeadFrame {
   head::FrameHeader header;
-  std::vector<std::uint8_t> pixels;  ///< width x height, row-major, 8-bit grey
+  /// Row-major, header.pixel_format's: width x height bytes of 8-bit grey, or three per pixel (R, G, B).
+  std::vector<std::uint8_t> pixels;
 };
 
 /// What the client saw on the stream since it was opened.
@@ -92,6 +93,10 @@ class SensorHead {
   void set_exposure(std::chrono::microseconds exposure);
   /// Analogue gain, 0 .. 24 dB in steps of 0.1 dB; ArgumentError outside.
   void set_gain(double db);
+  /// The pixel format of the frames that follow (head::pixel_format_grey8 or _rgb8). False when the head
+  /// has no such format (a monochrome sensor refuses RGB, an older head the request): it then keeps
+  /// sending what it sent. Other failures throw DeviceError as every request does.
+  bool set_pixel_format(std::uint8_t format);
   void set_laser(bool on);
   void set_trigger_mode(head::TriggerMode mode);
   void start_streaming();

@@ -35,6 +35,7 @@ enum class Request : std::uint8_t {
   stop_stream = 0x06,
   get_status = 0x07,
   set_gain = 0x08,
+  set_pixel_format = 0x09,
 };
 
 enum class Direction : std::uint8_t { in, out };
@@ -49,7 +50,7 @@ struct RequestInfo {
 inline constexpr std::size_t identity_length = 48;
 inline constexpr std::size_t status_length = 28;
 
-inline constexpr std::array<RequestInfo, 8> requests{{
+inline constexpr std::array<RequestInfo, 9> requests{{
     {Request::get_identity, "GET_IDENTITY", Direction::in, identity_length},
     {Request::set_exposure, "SET_EXPOSURE", Direction::out, 4},
     {Request::set_laser, "SET_LASER", Direction::out, 1},
@@ -58,6 +59,7 @@ inline constexpr std::array<RequestInfo, 8> requests{{
     {Request::stop_stream, "STOP_STREAM", Direction::out, 0},
     {Request::get_status, "GET_STATUS", Direction::in, status_length},
     {Request::set_gain, "SET_GAIN", Direction::out, 2},
+    {Request::set_pixel_format, "SET_PIXEL_FORMAT", Direction::out, 1},
 }};
 /// The table entry of `code`, or nullptr for an unknown code.
 const RequestInfo* find_request(std::uint8_t code) noexcept;
@@ -105,7 +107,7 @@ Identity decode_identity(std::span<const std::uint8_t, identity_length> bytes);
 
 /// GET_STATUS reply. Layout: 0 flags u32, 4 exposure_us u32, 8 frames_sent u32, 12 triggers_seen u32,
 /// 16 frames_dropped u32 (device side), 20 last_error u8 (Status), 21 trigger_mode u8, 22 gain_db10 u16,
-/// 24..27 reserved.
+/// 24 pixel_format u8 (of the frames the head sends next), 25..27 reserved.
 struct DeviceStatus {
   static constexpr std::uint32_t streaming = 1u << 0;
   static constexpr std::uint32_t laser_requested = 1u << 1;
@@ -120,6 +122,7 @@ struct DeviceStatus {
   Status last_error = Status::ok;
   TriggerMode trigger_mode = TriggerMode::free_run;
   std::uint16_t gain_db10 = 0;
+  std::uint8_t pixel_format = 1;  ///< pixel_format_grey8
 };
 std::array<std::uint8_t, status_length> encode_status(const DeviceStatus& status);
 DeviceStatus decode_status(std::span<const std::uint8_t, status_length> bytes);
@@ -128,9 +131,17 @@ DeviceStatus decode_status(std::span<const std::uint8_t, status_length> bytes);
 inline constexpr std::uint32_t frame_magic = 0x46484D53;  ///< "SMHF" as bytes on the wire
 inline constexpr std::uint16_t frame_version = 2;
 inline constexpr std::size_t frame_header_length = 52;
+/// Pixel formats (SET_PIXEL_FORMAT, the frame header's pixel_format): 8-bit grey, one byte per pixel (the
+/// sensor's luminance; the profile frames); 8-bit RGB, three bytes per pixel in the order R, G, B (the
+/// demosaiced colour of the texture frames). A head whose sensor has no colour refuses rgb8 as out of range.
 inline constexpr std::uint8_t pixel_format_grey8 = 1;
-/// Largest payload a client accepts (4096 x 4096 grey); larger lengths are treated as corruption.
-inline constexpr std::uint32_t max_payload_length = 4096u * 4096u;
+inline constexpr std::uint8_t pixel_format_rgb8 = 2;
+/// Bytes per pixel of a format; 0 for a format this protocol does not define.
+constexpr std::uint32_t bytes_per_pixel(std::uint8_t format) noexcept {
+  return format == pixel_format_grey8 ? 1u : format == pixel_format_rgb8 ? 3u : 0u;
+}
+/// Largest payload a client accepts (4096 x 4096 RGB); larger lengths are treated as corruption.
+inline constexpr std::uint32_t max_payload_length = 4096u * 4096u * 3u;
 
 struct FieldInfo {
   std::string_view name;
@@ -183,7 +194,8 @@ std::vector<std::uint8_t> encode_frame(const FrameHeader& header, std::span<cons
 /// Why a header was rejected.
 enum class HeaderProblem { none, bad_magic, bad_version, bad_header_length, bad_pixel_format, bad_size };
 /// Decodes the fixed header at the start of `bytes` (at least frame_header_length bytes); checks magic,
-/// version, length, pixel format and width x height == payload_length <= max_payload_length.
+/// version, length, pixel format and width x height x bytes_per_pixel == payload_length <=
+/// max_payload_length.
 HeaderProblem decode_frame_header(std::span<const std::uint8_t> bytes, FrameHeader& header);
 /// CRC-32 over header bytes [0, 36) and the payload.
 std::uint32_t frame_crc(std::span<const std::uint8_t> header_bytes, std::span<const std::uint8_t> payload);

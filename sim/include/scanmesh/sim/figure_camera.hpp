@@ -30,7 +30,8 @@ struct SceneLight {
 
 struct RenderedFrame {
   int width = 0, height = 0;
-  std::vector<std::uint8_t> pixels;  ///< grey, row-major
+  int channels = 1;                  ///< 1 grey, 3 colour
+  std::vector<std::uint8_t> pixels;  ///< row-major; grey, or R, G, B per pixel in colour
   /// Ground truth per row: the stripe's centre in pixels (NaN where the row has none, or more than one
   /// crossing), and the surface point it images, in the figure's frame (the turntable's at angle 0).
   std::vector<double> stripe_u;
@@ -46,9 +47,11 @@ class FigureCamera {
   FigureCamera& operator=(FigureCamera&&) noexcept;
 
   /// The frame at `view`: the stripe when `laser_on`, over the room-lit figure, with sensor noise from
-  /// `seed`. `exposure_us` and `gain_db` scale the light as the camera's settings do.
+  /// `seed`. `exposure_us` and `gain_db` scale the light as the camera's settings do. Grey is the sensor's
+  /// luminance; `colour` gives the figure's colours in R, G, B (the red laser nearly all in R), each
+  /// channel with its own noise. A grey frame is the same with or without colour frames before it.
   RenderedFrame render(const AxesView& view, bool laser_on, std::uint32_t exposure_us, double gain_db,
-                       std::uint64_t seed) const;
+                       std::uint64_t seed, bool colour = false) const;
 
   const HeadOptics& optics() const noexcept;
 

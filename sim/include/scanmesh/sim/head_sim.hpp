@@ -6,6 +6,7 @@
 #include <cstdint>
 #include <deque>
 #include <functional>
+#include <map>
 #include <memory>
 #include <mutex>
 #include <optional>
@@ -29,6 +30,9 @@ struct HeadFaultPlan {
   /// Trigger pulses the sensor misses, numbered from 1 at each START_STREAM (as an exposure overrun misses
   /// one): no frame, and the next frame's trigger counter skips it.
   std::set<std::uint32_t> missed_pulses;
+  /// Frames whose turntable reading arrives off by these counts (a glitch on the sync line that carries
+  /// the latched position): the frame is rendered where the axis really was.
+  std::map<std::uint32_t, std::int32_t> skewed_frames;
   std::chrono::milliseconds slow_delay{2000};
   /// The link goes down instead of sending this frame: TCP closes the connection, USB fails every URB with
   /// ENODEV until replugged. The head switches its laser off either way.
@@ -58,6 +62,9 @@ struct HeadSimConfig {
   /// sooner than 1 / rate after the last exposure is missed (counted, no frame). Zero: no limit. Reported
   /// in the identity.
   double max_frame_rate = 0;
+  /// Whether the sensor is a colour one: it then sends 8-bit RGB frames on SET_PIXEL_FORMAT 2; a
+  /// monochrome head refuses that request as out of range.
+  bool colour = true;
   /// Whether the laser may emit (the motion controller's interlock); frames report laser off when not.
   /// Called from the simulator's threads; default: always.
   std::function<bool()> laser_permitted;
