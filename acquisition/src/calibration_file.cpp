@@ -67,11 +67,12 @@ Eigen::Vector3d vector_at(const nlohmann::json& obj, const char* key, const std:
   return out;
 }
 
-Verdict verdict_at(const nlohmann::json& obj, const std::filesystem::path& src, const std::string& where) {
-  const std::string verdict = text(obj, "verdict", src, where);
+Verdict verdict_at(const nlohmann::json& obj, const char* key, const std::filesystem::path& src,
+                   const std::string& where) {
+  const std::string verdict = text(obj, key, src, where);
   if (verdict == "good") return Verdict::good;
   if (verdict == "marginal") return Verdict::marginal;
-  fail(src, where + ".verdict", fmt::format("\"{}\" is not good or marginal", verdict));
+  fail(src, where + "." + key, fmt::format("\"{}\" is not good or marginal", verdict));
 }
 
 }  // namespace
@@ -134,7 +135,10 @@ void save_calibration(const CalibrationFile& file, const std::filesystem::path& 
                        {"laser_residual_mm", c.laser_residual_mm},
                        {"turntable_residual_mm", c.turntable_residual_mm},
                        {"carriage_residual_mm", c.carriage_residual_mm},
-                       {"verdict", to_string(c.verdict)}};
+                       {"verdict", to_string(c.verdict)},
+                       {"laser_verdict", to_string(c.laser_verdict)},
+                       {"turntable_verdict", to_string(c.turntable_verdict)},
+                       {"carriage_verdict", to_string(c.carriage_verdict)}};
   }
   atomic_write_file(path, doc.dump(2) + "\n");
 }
@@ -194,11 +198,12 @@ CalibrationFile parse_calibration(std::string_view contents, const std::filesyst
   if (const auto it = doc.find("geometry"); it != doc.end()) {
     const nlohmann::json& c = *it;
     if (!c.is_object()) fail(src, "geometry", "must be an object");
-    reject_unknown_keys(c,
-                        {"laser_normal", "laser_offset_mm", "axis_point", "axis_direction", "angle_zero",
-                         "carriage_direction", "laser_residual_mm", "turntable_residual_mm",
-                         "carriage_residual_mm", "verdict"},
-                        src, "geometry");
+    reject_unknown_keys(
+        c,
+        {"laser_normal", "laser_offset_mm", "axis_point", "axis_direction", "angle_zero",
+         "carriage_direction", "laser_residual_mm", "turntable_residual_mm", "carriage_residual_mm",
+         "verdict", "laser_verdict", "turntable_verdict", "carriage_verdict"},
+        src, "geometry");
     GeometryCalibration cal;
     ScannerGeometry& g = cal.geometry;
     g.laser_normal = vector_at(c, "laser_normal", src, "geometry", true);
@@ -216,7 +221,21 @@ CalibrationFile parse_calibration(std::string_view contents, const std::filesyst
     cal.laser_residual_mm = number(c, "laser_residual_mm", src, "geometry", 0, 1e3);
     cal.turntable_residual_mm = number(c, "turntable_residual_mm", src, "geometry", 0, 1e3);
     cal.carriage_residual_mm = number(c, "carriage_residual_mm", src, "geometry", 0, 1e3);
-    cal.verdict = verdict_at(c, src, "geometry");
+    cal.verdict = verdict_at(c, "verdict", src, "geometry");
+    // Each stage's verdict where the file has it (files before it have the geometry's only), none better
+    // than the geometry's.
+    const auto stage_verdict = [&](const char* key) {
+      if (!c.contains(key)) return cal.verdict;
+      const Verdict v = verdict_at(c, key, src, "geometry");
+      if (v > cal.verdict)
+        fail(src, std::string("geometry.") + key, "is worse than the geometry's verdict, which is the worst");
+      return v;
+    };
+    cal.laser_verdict = stage_verdict("laser_verdict");
+    cal.turntable_verdict = stage_verdict("turntable_verdict");
+    cal.carriage_verdict = stage_verdict("carriage_verdict");
+    if (std::max({cal.laser_verdict, cal.turntable_verdict, cal.carriage_verdict}) != cal.verdict)
+      fail(src, "geometry.verdict", "is not the worst of the stages' verdicts");
     file.geometry = cal;
   }
   return file;

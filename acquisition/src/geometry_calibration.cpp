@@ -541,4 +541,169 @@ ScannerGeometry assemble_geometry(const CameraIntrinsics& camera, const Carriage
   return g;
 }
 
+namespace {
+
+cv::Scalar verdict_bgr(Verdict v) {
+  return v == Verdict::good       ? cv::Scalar(80, 255, 80)
+         : v == Verdict::marginal ? cv::Scalar(0, 200, 255)
+                                  : cv::Scalar(60, 60, 255);
+}
+
+/// A grey frame of the camera's size as a colour picture to draw on (a dark panel when it is not one).
+cv::Mat bgr_frame(std::span<const std::uint8_t> grey, int width, int height) {
+  if (grey.size() != std::size_t(width) * std::size_t(height))
+    return {height, width, CV_8UC3, cv::Scalar(32, 32, 32)};
+  const cv::Mat wrapped(height, width, CV_8UC1, const_cast<std::uint8_t*>(grey.data()));  // read only
+  cv::Mat bgr;
+  cv::cvtColor(wrapped, bgr, cv::COLOR_GRAY2BGR);
+  return bgr;
+}
+
+/// Points in the camera's frame to pixels (those in front of it).
+std::vector<cv::Point2f> to_pixels(const std::vector<Eigen::Vector3d>& points,
+                                   const CameraIntrinsics& camera) {
+  std::vector<cv::Point3d> object;
+  for (const Eigen::Vector3d& p : points)
+    if (p.z() > 1) object.emplace_back(p.x(), p.y(), p.z());
+  std::vector<cv::Point2d> image;
+  if (!object.empty())
+    cv::projectPoints(object, cv::Vec3d(0, 0, 0), cv::Vec3d(0, 0, 0), camera_matrix(camera),
+                      distortion_of(camera), image);
+  return {image.begin(), image.end()};
+}
+
+/// A colour per view, around the hue circle.
+cv::Scalar view_colour(std::size_t i, std::size_t n) {
+  const cv::Mat hsv(1, 1, CV_8UC3,
+                    cv::Scalar(double(i) * 170.0 / double(std::max<std::size_t>(n, 1)), 220, 255));
+  cv::Mat bgr;
+  cv::cvtColor(hsv, bgr, cv::COLOR_HSV2BGR);
+  const auto c = bgr.at<cv::Vec3b>(0, 0);
+  return {double(c[0]), double(c[1]), double(c[2])};
+}
+
+}  // namespace
+
+Image stage_picture(const StageReport& report, std::span<const GeometryView> views,
+                    const CameraIntrinsics& camera, const StandingBoard& board, const StageFit& fit) {
+  const int w = camera.width, h = camera.height;
+  if (w <= 0 || h <= 0) throw ArgumentError("stage_picture: the camera has no size");
+  const ChessboardPattern& pattern = board.pattern;
+  const int n_corners = pattern.cols * pattern.rows;
+  const std::array<int, 4> outer{0, pattern.cols - 1, n_corners - pattern.cols, n_corners - 1};
+  std::vector<std::optional<BoardPoseFound>> poses;
+  std::vector<std::size_t> used;
+  for (std::size_t i = 0; i < views.size(); ++i) {
+    poses.push_back(find_board(views[i], camera, pattern));
+    if (poses.back()) used.push_back(i);
+  }
+  const bool laser_stage = fit.laser != nullptr;
+  const bool turntable_stage = !laser_stage && fit.turntable != nullptr;
+
+  // The main view: the first (carriage) or middle (turntable) one used; for the laser, a view with the
+  // stripe.
+  std::optional<std::size_t> main;
+  if (laser_stage) {
+    for (std::size_t i = 0; i < views.size() && !main; ++i)
+      if (!views[i].laser_on.empty()) main = i;
+  } else if (!used.empty()) {
+    main = turntable_stage ? used[used.size() / 2] : used.front();
+  }
+  cv::Mat panel =
+      main ? bgr_frame(laser_stage ? views[*main].laser_on : views[*main].board, w, h) : bgr_frame({}, w, h);
+  const int thick = std::max(2, w / 400);
+  if (laser_stage) {
+    std::vector<cv::Point2f> pixels = to_pixels(fit.laser->laser_points, camera);
+    std::size_t k = 0;
+    for (const Eigen::Vector3d& p : fit.laser->laser_points) {
+      if (p.z() <= 1) continue;
+      const double off = std::abs(fit.laser->normal.dot(p) - fit.laser->offset_mm);
+      const cv::Scalar c = off < 0.1   ? cv::Scalar(80, 230, 80)
+                           : off < 0.3 ? cv::Scalar(0, 190, 255)
+                                       : cv::Scalar(60, 60, 255);
+      cv::circle(panel, pixels[k++], thick, c, cv::FILLED, cv::LINE_AA);
+    }
+  } else if (turntable_stage && main && fit.carriage) {
+    // The axis in the main view's camera frame: the camera rose with the carriage.
+    const Eigen::Vector3d axis = fit.turntable->axis_direction.normalized();
+    const Eigen::Vector3d origin =
+        fit.turntable->axis_point - views[*main].carriage_mm * fit.carriage->scale * fit.carriage->direction;
+    for (const int j : outer) {
+      const Eigen::Vector3d p = corner_in_camera(*poses[*main], pattern, j);
+      std::vector<Eigen::Vector3d> circle;
+      for (int a = -70; a <= 70; ++a)
+        circle.push_back(origin + Eigen::AngleAxisd(a / deg, axis) * (p - origin));
+      std::vector<cv::Point> line;
+      for (const cv::Point2f& q : to_pixels(circle, camera)) line.emplace_back(int(q.x), int(q.y));
+      cv::polylines(panel, line, false, {255, 200, 0}, thick, cv::LINE_AA);
+    }
+  }
+  if (!laser_stage) {
+    // The outer corners found in every used view, coloured by view; along the carriage, joined.
+    for (const int j : outer) {
+      std::vector<cv::Point> track;
+      for (std::size_t k = 0; k < used.size(); ++k) {
+        const cv::Point2f& c = poses[used[k]]->corners[std::size_t(j)];
+        cv::circle(panel, c, 3 * thick, view_colour(k, used.size()), thick, cv::LINE_AA);
+        track.emplace_back(int(c.x), int(c.y));
+      }
+      if (!turntable_stage && track.size() > 1)
+        cv::polylines(panel, track, false, {255, 200, 0}, thick, cv::LINE_AA);
+    }
+  }
+
+  constexpr int panel_w = 640, thumb_w = 160, columns = 4, strip = 70;
+  const int panel_h = std::max(1, int(std::lround(panel_w * double(h) / w)));
+  const int thumb_h = std::max(1, int(std::lround(thumb_w * double(h) / w)));
+  const int rows = int((views.size() + columns - 1) / columns);
+  cv::Mat sheet(panel_h + rows * thumb_h + strip, panel_w, CV_8UC3, cv::Scalar(32, 32, 32));
+  cv::resize(panel, sheet(cv::Rect(0, 0, panel_w, panel_h)), {panel_w, panel_h}, 0, 0, cv::INTER_AREA);
+  for (std::size_t i = 0; i < views.size(); ++i) {
+    cv::Mat view = bgr_frame(views[i].board, w, h);
+    if (poses[i]) cv::drawChessboardCorners(view, {pattern.cols, pattern.rows}, poses[i]->corners, true);
+    cv::Mat thumb;
+    cv::resize(view, thumb, {thumb_w, thumb_h}, 0, 0, cv::INTER_AREA);
+    if (!poses[i]) {
+      cv::line(thumb, {0, 0}, {thumb_w - 1, thumb_h - 1}, {40, 40, 230}, 2);
+      cv::line(thumb, {thumb_w - 1, 0}, {0, thumb_h - 1}, {40, 40, 230}, 2);
+    }
+    cv::rectangle(thumb, {0, 0}, {thumb_w, 16}, {0, 0, 0}, cv::FILLED);
+    cv::putText(thumb, poses[i] ? views[i].name : views[i].name + ", not used", {3, 12},
+                cv::FONT_HERSHEY_SIMPLEX, 0.36, poses[i] ? cv::Scalar(80, 255, 80) : cv::Scalar(60, 60, 255),
+                1, cv::LINE_AA);
+    const int col = int(i % columns), row = int(i / columns);
+    thumb.copyTo(sheet(cv::Rect(col * thumb_w, panel_h + row * thumb_h, thumb_w, thumb_h)));
+  }
+  const int y0 = panel_h + rows * thumb_h;
+  const std::string stage = report.stage.empty() ? std::string("stage") : report.stage;
+  cv::putText(sheet,
+              fmt::format("{} {}: {} of {} views, residual {:.4f} mm", stage, to_string(report.verdict),
+                          report.views_used, report.views, report.residual_mm),
+              {8, y0 + 20}, cv::FONT_HERSHEY_SIMPLEX, 0.55, verdict_bgr(report.verdict), 1, cv::LINE_AA);
+  std::string detail;
+  if (laser_stage)
+    detail = fmt::format("{} of {} laser points on the plane (green < 0.1 mm, amber < 0.3 mm, red beyond)",
+                         fit.laser->inliers, fit.laser->points);
+  else if (turntable_stage)
+    detail = fmt::format("axis through ({:.1f}, {:.1f}, {:.1f}) mm; turns against the encoder {:.3f} deg rms",
+                         fit.turntable->axis_point.x(), fit.turntable->axis_point.y(),
+                         fit.turntable->axis_point.z(), fit.turntable->angle_error_deg);
+  else if (fit.carriage)
+    detail = fmt::format("direction ({:.4f}, {:.4f}, {:.4f}), scale {:.5f}", fit.carriage->direction.x(),
+                         fit.carriage->direction.y(), fit.carriage->direction.z(), fit.carriage->scale);
+  cv::putText(sheet, detail, {8, y0 + 40}, cv::FONT_HERSHEY_SIMPLEX, 0.42, {220, 220, 220}, 1, cv::LINE_AA);
+  if (!report.reasons.empty()) {
+    std::string reason = report.reasons.front();
+    if (reason.size() > 100) reason = reason.substr(0, 97) + "...";
+    cv::putText(sheet, reason, {8, y0 + 60}, cv::FONT_HERSHEY_SIMPLEX, 0.38, verdict_bgr(report.verdict), 1,
+                cv::LINE_AA);
+  }
+  Image out(sheet.cols, sheet.rows);
+  for (int y = 0; y < sheet.rows; ++y) {
+    const auto* row = sheet.ptr<cv::Vec3b>(y);
+    for (int x = 0; x < sheet.cols; ++x) out.at(x, y) = {row[x][2], row[x][1], row[x][0]};
+  }
+  return out;
+}
+
 }  // namespace scanmesh::acquisition

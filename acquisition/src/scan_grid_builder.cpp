@@ -4,6 +4,7 @@
 
 #include <Eigen/Geometry>
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <limits>
 #include <numbers>
@@ -119,17 +120,26 @@ ScanPlan plan_passes(ScanPlan plan, const ScannerGeometry& geometry, double trav
   return plan;
 }
 
-TextureView texture_view(std::span<const std::uint8_t> frame, int width, int height) {
+TextureView texture_view(std::span<const std::uint8_t> frame, int width, int height, int channels) {
+  if (channels != 1 && channels != 3)
+    throw ArgumentError(fmt::format("a texture view has 1 or 3 channels, not {}", channels));
+  if (width < 0 || height < 0 || frame.size() != std::size_t(width) * std::size_t(height) * channels)
+    throw ArgumentError(fmt::format(
+        "a {} x {} frame of {} channel(s) has {} bytes, not {}", width, height, channels, frame.size(),
+        std::size_t(std::max(width, 0)) * std::size_t(std::max(height, 0)) * std::size_t(channels)));
   TextureView v;
   v.width = width / 2;
   v.height = height / 2;
-  v.pixels.resize(std::size_t(v.width) * v.height);
+  v.channels = channels;
+  const auto n = std::size_t(channels), row = std::size_t(width) * n;
+  v.pixels.resize(std::size_t(v.width) * v.height * n);
   for (int y = 0; y < v.height; ++y)
-    for (int x = 0; x < v.width; ++x) {
-      const std::size_t i = std::size_t(2 * y) * width + 2 * x;
-      v.pixels[std::size_t(y) * v.width + x] =
-          std::uint8_t((frame[i] + frame[i + 1] + frame[i + width] + frame[i + width + 1] + 2) / 4);
-    }
+    for (int x = 0; x < v.width; ++x)
+      for (std::size_t c = 0; c < n; ++c) {
+        const std::size_t i = std::size_t(2 * y) * row + std::size_t(2 * x) * n + c;
+        v.pixels[(std::size_t(y) * v.width + x) * n + c] =
+            std::uint8_t((frame[i] + frame[i + n] + frame[i + row] + frame[i + row + n] + 2) / 4);
+      }
   return v;
 }
 
@@ -338,13 +348,18 @@ ScanGrid build_scan_grid(const ScanPlan& plan, const ScannerGeometry& g,
         const int x0 = int(std::floor(x)), y0 = int(std::floor(y));
         if (x0 < 0 || y0 < 0 || x0 + 1 >= view.width || y0 + 1 >= view.height) continue;
         const double tx = x - x0, ty = y - y0;
-        const auto at = [&](int xx, int yy) {
-          return double(view.pixels[std::size_t(yy) * view.width + xx]);
-        };
-        const double grey = (1 - ty) * ((1 - tx) * at(x0, y0) + tx * at(x0 + 1, y0)) +
-                            ty * ((1 - tx) * at(x0, y0 + 1) + tx * at(x0 + 1, y0 + 1));
-        const auto level = std::uint8_t(std::clamp(std::lround(grey), 0L, 255L));
-        grid.set_texture(cell_view[i].first, v, {level, level, level});
+        const auto n = std::size_t(view.channels);
+        std::array<std::uint8_t, 3> level{};
+        for (std::size_t c = 0; c < n; ++c) {
+          const auto at = [&](int xx, int yy) {
+            return double(view.pixels[(std::size_t(yy) * view.width + xx) * n + c]);
+          };
+          const double value = (1 - ty) * ((1 - tx) * at(x0, y0) + tx * at(x0 + 1, y0)) +
+                               ty * ((1 - tx) * at(x0, y0 + 1) + tx * at(x0 + 1, y0 + 1));
+          level[c] = std::uint8_t(std::clamp(std::lround(value), 0L, 255L));
+        }
+        if (n == 1) level[1] = level[2] = level[0];
+        grid.set_texture(cell_view[i].first, v, {level[0], level[1], level[2]});
       }
     }
   }

@@ -4,6 +4,7 @@
 #include <fmt/format.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <bit>
 #include <cerrno>
 #include <cstring>
@@ -23,9 +24,10 @@ static_assert(std::endian::native == std::endian::little,
 
 constexpr char kMagic[8] = {'S', 'M', 'J', 'R', 'N', 'L', '0', '1'};
 constexpr std::uint32_t kRecordMagic = 0x524a4d53;  // "SMJR"
-constexpr std::uint8_t kHeader = 0, kProfile = 1, kTexture = 2;
-/// No record holds more than a 4096 x 4096 frame, or 16 x 4096 points.
-constexpr std::uint32_t kMaxPayload = 4096u * 4096u + 64;
+// A texture view of a monochrome head (kTexture) or of a colour one (kTextureColour, R, G, B per pixel).
+constexpr std::uint8_t kHeader = 0, kProfile = 1, kTexture = 2, kTextureColour = 3;
+/// No record holds more than a 4096 x 4096 colour frame, or 16 x 4096 points.
+constexpr std::uint32_t kMaxPayload = 4096u * 4096u * 3u + 64;
 constexpr std::size_t kPointBytes = 4 + 6 * 8;
 
 template <class T>
@@ -110,6 +112,29 @@ bool only_zeros_follow(std::ifstream& in, std::uint64_t at) {
   return true;
 }
 
+/// Whether a whole record (its magic, a length within the file and a matching CRC) starts anywhere after
+/// `from`: a record cut short by a crash is the file's last, so one that is followed by a whole record had
+/// its length damaged in the middle of the journal.
+bool whole_record_after(std::ifstream& in, std::uint64_t from, std::uint64_t size) {
+  if (size <= from) return false;
+  std::vector<std::uint8_t> rest(std::size_t(size - from));
+  in.clear();
+  in.seekg(std::streamoff(from));
+  in.read(reinterpret_cast<char*>(rest.data()), std::streamsize(rest.size()));
+  rest.resize(std::size_t(std::max<std::streamsize>(in.gcount(), 0)));
+  for (std::size_t at = 0; at + 13 <= rest.size(); ++at) {
+    std::uint32_t magic = 0, length = 0;
+    std::memcpy(&magic, rest.data() + at, 4);
+    if (magic != kRecordMagic) continue;
+    std::memcpy(&length, rest.data() + at + 5, 4);
+    if (length > kMaxPayload || at + 13 + std::size_t(length) > rest.size()) continue;
+    std::uint32_t crc = 0;
+    std::memcpy(&crc, rest.data() + at + 9 + length, 4);
+    if (crc == crc32_of(std::span(rest).subspan(at, 9 + std::size_t(length)))) return true;
+  }
+  return false;
+}
+
 [[noreturn]] void damaged(const std::filesystem::path& path, std::size_t records, std::uint64_t at,
                           std::uint64_t size) {
   if (records == 0)
@@ -163,6 +188,9 @@ JournalContents read_journal(const std::filesystem::path& path) {
     record.resize(9 + std::size_t(length) + 4);
     in.read(reinterpret_cast<char*>(record.data() + 9), std::streamsize(length) + 4);
     if (in.gcount() != std::streamsize(length) + 4) {
+      // Cut short by the end of the file: a crash's torn tail, unless whole records follow its header.
+      if (whole_record_after(in, out.valid_bytes + 9, file_size))
+        damaged(path, records, out.valid_bytes, file_size);
       out.torn = true;
       break;
     }
@@ -197,12 +225,13 @@ JournalContents read_journal(const std::filesystem::path& path) {
                r.get(q.point.y()) && r.get(q.point.z()));
       }
       out.profiles.push_back(std::move(p));
-    } else if (kind == kTexture) {
+    } else if (kind == kTexture || kind == kTextureColour) {
       TextureView v;
+      v.channels = kind == kTexture ? 1 : 3;
       std::int32_t pass = 0, index = 0, width = 0, height = 0;
       if (!r.get(pass) || !r.get(index) || !r.get(v.turntable_rad) || !r.get(v.carriage_mm) ||
           !r.get(width) || !r.get(height) || width <= 0 || height <= 0 ||
-          r.left() != std::size_t(width) * std::size_t(height))
+          r.left() != std::size_t(width) * std::size_t(height) * std::size_t(v.channels))
         damaged(path, records, out.valid_bytes, file_size);
       v.pass = pass, v.index = index, v.width = width, v.height = height;
       const auto rest = r.rest();
@@ -310,7 +339,7 @@ void JournalWriter::append(const TextureView& v) {
   put(payload, std::int32_t(v.width));
   put(payload, std::int32_t(v.height));
   payload.insert(payload.end(), v.pixels.begin(), v.pixels.end());
-  write_record(kTexture, payload);
+  write_record(v.channels == 3 ? kTextureColour : kTexture, payload);
 }
 
 void JournalWriter::flush() {

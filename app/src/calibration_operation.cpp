@@ -5,7 +5,9 @@
 #include <algorithm>
 #include <chrono>
 #include <numbers>
+#include <optional>
 #include <system_error>
+#include <utility>
 
 #include "output_paths.hpp"
 #include "scanmesh/acquisition/scan_journal.hpp"
@@ -23,6 +25,8 @@ using acquisition::Verdict;
 namespace {
 
 constexpr double kDegree = std::numbers::pi / 180;
+/// The carriage's height for the board's turns (the turntable and laser stages).
+constexpr double kTurnsCarriageMm = 67;
 
 Image grey_image(const std::vector<std::uint8_t>& pixels, int width, int height) {
   Image image(width, height);
@@ -37,6 +41,9 @@ class FrameGrabber {
  public:
   explicit FrameGrabber(ScannerSession& session) : session_(session), head_(session.head()) {
     head_.set_trigger_mode(head::TriggerMode::free_run);
+    // Grey, whatever a scan before left the head in: the stages read the board and the stripe in it. A
+    // head that does not know the request sends grey anyway; each frame's header says (checked below).
+    (void)head_.set_pixel_format(head::pixel_format_grey8);
   }
   drivers::HeadFrame grab(bool laser, std::uint32_t exposure_us) {
     // The wait for the frame is bounded by the head's timeout and feeds the controller's liveness (a
@@ -56,6 +63,10 @@ class FrameGrabber {
       throw DeviceError(DeviceFault::protocol,
                         fmt::format("the head kept sending frames with the laser {} after it was switched {}",
                                     laser ? "off" : "on", laser ? "on" : "off"));
+    if (frame.header.pixel_format != head::pixel_format_grey8)
+      throw DeviceError(DeviceFault::protocol,
+                        fmt::format("the head sent a frame of pixel format {} after grey was asked for",
+                                    frame.header.pixel_format));
     return frame;
   }
   std::size_t frames() const noexcept { return frames_; }
@@ -71,6 +82,13 @@ class FrameGrabber {
 ScannerCalibrationResult calibrate_scanner(ScannerSession& session, const ScannerCalibrationRequest& request,
                                            const OperatorStep& step, Progress& progress) {
   if (request.output.empty()) throw ArgumentError("the calibration needs an output file (-o FILE)");
+  const CalibrationStages& run = request.stages;
+  if (!run.carriage && !run.turntable && !run.laser && !run.camera)
+    throw ArgumentError("no calibration stage chosen");
+  if (run.camera && !run.all())
+    throw ArgumentError(
+        "the camera stage changes what every other stage measured through it: calibrate all stages "
+        "(scanmesh calibrate all)");
   // What the run will write, checked before anything moves.
   detail::check_output_file(
       request.output, "-o", ".json",
@@ -79,6 +97,7 @@ ScannerCalibrationResult calibrate_scanner(ScannerSession& session, const Scanne
     std::error_code ec;
     if (fs::exists(request.pictures, ec) && !fs::is_directory(request.pictures, ec))
       throw ArgumentError(fmt::format("--pictures {} is a file: give a folder", request.pictures.string()));
+    detail::check_writable_folder(request.pictures, "the stage pictures");
   }
   if (request.camera_views < 6 || request.camera_views > 60)
     throw ArgumentError(fmt::format("{} camera views: use 6 to 60", request.camera_views));
@@ -87,9 +106,27 @@ ScannerCalibrationResult calibrate_scanner(ScannerSession& session, const Scanne
   const head::Identity identity = head.identity();
   result.device = head_identity_text(identity);
   const int width = identity.sensor_width, height = identity.sensor_height;
+
+  // A partial run keeps the other stages of a whole calibration of this head.
+  std::optional<acquisition::CalibrationFile> base;
+  if (!run.all()) {
+    result.base = request.base.empty() ? request.output : request.base;
+    if (!fs::exists(result.base))
+      throw FileError(
+          result.base,
+          "does not exist: a run of single stages keeps the others from a calibration of this "
+          "scanner; calibrate all stages first (scanmesh calibrate all), or give --calibration FILE");
+    base = acquisition::load_calibration(result.base);
+    check_calibration_for(*base, result.base, identity, request.device_config);
+    result.kept.emplace_back("camera");
+    if (!run.carriage) result.kept.emplace_back("carriage");
+    if (!run.turntable) result.kept.emplace_back("turntable");
+    if (!run.laser) result.kept.emplace_back("laser");
+  }
   sim::ApplianceScene* scene = session.simulated_scene();
-  const auto ask = [&](const std::string& instruction) {
-    progress.advance(0, instruction);
+  // `done`: how far the running stage is when the operator is asked.
+  const auto ask = [&](const std::string& instruction, double done = 0) {
+    progress.advance(done, instruction);
     if (step) step(instruction);
   };
   const ScannerStatus status = session.status();
@@ -97,17 +134,37 @@ ScannerCalibrationResult calibrate_scanner(ScannerSession& session, const Scanne
     throw ArgumentError("the e-stop is pressed: release it, then scanmesh device reset");
   if (status.machine.door_open) throw ArgumentError("the door is open: close it to calibrate");
 
-  constexpr int kStages = 4;
+  // Each stage's picture, failed or not (drawn only when there is a folder for it).
+  const auto picture = [&](const std::string& name, const std::function<Image()>& draw) {
+    if (request.pictures.empty()) return;
+    const auto busy = session.host_work();
+    std::error_code ec;
+    fs::create_directories(request.pictures, ec);
+    if (ec) throw FileError(request.pictures, "cannot create the pictures folder: " + ec.message());
+    const fs::path path = request.pictures / (name + ".png");
+    write_png(draw(), path);
+    result.pictures.push_back(path);
+  };
+  const int stages = int(run.camera) + int(run.carriage) + int(run.turntable) + int(run.laser);
+  int stage_number = 0;
   try {
     session.interrupt_with(progress);
     for (const Axis axis : motion::all_axes)
       if (!session.status().axis(axis).homed) session.home(axis);
     FrameGrabber grabber(session);
+    // A later stage stands on the earlier ones: a failed one ends the run with its reasons.
+    const auto stop_if_failed = [&](Verdict verdict) {
+      if (verdict != Verdict::failed) return false;
+      result.frames = grabber.frames();
+      session.safe_stop();
+      return true;
+    };
 
     // 1. The camera: the held board at poses spread over the image.
-    std::vector<acquisition::NamedPhoto> photos;
-    {
-      const auto stage = progress.stage("camera", 1, kStages);
+    acquisition::CameraCalibration camera_kept;
+    if (run.camera) {
+      std::vector<acquisition::NamedPhoto> photos;
+      const auto stage = progress.stage("camera", ++stage_number, stages);
       std::vector<sim::BoardPose> poses;
       const sim::ChessboardTarget held{request.held_board.cols, request.held_board.rows,
                                        request.held_board.square_mm};
@@ -125,101 +182,143 @@ ScannerCalibrationResult calibrate_scanner(ScannerSession& session, const Scanne
       }
       const auto busy = session.host_work();
       result.camera = acquisition::calibrate_intrinsics(photos, request.held_board, &progress);
-      if (!request.pictures.empty()) {
-        std::error_code ec;
-        fs::create_directories(request.pictures, ec);
-        if (ec) throw FileError(request.pictures, "cannot create the pictures folder: " + ec.message());
-        const fs::path picture = request.pictures / "camera.png";
-        write_png(acquisition::intrinsics_picture(photos, result.camera), picture);
-        result.pictures.push_back(picture);
-      }
-      if (result.camera.verdict == Verdict::failed) {
-        result.frames = grabber.frames();
-        session.safe_stop();
-        return result;
-      }
+      picture("camera", [&] { return acquisition::intrinsics_picture(photos, result.camera); });
+      if (stop_if_failed(result.camera.verdict)) return result;
+      camera_kept = acquisition::camera_calibration(result.camera);
+    } else {
+      camera_kept = *base->camera;
+      result.camera.camera = camera_kept.intrinsics;
+      result.camera.rms_px = camera_kept.rms_px;
+      result.camera.verdict = camera_kept.verdict;
+      result.camera.views_used = camera_kept.views;
     }
-    const acquisition::CameraIntrinsics& camera = result.camera.camera;
+    const acquisition::CameraIntrinsics& camera = camera_kept.intrinsics;
+
+    // The stages kept, as the fits would have given them.
+    acquisition::CarriageCalibration carriage;
+    acquisition::TurntableCalibration turntable;
+    acquisition::LaserCalibration laser;
+    if (base) {
+      const acquisition::GeometryCalibration& g = *base->geometry;
+      // Only the product of direction and scale enters the geometry: kept whole, it is the base's exactly.
+      carriage.direction = g.geometry.carriage_direction;
+      carriage.scale = 1;
+      carriage.report.verdict = g.carriage_verdict;
+      turntable.report.verdict = g.turntable_verdict;
+      laser.report.verdict = g.laser_verdict;
+      carriage.report.residual_mm = g.carriage_residual_mm;
+      turntable.axis_point = g.geometry.axis_point;
+      turntable.axis_direction = g.geometry.axis_direction;
+      turntable.report.residual_mm = g.turntable_residual_mm;
+      laser.normal = g.geometry.laser_normal;
+      laser.offset_mm = g.geometry.laser_offset_mm;
+      laser.report.residual_mm = g.laser_residual_mm;
+    }
 
     // 2..4. The board standing on the turntable: seen from five carriage heights, then turned through
     // 80 degrees with the laser off and on, then moved outwards for more of the sheet.
     sim::TurntableBoard placement;
     placement.board = {request.standing_board.pattern.cols, request.standing_board.pattern.rows,
                        request.standing_board.pattern.square_mm};
-    const auto capture = [&](double angle_deg, double carriage_mm, bool laser) {
+    const auto capture = [&](double angle_deg, double carriage_mm, bool with_laser) {
       session.move(Axis::turntable, angle_deg, false);
       session.move(Axis::carriage, carriage_mm, false);
       GeometryView v;
       v.name = fmt::format("{:.0f} deg, {:.0f} mm", angle_deg, carriage_mm);
       // With the laser, both frames at half the exposure, so that the stripe on the white squares stays
       // below the sensor's full well.
-      const drivers::HeadFrame off = grabber.grab(false, laser ? 1000 : 2000);
+      const drivers::HeadFrame off = grabber.grab(false, with_laser ? 1000 : 2000);
       v.board = off.pixels;
       v.turntable_rad =
           off.header.turntable_counts / session.motion().counts_per_unit(Axis::turntable) * kDegree;
       v.carriage_mm = off.header.carriage_counts / session.motion().counts_per_unit(Axis::carriage);
-      if (laser) v.laser_on = grabber.grab(true, 1000).pixels;
+      if (with_laser) v.laser_on = grabber.grab(true, 1000).pixels;
       v.corners = acquisition::find_board_corners(v.board, width, height, request.standing_board.pattern);
       return v;
     };
-    std::vector<GeometryView> lift, turns, sheet;
-    {
-      const auto stage = progress.stage("carriage", 2, kStages);
+    // Asked in the first stage that needs the board standing.
+    bool board_standing = false;
+    const auto stand_board = [&] {
+      if (std::exchange(board_standing, true)) return;
       if (scene) scene->show_standing_board(placement);
       ask(
           fmt::format("stand the {}x{} board upright on the turntable, its face {:.0f} mm from the axis, "
                       "facing the camera",
                       placement.board.cols, placement.board.rows, placement.radius_mm));
-      const std::vector<double> heights{55, 61, 67, 73, 79};
-      for (std::size_t i = 0; i < heights.size(); ++i) {
-        lift.push_back(capture(0, heights[i], false));
-        progress.advance(double(i + 1) / double(heights.size()), lift.back().name);
-      }
-    }
-    auto busy = session.host_work();
-    const acquisition::CarriageCalibration carriage =
-        acquisition::calibrate_carriage(lift, camera, request.standing_board);
-    busy.reset();
-    result.carriage = carriage.report;
-    // A later stage stands on the earlier ones: a failed one ends the run with its reasons.
-    const auto stop_if_failed = [&](const acquisition::StageReport& report) {
-      if (report.verdict != Verdict::failed) return false;
-      result.frames = grabber.frames();
-      session.safe_stop();
-      return true;
     };
-    if (stop_if_failed(result.carriage)) return result;
-    {
-      const auto stage = progress.stage("turntable", 3, kStages);
+    std::vector<GeometryView> lift, turns, sheet;
+    if (run.carriage) {
+      {
+        const auto stage = progress.stage("carriage", ++stage_number, stages);
+        stand_board();
+        const std::vector<double> heights{55, 61, 67, 73, 79};
+        for (std::size_t i = 0; i < heights.size(); ++i) {
+          lift.push_back(capture(0, heights[i], false));
+          progress.advance(double(i + 1) / double(heights.size()), lift.back().name);
+        }
+      }
+      auto busy = session.host_work();
+      carriage = acquisition::calibrate_carriage(lift, camera, request.standing_board);
+      busy.reset();
+      result.carriage = carriage.report;
+      picture("carriage", [&] {
+        return acquisition::stage_picture(result.carriage, lift, camera, request.standing_board, {&carriage});
+      });
+      if (stop_if_failed(result.carriage.verdict)) return result;
+      // A kept axis was found at the turns' carriage height and carried down to the carriage at 0 with
+      // the old carriage: carried with the new one instead, it stays where it was measured.
+      if (base && !run.turntable)
+        turntable.axis_point += kTurnsCarriageMm * (carriage.scale * carriage.direction -
+                                                    base->geometry->geometry.carriage_direction);
+    }
+    std::optional<Progress::Scope> stage;
+    if (run.turntable || run.laser) {
+      // The turns serve both stages: the laser's views start with them.
+      stage.emplace(progress.stage(run.turntable ? "turntable" : "laser", ++stage_number, stages));
+      stand_board();
       for (int k = -4; k <= 4; ++k) {
-        turns.push_back(capture(k * 10.0, 67, true));
-        progress.advance(double(k + 5) / 9, turns.back().name);
+        // The stripe only where the laser stage runs.
+        turns.push_back(capture(k * 10.0, kTurnsCarriageMm, run.laser));
+        progress.advance(double(k + 5) / (run.turntable ? 9 : 14), turns.back().name);
       }
+      if (run.turntable) stage.reset();
     }
-    busy = session.host_work();
-    const acquisition::TurntableCalibration turntable =
-        acquisition::calibrate_turntable(turns, camera, request.standing_board, carriage);
-    busy.reset();
-    result.turntable = turntable.report;
-    if (stop_if_failed(result.turntable)) return result;
-    {
-      const auto stage = progress.stage("laser", 4, kStages);
-      sheet = turns;
-      sim::TurntableBoard outer = placement;
-      outer.radius_mm = 75;
-      if (scene) scene->show_standing_board(outer);
-      ask(fmt::format("move the board outwards: its face {:.0f} mm from the axis", outer.radius_mm));
-      for (int k = -4; k <= 0; ++k) {
-        sheet.push_back(capture(k * 10.0, 67, true));
-        progress.advance(double(k + 5) / 5, sheet.back().name);
+    if (run.turntable) {
+      auto busy = session.host_work();
+      turntable = acquisition::calibrate_turntable(turns, camera, request.standing_board, carriage);
+      busy.reset();
+      result.turntable = turntable.report;
+      picture("turntable", [&] {
+        return acquisition::stage_picture(result.turntable, turns, camera, request.standing_board,
+                                          {&carriage, &turntable});
+      });
+      if (stop_if_failed(result.turntable.verdict)) return result;
+    }
+    if (run.laser) {
+      {
+        if (!stage) stage.emplace(progress.stage("laser", ++stage_number, stages));
+        sheet = turns;
+        sim::TurntableBoard outer = placement;
+        outer.radius_mm = 75;
+        if (scene) scene->show_standing_board(outer);
+        ask(fmt::format("move the board outwards: its face {:.0f} mm from the axis", outer.radius_mm),
+            run.turntable ? 0.0 : 9.0 / 14);
+        for (int k = -4; k <= 0; ++k) {
+          sheet.push_back(capture(k * 10.0, kTurnsCarriageMm, true));
+          progress.advance(run.turntable ? double(k + 5) / 5 : double(k + 14) / 14, sheet.back().name);
+        }
+        stage.reset();
       }
+      auto busy = session.host_work();
+      laser = acquisition::calibrate_laser(sheet, camera, request.standing_board);
+      busy.reset();
+      result.laser = laser.report;
+      picture("laser", [&] {
+        return acquisition::stage_picture(result.laser, sheet, camera, request.standing_board,
+                                          {nullptr, nullptr, &laser});
+      });
+      if (stop_if_failed(result.laser.verdict)) return result;
     }
-    busy = session.host_work();
-    const acquisition::LaserCalibration laser =
-        acquisition::calibrate_laser(sheet, camera, request.standing_board);
-    busy.reset();
-    result.laser = laser.report;
-    if (stop_if_failed(result.laser)) return result;
     head.set_laser(false);
     session.motion().set_laser(false);
     if (scene) scene->show_figure();
@@ -227,18 +326,23 @@ ScannerCalibrationResult calibrate_scanner(ScannerSession& session, const Scanne
     session.move(Axis::turntable, 0, false);
     result.frames = grabber.frames();
 
-    result.verdict =
-        worse(result.camera.verdict,
-              worse(result.carriage.verdict, worse(result.turntable.verdict, result.laser.verdict)));
+    const Verdict geometry_verdict =
+        worse(carriage.report.verdict, worse(turntable.report.verdict, laser.report.verdict));
+    result.verdict = worse(camera_kept.verdict, geometry_verdict);
     if (result.verdict == Verdict::failed) return result;
     acquisition::CalibrationFile file;
     file.device = result.device;
     file.created = acquisition::utc_timestamp();
-    file.camera = acquisition::camera_calibration(result.camera);
-    file.geometry = acquisition::GeometryCalibration{
-        acquisition::assemble_geometry(camera, carriage, turntable, laser), result.laser.residual_mm,
-        result.turntable.residual_mm, result.carriage.residual_mm,
-        worse(result.carriage.verdict, worse(result.turntable.verdict, result.laser.verdict))};
+    file.camera = camera_kept;
+    file.geometry =
+        acquisition::GeometryCalibration{acquisition::assemble_geometry(camera, carriage, turntable, laser),
+                                         laser.report.residual_mm,
+                                         turntable.report.residual_mm,
+                                         carriage.report.residual_mm,
+                                         geometry_verdict,
+                                         laser.report.verdict,
+                                         turntable.report.verdict,
+                                         carriage.report.verdict};
     acquisition::save_calibration(file, request.output);
     result.output = request.output;
   } catch (const Cancelled&) {
@@ -297,6 +401,7 @@ ValidationResult validate_calibration(ScannerSession& session, const ValidationR
     scan.plan.n_angle = request.columns;
     scan.plan.texture_views = std::max(1, request.columns / 32);
     scan.notes = "calibration validation: " + object.name;
+    scan.after_interruption = "scanmesh calibrate validate measures the references again from the start";
     fs::remove(acquisition::journal_path(scan.output), ec);  // a validation starts over, it resumes nothing
     const ScanResult scanned = run_scan(session, scan, progress);
     ReferenceReport report;

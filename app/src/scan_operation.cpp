@@ -317,6 +317,16 @@ ScanResult run_scan(ScannerSession& session, const ScanRequest& request, Progres
           head.set_laser(laser);
           head.set_exposure(
               std::chrono::microseconds(laser ? plan_run.exposure_us : plan_run.texture_exposure_us));
+          // Profiles in grey (the stripe's light in one plane); the texture in colour where the head has
+          // it, else in grey. A head that does not know the request sends grey anyway, which each frame's
+          // header shows (checked below).
+          if (laser) {
+            (void)head.set_pixel_format(head::pixel_format_grey8);
+          } else {
+            const bool colour = head.set_pixel_format(head::pixel_format_rgb8);
+            result.colour_texture = colour;
+            if (!colour) (void)head.set_pixel_format(head::pixel_format_grey8);
+          }
           head.start_streaming();
           // Frames are matched to their pulses by the head's trigger counter: one that skips says the
           // camera missed a pulse, and its column is taken again.
@@ -399,12 +409,31 @@ ScanResult run_scan(ScannerSession& session, const ScanRequest& request, Progres
             const double carriage = frame.header.carriage_counts / counts_per_mm;
             const double radians = degrees * std::numbers::pi / 180;
             const auto index = int(std::lround((degrees - base_deg) / column_deg - 0.5));
+            // The controller latches the encoder at the compare crossing: a frame latched between two
+            // compare positions was not triggered by this turn's pulses (an encoder or sync fault), and
+            // its profile would land in the wrong column.
+            const double off_column = (degrees - base_deg) / column_deg - 0.5 - index;
+            if (std::abs(off_column) > 0.25)
+              throw DeviceError(
+                  DeviceFault::protocol,
+                  fmt::format("frame {} was latched at {:.3f} degrees, {:.2f} columns away from any compare "
+                              "position of this turn: check the turntable encoder and the trigger line",
+                              frame.header.frame_counter, degrees, std::abs(off_column)));
             const int column = ((index % plan_run.n_angle) + plan_run.n_angle) % plan_run.n_angle;
             if (frame.header.width != geometry.camera.width || frame.header.height != geometry.camera.height)
               throw DeviceError(DeviceFault::protocol,
                                 fmt::format("the head sent a {}x{} frame; the calibrated camera is {}x{}",
                                             frame.header.width, frame.header.height, geometry.camera.width,
                                             geometry.camera.height));
+            const std::uint8_t format = laser || !result.colour_texture.value_or(false)
+                                            ? head::pixel_format_grey8
+                                            : head::pixel_format_rgb8;
+            if (frame.header.pixel_format != format)
+              throw DeviceError(
+                  DeviceFault::protocol,
+                  fmt::format("the head sent a frame of pixel format {} in a {} turn, which asked "
+                              "for {}",
+                              frame.header.pixel_format, laser ? "profile" : "texture", format));
             if (laser) {
               if (have_profile[std::size_t(pass)][std::size_t(column)]) continue;
               const auto view =
@@ -420,7 +449,8 @@ ScanResult run_scan(ScannerSession& session, const ScanRequest& request, Progres
               const int v_index = column / every;
               if (have_view[std::size_t(pass)][std::size_t(v_index)]) continue;
               TextureView v =
-                  acquisition::texture_view(frame.pixels, frame.header.width, frame.header.height);
+                  acquisition::texture_view(frame.pixels, frame.header.width, frame.header.height,
+                                            int(head::bytes_per_pixel(frame.header.pixel_format)));
               v.pass = pass, v.index = v_index;
               v.turntable_rad = radians, v.carriage_mm = carriage;
               journal->append(v);
@@ -437,6 +467,8 @@ ScanResult run_scan(ScannerSession& session, const ScanRequest& request, Progres
           head.stop_streaming();
           head.set_laser(false);
           motion.set_laser(false);
+          // Grey again, as the head starts: what another client expects.
+          if (!laser) (void)head.set_pixel_format(head::pixel_format_grey8);
           journal->flush();
           base_deg += 360.0;
         }
@@ -445,13 +477,17 @@ ScanResult run_scan(ScannerSession& session, const ScanRequest& request, Progres
   } catch (const Cancelled&) {
     session.safe_stop();
     journal.reset();
-    throw Cancelled(fmt::format(
-        "scan cancelled with {} of {} profiles captured: laser off, both axes stopped; scanmesh scan -o {} "
-        "--resume completes it",
-        profiles.size(), std::size_t(passes) * std::size_t(plan_run.n_angle), request.output.string()));
+    throw Cancelled(
+        fmt::format("scan cancelled with {} of {} profiles captured: laser off, both axes stopped; {}",
+                    profiles.size(), std::size_t(passes) * std::size_t(plan_run.n_angle),
+                    request.after_interruption.empty()
+                        ? fmt::format("scanmesh scan -o {} --resume completes it", request.output.string())
+                        : request.after_interruption));
   } catch (const DeviceError& e) {
     session.safe_stop();
     journal.reset();
+    if (!request.after_interruption.empty())
+      throw DeviceError(e.fault(), fmt::format("{}; {}", e.what(), request.after_interruption));
     throw DeviceError(e.fault(),
                       fmt::format("{}; the {} profiles captured are kept in {}: scanmesh scan -o {} "
                                   "--resume completes the scan",

@@ -323,7 +323,8 @@ nlohmann::json to_json(const IntrinsicsResult& r) {
 }
 
 nlohmann::json to_json(const ScannerCalibrationResult& r) {
-  nlohmann::json stages = nlohmann::json::array({intrinsics_json(r.camera)});
+  nlohmann::json stages = nlohmann::json::array();
+  if (r.kept.empty()) stages.push_back(intrinsics_json(r.camera));
   for (const auto* s : {&r.carriage, &r.turntable, &r.laser})
     if (!s->stage.empty()) stages.push_back(stage_json(*s));
   nlohmann::json pictures = nlohmann::json::array();
@@ -331,6 +332,8 @@ nlohmann::json to_json(const ScannerCalibrationResult& r) {
   return {{"device", r.device},
           {"verdict", acquisition::to_string(r.verdict)},
           {"stages", stages},
+          {"kept", r.kept},
+          {"base", path_or_null(r.base)},
           {"frames", r.frames},
           {"output", path_or_null(r.output)},
           {"pictures", pictures}};
@@ -389,6 +392,7 @@ nlohmann::json to_json(const ScanResult& r) {
           {"device", r.device},
           {"calibration", r.calibration},
           {"camera_frame_rate", r.frame_rate},
+          {"colour_texture", r.colour_texture ? nlohmann::json(*r.colour_texture) : nlohmann::json()},
           {"turns", turns}};
 }
 

@@ -6,6 +6,7 @@
 #include "scanmesh/acquisition/geometry_calibration.hpp"
 #include "scanmesh/acquisition/intrinsics.hpp"
 #include "scanmesh/acquisition/triangulation.hpp"
+#include "scanmesh/base/error.hpp"
 #include "scanmesh/sim/figure_camera.hpp"
 #include "scanmesh/sim/optics.hpp"
 
@@ -16,6 +17,39 @@ Image grey_image(const std::vector<std::uint8_t>& pixels, int width, int height)
   Image image(width, height);
   for (std::size_t i = 0; i < pixels.size(); ++i) image.pixels[i] = {pixels[i], pixels[i], pixels[i]};
   return image;
+}
+
+// A stage that found nothing still draws its picture: every view crossed out, and the verdict and the
+// reason in red below them.
+TEST(StagePicture, AFailedStageStillDrawsItsViewsCrossedOutAndItsReason) {
+  CameraIntrinsics camera;
+  camera.width = 1280, camera.height = 1024, camera.fx = camera.fy = 2300, camera.cx = 640, camera.cy = 512;
+  const StandingBoard board;
+  std::vector<GeometryView> views(3);
+  for (std::size_t i = 0; i < views.size(); ++i) {
+    views[i].name = fmt::format("view {}", i + 1);
+    views[i].board.assign(std::size_t(camera.width) * camera.height, 12);  // too dark for any board
+    views[i].carriage_mm = 55.0 + 6.0 * double(i);
+  }
+  const CarriageCalibration carriage = calibrate_carriage(views, camera, board);
+  ASSERT_EQ(carriage.report.verdict, Verdict::failed);
+  const Image picture = stage_picture(carriage.report, views, camera, board, {&carriage});
+  EXPECT_EQ(picture.width, 640);
+  EXPECT_EQ(picture.height, 512 + 128 + 70);  // the panel, one row of thumbnails, the strip
+  const auto red_in = [&](int x0, int x1, int y0, int y1) {
+    std::size_t n = 0;
+    for (int y = y0; y < y1; ++y)
+      for (int x = x0; x < x1; ++x) {
+        const Rgb8 p = picture.at(x, y);
+        n += p.r > 180 && p.g < 110 && p.b < 110;
+      }
+    return n;
+  };
+  for (int i = 0; i < 3; ++i)
+    EXPECT_GT(red_in(160 * i, 160 * (i + 1), 512, 640), 300u) << "thumbnail " << i + 1 << " crossed out";
+  EXPECT_LT(red_in(480, 640, 512, 640), 10u) << "no fourth view";
+  EXPECT_GT(red_in(0, 640, 640, 710), 50u) << "the verdict and the reason in red";
+  EXPECT_THROW(stage_picture(carriage.report, views, CameraIntrinsics{}, board, {&carriage}), ArgumentError);
 }
 
 TEST(SimOptics, ProjectionAndRayAreInverse) {

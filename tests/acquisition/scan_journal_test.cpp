@@ -64,6 +64,27 @@ TEST(ScanJournal, RecordsReadBackAsWritten) {
   EXPECT_EQ(c.header.calibration, "head 1 2026-12-24T00:00:00Z crc 01234567");
 }
 
+TEST(ScanJournal, GreyAndColourTextureViewsReadBackAsWritten) {
+  JournalFixture f;
+  TextureView grey{0, 1, 0.5, 70, 3, 2, 1, {1, 2, 3, 4, 5, 6}};
+  TextureView colour{1, 2, 1.5, 190, 2, 2, 3, {}};
+  for (int i = 0; i < 12; ++i) colour.pixels.push_back(std::uint8_t(10 * i));
+  {
+    JournalWriter w = JournalWriter::resume(f.file, read_journal(f.file));
+    w.append(grey);
+    w.append(colour);
+  }
+  const JournalContents c = read_journal(f.file);
+  ASSERT_EQ(c.views.size(), 2u);
+  EXPECT_EQ(c.views[0].channels, 1);
+  EXPECT_EQ(c.views[0].pixels, grey.pixels);
+  EXPECT_EQ(c.views[1].channels, 3);
+  EXPECT_EQ(c.views[1].width, 2);
+  EXPECT_EQ(c.views[1].carriage_mm, 190.0);
+  EXPECT_EQ(c.views[1].pixels, colour.pixels);
+  EXPECT_EQ(c.profiles.size(), 5u);
+}
+
 TEST(ScanJournal, AShortLastRecordOrZerosAfterTheLastAreWhatACrashLeavesAndAreCutOff) {
   JournalFixture f;
   fs::resize_file(f.file, f.record_ends[5] - 7);  // the last record half written
@@ -93,6 +114,20 @@ TEST(ScanJournal, DamageInTheMiddleIsRefusedAndNothingIsCut) {
     EXPECT_NE(std::string(e.what()).find("not whole"), std::string::npos) << e.what();
   }
   EXPECT_EQ(fs::file_size(f.file), size) << "nothing of it was changed";
+}
+
+TEST(ScanJournal, ALengthDamagedInTheMiddleIsNotTakenForATornTail) {
+  JournalFixture f;
+  // The third profile's length grows by 4 MiB, past the end of the file: read as it says, the record is
+  // cut short as a crash would leave it, but whole records follow its header.
+  f.flip(f.record_ends[2] + 7);
+  try {
+    (void)read_journal(f.file);
+    ADD_FAILURE() << "a journal with a damaged length was read as torn";
+  } catch (const FileError& e) {
+    EXPECT_NE(std::string(e.what()).find("the record after the first 3 (at byte"), std::string::npos)
+        << e.what();
+  }
 }
 
 TEST(ScanJournal, ADamagedHeaderSaysSo) {

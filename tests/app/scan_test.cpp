@@ -9,6 +9,7 @@
 #include <chrono>
 #include <cmath>
 #include <filesystem>
+#include <fstream>
 #include <map>
 #include <numbers>
 #include <thread>
@@ -32,6 +33,7 @@ struct ScanFixture {
   fs::path dir;
   std::unique_ptr<ScannerSession> session;
   ScanRequest request;
+  bool colour_head = true;  ///< the simulated head's sensor (open() reads it)
 
   /// `columns`: fewer than the product's 512 keep the tests short (the rows are the product's).
   ScanFixture(const std::string& figure, const std::string& name, int columns = 128) {
@@ -53,6 +55,7 @@ struct ScanFixture {
     session.reset();
     sim::ScannerSimOptions o = sim::appliance_options(figure, 7);
     o.motion.time_scale = time_scale;
+    o.head.colour = colour_head;
     drivers::DeviceConfig timing;
     timing.motion.heartbeat_ms = 50;
     timing.motion.watchdog_ms = 2000;
@@ -132,6 +135,30 @@ TEST(Scan, TheHeadMatchesTheIdealSamplerWhereBothSawIt) {
   EXPECT_LT(p95, 0.3);
   EXPECT_GT(both, (both + only_ideal) * 9 / 10) << "the scan sees most of what the ideal sampler does";
   EXPECT_LT(only_scan, both / 200) << "a scan invents no surface where the figure has none";
+
+  // The texture is the figure's colour: the room's light and the shading scale a cell's R, G and B alike,
+  // so its chromaticity (each channel's share of the sum) is the figure's, cell by cell.
+  ASSERT_TRUE(r.colour_texture.value_or(false));
+  std::vector<double> chroma_r, chroma_b;
+  for (int v = 0; v < grid.n_height(); ++v)
+    for (int u = 0; u < grid.n_angle(); ++u) {
+      if (!grid.valid(u, v) || !ideal.valid(u, v) || r.grid.filled[grid.index(u, v)] != 0) continue;
+      const Rgb8 a = grid.texture(u, v), b = ideal.texture(u, v);
+      const double sa = double(a.r) + a.g + a.b, sb = double(b.r) + b.g + b.b;
+      if (sa < 30 || sb < 30) continue;
+      chroma_r.push_back(std::abs(a.r / sa - b.r / sb));
+      chroma_b.push_back(std::abs(a.b / sa - b.b / sb));
+    }
+  ASSERT_GT(chroma_r.size(), both / 2);
+  std::sort(chroma_r.begin(), chroma_r.end());
+  std::sort(chroma_b.begin(), chroma_b.end());
+  const auto at = [](const std::vector<double>& x, int percent) { return x[x.size() * percent / 100]; };
+  std::printf(
+      "  texture chromaticity against the figure's: red share |d| median %.4f, 90th %.4f; blue %.4f, %.4f\n",
+      at(chroma_r, 50), at(chroma_r, 90), at(chroma_b, 50), at(chroma_b, 90));
+  EXPECT_LT(at(chroma_r, 50), 0.005);
+  EXPECT_LT(at(chroma_b, 50), 0.005);
+  EXPECT_LT(at(chroma_r, 90), 0.01);
 
   // Cell by cell, the voids against what the camera could see: each frame rendered again with its ground
   // truth (where the sheet lands on the figure and the camera sees it, one answer per image row), and a
@@ -298,6 +325,26 @@ TEST(Scan, ACancelledScanStopsSafelyKeepsItsProfilesAndResumesToTheUninterrupted
   EXPECT_EQ(texels, 0u);
 }
 
+TEST(Scan, AMonochromeHeadGivesAGreyTextureAndSaysSo) {
+  ScanFixture f("calibration-cylinder", "mono", 32);
+  f.colour_head = false;
+  f.open("calibration-cylinder");
+  Progress progress;
+  const ScanResult r = run_scan(*f.session, f.request, progress);
+  ASSERT_TRUE(r.colour_texture.has_value());
+  EXPECT_FALSE(*r.colour_texture);
+  const ScanGrid grid = load_scan(f.request.output);
+  std::size_t lit = 0;
+  for (int v = 0; v < grid.n_height(); ++v)
+    for (int u = 0; u < grid.n_angle(); ++u) {
+      const Rgb8 c = grid.texture(u, v);
+      EXPECT_TRUE(c.r == c.g && c.g == c.b) << "cell " << u << ", " << v;
+      lit += c.r > 40;
+    }
+  EXPECT_GT(lit, std::size_t(grid.n_angle()) * std::size_t(grid.n_height()) / 4)
+      << "the cylinder is textured";
+}
+
 TEST(Scan, OutputsThatCannotBeWrittenAreRefusedBeforeAnythingMoves) {
   ScanFixture f("calibration-cylinder", "outputs", 64);
   Progress quiet;
@@ -315,6 +362,10 @@ TEST(Scan, OutputsThatCannotBeWrittenAreRefusedBeforeAnythingMoves) {
   fs::create_directories(f.dir / "folder.scan");
   refused(f.dir / "folder.scan", "is a folder");
   refused(f.dir / "plain", "must end in .scan");
+  // Under a file, where no folder can be made: said before the turntable turns.
+  std::ofstream(f.dir / "a-file") << "x";
+  refused(f.dir / "a-file" / "sub" / "x.scan",
+          "cannot hold -o x.scan: " + (f.dir / "a-file").string() + " is not a folder");
   ScanRequest over = f.request;
   over.calibration = f.dir / "cal.scan";
   fs::copy_file(f.request.calibration, over.calibration);
@@ -537,6 +588,25 @@ TEST(Scan, PulsesTheCameraMissesMidTurnOrAtItsEndAreTakenAgainAndTheGridIsTheSam
             std::string::npos)
       << l.retake_reasons[0];
   expect_same_grid(load_scan(h.request.output), uninterrupted);
+}
+
+TEST(Scan, AFrameLatchedOffItsComparePositionEndsTheScanSafeAndSaysWhereItWas) {
+  ScanFixture f("calibration-cylinder", "skewed", 32);
+  sim::HeadFaultPlan plan;
+  plan.skewed_frames = {{12, 600}};  // 0.375 of a column (1600 counts at 32 columns)
+  f.session->simulator()->head().set_fault_plan(plan);
+  Progress quiet;
+  try {
+    (void)run_scan(*f.session, f.request, quiet);
+    ADD_FAILURE() << "a frame latched between compare positions was taken";
+  } catch (const DeviceError& e) {
+    EXPECT_EQ(e.fault(), DeviceFault::protocol);
+    EXPECT_NE(std::string(e.what()).find("frame 12 was latched at"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("0.38 columns away from any compare position"), std::string::npos)
+        << e.what();
+    EXPECT_NE(std::string(e.what()).find("--resume completes the scan"), std::string::npos) << e.what();
+  }
+  expect_safe_after_fault(*f.session);
 }
 
 /// The controller goes silent mid-turn (a pulled cable, a hung controller) and answers again later. The

@@ -197,5 +197,26 @@ TEST(AcquisitionCli, ValidateRefusesAnUnknownReferenceAndColumnsThatDoNotDivideT
   EXPECT_FALSE(fs::exists(s.dir / "v")) << "nothing was written";
 }
 
+TEST(AcquisitionCli, OneStageAgainNeedsAWholeCalibrationToKeepTheOthersFrom) {
+  Scratch s;
+  const fs::path out = s.dir / "calibration.json";
+  auto r = run({"calibrate", "laser", "-o", out.string()});
+  EXPECT_EQ(r.code, kExitInput) << r.err;
+  EXPECT_NE(r.err.find("calibration.json: does not exist: a run of single stages keeps the others from a "
+                       "calibration of this scanner"),
+            std::string::npos)
+      << r.err;
+  // A camera-only file (from photographs) has no geometry stages to keep.
+  ASSERT_EQ(run({"calibrate", "intrinsics", "--images", kPhotos.string(), "--pattern", "9x6", "--square",
+                 "25", "-o", (s.dir / "camera.json").string()})
+                .code,
+            kExitOk);
+  r = run({"calibrate", "turntable", "--calibration", (s.dir / "camera.json").string(), "-o", out.string()});
+  EXPECT_NE(r.code, kExitOk);
+  EXPECT_NE(r.err.find("camera.json"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(out)) << "nothing was written";
+  EXPECT_EQ(run({"calibrate", "camera"}).code, kExitUsage);
+}
+
 }  // namespace
 }  // namespace scanmesh::ui

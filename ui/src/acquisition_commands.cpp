@@ -7,6 +7,7 @@
 
 #include <unistd.h>
 
+#include <array>
 #include <iostream>
 
 #include "scanmesh/app/acquisition_operations.hpp"
@@ -87,11 +88,18 @@ void print_stage(std::ostream& out, const acquisition::StageReport& r) {
 
 void print_scanner_calibration(std::ostream& out, const app::ScannerCalibrationResult& r) {
   out << fmt::format("calibration of {} from {} frames\n", r.device, r.frames);
-  out << fmt::format(
-      "  {:<10} {:<8} reprojection {:.3f} px, {} of {} views, fx {:.2f} fy {:.2f} cx {:.2f} cy {:.2f}\n",
-      "camera", to_string(r.camera.verdict), r.camera.rms_px, r.camera.views_used, r.camera.views.size(),
-      r.camera.camera.fx, r.camera.camera.fy, r.camera.camera.cx, r.camera.camera.cy);
-  for (const auto& reason : r.camera.reasons) out << "    - " << reason << "\n";
+  if (!r.kept.empty()) {
+    std::string kept;
+    for (const auto& k : r.kept) kept += (kept.empty() ? "" : ", ") + k;
+    out << fmt::format("  kept from {}: {} (camera reprojection {:.3f} px)\n", r.base.string(), kept,
+                       r.camera.rms_px);
+  } else {
+    out << fmt::format(
+        "  {:<10} {:<8} reprojection {:.3f} px, {} of {} views, fx {:.2f} fy {:.2f} cx {:.2f} cy {:.2f}\n",
+        "camera", to_string(r.camera.verdict), r.camera.rms_px, r.camera.views_used, r.camera.views.size(),
+        r.camera.camera.fx, r.camera.camera.fy, r.camera.camera.cx, r.camera.camera.cy);
+    for (const auto& reason : r.camera.reasons) out << "    - " << reason << "\n";
+  }
   if (r.camera.verdict != acquisition::Verdict::failed)
     for (const auto* s : {&r.carriage, &r.turntable, &r.laser})
       if (!s->stage.empty()) print_stage(out, *s);
@@ -115,6 +123,10 @@ void print_scan(std::ostream& out, const app::ScanResult& r) {
           "frames/s; the camera takes {:.0f})\n",
           t.pass + 1, t.frames, t.degrees_per_s, t.exposure_span_s,
           double(t.frames - 1) / std::max(t.exposure_span_s, 1e-9), r.frame_rate);
+  if (r.colour_texture)
+    out << (*r.colour_texture
+                ? "  texture in colour\n"
+                : "  texture in grey: the sensor head sends no colour frames (it refused RGB)\n");
   for (const auto& reason : r.retake_reasons) out << "  a turn was taken again: " << reason << "\n";
   if (r.resumed_profiles + r.resumed_views > 0)
     out << fmt::format("resumed: {} profiles and {} texture views from the journal of the interrupted scan\n",
@@ -219,7 +231,8 @@ void add_acquisition_commands(CLI::App& app, Action& action) {
     });
   }
   {
-    auto* calibrate = app.add_subcommand("calibrate", "Calibrate the scanner's camera");
+    auto* calibrate = app.add_subcommand(
+        "calibrate", "Calibrate the scanner (its camera, carriage, turntable and laser) and check it");
     calibrate->require_subcommand(1);
     auto* cmd = calibrate->add_subcommand(
         "intrinsics",
@@ -259,21 +272,49 @@ void add_acquisition_commands(CLI::App& app, Action& action) {
           throw FileError(request.images, "the photos do not calibrate: " + r.report.reasons.front());
       };
     });
-    {
-      auto* all = calibrate->add_subcommand(
-          "all",
-          "Every stage on the scanner: the camera, the carriage, the turntable's axis and the laser plane");
-      auto config = add_config_option(all);
+    // The stages on the scanner: every one, or one geometry stage with the others kept from a calibration.
+    struct StageVerb {
+      const char* name;
+      const char* help;
+      app::CalibrationStages stages;
+    };
+    const std::array<StageVerb, 4> verbs{{
+        {"all",
+         "Every stage on the scanner: the camera, the carriage, the turntable's axis and the laser plane",
+         {}},
+        {"carriage",
+         "The carriage's direction and scale again, the other stages kept from the calibration",
+         {false, true, false, false}},
+        {"turntable",
+         "The turntable's axis again, the other stages kept from the calibration",
+         {false, false, true, false}},
+        {"laser",
+         "The laser plane again, the other stages kept from the calibration",
+         {false, false, false, true}},
+    }};
+    for (const StageVerb& verb : verbs) {
+      auto* cmd_stage = calibrate->add_subcommand(verb.name, verb.help);
+      auto config = add_config_option(cmd_stage);
       auto output = std::make_shared<std::string>("calibration.json");
+      auto base = std::make_shared<std::string>();
       auto pictures = std::make_shared<std::string>();
       auto json = std::make_shared<bool>(false);
-      all->add_option("-o,--output", *output, "The calibration file written unless a stage fails")
+      const bool partial = !verb.stages.all();
+      cmd_stage
+          ->add_option("-o,--output", *output,
+                       partial ? "The calibration file written unless the stage fails (by default it is also "
+                                 "the one whose other stages are kept)"
+                               : "The calibration file written unless a stage fails")
           ->capture_default_str();
-      all->add_option("--pictures", *pictures,
-                      "A folder for the stage pictures (default: beside the output)");
-      all->add_flag("--json", *json, "Print every stage's residuals and verdict as JSON");
-      all->callback([&action, config, output, pictures, json] {
-        action = [config, output, pictures, json](CommandContext& ctx) {
+      if (partial)
+        cmd_stage->add_option("--calibration", *base,
+                              "The calibration whose camera and other stages are kept (default: the output)");
+      cmd_stage->add_option("--pictures", *pictures,
+                            "A folder for the stage pictures (default: beside the output)");
+      cmd_stage->add_flag("--json", *json, "Print every stage's residuals and verdict as JSON");
+      const app::CalibrationStages stages = verb.stages;
+      cmd_stage->callback([&action, config, output, base, pictures, json, stages] {
+        action = [config, output, base, pictures, json, stages](CommandContext& ctx) {
           if (output->empty()) throw ArgumentError("--output is an empty path");
           ctx.listen_for_interrupt(true);
           if (*json) ctx.keep_stdout_for_json();
@@ -281,6 +322,8 @@ void add_acquisition_commands(CLI::App& app, Action& action) {
           app::ScannerCalibrationRequest request;
           request.output = *output;
           request.device_config = *config;
+          request.stages = stages;
+          request.base = *base;
           request.pictures = pictures->empty()
                                  ? std::filesystem::path(*output).parent_path() /
                                        (std::filesystem::path(*output).stem().string() + "-pictures")

@@ -27,6 +27,9 @@ struct GeometryCalibration {
   ScannerGeometry geometry;  ///< its `camera` is not kept here; scanner_geometry() joins the two
   double laser_residual_mm = 0, turntable_residual_mm = 0, carriage_residual_mm = 0;
   Verdict verdict = Verdict::good;  ///< the worst of the three stages'
+  /// Each stage's own, so that a stage run again is judged apart from the ones kept (a file without
+  /// them gives each stage the geometry's verdict).
+  Verdict laser_verdict = Verdict::good, turntable_verdict = Verdict::good, carriage_verdict = Verdict::good;
 };
 
 struct CalibrationFile {

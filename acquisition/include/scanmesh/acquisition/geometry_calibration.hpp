@@ -87,6 +87,28 @@ struct LaserCalibration {
 LaserCalibration calibrate_laser(std::span<const GeometryView> views, const CameraIntrinsics& camera,
                                  const StandingBoard& board, const PeakOptions& peaks = {});
 
+/// What a stage found, for its picture: the stage's own result, and for the turntable's the carriage's
+/// (the axis is kept with the carriage at 0).
+struct StageFit {
+  const CarriageCalibration* carriage = nullptr;
+  const TurntableCalibration* turntable = nullptr;
+  const LaserCalibration* laser = nullptr;
+};
+
+/// The picture a geometry stage writes, failed or not, for the operator to look at: one view at half
+/// size with what the stage fitted drawn over it, every view below as a thumbnail with the board's
+/// corners found (crossed out and marked "not used" where no board was found), and the verdict, the
+/// residual and the first reason.
+///  - carriage (fit.carriage only): the board's four outer corners at every height, joined height by
+///    height over the first view: the tracks along which the carriage moves the camera;
+///  - turntable (fit.turntable and fit.carriage): the circles the four outer corners run on about the
+///    fitted axis, through the corners found at every angle;
+///  - laser (fit.laser): every laser point found on the board over a laser view, green within 0.1 mm of
+///    the fitted plane, amber within 0.3 mm, red beyond.
+/// Throws ArgumentError when the camera has no size.
+Image stage_picture(const StageReport& report, std::span<const GeometryView> views,
+                    const CameraIntrinsics& camera, const StandingBoard& board, const StageFit& fit);
+
 /// The geometry the stages found, for triangulation. The angle origin is the laser's half plane on the
 /// camera's side of the axis.
 ScannerGeometry assemble_geometry(const CameraIntrinsics& camera, const CarriageCalibration& carriage,

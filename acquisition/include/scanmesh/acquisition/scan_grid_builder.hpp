@@ -49,15 +49,17 @@ struct CapturedProfile {
   std::vector<ProfilePoint> points;
 };
 
-/// One laser-off frame for the texture, kept at half resolution (grey).
+/// One laser-off frame for the texture, kept at half resolution: colour from a colour head, grey from a
+/// monochrome one.
 struct TextureView {
   int pass = 0, index = 0;
   double turntable_rad = 0, carriage_mm = 0;
   int width = 0, height = 0;  ///< of `pixels`: the camera's, halved
+  int channels = 1;           ///< 1 grey, 3 R, G, B per pixel
   std::vector<std::uint8_t> pixels;
 };
-/// The half-resolution frame of a full camera frame (2 x 2 means).
-TextureView texture_view(std::span<const std::uint8_t> frame, int width, int height);
+/// The half-resolution frame of a full camera frame of `channels` interleaved channels (2 x 2 means).
+TextureView texture_view(std::span<const std::uint8_t> frame, int width, int height, int channels = 1);
 
 struct GridReport {
   std::size_t valid_cells = 0, void_cells = 0;

@@ -22,6 +22,15 @@ namespace scanmesh::app {
 /// it at once and this is only told.
 using OperatorStep = std::function<void(const std::string& instruction)>;
 
+/// The stages a run takes. A run of some of the geometry stages keeps the others, and the camera, from a
+/// base calibration of the same head (the operator recalibrates only what changed: a laser refitted, the
+/// turntable levelled). The camera stage runs only with all of them, since every other stage measures
+/// through it.
+struct CalibrationStages {
+  bool camera = true, carriage = true, turntable = true, laser = true;
+  bool all() const noexcept { return camera && carriage && turntable && laser; }
+};
+
 struct ScannerCalibrationRequest {
   std::filesystem::path output = "calibration.json";
   /// The stage pictures (corners found, the laser points on the board) go here; empty: none.
@@ -32,6 +41,9 @@ struct ScannerCalibrationRequest {
   acquisition::ChessboardPattern held_board{9, 6, 12};
   acquisition::StandingBoard standing_board;
   int camera_views = 15;
+  CalibrationStages stages;
+  /// The calibration whose other stages a partial run keeps; empty: the output file.
+  std::filesystem::path base;
 };
 
 struct ScannerCalibrationResult {
@@ -42,11 +54,16 @@ struct ScannerCalibrationResult {
   std::filesystem::path output;                                 ///< written unless the verdict is failed
   std::vector<std::filesystem::path> pictures;
   std::size_t frames = 0;
+  /// The stages kept from `base` (a partial run): "camera", "carriage", "turntable", "laser".
+  std::vector<std::string> kept;
+  std::filesystem::path base;
 };
 
-/// Runs every stage. Progress: one stage per calibration stage, advanced per view. A stage that fails
-/// stops the run with its report (the verdict failed, no file written); Cancelled ends it with the laser
-/// off and the axes stopped. DeviceError when a device fails.
+/// Runs the request's stages (every one by default). Progress: one stage per calibration stage, advanced
+/// per view. A stage that fails stops the run with its report (the verdict failed, no file written);
+/// Cancelled ends it with the laser off and the axes stopped. DeviceError when a device fails. A partial
+/// run: ArgumentError for the camera without every other stage, FileError when its base does not exist,
+/// ArgumentError when the base is not a whole calibration of this head (as a scan checks it).
 ScannerCalibrationResult calibrate_scanner(ScannerSession& session, const ScannerCalibrationRequest& request,
                                            const OperatorStep& step, Progress& progress);
 

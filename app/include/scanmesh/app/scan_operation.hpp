@@ -5,6 +5,7 @@
 // texture, then the profiles resampled to the cylindrical grid and saved.
 #include <cstddef>
 #include <filesystem>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -27,6 +28,9 @@ struct ScanRequest {
   /// Complete the scan whose journal (journal_path(output)) an interruption left, with its plan; without
   /// it, an existing journal is refused rather than overwritten.
   bool resume = false;
+  /// What an interrupted scan tells the operator to do; empty: "scanmesh scan -o OUTPUT --resume
+  /// completes it". A caller that does not resume (a calibration's validation) says its own.
+  std::string after_interruption;
 };
 
 /// One turn as it ran (a retaken turn is one more).
@@ -55,6 +59,9 @@ struct ScanResult {
   /// the profile turns' speed.
   double frame_rate = 0;
   std::vector<TurnTiming> turns;
+  /// Whether this run's texture turns were taken in colour (the head's sensor has it) or in grey; empty
+  /// when it took none (all came from the journal).
+  std::optional<bool> colour_texture;
 };
 
 /// The head's identity as a calibration file keeps it: "MODEL SERIAL".
