@@ -66,7 +66,9 @@ Image decode_photo(std::span<const std::uint8_t> bytes, const std::filesystem::p
   if (!size) throw FileError(path, "not a PNG or JPEG photo");
   if (size->width <= 0 || size->height <= 0)
     throw FileError(path, fmt::format("its header gives an empty size {} x {}", size->width, size->height));
-  if (size->width * size->height > max_photo_pixels)
+  // Each side first: two sides of up to 2^32 - 1 each would overflow their product.
+  if (size->width > max_photo_pixels || size->height > max_photo_pixels ||
+      size->width * size->height > max_photo_pixels)
     throw FileError(path, fmt::format("{} x {} pixels is more than the {} megapixels a photo may have",
                                       size->width, size->height, max_photo_pixels >> 20));
   cv::Mat decoded;

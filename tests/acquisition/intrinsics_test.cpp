@@ -150,6 +150,10 @@ TEST(Photo, HostileOrWrongFilesAreRefusedByName) {
                                     0x00, 0x01, 0x86, 0xa0, 8,    2,    0,    0,    0};
   expect_error(write("huge.png", huge),
                "100000 x 100000 pixels is more than the 64 megapixels a photo may have");
+  // Sides whose product overflows 64 bits (found by fuzzing): refused the same way.
+  for (std::size_t i = 16; i < 24; ++i) huge[i] = 0xbc;
+  expect_error(write("overflow.png", huge),
+               "3166485692 x 3166485692 pixels is more than the 64 megapixels a photo may have");
   std::vector<std::uint8_t> truncated = {0xff, 0xd8, 0xff, 0xc0, 0x00, 0x11, 0x08, 0x01, 0xe0, 0x02, 0x80};
   expect_error(write("truncated.jpg", truncated), "cannot be decoded as an image");
   EXPECT_THROW(load_photo(dir / "missing.jpg"), FileError);
