@@ -56,6 +56,142 @@ struct RowSample {
   int profile = -1;  ///< its column index in the pass
 };
 
+/// The cell's outward surface normal from its neighbours' points (radial where they are void).
+Eigen::Vector3d cell_normal(const ScanGrid& grid, int u, int v, double r) {
+  const int nh = grid.n_height();
+  const Eigen::Vector3d radial = grid.point(u, v, 1.0) - grid.point(u, v, 0.0);
+  const auto at = [&](int uu, int vv, Eigen::Vector3d& q) {
+    uu = grid.wrap_u(uu);
+    if (vv < 0 || vv >= nh || !grid.valid(uu, vv)) return false;
+    q = grid.point(uu, vv, grid.radius(uu, vv));
+    return true;
+  };
+  const Eigen::Vector3d here = grid.point(u, v, r);
+  Eigen::Vector3d a, b, c, d;
+  const Eigen::Vector3d du =
+      at(u + 1, v, a) && at(u - 1, v, b) ? Eigen::Vector3d(a - b) : Eigen::Vector3d::Zero();
+  Eigen::Vector3d dv = Eigen::Vector3d::Zero();
+  if (at(u, v + 1, c) && at(u, v - 1, d))
+    dv = c - d;
+  else if (at(u, v + 1, c))
+    dv = c - here;
+  else if (at(u, v - 1, d))
+    dv = here - d;
+  Eigen::Vector3d n = du.cross(dv);
+  if (!(n.norm() > 1e-9)) return radial.normalized();
+  n.normalize();
+  return n.dot(radial) < 0 ? Eigen::Vector3d(-n) : n;
+}
+
+void texture_grid(ScanGrid& grid, const ScannerGeometry& g, const ScanPlan& plan,
+                  std::span<const TextureView> views) {
+  const int na = grid.n_angle(), nh = grid.n_height();
+  const Frames f(g);
+  struct Facing {
+    double azimuth, height;
+    Eigen::Vector3d centre;
+  };
+  std::vector<Facing> facing;
+  facing.reserve(views.size());
+  for (const TextureView& view : views) {
+    const Eigen::Vector3d c = f.camera_in_figure(g, view.turntable_rad, view.carriage_mm);
+    facing.push_back({wrap_angle(std::atan2(c.y(), c.x())), c.z(), c});
+  }
+  // The tents' half widths: the spacing of the views around a pass, and of the passes' camera heights.
+  const int per_pass = std::max(1, plan.texture_views);
+  const double azimuth_step = 2 * std::numbers::pi / per_pass;
+  std::vector<double> heights;
+  for (const Facing& x : facing) heights.push_back(x.height);
+  std::sort(heights.begin(), heights.end());
+  heights.erase(
+      std::unique(heights.begin(), heights.end(), [](double a, double b) { return std::abs(a - b) < 1.0; }),
+      heights.end());
+  double height_step = std::numeric_limits<double>::infinity();
+  for (std::size_t i = 1; i < heights.size(); ++i)
+    height_step = std::min(height_step, heights[i] - heights[i - 1]);
+
+  const cv::Matx33d k = camera_matrix(g.camera);
+  const cv::Vec<double, 5> d = distortion(g.camera);
+  std::vector<cv::Point3d> object;
+  std::vector<cv::Point2d> image;
+  struct Use {
+    int u;
+    std::size_t view;
+    double weight;
+  };
+  std::vector<Use> uses;
+  std::vector<std::array<double, 4>> sum{std::size_t(na)};  // R, G, B and the weight, per column
+  for (int v = 0; v < nh; ++v) {
+    double fallback = nan;
+    for (int u = 0; u < na && !std::isfinite(fallback); ++u)
+      if (grid.valid(u, v)) fallback = grid.radius(u, v);
+    if (!std::isfinite(fallback)) continue;
+    const double z = std::clamp(grid.height_at(v), heights.front(), heights.back());
+    object.clear();
+    uses.clear();
+    for (int u = 0; u < na; ++u) {
+      if (grid.valid(u, v)) fallback = grid.radius(u, v);
+      const double theta = grid.angle_at(u);
+      const Eigen::Vector3d p = grid.point(u, v, fallback);
+      const Eigen::Vector3d n = cell_normal(grid, u, v, fallback);
+      std::size_t nearest = 0;
+      double nearest_cost = std::numeric_limits<double>::infinity();
+      const std::size_t first = uses.size();
+      for (std::size_t i = 0; i < views.size(); ++i) {
+        double da = std::abs(facing[i].azimuth - theta);
+        da = std::min(da, 2 * std::numbers::pi - da);
+        const double dh = std::abs(facing[i].height - z);
+        if (const double cost = da + 0.002 * dh; cost < nearest_cost) nearest_cost = cost, nearest = i;
+        const double wa = 1 - da / azimuth_step;
+        const double wh = std::isfinite(height_step) ? 1 - dh / height_step : 1.0;
+        if (wa <= 0 || wh <= 0) continue;
+        const double square = n.dot((facing[i].centre - p).normalized());
+        if (square <= 0.05) continue;
+        uses.push_back({u, i, wa * wh * square});
+      }
+      // A cell no view faces squarely (its surface turned away from every camera position) takes the view
+      // nearest its azimuth, as a texture with holes would be worse to draw on.
+      if (uses.size() == first) uses.push_back({u, nearest, 1.0});
+      for (std::size_t j = first; j < uses.size(); ++j) {
+        const TextureView& view = views[uses[j].view];
+        const Eigen::Vector3d pc = f.to_camera(g, p, view.turntable_rad, view.carriage_mm);
+        object.emplace_back(pc.x(), pc.y(), pc.z());
+      }
+    }
+    if (object.empty()) continue;
+    cv::projectPoints(object, cv::Vec3d(0, 0, 0), cv::Vec3d(0, 0, 0), k, d, image);
+    for (auto& s : sum) s = {0, 0, 0, 0};
+    for (std::size_t i = 0; i < image.size(); ++i) {
+      if (!(object[i].z > 0)) continue;
+      const TextureView& view = views[uses[i].view];
+      // Full-resolution pixel centres to the half-resolution view's.
+      const double x = (image[i].x - 0.5) / 2, y = (image[i].y - 0.5) / 2;
+      const int x0 = int(std::floor(x)), y0 = int(std::floor(y));
+      if (x0 < 0 || y0 < 0 || x0 + 1 >= view.width || y0 + 1 >= view.height) continue;
+      const double tx = x - x0, ty = y - y0;
+      const auto channels = std::size_t(view.channels);
+      auto& s = sum[std::size_t(uses[i].u)];
+      for (std::size_t c = 0; c < 3; ++c) {
+        const std::size_t ch = std::min(c, channels - 1);
+        const auto at = [&](int xx, int yy) {
+          return double(view.pixels[(std::size_t(yy) * view.width + xx) * channels + ch]);
+        };
+        s[c] += uses[i].weight * ((1 - ty) * ((1 - tx) * at(x0, y0) + tx * at(x0 + 1, y0)) +
+                                  ty * ((1 - tx) * at(x0, y0 + 1) + tx * at(x0 + 1, y0 + 1)));
+      }
+      s[3] += uses[i].weight;
+    }
+    for (int u = 0; u < na; ++u) {
+      const auto& s = sum[std::size_t(u)];
+      if (!(s[3] > 0)) continue;
+      const auto level = [&](int c) {
+        return std::uint8_t(std::clamp(std::lround(s[std::size_t(c)] / s[3]), 0L, 255L));
+      };
+      grid.set_texture(u, v, {level(0), level(1), level(2)});
+    }
+  }
+}
+
 }  // namespace
 
 ViewBand view_band(const ScannerGeometry& g, double max_radius_mm) {
@@ -295,75 +431,14 @@ ScanGrid build_scan_grid(const ScanPlan& plan, const ScannerGeometry& g,
       }
     }
 
-  // 4. The texture: each cell's point seen in the laser-off view that faces it most directly (a void
-  // cell at the radius of its row's nearest valid cell, so that the picture an operator draws on is whole).
-  const Frames f(g);
-  if (!views.empty()) {
-    struct Facing {
-      double azimuth, height;
-    };
-    std::vector<Facing> facing;
-    facing.reserve(views.size());
-    for (const TextureView& view : views) {
-      const Eigen::Vector3d c = f.camera_in_figure(g, view.turntable_rad, view.carriage_mm);
-      facing.push_back({wrap_angle(std::atan2(c.y(), c.x())), c.z()});
-    }
-    const cv::Matx33d k = camera_matrix(g.camera);
-    const cv::Vec<double, 5> d = distortion(g.camera);
-    std::vector<cv::Point3d> object;
-    std::vector<cv::Point2d> image;
-    std::vector<std::pair<int, std::size_t>> cell_view;  // (column, view) of each projected point
-    for (int v = 0; v < nh; ++v) {
-      double fallback = nan;
-      for (int u = 0; u < na && !std::isfinite(fallback); ++u)
-        if (grid.valid(u, v)) fallback = grid.radius(u, v);
-      if (!std::isfinite(fallback)) continue;
-      const double z = grid.height_at(v);
-      object.clear();
-      cell_view.clear();
-      for (int u = 0; u < na; ++u) {
-        if (grid.valid(u, v)) fallback = grid.radius(u, v);
-        const double theta = grid.angle_at(u);
-        std::size_t pick = 0;
-        double pick_cost = std::numeric_limits<double>::infinity();
-        for (std::size_t i = 0; i < views.size(); ++i) {
-          double da = std::abs(facing[i].azimuth - theta);
-          da = std::min(da, 2 * std::numbers::pi - da);
-          const double cost = da + 0.002 * std::abs(facing[i].height - z);
-          if (cost < pick_cost) pick_cost = cost, pick = i;
-        }
-        const TextureView& view = views[pick];
-        const Eigen::Vector3d pc =
-            f.to_camera(g, grid.point(u, v, fallback), view.turntable_rad, view.carriage_mm);
-        if (pc.z() <= 0) continue;
-        object.emplace_back(pc.x(), pc.y(), pc.z());
-        cell_view.emplace_back(u, pick);
-      }
-      if (object.empty()) continue;
-      cv::projectPoints(object, cv::Vec3d(0, 0, 0), cv::Vec3d(0, 0, 0), k, d, image);
-      for (std::size_t i = 0; i < image.size(); ++i) {
-        const TextureView& view = views[cell_view[i].second];
-        // Full-resolution pixel centres to the half-resolution view's.
-        const double x = (image[i].x - 0.5) / 2, y = (image[i].y - 0.5) / 2;
-        const int x0 = int(std::floor(x)), y0 = int(std::floor(y));
-        if (x0 < 0 || y0 < 0 || x0 + 1 >= view.width || y0 + 1 >= view.height) continue;
-        const double tx = x - x0, ty = y - y0;
-        const auto n = std::size_t(view.channels);
-        std::array<std::uint8_t, 3> level{};
-        for (std::size_t c = 0; c < n; ++c) {
-          const auto at = [&](int xx, int yy) {
-            return double(view.pixels[(std::size_t(yy) * view.width + xx) * n + c]);
-          };
-          const double value = (1 - ty) * ((1 - tx) * at(x0, y0) + tx * at(x0 + 1, y0)) +
-                               ty * ((1 - tx) * at(x0, y0 + 1) + tx * at(x0 + 1, y0 + 1));
-          level[c] = std::uint8_t(std::clamp(std::lround(value), 0L, 255L));
-        }
-        if (n == 1) level[1] = level[2] = level[0];
-        grid.set_texture(cell_view[i].first, v, {level[0], level[1], level[2]});
-      }
-    }
-  }
-
+  // 4. The texture, blended from the laser-off views that face each cell: a tent in azimuth between the
+  // neighbouring views of a pass and a tent in height between neighbouring passes, so that the weights of
+  // evenly spaced views sum to one and a cell's colour moves smoothly from one view to the next (one view
+  // per cell leaves a seam wherever the room's light or the shading differs between two views). Each
+  // weight is also scaled by how squarely the view faces the surface there, which keeps grazing views out.
+  // A void cell takes the radius of its row's nearest valid cell, so that the picture an operator draws on
+  // is whole.
+  if (!views.empty()) texture_grid(grid, g, plan, views);
   for (int v = 0; v < nh; ++v)
     for (int u = 0; u < na; ++u) grid.valid(u, v) ? ++rep.valid_cells : ++rep.void_cells;
   if (report) *report = std::move(rep);

@@ -160,6 +160,61 @@ TEST(Scan, TheHeadMatchesTheIdealSamplerWhereBothSawIt) {
   EXPECT_LT(at(chroma_b, 50), 0.005);
   EXPECT_LT(at(chroma_r, 90), 0.01);
 
+  // No seam where one texture view hands over to the next. Each step's brightness change between
+  // neighbouring cells, |d log L|, folded by the column's place between two views (the views stand
+  // evenly around the turn) and by the row: a seam is a place whose mean step stands out.
+  {
+    const int period = grid.n_angle() / f.request.plan.texture_views;
+    const auto level = [&](int u, int v) {
+      const Rgb8 t = grid.texture(u, v);
+      return std::log(4.0 + t.r + t.g + t.b);
+    };
+    const auto measured = [&](int u, int v) {
+      return grid.valid(u, v) && r.grid.filled[grid.index(u, v)] == 0;
+    };
+    std::vector<double> by_phase(std::size_t(period), 0), phase_n(std::size_t(period), 0);
+    std::vector<double> by_row(std::size_t(grid.n_height()), 0), row_n(std::size_t(grid.n_height()), 0);
+    for (int v = 0; v < grid.n_height(); ++v)
+      for (int u = 0; u < grid.n_angle(); ++u) {
+        const int un = (u + 1) % grid.n_angle();
+        if (measured(u, v) && measured(un, v)) {
+          by_phase[std::size_t(u % period)] += std::abs(level(un, v) - level(u, v));
+          phase_n[std::size_t(u % period)] += 1;
+        }
+        if (v + 1 < grid.n_height() && measured(u, v) && measured(u, v + 1)) {
+          by_row[std::size_t(v)] += std::abs(level(u, v + 1) - level(u, v));
+          row_n[std::size_t(v)] += 1;
+        }
+      }
+    for (int p = 0; p < period; ++p) by_phase[std::size_t(p)] /= std::max(1.0, phase_n[std::size_t(p)]);
+    for (int v = 0; v < grid.n_height(); ++v) by_row[std::size_t(v)] /= std::max(1.0, row_n[std::size_t(v)]);
+    std::vector<double> sorted = by_phase;
+    std::sort(sorted.begin(), sorted.end());
+    const double column_seam = sorted.back() / sorted[sorted.size() / 2];
+    // Between passes: the rows' step against the figure's own (its colours change from row to row too),
+    // away from the crown and the base, where the shading of the scan changes fastest.
+    double row_seam = 0;
+    int row_seam_at = -1;
+    for (int v = 30; v + 30 < grid.n_height(); ++v) {
+      double ideal_step = 0, n = 0;
+      for (int u = 0; u < grid.n_angle(); ++u)
+        if (measured(u, v) && measured(u, v + 1) && ideal.valid(u, v) && ideal.valid(u, v + 1)) {
+          const Rgb8 a = ideal.texture(u, v), b = ideal.texture(u, v + 1);
+          ideal_step += std::abs(std::log(4.0 + a.r + a.g + a.b) - std::log(4.0 + b.r + b.g + b.b));
+          n += 1;
+        }
+      if (const double excess = by_row[std::size_t(v)] - ideal_step / std::max(1.0, n); excess > row_seam)
+        row_seam = excess, row_seam_at = v;
+    }
+    std::printf(
+        "  texture seams: the steepest place between two views steps %.2f x the median place; the largest "
+        "row step beyond the figure's own %.4f (row %d)\n",
+        column_seam, row_seam, row_seam_at);
+    // One view per cell stepped 3.6 x and 0.059 at the handover between the passes.
+    EXPECT_LT(column_seam, 1.5);
+    EXPECT_LT(row_seam, 0.03);
+  }
+
   // Cell by cell, the voids against what the camera could see: each frame rendered again with its ground
   // truth (where the sheet lands on the figure and the camera sees it, one answer per image row), and a
   // cell counted as reached the way the grid joins profiles: the truth crosses its row in the two
