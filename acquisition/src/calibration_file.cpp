@@ -3,6 +3,7 @@
 #include <fmt/chrono.h>
 #include <fmt/format.h>
 
+#include <cctype>
 #include <chrono>
 #include <cmath>
 #include <nlohmann/json.hpp>
@@ -79,13 +80,11 @@ Verdict verdict_at(const nlohmann::json& obj, const char* key, const std::filesy
 
 ScannerGeometry scanner_geometry(const CalibrationFile& file, const std::filesystem::path& source) {
   if (!file.camera)
-    throw ArgumentError(
-        fmt::format("{}: the calibration has no camera stage: run scanmesh calibrate all", source.string()));
+    throw FileError(source, "the calibration has no camera stage: run scanmesh calibrate all");
   if (!file.geometry)
-    throw ArgumentError(fmt::format(
-        "{}: the calibration has the camera only, not the laser, turntable and carriage: run scanmesh "
-        "calibrate all",
-        source.string()));
+    throw FileError(source,
+                    "the calibration has the camera only, not the laser, turntable and carriage: run "
+                    "scanmesh calibrate all");
   ScannerGeometry g = file.geometry->geometry;
   g.camera = file.camera->intrinsics;
   return g;
@@ -94,6 +93,26 @@ ScannerGeometry scanner_geometry(const CalibrationFile& file, const std::filesys
 std::string utc_timestamp() {
   return fmt::format("{:%Y-%m-%dT%H:%M:%SZ}",
                      std::chrono::floor<std::chrono::seconds>(std::chrono::system_clock::now()));
+}
+
+std::optional<std::chrono::sys_seconds> parse_utc_timestamp(std::string_view text) {
+  // YYYY-MM-DDTHH:MM:SSZ exactly, digit by digit (std::chrono::parse is not in this standard library yet).
+  constexpr std::string_view form = "dddd-dd-ddTdd:dd:ddZ";
+  if (text.size() != form.size()) return std::nullopt;
+  for (std::size_t i = 0; i < form.size(); ++i)
+    if (form[i] == 'd' ? !std::isdigit(static_cast<unsigned char>(text[i])) : text[i] != form[i])
+      return std::nullopt;
+  const auto at = [&](std::size_t from, std::size_t n) {
+    int v = 0;
+    for (std::size_t i = from; i < from + n; ++i) v = v * 10 + (text[i] - '0');
+    return v;
+  };
+  const std::chrono::year_month_day day{std::chrono::year(at(0, 4)), std::chrono::month(unsigned(at(5, 2))),
+                                        std::chrono::day(unsigned(at(8, 2)))};
+  const int hour = at(11, 2), minute = at(14, 2), second = at(17, 2);
+  if (!day.ok() || hour > 23 || minute > 59 || second > 60) return std::nullopt;
+  return std::chrono::sys_days(day) + std::chrono::hours(hour) + std::chrono::minutes(minute) +
+         std::chrono::seconds(second);
 }
 
 CameraCalibration camera_calibration(const IntrinsicsReport& report) {
@@ -156,6 +175,10 @@ CalibrationFile parse_calibration(std::string_view contents, const std::filesyst
                      CalibrationFile::current_version));
   file.device = text(doc, "device", src, "");
   file.created = text(doc, "created", src, "");
+  if (!parse_utc_timestamp(file.created))
+    fail(src, "created",
+         fmt::format("\"{}\" is not a UTC time as the scanner writes it (2026-12-24T16:05:09Z)",
+                     file.created.size() <= 40 ? file.created : file.created.substr(0, 40) + "..."));
   if (const auto it = doc.find("camera"); it != doc.end()) {
     const nlohmann::json& c = *it;
     if (!c.is_object()) fail(src, "camera", "must be an object");
@@ -208,6 +231,13 @@ CalibrationFile parse_calibration(std::string_view contents, const std::filesyst
     ScannerGeometry& g = cal.geometry;
     g.laser_normal = vector_at(c, "laser_normal", src, "geometry", true);
     g.laser_offset_mm = number(c, "laser_offset_mm", src, "geometry", -1e5, 1e5);
+    // The sheet's distance from the camera's centre is the triangulation's base: a sheet through the
+    // centre is seen edge on, and no pixel gives a depth.
+    if (std::abs(g.laser_offset_mm) < 1)
+      fail(src, "geometry.laser_offset_mm",
+           fmt::format("{} mm: the laser plane passes through the camera's centre, which then sees the sheet "
+                       "edge on and measures nothing; calibrate the laser again (scanmesh calibrate laser)",
+                       g.laser_offset_mm));
     g.axis_point = vector_at(c, "axis_point", src, "geometry", false);
     g.axis_direction = vector_at(c, "axis_direction", src, "geometry", true);
     g.angle_zero = vector_at(c, "angle_zero", src, "geometry", true);

@@ -131,8 +131,9 @@ ScannerCalibrationResult calibrate_scanner(ScannerSession& session, const Scanne
   };
   const ScannerStatus status = session.status();
   if (status.machine.estop)
-    throw ArgumentError("the e-stop is pressed: release it, then scanmesh device reset");
-  if (status.machine.door_open) throw ArgumentError("the door is open: close it to calibrate");
+    throw DeviceError(DeviceFault::safety, "the e-stop is pressed: release it, then scanmesh device reset");
+  if (status.machine.door_open)
+    throw DeviceError(DeviceFault::safety, "the door is open: close it to calibrate");
 
   // Each stage's picture, failed or not (drawn only when there is a folder for it).
   const auto picture = [&](const std::string& name, const std::function<Image()>& draw) {

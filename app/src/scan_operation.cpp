@@ -89,15 +89,10 @@ bool older_than(const std::string& created, const fs::path& file) {
   std::error_code ec;
   const auto written = fs::last_write_time(file, ec);
   if (ec) return false;
-  std::tm tm{};
-  if (std::sscanf(created.c_str(), "%4d-%2d-%2dT%2d:%2d:%2dZ", &tm.tm_year, &tm.tm_mon, &tm.tm_mday,
-                  &tm.tm_hour, &tm.tm_min, &tm.tm_sec) != 6)
-    return true;  // a calibration whose time cannot be read is not known to be newer
-  tm.tm_year -= 1900;
-  tm.tm_mon -= 1;
-  const auto made = std::chrono::system_clock::from_time_t(timegm(&tm));
+  const auto made = acquisition::parse_utc_timestamp(created);
+  if (!made) return true;  // a calibration whose time cannot be read is not known to be newer
   const auto changed = std::chrono::file_clock::to_sys(written);
-  return made + std::chrono::seconds(1) < changed;
+  return *made + std::chrono::seconds(1) < changed;
 }
 
 }  // namespace
@@ -111,21 +106,19 @@ void check_calibration_for(const acquisition::CalibrationFile& file, const fs::p
   (void)acquisition::scanner_geometry(file, source);  // every stage is there
   const std::string head = head_identity_text(identity);
   if (file.device != head)
-    throw ArgumentError(fmt::format(
-        "{}: this calibration was made on the head \"{}\", and this scanner's is \"{}\": calibrate this "
-        "scanner (scanmesh calibrate all)",
-        source.string(), file.device, head));
+    throw FileError(source, fmt::format("this calibration was made on the head \"{}\", and this scanner's is "
+                                        "\"{}\": calibrate this scanner (scanmesh calibrate all)",
+                                        file.device, head));
   if (identity.sensor_width != file.camera->intrinsics.width ||
       identity.sensor_height != file.camera->intrinsics.height)
-    throw ArgumentError(fmt::format("{}: the calibration is for a {}x{} camera, the head's is {}x{}",
-                                    source.string(), file.camera->intrinsics.width,
-                                    file.camera->intrinsics.height, identity.sensor_width,
-                                    identity.sensor_height));
+    throw FileError(source, fmt::format("the calibration is for a {}x{} camera, the head's is {}x{}",
+                                        file.camera->intrinsics.width, file.camera->intrinsics.height,
+                                        identity.sensor_width, identity.sensor_height));
   if (!device_config.empty() && older_than(file.created, device_config))
-    throw ArgumentError(fmt::format(
-        "{}: the calibration ({}) is older than the device configuration {}: the configuration may name "
-        "another machine now; calibrate again (scanmesh calibrate all)",
-        source.string(), file.created, device_config.string()));
+    throw FileError(source, fmt::format("the calibration ({}) is older than the device configuration {}: the "
+                                        "configuration may name another machine now; calibrate again "
+                                        "(scanmesh calibrate all)",
+                                        file.created, device_config.string()));
 }
 
 ScanResult run_scan(ScannerSession& session, const ScanRequest& request, Progress& progress) {
@@ -159,8 +152,8 @@ ScanResult run_scan(ScannerSession& session, const ScanRequest& request, Progres
 
   ScannerStatus status = session.status();
   if (status.machine.estop)
-    throw ArgumentError("the e-stop is pressed: release it, then scanmesh device reset");
-  if (status.machine.door_open) throw ArgumentError("the door is open: close it to scan");
+    throw DeviceError(DeviceFault::safety, "the e-stop is pressed: release it, then scanmesh device reset");
+  if (status.machine.door_open) throw DeviceError(DeviceFault::safety, "the door is open: close it to scan");
   drivers::MotionController& motion = session.motion();
   ScanResult result;
   result.plan = request.plan;

@@ -3,6 +3,8 @@
 
 #include <gtest/gtest.h>
 
+#include <fmt/format.h>
+
 #include <filesystem>
 
 #include "scanmesh/base/error.hpp"
@@ -51,8 +53,21 @@ std::string problem_of(const std::string& text) {
 }
 
 TEST(CalibrationFile, BadFilesAreRefusedNamingTheField) {
-  const std::string head = R"({"format": "scanmesh-calibration", "version": 1, "device": "", "created": "")";
+  const std::string head =
+      R"({"format": "scanmesh-calibration", "version": 1, "device": "", "created": "2026-12-24T16:05:09Z")";
   EXPECT_EQ(problem_of(head + "}"), "accepted");
+  const auto created = [](const std::string& when) {
+    return problem_of(R"({"format": "scanmesh-calibration", "version": 1, "device": "", "created": ")" +
+                      when + "\"}");
+  };
+  EXPECT_EQ(created(""), "created: \"\" is not a UTC time as the scanner writes it (2026-12-24T16:05:09Z)");
+  EXPECT_EQ(created("2026-02-29T10:00:00Z"),
+            "created: \"2026-02-29T10:00:00Z\" is not a UTC time as the scanner writes it "
+            "(2026-12-24T16:05:09Z)");
+  EXPECT_EQ(created("2028-02-29T23:59:60Z"), "accepted") << "a leap day and a leap second";
+  EXPECT_NE(created("2026-12-24 16:05:09").find("is not a UTC time"), std::string::npos);
+  EXPECT_NE(created("2026-12-24T24:00:00Z").find("is not a UTC time"), std::string::npos);
+  EXPECT_NE(created(std::string(100, '9')).find(std::string(40, '9') + "...\" is not"), std::string::npos);
   EXPECT_EQ(problem_of(R"({"format": "other", "version": 1, "device": "", "created": ""})"),
             "format: is not \"scanmesh-calibration\": not a calibration file");
   EXPECT_EQ(problem_of(R"({"format": "scanmesh-calibration", "version": 7, "device": "", "created": ""})"),
@@ -68,6 +83,19 @@ TEST(CalibrationFile, BadFilesAreRefusedNamingTheField) {
   EXPECT_EQ(problem_of(head + camera + R"([0, 0, "x", 0, 0]}})"),
             "camera.distortion[2]: must be a number of magnitude at most 1e4");
   EXPECT_EQ(problem_of("[1]"), "the top level must be a JSON object");
+  const auto geometry = [&](double offset) {
+    return problem_of(head + fmt::format(R"(, "geometry": {{"laser_normal": [1, 0, 0], "laser_offset_mm": {},
+      "axis_point": [0, 0, 300], "axis_direction": [0, -1, 0], "angle_zero": [0, 0, -1],
+      "carriage_direction": [0, -1, 0], "laser_residual_mm": 0.01, "turntable_residual_mm": 0.01,
+      "carriage_residual_mm": 0.01, "verdict": "good"}}}})",
+                                         offset));
+  };
+  EXPECT_EQ(geometry(-80), "accepted");
+  EXPECT_EQ(
+      geometry(0.2),
+      "geometry.laser_offset_mm: 0.2 mm: the laser plane passes through the camera's centre, which then "
+      "sees the sheet edge on and measures nothing; calibrate the laser again (scanmesh calibrate "
+      "laser)");
   EXPECT_EQ(problem_of(head + camera + "[0, 0, 0, 0, 0]}, \"camera\": 1}"),
             "key \"camera\" given twice in one object");
 }

@@ -192,7 +192,7 @@ TEST(AcquisitionCli, ValidateRefusesAnUnknownReferenceAndColumnsThatDoNotDivideT
   // A missing calibration: said before the scanner moves.
   r = run({"calibrate", "validate", "--calibration", (s.dir / "none.json").string(), "-o",
            (s.dir / "v").string()});
-  EXPECT_NE(r.code, 0);
+  EXPECT_EQ(r.code, kExitInput) << r.err;
   EXPECT_NE(r.err.find("none.json: does not exist: calibrate the scanner first"), std::string::npos) << r.err;
   EXPECT_FALSE(fs::exists(s.dir / "v")) << "nothing was written";
 }
@@ -212,8 +212,12 @@ TEST(AcquisitionCli, OneStageAgainNeedsAWholeCalibrationToKeepTheOthersFrom) {
                 .code,
             kExitOk);
   r = run({"calibrate", "turntable", "--calibration", (s.dir / "camera.json").string(), "-o", out.string()});
-  EXPECT_NE(r.code, kExitOk);
-  EXPECT_NE(r.err.find("camera.json"), std::string::npos) << r.err;
+  // An unusable calibration is a file problem, as everywhere else (docs/cli.md).
+  EXPECT_EQ(r.code, kExitInput) << r.err;
+  EXPECT_NE(r.err.find("camera.json: the calibration has the camera only, not the laser, turntable and "
+                       "carriage: run scanmesh calibrate all"),
+            std::string::npos)
+      << r.err;
   EXPECT_FALSE(fs::exists(out)) << "nothing was written";
   EXPECT_EQ(run({"calibrate", "camera"}).code, kExitUsage);
 }

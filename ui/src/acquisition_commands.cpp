@@ -174,19 +174,6 @@ app::OperatorStep terminal_operator(std::ostream& out, bool simulated) {
   };
 }
 
-std::shared_ptr<std::string> add_config_option(CLI::App* cmd) {
-  auto config = std::make_shared<std::string>();
-  cmd->add_option("--config", *config, "Device configuration (TOML, docs/devices.md; default: the simulator)")
-      ->check(CLI::Validator(
-          [](std::string& path) -> std::string {
-            return path.empty()
-                       ? "an empty path names no configuration (leave --config out for the simulator)"
-                       : "";
-          },
-          "FILE"));
-  return config;
-}
-
 }  // namespace
 
 void add_acquisition_commands(CLI::App& app, Action& action) {

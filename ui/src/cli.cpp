@@ -100,6 +100,19 @@ CLI::Validator finite_in(double lo, double hi, bool above) {
       fmt::format("{}{:g}..{:g}", above ? ">" : "", lo, hi));
 }
 
+std::shared_ptr<std::string> add_config_option(CLI::App* cmd) {
+  auto config = std::make_shared<std::string>();
+  cmd->add_option("--config", *config, "Device configuration (TOML, docs/devices.md; default: the simulator)")
+      ->check(CLI::Validator(
+          [](std::string& path) -> std::string {
+            return path.empty()
+                       ? "an empty path names no configuration (leave --config out for the simulator)"
+                       : "";
+          },
+          "FILE"));
+  return config;
+}
+
 void CommandContext::keep_stdout_for_json() {
   if (view != nullptr) view->quiet_log();
 }

@@ -127,18 +127,7 @@ void add_serve_command(CLI::App& sim_app, Action& action) {
 void add_device_command(CLI::App& app, Action& action) {
   auto* device = app.add_subcommand("device", "Talk to the scanner a device configuration names");
   device->require_subcommand(1);
-  auto config = std::make_shared<std::string>();
-  device
-      ->add_option("--config", *config,
-                   "Device configuration (TOML, docs/devices.md; default: the simulator)")
-      ->check(CLI::Validator(
-          [](std::string& path) -> std::string {
-            // An unset variable in a script ("--config $CFG") must not silently become the simulator.
-            return path.empty()
-                       ? "an empty path names no configuration (leave --config out for the simulator)"
-                       : "";
-          },
-          "FILE"));
+  auto config = add_config_option(device);
   auto on_scanner = [&action, config](std::function<void(CommandContext&, app::ScannerSession&)> f) {
     action = [config, f = std::move(f)](CommandContext& ctx) {
       // Every device verb: SIGINT, SIGTERM and SIGHUP end it with the laser off and the axes stopped. The

@@ -5,6 +5,8 @@
 
 #include <functional>
 #include <iosfwd>
+#include <memory>
+#include <string>
 
 #include "scanmesh/app/device_operations.hpp"
 #include "scanmesh/app/operations.hpp"
@@ -47,6 +49,11 @@ void add_device_commands(CLI::App& app, Action& action);
 /// A finite number in [lo, hi] (above lo, when `above`): CLI::Range lets NaN through, since every
 /// comparison with it is false.
 CLI::Validator finite_in(double lo, double hi, bool above = false);
+
+/// `--config FILE` on `cmd`: the device configuration the verb talks to, empty for the simulator. An empty
+/// value given on the command line is refused, so that an unset variable in a script ("--config $CFG")
+/// never silently becomes the simulator.
+std::shared_ptr<std::string> add_config_option(CLI::App* cmd);
 
 void add_acquisition_commands(CLI::App& app, Action& action);
 

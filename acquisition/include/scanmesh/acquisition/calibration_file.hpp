@@ -1,6 +1,7 @@
 #pragma once
 // The calibration file: what the calibration stages found, versioned and tied to the device it belongs
 // to, so that a scan can refuse a calibration that is missing, of another head or older than the format.
+#include <chrono>
 #include <cstdint>
 #include <filesystem>
 #include <optional>
@@ -44,12 +45,15 @@ struct CalibrationFile {
   std::optional<GeometryCalibration> geometry;
 };
 
-/// The geometry a scan triangulates with. Throws ArgumentError naming what is missing (`source` names the
+/// The geometry a scan triangulates with. Throws FileError naming what is missing (`source` names the
 /// file) when the file lacks the camera or the geometry stages.
 ScannerGeometry scanner_geometry(const CalibrationFile& file, const std::filesystem::path& source);
 
 /// The current time as the file keeps it, e.g. "2026-12-24T16:05:09Z".
 std::string utc_timestamp();
+/// The time a timestamp in utc_timestamp()'s form names; nullopt for anything else (another form, a day
+/// the month does not have, an hour past 23).
+std::optional<std::chrono::sys_seconds> parse_utc_timestamp(std::string_view text);
 
 /// Writes the file atomically. Throws FileError when it cannot be written.
 void save_calibration(const CalibrationFile& file, const std::filesystem::path& path);
