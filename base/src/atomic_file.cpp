@@ -68,16 +68,33 @@ std::size_t remove_stale_temporaries_of(const std::filesystem::path& dir, const 
   return removed;
 }
 
-// Writes `bytes` to a new temporary beside `path` and flushes it to disk; returns its path.
+// The file a save of `path` replaces: `path` itself, or where its symbolic links lead. A save through a
+// link writes the file the link names and keeps the link, as writing to it in place would (renaming over
+// the link would replace the link itself with a plain file and leave the file it named as it was).
+std::filesystem::path save_target(const std::filesystem::path& path) {
+  namespace fs = std::filesystem;
+  fs::path p = path;
+  for (int hops = 0;; ++hops) {
+    std::error_code ec;
+    if (!fs::is_symlink(fs::symlink_status(p, ec)) || ec) return p;
+    if (hops == 40) throw FileError(path, "is a chain of more than 40 symbolic links (a loop?)");
+    const fs::path to = fs::read_symlink(p, ec);
+    if (ec) throw FileError(path, "cannot read the symbolic link: " + ec.message());
+    p = to.is_absolute() ? to : (p.has_parent_path() ? p.parent_path() : fs::path(".")) / to;
+  }
+}
+
+// Writes `bytes` to a new temporary beside `path` (a file, not a link: see save_target) and flushes it to
+// disk; returns its path.
 std::filesystem::path write_temporary(const std::filesystem::path& path,
                                       std::span<const std::uint8_t> bytes) {
   namespace fs = std::filesystem;
   // Saving renames over the target: a device, pipe or socket there would be replaced by a plain file
-  // (as root, /dev/null itself), so only a regular file, a link or nothing is replaced.
+  // (as root, /dev/null itself), so only a regular file or nothing is replaced.
   std::error_code status_error;
   const fs::file_status existing = fs::symlink_status(path, status_error);
   if (!status_error && fs::is_directory(existing)) throw FileError(path, "is a folder, not a file");
-  if (!status_error && fs::exists(existing) && !fs::is_regular_file(existing) && !fs::is_symlink(existing))
+  if (!status_error && fs::exists(existing) && !fs::is_regular_file(existing))
     throw FileError(path, "is not a regular file (a device, pipe or socket is not replaced by a save)");
   const fs::path dir = path.has_parent_path() ? path.parent_path() : fs::path(".");
   remove_stale_temporaries_of(dir, path.filename().string());
@@ -130,8 +147,9 @@ std::size_t remove_stale_temporaries(const std::filesystem::path& dir,
 }
 
 void atomic_write_file(const std::filesystem::path& path, std::span<const std::uint8_t> bytes) {
-  replace_with(write_temporary(path, bytes), path);
-  sync_folder(path);
+  const std::filesystem::path target = save_target(path);
+  replace_with(write_temporary(target, bytes), target);
+  sync_folder(target);
 }
 
 AtomicFileSet::~AtomicFileSet() {
@@ -140,7 +158,8 @@ AtomicFileSet::~AtomicFileSet() {
   }
 }
 
-void AtomicFileSet::add(const std::filesystem::path& path, std::span<const std::uint8_t> bytes) {
+void AtomicFileSet::add(const std::filesystem::path& given, std::span<const std::uint8_t> bytes) {
+  const std::filesystem::path path = save_target(given);
   {
     const std::lock_guard lock(mutex_);
     if (committed_) throw ArgumentError("AtomicFileSet: a file added after commit()");

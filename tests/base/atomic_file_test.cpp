@@ -216,4 +216,47 @@ TEST(AtomicFile, ADeviceOrAFolderIsNeverReplacedByASave) {
   std::filesystem::remove_all(dir);
 }
 
+TEST(AtomicFile, ASaveThroughASymbolicLinkWritesTheFileItNamesAndKeepsTheLink) {
+  const fs::path dir = testing::temp_dir("atomic-link");
+  fs::create_directories(dir / "real");
+  std::ofstream(dir / "real" / "scan.obj") << "old";
+  fs::create_symlink("real/scan.obj", dir / "scan.obj");  // relative, as `ln -s` makes it
+  atomic_write_file(dir / "scan.obj", std::string_view("new"));
+  EXPECT_TRUE(fs::is_symlink(dir / "scan.obj")) << "the link is still a link";
+  EXPECT_EQ(testing::read_text(dir / "real" / "scan.obj"), "new");
+  EXPECT_EQ(entries(dir / "real"), 1u) << "no temporary is left beside the file";
+  EXPECT_EQ(entries(dir), 2u);
+  // A link to a file that does not exist yet makes it; a set saves through links too.
+  fs::create_symlink(dir / "real" / "later.mtl", dir / "later.mtl");
+  {
+    AtomicFileSet set;
+    set.add(dir / "later.mtl", std::string_view("m"));
+    set.add(dir / "scan.obj", std::string_view("set"));
+    set.commit();
+  }
+  EXPECT_TRUE(fs::is_symlink(dir / "later.mtl"));
+  EXPECT_EQ(testing::read_text(dir / "real" / "later.mtl"), "m");
+  EXPECT_EQ(testing::read_text(dir / "real" / "scan.obj"), "set");
+  // Two names of one file in one set are one file added twice.
+  {
+    AtomicFileSet set;
+    set.add(dir / "scan.obj", std::string_view("a"));
+    EXPECT_THROW(set.add(dir / "real" / "scan.obj", std::string_view("b")), ArgumentError);
+  }
+  // A loop of links is named, and nothing is written.
+  fs::create_symlink(dir / "b", dir / "a");
+  fs::create_symlink(dir / "a", dir / "b");
+  try {
+    atomic_write_file(dir / "a", std::string_view("x"));
+    FAIL() << "wrote through a loop of links";
+  } catch (const FileError& e) {
+    EXPECT_EQ(e.problem(), "is a chain of more than 40 symbolic links (a loop?)");
+  }
+  // A link to a device is the device: refused.
+  fs::create_symlink("/dev/null", dir / "null");
+  EXPECT_THROW(atomic_write_file(dir / "null", std::string_view("x")), FileError);
+  EXPECT_TRUE(fs::is_character_file("/dev/null"));
+  fs::remove_all(dir);
+}
+
 }  // namespace scanmesh

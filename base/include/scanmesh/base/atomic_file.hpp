@@ -17,7 +17,8 @@ namespace scanmesh {
 /// never a mix: the data goes to a temporary file in the same folder, is flushed to disk, then renamed over
 /// `path`, and the folder entry is flushed. Throws FileError naming `path` on failure; the previous file is
 /// then untouched and the temporary removed. Temporaries left by a save that crashed are removed by the
-/// next save of the same file.
+/// next save of the same file. Where `path` is a symbolic link, the file it leads to is saved so, beside
+/// itself, and the link is kept.
 void atomic_write_file(const std::filesystem::path& path, std::span<const std::uint8_t> bytes);
 void atomic_write_file(const std::filesystem::path& path, std::string_view text);
 
@@ -40,7 +41,7 @@ class AtomicFileSet {
   AtomicFileSet& operator=(const AtomicFileSet&) = delete;
   ~AtomicFileSet();
   /// Throws FileError naming `path` when the temporary cannot be written, ArgumentError for a path added
-  /// twice or after commit().
+  /// twice or after commit(). A symbolic link is followed, as atomic_write_file does.
   void add(const std::filesystem::path& path, std::span<const std::uint8_t> bytes);
   void add(const std::filesystem::path& path, std::string_view text);
   /// Renames every file into place. Throws FileError, with nothing replaced, when a target is a folder;
