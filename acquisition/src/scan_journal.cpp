@@ -25,10 +25,12 @@ static_assert(std::endian::native == std::endian::little,
 constexpr char kMagic[8] = {'S', 'M', 'J', 'R', 'N', 'L', '0', '1'};
 constexpr std::uint32_t kRecordMagic = 0x524a4d53;  // "SMJR"
 // A texture view of a monochrome head (kTexture) or of a colour one (kTextureColour, R, G, B per pixel).
-constexpr std::uint8_t kHeader = 0, kProfile = 1, kTexture = 2, kTextureColour = 3;
+// A profile's points are kept as their image row and point (kProfilePoints; the cylindrical coordinates
+// follow from the point); journals written before it have them in full (kProfile), and still resume.
+constexpr std::uint8_t kHeader = 0, kProfile = 1, kTexture = 2, kTextureColour = 3, kProfilePoints = 4;
 /// No record holds more than a 4096 x 4096 colour frame, or 16 x 4096 points.
 constexpr std::uint32_t kMaxPayload = 4096u * 4096u * 3u + 64;
-constexpr std::size_t kPointBytes = 4 + 6 * 8;
+constexpr std::size_t kFullPointBytes = 4 + 6 * 8, kPointBytes = 4 + 3 * 8;
 
 template <class T>
 void put(std::vector<std::uint8_t>& out, T value) {
@@ -211,18 +213,26 @@ JournalContents read_journal(const std::filesystem::path& path) {
                         "the journal's first record is not its header: remove the journal to scan again");
       out.header = header_of(std::string(record.begin() + 9, record.begin() + 9 + length), path);
       have_header = true;
-    } else if (kind == kProfile) {
+    } else if (kind == kProfile || kind == kProfilePoints) {
       CapturedProfile p;
       std::int32_t pass = 0, index = 0;
       std::uint32_t count = 0;
+      const std::size_t point_bytes = kind == kProfile ? kFullPointBytes : kPointBytes;
       if (!r.get(pass) || !r.get(index) || !r.get(p.turntable_rad) || !r.get(p.carriage_mm) ||
-          !r.get(count) || r.left() != std::size_t(count) * kPointBytes)
+          !r.get(count) || r.left() != std::size_t(count) * point_bytes)
         damaged(path, records, out.valid_bytes, file_size);  // whole by its CRC, yet not a profile
       p.pass = pass, p.index = index;
       p.points.resize(count);
       for (ProfilePoint& q : p.points) {
-        (void)(r.get(q.row) && r.get(q.angle_rad) && r.get(q.z_mm) && r.get(q.r_mm) && r.get(q.point.x()) &&
-               r.get(q.point.y()) && r.get(q.point.z()));
+        if (kind == kProfile) {
+          (void)(r.get(q.row) && r.get(q.angle_rad) && r.get(q.z_mm) && r.get(q.r_mm) && r.get(q.point.x()) &&
+                 r.get(q.point.y()) && r.get(q.point.z()));
+        } else {
+          std::int32_t row = 0;
+          Eigen::Vector3d at;
+          (void)(r.get(row) && r.get(at.x()) && r.get(at.y()) && r.get(at.z()));
+          q = profile_point(row, at);
+        }
       }
       out.profiles.push_back(std::move(p));
     } else if (kind == kTexture || kind == kTextureColour) {
@@ -319,14 +329,11 @@ void JournalWriter::append(const CapturedProfile& p) {
   put(payload, std::uint32_t(p.points.size()));
   for (const ProfilePoint& q : p.points) {
     put(payload, std::int32_t(q.row));
-    put(payload, q.angle_rad);
-    put(payload, q.z_mm);
-    put(payload, q.r_mm);
     put(payload, q.point.x());
     put(payload, q.point.y());
     put(payload, q.point.z());
   }
-  write_record(kProfile, payload);
+  write_record(kProfilePoints, payload);
 }
 
 void JournalWriter::append(const TextureView& v) {

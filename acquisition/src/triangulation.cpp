@@ -7,6 +7,18 @@
 
 namespace scanmesh::acquisition {
 
+ProfilePoint profile_point(int row, const Eigen::Vector3d& point) {
+  ProfilePoint p;
+  p.row = row;
+  p.point = point;
+  p.z_mm = point.z();
+  p.r_mm = std::hypot(point.x(), point.y());
+  double a = std::atan2(point.y(), point.x());
+  if (a < 0) a += 2 * std::numbers::pi;
+  p.angle_rad = a;
+  return p;
+}
+
 std::vector<ProfilePoint> triangulate(std::span<const RowPeak> peaks, const ScannerGeometry& g,
                                       double turntable_rad, double carriage_mm) {
   std::vector<cv::Point2d> pixels;
@@ -41,15 +53,7 @@ std::vector<ProfilePoint> triangulate(std::span<const RowPeak> peaks, const Scan
     const Eigen::Vector3d q = t * ray + lift - g.axis_point;  // camera frame, carriage at 0
     const double z = q.dot(up);
     const Eigen::Vector3d turntable(q.dot(e1), q.dot(e2), z);  // the turntable frame at this reading
-    ProfilePoint p;
-    p.row = rows[i];
-    p.point = unturn * turntable;
-    p.z_mm = z;
-    p.r_mm = std::hypot(p.point.x(), p.point.y());
-    double a = std::atan2(p.point.y(), p.point.x());
-    if (a < 0) a += 2 * std::numbers::pi;
-    p.angle_rad = a;
-    out.push_back(p);
+    out.push_back(profile_point(rows[i], unturn * turntable));
   }
   return out;
 }

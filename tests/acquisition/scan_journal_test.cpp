@@ -2,11 +2,13 @@
 // middle is refused with nothing changed, and the records read back as written.
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 
 #include "scanmesh/acquisition/scan_journal.hpp"
 #include "scanmesh/base/error.hpp"
+#include "scanmesh/base/section_file.hpp"
 
 namespace scanmesh::acquisition {
 namespace {
@@ -62,6 +64,64 @@ TEST(ScanJournal, RecordsReadBackAsWritten) {
   EXPECT_EQ(c.profiles[3].points[7].point.z(), 7.0);
   EXPECT_EQ(c.header.plan.carriage_mm, (std::vector<double>{70, 190}));
   EXPECT_EQ(c.header.calibration, "head 1 2026-12-24T00:00:00Z crc 01234567");
+}
+
+/// A profile record as journals before the compact points wrote them (kind 1: every point's row, angle,
+/// height, radius and point in full), appended by hand.
+void append_full_profile_record(const fs::path& file, const CapturedProfile& p) {
+  std::vector<std::uint8_t> record;
+  const auto put = [&](auto value) {
+    const auto* b = reinterpret_cast<const std::uint8_t*>(&value);
+    record.insert(record.end(), b, b + sizeof(value));
+  };
+  put(std::uint32_t(0x524a4d53));
+  put(std::uint8_t(1));
+  put(std::uint32_t(4 + 4 + 8 + 8 + 4 + p.points.size() * (4 + 6 * 8)));
+  put(std::int32_t(p.pass));
+  put(std::int32_t(p.index));
+  put(p.turntable_rad);
+  put(p.carriage_mm);
+  put(std::uint32_t(p.points.size()));
+  for (const ProfilePoint& q : p.points) {
+    put(std::int32_t(q.row));
+    put(q.angle_rad);
+    put(q.z_mm);
+    put(q.r_mm);
+    put(q.point.x());
+    put(q.point.y());
+    put(q.point.z());
+  }
+  put(crc32_of(record));
+  std::ofstream(file, std::ios::binary | std::ios::app)
+      .write(reinterpret_cast<const char*>(record.data()), std::streamsize(record.size()));
+}
+
+TEST(ScanJournal, PointsKeepOnlyTheirRowAndPointAndJournalsWithThemInFullStillRead) {
+  JournalFixture f;
+  // Each point: its row and the point, 28 bytes (the full form's 52 bytes repeated what the point says).
+  EXPECT_EQ(f.record_ends[1] - f.record_ends[0], 13 + 28 + 10 * 28u);
+  const ProfilePoint q = profile_point(3, {30, 40, 12.5});
+  EXPECT_EQ(q.r_mm, 50.0);
+  EXPECT_EQ(q.z_mm, 12.5);
+  EXPECT_NEAR(q.angle_rad, std::atan2(40.0, 30.0), 1e-15);
+  CapturedProfile old{
+      1, 9, 2.0, 190, {profile_point(5, {-30, -40, 150.25}), profile_point(6, {0, -61, 151})}};
+  append_full_profile_record(f.file, old);
+  const JournalContents c = read_journal(f.file);
+  EXPECT_FALSE(c.torn);
+  ASSERT_EQ(c.profiles.size(), 6u);
+  const CapturedProfile& back = c.profiles.back();
+  EXPECT_EQ(back.pass, 1);
+  EXPECT_EQ(back.index, 9);
+  ASSERT_EQ(back.points.size(), 2u);
+  EXPECT_EQ(back.points[1].point, Eigen::Vector3d(0, -61, 151));
+  EXPECT_EQ(back.points[0].angle_rad, old.points[0].angle_rad);
+  EXPECT_EQ(back.points[0].r_mm, 50.0);
+  // Read back, a compact record's cylindrical coordinates are the point's, as triangulate gives them.
+  const ProfilePoint& p = c.profiles[2].points[4];
+  EXPECT_EQ(p.angle_rad, 0.0);
+  EXPECT_EQ(p.r_mm, 60.0);
+  EXPECT_EQ(p.z_mm, 4.0);
 }
 
 TEST(ScanJournal, GreyAndColourTextureViewsReadBackAsWritten) {

@@ -32,6 +32,10 @@ struct ProfilePoint {
   Eigen::Vector3d point;  ///< the same in the figure's frame (the turntable's at reading 0), mm
 };
 
+/// The point of image row `row` at `point` (the figure's frame), with its cylindrical coordinates: what
+/// triangulate gives, and what a scan's journal reads back from the row and the point alone.
+ProfilePoint profile_point(int row, const Eigen::Vector3d& point);
+
 /// Triangulates every found row of a profile taken at turntable angle `turntable_rad` (counter-clockwise
 /// seen from above) and carriage height `carriage_mm`. Undistortion is OpenCV's (iterated to 1e-10).
 /// Rows whose ray runs (nearly) parallel to the laser plane are left out.
