@@ -85,20 +85,9 @@ std::vector<std::uint8_t> ApplianceScene::expose(const FrameRequest& r) {
                                r.laser_on ? &sheet : nullptr, exposure);
   }
   // The boards are black and white: in colour each pixel's grey in R, G and B alike.
-  const std::size_t channels = r.colour ? 3 : 1;
-  const bool same_size = r.width == optics_.camera.width && r.height == optics_.camera.height;
-  if (same_size && channels == 1) return pixels;
-  std::vector<std::uint8_t> out(std::size_t(r.width) * r.height * channels);
-  for (int y = 0; y < r.height; ++y)
-    for (int x = 0; x < r.width; ++x) {
-      const std::uint8_t level =
-          same_size ? pixels[std::size_t(y) * r.width + x]
-                    : pixels[std::size_t(y * optics_.camera.height / std::max<int>(r.height, 1)) *
-                                 optics_.camera.width +
-                             x * optics_.camera.width / std::max<int>(r.width, 1)];
-      for (std::size_t c = 0; c < channels; ++c) out[(std::size_t(y) * r.width + x) * channels + c] = level;
-    }
-  return out;
+  const int channels = r.colour ? 3 : 1;
+  if (r.width == optics_.camera.width && r.height == optics_.camera.height && channels == 1) return pixels;
+  return frame_at_size(pixels, optics_.camera.width, optics_.camera.height, 1, r.width, r.height, channels);
 }
 
 }  // namespace scanmesh::sim

@@ -306,14 +306,20 @@ std::vector<std::uint8_t> FigureFrameSource::expose(const FrameRequest& r) {
       camera_->render(view, r.laser_on, r.exposure_us == 0 ? 2000 : r.exposure_us, r.gain_db10 / 10.0,
                       seed_ ^ (pose * 0x9e3779b97f4a7c15ULL), r.colour);
   if (r.width == f.width && r.height == f.height) return f.pixels;
-  const auto channels = std::size_t(f.channels);
-  std::vector<std::uint8_t> out(std::size_t(r.width) * r.height * channels);
-  for (int y = 0; y < r.height; ++y)
-    for (int x = 0; x < r.width; ++x) {
-      const std::size_t from = std::size_t(y * f.height / std::max<int>(r.height, 1)) * f.width +
-                               std::size_t(x * f.width / std::max<int>(r.width, 1));
-      for (std::size_t c = 0; c < channels; ++c)
-        out[(std::size_t(y) * r.width + x) * channels + c] = f.pixels[from * channels + c];
+  return frame_at_size(f.pixels, f.width, f.height, f.channels, r.width, r.height, f.channels);
+}
+
+std::vector<std::uint8_t> frame_at_size(std::span<const std::uint8_t> pixels, int width, int height,
+                                        int channels, int out_width, int out_height, int out_channels) {
+  const auto n = std::size_t(channels), out_n = std::size_t(out_channels);
+  std::vector<std::uint8_t> out(std::size_t(out_width) * std::size_t(out_height) * out_n);
+  for (int y = 0; y < out_height; ++y)
+    for (int x = 0; x < out_width; ++x) {
+      const std::size_t from = std::size_t(y * height / std::max(out_height, 1)) * std::size_t(width) +
+                               std::size_t(x * width / std::max(out_width, 1));
+      for (std::size_t c = 0; c < out_n; ++c)
+        out[(std::size_t(y) * std::size_t(out_width) + std::size_t(x)) * out_n + c] =
+            pixels[from * n + std::min(c, n - 1)];
     }
   return out;
 }

@@ -4,6 +4,7 @@
 
 #include <limits>
 
+#include "scanmesh/sim/figure_camera.hpp"
 #include "scanmesh/sim/head_sim.hpp"
 
 namespace {
@@ -121,6 +122,19 @@ TEST(HeadSim, RejectsBadRequests) {
   EXPECT_EQ(d.control(static_cast<std::uint8_t>(head::Request::set_exposure), tiny, reply),
             head::Status::out_of_range);
   EXPECT_EQ(d.status().last_error, head::Status::out_of_range);
+}
+
+// A request of another size or pixel format than the camera's: the nearest pixel of the camera's frame,
+// a grey level in all three channels of a colour frame.
+TEST(FrameAtSize, BinsToTheNearestPixelAndSpreadsGreyOverTheChannels) {
+  const std::vector<std::uint8_t> grey = {10, 11, 12, 13,  //
+                                          20, 21, 22, 23};
+  EXPECT_EQ(scanmesh::sim::frame_at_size(grey, 4, 2, 1, 2, 1, 1), (std::vector<std::uint8_t>{10, 12}));
+  EXPECT_EQ(scanmesh::sim::frame_at_size(grey, 4, 2, 1, 2, 2, 3),
+            (std::vector<std::uint8_t>{10, 10, 10, 12, 12, 12, 20, 20, 20, 22, 22, 22}));
+  const std::vector<std::uint8_t> colour = {1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12};  // 2 x 2, R G B
+  EXPECT_EQ(scanmesh::sim::frame_at_size(colour, 2, 2, 3, 2, 2, 3), colour);
+  EXPECT_EQ(scanmesh::sim::frame_at_size(colour, 2, 2, 3, 1, 1, 3), (std::vector<std::uint8_t>{1, 2, 3}));
 }
 
 }  // namespace

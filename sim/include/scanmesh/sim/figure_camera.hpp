@@ -6,6 +6,7 @@
 #include <Eigen/Core>
 #include <cstdint>
 #include <memory>
+#include <span>
 #include <vector>
 
 #include "scanmesh/sim/camera_sensor.hpp"
@@ -59,6 +60,12 @@ class FigureCamera {
   struct Impl;
   std::unique_ptr<Impl> impl_;
 };
+
+/// A frame of `width` x `height` pixels of `channels` interleaved channels at another size and channel
+/// count, as a binned readout gives it: each pixel the nearest source pixel's, a grey source's level in
+/// every channel of a colour one.
+std::vector<std::uint8_t> frame_at_size(std::span<const std::uint8_t> pixels, int width, int height,
+                                        int channels, int out_width, int out_height, int out_channels);
 
 /// The simulated head's camera looking at a figure on the turntable: each exposure rendered where the
 /// encoders were latched for it (FrameRequest's counts), with its laser state, exposure and gain; noise
