@@ -11,6 +11,7 @@
 #include <opencv2/calib3d.hpp>
 
 #include "scanmesh/base/error.hpp"
+#include "scanmesh/base/parallel.hpp"
 
 namespace scanmesh::acquisition {
 
@@ -110,86 +111,111 @@ void texture_grid(ScanGrid& grid, const ScannerGeometry& g, const ScanPlan& plan
   for (std::size_t i = 1; i < heights.size(); ++i)
     height_step = std::min(height_step, heights[i] - heights[i - 1]);
 
-  const cv::Matx33d k = camera_matrix(g.camera);
-  const cv::Vec<double, 5> d = distortion(g.camera);
-  std::vector<cv::Point3d> object;
-  std::vector<cv::Point2d> image;
-  struct Use {
-    int u;
+  // Per column, the views whose azimuth tent reaches it (two a pass between views, one at a view) and
+  // every view's angle from it: a cell weighs a handful of views, not every one.
+  struct Candidate {
     std::size_t view;
     double weight;
   };
-  std::vector<Use> uses;
-  std::vector<std::array<double, 4>> sum{std::size_t(na)};  // R, G, B and the weight, per column
-  for (int v = 0; v < nh; ++v) {
-    double fallback = nan;
-    for (int u = 0; u < na && !std::isfinite(fallback); ++u)
-      if (grid.valid(u, v)) fallback = grid.radius(u, v);
-    if (!std::isfinite(fallback)) continue;
-    const double z = std::clamp(grid.height_at(v), heights.front(), heights.back());
-    object.clear();
-    uses.clear();
-    for (int u = 0; u < na; ++u) {
-      if (grid.valid(u, v)) fallback = grid.radius(u, v);
-      const double theta = grid.angle_at(u);
-      const Eigen::Vector3d p = grid.point(u, v, fallback);
-      const Eigen::Vector3d n = cell_normal(grid, u, v, fallback);
-      std::size_t nearest = 0;
-      double nearest_cost = std::numeric_limits<double>::infinity();
-      const std::size_t first = uses.size();
-      for (std::size_t i = 0; i < views.size(); ++i) {
-        double da = std::abs(facing[i].azimuth - theta);
-        da = std::min(da, 2 * std::numbers::pi - da);
-        const double dh = std::abs(facing[i].height - z);
-        if (const double cost = da + 0.002 * dh; cost < nearest_cost) nearest_cost = cost, nearest = i;
-        const double wa = 1 - da / azimuth_step;
-        const double wh = std::isfinite(height_step) ? 1 - dh / height_step : 1.0;
-        if (wa <= 0 || wh <= 0) continue;
-        const double square = n.dot((facing[i].centre - p).normalized());
-        if (square <= 0.05) continue;
-        uses.push_back({u, i, wa * wh * square});
-      }
-      // A cell no view faces squarely (its surface turned away from every camera position) takes the view
-      // nearest its azimuth, as a texture with holes would be worse to draw on.
-      if (uses.size() == first) uses.push_back({u, nearest, 1.0});
-      for (std::size_t j = first; j < uses.size(); ++j) {
-        const TextureView& view = views[uses[j].view];
-        const Eigen::Vector3d pc = f.to_camera(g, p, view.turntable_rad, view.carriage_mm);
-        object.emplace_back(pc.x(), pc.y(), pc.z());
-      }
+  const auto columns = std::size_t(na);
+  std::vector<std::vector<Candidate>> by_column(columns);
+  std::vector<double> apart(std::size_t(na) * views.size());
+  for (int u = 0; u < na; ++u)
+    for (std::size_t i = 0; i < views.size(); ++i) {
+      double da = std::abs(facing[i].azimuth - grid.angle_at(u));
+      da = std::min(da, 2 * std::numbers::pi - da);
+      apart[std::size_t(u) * views.size() + i] = da;
+      if (const double w = 1 - da / azimuth_step; w > 0) by_column[std::size_t(u)].push_back({i, w});
     }
-    if (object.empty()) continue;
-    cv::projectPoints(object, cv::Vec3d(0, 0, 0), cv::Vec3d(0, 0, 0), k, d, image);
-    for (auto& s : sum) s = {0, 0, 0, 0};
-    for (std::size_t i = 0; i < image.size(); ++i) {
-      if (!(object[i].z > 0)) continue;
-      const TextureView& view = views[uses[i].view];
-      // Full-resolution pixel centres to the half-resolution view's.
-      const double x = (image[i].x - 0.5) / 2, y = (image[i].y - 0.5) / 2;
-      const int x0 = int(std::floor(x)), y0 = int(std::floor(y));
-      if (x0 < 0 || y0 < 0 || x0 + 1 >= view.width || y0 + 1 >= view.height) continue;
-      const double tx = x - x0, ty = y - y0;
-      const auto channels = std::size_t(view.channels);
-      auto& s = sum[std::size_t(uses[i].u)];
-      for (std::size_t c = 0; c < 3; ++c) {
-        const std::size_t ch = std::min(c, channels - 1);
-        const auto at = [&](int xx, int yy) {
-          return double(view.pixels[(std::size_t(yy) * view.width + xx) * channels + ch]);
+
+  const cv::Matx33d k = camera_matrix(g.camera);
+  const cv::Vec<double, 5> d = distortion(g.camera);
+  // Rows are independent: each of the cores takes every other row (the result is the same either way).
+  const auto rows = [&](int first_row, int row_step) {
+    std::vector<cv::Point3d> object;
+    std::vector<cv::Point2d> image;
+    struct Use {
+      int u;
+      std::size_t view;
+      double weight;
+    };
+    std::vector<Use> uses;
+    std::vector<std::array<double, 4>> sum(columns);  // R, G, B and the weight, per column
+    std::vector<double> height_weight(views.size());
+    for (int v = first_row; v < nh; v += row_step) {
+      double fallback = nan;
+      for (int u = 0; u < na && !std::isfinite(fallback); ++u)
+        if (grid.valid(u, v)) fallback = grid.radius(u, v);
+      if (!std::isfinite(fallback)) continue;
+      const double z = std::clamp(grid.height_at(v), heights.front(), heights.back());
+      for (std::size_t i = 0; i < views.size(); ++i)
+        height_weight[i] =
+            std::isfinite(height_step) ? 1 - std::abs(facing[i].height - z) / height_step : 1.0;
+      object.clear();
+      uses.clear();
+      for (int u = 0; u < na; ++u) {
+        if (grid.valid(u, v)) fallback = grid.radius(u, v);
+        const Eigen::Vector3d p = grid.point(u, v, fallback);
+        const Eigen::Vector3d n = cell_normal(grid, u, v, fallback);
+        const std::size_t first = uses.size();
+        for (const Candidate& c : by_column[std::size_t(u)]) {
+          if (height_weight[c.view] <= 0) continue;
+          const double square = n.dot((facing[c.view].centre - p).normalized());
+          if (square <= 0.05) continue;
+          uses.push_back({u, c.view, c.weight * height_weight[c.view] * square});
+        }
+        // A cell no view faces squarely (its surface turned away from every camera position) takes the
+        // view nearest its azimuth, as a texture with holes would be worse to draw on.
+        if (uses.size() == first) {
+          std::size_t nearest = 0;
+          double nearest_cost = std::numeric_limits<double>::infinity();
+          for (std::size_t i = 0; i < views.size(); ++i)
+            if (const double cost =
+                    apart[std::size_t(u) * views.size() + i] + 0.002 * std::abs(facing[i].height - z);
+                cost < nearest_cost)
+              nearest_cost = cost, nearest = i;
+          uses.push_back({u, nearest, 1.0});
+        }
+        for (std::size_t j = first; j < uses.size(); ++j) {
+          const TextureView& view = views[uses[j].view];
+          const Eigen::Vector3d pc = f.to_camera(g, p, view.turntable_rad, view.carriage_mm);
+          object.emplace_back(pc.x(), pc.y(), pc.z());
+        }
+      }
+      if (object.empty()) continue;
+      cv::projectPoints(object, cv::Vec3d(0, 0, 0), cv::Vec3d(0, 0, 0), k, d, image);
+      for (auto& s : sum) s = {0, 0, 0, 0};
+      for (std::size_t i = 0; i < image.size(); ++i) {
+        if (!(object[i].z > 0)) continue;
+        const TextureView& view = views[uses[i].view];
+        // Full-resolution pixel centres to the half-resolution view's.
+        const double x = (image[i].x - 0.5) / 2, y = (image[i].y - 0.5) / 2;
+        const int x0 = int(std::floor(x)), y0 = int(std::floor(y));
+        if (x0 < 0 || y0 < 0 || x0 + 1 >= view.width || y0 + 1 >= view.height) continue;
+        const double tx = x - x0, ty = y - y0;
+        const auto channels = std::size_t(view.channels);
+        auto& s = sum[std::size_t(uses[i].u)];
+        for (std::size_t c = 0; c < 3; ++c) {
+          const std::size_t ch = std::min(c, channels - 1);
+          const auto at = [&](int xx, int yy) {
+            return double(view.pixels[(std::size_t(yy) * view.width + xx) * channels + ch]);
+          };
+          s[c] += uses[i].weight * ((1 - ty) * ((1 - tx) * at(x0, y0) + tx * at(x0 + 1, y0)) +
+                                    ty * ((1 - tx) * at(x0, y0 + 1) + tx * at(x0 + 1, y0 + 1)));
+        }
+        s[3] += uses[i].weight;
+      }
+      for (int u = 0; u < na; ++u) {
+        const auto& s = sum[std::size_t(u)];
+        if (!(s[3] > 0)) continue;
+        const auto level = [&](int c) {
+          return std::uint8_t(std::clamp(std::lround(s[std::size_t(c)] / s[3]), 0L, 255L));
         };
-        s[c] += uses[i].weight * ((1 - ty) * ((1 - tx) * at(x0, y0) + tx * at(x0 + 1, y0)) +
-                                  ty * ((1 - tx) * at(x0, y0 + 1) + tx * at(x0 + 1, y0 + 1)));
+        grid.set_texture(u, v, {level(0), level(1), level(2)});
       }
-      s[3] += uses[i].weight;
     }
-    for (int u = 0; u < na; ++u) {
-      const auto& s = sum[std::size_t(u)];
-      if (!(s[3] > 0)) continue;
-      const auto level = [&](int c) {
-        return std::uint8_t(std::clamp(std::lround(s[std::size_t(c)] / s[3]), 0L, 255L));
-      };
-      grid.set_texture(u, v, {level(0), level(1), level(2)});
-    }
-  }
+  };
+  run_tasks({[&] { rows(0, 2); }, [&] { rows(1, 2); }}, 2);
 }
 
 }  // namespace
