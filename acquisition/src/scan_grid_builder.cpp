@@ -250,7 +250,9 @@ ViewBand view_band(const ScannerGeometry& g, double max_radius_mm) {
   for (std::size_t b = 0; b < low.size(); ++b)
     if (low[b] <= high[b])
       band.low_mm = std::max(band.low_mm, low[b]), band.high_mm = std::min(band.high_mm, high[b]);
-  if (!(band.high_mm > band.low_mm))
+  // No radius seen at all (the sheet behind the camera, or beyond the working volume) leaves the band
+  // unbounded: as unusable as an empty one.
+  if (!std::isfinite(band.low_mm) || !std::isfinite(band.high_mm) || !(band.high_mm > band.low_mm))
     throw ArgumentError("the calibrated camera does not see the laser sheet in the working volume");
   const double margin = 0.02 * (band.high_mm - band.low_mm);
   band.low_mm += margin;

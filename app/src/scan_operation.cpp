@@ -157,6 +157,14 @@ ScanResult run_scan(ScannerSession& session, const ScanRequest& request, Progres
   drivers::MotionController& motion = session.motion();
   ScanResult result;
   result.plan = request.plan;
+  try {
+    (void)acquisition::view_band(geometry);
+  } catch (const ArgumentError& e) {
+    throw FileError(request.calibration,
+                    fmt::format("geometry: {}: its laser plane cannot be this scanner's; calibrate the laser "
+                                "again (scanmesh calibrate laser)",
+                                e.what()));
+  }
   if (result.plan.carriage_mm.empty())
     result.plan = acquisition::plan_passes(result.plan, geometry, motion.machine().carriage_travel_mm());
   const acquisition::ScanPlan& plan = result.plan;

@@ -442,6 +442,30 @@ TEST(Scan, OutputsThatCannotBeWrittenAreRefusedBeforeAnythingMoves) {
   EXPECT_FALSE(f.session->status().turntable.homed) << "nothing moved";
 }
 
+/// A laser plane the camera cannot see in the working volume (its sign flipped, or far off) would scan
+/// nothing and save an empty grid: refused, naming the calibration, before anything moves.
+TEST(Scan, ALaserPlaneTheCameraCannotSeeIsRefusedBeforeAnythingMoves) {
+  ScanFixture f("calibration-cylinder", "unseen", 64);
+  const acquisition::CalibrationFile good = acquisition::load_calibration(f.request.calibration);
+  Progress quiet;
+  for (const double offset : {-good.geometry->geometry.laser_offset_mm, 5.0, 99999.0}) {
+    acquisition::CalibrationFile bad = good;
+    bad.geometry->geometry.laser_offset_mm = offset;
+    acquisition::save_calibration(bad, f.request.calibration);
+    try {
+      (void)run_scan(*f.session, f.request, quiet);
+      ADD_FAILURE() << "a scan with the laser plane at " << offset << " mm ran";
+    } catch (const FileError& e) {
+      EXPECT_EQ(e.path(), f.request.calibration);
+      EXPECT_EQ(e.problem(),
+                "geometry: the calibrated camera does not see the laser sheet in the working volume: its laser "
+                "plane cannot be this scanner's; calibrate the laser again (scanmesh calibrate laser)");
+    }
+    EXPECT_FALSE(fs::exists(f.request.output));
+    EXPECT_FALSE(f.session->status().turntable.homed) << "nothing moved";
+  }
+}
+
 TEST(Scan, AResumeWithAnotherCalibrationOfTheSameHeadAndSecondIsRefused) {
   ScanFixture f("calibration-cylinder", "recal", 64);
   Progress* self = nullptr;
