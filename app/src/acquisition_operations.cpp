@@ -7,6 +7,7 @@
 
 #include "output_paths.hpp"
 #include "scanmesh/acquisition/photo.hpp"
+#include "scanmesh/base/atomic_file.hpp"
 #include "scanmesh/base/error.hpp"
 
 namespace scanmesh::app {
@@ -67,8 +68,9 @@ IntrinsicsResult calibrate_intrinsics_from_photos(const IntrinsicsRequest& reque
   // photo by the next run.
   for (const auto* out : {&request.output, &request.picture}) {
     if (out->empty()) continue;
+    const std::filesystem::path target = save_target(*out);  // where a link leads is what is written
     const std::filesystem::path folder =
-        out->has_parent_path() ? out->parent_path() : std::filesystem::path(".");
+        target.has_parent_path() ? target.parent_path() : std::filesystem::path(".");
     if (same_file(folder, request.images))
       throw ArgumentError(fmt::format("{} is in the photo folder {}: write the calibration outside it",
                                       out->string(), request.images.string()));

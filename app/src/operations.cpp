@@ -5,6 +5,7 @@
 #include <chrono>
 #include <cmath>
 
+#include "output_paths.hpp"
 #include "scanmesh/acquisition/scan_journal.hpp"
 #include "scanmesh/base/atomic_file.hpp"
 #include "scanmesh/base/error.hpp"
@@ -211,10 +212,13 @@ ExportResult export_mesh(const ExportRequest& request, Progress* progress) {
         fmt::format("unknown export format \"{}\": expected obj, ply or glb", request.format));
   ExportResult r;
   const fs::path own = request.folder / fmt::format("mesh.{}", request.format);  // the folder's own file
-  r.file = request.file.empty() ? own : request.file;
-  if (r.file.extension() != "." + request.format)
-    throw ArgumentError(fmt::format("{}: an {} export needs a file name ending in .{}", r.file.string(),
+  const fs::path given = request.file.empty() ? own : request.file;
+  if (given.extension() != "." + request.format)
+    throw ArgumentError(fmt::format("{}: an {} export needs a file name ending in .{}", given.string(),
                                     request.format, request.format));
+  // The file the export replaces, where a link leads: checked against the inputs as that file, and an
+  // OBJ's material and texture saved beside it.
+  r.file = save_target(given);
   std::error_code ec;
   if (r.file.has_parent_path()) {
     fs::create_directories(r.file.parent_path(), ec);
@@ -222,6 +226,19 @@ ExportResult export_mesh(const ExportRequest& request, Progress* progress) {
   }
   const MeshProject project = MeshProject::open(request.folder, progress);
   r.rebuilt_note = project.rebuilt_note();
+  // Never over what the mesh was made from, nor over the folder's other files (by any name or link).
+  const auto refuse = [&](const fs::path& input, const std::string& what) {
+    if (!input.empty() && detail::same_file(r.file, input))
+      throw ArgumentError(
+          fmt::format("-o {} is {}: the export would overwrite it; give another file", given.string(), what));
+  };
+  refuse(project.job().scan,
+         fmt::format("the scan {}, which the mesh was made from", project.job().scan.string()));
+  refuse(project.job().lines,
+         fmt::format("the lines {}, which the mesh was made from", project.job().lines.string()));
+  for (const fs::path& file : project.files().all())
+    if (!detail::same_file(file, own))
+      refuse(file, fmt::format("the mesh folder's {}", file.filename().string()));
   // The folder's own file, named by -o or not (any spelling of the path).
   std::error_code same_ec;
   const bool into_own =

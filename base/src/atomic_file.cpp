@@ -68,22 +68,6 @@ std::size_t remove_stale_temporaries_of(const std::filesystem::path& dir, const 
   return removed;
 }
 
-// The file a save of `path` replaces: `path` itself, or where its symbolic links lead. A save through a
-// link writes the file the link names and keeps the link, as writing to it in place would (renaming over
-// the link would replace the link itself with a plain file and leave the file it named as it was).
-std::filesystem::path save_target(const std::filesystem::path& path) {
-  namespace fs = std::filesystem;
-  fs::path p = path;
-  for (int hops = 0;; ++hops) {
-    std::error_code ec;
-    if (!fs::is_symlink(fs::symlink_status(p, ec)) || ec) return p;
-    if (hops == 40) throw FileError(path, "is a chain of more than 40 symbolic links (a loop?)");
-    const fs::path to = fs::read_symlink(p, ec);
-    if (ec) throw FileError(path, "cannot read the symbolic link: " + ec.message());
-    p = to.is_absolute() ? to : (p.has_parent_path() ? p.parent_path() : fs::path(".")) / to;
-  }
-}
-
 // Writes `bytes` to a new temporary beside `path` (a file, not a link: see save_target) and flushes it to
 // disk; returns its path.
 std::filesystem::path write_temporary(const std::filesystem::path& path,
@@ -139,6 +123,19 @@ void sync_folder(const std::filesystem::path& path) {
 
 }  // namespace
 
+std::filesystem::path save_target(const std::filesystem::path& path) {
+  namespace fs = std::filesystem;
+  fs::path p = path;
+  for (int hops = 0;; ++hops) {
+    std::error_code ec;
+    if (!fs::is_symlink(fs::symlink_status(p, ec)) || ec) return p;
+    if (hops == 40) throw FileError(path, "is a chain of more than 40 symbolic links (a loop?)");
+    const fs::path to = fs::read_symlink(p, ec);
+    if (ec) throw FileError(path, "cannot read the symbolic link: " + ec.message());
+    p = to.is_absolute() ? to : (p.has_parent_path() ? p.parent_path() : fs::path(".")) / to;
+  }
+}
+
 std::size_t remove_stale_temporaries(const std::filesystem::path& dir,
                                      const std::vector<std::string>& names) {
   std::size_t removed = 0;
@@ -163,17 +160,31 @@ void AtomicFileSet::add(const std::filesystem::path& given, std::span<const std:
   {
     const std::lock_guard lock(mutex_);
     if (committed_) throw ArgumentError("AtomicFileSet: a file added after commit()");
-    for (const auto& [tmp, target] : pending_) {
-      if (target == path) throw ArgumentError(fmt::format("AtomicFileSet: {} added twice", path.string()));
+    for (std::size_t i = 0; i < pending_.size(); ++i) {
+      if (pending_[i].second != path) continue;
+      // Two names of one file, one of them a link: the save would write it twice, and one of the two
+      // files the operator expects would not exist.
+      if (given != path || given_[i] != path)
+        throw FileError(given == path ? given_[i] : given,
+                        fmt::format("leads to {}, which this save also writes: remove the link or write "
+                                    "elsewhere",
+                                    path.string()));
+      throw ArgumentError(fmt::format("AtomicFileSet: {} added twice", path.string()));
     }
     pending_.emplace_back(std::filesystem::path(), path);  // reserves the target
+    given_.push_back(given);
   }
   std::filesystem::path tmp;
   try {
     tmp = write_temporary(path, bytes);
   } catch (...) {
     const std::lock_guard lock(mutex_);
-    std::erase_if(pending_, [&](const auto& p) { return p.second == path; });
+    for (std::size_t i = 0; i < pending_.size(); ++i)
+      if (pending_[i].second == path) {
+        pending_.erase(pending_.begin() + std::ptrdiff_t(i));
+        given_.erase(given_.begin() + std::ptrdiff_t(i));
+        break;
+      }
     throw;
   }
   const std::lock_guard lock(mutex_);
@@ -193,6 +204,7 @@ void AtomicFileSet::commit() {
   committed_ = true;
   auto pending = std::move(pending_);
   pending_.clear();
+  given_.clear();
   auto drop_temporaries = [&](std::size_t from) {
     for (std::size_t k = from; k < pending.size(); ++k) ::unlink(pending[k].first.c_str());
   };

@@ -457,9 +457,10 @@ TEST(Scan, ALaserPlaneTheCameraCannotSeeIsRefusedBeforeAnythingMoves) {
       ADD_FAILURE() << "a scan with the laser plane at " << offset << " mm ran";
     } catch (const FileError& e) {
       EXPECT_EQ(e.path(), f.request.calibration);
-      EXPECT_EQ(e.problem(),
-                "geometry: the calibrated camera does not see the laser sheet in the working volume: its laser "
-                "plane cannot be this scanner's; calibrate the laser again (scanmesh calibrate laser)");
+      EXPECT_EQ(
+          e.problem(),
+          "geometry: the calibrated camera does not see the laser sheet in the working volume: its laser "
+          "plane cannot be this scanner's; calibrate the laser again (scanmesh calibrate laser)");
     }
     EXPECT_FALSE(fs::exists(f.request.output));
     EXPECT_FALSE(f.session->status().turntable.homed) << "nothing moved";

@@ -237,12 +237,22 @@ TEST(AtomicFile, ASaveThroughASymbolicLinkWritesTheFileItNamesAndKeepsTheLink) {
   EXPECT_TRUE(fs::is_symlink(dir / "later.mtl"));
   EXPECT_EQ(testing::read_text(dir / "real" / "later.mtl"), "m");
   EXPECT_EQ(testing::read_text(dir / "real" / "scan.obj"), "set");
-  // Two names of one file in one set are one file added twice.
+  // Two names of one file in one set, one a link: named, as a file problem (the set is whole without it).
   {
     AtomicFileSet set;
     set.add(dir / "scan.obj", std::string_view("a"));
-    EXPECT_THROW(set.add(dir / "real" / "scan.obj", std::string_view("b")), ArgumentError);
+    try {
+      set.add(dir / "real" / "scan.obj", std::string_view("b"));
+      FAIL() << "one file added under two names";
+    } catch (const FileError& e) {
+      EXPECT_EQ(e.path(), dir / "scan.obj");
+      EXPECT_EQ(e.problem(), "leads to " + (dir / "real" / "scan.obj").string() +
+                                 ", which this save also writes: remove the link or write elsewhere");
+    }
+    set.add(dir / "real" / "other.obj", std::string_view("c"));
+    set.commit();
   }
+  EXPECT_EQ(testing::read_text(dir / "real" / "scan.obj"), "a");
   // A loop of links is named, and nothing is written.
   fs::create_symlink(dir / "b", dir / "a");
   fs::create_symlink(dir / "a", dir / "b");

@@ -152,6 +152,13 @@ TEST(AcquisitionCli, OutputsNeverReplaceInputsDevicesOrLandAmongThePhotos) {
            "25", "-o", (s.dir / "photos" / "cal.json").string()});
   EXPECT_EQ(r.code, kExitUsage) << r.err;
   EXPECT_NE(r.err.find("is in the photo folder"), std::string::npos) << r.err;
+  // Nor through a link to a file among them.
+  fs::create_symlink("photos/sheet.png", s.dir / "sheet-link.png");
+  r = run({"calibrate", "intrinsics", "--images", (s.dir / "photos").string(), "--pattern", "9x6", "--square",
+           "25", "-o", (s.dir / "c.json").string(), "--picture", (s.dir / "sheet-link.png").string()});
+  EXPECT_EQ(r.code, kExitUsage) << r.err;
+  EXPECT_NE(r.err.find("sheet-link.png is in the photo folder"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(s.dir / "photos" / "sheet.png"));
   r = run({"calibrate", "intrinsics", "--images", (s.dir / "photos").string(), "--pattern", "9x6", "--square",
            "25", "-o", (s.dir / "c.json").string(), "--picture", (s.dir / "c.json").string()});
   EXPECT_EQ(r.code, kExitUsage) << r.err;

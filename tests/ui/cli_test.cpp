@@ -673,6 +673,43 @@ TEST(Cli, ExportWritesGlbAndPlyOfTheSavedMesh) {
   }
 }
 
+/// An export never lands on what the mesh was made from or on the folder's other files, named by a link
+/// or not; an export through a link writes the file it names, with an OBJ's set beside that file.
+TEST(Cli, ExportThroughALinkWritesWhereItLeadsAndNeverOverAnInput) {
+  namespace fs = std::filesystem;
+  const MeshFixture f("cli-export-link");
+  ASSERT_EQ(run({"mesh", f.scan(), f.lines(), "-o", f.out()}).code, kExitOk);
+  const fs::path dir = fs::path(f.out()).parent_path() / "exports";
+  fs::create_directories(dir / "real");
+  const auto scan_bytes = fs::file_size(f.scan());
+  fs::create_symlink(fs::absolute(f.scan()), dir / "kill.obj");
+  Result r = run({"export", f.out(), "--format", "obj", "-o", (dir / "kill.obj").string()});
+  EXPECT_EQ(r.code, kExitUsage) << r.err;
+  EXPECT_NE(r.err.find("kill.obj is the scan"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("which the mesh was made from"), std::string::npos) << r.err;
+  EXPECT_EQ(fs::file_size(f.scan()), scan_bytes);
+  fs::create_symlink(fs::absolute(fs::path(f.out()) / "mesh.state"), dir / "state.ply");
+  r = run({"export", f.out(), "--format", "ply", "-o", (dir / "state.ply").string()});
+  EXPECT_EQ(r.code, kExitUsage) << r.err;
+  EXPECT_NE(r.err.find("is the mesh folder's mesh.state"), std::string::npos) << r.err;
+  fs::create_symlink("real/b.obj", dir / "b.obj");
+  r = run({"export", f.out(), "--format", "obj", "-o", (dir / "b.obj").string()});
+  ASSERT_EQ(r.code, kExitOk) << r.err;
+  EXPECT_TRUE(fs::is_symlink(dir / "b.obj"));
+  EXPECT_TRUE(fs::exists(dir / "real" / "b.mtl")) << "the material is beside the OBJ it belongs to";
+  EXPECT_TRUE(fs::exists(dir / "real" / "b-texture.png"));
+  EXPECT_FALSE(fs::exists(dir / "b.mtl"));
+  EXPECT_NE(testing::read_text(dir / "real" / "b.obj").find("mtllib b.mtl"), std::string::npos);
+  // Two of a mesh folder's own files one file through a link: named, exit 3, and nothing half-saved.
+  fs::remove(fs::path(f.out()) / "mesh.ply");
+  fs::create_symlink("mesh.obj", fs::path(f.out()) / "mesh.ply");
+  r = run({"mesh", f.scan(), f.lines(), "-o", f.out()});
+  EXPECT_EQ(r.code, kExitInput) << r.err;
+  EXPECT_NE(r.err.find("mesh.ply: leads to"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("which this save also writes: remove the link or write elsewhere"), std::string::npos)
+      << r.err;
+}
+
 TEST(Cli, ExportErrorsNameWhatIsWrong) {
   const MeshFixture f("cli-export-bad");
   expect_one_line_error(run({"export", f.out(), "--format", "glb"}), kExitInput, "mesh.json");

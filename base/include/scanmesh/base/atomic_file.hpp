@@ -20,6 +20,11 @@ namespace scanmesh {
 /// next save of the same file. Where `path` is a symbolic link, the file it leads to is saved so, beside
 /// itself, and the link is kept.
 void atomic_write_file(const std::filesystem::path& path, std::span<const std::uint8_t> bytes);
+/// The file a save of `path` replaces: `path` itself, or where its symbolic links lead (a link is kept and
+/// the file it names written, as writing to it in place would; renaming over the link would replace the
+/// link with a plain file). An output is checked against the inputs as this file, and the files saved
+/// with it go beside this file. Throws FileError for a loop or a link that cannot be read.
+std::filesystem::path save_target(const std::filesystem::path& path);
 void atomic_write_file(const std::filesystem::path& path, std::string_view text);
 
 /// Removes the temporaries in `dir` of the files named `names` left by a save whose process no longer runs
@@ -52,6 +57,7 @@ class AtomicFileSet {
  private:
   std::mutex mutex_;  // guards pending_ and committed_
   std::vector<std::pair<std::filesystem::path, std::filesystem::path>> pending_;  // temporary, target
+  std::vector<std::filesystem::path> given_;  ///< each pending target as it was named (a link, perhaps)
   bool committed_ = false;
 };
 
