@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <functional>
 #include <limits>
 #include <numbers>
 #include <opencv2/calib3d.hpp>
@@ -38,6 +39,18 @@ struct Frames {
     const Eigen::Vector3d t = Eigen::AngleAxisd(turntable_rad, Eigen::Vector3d::UnitZ()) * figure;
     return t.x() * e1 + t.y() * e2 + t.z() * up + g.axis_point - carriage_mm * g.carriage_direction;
   }
+  /// to_camera at one turntable angle and carriage height as a rotation and a shift, for many points.
+  struct View {
+    Eigen::Matrix3d rotation;
+    Eigen::Vector3d shift;
+    Eigen::Vector3d operator()(const Eigen::Vector3d& figure) const { return rotation * figure + shift; }
+  };
+  View view(const ScannerGeometry& g, double turntable_rad, double carriage_mm) const {
+    Eigen::Matrix3d frame;
+    frame << e1, e2, up;
+    return {frame * Eigen::AngleAxisd(turntable_rad, Eigen::Vector3d::UnitZ()).toRotationMatrix(),
+            g.axis_point - carriage_mm * g.carriage_direction};
+  }
   /// Where the camera is, in the figure's frame.
   Eigen::Vector3d camera_in_figure(const ScannerGeometry& g, double turntable_rad, double carriage_mm) const {
     const Eigen::Vector3d q = carriage_mm * g.carriage_direction - g.axis_point;
@@ -57,46 +70,67 @@ struct RowSample {
   int profile = -1;  ///< its column index in the pass
 };
 
-/// The cell's outward surface normal from its neighbours' points (radial where they are void).
-Eigen::Vector3d cell_normal(const ScanGrid& grid, int u, int v, double r) {
-  const int nh = grid.n_height();
-  const Eigen::Vector3d radial = grid.point(u, v, 1.0) - grid.point(u, v, 0.0);
-  const auto at = [&](int uu, int vv, Eigen::Vector3d& q) {
-    uu = grid.wrap_u(uu);
-    if (vv < 0 || vv >= nh || !grid.valid(uu, vv)) return false;
-    q = grid.point(uu, vv, grid.radius(uu, vv));
-    return true;
-  };
-  const Eigen::Vector3d here = grid.point(u, v, r);
-  Eigen::Vector3d a, b, c, d;
-  const Eigen::Vector3d du =
-      at(u + 1, v, a) && at(u - 1, v, b) ? Eigen::Vector3d(a - b) : Eigen::Vector3d::Zero();
-  Eigen::Vector3d dv = Eigen::Vector3d::Zero();
-  if (at(u, v + 1, c) && at(u, v - 1, d))
-    dv = c - d;
-  else if (at(u, v + 1, c))
-    dv = c - here;
-  else if (at(u, v - 1, d))
-    dv = here - d;
-  Eigen::Vector3d n = du.cross(dv);
-  if (!(n.norm() > 1e-9)) return radial.normalized();
-  n.normalize();
-  return n.dot(radial) < 0 ? Eigen::Vector3d(-n) : n;
-}
+/// The grid's points from a table of each column's direction (ScanGrid::point's cosine and sine, once).
+class GridPoints {
+ public:
+  explicit GridPoints(const ScanGrid& grid) : grid_(grid) {
+    for (int u = 0; u < grid.n_angle(); ++u)
+      column_.emplace_back(std::cos(grid.angle_at(u)), std::sin(grid.angle_at(u)));
+  }
+  Eigen::Vector3d operator()(int u, int v, double r) const {
+    const auto& [c, s] = column_[std::size_t(u)];
+    return {r * c, r * s, grid_.height_at(v)};
+  }
+  Eigen::Vector3d radial(int u) const {
+    return {column_[std::size_t(u)].first, column_[std::size_t(u)].second, 0};
+  }
+  /// The cell's outward surface normal from its neighbours' points (radial where they are void).
+  Eigen::Vector3d normal(int u, int v, double r) const {
+    const int nh = grid_.n_height();
+    const auto at = [&](int uu, int vv, Eigen::Vector3d& q) {
+      uu = grid_.wrap_u(uu);
+      if (vv < 0 || vv >= nh || !grid_.valid(uu, vv)) return false;
+      q = (*this)(uu, vv, grid_.radius(uu, vv));
+      return true;
+    };
+    const Eigen::Vector3d here = (*this)(u, v, r);
+    Eigen::Vector3d a, b, c, d;
+    const Eigen::Vector3d du =
+        at(u + 1, v, a) && at(u - 1, v, b) ? Eigen::Vector3d(a - b) : Eigen::Vector3d::Zero();
+    Eigen::Vector3d dv = Eigen::Vector3d::Zero();
+    if (at(u, v + 1, c) && at(u, v - 1, d))
+      dv = c - d;
+    else if (at(u, v + 1, c))
+      dv = c - here;
+    else if (at(u, v - 1, d))
+      dv = here - d;
+    Eigen::Vector3d n = du.cross(dv);
+    if (!(n.norm() > 1e-9)) return radial(u);
+    n.normalize();
+    return n.dot(radial(u)) < 0 ? Eigen::Vector3d(-n) : n;
+  }
+
+ private:
+  const ScanGrid& grid_;
+  std::vector<std::pair<double, double>> column_;
+};
 
 void texture_grid(ScanGrid& grid, const ScannerGeometry& g, const ScanPlan& plan,
                   std::span<const TextureView> views) {
   const int na = grid.n_angle(), nh = grid.n_height();
   const Frames f(g);
+  const GridPoints point(grid);
   struct Facing {
     double azimuth, height;
     Eigen::Vector3d centre;
+    Frames::View to_camera;
   };
   std::vector<Facing> facing;
   facing.reserve(views.size());
   for (const TextureView& view : views) {
     const Eigen::Vector3d c = f.camera_in_figure(g, view.turntable_rad, view.carriage_mm);
-    facing.push_back({wrap_angle(std::atan2(c.y(), c.x())), c.z(), c});
+    facing.push_back(
+        {wrap_angle(std::atan2(c.y(), c.x())), c.z(), c, f.view(g, view.turntable_rad, view.carriage_mm)});
   }
   // The tents' half widths: the spacing of the views around a pass, and of the passes' camera heights.
   const int per_pass = std::max(1, plan.texture_views);
@@ -110,6 +144,53 @@ void texture_grid(ScanGrid& grid, const ScannerGeometry& g, const ScanPlan& plan
   double height_step = std::numeric_limits<double>::infinity();
   for (std::size_t i = 1; i < heights.size(); ++i)
     height_step = std::min(height_step, heights[i] - heights[i - 1]);
+
+  // What each view sees: a depth map of the grid's surface from its camera, a quarter of the camera's
+  // resolution (about a cell per pixel), pinhole (the lens's distortion moves a point by under a pixel
+  // here). A cell further from the camera than the surface its pixel sees is hidden from that view (the
+  // nose before a cheek, an ear's rim before its bowl): blended in, it would ghost the occluder's colours.
+  const CameraIntrinsics& cam = g.camera;
+  constexpr int kDepthScale = 4;
+  constexpr float kHiddenMm = 3;  // behind the seen surface by more than this: hidden
+  const int depth_w = std::max(1, cam.width / kDepthScale), depth_h = std::max(1, cam.height / kDepthScale);
+  const auto depth_pixel = [&](const Eigen::Vector3d& pc, int& x, int& y) {
+    x = int(std::floor((cam.fx * pc.x() / pc.z() + cam.cx) / kDepthScale));
+    y = int(std::floor((cam.fy * pc.y() / pc.z() + cam.cy) / kDepthScale));
+    return pc.z() > 0 && x >= 0 && y >= 0 && x < depth_w && y < depth_h;
+  };
+  std::vector<std::vector<float>> depth(views.size());
+  {
+    std::vector<std::function<void()>> tasks;
+    for (std::size_t i = 0; i < views.size(); ++i)
+      tasks.emplace_back([&, i] {
+        std::vector<float>& z = depth[i];
+        z.assign(std::size_t(depth_w) * std::size_t(depth_h), std::numeric_limits<float>::infinity());
+        for (int u = 0; u < na; ++u) {
+          double da = std::abs(facing[i].azimuth - grid.angle_at(u));
+          // What can hide a cell from a view within its tent (up to azimuth_step off) lies nearer the
+          // view's azimuth than the cell, or a little beyond it.
+          if (std::min(da, 2 * std::numbers::pi - da) > azimuth_step + 0.5) continue;
+          for (int v = 0; v < nh; ++v) {
+            if (!grid.valid(u, v)) continue;
+            const Eigen::Vector3d pc = facing[i].to_camera(point(u, v, grid.radius(u, v)));
+            int x = 0, y = 0;
+            if (!depth_pixel(pc, x, y)) continue;
+            // Two pixels square, so that neighbouring cells leave no gap between them.
+            for (int yy = y; yy <= std::min(y + 1, depth_h - 1); ++yy)
+              for (int xx = x; xx <= std::min(x + 1, depth_w - 1); ++xx) {
+                float& at = z[std::size_t(yy) * std::size_t(depth_w) + std::size_t(xx)];
+                at = std::min(at, float(pc.z()));
+              }
+          }
+        }
+      });
+    run_tasks(tasks, 2);
+  }
+  const auto seen_by = [&](std::size_t i, const Eigen::Vector3d& pc) {
+    int x = 0, y = 0;
+    if (!depth_pixel(pc, x, y)) return false;
+    return float(pc.z()) <= depth[i][std::size_t(y) * std::size_t(depth_w) + std::size_t(x)] + kHiddenMm;
+  };
 
   // Per column, the views whose azimuth tent reaches it (two a pass between views, one at a view) and
   // every view's angle from it: a cell weighs a handful of views, not every one.
@@ -130,6 +211,7 @@ void texture_grid(ScanGrid& grid, const ScannerGeometry& g, const ScanPlan& plan
 
   const cv::Matx33d k = camera_matrix(g.camera);
   const cv::Vec<double, 5> d = distortion(g.camera);
+  constexpr double kFeather = 24;  // half-resolution pixels: about 8 mm on the figure
   // Rows are independent: each of the cores takes every other row (the result is the same either way).
   const auto rows = [&](int first_row, int row_step) {
     std::vector<cv::Point3d> object;
@@ -155,13 +237,14 @@ void texture_grid(ScanGrid& grid, const ScannerGeometry& g, const ScanPlan& plan
       uses.clear();
       for (int u = 0; u < na; ++u) {
         if (grid.valid(u, v)) fallback = grid.radius(u, v);
-        const Eigen::Vector3d p = grid.point(u, v, fallback);
-        const Eigen::Vector3d n = cell_normal(grid, u, v, fallback);
+        const Eigen::Vector3d p = point(u, v, fallback);
+        const Eigen::Vector3d n = point.normal(u, v, fallback);
         const std::size_t first = uses.size();
         for (const Candidate& c : by_column[std::size_t(u)]) {
           if (height_weight[c.view] <= 0) continue;
           const double square = n.dot((facing[c.view].centre - p).normalized());
           if (square <= 0.05) continue;
+          if (!seen_by(c.view, facing[c.view].to_camera(p))) continue;
           uses.push_back({u, c.view, c.weight * height_weight[c.view] * square});
         }
         // A cell no view faces squarely (its surface turned away from every camera position) takes the
@@ -177,8 +260,7 @@ void texture_grid(ScanGrid& grid, const ScannerGeometry& g, const ScanPlan& plan
           uses.push_back({u, nearest, 1.0});
         }
         for (std::size_t j = first; j < uses.size(); ++j) {
-          const TextureView& view = views[uses[j].view];
-          const Eigen::Vector3d pc = f.to_camera(g, p, view.turntable_rad, view.carriage_mm);
+          const Eigen::Vector3d pc = facing[uses[j].view].to_camera(p);
           object.emplace_back(pc.x(), pc.y(), pc.z());
         }
       }
@@ -195,15 +277,20 @@ void texture_grid(ScanGrid& grid, const ScannerGeometry& g, const ScanPlan& plan
         const double tx = x - x0, ty = y - y0;
         const auto channels = std::size_t(view.channels);
         auto& s = sum[std::size_t(uses[i].u)];
+        // Feathered towards the frame's edges: where one view's frame ends, its share fades out over
+        // kFeather pixels instead of dropping at once (a seam across the grid where the other pass's frame
+        // ends, as its light differs).
+        const double edge = std::min({x, y, view.width - 1 - x, view.height - 1 - y});
+        const double weight = uses[i].weight * std::clamp(edge / kFeather, 0.02, 1.0);
         for (std::size_t c = 0; c < 3; ++c) {
           const std::size_t ch = std::min(c, channels - 1);
           const auto at = [&](int xx, int yy) {
             return double(view.pixels[(std::size_t(yy) * view.width + xx) * channels + ch]);
           };
-          s[c] += uses[i].weight * ((1 - ty) * ((1 - tx) * at(x0, y0) + tx * at(x0 + 1, y0)) +
-                                    ty * ((1 - tx) * at(x0, y0 + 1) + tx * at(x0 + 1, y0 + 1)));
+          s[c] += weight * ((1 - ty) * ((1 - tx) * at(x0, y0) + tx * at(x0 + 1, y0)) +
+                            ty * ((1 - tx) * at(x0, y0 + 1) + tx * at(x0 + 1, y0 + 1)));
         }
-        s[3] += uses[i].weight;
+        s[3] += weight;
       }
       for (int u = 0; u < na; ++u) {
         const auto& s = sum[std::size_t(u)];
