@@ -3,6 +3,7 @@
 #include <fmt/chrono.h>
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <cctype>
 #include <chrono>
 #include <cmath>
@@ -110,7 +111,10 @@ std::optional<std::chrono::sys_seconds> parse_utc_timestamp(std::string_view tex
   const std::chrono::year_month_day day{std::chrono::year(at(0, 4)), std::chrono::month(unsigned(at(5, 2))),
                                         std::chrono::day(unsigned(at(8, 2)))};
   const int hour = at(11, 2), minute = at(14, 2), second = at(17, 2);
-  if (!day.ok() || hour > 23 || minute > 59 || second > 60) return std::nullopt;
+  // A leap second is the last of a day (23:59:60); the scanner was made after 1970.
+  if (!day.ok() || day.year() < std::chrono::year(1970) || hour > 23 || minute > 59 || second > 60 ||
+      (second == 60 && (hour != 23 || minute != 59)))
+    return std::nullopt;
   return std::chrono::sys_days(day) + std::chrono::hours(hour) + std::chrono::minutes(minute) +
          std::chrono::seconds(second);
 }
@@ -175,10 +179,16 @@ CalibrationFile parse_calibration(std::string_view contents, const std::filesyst
                      CalibrationFile::current_version));
   file.device = text(doc, "device", src, "");
   file.created = text(doc, "created", src, "");
-  if (!parse_utc_timestamp(file.created))
+  if (!parse_utc_timestamp(file.created)) {
+    // Echoed only when it is short and plain: a control character or a long string would break the
+    // one-line error (or the terminal).
+    const bool plain = file.created.size() <= 40 && std::all_of(file.created.begin(), file.created.end(),
+                                                                [](char c) { return c >= 0x20 && c < 0x7f; });
     fail(src, "created",
-         fmt::format("\"{}\" is not a UTC time as the scanner writes it (2026-12-24T16:05:09Z)",
-                     file.created.size() <= 40 ? file.created : file.created.substr(0, 40) + "..."));
+         plain ? fmt::format("\"{}\" is not a UTC time as the scanner writes it (2026-12-24T16:05:09Z)",
+                             file.created)
+               : "is not a UTC time as the scanner writes it (2026-12-24T16:05:09Z)");
+  }
   if (const auto it = doc.find("camera"); it != doc.end()) {
     const nlohmann::json& c = *it;
     if (!c.is_object()) fail(src, "camera", "must be an object");

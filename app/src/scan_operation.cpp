@@ -91,7 +91,8 @@ bool older_than(const std::string& created, const fs::path& file) {
   if (ec) return false;
   const auto made = acquisition::parse_utc_timestamp(created);
   if (!made) return true;  // a calibration whose time cannot be read is not known to be newer
-  const auto changed = std::chrono::file_clock::to_sys(written);
+  // In seconds: a time past 2262 does not fit the file clock's nanoseconds.
+  const auto changed = std::chrono::floor<std::chrono::seconds>(std::chrono::file_clock::to_sys(written));
   return *made + std::chrono::seconds(1) < changed;
 }
 
@@ -189,8 +190,9 @@ ScanResult run_scan(ScannerSession& session, const ScanRequest& request, Progres
   std::optional<acquisition::JournalWriter> journal;
   if (request.resume) {
     if (!fs::exists(journal_file))
-      throw ArgumentError(fmt::format(
-          "nothing to resume: {} does not exist (a scan that finished removes it)", journal_file.string()));
+      throw FileError(journal_file,
+                      "does not exist, so there is nothing to resume (a scan that finished removes "
+                      "it; scan again without --resume)");
     acquisition::JournalContents contents = acquisition::read_journal(journal_file);
     if (contents.header.device != header.device || contents.header.calibration != header.calibration)
       throw ArgumentError(fmt::format(

@@ -67,7 +67,15 @@ TEST(CalibrationFile, BadFilesAreRefusedNamingTheField) {
   EXPECT_EQ(created("2028-02-29T23:59:60Z"), "accepted") << "a leap day and a leap second";
   EXPECT_NE(created("2026-12-24 16:05:09").find("is not a UTC time"), std::string::npos);
   EXPECT_NE(created("2026-12-24T24:00:00Z").find("is not a UTC time"), std::string::npos);
-  EXPECT_NE(created(std::string(100, '9')).find(std::string(40, '9') + "...\" is not"), std::string::npos);
+  EXPECT_EQ(created(std::string(100, '9')),
+            "created: is not a UTC time as the scanner writes it (2026-12-24T16:05:09Z)");
+  EXPECT_EQ(created("2026\\n12"),
+            "created: is not a UTC time as the scanner writes it (2026-12-24T16:05:09Z)")
+      << "a control character is not echoed";
+  EXPECT_NE(created("2026-06-15T10:17:60Z").find("is not a UTC time"), std::string::npos)
+      << "a leap second ends a day";
+  EXPECT_NE(created("0000-01-01T00:00:00Z").find("is not a UTC time"), std::string::npos);
+  EXPECT_EQ(created("9999-12-31T23:59:59Z"), "accepted");
   EXPECT_EQ(problem_of(R"({"format": "other", "version": 1, "device": "", "created": ""})"),
             "format: is not \"scanmesh-calibration\": not a calibration file");
   EXPECT_EQ(problem_of(R"({"format": "scanmesh-calibration", "version": 7, "device": "", "created": ""})"),

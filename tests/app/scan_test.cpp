@@ -467,6 +467,41 @@ TEST(Scan, ALaserPlaneTheCameraCannotSeeIsRefusedBeforeAnythingMoves) {
   }
 }
 
+/// The calibration against the device configuration's age, to the second, for any year the file may
+/// name (the file clock's nanoseconds end in 2262).
+TEST(CalibrationCheck, ACalibrationOlderThanTheDeviceConfigurationIsRefusedWhateverItsYear) {
+  const fs::path dir = fs::temp_directory_path() / ("scanmesh-cal-age-" + std::to_string(::getpid()));
+  fs::create_directories(dir);
+  const fs::path config = dir / "scanner.toml";
+  std::ofstream(config) << "[motion]\n";
+  head::Identity id;
+  id.model = "M", id.serial = "1", id.sensor_width = 1280, id.sensor_height = 1024;
+  acquisition::CalibrationFile cal = acquisition::testing::true_calibration("M 1");
+  for (const char* when : {"2262-06-01T00:00:00Z", "9999-12-31T23:59:59Z"}) {
+    cal.created = when;
+    EXPECT_NO_THROW(check_calibration_for(cal, dir / "cal.json", id, config)) << when;
+  }
+  cal.created = "2001-01-01T00:00:00Z";
+  EXPECT_THROW(check_calibration_for(cal, dir / "cal.json", id, config), FileError);
+  fs::remove_all(dir);
+}
+
+TEST(Scan, AResumeWithoutAJournalIsAMissingFile) {
+  ScanFixture f("calibration-cylinder", "no-journal", 64);
+  f.request.resume = true;
+  Progress quiet;
+  try {
+    (void)run_scan(*f.session, f.request, quiet);
+    ADD_FAILURE() << "resumed nothing";
+  } catch (const FileError& e) {
+    EXPECT_EQ(e.path(), acquisition::journal_path(f.request.output));
+    EXPECT_EQ(e.problem(),
+              "does not exist, so there is nothing to resume (a scan that finished removes it; scan again "
+              "without --resume)");
+  }
+  EXPECT_FALSE(f.session->status().turntable.homed) << "nothing moved";
+}
+
 TEST(Scan, AResumeWithAnotherCalibrationOfTheSameHeadAndSecondIsRefused) {
   ScanFixture f("calibration-cylinder", "recal", 64);
   Progress* self = nullptr;

@@ -229,5 +229,26 @@ TEST(AcquisitionCli, OneStageAgainNeedsAWholeCalibrationToKeepTheOthersFrom) {
   EXPECT_EQ(run({"calibrate", "camera"}).code, kExitUsage);
 }
 
+/// An option given empty (an unset variable in a script) is refused on every verb, in both spellings,
+/// and never takes the next word for its value.
+TEST(AcquisitionCli, AnEmptyOptionValueIsRefusedAndNeverTakesTheNextWord) {
+  Scratch s;
+  auto r = run({"device", "--config=", "status"});
+  EXPECT_EQ(r.code, kExitUsage) << r.err;
+  EXPECT_EQ(r.err,
+            "scanmesh: error: --config= gives --config no value (an empty value names nothing; leave the "
+            "option out instead)\n");
+  r = run({"calibrate", "validate", "--config=", "--json"});
+  EXPECT_EQ(r.code, kExitUsage) << r.err;
+  EXPECT_NE(r.err.find("--config= gives --config no value"), std::string::npos) << r.err;
+  r = run({"sim", "serve", "--config", "", "--seconds", "1"});
+  EXPECT_EQ(r.code, kExitUsage) << r.err;
+  EXPECT_NE(r.err.find("an empty path names no configuration"), std::string::npos) << r.err;
+  r = run({"calibrate", "laser", "--calibration", "", "-o", (s.dir / "out.json").string()});
+  EXPECT_EQ(r.code, kExitUsage) << r.err;
+  EXPECT_NE(r.err.find("an empty path names no calibration"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(s.dir / "out.json"));
+}
+
 }  // namespace
 }  // namespace scanmesh::ui

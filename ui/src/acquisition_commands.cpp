@@ -293,14 +293,19 @@ void add_acquisition_commands(CLI::App& app, Action& action) {
                                  "the one whose other stages are kept)"
                                : "The calibration file written unless a stage fails")
           ->capture_default_str();
+      CLI::Option* base_option = nullptr;
       if (partial)
-        cmd_stage->add_option("--calibration", *base,
-                              "The calibration whose camera and other stages are kept (default: the output)");
+        base_option = cmd_stage->add_option(
+            "--calibration", *base,
+            "The calibration whose camera and other stages are kept (default: the output)");
       cmd_stage->add_option("--pictures", *pictures,
                             "A folder for the stage pictures (default: beside the output)");
       cmd_stage->add_flag("--json", *json, "Print every stage's residuals and verdict as JSON");
       const app::CalibrationStages stages = verb.stages;
-      cmd_stage->callback([&action, config, output, base, pictures, json, stages] {
+      cmd_stage->callback([&action, config, output, base, base_option, pictures, json, stages] {
+        // Given empty (an unset variable in a script), it must not silently become the output file.
+        if (base_option != nullptr && base_option->count() > 0 && base->empty())
+          throw CLI::ValidationError("--calibration", "an empty path names no calibration");
         action = [config, output, base, pictures, json, stages](CommandContext& ctx) {
           if (output->empty()) throw ArgumentError("--output is an empty path");
           ctx.listen_for_interrupt(true);

@@ -153,6 +153,17 @@ int run_cli(const std::vector<std::string>& args, std::ostream& out, std::ostrea
     }
     group = *it;
   }
+  // "--option=" with nothing after the '=' (an unset variable in a script: --config=$CFG): CLI11 would take
+  // the next word for its value, so that a verb or another option became a file name.
+  for (const std::string& word : args) {
+    if (word == "--") break;
+    if (word.size() > 3 && word.rfind("--", 0) == 0 && word.back() == '=' &&
+        word.find('=') == word.size() - 1) {
+      err << "scanmesh: error: " << word << " gives " << word.substr(0, word.size() - 1)
+          << " no value (an empty value names nothing; leave the option out instead)\n";
+      return kExitUsage;
+    }
+  }
   std::vector<std::string> reversed(args.rbegin(), args.rend());  // CLI11 consumes from the back
   try {
     app.parse(reversed);
