@@ -228,6 +228,26 @@ void finish_regions(RegionMap& map, const LineSet& set, const ScanGrid* grid, co
         if (cells > 0 && defined == cells) ++solid_cells[std::size_t(r)];
       }
     }
+    // Which side of its void edges a region lies on, where it holds no sample to say (a sliver of a void
+    // that a line cuts off, thinner than a cell): the quads just beside each piece of the edge, on the
+    // region's side, off the surface or on it.
+    const auto void_side = [&](const Region& r) {
+      int off = 0, on = 0;
+      for (const auto& b : r.boundaries)
+        for (const auto& use : b.uses) {
+          const Segment& seg = map.segments[std::size_t(use.segment)];
+          if (seg.kind != SegmentKind::void_edge || seg.left_region == seg.right_region) continue;
+          const double side = seg.left_region == r.id ? 1.0 : -1.0;
+          for (std::size_t k = 0; k + 1 < seg.points.size(); ++k) {
+            const Vec2 d = seg.points[k + 1] - seg.points[k];
+            if (!(d.norm() > 1e-9)) continue;
+            const Vec2 probe =
+                0.5 * (seg.points[k] + seg.points[k + 1]) + 0.3 * side * Vec2(-d.y(), d.x()) / d.norm();
+            (covered_cell(*grid, int(std::floor(probe.x())), int(std::floor(probe.y()))) ? on : off) += 1;
+          }
+        }
+      return off > on;
+    };
     for (auto& r : map.regions) {
       bool void_bounded = false;
       for (const auto& b : r.boundaries) {
@@ -236,6 +256,7 @@ void finish_regions(RegionMap& map, const LineSet& set, const ScanGrid* grid, co
       }
       const std::size_t off = void_cells[std::size_t(r.id)], on = solid_cells[std::size_t(r.id)];
       r.is_void = (void_bounded || on == 0) && off > on;
+      if (!r.is_void && void_bounded && on == 0 && off == 0) r.is_void = void_side(r);
     }
   }
   // Lines drawn where the scan has no surface: every segment of the line between two voids (above the top
@@ -422,6 +443,34 @@ void finish_regions(RegionMap& map, const LineSet& set, const ScanGrid* grid, co
       }
     }
     if (counted > 0) r.area_mm2 = std::abs(integral) * elements / double(counted);
+  }
+  // Slivers of the voids: where a line runs beside a void of the scan, the strip between them is a region
+  // of its own, often under a cell wide (the void's edge follows the cells, the line does not). Unnamed and
+  // smaller than one triangle of its edge, it has no triangle worth making: it is left open with the void
+  // (a hole), and the operator told so.
+  for (auto& r : map.regions) {
+    if (r.is_void || r.label || r.role == RegionRole::hole) continue;
+    if (!(r.area_mm2 < std::sqrt(3.0) / 4.0 * r.target_edge_mm * r.target_edge_mm)) continue;
+    int by_void = -1;
+    for (const BoundaryCycle& cycle : r.boundaries)
+      for (const SegmentUse& use : cycle.uses) {
+        const Segment& seg = map.segments[std::size_t(use.segment)];
+        if (seg.kind != SegmentKind::void_edge) continue;
+        const int other = seg.left_region == r.id ? seg.right_region : seg.left_region;
+        if (other >= 0 && map.regions[std::size_t(other)].is_void) by_void = other;
+      }
+    if (by_void < 0) continue;
+    r.role = RegionRole::hole;
+    map.diagnostics.push_back(
+        {Diagnostic::Severity::warning,
+         Diagnostic::Code::small_region,
+         fmt::format("region \"{}\" between the void \"{}\" and the lines covers {:.1f} mm^2, less than one "
+                     "triangle of its {:.2f} mm edge: it is left open with the void (name it with a label to "
+                     "mesh it)",
+                     r.name, map.regions[std::size_t(by_void)].name, r.area_mm2, r.target_edge_mm),
+         {r.id},
+         {},
+         {}});
   }
   // Small regions.
   for (const auto& r : map.regions) {

@@ -369,6 +369,76 @@ TEST(Regions, VoidAreasBecomeRegions) {
   EXPECT_GE(count_kind(m, SegmentKind::void_edge), 2u);
 }
 
+// Where a line crosses the mouth of a notch in a void's edge (a real scan's voids follow its cells), the
+// notch beyond the line is a region of its own between the line and the void, a few mm^2: unnamed, it is
+// left open with the void and the operator told so; named by a label, it is meshed as drawn.
+TEST(Regions, ASliverBetweenALineAndAVoidIsLeftOpenWithTheVoidUnlessNamed) {
+  GridMetadata meta;
+  ScanGrid g = AnalyticSurface::cylinder(80.0, 256, 64, meta).sample();  // cells 1.96 mm wide
+  for (int iv = 10; iv < 20; ++iv)
+    for (int iu = 120; iu < 136; ++iu)
+      if (!(iv < 13 && (iu == 127 || iu == 128))) g.set_void(iu, iv);  // a notch 2 cells wide, 3 rows up
+  const GridSurface surf(g);
+  LineSet set;
+  set.n_angle = 256;
+  set.n_height = 64;
+  set.defaults.target_edge_mm = 6.0;
+  set.lines = {square("brow", 100, 10.6, 156, 40)};
+  const auto notch_of = [&](const RegionMap& m) -> const Region& {
+    return m.regions[std::size_t(m.region_at_cell(127, 11))];
+  };
+  const RegionMap m = decompose_regions(set, &g, &surf);
+  expect_consistent(m);
+  const Region& notch = notch_of(m);
+  EXPECT_FALSE(notch.is_void);
+  EXPECT_EQ(notch.role, RegionRole::hole);
+  EXPECT_FALSE(notch.meshed());
+  EXPECT_LT(notch.area_mm2, std::sqrt(3.0) / 4 * 36);
+  std::vector<std::string> said;
+  for (const auto& d : m.diagnostics)
+    if (d.code == Diagnostic::Code::small_region && d.regions == std::vector<int>{notch.id})
+      said.push_back(d.message);
+  ASSERT_EQ(said.size(), 1U);
+  EXPECT_NE(said[0].find("region \"" + notch.name + "\" between the void"), std::string::npos) << said[0];
+  EXPECT_NE(said[0].find("it is left open with the void (name it with a label to mesh it)"),
+            std::string::npos)
+      << said[0];
+  // The regions beside it are meshed as ever.
+  EXPECT_TRUE(m.regions[std::size_t(m.region_at_cell(110, 30))].meshed());
+  EXPECT_TRUE(m.regions[std::size_t(m.region_at_cell(110, 5))].meshed());
+  // Named, the operator's region is meshed as drawn.
+  set.regions.push_back({Vec2(127.2, 11.0), "notch", std::nullopt, std::nullopt, std::nullopt, std::nullopt});
+  const RegionMap named = decompose_regions(set, &g, &surf);
+  EXPECT_EQ(notch_of(named).name, "notch");
+  EXPECT_TRUE(notch_of(named).meshed());
+}
+
+// A line that runs just inside a void's edge cuts a sliver off the void thinner than a row: it holds no
+// sample to say it is off the surface, and meshed, its boundary chords crossed (a real scan's demo had
+// thirteen such). It is a void like the rest.
+TEST(Regions, ASliverOfAVoidCutOffByALineIsAVoidToo) {
+  GridMetadata meta;
+  ScanGrid g = AnalyticSurface::cylinder(80.0, 256, 64, meta).sample();
+  for (int iv = 10; iv < 20; ++iv)
+    for (int iu = 120; iu < 136; ++iu) g.set_void(iu, iv);
+  const GridSurface surf(g);
+  LineSet set;
+  set.n_angle = 256;
+  set.n_height = 64;
+  set.lines = {square("brow", 100, 9.4, 156, 40)};
+  const RegionMap m = decompose_regions(set, &g, &surf);
+  expect_consistent(m);
+  std::vector<int> meshed;
+  for (const Region& r : m.regions)
+    if (r.meshed()) meshed.push_back(r.id);
+  std::vector<int> expected = {m.region_at_cell(110, 5), m.region_at_cell(110, 30)};
+  std::sort(expected.begin(), expected.end());
+  EXPECT_EQ(meshed, expected) << "only the surface outside the square and inside it";
+  std::size_t voids = 0;
+  for (const Region& r : m.regions) voids += r.is_void;
+  EXPECT_EQ(voids, m.regions.size() - 2);
+}
+
 // A line drawn where the scan has no surface (the top rows above a head) shapes no edge: it is said, naming
 // the line. A line across the surface, or one that only crosses the void, is not.
 TEST(Regions, ALineWhollyInAVoidIsReported) {
