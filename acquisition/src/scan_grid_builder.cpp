@@ -135,8 +135,8 @@ void texture_grid(ScanGrid& grid, const ScannerGeometry& g, const ScanPlan& plan
   // The tents' half widths: the spacing of the views around a pass, and of the passes' camera heights.
   const int per_pass = std::max(1, plan.texture_views);
   const double azimuth_step = 2 * std::numbers::pi / per_pass;
-  std::vector<double> heights;
-  for (const Facing& x : facing) heights.push_back(x.height);
+  std::vector<double> heights(facing.size());
+  std::transform(facing.begin(), facing.end(), heights.begin(), [](const Facing& x) { return x.height; });
   std::sort(heights.begin(), heights.end());
   heights.erase(
       std::unique(heights.begin(), heights.end(), [](double a, double b) { return std::abs(a - b) < 1.0; }),
