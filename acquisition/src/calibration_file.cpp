@@ -246,7 +246,7 @@ CalibrationFile parse_calibration(std::string_view contents, const std::filesyst
     if (std::abs(g.laser_offset_mm) < 1)
       fail(src, "geometry.laser_offset_mm",
            fmt::format("{} mm: the laser plane passes through the camera's centre, which then sees the sheet "
-                       "edge on and measures nothing; calibrate the laser again (scanmesh calibrate laser)",
+                       "edge on and measures nothing; calibrate the scanner again (scanmesh calibrate all)",
                        g.laser_offset_mm));
     g.axis_point = vector_at(c, "axis_point", src, "geometry", false);
     g.axis_direction = vector_at(c, "axis_direction", src, "geometry", true);

@@ -117,6 +117,13 @@ class GridPoints {
 
 void texture_grid(ScanGrid& grid, const ScannerGeometry& g, const ScanPlan& plan,
                   std::span<const TextureView> views) {
+  for (const TextureView& view : views)
+    if ((view.channels != 1 && view.channels != 3) ||
+        view.pixels.size() != std::size_t(std::max(view.width, 0)) * std::size_t(std::max(view.height, 0)) *
+                                  std::size_t(std::max(view.channels, 0)))
+      throw ArgumentError(fmt::format("texture view {} of pass {}: {} x {} pixels of {} channels in {} bytes",
+                                      view.index, view.pass + 1, view.width, view.height, view.channels,
+                                      view.pixels.size()));
   const int na = grid.n_angle(), nh = grid.n_height();
   const Frames f(g);
   const GridPoints point(grid);
@@ -146,17 +153,29 @@ void texture_grid(ScanGrid& grid, const ScannerGeometry& g, const ScanPlan& plan
     height_step = std::min(height_step, heights[i] - heights[i - 1]);
 
   // What each view sees: a depth map of the grid's surface from its camera, a quarter of the camera's
-  // resolution (about a cell per pixel), pinhole (the lens's distortion moves a point by under a pixel
-  // here). A cell further from the camera than the surface its pixel sees is hidden from that view (the
-  // nose before a cheek, an ear's rim before its bowl): blended in, it would ghost the occluder's colours.
+  // resolution, pinhole (the lens's distortion moves a point by under a pixel here). Each quad between
+  // four valid samples fills the pixels its corners span with its nearest depth, so the map has no gaps
+  // between cells however far apart they project. A cell further from the camera than the surface its
+  // pixel sees is hidden from that view (the nose before a cheek, an ear's rim before its bowl): blended
+  // in, it would ghost the occluder's colours.
   const CameraIntrinsics& cam = g.camera;
   constexpr int kDepthScale = 4;
-  constexpr float kHiddenMm = 3;  // behind the seen surface by more than this: hidden
+  constexpr float kHiddenMm = 3;         // behind the seen surface by more than this: hidden
+  constexpr double kLargestQuadPx = 64;  // a quad wider than this in the map grazes the view: left out
   const int depth_w = std::max(1, cam.width / kDepthScale), depth_h = std::max(1, cam.height / kDepthScale);
-  const auto depth_pixel = [&](const Eigen::Vector3d& pc, int& x, int& y) {
-    x = int(std::floor((cam.fx * pc.x() / pc.z() + cam.cx) / kDepthScale));
-    y = int(std::floor((cam.fy * pc.y() / pc.z() + cam.cy) / kDepthScale));
-    return pc.z() > 0 && x >= 0 && y >= 0 && x < depth_w && y < depth_h;
+  struct Pixel {
+    double x = 0, y = 0;  ///< in the depth map's pixels
+    float z = 0;
+    bool ok = false;
+  };
+  const auto project = [&](const Eigen::Vector3d& pc) {
+    Pixel p;
+    if (!(pc.z() > 1e-3)) return p;
+    p.x = (cam.fx * pc.x() / pc.z() + cam.cx) / kDepthScale;
+    p.y = (cam.fy * pc.y() / pc.z() + cam.cy) / kDepthScale;
+    p.z = float(pc.z());
+    p.ok = std::abs(p.x) < 1e6 && std::abs(p.y) < 1e6;
+    return p;
   };
   std::vector<std::vector<float>> depth(views.size());
   {
@@ -165,21 +184,40 @@ void texture_grid(ScanGrid& grid, const ScannerGeometry& g, const ScanPlan& plan
       tasks.emplace_back([&, i] {
         std::vector<float>& z = depth[i];
         z.assign(std::size_t(depth_w) * std::size_t(depth_h), std::numeric_limits<float>::infinity());
+        const auto column = [&](int u, std::vector<Pixel>& out) {
+          out.assign(std::size_t(nh), Pixel{});
+          for (int v = 0; v < nh; ++v)
+            if (grid.valid(u, v))
+              out[std::size_t(v)] = project(facing[i].to_camera(point(u, v, grid.radius(u, v))));
+        };
+        std::vector<Pixel> here, next;
         for (int u = 0; u < na; ++u) {
           double da = std::abs(facing[i].azimuth - grid.angle_at(u));
           // What can hide a cell from a view within its tent (up to azimuth_step off) lies nearer the
           // view's azimuth than the cell, or a little beyond it.
           if (std::min(da, 2 * std::numbers::pi - da) > azimuth_step + 0.5) continue;
-          for (int v = 0; v < nh; ++v) {
-            if (!grid.valid(u, v)) continue;
-            const Eigen::Vector3d pc = facing[i].to_camera(point(u, v, grid.radius(u, v)));
-            int x = 0, y = 0;
-            if (!depth_pixel(pc, x, y)) continue;
-            // Two pixels square, so that neighbouring cells leave no gap between them.
-            for (int yy = y; yy <= std::min(y + 1, depth_h - 1); ++yy)
-              for (int xx = x; xx <= std::min(x + 1, depth_w - 1); ++xx) {
+          column(u, here);
+          column(grid.wrap_u(u + 1), next);
+          for (int v = 0; v + 1 < nh; ++v) {
+            const std::array<const Pixel*, 4> corner = {&here[std::size_t(v)], &here[std::size_t(v) + 1],
+                                                        &next[std::size_t(v)], &next[std::size_t(v) + 1]};
+            if (!std::all_of(corner.begin(), corner.end(), [](const Pixel* c) { return c->ok; })) continue;
+            double x0 = corner[0]->x, x1 = x0, y0 = corner[0]->y, y1 = y0;
+            float nearest = corner[0]->z;
+            for (const Pixel* c : corner) {
+              x0 = std::min(x0, c->x), x1 = std::max(x1, c->x), y0 = std::min(y0, c->y),
+              y1 = std::max(y1, c->y);
+              nearest = std::min(nearest, c->z);
+            }
+            if (x1 - x0 > kLargestQuadPx || y1 - y0 > kLargestQuadPx) continue;
+            const int px0 = std::max(0, int(std::floor(x0))),
+                      px1 = std::min(depth_w - 1, int(std::floor(x1)));
+            const int py0 = std::max(0, int(std::floor(y0))),
+                      py1 = std::min(depth_h - 1, int(std::floor(y1)));
+            for (int yy = py0; yy <= py1; ++yy)
+              for (int xx = px0; xx <= px1; ++xx) {
                 float& at = z[std::size_t(yy) * std::size_t(depth_w) + std::size_t(xx)];
-                at = std::min(at, float(pc.z()));
+                at = std::min(at, nearest);
               }
           }
         }
@@ -187,9 +225,9 @@ void texture_grid(ScanGrid& grid, const ScannerGeometry& g, const ScanPlan& plan
     run_tasks(tasks, 2);
   }
   const auto seen_by = [&](std::size_t i, const Eigen::Vector3d& pc) {
-    int x = 0, y = 0;
-    if (!depth_pixel(pc, x, y)) return false;
-    return float(pc.z()) <= depth[i][std::size_t(y) * std::size_t(depth_w) + std::size_t(x)] + kHiddenMm;
+    const Pixel p = project(pc);
+    if (!p.ok || p.x < 0 || p.y < 0 || p.x >= depth_w || p.y >= depth_h) return false;
+    return p.z <= depth[i][std::size_t(p.y) * std::size_t(depth_w) + std::size_t(p.x)] + kHiddenMm;
   };
 
   // Per column, the views whose azimuth tent reaches it (two a pass between views, one at a view) and

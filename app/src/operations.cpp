@@ -69,11 +69,13 @@ ScanInfo scan_info(const fs::path& file) {
 
 ConvertResult convert_scan(const fs::path& input, const fs::path& output) {
   grid_format_for_name(output);  // refuse a bad extension before reading anything
+  detail::check_output_file(output, "OUT", "", {{input, "the input"}});
   const ScanGrid g = load_grid(input);
   return {output, save_grid(g, output)};
 }
 
 void write_preview(const fs::path& scan, const fs::path& png, const fs::path& lines) {
+  detail::check_output_file(png, "-o", "", {{scan, "the scan"}, {lines, "the lines"}});
   const ScanGrid g = load_grid(scan);
   Image depth = render::depth_image(g), texture = render::texture_image(g);
   if (!lines.empty()) {
@@ -227,17 +229,28 @@ ExportResult export_mesh(const ExportRequest& request, Progress* progress) {
   const MeshProject project = MeshProject::open(request.folder, progress);
   r.rebuilt_note = project.rebuilt_note();
   // Never over what the mesh was made from, nor over the folder's other files (by any name or link).
+  fs::path material = r.file, texture = r.file;  // an OBJ's set, beside it
+  material.replace_extension(".mtl");
+  texture.replace_extension();
+  texture += "-texture.png";
+  std::vector<std::pair<fs::path, fs::path>> outputs = {{given, r.file}};  // as named, as written
+  if (request.format == "obj")
+    outputs.insert(outputs.end(), {{material, save_target(material)}, {texture, save_target(texture)}});
   const auto refuse = [&](const fs::path& input, const std::string& what) {
-    if (!input.empty() && detail::same_file(r.file, input))
-      throw ArgumentError(
-          fmt::format("-o {} is {}: the export would overwrite it; give another file", given.string(), what));
+    for (const auto& [named, written] : outputs)
+      if (!input.empty() && detail::same_file(written, input))
+        throw ArgumentError(fmt::format("-o {}: {} is {}: the export would overwrite it; give another file",
+                                        given.string(), named.string(), what));
   };
   refuse(project.job().scan,
          fmt::format("the scan {}, which the mesh was made from", project.job().scan.string()));
   refuse(project.job().lines,
          fmt::format("the lines {}, which the mesh was made from", project.job().lines.string()));
+  // The folder's own export file itself, by its name (not by where it leads: a link there to mesh.state
+  // must not make mesh.state the export's to overwrite).
   for (const fs::path& file : project.files().all())
-    if (!detail::same_file(file, own))
+    if (file != own &&
+        !(request.format == "obj" && (file == project.files().material || file == project.files().texture)))
       refuse(file, fmt::format("the mesh folder's {}", file.filename().string()));
   // The folder's own file, named by -o or not (any spelling of the path).
   std::error_code same_ec;
@@ -258,11 +271,6 @@ ExportResult export_mesh(const ExportRequest& request, Progress* progress) {
   if (request.format == "obj") {
     // The texture and the material beside the OBJ, named after it, so the export is complete wherever it
     // is written; all three saved as one.
-    fs::path texture = r.file;
-    texture.replace_extension();
-    texture += "-texture.png";
-    fs::path material = r.file;
-    material.replace_extension(".mtl");
     set.add(texture, encode_png_bytes(render::texture_image(project.grid())));
     set.add(material, formats::mtl_text(texture.filename().string()));
     set.add(r.file, formats::obj_text(mesh, names, material.filename().string()));

@@ -8,6 +8,7 @@
 #include <string_view>
 #include <utility>
 
+#include "scanmesh/base/atomic_file.hpp"
 #include "scanmesh/base/error.hpp"
 
 namespace scanmesh::app::detail {
@@ -55,7 +56,9 @@ inline void check_output_file(
     if (!input.empty() && same_file(out, input))
       throw ArgumentError(
           fmt::format("{} {} is {}: it would be overwritten; give another file", option, out.string(), what));
-  check_writable_folder(out.parent_path(), fmt::format("{} {}", option, out.filename().string()));
+  // The save writes where a link leads: that folder must be writable.
+  check_writable_folder(save_target(out).parent_path(),
+                        fmt::format("{} {}", option, out.filename().string()));
 }
 
 }  // namespace scanmesh::app::detail

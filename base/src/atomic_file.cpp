@@ -160,8 +160,14 @@ void AtomicFileSet::add(const std::filesystem::path& given, std::span<const std:
   {
     const std::lock_guard lock(mutex_);
     if (committed_) throw ArgumentError("AtomicFileSet: a file added after commit()");
+    // The same file under another spelling ("./", an absolute path) is the same file.
+    std::error_code ec;
+    const std::filesystem::path key = std::filesystem::weakly_canonical(path, ec);
     for (std::size_t i = 0; i < pending_.size(); ++i) {
-      if (pending_[i].second != path) continue;
+      std::error_code other_ec;
+      if (pending_[i].second != path &&
+          (ec || std::filesystem::weakly_canonical(pending_[i].second, other_ec) != key))
+        continue;
       // Two names of one file, one of them a link: the save would write it twice, and one of the two
       // files the operator expects would not exist.
       if (given != path || given_[i] != path)

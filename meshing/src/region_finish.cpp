@@ -464,7 +464,7 @@ void finish_regions(RegionMap& map, const LineSet& set, const ScanGrid* grid, co
     map.diagnostics.push_back(
         {Diagnostic::Severity::warning,
          Diagnostic::Code::small_region,
-         fmt::format("region \"{}\" between the void \"{}\" and the lines covers {:.1f} mm^2, less than one "
+         fmt::format("region \"{}\" beside the void \"{}\" covers {:.1f} mm^2, less than one "
                      "triangle of its {:.2f} mm edge: it is left open with the void (name it with a label to "
                      "mesh it)",
                      r.name, map.regions[std::size_t(by_void)].name, r.area_mm2, r.target_edge_mm),

@@ -102,8 +102,8 @@ TEST(CalibrationFile, BadFilesAreRefusedNamingTheField) {
   EXPECT_EQ(
       geometry(0.2),
       "geometry.laser_offset_mm: 0.2 mm: the laser plane passes through the camera's centre, which then "
-      "sees the sheet edge on and measures nothing; calibrate the laser again (scanmesh calibrate "
-      "laser)");
+      "sees the sheet edge on and measures nothing; calibrate the scanner again (scanmesh calibrate "
+      "all)");
   EXPECT_EQ(problem_of(head + camera + "[0, 0, 0, 0, 0]}, \"camera\": 1}"),
             "key \"camera\" given twice in one object");
 }

@@ -225,7 +225,7 @@ TEST(AtomicFile, ASaveThroughASymbolicLinkWritesTheFileItNamesAndKeepsTheLink) {
   EXPECT_TRUE(fs::is_symlink(dir / "scan.obj")) << "the link is still a link";
   EXPECT_EQ(testing::read_text(dir / "real" / "scan.obj"), "new");
   EXPECT_EQ(entries(dir / "real"), 1u) << "no temporary is left beside the file";
-  EXPECT_EQ(entries(dir), 2u);
+  EXPECT_EQ(entries(dir), 2u);  // the link and the folder
   // A link to a file that does not exist yet makes it; a set saves through links too.
   fs::create_symlink(dir / "real" / "later.mtl", dir / "later.mtl");
   {
@@ -251,6 +251,14 @@ TEST(AtomicFile, ASaveThroughASymbolicLinkWritesTheFileItNamesAndKeepsTheLink) {
     }
     set.add(dir / "real" / "other.obj", std::string_view("c"));
     set.commit();
+  }
+  // However the link spells it ("./", an absolute path).
+  fs::create_symlink("./real/scan.obj", dir / "dot.obj");
+  fs::create_symlink(fs::absolute(dir / "real" / "scan.obj"), dir / "absolute.obj");
+  for (const char* other : {"dot.obj", "absolute.obj"}) {
+    AtomicFileSet set;
+    set.add(dir / "real" / "scan.obj", std::string_view("a"));
+    EXPECT_THROW(set.add(dir / other, std::string_view("b")), FileError) << other;
   }
   EXPECT_EQ(testing::read_text(dir / "real" / "scan.obj"), "a");
   // A loop of links is named, and nothing is written.

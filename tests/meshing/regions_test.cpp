@@ -399,7 +399,7 @@ TEST(Regions, ASliverBetweenALineAndAVoidIsLeftOpenWithTheVoidUnlessNamed) {
     if (d.code == Diagnostic::Code::small_region && d.regions == std::vector<int>{notch.id})
       said.push_back(d.message);
   ASSERT_EQ(said.size(), 1U);
-  EXPECT_NE(said[0].find("region \"" + notch.name + "\" between the void"), std::string::npos) << said[0];
+  EXPECT_NE(said[0].find("region \"" + notch.name + "\" beside the void"), std::string::npos) << said[0];
   EXPECT_NE(said[0].find("it is left open with the void (name it with a label to mesh it)"),
             std::string::npos)
       << said[0];

@@ -121,6 +121,16 @@ TEST(Cli, ConvertBothWaysWarnsAboutLosses) {
   EXPECT_EQ(b.n_angle(), g.n_angle());
   EXPECT_EQ(b.mask().size(), g.mask().size());
   EXPECT_TRUE(std::equal(b.mask().begin(), b.mask().end(), g.mask().begin()));
+  // Never over its input, by its own name or through a link.
+  const auto before = std::filesystem::file_size(dir / "g.scan");
+  std::filesystem::create_symlink("g.scan", dir / "link.scan");
+  for (const char* out : {"g.scan", "link.scan"}) {
+    const Result over = run({"convert", (dir / "g.scan").string(), (dir / out).string()});
+    EXPECT_EQ(over.code, kExitUsage) << over.err;
+    EXPECT_NE(over.err.find("is the input: it would be overwritten; give another file"), std::string::npos)
+        << over.err;
+  }
+  EXPECT_EQ(std::filesystem::file_size(dir / "g.scan"), before);
 }
 
 TEST(Cli, PreviewIsDepthBesideTexture) {
@@ -133,6 +143,11 @@ TEST(Cli, PreviewIsDepthBesideTexture) {
   EXPECT_EQ(img.height, 48);
   // The texture half holds the grid's texture, top row = highest grid row.
   EXPECT_EQ(img.at(72 + 5, 0), (Rgb8{20, 47 * 5, 5 ^ 47}));
+  const auto before = std::filesystem::file_size(dir / "g.scan");
+  const Result over = run({"preview", (dir / "g.scan").string(), "-o", (dir / "g.scan").string()});
+  EXPECT_EQ(over.code, kExitUsage) << over.err;
+  EXPECT_NE(over.err.find("is the scan: it would be overwritten"), std::string::npos) << over.err;
+  EXPECT_EQ(std::filesystem::file_size(dir / "g.scan"), before);
 }
 
 TEST(Cli, FigureListAndIdealScan) {
@@ -685,13 +700,28 @@ TEST(Cli, ExportThroughALinkWritesWhereItLeadsAndNeverOverAnInput) {
   fs::create_symlink(fs::absolute(f.scan()), dir / "kill.obj");
   Result r = run({"export", f.out(), "--format", "obj", "-o", (dir / "kill.obj").string()});
   EXPECT_EQ(r.code, kExitUsage) << r.err;
-  EXPECT_NE(r.err.find("kill.obj is the scan"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("kill.obj: " + (dir / "kill.obj").string() + " is the scan"), std::string::npos)
+      << r.err;
   EXPECT_NE(r.err.find("which the mesh was made from"), std::string::npos) << r.err;
   EXPECT_EQ(fs::file_size(f.scan()), scan_bytes);
   fs::create_symlink(fs::absolute(fs::path(f.out()) / "mesh.state"), dir / "state.ply");
   r = run({"export", f.out(), "--format", "ply", "-o", (dir / "state.ply").string()});
   EXPECT_EQ(r.code, kExitUsage) << r.err;
   EXPECT_NE(r.err.find("is the mesh folder's mesh.state"), std::string::npos) << r.err;
+  // Nor through the OBJ's material, nor through the folder's own file when it is a link.
+  fs::create_symlink(fs::absolute(f.scan()), dir / "m.mtl");
+  r = run({"export", f.out(), "--format", "obj", "-o", (dir / "m.obj").string()});
+  EXPECT_EQ(r.code, kExitUsage) << r.err;
+  EXPECT_NE(r.err.find("m.mtl is the scan"), std::string::npos) << r.err;
+  EXPECT_EQ(fs::file_size(f.scan()), scan_bytes);
+  const auto state_bytes = fs::file_size(fs::path(f.out()) / "mesh.state");
+  fs::remove(fs::path(f.out()) / "mesh.ply");
+  fs::create_symlink("mesh.state", fs::path(f.out()) / "mesh.ply");
+  r = run({"export", f.out(), "--format", "ply"});
+  EXPECT_EQ(r.code, kExitUsage) << r.err;
+  EXPECT_NE(r.err.find("is the mesh folder's mesh.state"), std::string::npos) << r.err;
+  EXPECT_EQ(fs::file_size(fs::path(f.out()) / "mesh.state"), state_bytes);
+  fs::remove(fs::path(f.out()) / "mesh.ply");
   fs::create_symlink("real/b.obj", dir / "b.obj");
   r = run({"export", f.out(), "--format", "obj", "-o", (dir / "b.obj").string()});
   ASSERT_EQ(r.code, kExitOk) << r.err;
@@ -701,7 +731,6 @@ TEST(Cli, ExportThroughALinkWritesWhereItLeadsAndNeverOverAnInput) {
   EXPECT_FALSE(fs::exists(dir / "b.mtl"));
   EXPECT_NE(testing::read_text(dir / "real" / "b.obj").find("mtllib b.mtl"), std::string::npos);
   // Two of a mesh folder's own files one file through a link: named, exit 3, and nothing half-saved.
-  fs::remove(fs::path(f.out()) / "mesh.ply");
   fs::create_symlink("mesh.obj", fs::path(f.out()) / "mesh.ply");
   r = run({"mesh", f.scan(), f.lines(), "-o", f.out()});
   EXPECT_EQ(r.code, kExitInput) << r.err;
