@@ -417,8 +417,8 @@ void finish_regions(RegionMap& map, const LineSet& set, const ScanGrid* grid, co
     if (const auto p = surface->evaluate(iu, iv)) return std::sqrt(std::max(0.0, p->E * p->G - p->F * p->F));
     return std::nullopt;
   };
-  for (auto& r : map.regions) {
-    if (r.area_mm2 > 0 || r.is_void) continue;
+  // A region's area from its outline, and the mean area of a grid cell along it (mm^2 per cell).
+  const auto outline = [&](const Region& r) -> std::pair<double, double> {
     double integral = 0, elements = 0;
     std::size_t counted = 0;
     for (const BoundaryCycle& cycle : r.boundaries) {
@@ -442,15 +442,23 @@ void finish_regions(RegionMap& map, const LineSet& set, const ScanGrid* grid, co
         }
       }
     }
-    if (counted > 0) r.area_mm2 = std::abs(integral) * elements / double(counted);
-  }
+    if (counted == 0) return {0.0, 0.0};
+    const double cell = elements / double(counted);
+    return {std::abs(integral) * cell, cell};
+  };
+  for (auto& r : map.regions)
+    if (!(r.area_mm2 > 0) && !r.is_void) r.area_mm2 = outline(r).first;
   // Slivers of the voids: where a line runs beside a void of the scan, the strip between them is a region
-  // of its own, often under a cell wide (the void's edge follows the cells, the line does not). Unnamed and
-  // smaller than one triangle of its edge, it has no triangle worth making: it is left open with the void
-  // (a hole), and the operator told so.
+  // of its own, often under a cell wide (the void's edge follows the cells, the line does not). Unnamed,
+  // smaller than one triangle of its edge and narrower than a cell and a half (twice its area over its
+  // boundary's length; its area from its outline, which the cells it holds cannot measure at that width),
+  // it has no triangle worth making: it is left open with the void (a hole), and the operator told so. A
+  // wider region keeps its surface, however large its edge.
   for (auto& r : map.regions) {
     if (r.is_void || r.label || r.role == RegionRole::hole) continue;
-    if (!(r.area_mm2 < std::sqrt(3.0) / 4.0 * r.target_edge_mm * r.target_edge_mm)) continue;
+    const auto [area, cell] = outline(r);
+    if (!(area < std::sqrt(3.0) / 4.0 * r.target_edge_mm * r.target_edge_mm)) continue;
+    if (!(r.boundary_length_mm > 0) || !(2 * area / r.boundary_length_mm < 1.5 * std::sqrt(cell))) continue;
     int by_void = -1;
     for (const BoundaryCycle& cycle : r.boundaries)
       for (const SegmentUse& use : cycle.uses) {
@@ -467,7 +475,7 @@ void finish_regions(RegionMap& map, const LineSet& set, const ScanGrid* grid, co
          fmt::format("region \"{}\" beside the void \"{}\" covers {:.1f} mm^2, less than one "
                      "triangle of its {:.2f} mm edge: it is left open with the void (name it with a label to "
                      "mesh it)",
-                     r.name, map.regions[std::size_t(by_void)].name, r.area_mm2, r.target_edge_mm),
+                     r.name, map.regions[std::size_t(by_void)].name, area, r.target_edge_mm),
          {r.id},
          {},
          {}});
