@@ -100,16 +100,15 @@ CLI::Validator finite_in(double lo, double hi, bool above) {
       fmt::format("{}{:g}..{:g}", above ? ">" : "", lo, hi));
 }
 
+CLI::Validator non_empty_path(const std::string& refusal) {
+  return CLI::Validator([refusal](std::string& path) { return path.empty() ? refusal : std::string(); },
+                        "FILE");
+}
+
 std::shared_ptr<std::string> add_config_option(CLI::App* cmd) {
   auto config = std::make_shared<std::string>();
   cmd->add_option("--config", *config, "Device configuration (TOML, docs/devices.md; default: the simulator)")
-      ->check(CLI::Validator(
-          [](std::string& path) -> std::string {
-            return path.empty()
-                       ? "an empty path names no configuration (leave --config out for the simulator)"
-                       : "";
-          },
-          "FILE"));
+      ->check(non_empty_path("an empty path names no configuration (leave --config out for the simulator)"));
   return config;
 }
 

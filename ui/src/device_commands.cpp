@@ -94,13 +94,8 @@ void add_serve_command(CLI::App& sim_app, Action& action) {
   app::SimulatorServeOptions& s = o->serve;
   cmd->add_option("--config", s.config,
                   "A device configuration whose modbus-tcp:// and tcp:// URIs give the ports to serve on")
-      ->check(CLI::Validator(
-          [](std::string& path) -> std::string {
-            return path.empty()
-                       ? "an empty path names no configuration (leave --config out for the default ports)"
-                       : "";
-          },
-          "FILE"));
+      ->check(
+          non_empty_path("an empty path names no configuration (leave --config out for the default ports)"));
   cmd->add_option("--motion-port", s.motion_port, "Modbus TCP port on 127.0.0.1 (0: any free port)")
       ->check(CLI::Range(0, 65535));
   cmd->add_option("--head-port", s.head_port, "Sensor-head TCP port on 127.0.0.1 (0: any free port)")

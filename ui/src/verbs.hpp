@@ -50,6 +50,9 @@ void add_device_commands(CLI::App& app, Action& action);
 /// comparison with it is false.
 CLI::Validator finite_in(double lo, double hi, bool above = false);
 
+/// A path option's check: an empty value (an unset variable in a script) is refused with `refusal`.
+CLI::Validator non_empty_path(const std::string& refusal);
+
 /// `--config FILE` on `cmd`: the device configuration the verb talks to, empty for the simulator. An empty
 /// value given on the command line is refused, so that an unset variable in a script ("--config $CFG")
 /// never silently becomes the simulator.
