@@ -248,6 +248,19 @@ void finish_regions(RegionMap& map, const LineSet& set, const ScanGrid* grid, co
         }
       return off > on;
     };
+    // A region that holds no sample and has no void edge (lines drawn through a void, or on its edge): it is
+    // a void where most of its boundary lies off the surface -- the quads its segments run through.
+    const auto lines_off_surface = [&](const Region& r) {
+      int off = 0, on = 0;
+      for (const auto& b : r.boundaries)
+        for (const auto& use : b.uses)
+          for (const Vec2& p : densify(map.segments[std::size_t(use.segment)].points, 0.5)) {
+            const double u = p.x() - std::floor(p.x() / na) * na;
+            const int qv = std::clamp(int(std::floor(p.y())), 0, nh - 2);
+            (covered_cell(*grid, int(std::floor(u)), qv) ? on : off) += 1;
+          }
+      return off > on;
+    };
     for (auto& r : map.regions) {
       bool void_bounded = false;
       for (const auto& b : r.boundaries) {
@@ -257,6 +270,7 @@ void finish_regions(RegionMap& map, const LineSet& set, const ScanGrid* grid, co
       const std::size_t off = void_cells[std::size_t(r.id)], on = solid_cells[std::size_t(r.id)];
       r.is_void = (void_bounded || on == 0) && off > on;
       if (!r.is_void && void_bounded && on == 0 && off == 0) r.is_void = void_side(r);
+      if (!r.is_void && !void_bounded && on == 0 && off == 0) r.is_void = lines_off_surface(r);
     }
   }
   // Lines drawn where the scan has no surface: every segment of the line between two voids (above the top
@@ -458,12 +472,14 @@ void finish_regions(RegionMap& map, const LineSet& set, const ScanGrid* grid, co
     if (r.is_void || r.label || r.role == RegionRole::hole) continue;
     const auto [area, cell] = outline(r);
     if (!(area < std::sqrt(3.0) / 4.0 * r.target_edge_mm * r.target_edge_mm)) continue;
-    if (!(r.boundary_length_mm > 0) || !(2 * area / r.boundary_length_mm < 1.5 * std::sqrt(cell))) continue;
+    // The boundary's length is measured on the surface, so a part of it off the surface (in the void) adds
+    // nothing: it is at least the circumference of a disk of the region's area.
+    const double perimeter = std::max(r.boundary_length_mm, 2.0 * std::sqrt(std::numbers::pi * area));
+    if (!(perimeter > 0) || !(2 * area / perimeter < 1.5 * std::sqrt(cell))) continue;
     int by_void = -1;
     for (const BoundaryCycle& cycle : r.boundaries)
       for (const SegmentUse& use : cycle.uses) {
         const Segment& seg = map.segments[std::size_t(use.segment)];
-        if (seg.kind != SegmentKind::void_edge) continue;
         const int other = seg.left_region == r.id ? seg.right_region : seg.left_region;
         if (other >= 0 && map.regions[std::size_t(other)].is_void) by_void = other;
       }

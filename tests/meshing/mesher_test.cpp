@@ -1043,6 +1043,41 @@ TEST(MesherVoids, AScanWithNoLinesMeshesAsOneRegionWithItsVoidsAsHoles) {
   EXPECT_GT(mesher.mesh().triangle_count(), 500u);
 }
 
+// Lines drawn along a void's edge and just beside it, as an operator tracing an ear's cavity does: one
+// line on the void's contour, one a third of a row below it meeting it at both ends, and a loop inside the
+// void's first cells. The strip between the two lines holds no sample and the loop lies off the surface:
+// neither is meshed (before, both went to the front and failed, "its boundary crosses itself"), and every
+// region of surface round them meshes.
+TEST(MesherVoids, LinesAlongAVoidsEdgeLeaveNoRegionThatCannotMesh) {
+  GridMetadata meta;
+  ScanGrid g = AnalyticSurface::cylinder(80.0, 256, 64, meta).sample();
+  for (int iv = 10; iv < 20; ++iv)
+    for (int iu = 120; iu < 136; ++iu) g.set_void(iu, iv);
+  const GridSurface surf(g);
+  const LineSet set =
+      lines_on(256, 64,
+               {{"contour", "", false, {{119.0, 9.0}, {136.0, 9.0}}, {}},
+                {"beside", "", false, {{119.0, 9.0}, {119.6, 8.7}, {135.4, 8.7}, {136.0, 9.0}}, {}},
+                {"in-void", "", true, {{122.2, 9.2}, {133.8, 9.2}, {133.8, 9.45}, {122.2, 9.45}}, {}},
+                {"frame", "", true, {{100.0, 4.0}, {156.0, 4.0}, {156.0, 40.0}, {100.0, 40.0}}, {}}},
+               {}, 6.0);
+  const RegionMap map = decompose_regions(set, &g, &surf);
+  // The strip between "contour" and "beside": on the left of "beside" as drawn.
+  int strip = -1;
+  for (const Segment& seg : map.segments)
+    if (seg.kind == SegmentKind::line && seg.lines == std::vector<int>{1}) strip = seg.left_region;
+  ASSERT_GE(strip, 0);
+  EXPECT_FALSE(map.regions[std::size_t(strip)].meshed()) << map.regions[std::size_t(strip)].name;
+  const RegionMesher mesher(map, surf);
+  int meshed = 0;
+  for (const RegionMeshReport& r : mesher.reports()) {
+    EXPECT_TRUE(r.failure.empty()) << r.failure;
+    meshed += r.meshed ? 1 : 0;
+  }
+  EXPECT_EQ(meshed, 2) << "the frame's inside and outside";
+  for (const std::string& p : mesh_problems(mesher.mesh(), map, surf)) ADD_FAILURE() << p;
+}
+
 TEST(MesherSeam, NothingShowsAtTheSeam) {
   // No lines: one band region around the whole cylinder, between the bottom and top rows.
   constexpr int kN = 128;

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <numeric>
+#include <stdexcept>
 
 #include "meshing/region_checks.hpp"
 #include "scanmesh/base/error.hpp"
@@ -437,6 +438,44 @@ TEST(Regions, ASliverOfAVoidCutOffByALineIsAVoidToo) {
   std::size_t voids = 0;
   for (const Region& r : m.regions) voids += r.is_void;
   EXPECT_EQ(voids, m.regions.size() - 2);
+}
+
+// Lines drawn in a void where they meet no sample: a thin loop inside the void's first row of cells, and the
+// strip between two lines there. Neither holds a sample nor has a void edge; their lines run where the scan
+// has no surface, so they are voids (meshed, their boundary chords crossed). A loop of the same size on the
+// surface is not.
+TEST(Regions, ARegionOfLinesWhereTheScanHasNoSurfaceIsAVoid) {
+  GridMetadata meta;
+  ScanGrid g = AnalyticSurface::cylinder(80.0, 256, 64, meta).sample();
+  for (int iv = 10; iv < 20; ++iv)
+    for (int iu = 120; iu < 136; ++iu) g.set_void(iu, iv);
+  const GridSurface surf(g);
+  LineSet set;
+  set.n_angle = 256;
+  set.n_height = 64;
+  set.lines = {loop("in-void", {{122.2, 9.2}, {133.8, 9.2}, {133.8, 9.45}, {122.2, 9.45}}),
+               loop("on-surface", {{60.2, 30.2}, {71.8, 30.2}, {71.8, 30.45}, {60.2, 30.45}}),
+               loop("strip", {{124.3, 12.2}, {131.7, 12.2}, {131.7, 14.8}, {124.3, 14.8}}),
+               loop("strip-in", {{124.6, 12.4}, {131.4, 12.4}, {131.4, 14.6}, {124.6, 14.6}})};
+  const RegionMap m = decompose_regions(set, &g, &surf);
+  expect_consistent(m);
+  // Each loop runs counter-clockwise: what it encloses is on its left.
+  const auto inside = [&](int line) -> const Region& {
+    for (const Segment& seg : m.segments)
+      if (seg.kind == SegmentKind::line && seg.lines == std::vector<int>{line})
+        return m.regions[std::size_t(seg.left_region)];
+    throw std::logic_error("no segment of the line");
+  };
+  const Region& in_void = inside(0);
+  EXPECT_TRUE(in_void.is_void) << in_void.name;
+  EXPECT_FALSE(in_void.meshed());
+  const Region& ring = inside(2);
+  EXPECT_TRUE(ring.is_void) << ring.name;
+  const Region& core = inside(3);
+  EXPECT_TRUE(core.is_void) << core.name << ": it holds void samples";
+  const Region& on_surface = inside(1);
+  EXPECT_FALSE(on_surface.is_void);
+  EXPECT_TRUE(on_surface.meshed());
 }
 
 // A line drawn where the scan has no surface (the top rows above a head) shapes no edge: it is said, naming
