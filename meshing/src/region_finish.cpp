@@ -255,9 +255,14 @@ void finish_regions(RegionMap& map, const LineSet& set, const ScanGrid* grid, co
       for (const auto& b : r.boundaries)
         for (const auto& use : b.uses)
           for (const Vec2& p : densify(map.segments[std::size_t(use.segment)].points, 0.5)) {
-            const double u = p.x() - std::floor(p.x() / na) * na;
-            const int qv = std::clamp(int(std::floor(p.y())), 0, nh - 2);
-            (covered_cell(*grid, int(std::floor(u)), qv) ? on : off) += 1;
+            // On the surface where any quad holding the point is covered: a line along the last valid
+            // column runs on the edge of its quads, where the surface is still defined.
+            bool covered = false;
+            for (const double du : {-1e-9, 1e-9})
+              for (const double dv : {-1e-9, 1e-9})
+                covered =
+                    covered || covered_cell(*grid, int(std::floor(p.x() + du)), int(std::floor(p.y() + dv)));
+            (covered ? on : off) += 1;
           }
       return off > on;
     };
@@ -485,6 +490,8 @@ void finish_regions(RegionMap& map, const LineSet& set, const ScanGrid* grid, co
       }
     if (by_void < 0) continue;
     r.role = RegionRole::hole;
+    r.area_mm2 =
+        area;  // the cells it holds cannot measure it at that width: the table says what the rule saw
     map.diagnostics.push_back(
         {Diagnostic::Severity::warning,
          Diagnostic::Code::small_region,

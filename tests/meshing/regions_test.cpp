@@ -478,6 +478,31 @@ TEST(Regions, ARegionOfLinesWhereTheScanHasNoSurfaceIsAVoid) {
   EXPECT_TRUE(on_surface.meshed());
 }
 
+// A sliver of surface in the corner of two voids, along the last valid column and the last valid row: it
+// holds no sample, and most of its boundary runs on the edges of the voids' quads. The surface is still
+// defined there (on the edge of the valid quads beside them), so it is surface, not void.
+TEST(Regions, ASliverAlongTheLastValidColumnAndRowIsNotAVoid) {
+  GridMetadata meta;
+  ScanGrid g = AnalyticSurface::cylinder(80.0, 256, 64, meta).sample();
+  for (int iv = 10; iv < 50; ++iv)
+    for (int iu = 120; iu < 136; ++iu) g.set_void(iu, iv);
+  for (int iv = 30; iv < 50; ++iv)
+    for (int iu = 100; iu < 120; ++iu) g.set_void(iu, iv);
+  const GridSurface surf(g);
+  LineSet set;
+  set.n_angle = 256;
+  set.n_height = 64;
+  set.lines = {loop("sliver", {{119.0, 12.0}, {119.0, 29.0}, {118.6, 29.0}})};
+  const RegionMap m = decompose_regions(set, &g, &surf);
+  expect_consistent(m);
+  const Segment* seg = nullptr;
+  for (const Segment& s : m.segments)
+    if (s.kind == SegmentKind::line) seg = &s;
+  ASSERT_NE(seg, nullptr);
+  const Region& sliver = m.regions[std::size_t(seg->left_region)];
+  EXPECT_FALSE(sliver.is_void) << sliver.name;
+}
+
 // A line drawn where the scan has no surface (the top rows above a head) shapes no edge: it is said, naming
 // the line. A line across the surface, or one that only crosses the void, is not.
 TEST(Regions, ALineWhollyInAVoidIsReported) {
