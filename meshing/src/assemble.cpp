@@ -105,7 +105,10 @@ void RegionMesher::State::improve(RegionPart& part, int region, const std::vecto
   }
   TriangleMesh m = part_mesh(part, region, &local_of);
   FlipOptions flips;
-  flips.surface_tolerance_mm = map->regions[std::size_t(region)].max_error_mm;
+  // Half the region's bound: a flip is tested at three points of its new edge, while refinement measures
+  // the bound over the whole triangle (over seeds 0-7 of the head, the whole bound kept gamma mean a little
+  // higher, 0.932 against 0.928, but took the throat from within twice its bound to 3.5 times it).
+  flips.surface_tolerance_mm = 0.5 * map->regions[std::size_t(region)].max_error_mm;
   flips.rebuild_edges = false;
   SmoothOptions smooth;
   smooth.iterations = options.smoothing_iterations;

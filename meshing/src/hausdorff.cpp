@@ -106,12 +106,6 @@ Vec2 closest_on_triangle(const Vec3& p, const Vec3& a, const Vec3& b, const Vec3
   return {vb / sum, vc / sum};
 }
 
-/// Distance from p to the triangle (a, b, c).
-double distance_to_triangle(const Vec3& p, const Vec3& a, const Vec3& b, const Vec3& c) {
-  const Vec2 w = closest_on_triangle(p, a, b, c);
-  return (p - (a + w.x() * (b - a) + w.y() * (c - a))).norm();
-}
-
 /// Gauss-Newton steps from parameter q towards the surface point closest to p; the smaller of `best` and
 /// every distance to a surface point met on the way. `first`, when given, is the surface's tangents at q,
 /// which the caller has computed anyway.
@@ -145,6 +139,11 @@ double closest_from(const Surface& surface, const Vec3& p, Vec2 q, double best,
 }
 
 }  // namespace
+
+double distance_to_triangle(const Vec3& p, const Vec3& a, const Vec3& b, const Vec3& c) {
+  const Vec2 w = closest_on_triangle(p, a, b, c);
+  return (p - (a + w.x() * (b - a) + w.y() * (c - a))).norm();
+}
 
 std::optional<double> distance_to_surface(const Surface& surface, const Vec3& p) {
   // The radial offset (Surface::radial_offset), with the parameter kept as the search's start.

@@ -19,6 +19,7 @@
 #include <utility>
 
 #include "scanmesh/base/error.hpp"
+#include "scanmesh/meshing/quality.hpp"
 
 // Adjacency is built by hand (node -> triangles, edge -> triangles in a hash map): these edits touch one
 // node's star or one edge's pair at a time, so no half-edge structure is needed here. CGAL's constrained
@@ -486,8 +487,27 @@ std::size_t flip_edges(TriangleMesh& mesh, const Surface& surface, const FlipOpt
           triangle_fault(surface, {uv(d), uv(b), uv(c)}, {xyz(d), xyz(b), xyz(c)}) != Fault::none) {
         continue;
       }
-      const auto offset = surface.radial_offset(0.5 * (xyz(c) + xyz(d)));
-      if (!offset || std::abs(*offset) > options.surface_tolerance_mm) continue;
+      // Measured to the closest surface point: on a steep flank or an occluded wall the radial ray runs
+      // nearly within the surface, and the radial offset overstates the distance many times.
+      // Both ways, as the approximation error is measured: the new edge near the surface, and the surface
+      // under the old edge near the new pair (where the old edge ran along a crest or a ledge's rim, the
+      // new one may cut across it, its own points on the surface).
+      bool near = true;
+      for (const double t : {0.5, 0.25, 0.75}) {
+        const auto offset = distance_to_surface(surface, (1 - t) * xyz(c) + t * xyz(d));
+        near = near && offset && *offset <= options.surface_tolerance_mm;
+        if (!near) break;
+        const Vec2 q = (1 - t) * uv(a) + t * uv(b);
+        const auto under = surface.position(wrap_u(q.x(), mesh.n_angle), q.y());
+        if (!under) continue;
+        const double old_distance = std::min(distance_to_triangle(*under, xyz(a), xyz(b), xyz(c)),
+                                             distance_to_triangle(*under, xyz(b), xyz(a), xyz(d)));
+        const double new_distance = std::min(distance_to_triangle(*under, xyz(c), xyz(a), xyz(d)),
+                                             distance_to_triangle(*under, xyz(d), xyz(b), xyz(c)));
+        near = new_distance <= std::max(options.surface_tolerance_mm, old_distance);
+        if (!near) break;
+      }
+      if (!near) continue;
 
       mesh.triangles[std::size_t(t1)] = {c, a, d};
       mesh.triangles[std::size_t(t2)] = {d, b, c};

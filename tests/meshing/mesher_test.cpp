@@ -1544,7 +1544,7 @@ TEST(MesherThreads, ABudgetThatBindsRefusesTheRegionsTheIdOrderRefuses) {
   const Head& h = head();
   MesherOptions one, two;
   one.threads = 1;
-  one.max_triangles = 12000;
+  one.max_triangles = 8000;
   two = one;
   two.threads = 2;
   const RegionMesher a(h.map, h.surface, one), b(h.map, h.surface, two);

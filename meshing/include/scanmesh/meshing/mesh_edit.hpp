@@ -48,15 +48,19 @@ std::size_t smooth_mesh(TriangleMesh& mesh, const RegionMap& map, const Surface&
                         const SmoothOptions& options = {});
 
 struct FlipOptions {
-  int max_passes = 10;                ///< sweeps over the edges, until one flips nothing; >= 0
-  double surface_tolerance_mm = 0.1;  ///< the new edge's midpoint at most this far from the surface, radially
-  double min_gain = 1e-6;             ///< the pair's smaller gamma must rise by more than this
+  int max_passes = 10;  ///< sweeps over the edges, until one flips nothing; >= 0
+  double surface_tolerance_mm =
+      0.1;                    ///< how far the new edge, and the surface under the old, may lie from the other
+  double min_gain = 1e-6;     ///< the pair's smaller gamma must rise by more than this
   bool rebuild_edges = true;  ///< rebuild mesh.edges afterwards (a caller that rebuilds later skips it)
 };
 
 /// Flips interior edges (on no segment, both triangles of the same region) where the flip raises the
 /// smaller gamma of the two triangles, the new pair is not inverted in (u, v) nor against the surface
-/// normal, and the new edge's midpoint lies within the tolerance of the surface. Segment edges never flip,
+/// normal, the new edge's midpoint and quarter points lie within the tolerance of the surface (to its
+/// closest point, not along the radial ray, which on a steep flank overstates the distance many times),
+/// and the surface under the old edge lies within the tolerance of the new pair, or no farther than from the
+/// old one. Segment edges never flip,
 /// so lines and region boundaries stay; node positions and the triangle count do not change. Rebuilds
 /// mesh.edges. Returns the number of flips. Throws ArgumentError for negative passes or tolerance.
 std::size_t flip_edges(TriangleMesh& mesh, const Surface& surface, const FlipOptions& options = {});

@@ -120,6 +120,9 @@ std::size_t approximation_samples(const TriangleMesh& mesh, int region, double s
 /// The error of the union of the measured selections: maxima of maxima, RMS over all their points.
 ApproximationError combine(const std::vector<ApproximationError>& parts);
 
+/// Distance from p to the triangle (a, b, c), all in mm.
+double distance_to_triangle(const Vec3& p, const Vec3& a, const Vec3& b, const Vec3& c);
+
 /// Distance from p to the surface: the radial offset, improved by a few Gauss-Newton steps towards the
 /// closest surface point (which matters on steep flanks and occluded steps, where the radial distance
 /// overstates it many times). Every candidate is a distance to a surface point, so the result never
