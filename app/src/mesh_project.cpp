@@ -277,7 +277,8 @@ MeshProject MeshProject::create(formats::MeshJob job, const fs::path& dir, Progr
   return MeshProject(std::move(p));
 }
 
-MeshProject MeshProject::open(const fs::path& dir, Progress* progress) {
+MeshProject MeshProject::open(const fs::path& dir, Progress* progress,
+                              const std::function<void(const std::string& why)>& before_rebuild) {
   auto p = std::make_unique<Parts>();
   p->files = MeshFiles::in(dir);
   const formats::MeshDocument doc = formats::parse_mesh_document(
@@ -338,6 +339,7 @@ MeshProject MeshProject::open(const fs::path& dir, Progress* progress) {
     }
   }
   if (!p->mesher) {
+    if (before_rebuild) before_rebuild(why);
     p->rebuilt_note = fmt::format("meshed the job again: {}", why);
     std::size_t moves = 0;
     for (const auto& e : saved.edits) {

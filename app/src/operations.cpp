@@ -226,7 +226,21 @@ ExportResult export_mesh(const ExportRequest& request, Progress* progress) {
     fs::create_directories(r.file.parent_path(), ec);
     if (ec) throw FileError(r.file.parent_path(), "cannot create the folder: " + ec.message());
   }
-  const MeshProject project = MeshProject::open(request.folder, progress);
+  // The folder's own file, named by -o or not (any spelling of the path). Without a usable mesh.state the
+  // folder's own export would be of another mesh than its mesh.json describes: refused before the job is
+  // meshed again, and the export of the job meshed again goes elsewhere.
+  std::error_code same_ec;
+  const bool into_own =
+      request.file.empty() || fs::weakly_canonical(r.file, same_ec) == fs::weakly_canonical(own, same_ec);
+  const auto refuse_rebuild = [&](const std::string& why) {
+    if (!into_own) return;
+    throw ArgumentError(fmt::format(
+        "{}: the saved mesh cannot be exported ({}), and exporting the job meshed again to {} would leave "
+        "it unlike the folder's mesh.json; run `scanmesh mesh` again to update the folder, or give -o to "
+        "write the export elsewhere",
+        request.folder.string(), why, r.file.string()));
+  };
+  const MeshProject project = MeshProject::open(request.folder, progress, refuse_rebuild);
   r.rebuilt_note = project.rebuilt_note();
   // Never over what the mesh was made from, nor over the folder's other files (by any name or link).
   fs::path material = r.file, texture = r.file;  // an OBJ's set, beside it
@@ -252,19 +266,6 @@ ExportResult export_mesh(const ExportRequest& request, Progress* progress) {
     if (file != own &&
         !(request.format == "obj" && (file == project.files().material || file == project.files().texture)))
       refuse(file, fmt::format("the mesh folder's {}", file.filename().string()));
-  // The folder's own file, named by -o or not (any spelling of the path).
-  std::error_code same_ec;
-  const bool into_own =
-      request.file.empty() || fs::weakly_canonical(r.file, same_ec) == fs::weakly_canonical(own, same_ec);
-  if (!r.rebuilt_note.empty() && into_own) {
-    // The folder's own export would then be of another mesh than its mesh.json and mesh.state describe:
-    // the folder is brought up to date by meshing it, and the export of the job meshed again goes elsewhere.
-    throw ArgumentError(fmt::format(
-        "{}: the saved mesh cannot be exported ({}), and exporting the job meshed again to {} would leave "
-        "it unlike the folder's mesh.json; run `scanmesh mesh` again to update the folder, or give -o to "
-        "write the export elsewhere",
-        request.folder.string(), r.rebuilt_note.substr(r.rebuilt_note.find(':') + 2), r.file.string()));
-  }
   const meshing::TriangleMesh& mesh = project.mesher().mesh();
   const std::vector<std::string> names = project.region_names();
   AtomicFileSet set;

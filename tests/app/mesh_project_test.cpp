@@ -4,6 +4,8 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+
 #include <fmt/format.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -388,8 +390,14 @@ TEST(Operations, AnExportOfAFolderWhoseInputsChangedLeavesItsFilesAsTheyWere) {
   LineSet set = load_line_set(f.lines);
   set.lines[0].points[1] = Vec2(42, 14);
   save_line_set(set, f.lines);
+  // Refused before the job is meshed again: no stage of the export reaches "mesh".
+  std::vector<std::string> stages;
+  Progress watched([&](const ProgressState& s) {
+    for (const ProgressStage& st : s.stages)
+      if (std::find(stages.begin(), stages.end(), st.name) == stages.end()) stages.push_back(st.name);
+  });
   try {
-    export_mesh({f.out, "obj", {}});
+    export_mesh({f.out, "obj", {}}, &watched);
     ADD_FAILURE() << "exported into the folder a mesh its mesh.json does not describe";
   } catch (const ArgumentError& e) {
     EXPECT_EQ(
@@ -400,6 +408,8 @@ TEST(Operations, AnExportOfAFolderWhoseInputsChangedLeavesItsFilesAsTheyWere) {
                     "elsewhere",
                     f.out.string(), f.lines.string(), (f.out / "mesh.obj").string()));
   }
+  EXPECT_EQ(std::count(stages.begin(), stages.end(), "mesh"), 0) << "the job was meshed before the refusal";
+  EXPECT_EQ(std::count(stages.begin(), stages.end(), "restore"), 1) << "the export did not open the folder";
   EXPECT_EQ(testing::read_text(f.out / "mesh.obj"), obj);
   // Named as a file, in any spelling, the folder's own file is refused the same way.
   EXPECT_THROW(export_mesh({f.out, "obj", f.out / "." / "mesh.obj"}), ArgumentError);

@@ -3,6 +3,7 @@
 // and the edits, kept in a folder (docs/formats.md: mesh.json, mesh.state, the exports and the pictures).
 // What `scanmesh mesh`, `remesh` and `export` work through, and what the web server keeps per project.
 #include <filesystem>
+#include <functional>
 #include <map>
 #include <memory>
 #include <optional>
@@ -71,8 +72,11 @@ class MeshProject {
   /// Opens a folder save() wrote: mesh.json, its scan and lines, and mesh.state when it belongs to both.
   /// When it does not (missing, damaged, from an earlier build, or the scan or lines changed since), the
   /// job is meshed again with its plans and rebuilt_note() says why; node moves are then lost. Throws as
-  /// create(), and FileError for a missing or invalid mesh.json.
-  static MeshProject open(const std::filesystem::path& dir, Progress* progress = nullptr);
+  /// create(), and FileError for a missing or invalid mesh.json. `before_rebuild`, when given, is called
+  /// with the reason before the job is meshed again, and may throw to refuse that (an export that would
+  /// not describe the folder's mesh is refused before a minute of meshing, not after it).
+  static MeshProject open(const std::filesystem::path& dir, Progress* progress = nullptr,
+                          const std::function<void(const std::string& why)>& before_rebuild = {});
 
   MeshProject(MeshProject&&) noexcept;
   MeshProject& operator=(MeshProject&&) noexcept;
