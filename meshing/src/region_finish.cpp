@@ -490,8 +490,8 @@ void finish_regions(RegionMap& map, const LineSet& set, const ScanGrid* grid, co
       }
     if (by_void < 0) continue;
     r.role = RegionRole::hole;
-    r.area_mm2 =
-        area;  // the cells it holds cannot measure it at that width: the table says what the rule saw
+    // The cells it holds cannot measure it at that width: the table says what the rule saw.
+    r.area_mm2 = area;
     map.diagnostics.push_back(
         {Diagnostic::Severity::warning,
          Diagnostic::Code::small_region,

@@ -41,6 +41,16 @@ std::size_t count_cycles(const Region& r, BoundaryCycle::Kind k) {
                                    [&](const BoundaryCycle& c) { return c.kind == k; }));
 }
 
+// A cylinder of radius 80 mm on 256 x 64 samples (cells 1.96 mm wide) with a void block over columns
+// 120-135 and rows 10 up to `void_end`.
+ScanGrid cylinder_with_void(int void_end) {
+  GridMetadata meta;
+  ScanGrid g = AnalyticSurface::cylinder(80.0, 256, 64, meta).sample();
+  for (int iv = 10; iv < void_end; ++iv)
+    for (int iu = 120; iu < 136; ++iu) g.set_void(iu, iv);
+  return g;
+}
+
 void expect_consistent(const RegionMap& m) { EXPECT_EQ(testing::check_consistent(m), ""); }
 
 TEST(Regions, NoLinesIsOneBandWithTwoBorders) {
@@ -418,10 +428,7 @@ TEST(Regions, ASliverBetweenALineAndAVoidIsLeftOpenWithTheVoidUnlessNamed) {
 // sample to say it is off the surface, and meshed, its boundary chords crossed (a real scan's demo had
 // thirteen such). It is a void like the rest.
 TEST(Regions, ASliverOfAVoidCutOffByALineIsAVoidToo) {
-  GridMetadata meta;
-  ScanGrid g = AnalyticSurface::cylinder(80.0, 256, 64, meta).sample();
-  for (int iv = 10; iv < 20; ++iv)
-    for (int iu = 120; iu < 136; ++iu) g.set_void(iu, iv);
+  ScanGrid g = cylinder_with_void(20);
   const GridSurface surf(g);
   LineSet set;
   set.n_angle = 256;
@@ -445,10 +452,7 @@ TEST(Regions, ASliverOfAVoidCutOffByALineIsAVoidToo) {
 // has no surface, so they are voids (meshed, their boundary chords crossed). A loop of the same size on the
 // surface is not.
 TEST(Regions, ARegionOfLinesWhereTheScanHasNoSurfaceIsAVoid) {
-  GridMetadata meta;
-  ScanGrid g = AnalyticSurface::cylinder(80.0, 256, 64, meta).sample();
-  for (int iv = 10; iv < 20; ++iv)
-    for (int iu = 120; iu < 136; ++iu) g.set_void(iu, iv);
+  ScanGrid g = cylinder_with_void(20);
   const GridSurface surf(g);
   LineSet set;
   set.n_angle = 256;
@@ -482,10 +486,7 @@ TEST(Regions, ARegionOfLinesWhereTheScanHasNoSurfaceIsAVoid) {
 // holds no sample, and most of its boundary runs on the edges of the voids' quads. The surface is still
 // defined there (on the edge of the valid quads beside them), so it is surface, not void.
 TEST(Regions, ASliverAlongTheLastValidColumnAndRowIsNotAVoid) {
-  GridMetadata meta;
-  ScanGrid g = AnalyticSurface::cylinder(80.0, 256, 64, meta).sample();
-  for (int iv = 10; iv < 50; ++iv)
-    for (int iu = 120; iu < 136; ++iu) g.set_void(iu, iv);
+  ScanGrid g = cylinder_with_void(50);
   for (int iv = 30; iv < 50; ++iv)
     for (int iu = 100; iu < 120; ++iu) g.set_void(iu, iv);
   const GridSurface surf(g);
