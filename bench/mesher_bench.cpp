@@ -82,6 +82,7 @@ meshing::MesherOptions front_only() {
 meshing::MesherOptions raw(meshing::ConstructionMode mode) {
   meshing::MesherOptions o = front_only();
   o.mode = mode;
+  o.collapse_short_edges = false;
   o.flip_edges = false;
   o.smoothing_iterations = 0;
   return o;

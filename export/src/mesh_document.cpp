@@ -52,6 +52,9 @@ MesherOptions MeshJob::options(const RegionMap& map) const {
   MesherOptions o;
   o.mode = mode;
   o.seed = seed;
+  // The job's flip_edges stands for the clean-up's edits of the connectivity: the collapses of short
+  // edges and the flips (`scanmesh mesh --no-cleanup` turns both off).
+  o.collapse_short_edges = flip_edges;
   o.flip_edges = flip_edges;
   o.smoothing_iterations = smoothing_iterations;
   for (const auto& [name, plan] : plans) {
@@ -262,7 +265,7 @@ FileFingerprint fingerprint_of(const SummaryReader& r, const json& obj, const ch
   return f;
 }
 
-const std::array<std::pair<const char*, std::size_t meshing::RegionMeshReport::*>, 15> kFrontCounters = {{
+const std::array<std::pair<const char*, std::size_t meshing::RegionMeshReport::*>, 16> kFrontCounters = {{
     {"steps", &meshing::RegionMeshReport::steps},
     {"chose_r", &meshing::RegionMeshReport::chose_r},
     {"chose_s", &meshing::RegionMeshReport::chose_s},
@@ -276,6 +279,7 @@ const std::array<std::pair<const char*, std::size_t meshing::RegionMeshReport::*
     {"r_planar", &meshing::RegionMeshReport::r_planar},
     {"s_forced", &meshing::RegionMeshReport::s_forced},
     {"front_joins", &meshing::RegionMeshReport::front_joins},
+    {"collapses", &meshing::RegionMeshReport::collapses},
     {"flips", &meshing::RegionMeshReport::flips},
     {"smoothing_moves", &meshing::RegionMeshReport::smoothing_moves},
 }};

@@ -66,6 +66,7 @@ json report_json(const RegionMeshReport& r) {
     if (field != nullptr) j[key] = r.*field;
   }
   j["r_circumcentre"] = r.r_circumcentre;
+  j["collapses"] = r.collapses;
   j["chart"] = {{"kind", meshing::chart_kind(r)}, {"annulus", r.annulus_chart}};
   for (const auto& [key, field] : kReals) j[key] = r.*field;
   return j;
@@ -128,6 +129,10 @@ RegionMeshReport report_of(const json& j, const std::filesystem::path& src, cons
   // Counted since the Figure 5 rule's third outcome: states saved before it have none.
   if (j.contains("r_circumcentre")) {
     r.r_circumcentre = std::size_t(unsigned_of(j, "r_circumcentre", src, where, std::uint64_t(1) << 62));
+  }
+  // Counted since the clean-up collapses short edges: states saved before it have none.
+  if (j.contains("collapses")) {
+    r.collapses = std::size_t(unsigned_of(j, "collapses", src, where, std::uint64_t(1) << 62));
   }
   // Recorded since the conformal chart: states saved before it read as the scaled chart, cut open.
   if (j.contains("chart")) {

@@ -90,7 +90,7 @@ TriangleMesh RegionMesher::State::part_mesh(const RegionPart& part, int region,
 // the region only (segment edges never flip, boundary nodes never move), so it changes nothing any other
 // region sees and stays deterministic.
 void RegionMesher::State::improve(RegionPart& part, int region, const std::vector<int>& local_of) {
-  if (!options.flip_edges && options.smoothing_iterations == 0) {
+  if (!options.flip_edges && !options.collapse_short_edges && options.smoothing_iterations == 0) {
     // Without the clean-up only a fold inverted in (u, v) is repaired; finding none is a cheap test in
     // (u, v) alone, where the repair's own search evaluates the surface at every triangle (a quarter of
     // 2d mode's triangles per second).
@@ -125,15 +125,36 @@ void RegionMesher::State::improve(RegionPart& part, int region, const std::vecto
   // worth it that was not, and the flip frees the next round's moves (over eight seeds of the head, two
   // rounds raised gamma mean by about 0.003 and a third added nothing).
   constexpr int kRounds = 2;
+  // Short edges first: the front leaves them where it closes and where two grades of the size field
+  // meet, and each is a pair of triangles that no flip or move makes well shaped. Removing their nodes
+  // raised gamma in every region of the head (table in docs/meshing.md, Clean-up).
+  std::vector<int> origin(m.node_count());  // per node of m: its node in the part
+  for (std::size_t i = 0; i < origin.size(); ++i) origin[i] = int(i);
+  if (options.collapse_short_edges) {
+    CollapseOptions collapse;
+    collapse.surface_tolerance_mm = flips.surface_tolerance_mm;
+    collapse.regions = {region};
+    collapse.rebuild_edges = false;
+    const CollapseCount c = collapse_short_edges(m, *surface, collapse);
+    rep.collapses += c.collapses;
+    std::vector<int> kept(m.node_count(), -1);
+    for (std::size_t i = 0; i < c.renumbered.size(); ++i) {
+      if (c.renumbered[i] >= 0) kept[std::size_t(c.renumbered[i])] = origin[i];
+    }
+    origin = std::move(kept);
+  }
   if (options.flip_edges) rep.flips += flip_edges(m, *surface, flips);
   for (int round = 0; round < kRounds && options.smoothing_iterations > 0; ++round) {
     rep.smoothing_moves += smooth_mesh(m, *map, *surface, smooth);
     if (options.flip_edges) rep.flips += flip_edges(m, *surface, flips);
   }
-  for (std::size_t i = 0; i < part.nodes.size(); ++i) {
-    part.nodes[i].uv = m.uv[i];
-    part.nodes[i].xyz = m.xyz[i];
+  std::vector<LocalNode> nodes(m.node_count());
+  for (std::size_t i = 0; i < nodes.size(); ++i) {
+    nodes[i] = part.nodes[std::size_t(origin[i])];
+    nodes[i].uv = m.uv[i];
+    nodes[i].xyz = m.xyz[i];
   }
+  part.nodes = std::move(nodes);
   part.triangles = std::move(m.triangles);
 }
 

@@ -11,6 +11,8 @@
 #include <array>
 #include <cmath>
 #include <cstdint>
+#include <iterator>
+#include <limits>
 #include <map>
 #include <optional>
 #include <set>
@@ -783,6 +785,158 @@ std::size_t refill_folds(TriangleMesh& mesh, const Surface& surface, const std::
     }
   }
   return refilled;
+}
+
+}  // namespace scanmesh::meshing
+
+namespace scanmesh::meshing {
+
+CollapseCount collapse_short_edges(TriangleMesh& mesh, const Surface& surface,
+                                   const CollapseOptions& options) {
+  mesh.validate("mesh edit");
+  if (options.max_passes < 0) throw ArgumentError("collapse_short_edges: max_passes must not be negative");
+  if (!(options.surface_tolerance_mm >= 0.0)) {
+    throw ArgumentError("collapse_short_edges: surface_tolerance_mm must not be negative");
+  }
+  if (!(options.collapse_below > 0.0) || !(options.longest_after > options.collapse_below)) {
+    throw ArgumentError(
+        "collapse_short_edges: collapse_below must be > 0 and longest_after larger than collapse_below");
+  }
+  const EdgeSet on_segment = segment_edges(mesh);
+  const auto size_of = [&](int a, int b) {
+    return 0.5 * (mesh.node_size_mm[std::size_t(a)] + mesh.node_size_mm[std::size_t(b)]);
+  };
+  const auto length = [&](int a, int b) {
+    return (mesh.xyz[std::size_t(a)] - mesh.xyz[std::size_t(b)]).norm();
+  };
+  const auto distance = [](const Vec3& x, const std::vector<std::array<Vec3, 3>>& star) {
+    double d = std::numeric_limits<double>::infinity();
+    for (const auto& q : star) d = std::min(d, distance_to_triangle(x, q[0], q[1], q[2]));
+    return d;
+  };
+  CollapseCount count;
+  std::vector<bool> dead(mesh.node_count(), false);
+  for (int pass = 0; pass < options.max_passes; ++pass) {
+    const auto incident = node_triangles(mesh);
+    std::vector<std::vector<int>> neighbours(mesh.node_count());
+    for (std::size_t n = 0; n < mesh.node_count(); ++n) {
+      for (const int t : incident[n]) {
+        for (const int m : mesh.triangles[std::size_t(t)]) {
+          if (std::size_t(m) != n) neighbours[n].push_back(m);
+        }
+      }
+      std::sort(neighbours[n].begin(), neighbours[n].end());
+      neighbours[n].erase(std::unique(neighbours[n].begin(), neighbours[n].end()), neighbours[n].end());
+    }
+    // Shortest (against its size) first, in a fixed order whatever the hash table's.
+    std::vector<std::pair<double, EdgeKey>> short_edges;
+    for (const auto& [key, use] : edge_uses(mesh)) {
+      if (use.uses != 2 || on_segment.contains(key)) continue;
+      const int r = mesh.triangle_region[std::size_t(use.tri[0])];
+      if (r != mesh.triangle_region[std::size_t(use.tri[1])] || !in_region_list(options.regions, r)) continue;
+      const double ratio = length(key.first, key.second) / size_of(key.first, key.second);
+      if (ratio < options.collapse_below) short_edges.emplace_back(ratio, key);
+    }
+    std::sort(short_edges.begin(), short_edges.end());
+    // A collapse changes only the star of the removed node; an edge touching it waits for the next pass.
+    std::vector<bool> touched(mesh.node_count(), false);
+    std::vector<bool> gone(mesh.triangles.size(), false);
+    std::size_t this_pass = 0;
+    std::vector<std::array<Vec3, 3>> new_star;
+    std::vector<int> common;
+    for (const auto& [ratio, key] : short_edges) {
+      for (const auto& [from, to] : {std::pair{key.first, key.second}, std::pair{key.second, key.first}}) {
+        if (touched[std::size_t(from)] || touched[std::size_t(to)]) break;
+        if (mesh.node_origin[std::size_t(from)].kind != NodeOrigin::Kind::interior) continue;
+        // The link condition: otherwise the collapse would leave a doubled edge or a flat fin.
+        const auto& nf = neighbours[std::size_t(from)];
+        const auto& nt = neighbours[std::size_t(to)];
+        common.clear();
+        std::set_intersection(nf.begin(), nf.end(), nt.begin(), nt.end(), std::back_inserter(common));
+        if (common.size() != 2) break;
+        const double ref = mesh.uv[std::size_t(to)].x();
+        double old_min = 1.0, new_min = 1.0;
+        bool fine = true;
+        new_star.clear();
+        for (const int t : incident[std::size_t(from)]) {
+          const auto& tri = mesh.triangles[std::size_t(t)];
+          old_min = std::min(old_min, gamma_3d(mesh.xyz[std::size_t(tri[0])], mesh.xyz[std::size_t(tri[1])],
+                                               mesh.xyz[std::size_t(tri[2])]));
+          if (std::find(tri.begin(), tri.end(), to) != tri.end()) continue;  // removed by the collapse
+          std::array<int, 3> moved = tri;
+          for (int& n : moved) {
+            if (n == from) n = to;
+          }
+          const std::array<Vec3, 3> p{mesh.xyz[std::size_t(moved[0])], mesh.xyz[std::size_t(moved[1])],
+                                      mesh.xyz[std::size_t(moved[2])]};
+          for (const int n : moved) {
+            if (n != to && length(n, to) > options.longest_after * size_of(n, to)) fine = false;
+          }
+          fine = fine && triangle_fault(surface,
+                                        {mesh.uv_near(moved[0], ref), mesh.uv_near(moved[1], ref),
+                                         mesh.uv_near(moved[2], ref)},
+                                        p) == Fault::none;
+          if (!fine) break;
+          new_min = std::min(new_min, gamma_3d(p[0], p[1], p[2]));
+          new_star.push_back(p);
+        }
+        if (!fine || new_min < old_min ||
+            !(distance(mesh.xyz[std::size_t(from)], new_star) <= options.surface_tolerance_mm)) {
+          continue;
+        }
+        for (const int t : incident[std::size_t(from)]) {
+          auto& tri = mesh.triangles[std::size_t(t)];
+          if (std::find(tri.begin(), tri.end(), to) != tri.end()) {
+            gone[std::size_t(t)] = true;
+            continue;
+          }
+          for (int& n : tri) {
+            if (n == from) n = to;
+          }
+        }
+        dead[std::size_t(from)] = true;
+        touched[std::size_t(from)] = touched[std::size_t(to)] = true;
+        for (const int n : nf) touched[std::size_t(n)] = true;
+        ++this_pass;
+        break;
+      }
+    }
+    std::size_t kept = 0;
+    for (std::size_t t = 0; t < mesh.triangles.size(); ++t) {
+      if (gone[t]) continue;
+      mesh.triangles[kept] = mesh.triangles[t];
+      mesh.triangle_region[kept] = mesh.triangle_region[t];
+      ++kept;
+    }
+    mesh.triangles.resize(kept);
+    mesh.triangle_region.resize(kept);
+    count.collapses += this_pass;
+    if (this_pass == 0) break;
+  }
+  // The removed nodes leave the mesh; the others keep their order.
+  count.renumbered.assign(mesh.node_count(), -1);
+  std::size_t kept = 0;
+  for (std::size_t n = 0; n < mesh.node_count(); ++n) {
+    if (dead[n]) continue;
+    count.renumbered[n] = int(kept);
+    mesh.uv[kept] = mesh.uv[n];
+    mesh.xyz[kept] = mesh.xyz[n];
+    mesh.node_size_mm[kept] = mesh.node_size_mm[n];
+    mesh.node_origin[kept] = mesh.node_origin[n];
+    ++kept;
+  }
+  mesh.uv.resize(kept);
+  mesh.xyz.resize(kept);
+  mesh.node_size_mm.resize(kept);
+  mesh.node_origin.resize(kept);
+  for (auto& tri : mesh.triangles) {
+    for (int& n : tri) n = count.renumbered[std::size_t(n)];
+  }
+  for (auto& chain : mesh.segment_nodes) {
+    for (int& n : chain) n = count.renumbered[std::size_t(n)];
+  }
+  if (options.rebuild_edges) mesh.rebuild_edges();
+  return count;
 }
 
 }  // namespace scanmesh::meshing

@@ -208,11 +208,11 @@ TEST(HeadQuality, TheMeshAsWrittenHoldsItsTargetsWhereTheScanHasNoStep) {
     EXPECT_GE(g.min_angle_deg, 15.0) << name;
   }
   const GroupQuality& whole = q.at("(whole)");
-  EXPECT_GE(whole.gamma_sum / double(whole.triangles), 0.91);
-  EXPECT_GE(double(whole.above) / double(whole.triangles), 0.79);
+  EXPECT_GE(whole.gamma_sum / double(whole.triangles), 0.925);
+  EXPECT_GE(double(whole.above) / double(whole.triangles), 0.8);
   // The neck's ledge at the base, which the arc chart holds (docs/meshing.md, "The arc chart"): 0.83 in
-  // the scaled chart.
-  EXPECT_GE(q.at("neck").gamma_sum / double(q.at("neck").triangles), 0.88);
+  // the scaled chart, 0.886 before the clean-up collapsed the front's short edges, 0.905 now.
+  EXPECT_GE(q.at("neck").gamma_sum / double(q.at("neck").triangles), 0.90);
 
   const nlohmann::json summary =
       nlohmann::json::parse(testing::read_text(dir / "mesh" / "mesh.json"))["summary"];

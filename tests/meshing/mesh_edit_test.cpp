@@ -699,5 +699,128 @@ TEST(MeshEdit, FlipsKeepNewEdgesNearTheSurface) {
   EXPECT_EQ(b.mesh.triangles, triangles);
 }
 
+// ---------------------------------------------------------------------------------------------------------
+// collapse_short_edges
+
+// The staggered, nearly equilateral band, with interior node (30, 4) pulled 0.85 of the way to (31, 4):
+// one edge of 0.15 of its size, the pair of triangles beside it slivers.
+struct ShortEdgeBand {
+  BandSpec spec;
+  Band band;
+  int moved = -1, onto = -1;
+};
+
+BandSpec staggered_with_a_line() {
+  BandSpec spec;
+  spec.stagger = true;
+  spec.lines = {std::vector<int>(9, 20)};
+  return spec;
+}
+
+ShortEdgeBand short_edge_band() {
+  ShortEdgeBand s{staggered_with_a_line(), make_band(staggered_with_a_line())};
+  s.moved = node_at(s.spec, 30, 4);
+  s.onto = node_at(s.spec, 31, 4);
+  TriangleMesh& m = s.band.mesh;
+  const Vec2 uv =
+      m.uv[std::size_t(s.moved)] + 0.85 * (m.uv[std::size_t(s.onto)] - m.uv[std::size_t(s.moved)]);
+  m.uv[std::size_t(s.moved)] = uv;
+  m.xyz[std::size_t(s.moved)] = *s.band.surface.position(uv.x(), uv.y());
+  return s;
+}
+
+TEST(MeshEdit, CollapseRemovesTheShortEdgesNodeAndItsTwoSlivers) {
+  ShortEdgeBand s = short_edge_band();
+  TriangleMesh& m = s.band.mesh;
+  const TriangleMesh before = m;
+  EXPECT_LT(min_gamma(m), 0.3);
+  CollapseOptions o;
+  o.surface_tolerance_mm = 1.0;  // a chord of the 50 mm cylinder sags 0.06 mm
+  const CollapseCount c = collapse_short_edges(m, s.band.surface, o);
+  EXPECT_EQ(c.collapses, 1u);
+  ASSERT_EQ(c.renumbered.size(), before.node_count());
+  EXPECT_EQ(c.renumbered[std::size_t(s.moved)], -1);
+  EXPECT_EQ(std::count(c.renumbered.begin(), c.renumbered.end(), -1), 1);
+  EXPECT_EQ(m.node_count(), before.node_count() - 1);
+  EXPECT_EQ(m.triangle_count(), before.triangle_count() - 2);
+  // Every other node where it was, under its new id, in its old order.
+  for (std::size_t n = 0; n < before.node_count(); ++n) {
+    const int to = c.renumbered[n];
+    if (to < 0) continue;
+    EXPECT_EQ(to, int(n) - (int(n) > s.moved ? 1 : 0));
+    EXPECT_EQ(m.xyz[std::size_t(to)], before.xyz[n]);
+    EXPECT_EQ(m.node_origin[std::size_t(to)].kind, before.node_origin[n].kind);
+  }
+  // The node it went onto now has the removed node's other four neighbours: 6 + 4 - 2 triangles.
+  const int onto = c.renumbered[std::size_t(s.onto)];
+  EXPECT_EQ(std::count_if(m.triangles.begin(), m.triangles.end(),
+                          [&](const auto& t) { return std::find(t.begin(), t.end(), onto) != t.end(); }),
+            8);
+  EXPECT_GT(min_gamma(m), 0.45);
+  EXPECT_TRUE(orientation_consistent(m));
+  EXPECT_EQ(inverted_triangles(m, s.band.surface), 0);
+  expect_chains_are_edges(m);
+  EXPECT_EQ(collapse_short_edges(m, s.band.surface, o).collapses, 0u);  // nothing short is left
+}
+
+TEST(MeshEdit, CollapseKeepsTheRemovedNodeNearTheSurface) {
+  // Every chord lies inside the cylinder: with no tolerance the removed node is never on the new star.
+  ShortEdgeBand s = short_edge_band();
+  const auto triangles = s.band.mesh.triangles;
+  CollapseOptions o;
+  o.surface_tolerance_mm = 0.0;
+  EXPECT_EQ(collapse_short_edges(s.band.mesh, s.band.surface, o).collapses, 0u);
+  EXPECT_EQ(s.band.mesh.triangles, triangles);
+}
+
+TEST(MeshEdit, CollapseNeverTakesALinesNodes) {
+  // Two line nodes 0.1 of a row apart: their edge is the shortest, but a segment's, and both its nodes
+  // stay; only the interior short edge collapses.
+  ShortEdgeBand s = short_edge_band();
+  TriangleMesh& m = s.band.mesh;
+  const Band& b = s.band;
+  const int lower = node_at(s.spec, 20, 4), upper = node_at(s.spec, 20, 5);
+  const Vec2 uv = m.uv[std::size_t(lower)] + 0.9 * (m.uv[std::size_t(upper)] - m.uv[std::size_t(lower)]);
+  m.uv[std::size_t(lower)] = uv;
+  m.xyz[std::size_t(lower)] = *b.surface.position(uv.x(), uv.y());
+  const std::vector<std::vector<int>> chains = m.segment_nodes;
+  std::vector<Vec3> line_xyz;
+  for (const auto& chain : chains) {
+    for (const int n : chain) line_xyz.push_back(m.xyz[std::size_t(n)]);
+  }
+  CollapseOptions o;
+  o.surface_tolerance_mm = 1.0;
+  const CollapseCount c = collapse_short_edges(m, b.surface, o);
+  EXPECT_EQ(c.collapses, 1u);
+  EXPECT_EQ(c.renumbered[std::size_t(s.moved)], -1);
+  std::size_t k = 0;
+  for (std::size_t seg = 0; seg < chains.size(); ++seg) {
+    ASSERT_EQ(m.segment_nodes[seg].size(), chains[seg].size());
+    for (std::size_t i = 0; i < chains[seg].size(); ++i) {
+      EXPECT_EQ(m.segment_nodes[seg][i], c.renumbered[std::size_t(chains[seg][i])]);
+      EXPECT_EQ(m.xyz[std::size_t(m.segment_nodes[seg][i])], line_xyz[k++]);
+    }
+  }
+  EXPECT_TRUE(orientation_consistent(m));
+  EXPECT_EQ(inverted_triangles(m, b.surface), 0);
+  expect_chains_are_edges(m);
+}
+
+TEST(MeshEdit, CollapseRefusesOptionsOutOfRange) {
+  ShortEdgeBand s = short_edge_band();
+  CollapseOptions o;
+  o.collapse_below = 0.0;
+  EXPECT_THROW(collapse_short_edges(s.band.mesh, s.band.surface, o), ArgumentError);
+  o = {};
+  o.longest_after = o.collapse_below;
+  EXPECT_THROW(collapse_short_edges(s.band.mesh, s.band.surface, o), ArgumentError);
+  o = {};
+  o.max_passes = -1;
+  EXPECT_THROW(collapse_short_edges(s.band.mesh, s.band.surface, o), ArgumentError);
+  o = {};
+  o.surface_tolerance_mm = -1.0;
+  EXPECT_THROW(collapse_short_edges(s.band.mesh, s.band.surface, o), ArgumentError);
+}
+
 }  // namespace
 }  // namespace scanmesh::meshing

@@ -127,6 +127,7 @@ TEST(MesherTiny, SquareOfFourNodesGivesTwoTriangles) {
   for (auto mode : {ConstructionMode::planar, ConstructionMode::rotative}) {
     MesherOptions o = front_only();
     o.mode = mode;
+    o.collapse_short_edges = false;
     o.flip_edges = false;
     o.smoothing_iterations = 0;
     const RegionMesher m(c.map, *c.surface, o);
@@ -147,6 +148,7 @@ TEST(MesherTiny, RegularHexagonGetsItsCentreAndSixEquilateralTriangles) {
                        s * cell * 1.001);
   MesherOptions opt = front_only();
   opt.mode = ConstructionMode::planar;
+  opt.collapse_short_edges = false;
   opt.flip_edges = false;
   opt.smoothing_iterations = 0;
   const RegionMesher m(c.map, *c.surface, opt);
@@ -169,6 +171,7 @@ TEST(MesherTiny, RectangleOfThreeSquaresGetsOneNodeInside) {
   // short side it fits: one node inside, and Euler's T = 2 I + B - 2 = 8.
   Case c = hole_around({{500, 20}, {518, 20}, {518, 26}, {500, 26}}, 6 * cell * 1.001);
   MesherOptions o = front_only();
+  o.collapse_short_edges = false;
   o.flip_edges = false;
   o.smoothing_iterations = 0;
   for (std::uint64_t seed : {1, 2, 3}) {
@@ -425,8 +428,9 @@ TEST(MesherHead, BothModesGiveOneConformingMesh) {
         continue;
       }
       EXPECT_EQ(rep.triangles, triangles_of(mesh, r.id).size());
-      EXPECT_EQ(rep.chose_r + rep.chose_s, rep.triangles);
-      EXPECT_EQ(rep.steps, rep.triangles);
+      // One triangle a step, less the two each collapse of a short edge removes.
+      EXPECT_EQ(rep.chose_r + rep.chose_s, rep.steps);
+      EXPECT_EQ(rep.steps - 2 * rep.collapses, rep.triangles);
       // A region with k boundary cycles is a sphere with k discs cut out: V - E + F = 2 - k.
       EXPECT_EQ(euler_characteristic(mesh, r.id), 2 - long(r.boundaries.size())) << r.name;
       split += rep.max_front_parts > r.boundaries.size();
@@ -593,6 +597,7 @@ TEST(MesherHead, RemeshRefusesHolesAndBadEdgeLengths) {
 TEST(MesherHead, RotativeBeatsPlanarOnTheNoseAndChin) {
   const Head& h = head();
   MesherOptions o;  // the paper's method as it is: no clean-up after the front
+  o.collapse_short_edges = false;
   o.flip_edges = false;
   o.smoothing_iterations = 0;
   o.mode = ConstructionMode::planar;
@@ -632,6 +637,7 @@ TEST(MesherSteep, RotativeBeatsPlanarOnASteepRidge) {
          lines_on(kN, 128, {{"box", "", true, {{98, 20}, {158, 20}, {158, 108}, {98, 108}}, {}}},
                   {named({128, 64}, "ridge"), named({10, 64}, "rest", RegionRole::hole)}, 4.0));
   MesherOptions o;
+  o.collapse_short_edges = false;
   o.flip_edges = false;
   o.smoothing_iterations = 0;
   // The constructions' fronts are compared here, not refinement's choice of chart: without the clean-up
@@ -667,6 +673,7 @@ Case oblong_cell_patch() {
 TEST(MesherChart, TheMetricChartShapesTrianglesBetterOnOblongCells) {
   const Case c = oblong_cell_patch();
   MesherOptions o = front_only();
+  o.collapse_short_edges = false;
   o.flip_edges = false;
   o.smoothing_iterations = 0;
   o.metric_chart = false;
@@ -871,6 +878,7 @@ TEST(MesherChart, WithoutTheCleanUpTheFrontsFoldsAreStillRepaired) {
   const GridSurface surface(grid);
   const RegionMap map = decompose_regions(lines_on(kN, kH, {}, {}, 6.0), &grid, &surface);
   MesherOptions o;
+  o.collapse_short_edges = false;
   o.flip_edges = false;
   o.smoothing_iterations = 0;
   std::size_t inverted = 0;

@@ -65,6 +65,32 @@ struct FlipOptions {
 /// mesh.edges. Returns the number of flips. Throws ArgumentError for negative passes or tolerance.
 std::size_t flip_edges(TriangleMesh& mesh, const Surface& surface, const FlipOptions& options = {});
 
+struct CollapseOptions {
+  double collapse_below = 0.7;  ///< an edge shorter than this many times its size is collapsed; > 0
+  double longest_after =
+      2.0;             ///< no edge of the new star longer than this many times its size; > collapse_below
+  int max_passes = 3;  ///< passes over the short edges, until one collapses nothing; >= 0
+  double surface_tolerance_mm = 0.1;  ///< how far the removed node may lie from the triangles that replace it
+  std::vector<int> regions;           ///< edit only triangles of these regions; empty: of every region
+  bool rebuild_edges = true;  ///< rebuild mesh.edges afterwards (a caller that rebuilds later skips it)
+};
+
+struct CollapseCount {
+  std::size_t collapses = 0;
+  std::vector<int> renumbered;  ///< per node id before the call: its id after it, -1 for a removed node
+};
+
+/// Collapses short interior edges (on no segment, both triangles of one region; an edge's size is the mean
+/// node_size_mm of its ends), shortest against its size first: an interior end moves onto the other where
+/// the two ends share exactly two neighbours, no triangle of the new star has a fault or an edge longer
+/// than longest_after times its size, the star's smallest gamma does not drop, and the removed node lies
+/// within the tolerance of the new star. The front leaves such edges where it closes and where two size
+/// grades meet. Endpoint and segment nodes stay, so lines and region boundaries do not change; removed
+/// nodes leave the mesh and the others keep their order. Throws ArgumentError for negative passes or
+/// tolerance, or ratios out of range.
+CollapseCount collapse_short_edges(TriangleMesh& mesh, const Surface& surface,
+                                   const CollapseOptions& options = {});
+
 struct UntangleCount {
   std::size_t flips = 0, moves = 0;
 };

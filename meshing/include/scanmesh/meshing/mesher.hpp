@@ -72,10 +72,12 @@ struct MesherOptions {
   /// its box is too large even on every sixth sample, where the flattening folds a cell, or where its
   /// boundary does not go into it.
   bool conformal_chart = true;
-  /// The clean-up after each region's front closes (docs/meshing.md): the repair of folds, edge flips that
-  /// raise the smaller gamma of a pair, then twice `smoothing_iterations` sweeps over the region's new
-  /// nodes followed by flips. Neither touches a segment's edges or nodes. Off both, the mesh is the
-  /// advancing front's own with only its folds repaired.
+  /// The clean-up after each region's front closes (docs/meshing.md): the repair of folds, collapses of
+  /// the front's short edges (collapse_short_edges), edge flips that raise the smaller gamma of a pair,
+  /// then twice `smoothing_iterations` sweeps over the region's new nodes followed by flips. None touches
+  /// a segment's edges or nodes. Off all three, the mesh is the advancing front's own with only its folds
+  /// repaired.
+  bool collapse_short_edges = true;
   bool flip_edges = true;
   int smoothing_iterations = 2;
   /// The first size field of each region follows the surface's curvature (docs/meshing.md, "The size
@@ -156,6 +158,7 @@ struct RegionMeshReport {
   std::size_t s_forced = 0;     ///< S taken though its triangle is invalid: nothing else was possible
   std::size_t front_joins = 0;  ///< steps that joined two front parts at S (a split or a merge)
   std::size_t max_front_parts = 0;  ///< most front components seen at once
+  std::size_t collapses = 0;        ///< short edges the clean-up collapsed (each removes a node)
   std::size_t flips = 0;  ///< edges flipped by the clean-up (a fold's neighbourhood refilled counts as one)
   std::size_t smoothing_moves = 0;  ///< node moves made by the clean-up's repair of folds and smoothing
   std::size_t refinements = 0;      ///< rounds of refinement to the error bound that remeshed the region
