@@ -98,6 +98,22 @@ std::vector<std::vector<int>> node_triangles(const TriangleMesh& mesh) {
   return out;
 }
 
+// The nodes next to each node, sorted, from each node's triangles (`incident`, as node_triangles gives).
+std::vector<std::vector<int>> node_neighbours(const TriangleMesh& mesh,
+                                              const std::vector<std::vector<int>>& incident) {
+  std::vector<std::vector<int>> out(mesh.node_count());
+  for (std::size_t n = 0; n < mesh.node_count(); ++n) {
+    for (const int t : incident[n]) {
+      for (const int m : mesh.triangles[std::size_t(t)]) {
+        if (std::size_t(m) != n) out[n].push_back(m);
+      }
+    }
+    std::sort(out[n].begin(), out[n].end());
+    out[n].erase(std::unique(out[n].begin(), out[n].end()), out[n].end());
+  }
+  return out;
+}
+
 std::vector<int> triangles_of(const TriangleMesh& mesh, int node) {
   std::vector<int> out;
   for (std::size_t t = 0; t < mesh.triangles.size(); ++t) {
@@ -310,16 +326,7 @@ std::size_t smooth_mesh(TriangleMesh& mesh, const RegionMap& map, const Surface&
     in_filter[std::size_t(r)] = true;
   }
   const auto incident = node_triangles(mesh);
-  std::vector<std::vector<int>> neighbours(mesh.node_count());
-  for (std::size_t n = 0; n < mesh.node_count(); ++n) {
-    for (int t : incident[n]) {
-      for (int m : mesh.triangles[std::size_t(t)]) {
-        if (std::size_t(m) != n) neighbours[n].push_back(m);
-      }
-    }
-    std::sort(neighbours[n].begin(), neighbours[n].end());
-    neighbours[n].erase(std::unique(neighbours[n].begin(), neighbours[n].end()), neighbours[n].end());
-  }
+  const auto neighbours = node_neighbours(mesh, incident);
   std::size_t moves = 0;
   for (int it = 0; it < options.iterations; ++it) {
     for (std::size_t n = 0; n < mesh.node_count(); ++n) {
@@ -818,16 +825,7 @@ CollapseCount collapse_short_edges(TriangleMesh& mesh, const Surface& surface,
   std::vector<bool> dead(mesh.node_count(), false);
   for (int pass = 0; pass < options.max_passes; ++pass) {
     const auto incident = node_triangles(mesh);
-    std::vector<std::vector<int>> neighbours(mesh.node_count());
-    for (std::size_t n = 0; n < mesh.node_count(); ++n) {
-      for (const int t : incident[n]) {
-        for (const int m : mesh.triangles[std::size_t(t)]) {
-          if (std::size_t(m) != n) neighbours[n].push_back(m);
-        }
-      }
-      std::sort(neighbours[n].begin(), neighbours[n].end());
-      neighbours[n].erase(std::unique(neighbours[n].begin(), neighbours[n].end()), neighbours[n].end());
-    }
+    const auto neighbours = node_neighbours(mesh, incident);
     // Shortest (against its size) first, in a fixed order whatever the hash table's.
     std::vector<std::pair<double, EdgeKey>> short_edges;
     for (const auto& [key, use] : edge_uses(mesh)) {
